@@ -1,0 +1,296 @@
+"""The abstract syntax tree of a `.mech` file.
+
+Every node is a frozen dataclass with tuple children and a required ``span`` (see
+``source.Span``). The tree is exactly what was written: no names are resolved and no values are
+evaluated here (that is ``resolve``'s job).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Union
+
+from .source import Span
+
+__all__ = [
+    "Ident", "Number", "Name", "Attr", "Unary", "Binary", "Vector", "ListExpr", "Call",
+    "Intersect", "Pick", "Expr",
+    "Import", "Param", "Units", "PointDecl", "LinkDecl", "WheelDecl", "SlotDecl",
+    "PrismaticDecl", "PairDecl", "RotaryForm", "LinearOnForm", "LinearBetweenForm", "Schedule",
+    "DriveDecl", "TraceDecl", "SimulateDecl", "SimItem", "Mechanism", "Module", "Stmt",
+    "iter_exprs",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class Ident:
+    """A name as written, with its place."""
+
+    name: str
+    span: Span
+
+
+# ---- expressions -------------------------------------------------------------------------------
+
+@dataclass(frozen=True, slots=True)
+class Number:
+    """A numeric literal; ``unit`` is the suffix as written (``"deg/s"``) or None."""
+
+    value: float
+    unit: str | None
+    text: str
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Name:
+    name: str
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Attr:
+    """``base.attr`` (``P.x``)."""
+
+    base: Expr
+    attr: Ident
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Unary:
+    op: str  # "-" or "+"
+    operand: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Binary:
+    op: str  # one of + - * / ^
+    left: Expr
+    right: Expr
+    op_span: Span
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Vector:
+    x: Expr
+    y: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class ListExpr:
+    items: tuple[Expr, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Call:
+    func: Ident
+    args: tuple[Expr, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Pick:
+    """How an intersection chooses between its two solutions."""
+
+    kind: str  # "left", "right" or "near"
+    near: Expr | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Intersect:
+    first: Expr
+    second: Expr
+    pick: Pick | None
+    span: Span
+
+
+Expr = Union[Number, Name, Attr, Unary, Binary, Vector, ListExpr, Call, Intersect]
+
+
+# ---- statements --------------------------------------------------------------------------------
+
+@dataclass(frozen=True, slots=True)
+class Import:
+    path: str
+    path_span: Span
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Param:
+    name: Ident
+    value: Expr
+    low: Expr | None
+    high: Expr | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Units:
+    unit: Ident
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class PointDecl:
+    kind: str  # "ground", "joint" or "point"
+    name: Ident
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class LinkDecl:
+    name: Ident
+    points: tuple[Ident, ...]
+    list_span: Span
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class WheelDecl:
+    name: Ident
+    center: Ident
+    radius: Expr | None
+    teeth: Expr | None
+    module: Expr | None
+    on: tuple[Ident, ...]  # more than one is an error, reported by resolve
+    carries: tuple[tuple[Ident, ...], ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class SlotDecl:
+    name: Ident
+    body: Ident
+    start: Ident
+    end: Ident
+    carried: Ident
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class PrismaticDecl:
+    name: Ident
+    guide: Ident
+    start: Ident
+    end: Ident
+    block: Ident
+    at: Ident
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class PairDecl:
+    """``mesh A with B [external|internal]`` or ``belt A with B [open|crossed]``."""
+
+    what: str  # "mesh" or "belt"
+    first: Ident
+    second: Ident
+    kind: Ident | None
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class RotaryForm:
+    at: Ident
+    reference: Ident  # the name `ground` when written `from ground`
+    to: Ident
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class LinearOnForm:
+    slot: Ident
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class LinearBetweenForm:
+    first: Ident
+    second: Ident
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Schedule:
+    kind: str  # "speed", "angle", "offset" or "length"
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class DriveDecl:
+    name: Ident
+    form: RotaryForm | LinearOnForm | LinearBetweenForm
+    schedule: Schedule
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class TraceDecl:
+    points: tuple[Ident, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class SimItem:
+    key: str  # "duration" or "steps"
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class SimulateDecl:
+    items: tuple[SimItem, ...]
+    span: Span
+
+
+Stmt = Union[Param, Units, PointDecl, LinkDecl, WheelDecl, SlotDecl, PrismaticDecl, PairDecl,
+             DriveDecl, TraceDecl, SimulateDecl]
+
+
+@dataclass(frozen=True, slots=True)
+class Mechanism:
+    name: Ident
+    body: tuple[Stmt, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Module:
+    """One parsed file."""
+
+    imports: tuple[Import, ...]
+    params: tuple[Param, ...]
+    mechanisms: tuple[Mechanism, ...]
+    span: Span
+
+
+def iter_exprs(expr: Expr):
+    """Yield ``expr`` and every sub-expression, parents first (iteratively, any depth)."""
+    stack = [expr]
+    while stack:
+        e = stack.pop()
+        yield e
+        match e:
+            case Attr(base=b):
+                stack.append(b)
+            case Unary(operand=o):
+                stack.append(o)
+            case Binary(left=l, right=r):
+                stack.extend((r, l))
+            case Vector(x=x, y=y):
+                stack.extend((y, x))
+            case ListExpr(items=items) | Call(args=items):
+                stack.extend(reversed(items))
+            case Intersect(first=a, second=b, pick=p):
+                if p is not None and p.near is not None:
+                    stack.append(p.near)
+                stack.extend((b, a))

@@ -1,0 +1,105 @@
+"""The front end as one call: read, parse, resolve and check files into Models."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .checks import check_model
+from .diagnostics import Diagnostics
+from .model import Model
+from .resolve import FileUnit, Resolver
+from .source import SourceMap, Span
+
+__all__ = ["CompileResult", "Session", "compile_file", "compile_text"]
+
+
+@dataclass
+class FileResult:
+    """What one file gave: the valid Models and the names of all its mechanisms."""
+
+    path: str
+    models: list[Model] = field(default_factory=list)
+    mechanisms: list[str] = field(default_factory=list)
+    errors: int = 0
+
+
+@dataclass
+class CompileResult:
+    sources: SourceMap
+    diagnostics: Diagnostics
+    files: list[FileResult]
+
+    @property
+    def models(self) -> list[Model]:
+        return [m for f in self.files for m in f.models]
+
+    @property
+    def ok(self) -> bool:
+        return not self.diagnostics.has_errors
+
+
+class Session:
+    """One compilation over any number of files, sharing imports and one SourceMap."""
+
+    def __init__(self) -> None:
+        self.sources = SourceMap()
+        self.diagnostics = Diagnostics()
+        self.resolver = Resolver(self.sources, self.diagnostics)
+        self.files: list[FileResult] = []
+
+    def add_file(self, path: str | Path, display: str | None = None) -> FileResult:
+        unit = self.resolver.load(path, display)
+        return self._finish(unit, display or str(path))
+
+    def add_text(self, text: str, name: str = "<input>") -> FileResult:
+        return self._finish(self.resolver.load_text(text, name), name)
+
+    def _finish(self, unit: FileUnit, name: str) -> FileResult:
+        before = self.diagnostics.error_count
+        result = FileResult(unit.sf.path if unit.sf is not None else name)
+        self.files.append(result)
+        if unit.module is None:
+            result.errors = self.diagnostics.error_count - before + (1 if unit.failed else 0)
+            return result
+        if not unit.module.mechanisms and unit.sf is not None:
+            self.diagnostics.warning("M0006", "this file defines no mechanism",
+                                     Span(unit.sf.id, 0, 0), "",
+                                     help="that is fine for a file of shared params that others "
+                                          "import; add `mechanism NAME { ... }` to simulate "
+                                          "something")
+        for mech in unit.module.mechanisms:
+            result.mechanisms.append(mech.name.name)
+            mark = self.diagnostics.error_count
+            model = self.resolver.mechanism(unit, mech)
+            if model is None:
+                continue
+            check_model(model, self.diagnostics)
+            if self.diagnostics.error_count == mark:
+                result.models.append(model)
+        result.errors = self.diagnostics.error_count - before
+        return result
+
+    def result(self) -> CompileResult:
+        return CompileResult(self.sources, self.diagnostics, self.files)
+
+
+def compile_file(path: str | Path) -> CompileResult:
+    """Compile one `.mech` file: every diagnostic and the Models of its valid mechanisms.
+
+    >>> r = compile_text("mechanism m { ground O = (0, 0); joint A = (0, 10)\\n"
+    ...                  "link crank = [O, A]\\n"
+    ...                  "drive d rotary at O from ground to A { speed 60 rpm } }")
+    >>> r.ok, r.models[0].points[1].y
+    (True, 10.0)
+    """
+    s = Session()
+    s.add_file(path)
+    return s.result()
+
+
+def compile_text(text: str, name: str = "<input>") -> CompileResult:
+    """Compile `.mech` source given as a string (imports are relative to the current directory)."""
+    s = Session()
+    s.add_text(text, name)
+    return s.result()

@@ -1,0 +1,206 @@
+"""The semantic model of one mechanism: what ``resolve`` produces and later stages consume.
+
+Everything here is evaluated: positions are numbers in the mechanism's length unit, angles are in
+radians, times in seconds, and every reference is an index. Each element keeps ``origin``, the
+span of the declaration it came from, for diagnostics in later stages.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+from .law import DriveLaw
+from .source import Span
+
+__all__ = [
+    "Body", "BodyKind", "Drive", "DriveKind", "Model", "ParamValue", "Pair", "PairKind", "Point",
+    "PointKind", "Slot", "Wheel", "GROUND",
+]
+
+#: Index of the ground body in :attr:`Model.bodies` (always present, possibly with no points).
+GROUND = 0
+
+
+class PointKind(enum.Enum):
+    GROUND = "ground"
+    JOINT = "joint"
+    TRACER = "point"
+
+
+class BodyKind(enum.Enum):
+    GROUND = "ground"
+    LINK = "link"
+    WHEEL = "wheel"
+
+
+class PairKind(enum.IntEnum):
+    """A rolling pair; the values are the ``kind`` column of the result file's ``W``."""
+
+    EXTERNAL = 0  # mesh, wheels turn in opposite directions
+    INTERNAL = 1  # mesh of a pinion inside a ring
+    OPEN = 2  # belt, same direction
+    CROSSED = 3  # crossed belt, opposite directions
+
+    @property
+    def is_mesh(self) -> bool:
+        return self in (PairKind.EXTERNAL, PairKind.INTERNAL)
+
+
+class DriveKind(enum.IntEnum):
+    """The ``kind`` column of the result file's ``I``."""
+
+    ROTARY = 0
+    LINEAR_SLOT = 1
+    LINEAR_BETWEEN = 2
+
+
+@dataclass(frozen=True, slots=True)
+class Point:
+    name: str
+    kind: PointKind
+    x: float
+    y: float
+    origin: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Body:
+    """A rigid body: ground, a link, or a wheel that pivots on its own."""
+
+    name: str
+    kind: BodyKind
+    points: tuple[int, ...]
+    origin: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Wheel:
+    """A wheel (gear or pulley). ``body`` is its own body or the body it is fixed ``on``."""
+
+    name: str
+    center: int
+    radius: float
+    body: int
+    own_body: bool
+    teeth: int | None
+    module: float | None
+    origin: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Slot:
+    """A pin in a slot, or (with ``block`` set) a prismatic joint.
+
+    ``carried`` slides on the line ``start``→``end`` of ``body``; for a prismatic it is the point
+    S of the sliding body ``block``.
+    """
+
+    name: str
+    body: int
+    start: int
+    end: int
+    carried: int
+    block: int | None
+    origin: Span
+
+    @property
+    def is_prismatic(self) -> bool:
+        return self.block is not None
+
+
+@dataclass(frozen=True, slots=True)
+class Pair:
+    """A mesh or belt between two wheels (indices into :attr:`Model.wheels`)."""
+
+    kind: PairKind
+    first: int
+    second: int
+    origin: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Drive:
+    """An input. For ROTARY, ``points`` is ``(i, j, k)``: the angle at j from ray j→i (i = -1:
+    the +x axis of ground) to ray j→k. For LINEAR_SLOT it is the slot's (start, carried, end)
+    and ``slot`` is set; for LINEAR_BETWEEN it is ``(p, q, -1)``."""
+
+    name: str
+    kind: DriveKind
+    points: tuple[int, int, int]
+    reference: int  # body index; for linear drives, the slot's body or the first point's body
+    driven: int  # body index
+    slot: int | None
+    law: DriveLaw
+    origin: Span
+
+
+@dataclass(frozen=True, slots=True)
+class ParamValue:
+    name: str
+    value: float
+    dim: str  # the quantity in words, e.g. "a length"
+    low: float | None
+    high: float | None
+    origin: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Model:
+    """One mechanism, resolved and evaluated."""
+
+    name: str
+    unit: str
+    points: tuple[Point, ...]
+    bodies: tuple[Body, ...]
+    wheels: tuple[Wheel, ...]
+    slots: tuple[Slot, ...]
+    pairs: tuple[Pair, ...]
+    drives: tuple[Drive, ...]
+    traced: tuple[int, ...]
+    params: tuple[ParamValue, ...]
+    duration: float
+    steps: int
+    path: str
+    origin: Span
+
+    def point_index(self, name: str) -> int:
+        for i, p in enumerate(self.points):
+            if p.name == name:
+                return i
+        raise KeyError(name)
+
+    def bodies_of(self, point: int) -> tuple[int, ...]:
+        """Indices of the bodies that hold ``point``."""
+        return tuple(b for b, body in enumerate(self.bodies) if point in body.points)
+
+    @property
+    def moving_bodies(self) -> int:
+        return len(self.bodies) - 1
+
+    def revolute_joints(self) -> int:
+        """Revolute joints counted as Grübler does: a point on k bodies is k-1 joints."""
+        return sum(max(0, len(self.bodies_of(i)) - 1) for i in range(len(self.points)))
+
+    def summary(self) -> str:
+        """One line: bodies, joints and drives."""
+        def n(k: int, word: str) -> str:
+            return f"{k} {word}" + ("" if k == 1 else "s")
+
+        joints = self.revolute_joints()
+        slots = sum(1 for s in self.slots if not s.is_prismatic)
+        prism = len(self.slots) - slots
+        parts = [n(joints, "revolute")]
+        if slots:
+            parts.append(n(slots, "slot"))
+        if prism:
+            parts.append(n(prism, "prismatic"))
+        meshes = sum(1 for p in self.pairs if p.kind.is_mesh)
+        belts = len(self.pairs) - meshes
+        if meshes:
+            parts.append(n(meshes, "mesh") if meshes == 1 else f"{meshes} meshes")
+        if belts:
+            parts.append(n(belts, "belt"))
+        total = joints + len(self.slots) + len(self.pairs)
+        return (f"{n(self.moving_bodies, 'moving body') if self.moving_bodies == 1 else str(self.moving_bodies) + ' moving bodies'} + ground, "
+                f"{n(total, 'joint')} ({', '.join(parts)}), {n(len(self.drives), 'drive')}")

@@ -1,0 +1,1 @@
+"""The Lark grammar of the `.mech` language (package data: ``mech.lark``)."""

@@ -1,0 +1,1 @@
+"""The bundled standard library of `.mech` parts, importable as ``import "std/..."``."""
