@@ -58,7 +58,6 @@ class _Checker:
         self.wheels()
         self.pairs()
         self.drives()
-        self.simulate()
 
     def points(self) -> None:
         m = self.m
@@ -159,7 +158,8 @@ class _Checker:
                              help="give a positive `radius`, or `teeth` and `module`")
             if w.teeth is not None and w.teeth <= 0:
                 self.d.error("M0518", f"wheel `{w.name}` has {w.teeth} teeth", w.origin,
-                             "needs at least one tooth")
+                             "needs at least one tooth", help="give the gear a positive number "
+                                                             "of teeth")
             if w.own_body and len(self.holders[w.center]) < 2:
                 c = self.pname(w.center)
                 self.d.error("M0516", f"the center `{c}` of wheel `{w.name}` is on no other "
@@ -248,7 +248,3 @@ class _Checker:
                              help="remove one of them; one motion takes one drive")
                 continue
             seen[key] = n
-
-    def simulate(self) -> None:
-        # duration and steps are checked where they are evaluated (resolve), with their spans
-        return

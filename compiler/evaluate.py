@@ -135,7 +135,9 @@ class Evaluator:
         """Check that ``value`` is a scalar of ``dim`` (a plain number becomes a length)."""
         if isinstance(value, Vec):
             raise self.fail("M0408", f"{what} must be a number, not a vector", span,
-                            "this is a vector (x, y)")
+                            "this is a vector (x, y)",
+                            help="take one component with `.x` or `.y`, or a length with "
+                                 "`dist(P, Q)`")
         if value.dim == dim:
             return value
         if value.dim.is_none and dim.is_pure_length:
@@ -145,7 +147,8 @@ class Evaluator:
             raise self.fail("M0402", f"{what} needs a unit: {dim.describe()} is expected here",
                             span, "a plain number", help=self.unit_hint(dim, shown))
         raise self.fail("M0403", f"{what} must be {dim.describe()}, found "
-                                 f"{value.dim.describe()}", span, value.dim.describe())
+                                 f"{value.dim.describe()}", span, value.dim.describe(),
+                        help=self.unit_hint(dim))
 
     def expect_vec(self, value: Value, span: Span, what: str, dim: Dim = LENGTH) -> Vec:
         if isinstance(value, Scalar):
@@ -155,18 +158,23 @@ class Evaluator:
         if value.dim == dim or (value.dim.is_none and dim.is_pure_length):
             return Vec(value.x, value.y, dim)
         raise self.fail("M0403", f"{what} must be a vector of {dim.describe()}s, found "
-                                 f"{value.dim.describe()}s", span, value.dim.describe())
+                                 f"{value.dim.describe()}s", span, value.dim.describe(),
+                        help="write both coordinates as lengths, e.g. `(10, 20)` or "
+                             "`(1 cm, 2 cm)`")
 
     def const(self, value: Scalar, span: Span, what: str) -> float:
         if not value.const:
             raise self.fail("M0409", f"{what} must not depend on the time `t`", span,
-                            "depends on `t`")
+                            "depends on `t`",
+                            help="only a drive's `angle =`, `offset =` or `length =` may change "
+                                 "with `t`")
         return value.value
 
     def checked(self, v: float, span: Span) -> float:
         if not math.isfinite(v):
             raise self.fail("M0404", "the result is not a finite number", span,
-                            "overflows or is undefined")
+                            "overflows or is undefined",
+                            help="check the magnitudes in this expression")
         return v
 
     # ---- expressions ---------------------------------------------------------------------------
@@ -247,7 +255,9 @@ class Evaluator:
                             "not `.x` or `.y`", help="a point has `.x` and `.y`")
         if not isinstance(base, Vec):
             raise self.fail("M0408", f"`.{e.attr.name}` needs a point or vector, not a number",
-                            e.base.span, "a single number")
+                            e.base.span, "a single number",
+                            help=f"write a point's name before `.{e.attr.name}`, as in "
+                                 f"`A.{e.attr.name}`")
         return Scalar(base.x if e.attr.name == "x" else base.y, base.dim, None, base.bare)
 
     def unify(self, a: Scalar, b: Scalar, op_span: Span, a_span: Span, b_span: Span,
@@ -265,7 +275,7 @@ class Evaluator:
                                          f"{what}",
                                 bare_span, "needs a unit",
                                 help=self.unit_hint(other.dim, bare.value if bare.const else None))
-        helptext = None
+        helptext = "both sides must be the same kind of quantity"
         if {a.dim, b.dim} == {ANGLE, TIME}:
             helptext = "turn a time into an angle with a speed: `360 deg/s * t`"
         elif {a.dim, b.dim} == {LENGTH, TIME}:
@@ -285,7 +295,8 @@ class Evaluator:
                     raise self.fail("M0408", f"cannot {'add' if op == '+' else 'subtract'} a "
                                              "number and a vector", e.op_span, "",
                                     secondary=[Label(e.left.span, _kind(a)),
-                                               Label(e.right.span, _kind(b))])
+                                               Label(e.right.span, _kind(b))],
+                                    help="add vectors to vectors, e.g. `A + (10, 0)`")
                 ax, bx = self.unify(Scalar(a.x, a.dim, None, a.bare),
                                     Scalar(b.x, b.dim, None, b.bare),
                                     e.op_span, e.left.span, e.right.span, "a sum")
@@ -306,19 +317,23 @@ class Evaluator:
             return self._arith("mul", a, b, a.dim * b.dim, e)
         if op == "/":
             if isinstance(b, Vec):
-                raise self.fail("M0408", "cannot divide by a vector", e.right.span, "a vector")
+                raise self.fail("M0408", "cannot divide by a vector", e.right.span, "a vector",
+                                help="divide by a number, or by a length such as `dist(P, Q)`")
             if b.const and b.value == 0:
-                raise self.fail("M0404", "division by zero", e.right.span, "this is zero")
+                raise self.fail("M0404", "division by zero", e.right.span, "this is zero",
+                                help="divide by a value that is not zero")
             if isinstance(a, Vec):
                 k = self.const(b, e.right.span, "a vector's divisor")
                 return Vec(a.x / k, a.y / k, a.dim / b.dim, a.bare and b.bare)
             return self._arith("div", a, b, a.dim / b.dim, e)
         if op == "^":
             if isinstance(a, Vec) or isinstance(b, Vec):
-                raise self.fail("M0408", "`^` takes numbers, not vectors", e.op_span, "")
+                raise self.fail("M0408", "`^` takes numbers, not vectors", e.op_span, "",
+                                help="for a vector's length write `dist(P, Q)`")
             if not b.dim.is_none:
                 raise self.fail("M0403", f"an exponent must be a plain number, found "
-                                         f"{b.dim.describe()}", e.right.span, b.dim.describe())
+                                         f"{b.dim.describe()}", e.right.span, b.dim.describe(),
+                                help="write the exponent without a unit, e.g. `r^2`")
             if a.dim.is_none:
                 return self._arith("pow", a, b, NONE, e)
             n = self.const(b, e.right.span, "the exponent of a quantity with a unit")
@@ -351,13 +366,15 @@ class Evaluator:
                     if x < 0 and y != int(y):
                         raise self.fail("M0404", f"a negative number ({fmt(x)}) raised to a "
                                                  f"fractional power ({fmt(y)})", e.span,
-                                        "no real result")
+                                        "no real result",
+                                        help="raise only positive numbers to fractional powers")
                     if x == 0 and y < 0:
                         raise self.fail("M0404", "zero raised to a negative power", e.span,
-                                        "division by zero")
+                                        "division by zero", help="check the base and exponent")
                     r = x ** y
             except OverflowError:
-                raise self.fail("M0404", "the result is too large", e.span, "overflows")
+                raise self.fail("M0404", "the result is too large", e.span, "overflows",
+                                help="check the magnitudes in this expression")
             return Scalar(self.checked(float(r), e.span), dim, None, bare)
         return Scalar(None, dim, (op, a.law, b.law), bare)
 
@@ -423,7 +440,9 @@ class Evaluator:
             root = x.dim.root()
             if root is None:
                 raise self.fail("M0403", f"the square root of {x.dim.describe()} has no unit",
-                                spans[0], x.dim.describe())
+                                spans[0], x.dim.describe(),
+                                help="take square roots of areas or plain numbers, e.g. "
+                                     "`sqrt(a^2 + b^2)`")
             return self._fn(name, [x], root, e)
         if name == "abs":
             return self._fn(name, vals, vals[0].dim, e)
@@ -445,7 +464,8 @@ class Evaluator:
                 else:
                     if xs[1] == xs[0]:
                         raise self.fail("M0404", "`smoothstep` needs two different edges",
-                                        e.span, "t0 equals t1")
+                                        e.span, "t0 equals t1",
+                                        help="write `smoothstep(t0, t1, t)` with t0 < t1")
                     u = min(max((xs[2] - xs[0]) / (xs[1] - xs[0]), 0.0), 1.0)
                     r = u * u * (3 - 2 * u)
                 return Scalar(r, dim, None, all(o.bare for o in out))
@@ -453,7 +473,8 @@ class Evaluator:
                 t0, t1 = out[0], out[1]
                 if t0.const and t1.const and t0.value == t1.value:
                     raise self.fail("M0404", "`smoothstep` needs two different edges", e.span,
-                                    "t0 equals t1")
+                                    "t0 equals t1",
+                                    help="write `smoothstep(t0, t1, t)` with t0 < t1")
             return Scalar(None, dim, (name, *(o.law for o in out)))
         raise AssertionError(name)
 
@@ -463,21 +484,23 @@ class Evaluator:
             x = xs[0]
             if name == "sqrt" and x < 0:
                 raise self.fail("M0404", f"the square root of a negative number ({fmt(x)})",
-                                e.args[0].span, "negative")
+                                e.args[0].span, "negative",
+                                help="check the signs of the terms under the root")
             if name == "log" and x <= 0:
                 raise self.fail("M0404", f"the logarithm of {fmt(x)}", e.args[0].span,
-                                "not positive")
+                                "not positive", help="`log` takes a positive number")
             if name in ("asin", "acos") and abs(x) > 1:
                 if abs(x) > 1 + 1e-12:
                     raise self.fail("M0404", f"`{name}` of {fmt(x)}, outside -1 .. 1",
-                                    e.args[0].span, "out of range")
+                                    e.args[0].span, "out of range",
+                                    help=f"`{name}` takes a ratio between -1 and 1")
                 x = max(-1.0, min(1.0, x))
             fn = {"abs": abs, "atan2": math.atan2}.get(name) or getattr(math, name)
             try:
                 r = fn(x, xs[1]) if name == "atan2" else fn(x)
             except (OverflowError, ValueError):
                 raise self.fail("M0404", f"`{name}` of {fmt(x)} has no finite result", e.span,
-                                "no result")
+                                "no result", help="check the magnitude of the argument")
             return Scalar(self.checked(float(r), e.span), dim)
         assert name in FUNCTIONS
         return Scalar(None, dim, ("fn", name, *(a.law for a in args)))
@@ -492,7 +515,8 @@ class Evaluator:
                                 tbl.span, "not a list",
                                 help="write `interp(t, [0 s, 1 s], [0 deg, 90 deg])`")
             if len(tbl.items) < 1:
-                raise self.fail("M0212", f"{what} of `interp` is empty", tbl.span, "empty")
+                raise self.fail("M0212", f"{what} of `interp` is empty", tbl.span, "empty",
+                                help="write `interp(t, [0 s, 1 s], [0 deg, 90 deg])`")
             vals = []
             for item in tbl.items:
                 v = self.scalar(self.eval(item), item.span, f"an entry of {what}")
@@ -504,7 +528,8 @@ class Evaluator:
             raise self.fail("M0212", f"the tables of `interp` differ in length ({len(xs)} and "
                                      f"{len(ys)})", e.span, "", secondary=[
                                          Label(xs_expr.span, f"{len(xs)} entries"),
-                                         Label(ys_expr.span, f"{len(ys)} entries")])
+                                         Label(ys_expr.span, f"{len(ys)} entries")],
+                            help="give one value for every entry of the first table")
         # the first table shares x's dimension; the second has one dimension of its own
         xv = []
         for v, s in xs:
@@ -514,7 +539,8 @@ class Evaluator:
         for i in range(1, len(xv)):
             if xv[i] < xv[i - 1]:
                 raise self.fail("M0404", "the first table of `interp` must not decrease",
-                                xs[i][1], "smaller than the entry before it")
+                                xs[i][1], "smaller than the entry before it",
+                                help="list the times (or other inputs) in increasing order")
         y0 = ys[0][0]
         yv = []
         for v, s in ys:
@@ -554,7 +580,7 @@ class Evaluator:
             if r <= 0:
                 raise self.fail("M0404", f"a circle's radius must be positive, found "
                                          f"{fmt_len(r, self.unit)}", e.args[1].span,
-                                "not positive")
+                                "not positive", help="give the circle a positive radius")
             return ("circle", c, r, e)
         p = self.expect_vec(a, e.args[0].span, "the first point of a line")
         q = self.expect_vec(b, e.args[1].span, "the second point of a line")
@@ -687,7 +713,8 @@ class Evaluator:
         if abs(den) <= 1e-12 * scale:
             if abs(wx * d1y - wy * d1x) <= 1e-9 * scale:
                 raise self.fail("M0412", "the two lines are the same line", e.span,
-                                "every point of the line is a solution")
+                                "every point of the line is a solution",
+                                help="give the second line another direction or place")
             raise self.fail("M0405", "the two lines are parallel and never meet", e.span,
                             "no solution", help="tilt one of the lines")
         s = (wx * d2y - wy * d2x) / den

@@ -183,24 +183,19 @@ class Model:
         return sum(max(0, len(self.bodies_of(i)) - 1) for i in range(len(self.points)))
 
     def summary(self) -> str:
-        """One line: bodies, joints and drives."""
-        def n(k: int, word: str) -> str:
-            return f"{k} {word}" + ("" if k == 1 else "s")
-
-        joints = self.revolute_joints()
-        slots = sum(1 for s in self.slots if not s.is_prismatic)
-        prism = len(self.slots) - slots
-        parts = [n(joints, "revolute")]
-        if slots:
-            parts.append(n(slots, "slot"))
-        if prism:
-            parts.append(n(prism, "prismatic"))
+        """One line: bodies, joints and drives, e.g. `3 moving bodies + ground, 4 joints
+        (4 revolute), 1 drive`."""
         meshes = sum(1 for p in self.pairs if p.kind.is_mesh)
-        belts = len(self.pairs) - meshes
-        if meshes:
-            parts.append(n(meshes, "mesh") if meshes == 1 else f"{meshes} meshes")
-        if belts:
-            parts.append(n(belts, "belt"))
-        total = joints + len(self.slots) + len(self.pairs)
-        return (f"{n(self.moving_bodies, 'moving body') if self.moving_bodies == 1 else str(self.moving_bodies) + ' moving bodies'} + ground, "
-                f"{n(total, 'joint')} ({', '.join(parts)}), {n(len(self.drives), 'drive')}")
+        slots = sum(1 for s in self.slots if not s.is_prismatic)
+        kinds = [(self.revolute_joints(), "revolute", "revolute"), (slots, "slot", "slots"),
+                 (len(self.slots) - slots, "prismatic", "prismatic"),
+                 (meshes, "mesh", "meshes"), (len(self.pairs) - meshes, "belt", "belts")]
+        total = sum(k for k, _, _ in kinds)
+        parts = ", ".join(f"{k} {one if k == 1 else many}" for k, one, many in kinds if k)
+        return (f"{_count(self.moving_bodies, 'moving body', 'moving bodies')} + ground, "
+                f"{_count(total, 'joint', 'joints')}" + (f" ({parts})" if parts else "") +
+                f", {_count(len(self.drives), 'drive', 'drives')}")
+
+
+def _count(n: int, one: str, many: str) -> str:
+    return f"{n} {one if n == 1 else many}"

@@ -89,6 +89,11 @@ class _PostLexer:
         self.dropped_newline_before: set[int] = set()
         # a line break was just dropped and no token has come after it yet
         self.pending_break = False
+        # the first token of the statement being read, and of the enclosing block
+        self.stmt_start: Token | None = None
+        self.block_starts: list[Token | None] = []
+        self.braces: list[Token] = []
+        self._at_start = True
 
     def process(self, stream):
         self.reset()
@@ -103,6 +108,20 @@ class _PostLexer:
             if self.pending_break:
                 self.dropped_newline_before.add(tok.start_pos)
                 self.pending_break = False
+            if kind == "_SEP":
+                self._at_start = True
+            elif kind == "_LBRACE":
+                self.block_starts.append(self.stmt_start)
+                self.braces.append(tok)
+                self._at_start = True
+            elif kind == "_RBRACE":
+                self.stmt_start = self.block_starts.pop() if self.block_starts else None
+                if self.braces:
+                    self.braces.pop()
+                self._at_start = False
+            elif self._at_start:
+                self.stmt_start = tok
+                self._at_start = False
             if kind in _OPENERS:
                 self.open.append(tok)
                 if len(self.open) > MAX_NESTING:
@@ -285,7 +304,8 @@ def _describe(expected: set[str]) -> str:
         names -= _OPERATORS
     stmt = [k for k in _STATEMENT_KEYWORDS if k.upper() in names]
     if len(stmt) >= 5:
-        return "a statement (" + ", ".join(f"`{k}`" for k in stmt[:6]) + ", ...)"
+        text = "a statement (" + ", ".join(f"`{k}`" for k in stmt[:6]) + ", ...)"
+        return text + " or `}`" if "_RBRACE" in names else text
     words = []
     for n in sorted(names, key=_word_order):
         w = _WORDS.get(n)
@@ -354,7 +374,8 @@ def _report_syntax_error(exc: UnexpectedInput, sf: SourceFile, text: str, post: 
         return None
     if not isinstance(exc, UnexpectedToken):
         pos = getattr(exc, "pos_in_stream", 0) or 0
-        diags.error("M0101", "syntax error", Span(fid, pos, pos))
+        diags.error("M0101", "syntax error", Span(fid, pos, pos),
+                    help="see docs/language.md for the form of each statement")
         return pos
 
     tok = exc.token
@@ -421,6 +442,8 @@ def _report_syntax_error(exc: UnexpectedInput, sf: SourceFile, text: str, post: 
         helptext = "separate the items with `,`"
     if helptext is None and post.open and post.open[-1].start_pos < start:
         helptext = _closing_help(post)
+    if helptext is None:
+        helptext = _statement_help(post)
     diags.error("M0101", f"expected {what}{after}, found {_token_text(tok)}",
                 Span(fid, start, end), f"expected {what}", secondary=secondary,
                 help=helptext)
@@ -440,6 +463,38 @@ def _keyword_help(tok: Token, expected: set[str]) -> str | None:
     return None
 
 
+#: The form of each statement, shown when a statement does not parse.
+STATEMENT_FORMS = {
+    "import": 'import "path/file.mech"',
+    "param": "param NAME = EXPR [in LOW .. HIGH]",
+    "mechanism": "mechanism NAME { ... }",
+    "units": "units mm   (or cm, m, inch)",
+    "ground": "ground NAME = (x, y)",
+    "joint": "joint NAME = (x, y)",
+    "point": "point NAME = (x, y)",
+    "link": "link NAME = [P1, P2, ...]",
+    "wheel": "wheel NAME center C radius R [on BODY] [carries [P, ...]]` or "
+             "`wheel NAME center C teeth Z module M [on BODY] [carries [P, ...]]",
+    "slot": "slot NAME on BODY from P to Q carries S",
+    "prismatic": "prismatic NAME on BODY from P to Q carries BLOCK at S",
+    "mesh": "mesh G1 with G2 [external | internal]",
+    "belt": "belt G1 with G2 [open | crossed]",
+    "drive": "drive NAME rotary at J from I to K { SCHEDULE }` (or `linear on SLOT`, "
+             "`linear between P and Q`), where SCHEDULE is `speed 60 rpm`, `angle = ...`, "
+             "`offset = ...` or `length = ...",
+    "trace": "trace P, Q, ...",
+    "simulate": "simulate { duration 1 s  steps 360 }",
+}
+
+
+def _statement_help(post: _PostLexer) -> str:
+    tok = post.stmt_start
+    if tok is not None and str(tok.value) in STATEMENT_FORMS:
+        kw = str(tok.value)
+        return f"a `{kw}` statement reads `{STATEMENT_FORMS[kw]}`"
+    return "see docs/language.md for the form of each statement"
+
+
 def _closing_help(post: _PostLexer) -> str | None:
     if not post.open:
         return None
@@ -455,11 +510,14 @@ def _report_eof(fid: int, text: str, expected, post: _PostLexer, diags: Diagnost
         o = post.open[-1]
         secondary.append(Label(Span(fid, o.start_pos, o.end_pos), f"this `{o.value}` is not closed"))
     helptext = _closing_help(post)
+    if not post.open and post.braces:
+        b = post.braces[-1]
+        secondary.append(Label(Span(fid, b.start_pos, b.end_pos), "this `{` is not closed"))
     if helptext is None and "_RBRACE" in set(expected or ()):
         helptext = "add the missing `}`"
     diags.error("M0103", f"unexpected end of file: expected {what}",
                 Span(fid, end, end), "the file ends here", secondary=secondary,
-                help=helptext or "finish the statement")
+                help=helptext or _statement_help(post))
 
 
 # ---- Lark tree to AST --------------------------------------------------------------------------

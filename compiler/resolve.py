@@ -38,6 +38,14 @@ _KIND_WORDS = {"param": "param", "ground": "ground point", "joint": "joint",
                "prismatic": "prismatic joint", "drive": "drive", "mechanism": "mechanism"}
 
 
+_WRONG_KIND_HELP = {
+    "point": "bodies are made of points: name a `ground`, `joint` or `point` here",
+    "body": "name a `link`, a `wheel` or `ground` here",
+    "wheel": "`mesh` and `belt` join two wheels declared with `wheel`",
+    "slot": "`drive ... linear on` names a `slot` or a `prismatic`",
+}
+
+
 def _a(word: str) -> str:
     return ("an " if word[0] in "aeiou" else "a ") + word
 
@@ -53,9 +61,13 @@ class Def:
 
 
 class Scope:
-    def __init__(self, label: str, parent: Scope | None = None):
+    """A table of names; ``mechanism`` is set for a mechanism's scope (its parent is the
+    file's)."""
+
+    def __init__(self, label: str, parent: Scope | None = None, mechanism: str | None = None):
         self.label = label
         self.parent = parent
+        self.mechanism = mechanism
         self.names: dict[str, Def] = {}
 
     def find(self, name: str) -> Def | None:
@@ -99,6 +111,8 @@ class Resolver:
         self.files: dict[str, FileUnit] = {}
         self.loading: list[str] = []
         self.memo: dict[tuple, Any] = {}
+        # (id of the Param node, unit) -> (low, high) of a param with a range
+        self.ranges: dict[tuple[int, str], tuple[float, float]] = {}
         self.in_progress: list[tuple[tuple, Def]] = []
 
     # ---- files and imports ---------------------------------------------------------------------
@@ -248,18 +262,24 @@ class Resolver:
             if name.lower() in lowered:
                 guess = [lowered[name.lower()]]
         helptext = f"did you mean `{guess[0]}`?" if guess else None
-        notes = []
+        notes: list[str] = []
         if name in UNIT_NAMES:
             helptext = helptext or ("a unit goes right after its number, as in `20 mm`; "
                                     "compound units have no spaces: `360 deg/s`")
-        elif name in KEYWORDS:
-            notes.append(f"`{name}` is a keyword")
         where = f"mechanism `{mech}`" if mech else scope.label
+        if name in KEYWORDS and not guess:
+            self.diags.error("M0203", f"`{name}` is a keyword, not the name of {_a(what)}",
+                             ident.span, "a keyword",
+                             help="keywords cannot be names; name things like `A`, `O2` or "
+                                  "`crank`")
+            return EvalFail()
         if helptext is None:
             if kinds is not None and set(kinds) <= set(_POINT_KINDS):
                 helptext = f"declare it, e.g. `joint {name} = (0, 0)`"
             elif what == "name":
                 helptext = f"declare it, e.g. `param {name} = 10`"
+            else:
+                helptext = f"declare {_a(what)} named `{name}`, or check the spelling"
         self.diags.error("M0201", f"unknown {what} `{name}`", ident.span,
                          f"not defined in {where}", notes=notes, help=helptext)
         return EvalFail()
@@ -267,7 +287,8 @@ class Resolver:
     def _wrong_kind(self, d: Def, ident: ast.Ident | ast.Name, what: str) -> EvalFail:
         self.diags.error("M0204", f"`{ident.name}` is {_a(_KIND_WORDS[d.kind])}, not "
                                   f"{_a(what)}", ident.span, f"expected {_a(what)}",
-                         secondary=[Label(d.ident.span, f"`{d.ident.name}` is defined here")])
+                         secondary=[Label(d.ident.span, f"`{d.ident.name}` is defined here")],
+                         help=_WRONG_KIND_HELP.get(what, f"name {_a(what)} here"))
         return EvalFail()
 
     # ---- values --------------------------------------------------------------------------------
@@ -290,7 +311,7 @@ class Resolver:
                          self.sources, **kw)
 
     def value_of(self, d: Def, unit: str, mech: str | None):
-        if unit != "mm" and not d.scope.label.startswith("mechanism"):
+        if unit != "mm" and d.scope.mechanism is None:
             # A file-level param: report its problems once (in mm), then evaluate it quietly in
             # this mechanism's unit (bare numbers take the unit of the mechanism using them).
             self.value_of(d, "mm", None)
@@ -324,11 +345,10 @@ class Resolver:
                 raise EvalFail()
         self.in_progress.append((key, d))
         try:
-            ev = self.evaluator(d.scope, unit, mech if d.kind != "param" or
-                                d.scope.label.startswith("mechanism") else None,
+            ev = self.evaluator(d.scope, unit, d.scope.mechanism,
                                 where=f"in the definition of `{d.ident.name}`")
             if d.kind == "param":
-                v = self._param_value(ev, d.node)
+                v = self._param_value(ev, d.node, unit)
             else:
                 node: ast.PointDecl = d.node
                 v = ev.expect_vec(ev.eval(node.value), node.value.span,
@@ -343,7 +363,7 @@ class Resolver:
         self.memo[key] = v
         return v
 
-    def _param_value(self, ev: Evaluator, p: ast.Param):
+    def _param_value(self, ev: Evaluator, p: ast.Param, unit: str):
         v = ev.eval(p.value)
         if p.low is None:
             return v
@@ -365,6 +385,7 @@ class Resolver:
                           "outside the range", secondary=[Label(p.low.span.join(p.high.span),
                                                                 "the range")],
                           help="change the value or widen the range")
+        self.ranges[(id(p), unit)] = (lo.value, hi.value)
         return v
 
     # ---- mechanisms ----------------------------------------------------------------------------
@@ -393,7 +414,7 @@ class _MechanismResolver:
         self.file = unit
         self.mech = mech
         self.name = mech.name.name
-        self.scope = Scope(f"mechanism `{self.name}`", unit.scope)
+        self.scope = Scope(f"mechanism `{self.name}`", unit.scope, self.name)
         self.unit = "mm"
         self.errors_before = res.diags.error_count
         # built up as we go
@@ -451,8 +472,6 @@ class _MechanismResolver:
 
     def ref(self, ident: ast.Ident, kinds: tuple[str, ...], what: str) -> Def | None:
         d = self.scope.names.get(ident.name)
-        if d is None and "param" in kinds:
-            d = self.scope.find(ident.name)
         if d is None:
             self.res._unknown(self.scope, ident, what, kinds, self.name)
             self.incomplete = True
@@ -513,16 +532,8 @@ class _MechanismResolver:
             except EvalFail:
                 continue
             if isinstance(v, Scalar):
-                lo = hi = None
-                if p.low is not None:
-                    ev = self.ev()
-                    try:
-                        lo = ev.expect(ev.eval(p.low), v.dim, p.low.span, "the range").value
-                        hi = ev.expect(ev.eval(p.high), v.dim, p.high.span, "the range").value
-                    except EvalFail:
-                        continue
+                lo, hi = self.res.ranges.get((id(p), self.unit), (None, None))
                 out.append(ParamValue(p.name.name, v.value, v.dim.describe(), lo, hi, p.span))
-        # file-level params this mechanism can see are checked in its unit too
         return out
 
     def _points(self, stmts: list[ast.PointDecl]) -> None:
@@ -548,13 +559,29 @@ class _MechanismResolver:
         self.bodies.append(Body("ground", BodyKind.GROUND, (), self.mech.name.span))
         self.body_points.append([i for i, p in enumerate(self.points)
                                  if p.kind is PointKind.GROUND])
-        self.duplicates: list[tuple[int, ast.Ident, int]] = []
+        on_wheels = []
         for s in stmts:
-            if isinstance(s, ast.LinkDecl) and self.scope.names[s.name.name].node is s:
+            if not isinstance(s, (ast.LinkDecl, ast.WheelDecl)):
+                continue
+            if self.scope.names[s.name.name].node is not s:
+                continue
+            if isinstance(s, ast.LinkDecl):
                 b = self._new_body(s.name.name, BodyKind.LINK, s.span)
                 self._add_points(b, s.points)
-            elif isinstance(s, ast.WheelDecl) and self.scope.names[s.name.name].node is s:
+            elif s.on:
+                on_wheels.append(s)
+            else:
                 self._wheel(s)
+        # A wheel fixed `on` another wheel needs that wheel first, whatever the order written.
+        while on_wheels:
+            ready = [w for w in on_wheels if not self._waits_for_wheel(w, on_wheels)]
+            for w in ready or on_wheels:
+                self._wheel(w)
+            on_wheels = [w for w in on_wheels if w not in (ready or on_wheels)]
+
+    def _waits_for_wheel(self, w: ast.WheelDecl, pending: list[ast.WheelDecl]) -> bool:
+        target = w.on[0].name
+        return any(p.name.name == target for p in pending if p is not w)
 
     def _add_points(self, b: int, idents) -> None:
         pts = self.body_points[b]
@@ -581,7 +608,8 @@ class _MechanismResolver:
                                        "a tooth count"), s.teeth.span, "a tooth count")
                 if z != int(z):
                     raise ev.fail("M0407", f"a tooth count must be a whole number, found {fmt(z)}",
-                                  s.teeth.span, "not a whole number")
+                                  s.teeth.span, "not a whole number",
+                                  help=f"write `teeth {max(1, round(z))}`")
                 teeth = int(z)
                 module = ev.const(ev.expect(ev.eval(s.module), LENGTH, s.module.span,
                                             "a gear's module"), s.module.span, "a module")
@@ -830,7 +858,8 @@ class _MechanismResolver:
             if item.key in seen:
                 self.diags.error("M0210", f"`{item.key}` is given twice", item.span,
                                  "again here", secondary=[Label(seen[item.key].span,
-                                                                "first given here")])
+                                                                "first given here")],
+                                 help=f"keep one `{item.key}`")
                 continue
             seen[item.key] = item
             try:
