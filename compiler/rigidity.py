@@ -1,0 +1,369 @@
+"""Rigidity analysis: degrees of freedom, what still moves, what is redundant — in words.
+
+``analyze_rigidity`` plays the (2,3) pebble game twice over the constraint graph: once with the
+static links only (the mobility before drives), once with the drives' dynamic links too (the
+mobility left after the drives). It compares the first figure with Grübler–Kutzbach's count and
+reports, on the declarations involved:
+
+- M0301 free motions left after the drives, which points and bodies still move, and where a
+  drive would go;
+- M0302 a redundant link, and which declarations already hold its points rigid;
+- M0303 a drive on a structure that cannot move;
+- M0304 more drives than degrees of freedom;
+- M0305 a part not connected to ground;
+- M0306 a part that cannot move at all (a warning) while bodies there were declared to move;
+- M0307 a drive on a pair of bodies that is already rigid.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+from .diagnostics import Diagnostics, Label
+from .lower import ConstraintGraph, EdgeKind, VertexKind
+from .model import GROUND, BodyKind, DriveKind, Model
+from .pebble import PebbleGame
+
+__all__ = ["Mobility", "analyze_rigidity", "grubler"]
+
+
+@dataclass(frozen=True, slots=True)
+class Mobility:
+    dof_free: int  # degrees of freedom before drives (pebble game)
+    grubler: int  # Grübler–Kutzbach's count of the same
+    dof: int  # degrees of freedom left after the drives
+    drives: int
+    redundant: tuple[int, ...]  # ids of redundant edges (static pass, then the drive pass)
+    moving: tuple[int, ...]  # point indices still free after the drives
+    floating: tuple[tuple[int, ...], ...]  # point sets not connected to ground
+    grubler_note: str | None = None  # why Grübler–Kutzbach's count differs, when it does
+
+    @property
+    def verdict(self) -> str:
+        if self.floating:
+            return "a part floats free of ground"
+        if self.redundant:
+            return "over-constrained"
+        if self.dof > 0:
+            return "under-actuated" if self.drives else "no drive"
+        if self.dof_free == 0:
+            return "rigid structure"
+        return "well constrained"
+
+    def summary(self) -> str:
+        d = "drive" if self.drives == 1 else "drives"
+        figure = f"DOF {self.dof_free}"
+        if self.grubler != self.dof_free:
+            figure += f" (Grübler–Kutzbach {self.grubler})"
+        return f"{figure}, {self.drives} {d}: {self.verdict}"
+
+
+def grubler(model: Model) -> int:
+    """Grübler–Kutzbach: 3(n−1) − 2·j1 − j2 over bodies n, lower pairs j1, higher pairs j2."""
+    n = len(model.bodies)
+    revolute = model.revolute_joints()
+    prismatic = sum(1 for s in model.slots if s.is_prismatic)
+    pins = len(model.slots) - prismatic  # a pin in a slot slides and turns: removes 1
+    rolling = len(model.pairs)
+    centers = sum(1 for p in model.pairs if not _carrier(model, p.first, p.second))
+    return 3 * (n - 1) - 2 * (revolute + prismatic) - (pins + rolling + centers)
+
+
+def _carrier(model: Model, w1: int, w2: int) -> bool:
+    a, b = model.wheels[w1].center, model.wheels[w2].center
+    return any(a in body.points and b in body.points for body in model.bodies)
+
+
+def _game(graph: ConstraintGraph, edges) -> tuple[PebbleGame, dict[int, frozenset[int]]]:
+    game = PebbleGame(len(graph.vertices))
+    redundant: dict[int, frozenset[int]] = {}
+    for e in edges:
+        r = game.add_edge(e.u, e.v)
+        if not r.independent:
+            redundant[e.id] = r.rigid_set
+    return game, redundant
+
+
+def analyze_rigidity(model: Model, graph: ConstraintGraph, diags: Diagnostics) -> Mobility:
+    """Degrees of freedom of ``model`` before and after its drives, with diagnostics."""
+    return _Analysis(model, graph, diags).run()
+
+
+def _names(items) -> str:
+    items = list(dict.fromkeys(items))
+    if len(items) > 8:
+        items = items[:7] + [f"and {len(items) - 7} more"]
+    if len(items) <= 1:
+        return "".join(items)
+    return ", ".join(items[:-1]) + " and " + items[-1]
+
+
+class _Analysis:
+    def __init__(self, model: Model, graph: ConstraintGraph, diags: Diagnostics):
+        self.m = model
+        self.g = graph
+        self.d = diags
+
+    # -- naming
+
+    def point_names(self, vertices) -> list[str]:
+        """The declared points among ``vertices``, in declaration order."""
+        return [f"`{self.g.vertices[v].name}`" for v in sorted(vertices)
+                if self.g.vertices[v].kind is VertexKind.POINT]
+
+    def holders(self, vertices, skip_edge: int | None = None) -> list[str]:
+        """The declarations whose edges lie inside ``vertices``."""
+        out = []
+        for e in self.g.edges:
+            if e.id == skip_edge or e.u not in vertices or e.v not in vertices:
+                continue
+            if e.kind is EdgeKind.STATIC and e.body == GROUND:
+                continue
+            what, _, name = e.owner.partition(" ")
+            out.append(f"`{name}`" if e.kind is EdgeKind.STATIC else f"{what} `{name}`")
+        return list(dict.fromkeys(out))
+
+    def body_span(self, body: int):
+        return self.m.bodies[body].origin
+
+    # -- the analysis
+
+    def run(self) -> Mobility:
+        g = self.g
+        static = [e for e in g.edges if e.kind is not EdgeKind.DYNAMIC]
+        dynamic = [e for e in g.edges if e.kind is EdgeKind.DYNAMIC]
+        sgame, sredundant = _game(g, static)
+        dof_free = sgame.free - 3
+        gr = grubler(self.m)
+        floating = self.floating()
+        for eid, rigid in sredundant.items():
+            self.redundant_static(eid, rigid)
+        fgame = copy.deepcopy(sgame)
+        fredundant: dict[int, frozenset[int]] = {}
+        for e in dynamic:
+            r = fgame.add_edge(e.u, e.v)
+            if not r.independent:
+                fredundant[e.id] = r.rigid_set
+                self.redundant_drive(e, r.rigid_set, dof_free, sgame)
+        dof = fgame.free - 3
+        moving: tuple[int, ...] = ()
+        if not floating and len(g.ground) >= 2:
+            held = fgame.rigid_with(g.ground[0], g.ground[1])
+            moving = tuple(sorted(v.point for v in g.vertices
+                                  if v.kind is VertexKind.POINT and v.id not in held))
+            if dof > 0:
+                self.under_actuated(dof, dof_free, moving, held)
+            if dof_free > 0:
+                self.immobile(sgame)
+            elif not dynamic and not sredundant:
+                self.d.warning("M0306", f"`{self.m.name}` cannot move: it is a rigid structure",
+                               self.m.origin, "no free motion",
+                               notes=[f"Grübler–Kutzbach gives {gr}"],
+                               help="remove a link or a joint constraint to let it move")
+        note = None
+        if gr != dof_free and not floating:
+            note = self.why_grubler_differs(gr, dof_free, sredundant)
+        return Mobility(dof_free, gr, dof, len(self.m.drives),
+                        tuple(sorted(sredundant) + sorted(fredundant)), moving, floating, note)
+
+    def floating(self) -> tuple[tuple[int, ...], ...]:
+        g = self.g
+        parent = list(range(len(g.vertices)))
+
+        def find(x: int) -> int:
+            while parent[x] != x:
+                parent[x] = parent[parent[x]]
+                x = parent[x]
+            return x
+
+        for e in g.edges:
+            parent[find(e.u)] = find(e.v)
+        roots = {find(v) for v in g.ground}
+        parts: dict[int, list[int]] = {}
+        for v in g.vertices:
+            if v.kind is VertexKind.POINT and find(v.id) not in roots:
+                parts.setdefault(find(v.id), []).append(v.point)
+        out = tuple(tuple(p) for p in parts.values())
+        for part in out:
+            names = [f"`{self.m.points[p].name}`" for p in part]
+            bodies = [f"`{b.name}`" for b in self.m.bodies[1:]
+                      if any(p in b.points for p in part)]
+            first = self.m.points[part[0]]
+            hint = ("no point is fixed to the frame: declare a pivot with `ground`"
+                    if not g.ground else
+                    "join it to the rest with a shared joint, or pivot it on a `ground` point")
+            self.d.error("M0305", f"{_names(names)} {'is' if len(names) == 1 else 'are'} not "
+                                  "connected to ground", first.origin,
+                         "part of a floating group",
+                         notes=[f"the group {_names(bodies) or _names(names)} can drift and "
+                                "turn as a whole"] if bodies else [],
+                         secondary=[Label(self.m.bodies[b].origin, "floats")
+                                    for b in range(1, len(self.m.bodies))
+                                    if any(p in self.m.bodies[b].points for p in part)][:3],
+                         help=hint)
+        return out
+
+    def redundant_static(self, eid: int, rigid: frozenset[int]) -> None:
+        e = self.g.edges[eid]
+        what, _, name = e.owner.partition(" ")
+        pts = self.point_names(rigid)
+        by = self.holders(rigid, skip_edge=eid)
+        own = f"`{name}`"
+        by = [b for b in by if b != own] or by
+        self.d.error("M0302", f"{what} `{name}` is redundant: {_names(pts)} are already held "
+                              f"rigid by {_names(by)}", e.origin, "adds no constraint",
+                     notes=["a redundant constraint can only be met in a special sketch, and "
+                            "the solver cannot choose which one to drop"],
+                     help=f"remove `{name}`, or free a joint in the part it braces")
+
+    def redundant_drive(self, e, rigid: frozenset[int], dof_free: int,
+                        sgame: PebbleGame) -> None:
+        name = e.owner.split(" ", 1)[1]
+        pts = self.point_names(rigid)
+        by = self.holders(rigid, skip_edge=e.id)
+        if dof_free <= 0:
+            extra = self.extra_link_with_drive(e)
+            notes = [f"{_names(by)} hold {_names(pts)} rigid"]
+            helptext = "remove the drive, or remove a link so that the structure can move"
+            if extra:
+                notes.append(extra[0])
+                helptext = f"remove link `{extra[1]}`, or the drive"
+            self.d.error("M0303", f"drive `{name}` cannot move anything: the mechanism is rigid "
+                                  "without it", e.origin, "drives a structure that cannot move",
+                         notes=notes, help=helptext)
+            return
+        test = copy.deepcopy(sgame)
+        if not test.add_edge(e.u, e.v).independent:
+            self.d.error("M0307", f"drive `{name}` drives a pair that is already rigid: "
+                                  f"{_names(pts)} cannot move against each other",
+                         e.origin, "nothing for this drive to turn",
+                         notes=[f"{_names(by)} already hold them rigid"],
+                         help="move the drive to a joint between bodies that can move "
+                              "relative to each other")
+            return
+        self.d.error("M0304", f"drive `{name}` is one drive too many: the mechanism has "
+                              f"{dof_free} degree{'s' if dof_free != 1 else ''} of freedom and "
+                              f"{len(self.m.drives)} drives", e.origin, "over-drives the mechanism",
+                     notes=[f"the earlier drives already fix {_names(pts)}"],
+                     help="remove this drive, or free another motion for it to drive")
+
+    def extra_link_with_drive(self, drive_edge) -> tuple[str, str] | None:
+        """With the drives counted first, which link becomes redundant? (For the help line.)"""
+        g = self.g
+        ground = [e for e in g.edges if e.kind is EdgeKind.STATIC and e.body == GROUND]
+        rest = [e for e in g.edges if e.kind is not EdgeKind.DYNAMIC and e not in ground]
+        dyn = [e for e in g.edges if e.kind is EdgeKind.DYNAMIC]
+        _, redundant = _game(g, ground + dyn + rest)
+        for eid, rigid in redundant.items():
+            e = g.edges[eid]
+            if e.kind is EdgeKind.DYNAMIC:
+                continue
+            what, _, name = e.owner.partition(" ")
+            by = [b for b in self.holders(rigid, skip_edge=eid) if b != f"`{name}`"]
+            pts = self.point_names(rigid)
+            return (f"with the drive, {what} `{name}` is redundant: {_names(pts)} are already "
+                    f"held rigid by {_names(by)}", name)
+        return None
+
+    def under_actuated(self, dof: int, dof_free: int, moving, held) -> None:
+        m = self.m
+        moving_set = set(moving)
+        pts = [f"`{m.points[p].name}`" for p in moving]
+        bodies = [b for b in range(1, len(m.bodies))
+                  if any(p in moving_set for p in m.bodies[b].points)]
+        bnames = [f"`{m.bodies[b].name}`" for b in bodies]
+        motions = "1 free motion remains" if dof == 1 else f"{dof} free motions remain"
+        suggestion = self.suggest_drive(moving_set, held)
+        if m.drives:
+            span = m.drives[-1].origin
+            label = f"drives {len(m.drives)} of {dof_free} degrees of freedom"
+            msg = (f"the mechanism can still move: {motions} after the "
+                   f"drive{'s' if len(m.drives) != 1 else ''}")
+        else:
+            span = m.origin
+            label = f"{dof_free} degree{'s' if dof_free != 1 else ''} of freedom, no drive"
+            msg = f"the mechanism has no drive: {motions}"
+        notes = [f"it moves {_names(pts)}" + (f" (links {_names(bnames)})" if bnames else "")]
+        helptext = (f"add a drive, e.g. `{suggestion}`" if suggestion else
+                    "add a drive at a joint of the moving part, or a link that braces it")
+        if dof > 1 and suggestion:
+            helptext = f"add {dof} drives; one could be `{suggestion}`"
+        self.d.error("M0301", msg, span, label, notes=notes, help=helptext,
+                     secondary=[Label(m.bodies[b].origin, "can still move") for b in bodies][:3])
+
+    def suggest_drive(self, moving: set[int], held) -> str | None:
+        """A rotary drive at a ground pivot (or a held joint) into a moving body."""
+        m = self.m
+        held_points = {self.g.vertices[v].point for v in held
+                       if self.g.vertices[v].kind is VertexKind.POINT}
+        taken = {d.name for d in m.drives}
+        name = next(f"m{i}" for i in range(2, 100) if f"m{i}" not in taken)
+        for prefer_ground in (True, False):
+            for b in range(1, len(m.bodies)):
+                body = m.bodies[b]
+                if body.kind is BodyKind.GROUND or not any(p in moving for p in body.points):
+                    continue
+                for j in body.points:
+                    if j not in held_points:
+                        continue
+                    on_ground = j in m.bodies[GROUND].points
+                    if prefer_ground and not on_ground:
+                        continue
+                    k = next((p for p in body.points if p != j and p in moving), None)
+                    if k is None:
+                        continue
+                    if on_ground:
+                        frm = "ground"
+                    else:
+                        ref = next((b2 for b2 in range(len(m.bodies)) if b2 != b and
+                                    j in m.bodies[b2].points), None)
+                        if ref is None:
+                            continue
+                        frm = next((m.points[p].name for p in m.bodies[ref].points if p != j),
+                                   None)
+                        if frm is None:
+                            continue
+                    already = any(d.kind is DriveKind.ROTARY and d.points[1] == j
+                                  and d.points[2] == k for d in m.drives)
+                    if already:
+                        continue
+                    return (f"drive {name} rotary at {m.points[j].name} from {frm} to "
+                            f"{m.points[k].name} {{ speed 30 rpm }}")
+        return None
+
+    def immobile(self, sgame: PebbleGame) -> None:
+        """Links held rigid to ground before any drive, in a mechanism that otherwise moves."""
+        g = self.g
+        game = copy.deepcopy(sgame)
+        held = game.rigid_with(g.ground[0], g.ground[1])
+        stuck = [b for b in range(1, len(self.m.bodies))
+                 if self.m.bodies[b].points
+                 and all(p in held for p in self.m.bodies[b].points)]
+        if not stuck:
+            return
+        names = [f"`{self.m.bodies[b].name}`" for b in stuck]
+        self.d.warning("M0306", f"{_names(names)} cannot move: "
+                                f"{'it is' if len(stuck) == 1 else 'they are'} held rigid with "
+                                "the ground", self.m.bodies[stuck[0]].origin,
+                       "rigid with the frame",
+                       secondary=[Label(self.m.bodies[b].origin, "also rigid")
+                                  for b in stuck[1:3]],
+                       help="if it should move, free one of its joints (a link fewer, or a "
+                            "slot instead of a pivot)")
+
+    def why_grubler_differs(self, gr: int, dof_free: int, sredundant) -> str:
+        if sredundant:
+            owners = [f"`{self.g.edges[e].owner.split(' ', 1)[-1]}`" for e in sredundant]
+            return (f"Grübler–Kutzbach counts {gr}; the pebble game finds {dof_free} because "
+                    f"{_names(owners)} add no constraint")
+        spinning = [f"`{w.name}`" for w in self.m.wheels
+                    if w.own_body and len(self.m.bodies[w.body].points) == 1
+                    and not any(w_i in (p.first, p.second)
+                                for p in self.m.pairs
+                                for w_i in [self.m.wheels.index(w)])]
+        if spinning and gr > dof_free:
+            return (f"Grübler–Kutzbach counts {gr}, including the free spin of "
+                    f"{_names(spinning)}, which moves no point")
+        return (f"Grübler–Kutzbach counts {gr}; the pebble game finds {dof_free}: a part of the "
+                "mechanism is specially braced or special in shape, which counting cannot see")
