@@ -102,13 +102,18 @@ class _Checker:
         for s in m.slots:
             what = "prismatic" if s.is_prismatic else "slot"
             body = m.bodies[s.body]
-            missing = [p for p in (s.start, s.end) if p not in body.points]
-            for p in missing:
+            for p, part in ((s.start, "start"), (s.end, "end")):
+                if p in body.points:
+                    continue
+                fix = (f"declare `{self.pname(p)}` with `ground`" if s.body == GROUND else
+                       f"add `{self.pname(p)}` to `{body.name}`")
                 self.d.error("M0507", f"{what} `{s.name}` runs on `{body.name}`, which does not "
-                                      f"hold `{self.pname(p)}`", s.origin,
+                                      f"hold `{self.pname(p)}`", s.span_of(part),
                              f"`{self.pname(p)}` is not a point of `{body.name}`",
-                             help=f"add `{self.pname(p)}` to `{body.name}` or run the {what} "
-                                  "between points of that body")
+                             secondary=[Label(s.span_of("body"), "the guiding body")],
+                             help=f"{fix}, or run the {what} between points of that body")
+            if any(p not in body.points for p in (s.start, s.end)):
+                continue  # its line is not known on its body: nothing more to check
             length = self.dist(s.start, s.end)
             if length <= self.tol:
                 self.d.error("M0506", f"the ends of {what} `{s.name}` are at the same place",
@@ -120,23 +125,28 @@ class _Checker:
                 block = m.bodies[s.block]
                 if s.block == s.body:
                     self.d.error("M0511", f"prismatic `{s.name}` slides `{block.name}` along "
-                                          "itself", s.origin, "block and guide are one body",
+                                          "itself", s.span_of("block"),
+                                 "block and guide are one body",
+                                 secondary=[Label(s.span_of("body"), "the guide")],
                                  help="the block must be a different body from the guide")
-                if s.carried not in block.points:
+                elif s.carried not in block.points:
                     self.d.error("M0510", f"`{block.name}` does not hold "
-                                          f"`{self.pname(s.carried)}`", s.origin,
+                                          f"`{self.pname(s.carried)}`", s.span_of("carried"),
                                  f"the point after `at` must be on `{block.name}`",
+                                 secondary=[Label(s.span_of("block"), "the block")],
                                  help=f"add `{self.pname(s.carried)}` to `{block.name}`")
             elif s.carried in body.points:
                 self.d.error("M0508", f"slot `{s.name}` carries `{self.pname(s.carried)}`, a "
-                                      f"point of its own body `{body.name}`", s.origin,
+                                      f"point of its own body `{body.name}`",
+                             s.span_of("carried"),
                              "a point cannot slide on its own body",
                              help="the carried point belongs to another body (a pin in the "
                                   "slot)")
             off = self._off_line(s.carried, s.start, s.end)
             if off > self.tol:
                 self.d.error("M0509", f"`{self.pname(s.carried)}` is {self.L(off)} off the line "
-                                      f"of {what} `{s.name}` in the sketch", s.origin,
+                                      f"of {what} `{s.name}` in the sketch",
+                             s.span_of("carried"),
                              f"not on the line through `{self.pname(s.start)}` and "
                              f"`{self.pname(s.end)}`",
                              secondary=[Label(m.points[s.carried].origin, "placed here")],
@@ -152,7 +162,7 @@ class _Checker:
     def wheels(self) -> None:
         m = self.m
         for w in m.wheels:
-            if not (w.radius > 0):
+            if not (w.radius > 0) and not (w.teeth is not None and w.teeth <= 0):
                 self.d.error("M0518", f"wheel `{w.name}` must have a positive size, found "
                                       f"radius {self.L(w.radius)}", w.origin, "not positive",
                              help="give a positive `radius`, or `teeth` and `module`")
@@ -187,8 +197,8 @@ class _Checker:
                 continue
             seen[key] = n
             if a.body == b.body:
-                self.d.error("M0523", f"`{a.name}` and `{b.name}` are both fixed to "
-                                      f"`{self.bname(a.body)}`", pair.origin,
+                self.d.error("M0523", f"`{a.name}` and `{b.name}` are fixed to one body "
+                                      f"(`{self.bname(a.body)}`)", pair.origin,
                              "they turn together and cannot roll on each other",
                              help="let one of them pivot on its own (drop its `on`)")
                 continue

@@ -54,6 +54,8 @@ class Diagnostic:
     notes: tuple[str, ...] = ()
     help: str | None = None
     secondary: tuple[Label, ...] = ()
+    #: False for problems with a whole file (too large, unreadable): no source line is shown
+    snippet: bool = True
 
     def __post_init__(self) -> None:
         if self.code not in CODES:

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import sys
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .checks import check_model
-from .diagnostics import Diagnostics
+from .diagnostics import Diagnostic, Diagnostics, Severity
 from .model import Model
-from .resolve import FileUnit, Resolver
+from .resolve import MAX_DEFINITION_DEPTH, FileUnit, Resolver
 from .source import SourceMap, Span
 
 __all__ = ["CompileResult", "Session", "compile_file", "compile_text"]
@@ -49,11 +51,13 @@ class Session:
         self.files: list[FileResult] = []
 
     def add_file(self, path: str | Path, display: str | None = None) -> FileResult:
-        unit = self.resolver.load(path, display)
-        return self._finish(unit, display or str(path))
+        with _deep_enough():
+            unit = self.resolver.load(path, display)
+            return self._finish(unit, display or str(path))
 
     def add_text(self, text: str, name: str = "<input>") -> FileResult:
-        return self._finish(self.resolver.load_text(text, name), name)
+        with _deep_enough():
+            return self._finish(self.resolver.load_text(text, name), name)
 
     def _finish(self, unit: FileUnit, name: str) -> FileResult:
         before = self.diagnostics.error_count
@@ -63,12 +67,14 @@ class Session:
             result.errors = self.diagnostics.error_count - before + (1 if unit.failed else 0)
             return result
         if not unit.module.mechanisms and unit.sf is not None:
-            self.diagnostics.warning("M0006", "this file defines no mechanism",
-                                     Span(unit.sf.id, 0, 0), "",
-                                     help="that is fine for a file of shared params that others "
-                                          "import; add `mechanism NAME { ... }` to simulate "
-                                          "something")
+            self.diagnostics.add(Diagnostic(
+                "M0006", "this file defines no mechanism", Span(unit.sf.id, 0, 0),
+                severity=Severity.WARNING, snippet=False,
+                help="that is fine for a file of shared params that others import; add "
+                     "`mechanism NAME { ... }` to simulate something"))
         for mech in unit.module.mechanisms:
+            if unit.mechanisms.get(mech.name.name) is not mech:
+                continue  # a second mechanism of the same name: reported as M0202
             result.mechanisms.append(mech.name.name)
             mark = self.diagnostics.error_count
             model = self.resolver.mechanism(unit, mech)
@@ -82,6 +88,18 @@ class Session:
 
     def result(self) -> CompileResult:
         return CompileResult(self.sources, self.diagnostics, self.files)
+
+
+@contextmanager
+def _deep_enough():
+    """Room for definitions that refer to later ones (up to MAX_DEFINITION_DEPTH of them,
+    each a few Python frames deep); Python 3.11 frames do not use the C stack."""
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 12 * MAX_DEFINITION_DEPTH + 2000))
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(old)
 
 
 def compile_file(path: str | Path) -> CompileResult:

@@ -16,7 +16,9 @@ from . import ast
 from .diagnostics import Diagnostics, Label
 from .law import FUNCTIONS
 from .source import SourceMap, Span
+from .suggest import closest
 from .units import ANGLE, ANGULAR_SPEED, LENGTH, LINEAR_SPEED, NONE, TIME, Dim, unit_factor
+from .units import UNITS as UNIT_TABLE
 
 __all__ = ["EvalFail", "Evaluator", "Scalar", "Vec", "fmt", "fmt_len"]
 
@@ -88,9 +90,10 @@ class Evaluator:
 
     def __init__(self, unit: str, lookup: Callable[[str, Span], Value], diags: Diagnostics,
                  sources: SourceMap, *, time: bool = False, initial: Scalar | None = None,
-                 where: str = "here"):
+                 where: str = "here", defined: Callable[[str], bool] = lambda name: True):
         self.unit = unit
         self.lookup = lookup
+        self.defined = defined
         self.diags = diags
         self.sources = sources
         self.time = time
@@ -108,9 +111,20 @@ class Evaluator:
         return sf.text[span.start:span.end] if sf else "?"
 
     def unit_hint(self, dim: Dim, value: float | None = None) -> str:
+        """How to write a value of ``dim``: with the user's number when there is one."""
+        if value is None:
+            example = {LENGTH: f"20 {self.unit}", TIME: "1 s", ANGULAR_SPEED: "60 rpm",
+                       LINEAR_SPEED: f"10 {self.unit}/s"}.get(dim)
+            if example is not None:
+                return f"write {dim.describe()} with its unit, e.g. `{example}`"
         v = fmt(value) if value is not None else "1"
         if dim == ANGLE:
-            return f"write `{v} deg` (or `{v} rad`)"
+            if value is None:
+                return "write `30 deg` or `0.52 rad`"
+            # a whole number or one beyond a turn was meant in degrees, a small fraction in rad
+            if value == int(value) or abs(value) > 2 * math.pi:
+                return f"write `{fmt(value)} deg` or `{fmt(math.radians(value))} rad`"
+            return f"write `{fmt(math.degrees(value))} deg` or `{fmt(value)} rad`"
         if dim == TIME:
             return f"write `{v} s` or `{v} ms`"
         if dim == ANGULAR_SPEED:
@@ -203,6 +217,13 @@ class Evaluator:
                 y = self.eval(e.y)
                 xs = self.scalar(x, e.x.span, "a vector's x")
                 ys = self.scalar(y, e.y.span, "a vector's y")
+                for comp, span, axis in ((xs, e.x.span, "x"), (ys, e.y.span, "y")):
+                    if not (comp.dim.is_none or comp.dim.is_pure_length):
+                        raise self.fail("M0403", f"the {axis} of a vector must be a length, "
+                                                 f"found {comp.dim.describe()}", span,
+                                        comp.dim.describe(),
+                                        help="positions are lengths; for a point at an angle "
+                                             "write `polar(r, angle)`")
                 if not (xs.const and ys.const):
                     span = e.x.span if not xs.const else e.y.span
                     raise self.fail("M0409", "a vector cannot depend on the time `t`", span,
@@ -225,6 +246,9 @@ class Evaluator:
         return v
 
     def number(self, e: ast.Number) -> Scalar:
+        if not math.isfinite(e.value):
+            raise self.fail("M0404", f"`{e.text}` is too large a number", e.span,
+                            "beyond floating point", help="write a smaller number")
         if e.unit is None:
             return Scalar(e.value, NONE, None, True)
         dim, factor = unit_factor(e.unit, self.unit)
@@ -269,12 +293,15 @@ class Evaluator:
             return Scalar(a.value, b.dim, a.sym, a.bare), b
         if b.dim.is_none and a.dim.is_pure_length:
             return a, Scalar(b.value, a.dim, b.sym, b.bare)
-        for bare, bare_span, other in ((a, a_span, b), (b, b_span, a)):
-            if bare.dim.is_none and bare.bare:
+        for plain, plain_span, other in ((a, a_span, b), (b, b_span, a)):
+            if plain.dim.is_none:
+                if plain.bare:
+                    helptext = self.unit_hint(other.dim, plain.value if plain.const else None)
+                else:
+                    helptext = (f"give it the unit of {other.dim.describe()}, e.g. multiply by "
+                                f"`{_UNIT_ONE.get(other.dim, '1 ' + self.unit)}`")
                 raise self.fail("M0402", f"a plain number mixed with {other.dim.describe()} in "
-                                         f"{what}",
-                                bare_span, "needs a unit",
-                                help=self.unit_hint(other.dim, bare.value if bare.const else None))
+                                         f"{what}", plain_span, "needs a unit", help=helptext)
         helptext = "both sides must be the same kind of quantity"
         if {a.dim, b.dim} == {ANGLE, TIME}:
             helptext = "turn a time into an angle with a speed: `360 deg/s * t`"
@@ -286,6 +313,9 @@ class Evaluator:
                                    Label(b_span, b.dim.describe())], help=helptext)
 
     def binary(self, e: ast.Binary) -> Value:
+        if (e.op == "/" and isinstance(e.left, ast.Number) and e.left.unit is not None
+                and isinstance(e.right, ast.Name) and not self.defined(e.right.name)):
+            self._compound_unit(e.left, e.right)
         a = self.eval(e.left)
         b = self.eval(e.right)
         op = e.op
@@ -349,6 +379,25 @@ class Evaluator:
             return self._arith("pow", a, b, dim, e)
         raise AssertionError(op)
 
+    def _compound_unit(self, num: ast.Number, den: ast.Name) -> None:
+        """`20 deg / s` (spaces) or `60 rev/min` (no such unit): say how to write it."""
+        unit = f"{num.unit}/{den.name}"
+        span = Span(num.span.file, num.span.start, den.span.end)
+        value = fmt(num.value)
+        if unit in UNIT_TABLE:
+            raise self.fail("M0104", f"write the unit `{unit}` without spaces", span,
+                            "spaces around `/`", help=f"write `{value} {unit}`")
+        if num.unit in ("rev", "deg", "rad") and den.name in ("min", "minute", "mn"):
+            rpm = num.value * (1 if num.unit == "rev" else 1 / 360 if num.unit == "deg"
+                               else 1 / (2 * math.pi))
+            raise self.fail("M0104", f"`{num.unit}/{den.name}` is not a unit", span,
+                            "not a unit", help=f"write `{fmt(rpm)} rpm`")
+        if den.name in ("h", "hr", "min", "minute", "sec"):
+            raise self.fail("M0104", f"`{num.unit}/{den.name}` is not a unit", span,
+                            "not a unit", help="speeds are written per second: "
+                                               "`deg/s`, `rad/s`, `rev/s`, `rpm`, `mm/s`, "
+                                               "`cm/s`, `m/s`")
+
     def _arith(self, op: str, a: Scalar, b: Scalar, dim: Dim, e: ast.Binary) -> Scalar:
         bare = a.bare and b.bare
         if a.const and b.const:
@@ -383,11 +432,10 @@ class Evaluator:
     def call(self, e: ast.Call) -> Value:
         name = e.func.name
         if name not in _ARITY:
-            import difflib
-            guess = difflib.get_close_matches(name, list(_ARITY), n=1, cutoff=0.6)
+            guess = closest(name, [f for f in _ARITY if f not in ("circle", "line")])
             raise self.fail("M0211", f"unknown function `{name}`", e.func.span,
                             "not a function",
-                            help=f"did you mean `{guess[0]}`?" if guess else
+                            help=f"did you mean `{guess}`?" if guess else
                             "the functions are " + ", ".join(f"`{f}`" for f in sorted(_ARITY)
                                                              if f not in ("circle", "line")))
         lo, hi = _ARITY[name]
@@ -703,6 +751,9 @@ class Evaluator:
         return _nearest(near, a, b)
 
     def _line_line(self, e: ast.Intersect, l1, l2) -> Vec:
+        if e.pick is not None:
+            self.diags.warning("M0411", "two lines meet in one point: the pick is ignored",
+                               e.pick.span, "not needed", help="remove the pick")
         _, p1, q1, _a = l1
         _, p2, q2, _b = l2
         d1x, d1y = q1.x - p1.x, q1.y - p1.y
@@ -719,6 +770,9 @@ class Evaluator:
                             "no solution", help="tilt one of the lines")
         s = (wx * d2y - wy * d2x) / den
         return Vec(p1.x + s * d1x, p1.y + s * d1y, LENGTH)
+
+
+_UNIT_ONE = {ANGLE: "1 deg", TIME: "1 s", ANGULAR_SPEED: "1 rpm", LINEAR_SPEED: "1 mm/s"}
 
 
 def _nearest(near: Vec, a: Vec, b: Vec) -> Vec:

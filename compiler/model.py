@@ -103,6 +103,12 @@ class Slot:
     carried: int
     block: int | None
     origin: Span
+    #: where each part is named: (body, start, end, carried point, block)
+    spans: tuple[Span, ...] = ()
+
+    def span_of(self, part: str) -> Span:
+        names = ("body", "start", "end", "carried", "block")
+        return self.spans[names.index(part)] if self.spans else self.origin
 
     @property
     def is_prismatic(self) -> bool:

@@ -7,9 +7,7 @@ maps Lark's exceptions to diagnostics in words ("expected `)` or `,` after `0`")
 
 from __future__ import annotations
 
-import difflib
 import re
-from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -18,8 +16,9 @@ from lark import Lark, Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from . import ast
-from .diagnostics import Diagnostics, Label
+from .diagnostics import Diagnostic, Diagnostics, Label
 from .source import SourceFile, SourceMap, Span
+from .suggest import closest
 
 __all__ = [
     "KEYWORDS",
@@ -34,6 +33,8 @@ __all__ = [
 MAX_FILE_BYTES = 8 * 1024 * 1024
 #: The deepest nesting of brackets or of operators in one expression (M0005).
 MAX_NESTING = 100
+#: The most operands one sum or product may chain (M0005); evaluation recurses along chains.
+MAX_CHAIN = 2000
 #: How many syntax errors one file reports before giving up.
 MAX_SYNTAX_ERRORS = 20
 
@@ -45,7 +46,7 @@ KEYWORDS = frozenset("""
 """.split())
 
 UNIT_NAMES = ("mm", "cm", "m", "inch", "deg", "rad", "rev", "s", "ms", "rpm", "deg/s", "rad/s",
-              "rev/s", "mm/s", "cm/s", "m/s")
+              "rev/s", "mm/s", "cm/s", "m/s", "inch/s")
 
 _STATEMENT_KEYWORDS = ("units", "param", "ground", "joint", "point", "link", "wheel", "slot",
                        "prismatic", "mesh", "belt", "drive", "trace", "simulate")
@@ -77,7 +78,8 @@ class _PostLexer:
     Remembers, for error reporting, the last token it let through and the open brackets.
     """
 
-    always_accept = ("_SEP",)
+    # NAME is always lexable so that a word is one token: `joints` is not `joint` + `s`
+    always_accept = ("_SEP", "NAME")
 
     def __init__(self) -> None:
         self.reset()
@@ -161,17 +163,19 @@ def read_source(path: str | Path, sources: SourceMap, diags: Diagnostics,
         size = Path(path).stat().st_size
         if size > MAX_FILE_BYTES:
             sf = sources.add(name, "")
-            diags.error("M0003", f"file is too large to be a mechanism ({_mib(size)})",
-                        Span(sf.id, 0, 0), notes=[f"mechc reads files of up to "
-                                                   f"{_mib(MAX_FILE_BYTES)}"],
-                        help="check that this is the file you meant; split a large library "
-                             "into several files that import each other")
+            diags.add(Diagnostic("M0003", f"file is too large to be a mechanism ({_mib(size)})",
+                                 Span(sf.id, 0, 0),
+                                 notes=(f"mechc reads files of up to {_mib(MAX_FILE_BYTES)}",),
+                                 help="check that this is the file you meant; split a large "
+                                      "library into several files that import each other",
+                                 snippet=False))
             return None
         data = Path(path).read_bytes()
     except OSError as exc:
         sf = sources.add(name, "")
-        diags.error("M0004", f"cannot read `{name}`: {exc.strerror or exc}", Span(sf.id, 0, 0),
-                    help="check the path and the file's permissions")
+        diags.add(Diagnostic("M0004", f"cannot read `{name}`: {exc.strerror or exc}",
+                             Span(sf.id, 0, 0), help="check the path and the file's permissions",
+                             snippet=False))
         return None
     return source_from_bytes(name, data, sources, diags)
 
@@ -181,10 +185,16 @@ def source_from_bytes(name: str, data: bytes, sources: SourceMap,
     """Decode ``data`` strictly as UTF-8 (a leading BOM is allowed) and register it."""
     if len(data) > MAX_FILE_BYTES:
         sf = sources.add(name, "")
-        diags.error("M0003", f"file is too large to be a mechanism ({_mib(len(data))})",
-                    Span(sf.id, 0, 0), notes=[f"mechc reads files of up to "
-                                               f"{_mib(MAX_FILE_BYTES)}"],
-                    help="check that this is the file you meant")
+        diags.add(Diagnostic("M0003", f"file is too large to be a mechanism ({_mib(len(data))})",
+                             Span(sf.id, 0, 0),
+                             notes=(f"mechc reads files of up to {_mib(MAX_FILE_BYTES)}",),
+                             help="check that this is the file you meant", snippet=False))
+        return None
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        sf = sources.add(name, "")
+        diags.add(Diagnostic("M0001", "file is UTF-16 text, not UTF-8", Span(sf.id, 0, 0),
+                             help="save the file as UTF-8 (most editors offer it under "
+                                  "'encoding')", snippet=False))
         return None
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
@@ -209,7 +219,7 @@ def source_from_bytes(name: str, data: bytes, sources: SourceMap,
 
 
 def _mib(n: int) -> str:
-    return f"{n / (1024 * 1024):.1f} MiB"
+    return f"{n:,} bytes"
 
 
 # ---- parsing -----------------------------------------------------------------------------------
@@ -219,8 +229,10 @@ def parse_source(sf: SourceFile, diags: Diagnostics) -> ast.Module | None:
     lark, post = _parser()
     text = sf.text
     if not _has_content(text):
-        diags.error("M0002", "file is empty", Span(sf.id, 0, len(text)),
-                    help="a `.mech` file holds at least one `mechanism NAME { ... }`")
+        what = "file is empty" if not text.strip() else "file holds only comments"
+        diags.add(Diagnostic("M0002", what, Span(sf.id, 0, 0),
+                             help="a `.mech` file holds at least one `mechanism NAME { ... }`",
+                             snippet=False))
         return None
     errors = 0
     seen_positions: set[int] = set()
@@ -248,8 +260,11 @@ def parse_source(sf: SourceFile, diags: Diagnostics) -> ast.Module | None:
             return None
         deep = _too_deep(tree)
         if deep is not None:
-            diags.error("M0005", f"expression is nested more than {MAX_NESTING} levels deep",
-                        _meta_span(sf.id, deep), "too deep here",
+            if deep.data == "chain" and len(deep.children) > 2 * MAX_CHAIN:
+                what = f"chains more than {MAX_CHAIN} terms"
+            else:
+                what = f"is nested more than {MAX_NESTING} levels deep"
+            diags.error("M0005", f"expression {what}", _meta_span(sf.id, deep), "too deep here",
                         help="split the expression into several `param`s")
             return None
         return _ToAst(sf.id).transform(tree)
@@ -276,12 +291,13 @@ def _blank_line(text: str, pos: int) -> str | None:
 
 
 def _too_deep(tree: Tree):
-    """The first subtree deeper than MAX_NESTING, found without recursion, or None."""
+    """The first subtree nested deeper than MAX_NESTING, or a chain longer than MAX_CHAIN,
+    found without recursion; None when the tree is fine."""
     stack = [(tree, 0)]
     limit = MAX_NESTING + 8  # statements and blocks add a few levels of their own
     while stack:
         node, depth = stack.pop()
-        if depth > limit:
+        if depth > limit or (node.data == "chain" and len(node.children) > 2 * MAX_CHAIN):
             return node
         for child in node.children:
             if isinstance(child, Tree):
@@ -414,10 +430,10 @@ def _report_syntax_error(exc: UnexpectedInput, sf: SourceFile, text: str, post: 
     # A number followed by a word: an unknown unit.
     if (tok.type == "NAME" and prev is not None and prev.type == "NUMBER"
             and "\n" not in text[prev.end_pos:tok.start_pos]):
-        guess = difflib.get_close_matches(str(tok.value), UNIT_NAMES, n=1, cutoff=0.5)
+        guess = closest(str(tok.value), UNIT_NAMES, cutoff=0.5)
         diags.error("M0104", f"unknown unit `{tok.value}`", Span(fid, start, end),
                     "not a unit", notes=["units: " + " ".join(f"`{u}`" for u in UNIT_NAMES)],
-                    help=f"did you mean `{guess[0]}`?" if guess else
+                    help=f"did you mean `{guess}`?" if guess else
                     "write the number with one of the units listed above")
         return start
 
@@ -438,6 +454,13 @@ def _report_syntax_error(exc: UnexpectedInput, sf: SourceFile, text: str, post: 
         if name_list and prev.type == "NAME":
             after = f" after the point name `{prev.value}`"
     helptext = _keyword_help(tok, expected)
+    if (helptext is None and tok.type == "NUMBER" and prev is not None and
+            prev.type == "_COMMA" and post.open and post.open[-1].type == "_LPAR"
+            and expected == {"_RPAR"}):
+        whole = post.before_prev if prev is post.prev else None
+        example = (f"`{whole.value}.{tok.value}`" if whole is not None and whole.type == "NUMBER"
+                   else "`22.5`")
+        helptext = f"a vector has two parts `(x, y)`; write decimals with a point, e.g. {example}"
     if helptext is None and tok.type in ("NAME", "NUMBER") and "_COMMA" in expected:
         helptext = "separate the items with `,`"
     if helptext is None and post.open and post.open[-1].start_pos < start:
@@ -454,10 +477,14 @@ def _keyword_help(tok: Token, expected: set[str]) -> str | None:
     if tok.type != "NAME":
         return None
     value = str(tok.value)
+    if value == "import" and "IMPORT" not in expected:
+        return "imports go at the top level of the file, outside every mechanism"
+    if value == "mechanism" and "MECHANISM" not in expected:
+        return "a mechanism cannot be declared inside another; close this one with `}` first"
     candidates = [n.lower() for n in expected if n.lower() in KEYWORDS]
-    guess = difflib.get_close_matches(value, candidates, n=1, cutoff=0.6)
+    guess = closest(value, candidates)
     if guess:
-        return f"did you mean `{guess[0]}`?"
+        return f"did you mean `{guess}`?"
     if value in KEYWORDS:
         return f"`{value}` is a keyword and cannot stand here"
     return None
@@ -484,6 +511,10 @@ STATEMENT_FORMS = {
              "`offset = ...` or `length = ...",
     "trace": "trace P, Q, ...",
     "simulate": "simulate { duration 1 s  steps 360 }",
+    "speed": "speed 60 rpm` (a rotary drive) or `speed 10 mm/s` (a linear drive)",
+    "angle": "angle = initial + 360 deg/s * t",
+    "offset": "offset = initial + 10 mm/s * t",
+    "length": "length = initial + 10 mm/s * t",
 }
 
 
@@ -491,7 +522,8 @@ def _statement_help(post: _PostLexer) -> str:
     tok = post.stmt_start
     if tok is not None and str(tok.value) in STATEMENT_FORMS:
         kw = str(tok.value)
-        return f"a `{kw}` statement reads `{STATEMENT_FORMS[kw]}`"
+        article = "an" if kw[0] in "aeiou" else "a"
+        return f"{article} `{kw}` statement reads `{STATEMENT_FORMS[kw]}`"
     return "see docs/language.md for the form of each statement"
 
 
@@ -694,6 +726,14 @@ class _ToAst(Transformer):
     def binary(self, meta, ch):
         left, op, right = ch
         return ast.Binary(str(op), left, right, self._tok(op), self._span(meta))
+
+    def chain(self, meta, ch):
+        # a b c ... with operators between: left-associative, built without recursion
+        out = ch[0]
+        for op, right in zip(ch[1::2], ch[2::2]):
+            span = Span(self.fid, out.span.start, right.span.end)
+            out = ast.Binary(str(op), out, right, self._tok(op), span)
+        return out
 
     def vector(self, meta, ch):
         return ast.Vector(ch[0], ch[1], self._span(meta))

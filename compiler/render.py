@@ -14,6 +14,7 @@ Layout::
 from __future__ import annotations
 
 import json
+import unicodedata
 from typing import Final, Iterable
 
 from .diagnostics import Diagnostic, Label, Severity
@@ -29,7 +30,8 @@ _STYLE = {Severity.ERROR: "bold red", Severity.WARNING: "bold yellow", Severity.
 
 
 def _expand(text: str, col: int) -> tuple[str, int]:
-    """Expand tabs; return the shown text and the shown column of 0-based character ``col``."""
+    """Expand tabs; return the shown text and the display column of 0-based character
+    ``col`` (wide East Asian characters take two columns)."""
     shown = []
     out_col = None
     w = 0
@@ -45,7 +47,7 @@ def _expand(text: str, col: int) -> tuple[str, int]:
             w += 1
         else:
             shown.append(ch)
-            w += 1
+            w += 2 if unicodedata.east_asian_width(ch) in "WF" else 1
     if out_col is None:
         out_col = w + (col - len(text))
     return "".join(shown), out_col
@@ -93,8 +95,10 @@ def _snippet_lines(sources: SourceMap, primary: Span, plabel: str,
         # one underline row per mark, primary first, so that every label has room
         items.sort(key=lambda it: it[3] != "^")
         for start_c, end_c, message, char in items:
-            _, s = _expand(raw, max(0, start_c - offset))
-            _, e = _expand(raw, max(0, end_c - offset))
+            start_c = min(max(0, start_c - offset), len(raw))
+            end_c = min(max(0, end_c - offset), len(raw) + 1)
+            _, s = _expand(raw, start_c)
+            _, e = _expand(raw, end_c)
             under = " " * s + char * max(1, e - s)
             if message:
                 under += " " + message
@@ -116,7 +120,9 @@ def _render_one(d: Diagnostic, sources: SourceMap) -> list[tuple[str, str]]:
     sev = d.severity.value
     rows: list[tuple[str, str]] = [(f"{sev}[{d.code}]: {d.message}", f"head:{sev}")]
     loc = _location(sources, d.span)
-    snippet = _snippet_lines(sources, d.span, d.label, d.secondary)
+    if not d.snippet and loc:
+        loc = loc.rsplit(":", 2)[0]
+    snippet = _snippet_lines(sources, d.span, d.label, d.secondary) if d.snippet else []
     width = len(snippet[0][0]) - 2 if snippet else 1
     pad = " " * width
     if loc:
@@ -128,7 +134,7 @@ def _render_one(d: Diagnostic, sources: SourceMap) -> list[tuple[str, str]]:
         if lab.span.file != d.span.file and sources.get(lab.span.file) is not None:
             other = _snippet_lines(sources, lab.span, lab.message, ())
             rows.append((f"{pad}::: {_location(sources, lab.span)}", "gutter"))
-            for gutter, text, style in other[1:]:
+            for gutter, text, style in other:
                 rows.append((f"{gutter}{text}".rstrip().replace("^", "-"),
                              f"snippet:secondary:{len(gutter)}"))
     if d.notes or d.help:

@@ -8,7 +8,6 @@ The checks that need the finished model, but no rigidity analysis, are in ``chec
 
 from __future__ import annotations
 
-import difflib
 import math
 import os
 from dataclasses import dataclass, field
@@ -24,14 +23,21 @@ from .model import (GROUND, Body, BodyKind, Drive, DriveKind, Model, Pair, PairK
                     ParamValue, Point, PointKind, Slot, Wheel)
 from .parse import KEYWORDS, UNIT_NAMES, parse_source, read_source
 from .source import SourceFile, SourceMap, Span
+from .suggest import closest
 from .units import ANGLE, ANGULAR_SPEED, LENGTH, LENGTH_UNITS, LINEAR_SPEED, NONE, TIME, UNITS
 
 __all__ = ["FileUnit", "Resolver", "DEFAULT_DURATION", "DEFAULT_STEPS"]
 
 DEFAULT_DURATION = 1.0
 DEFAULT_STEPS = 360
+#: The most samples one run takes (a guard against a typo such as `steps 1e9`).
+MAX_STEPS = 50_000_000
+#: How long a chain of definitions referring to later ones may be (each link recurses).
+MAX_DEFINITION_DEPTH = 1000
 
 _POINT_KINDS = ("ground", "joint", "point")
+_DECL_KINDS = {ast.Param: "param", ast.LinkDecl: "link", ast.WheelDecl: "wheel",
+               ast.SlotDecl: "slot", ast.PrismaticDecl: "prismatic", ast.DriveDecl: "drive"}
 _VALUE_KINDS = ("param",) + _POINT_KINDS
 _KIND_WORDS = {"param": "param", "ground": "ground point", "joint": "joint",
                "point": "tracer point", "link": "link", "wheel": "wheel", "slot": "slot",
@@ -97,6 +103,7 @@ class FileUnit:
     path: Path | None
     failed: bool = False
     mechanisms: dict[str, ast.Mechanism] = field(default_factory=dict)
+    imported: dict[str, ast.Import] = field(default_factory=dict)
 
 
 _FAILED = object()
@@ -114,6 +121,8 @@ class Resolver:
         # (id of the Param node, unit) -> (low, high) of a param with a range
         self.ranges: dict[tuple[int, str], tuple[float, float]] = {}
         self.in_progress: list[tuple[tuple, Def]] = []
+        # id of a file scope -> the paths it failed to import
+        self.failed_imports: dict[int, list[str]] = {}
 
     # ---- files and imports ---------------------------------------------------------------------
 
@@ -151,7 +160,10 @@ class Resolver:
         self.loading.append(key)
         try:
             for imp in module.imports:
+                mark = self.diags.error_count
                 self._import(unit, imp)
+                if self.diags.error_count > mark:
+                    self.failed_imports.setdefault(id(unit.scope), []).append(imp.path)
         finally:
             self.loading.pop()
         for p in module.params:
@@ -168,6 +180,13 @@ class Resolver:
         if target is None:
             return
         key = str(target.resolve())
+        first = unit.imported.get(key)
+        if first is not None:
+            self.diags.warning("M0210", f"`{imp.path}` is imported twice", imp.span,
+                               "again here", secondary=[Label(first.span, "first imported here")],
+                               help="remove one of the two imports")
+            return
+        unit.imported[key] = imp
         if key in self.loading:
             chain = [Path(k).name for k in self.loading[self.loading.index(key):]] + [target.name]
             self.diags.error("M0206", "import cycle: " + " → ".join(f"`{c}`" for c in chain),
@@ -195,16 +214,25 @@ class Resolver:
             here = unit.path.parent if unit.path is not None else Path(".")
             target = here / raw
             shown = os.path.normpath(os.path.join(os.path.dirname(unit.sf.path), raw))
-        if target.is_file():
-            return target, shown
+        try:
+            if target.is_file():
+                return target, shown
+        except OSError as exc:
+            self.diags.error("M0004", f"cannot read `{raw}`: {exc.strerror or exc}",
+                             imp.path_span, "cannot be read",
+                             help="check the path and the permissions of its folders")
+            return None, shown
         folder = target.parent
-        guess = []
-        if folder.is_dir():
-            names = [p.name for p in folder.iterdir() if p.suffix == ".mech"]
-            guess = difflib.get_close_matches(target.name, names, n=1, cutoff=0.6)
+        guess = None
+        try:
+            if folder.is_dir():
+                names = [p.name for p in folder.iterdir() if p.suffix == ".mech"]
+                guess = closest(target.name, names)
+        except OSError:
+            pass
         where = "the standard library" if raw.startswith("std/") else f"`{folder}`"
         if guess:
-            helptext = f"did you mean `{str(Path(raw).parent / guess[0])}`?"
+            helptext = f"did you mean `{str(Path(raw).parent / guess)}`?"
         elif raw.startswith("std/"):
             helptext = "`std/...` names the bundled standard library; see docs/stdlib.md"
         else:
@@ -223,6 +251,8 @@ class Resolver:
             self._check_reserved(ident, kind)
         d = Def(kind, ident, node, scope or into)
         old = into.names.get(name)
+        if old is not None and old.node is node:
+            return old  # the same definition reached twice (a file imported by two routes)
         if old is not None:
             here = via.span if via is not None else ident.span
             first = old.ident.span
@@ -256,19 +286,23 @@ class Resolver:
         pool = scope.visible(kinds)
         if kinds is None or "param" in kinds:
             pool.append("pi")
-        guess = difflib.get_close_matches(name, pool, n=1, cutoff=0.6)
-        if not guess:
-            lowered = {n.lower(): n for n in pool}
-            if name.lower() in lowered:
-                guess = [lowered[name.lower()]]
-        helptext = f"did you mean `{guess[0]}`?" if guess else None
+        guess = closest(name, pool)
+        helptext = f"did you mean `{guess}`?" if guess else None
         notes: list[str] = []
         if name in UNIT_NAMES:
             helptext = helptext or ("a unit goes right after its number, as in `20 mm`; "
                                     "compound units have no spaces: `360 deg/s`")
         where = f"mechanism `{mech}`" if mech else scope.label
+        failed = self._failed_imports(scope)
+        if failed and not guess:
+            self.diags.error("M0201", f"unknown {what} `{name}`", ident.span,
+                             f"not defined in {where}",
+                             notes=[f"`{failed[0]}` could not be imported, and `{name}` may come "
+                                    "from it"], help="fix the import first (see above)")
+            return EvalFail()
         if name in KEYWORDS and not guess:
-            self.diags.error("M0203", f"`{name}` is a keyword, not the name of {_a(what)}",
+            thing = "a name" if what == "name" else f"the name of {_a(what)}"
+            self.diags.error("M0203", f"`{name}` is a keyword, not {thing}",
                              ident.span, "a keyword",
                              help="keywords cannot be names; name things like `A`, `O2` or "
                                   "`crank`")
@@ -283,6 +317,11 @@ class Resolver:
         self.diags.error("M0201", f"unknown {what} `{name}`", ident.span,
                          f"not defined in {where}", notes=notes, help=helptext)
         return EvalFail()
+
+    def _failed_imports(self, scope: Scope) -> list[str]:
+        while scope.parent is not None:
+            scope = scope.parent
+        return self.failed_imports.get(id(scope), [])
 
     def _wrong_kind(self, d: Def, ident: ast.Ident | ast.Name, what: str) -> EvalFail:
         self.diags.error("M0204", f"`{ident.name}` is {_a(_KIND_WORDS[d.kind])}, not "
@@ -308,24 +347,32 @@ class Resolver:
 
     def evaluator(self, scope: Scope, unit: str, mech: str | None, **kw) -> Evaluator:
         return Evaluator(unit, lambda n, s: self.lookup(scope, n, s, unit, mech), self.diags,
-                         self.sources, **kw)
+                         self.sources, defined=lambda n: scope.find(n) is not None, **kw)
 
     def value_of(self, d: Def, unit: str, mech: str | None):
         if unit != "mm" and d.scope.mechanism is None:
             # A file-level param: report its problems once (in mm), then evaluate it quietly in
             # this mechanism's unit (bare numbers take the unit of the mechanism using them).
-            self.value_of(d, "mm", None)
-            key = (id(d.scope), d.ident.name, unit)
+            try:
+                self.value_of(d, "mm", None)
+                fine_in_mm = True
+            except EvalFail:
+                fine_in_mm = False
+            key = (d.scope, d.ident.name, unit)
             if key not in self.memo:
                 saved, self.diags = self.diags, Diagnostics()
                 try:
                     return self._value_of(d, unit, mech)
+                except EvalFail:
+                    if fine_in_mm:  # a problem of this unit only: it has not been reported
+                        saved.extend(self.diags)
+                    raise
                 finally:
                     self.diags = saved
         return self._value_of(d, unit, mech)
 
     def _value_of(self, d: Def, unit: str, mech: str | None):
-        key = (id(d.scope), d.ident.name, unit)
+        key = (d.scope, d.ident.name, unit)
         v = self.memo.get(key)
         if v is _FAILED:
             raise EvalFail()
@@ -345,6 +392,13 @@ class Resolver:
                 raise EvalFail()
         self.in_progress.append((key, d))
         try:
+            if len(self.in_progress) > MAX_DEFINITION_DEPTH:
+                self.diags.error("M0005", f"`{d.ident.name}` is defined through a chain of more "
+                                          f"than {MAX_DEFINITION_DEPTH} other definitions",
+                                 d.ident.span, "too deep here",
+                                 help="define some of the values directly instead of through "
+                                      "each other")
+                raise EvalFail()
             ev = self.evaluator(d.scope, unit, d.scope.mechanism,
                                 where=f"in the definition of `{d.ident.name}`")
             if d.kind == "param":
@@ -362,6 +416,43 @@ class Resolver:
             raise EvalFail()
         self.memo[key] = v
         return v
+
+    def warm(self, d: Def, unit: str, mech: str | None) -> None:
+        """Evaluate what ``d`` depends on first, deepest first, without recursion, so that a
+        long chain of definitions referring to later ones never recurses deeply."""
+        def deps(x: Def) -> list[Def]:
+            node = x.node
+            exprs = [node.value] + ([node.low, node.high] if isinstance(node, ast.Param) and
+                                    node.low is not None else [])
+            out = []
+            for e in exprs:
+                for sub in ast.iter_exprs(e):
+                    if isinstance(sub, ast.Name):
+                        dd = x.scope.find(sub.name)
+                        if dd is not None and dd.kind in _VALUE_KINDS:
+                            out.append(dd)
+            return out
+
+        def key(x: Def) -> tuple:
+            return (x.scope, x.ident.name, unit)
+
+        stack = [(d, iter(deps(d)))]
+        on_stack = {key(d)}
+        while stack:
+            top, pending = stack[-1]
+            nxt = next((x for x in pending if key(x) not in self.memo
+                        and key(x) not in on_stack), None)
+            if nxt is not None:
+                stack.append((nxt, iter(deps(nxt))))
+                on_stack.add(key(nxt))
+                continue
+            stack.pop()
+            on_stack.discard(key(top))
+            if top is not d:
+                try:
+                    self.value_of(top, unit, top.scope.mechanism)
+                except EvalFail:
+                    pass
 
     def _param_value(self, ev: Evaluator, p: ast.Param, unit: str):
         v = ev.eval(p.value)
@@ -432,22 +523,13 @@ class _MechanismResolver:
 
     def run(self) -> Model | None:
         stmts = self.mech.body
+        mark = self.diags.error_count
         for s in stmts:
-            match s:
-                case ast.Param():
-                    self.res._define(self.scope, "param", s.name, s)
-                case ast.PointDecl():
-                    self.res._define(self.scope, s.kind, s.name, s)
-                case ast.LinkDecl():
-                    self.res._define(self.scope, "link", s.name, s)
-                case ast.WheelDecl():
-                    self.res._define(self.scope, "wheel", s.name, s)
-                case ast.SlotDecl():
-                    self.res._define(self.scope, "slot", s.name, s)
-                case ast.PrismaticDecl():
-                    self.res._define(self.scope, "prismatic", s.name, s)
-                case ast.DriveDecl():
-                    self.res._define(self.scope, "drive", s.name, s)
+            kind = s.kind if isinstance(s, ast.PointDecl) else _DECL_KINDS.get(type(s))
+            if kind is not None:
+                self.res._define(self.scope, kind, s.name, s)
+        if self.diags.error_count > mark:
+            self.incomplete = True  # a name defined twice: only the first counts
         self._units([s for s in stmts if isinstance(s, ast.Units)])
         params = self._params([s for s in stmts if isinstance(s, ast.Param)])
         self._points([s for s in stmts if isinstance(s, ast.PointDecl)])
@@ -513,13 +595,17 @@ class _MechanismResolver:
         if u in LENGTH_UNITS:
             self.unit = u
             return
-        guess = difflib.get_close_matches(u, list(LENGTH_UNITS), n=1, cutoff=0.5)
+        guess = closest(u, list(LENGTH_UNITS), cutoff=0.5)
         kind = f" ({UNITS[u][0].describe()})" if u in UNITS else ""
+        if kind:
+            helptext = ("`units` sets the length unit; angles, times and speeds always carry "
+                        "their own unit")
+        elif guess:
+            helptext = f"did you mean `{guess}`?"
+        else:
+            helptext = "write `units mm`, `units cm`, `units m` or `units inch`"
         self.diags.error("M0214", f"`{u}` is not a length unit{kind}", first.unit.span,
-                         "expected `mm`, `cm`, `m` or `inch`",
-                         help=f"did you mean `{guess[0]}`?" if guess and not kind else
-                         "`units` sets the length unit; angles are always written with "
-                         "`deg`, `rad` or `rev`")
+                         "expected `mm`, `cm`, `m` or `inch`", help=helptext)
 
     def _params(self, stmts: list[ast.Param]) -> list[ParamValue]:
         out = []
@@ -528,6 +614,7 @@ class _MechanismResolver:
             if d is None or d.node is not p:
                 continue
             try:
+                self.res.warm(d, self.unit, self.name)
                 v = self.res.value_of(d, self.unit, self.name)
             except EvalFail:
                 continue
@@ -542,6 +629,7 @@ class _MechanismResolver:
             if d is None or d.node is not s:
                 continue
             try:
+                self.res.warm(d, self.unit, self.name)
                 v: Vec = self.res.value_of(d, self.unit, self.name)
                 x, y = v.x, v.y
             except EvalFail:
@@ -568,6 +656,8 @@ class _MechanismResolver:
             if isinstance(s, ast.LinkDecl):
                 b = self._new_body(s.name.name, BodyKind.LINK, s.span)
                 self._add_points(b, s.points)
+                if len(self.body_points[b]) < 2:
+                    self.incomplete = True  # reported as M0503 by the model checks
             elif s.on:
                 on_wheels.append(s)
             else:
@@ -585,16 +675,18 @@ class _MechanismResolver:
 
     def _add_points(self, b: int, idents) -> None:
         pts = self.body_points[b]
+        have = set(pts)
         for ident in idents:
             i = self.point(ident)
             if i is None:
                 continue
-            if i in pts:
+            if i in have:
                 self.diags.error("M0505", f"`{ident.name}` is listed twice in "
                                           f"`{self.bodies[b].name}`", ident.span, "again here",
                                  help="list each point of a body once")
                 continue
             pts.append(i)
+            have.add(i)
 
     def _wheel(self, s: ast.WheelDecl) -> None:
         ev = self.ev(where=f"in wheel `{s.name.name}`")
@@ -659,15 +751,18 @@ class _MechanismResolver:
                 body, start, end, carried = (self.body(s.body), self.point(s.start),
                                              self.point(s.end), self.point(s.carried))
                 block = None
+                spans = (s.body.span, s.start.span, s.end.span, s.carried.span, s.carried.span)
             else:
                 body, start, end = self.body(s.guide), self.point(s.start), self.point(s.end)
                 block, carried = self.body(s.block), self.point(s.at)
+                spans = (s.guide.span, s.start.span, s.end.span, s.at.span, s.block.span)
                 if block is None:
                     continue
             if None in (body, start, end, carried):
                 continue
             self.slot_index[s.name.name] = len(self.slots)
-            self.slots.append(Slot(s.name.name, body, start, end, carried, block, s.span))
+            self.slots.append(Slot(s.name.name, body, start, end, carried, block, s.span,
+                                   spans))
 
     def _pairs(self, stmts: list[ast.PairDecl]) -> list[Pair]:
         out = []
@@ -760,6 +855,8 @@ class _MechanismResolver:
                 pi_ = P[i]
                 a -= math.atan2(pi_.y - pj.y, pi_.x - pj.x)
             initial = math.atan2(math.sin(a), math.cos(a))
+            if initial <= -math.pi + 1e-12:  # the range is (-180 deg, 180 deg]
+                initial += 2 * math.pi
             law = self._law(s, "angle", initial)
             if law is None:
                 return None
@@ -879,6 +976,10 @@ class _MechanismResolver:
                                       item.value.span, "not a whole number",
                                       help=f"write `steps {max(1, round(n))}`")
                     steps = int(n)
+                    if steps > MAX_STEPS:
+                        self.diags.error("M0521", f"`steps` {steps} is more than mechc runs at "
+                                                  f"once ({MAX_STEPS:,})", item.value.span,
+                                         "too many", help="run in several shorter durations")
                     if steps < 1:
                         self.diags.error("M0521", f"`steps` must be at least 1, found {steps}",
                                          item.value.span, "too few",

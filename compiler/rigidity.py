@@ -90,6 +90,14 @@ def analyze_rigidity(model: Model, graph: ConstraintGraph, diags: Diagnostics) -
     return _Analysis(model, graph, diags).run()
 
 
+def _verb(items, one: str, many: str) -> str:
+    return one if len(list(dict.fromkeys(items))) == 1 else many
+
+
+_GENERIC = ("this is a count of constraints: a special shape (equal or parallel links) may still "
+            "move, but mechc cannot solve a mechanism whose constraints repeat each other")
+
+
 def _names(items) -> str:
     items = list(dict.fromkeys(items))
     if len(items) > 8:
@@ -213,8 +221,7 @@ class _Analysis:
         by = [b for b in by if b != own] or by
         self.d.error("M0302", f"{what} `{name}` is redundant: {_names(pts)} are already held "
                               f"rigid by {_names(by)}", e.origin, "adds no constraint",
-                     notes=["a redundant constraint can only be met in a special sketch, and "
-                            "the solver cannot choose which one to drop"],
+                     notes=[_GENERIC],
                      help=f"remove `{name}`, or free a joint in the part it braces")
 
     def redundant_drive(self, e, rigid: frozenset[int], dof_free: int,
@@ -224,7 +231,7 @@ class _Analysis:
         by = self.holders(rigid, skip_edge=e.id)
         if dof_free <= 0:
             extra = self.extra_link_with_drive(e)
-            notes = [f"{_names(by)} hold {_names(pts)} rigid"]
+            notes = [f"{_names(by)} {_verb(by, 'holds', 'hold')} {_names(pts)} rigid", _GENERIC]
             helptext = "remove the drive, or remove a link so that the structure can move"
             if extra:
                 notes.append(extra[0])
@@ -235,8 +242,10 @@ class _Analysis:
             return
         test = copy.deepcopy(sgame)
         if not test.add_edge(e.u, e.v).independent:
+            d = next(d for d in self.m.drives if d.name == name)
+            pair = [f"`{self.m.bodies[b].name}`" for b in (d.reference, d.driven)]
             self.d.error("M0307", f"drive `{name}` drives a pair that is already rigid: "
-                                  f"{_names(pts)} cannot move against each other",
+                                  f"{_names(pair)} cannot move against each other",
                          e.origin, "nothing for this drive to turn",
                          notes=[f"{_names(by)} already hold them rigid"],
                          help="move the drive to a joint between bodies that can move "
@@ -260,10 +269,12 @@ class _Analysis:
             if e.kind is EdgeKind.DYNAMIC:
                 continue
             what, _, name = e.owner.partition(" ")
-            by = [b for b in self.holders(rigid, skip_edge=eid) if b != f"`{name}`"]
+            by = [b for b in self.holders(rigid, skip_edge=eid)
+                  if b != f"`{name}`" and not b.startswith("drive ")]
             pts = self.point_names(rigid)
-            return (f"with the drive, {what} `{name}` is redundant: {_names(pts)} are already "
-                    f"held rigid by {_names(by)}", name)
+            return (f"with the drive turning, {what} `{name}` is one link too many: "
+                    f"{_names(by)} already {_verb(by, 'holds', 'hold')} {_names(pts)} in place",
+                    name)
         return None
 
     def under_actuated(self, dof: int, dof_free: int, moving, held) -> None:
@@ -297,8 +308,9 @@ class _Analysis:
         m = self.m
         held_points = {self.g.vertices[v].point for v in held
                        if self.g.vertices[v].kind is VertexKind.POINT}
-        taken = {d.name for d in m.drives}
-        name = next(f"m{i}" for i in range(2, 100) if f"m{i}" not in taken)
+        taken = {d.name for d in m.drives} | {p.name for p in m.points} | \
+            {b.name for b in m.bodies}
+        name = next(f"m{i}" for i in range(2 if m.drives else 1, 100) if f"m{i}" not in taken)
         for prefer_ground in (True, False):
             for b in range(1, len(m.bodies)):
                 body = m.bodies[b]

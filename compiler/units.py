@@ -90,6 +90,7 @@ UNITS: dict[str, tuple[Dim, float]] = {
     "rpm": (ANGULAR_SPEED, 2 * math.pi / 60), "deg/s": (ANGULAR_SPEED, math.pi / 180),
     "rad/s": (ANGULAR_SPEED, 1.0), "rev/s": (ANGULAR_SPEED, 2 * math.pi),
     "mm/s": (LINEAR_SPEED, 1.0), "cm/s": (LINEAR_SPEED, 10.0), "m/s": (LINEAR_SPEED, 1000.0),
+    "inch/s": (LINEAR_SPEED, 25.4),
 }
 
 

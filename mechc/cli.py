@@ -7,7 +7,6 @@ Diagnostics go to stderr, results to stdout.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path
@@ -73,16 +72,21 @@ def _collect(paths: Sequence[str]) -> tuple[list[Path], list[str]]:
     problems: list[str] = []
     for raw in paths:
         p = Path(raw)
-        if p.is_dir():
-            found = sorted(f for f in p.rglob("*.mech")
-                           if not any(part.startswith(".") for part in f.relative_to(p).parts))
-            if not found:
-                problems.append(f"no `.mech` files under `{raw}`")
-            files.extend(found)
-        elif p.exists():
-            files.append(p)
-        else:
-            problems.append(f"no such file or folder: `{raw}`")
+        try:
+            if p.is_dir():
+                found = sorted(f for f in p.rglob("*.mech")
+                               if not any(part.startswith(".")
+                                          for part in f.relative_to(p).parts))
+                if not found:
+                    os.listdir(p)  # an unreadable folder says so here
+                    problems.append(f"no `.mech` files under `{raw}`")
+                files.extend(found)
+            elif p.exists():
+                files.append(p)
+            else:
+                problems.append(f"no such file or folder: `{raw}`")
+        except OSError as exc:
+            problems.append(f"cannot read `{raw}`: {exc.strerror or exc}")
     return files, problems
 
 

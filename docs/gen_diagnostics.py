@@ -1,0 +1,511 @@
+#!/usr/bin/env python3
+"""Generate docs/diagnostics.md, the index of every diagnostic code, from the golden cases.
+
+For each code of ``CODES`` (compiler/diagnostics.py) the page has a section ``## M0201
+UnknownName`` with an explanation in plain words (kept in :data:`EXPLANATIONS` below) and an
+example: the input of one golden case in ``tests/diagnostics/`` and what ``mechc check`` prints
+for it (its ``.err`` file). Edit the explanations here, never the generated page.
+
+    python3 docs/gen_diagnostics.py           # rewrite docs/diagnostics.md
+    python3 docs/gen_diagnostics.py --check   # exit 1 if docs/diagnostics.md is out of date
+
+Run it after regenerating the golden files (``MECHC_UPDATE_GOLDEN=1 python3 -m pytest
+tests/test_diagnostics_golden.py``); ``tests/test_docs_diagnostics.py`` fails while the page is
+out of date.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import re
+import sys
+import textwrap
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+CASES = REPO / "tests" / "diagnostics"
+DOC = REPO / "docs" / "diagnostics.md"
+
+STAGES = {"00": ("files", "Files"), "01": ("syntax", "Syntax"),
+          "02": ("names", "Names, scopes and imports"), "03": ("rigidity", "Rigidity"),
+          "04": ("units", "Expressions and units"), "05": ("model", "The mechanism model")}
+
+#: Codes that `mechc check` does not report yet (keep in step with PENDING in
+#: tests/test_diagnostics_golden.py); their sections show the input only.
+PENDING_NOTE = ("`mechc check` does not report this code yet: the rigidity analysis "
+                "(`compiler/rigidity.py`) is being wired in. The example shows the input; its "
+                "output appears here once the golden files are regenerated.")
+
+#: code -> (example case, or None for the first case named after the code; explanation).
+EXPLANATIONS: dict[str, tuple[str | None, str]] = {
+    # ---- M00xx files
+    "M0001": ("files/m0001_latin1_comment", """
+The file's bytes are not valid UTF-8 text, or the file contains NUL bytes. A `.mech` file is
+plain UTF-8, and mechc refuses to guess another encoding. The usual causes are an editor that
+saved the file in a legacy encoding (Latin-1 or Windows-1252, where an accented letter in a
+comment, like `ü`, is a single byte), an editor that saved it as "Unicode" (UTF-16, which starts
+with the bytes `0xff 0xfe`), or a file that is not text at all or was padded with NUL bytes when
+a program crashed while saving it. The caret points at the first byte that is not UTF-8. To fix
+it, save the file again as UTF-8 (most editors have a "save with encoding" command)."""),
+    "M0002": ("files/m0002_only_comments", """
+The file holds nothing but blank lines and comments, so there is nothing to check. This happens
+with a placeholder file that was never filled in, a copy that was cut short, or the wrong file
+name on the command line. Write at least one `mechanism NAME { ... }` in it (a file of shared
+`param`s is fine too, see M0006), or remove the file."""),
+    "M0003": ("files/m0003_file_too_large", """
+The file is larger than mechc reads (`MAX_FILE_BYTES`, @MAX_FILE@). No hand-written mechanism
+comes anywhere near that size, so this almost always means the wrong file (a log, an export
+from a CAD package or a data file with a `.mech` name) or a large table pasted into a
+mechanism. mechc refuses the file without reading it. Check the path; keep data tables out
+of mechanism files, and split a large library into several files that import each other."""),
+    "M0004": ("files/m0004_permission_denied", """
+The operating system refused to let mechc read the file; the message ends with its reason (for
+example `Permission denied`, or `Is a directory`). Check the path, and that your user may read
+the file (`ls -l`, `chmod u+r FILE`)."""),
+    "M0005": ("files/m0005_nested_parentheses", """
+An expression nests brackets, or operators, more than @MAX_NESTING@ levels deep
+(`MAX_NESTING`). A hand-written mechanism never comes close; this usually means text produced
+by a script that went wrong. mechc stops at the first place that is too deep instead of
+risking running out of stack. Simplify the expression, or split it into several `param`s."""),
+    "M0006": (None, """
+A warning: the file is valid but defines no mechanism. That is exactly right for a file of
+shared `param`s that other files import, and then there is nothing to do; the warning only says
+that checking this file on its own checks nothing that could be simulated. Check the file that
+imports it instead, or add a `mechanism NAME { ... }`. The exit status stays 0."""),
+    # ---- M01xx syntax
+    "M0101": ("syntax/m0101_missing_comma", """
+The parser met a token that cannot stand at this place. The message says what was expected and
+after what; a `-` label marks a bracket that is still open, and the help shows the form of the
+statement. Common causes are a missing `,` between the points of a list, a `(` or `[` not
+closed before the end of the line, one `)` too many, a misspelt statement keyword, and a drive
+schedule written without its `{ }`. mechc reports each syntax error and then looks for more on
+the following lines."""),
+    "M0102": ("syntax/m0102_degree_sign", """
+A character that starts no token of the language. These are mostly typographic characters
+copied from a word processor, a PDF or a web page: the degree sign `°` (write `90 deg`), the
+minus sign `−` or the dash `–` (write `-`), curly quotes `“ ”` (write `"`). The same code is
+used for a quoted file name whose closing `"` is missing on its line."""),
+    "M0103": ("syntax/m0103_missing_closing_brace", """
+The file ends in the middle of a statement or block: a mechanism's closing `}` is missing, a
+bracket is still open, or the file was cut off. The label shows where the file ends, and a `-`
+label the bracket that is still open. Add what is missing; if the file was truncated, restore it
+from a copy."""),
+    "M0104": (None, """
+A number is followed by a word that is not a unit. Units are read only right after a number
+(`20 mm`, `60 rpm`, `360 deg/s`), they are written in lower case, and compound units have no
+spaces around `/`. The note lists every unit, and the help suggests the closest one. A word
+after a number that is meant as something else needs an operator between them (`2 * r`)."""),
+    # ---- M02xx names
+    "M0201": ("names/m0201_unknown_point", """
+A name that no declaration in scope defines. Usually it is a typo, and the help suggests the
+closest name that is defined. Other causes: a name that lives in another mechanism (each
+mechanism has its own scope; only file-level `param`s and imports are shared), a name that an
+import should have brought in but the import failed (fix M0205 or M0207 first), and a unit
+separated from its number (`360 deg / s` reads `s` as a name: write `360 deg/s`)."""),
+    "M0202": (None, """
+Two declarations with the same name in one scope. Within a mechanism, points, links, wheels,
+slots, drives and params share one set of names; at the top of a file, `param`s, mechanisms and
+everything imported share another. The usual cause is a line copied and not renamed. The
+message points at the second declaration and marks the first; rename one of them."""),
+    "M0203": ("names/m0203_keyword_as_name", """
+A keyword (such as `slot`, `length`, `center`, `angle` or `speed`) or a built-in name (a
+function such as `dist` or `sin`, the constant `pi`, the time `t`, or `initial`) is used as the
+name of a declaration. These names are reserved so that every statement and expression reads
+one way only. Rename the declaration, for example `guide_slot` or `frame_dist`."""),
+    "M0204": ("names/m0204_link_as_point", """
+The name exists, but it names the wrong kind of thing for its place: a link where a point is
+expected (in a link's list, a drive, a slot or `trace`), a drive or a link used as a value in
+an expression, a point where a body is expected. The `-` label shows where the name is
+declared. Use a name of the kind the statement needs, for example the link's pin rather than
+the link."""),
+    "M0205": ("names/m0205_import_not_found", """
+An `import "PATH"` names a file that does not exist. Paths are relative to the importing file,
+not to the current folder, and `std/...` names the standard library that comes with mechc. The
+help suggests a file of a similar name in the same folder. Everything the file should have
+brought in is missing too, so names from it are also reported as unknown (M0201)."""),
+    "M0206": (None, """
+Files import each other in a cycle (`a.mech` imports `b.mech`, which imports `a.mech`). The
+error is reported at the import that closes the cycle, with the whole chain in the message, and
+the import that started it fails as well (M0207). Move what both files need into a third file
+that each of them imports."""),
+    "M0207": (None, """
+An imported file has errors of its own. They are reported in that file (after this one), and
+this error marks the import. Nothing is imported from a file with errors, so the names it
+defines are unknown in the importing file too. Fix the errors in the imported file first."""),
+    "M0208": ("names/m0208_time_in_sketch", """
+The time `t`, or `initial`, is used outside a drive schedule. Positions and `param`s describe
+the sketch, one fixed pose, so they cannot depend on time; the motion comes only from the
+drives. `initial` is a drive's value in the sketched pose and is known only inside that drive.
+Move the time dependence into the drive: `drive d rotary at O from ground to A { angle =
+initial + 30 deg * sin(360 deg/s * t) }`."""),
+    "M0209": ("names/m0209_circular_params", """
+A `param` or a point whose value depends on itself, directly or through other definitions. The
+note shows the cycle (`frame` → `coupler` → `frame`), and `-` labels mark the other members.
+Give one of them a value that does not refer back, for example a number."""),
+    "M0210": ("names/m0210_units_twice", """
+A setting that can be given once is given twice: `units` in one mechanism, `simulate`, a
+`duration` or `steps` inside `simulate`, or `on` or `carries` on one wheel. Only one value could
+count, and mechc does not guess which one you meant. Keep one of them."""),
+    "M0211": ("names/m0211_unknown_function", """
+A call to a function that does not exist. The functions are `sin cos tan asin acos atan atan2
+sqrt abs min max exp log clamp interp smoothstep polar rotate dist` (and the shapes `circle` and
+`line` inside `intersect`). The help suggests the closest one. Powers are written with `^`
+(`x^2`), not with a function."""),
+    "M0212": ("names/m0212_polar_one_argument", """
+A function is called with the wrong number of arguments, or the two tables of `interp` do not
+have the same number of entries (or one is empty). The help shows how the function is called,
+for example `polar(r, angle)`."""),
+    "M0213": (None, """
+An attribute other than `.x` or `.y`. Points and vectors have exactly these two, in lower case.
+For a distance use `dist(P, Q)`; for an angle, `atan2(v.y, v.x)`."""),
+    "M0214": ("names/m0214_angle_unit", """
+`units` names something that is not a length unit. It sets the length unit of bare numbers and
+of the output, so it takes `mm`, `cm`, `m` or `inch`. Angles, times and speeds always carry
+their own unit where they are written (`90 deg`, `2 s`, `60 rpm`)."""),
+    # ---- M03xx rigidity
+    "M0301": ("rigidity/m0301_no_drive", """
+The mechanism can still move once its drives are applied: it has more degrees of freedom than
+drives, or no drive at all. A simulation needs every motion driven. The note names the points
+and links that still move, and the help suggests where a drive could go. Add a drive, or a link
+that braces the free part."""),
+    "M0302": (None, """
+A link adds no constraint: the points it joins are already held rigid by other declarations,
+named in the message. Such a link can only be satisfied in a special sketch, and the solver
+cannot choose which constraint to drop. Remove it, or free a joint in the part it braces."""),
+    "M0303": (None, """
+A drive on a structure that cannot move: without the drive, the mechanism already has no degree
+of freedom (too many links, or a brace that turns the linkage into a truss). The notes name what
+holds it rigid. Remove the drive, or remove the link that makes the structure rigid."""),
+    "M0304": (None, """
+More drives than degrees of freedom: the earlier drives already fix the motion, and this one
+would fight them. Remove the drive, or free another motion for it to drive."""),
+    "M0305": (None, """
+A group of points and links that is not connected to ground: nothing holds it, so it can drift
+and turn as a whole. Usually a joint name is misspelt, so that two links that should share a
+pin do not. Join the group to the rest with a shared joint, or pivot it on a `ground` point."""),
+    "M0306": (None, """
+A warning: a part of the mechanism, or the whole of it, cannot move at all, because it is held
+rigid with the ground. That is correct for a structure, and then there is nothing to do. If the
+part should move, free one of its joints (a link fewer, or a slot instead of a pivot)."""),
+    "M0307": (None, """
+A drive between two bodies that are already held rigid together, while the rest of the
+mechanism can move: there is nothing for this drive to turn. Move the drive to a joint between
+bodies that can move relative to each other."""),
+    # ---- M04xx expressions and units
+    "M0401": ("units/m0401_length_plus_angle", """
+Quantities of different kinds combined where they must be alike: in a sum or difference, in
+`min`, `max`, `clamp` or `atan2`, or in a table of `interp`. The `-` labels give the kind of
+each side (a length, an angle, a time). Check the formula; a time becomes an angle through a
+speed (`360 deg/s * t`), and a plain number next to an angle needs a unit."""),
+    "M0402": ("units/m0402_bare_angle", """
+A number without a unit where an angle, a time or a speed is expected. Only lengths may be
+written bare (they are in the mechanism's `units`); everything else says its unit, because a
+bare `90` could be degrees or radians. The help shows the number with its unit, for example
+`90 deg`."""),
+    "M0403": ("units/m0403_angle_as_radius", """
+A value whose unit is of the wrong kind for its place: an angle as a circle's radius, a length
+given to `sin`, a speed where an angle is expected, an exponent with a unit. The label gives
+the kind that was found, the message the kind that is needed."""),
+    "M0404": ("units/m0404_sqrt_of_negative", """
+An operation with no real, finite result: a division by zero, the square root of a negative
+number, the logarithm of a number that is not positive, `asin` or `acos` outside -1 .. 1, or a
+result too large to represent. In a sketch it usually means that the dimensions describe a
+shape that cannot exist. Check the formula and the values it uses."""),
+    "M0405": ("units/m0405_circles_do_not_meet", """
+An `intersect` whose circles, or circle and line, do not meet in the sketch: the links are too
+short to reach each other, or one circle lies inside the other. The notes give both circles,
+how far apart their centers are and by how much they miss; the help says how much to lengthen
+or move. Check the dimensions, and that each circle is drawn around the intended center."""),
+    "M0406": ("units/m0406_param_out_of_range", """
+A `param` whose value lies outside its declared range `in LOW .. HIGH`, or a range whose low
+end is above its high end. The range is what sampling draws from, so the sketched value must lie
+in it. Change the value, widen the range, or write the smaller end first."""),
+    "M0407": (None, """
+A whole number is expected, but the value has a fraction: `steps` in `simulate`, or a gear's
+`teeth`. The help shows the nearest whole number."""),
+    "M0408": ("units/m0408_number_as_point", """
+A vector where a single number is expected, or the reverse: a point's position given as one
+number, a point used as a radius, a number added to a vector, a list outside `interp`. Positions
+are vectors `(x, y)` or point names; take one component with `.x` or `.y`, or a distance with
+`dist(P, Q)`."""),
+    "M0409": (None, """
+A value that must be constant depends on the time `t`: a drive's `speed` (a constant rate), a
+vector, a radius or another part of the sketch. To make a drive change its rate over time,
+write its law instead: `angle = initial + ...`, `offset = ...` or `length = ...`."""),
+    "M0410": ("units/m0410_length_on_rotary", """
+A schedule that does not fit its drive: a rotary drive sets an `angle =`, a linear drive on a
+slot or prismatic an `offset =`, and a linear drive between two points a `length =`. Any drive
+also takes `speed ...`. Use the schedule of the drive's kind."""),
+    "M0411": ("units/m0411_missing_pick", """
+An intersection without a usable pick. Two circles meet in two points, so `intersect` needs
+`left`, `right` (of the line from the first center to the second) or `near (x, y)`; a circle
+and a line need `near`. The note gives both solutions so that you can choose. The same code is
+used for `circle(...)` or `line(...)` outside `intersect`, and for something other than a shape
+inside it."""),
+    "M0412": ("units/m0412_same_circle", """
+An intersection with infinitely many solutions: the same circle twice, the same line twice, or
+a line through two points at the same place. Usually one of the centers or points is the wrong
+name. Give the shapes distinct centers or points."""),
+    # ---- M05xx the model
+    "M0501": (None, """
+A declared point that belongs to no body: no link lists it, no wheel carries it, and it is not
+a `ground` point. A slot that carries a point does not hold it by itself. Add the point to the
+link it belongs to, or remove it."""),
+    "M0502": (None, """
+A tracer `point` is listed in more than one body. A `point` rides on exactly one body and
+traces its path; a point that joins bodies is a `joint`. Declare it with `joint`, or remove it
+from all bodies but one."""),
+    "M0503": (None, """
+A link with fewer than two points. A link is a rigid body through two or more points; often a
+ground pivot was left out of the list. List all of the link's points."""),
+    "M0504": (None, """
+A link whose points are all ground points. The ground points already form one rigid body (the
+frame), so the link adds nothing. Remove the link, or declare its moving points with `joint`."""),
+    "M0505": (None, """
+A point listed twice in the same body (a link's list or a wheel's `carries`), for instance when
+the outline of a plate is closed by repeating its first corner. List each point once."""),
+    "M0506": (None, """
+The two end points of a slot or prismatic are at the same place in the sketch, so they give no
+direction to slide along. Move one of them."""),
+    "M0507": (None, """
+A slot or prismatic runs between points that are not points of the body it is on (`on BODY`).
+The two ends fix the slot's line on that body, so they must belong to it; on `ground` they must
+be `ground` points. Name two points of the body, or add the point to it."""),
+    "M0508": (None, """
+A slot carries a point of its own body. The carried point is the pin of another body that
+slides in the slot; a point of the slotted body cannot slide on itself. Carry the other body's
+pin."""),
+    "M0509": (None, """
+The point a slot or prismatic carries is not on the slot's line in the sketch. The sketch is
+the starting pose, so the pin must start in the slot. Place the point on the line, for example
+with `intersect(circle(...), line(P, Q), near ...)`."""),
+    "M0510": (None, """
+A prismatic's point after `at` is not a point of the block body that slides. That point is
+where the block meets the guide line, so it must belong to the block. Add it to the block, or
+name a point of the block."""),
+    "M0511": (None, """
+A prismatic whose block is the guide body itself: a body cannot slide along itself. Name the
+sliding body after `carries`, and the guide body after `on`."""),
+    "M0512": ("model/m0512_drive_at_moving_joint", """
+A drive's points are not held by the bodies it needs. `rotary at J from ground` needs `J` to be
+a ground point; `rotary at J from I to K` needs one body through `J` and `I` (the reference) and
+another through `J` and `K` (the driven body). Usually the drive names the wrong joint: a motor
+sits at a pivot between two bodies."""),
+    "M0513": ("model/m0513_drive_on_one_body", """
+A drive between a body and itself: both rays of a rotary drive lie on the same body, or a
+linear drive runs between two points of one rigid body (or between a point and itself). Such a
+drive can never move. Put the drive between two bodies joined at its joint."""),
+    "M0514": (None, """
+A `mesh` or `belt` names the same wheel twice. Name the two different wheels it joins."""),
+    "M0515": ("model/m0515_wheels_not_touching", """
+Meshing wheels whose centers are not the right distance apart in the sketch: `r1 + r2` for an
+external mesh, `|r1 - r2|` for an internal one (a gear's radius is `module * teeth / 2`). The
+message gives both numbers and the help what to move. Move a center, or change the sizes."""),
+    "M0516": (None, """
+A wheel without `on` is a new body that pivots about its center, so the center must also belong
+to another body or be a ground point. Declare the center with `ground`, add it to a link, or
+fix the wheel to a body with `on`."""),
+    "M0517": (None, """
+A wheel `on BODY` turns with that body, so its center must be a point of that body. Add the
+center to the body, or drop `on` so that the wheel pivots on its own."""),
+    "M0518": (None, """
+A wheel's radius, tooth count or module is not positive. Give a positive `radius`, or a
+positive `teeth` and `module`."""),
+    "M0519": (None, """
+An internal mesh of two wheels of the same size. An internal mesh puts a smaller pinion inside
+a larger ring; with equal sizes the two would coincide. Make the ring larger, or use an external
+mesh."""),
+    "M0520": (None, """
+Belt pulleys too close for the belt: for an open belt the centers must be more than `|r1 - r2|`
+apart, for a crossed belt more than `r1 + r2`, or the belt cannot wrap both. Move the pulleys
+apart or make them smaller."""),
+    "M0521": (None, """
+`steps` in `simulate` is less than 1; a simulation needs at least one sample. Write for example
+`steps 360`."""),
+    "M0522": (None, """
+`duration` in `simulate` is zero or negative. A simulation runs forward over a positive time;
+to run a motion backwards, use a negative speed. Write for example `duration 1 s`."""),
+    "M0523": (None, """
+Two wheels fixed to the same body turn together, so they cannot roll on each other. Usually the
+mesh names the wrong wheel (a compound gear meshes each of its gears with another wheel), or
+one of the wheels should pivot on its own (drop its `on`)."""),
+    "M0524": (None, """
+The same two wheels are paired twice, by two `mesh` or `belt` statements (in either order).
+Remove one of them."""),
+    "M0525": (None, """
+Two drives on the same motion: the same joint between the same two bodies, or the same slot.
+One motion takes one drive; remove one of them."""),
+}
+
+
+# ---- reading the golden cases ------------------------------------------------------------------
+
+def _generated() -> dict:
+    path = CASES / "generated_cases.py"
+    spec = importlib.util.spec_from_file_location("mechc_generated_cases", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return {g.name: g for g in module.GENERATED}
+
+
+def _cases() -> dict[str, list[str]]:
+    """code -> case names (`stage/case`), sorted, from the `.err` files."""
+    out: dict[str, list[str]] = {}
+    for err in sorted(CASES.rglob("*.err")):
+        rel = err.relative_to(CASES)
+        if any(part.startswith(("_", ".")) for part in rel.parts):
+            continue
+        m = re.match(r"m(\d{4})_", err.name)
+        if m:
+            out.setdefault(f"M{m.group(1)}", []).append(rel.with_suffix("").as_posix())
+    return out
+
+
+def _input(case: str, generated: dict) -> str:
+    """The example's input as Markdown."""
+    gen = generated.get(case)
+    if gen is not None:
+        return _wrap(f"Input (generated by `tests/diagnostics/generated_cases.py`): "
+                     f"{gen.description}.") + "\n"
+    path = CASES / f"{case}.mech"
+    data = path.read_bytes()
+    link = f"[`tests/diagnostics/{case}.mech`](../tests/diagnostics/{case}.mech)"
+    if not data:
+        return f"Input, {link}: an empty file (0 bytes).\n"
+    try:
+        text = data.decode("utf-8")
+        note = ""
+    except UnicodeDecodeError:
+        text = data.decode("latin-1")
+        note = " (the file is Latin-1, not UTF-8; shown here decoded)"
+    if "\0" in text:
+        text = text.replace("\0", "")
+        note = " (followed by NUL bytes, not shown)"
+    return f"Input, {link}{note}:\n\n```mech\n{text.rstrip()}\n```\n"
+
+
+def _output(case: str) -> str:
+    text = (CASES / f"{case}.err").read_text(encoding="utf-8")
+    m = re.match(r"# exit: (\d+)\n", text)
+    status, body = (m.group(1), text[m.end():]) if m else ("?", text)
+    if not body.strip():
+        return ""
+    body = body.replace("$FILE", case.split("/")[-1] + ".mech").rstrip("\n")
+    return f"`mechc check` prints (exit status {status}):\n\n```text\n{body}\n```\n"
+
+
+# ---- the page ----------------------------------------------------------------------------------
+
+HEADER = """\
+# Diagnostics
+
+<!-- Generated by docs/gen_diagnostics.py from tests/diagnostics/: do not edit by hand. -->
+
+Every problem mechc reports has a stable code, such as `M0201`, and a name for the mistake,
+such as `UnknownName`. This page lists every code: what it means, its common causes, how to fix
+it, and an example taken from the golden tests in `tests/diagnostics/` (each example is checked
+by the test suite, so the output shown is exactly what `mechc check` prints).
+
+A diagnostic reads like this:
+
+```text
+error[M0201]: unknown point `BB`
+  --> fourbar.mech:10:25
+   |
+10 |     link rocker  = [O4, BB]
+   |                         ^^ not defined in mechanism `fourbar`
+   |
+   = help: did you mean `B`?
+```
+
+- the first line gives the severity (`error` or `warning`), the code and the problem;
+- `-->` gives the file, line and column;
+- `^` marks the place of the problem, `-` marks related places (where a name was first defined,
+  a bracket that is still open);
+- `note:` lines add facts, and `help:` says how to fix it.
+
+`mechc check` reports every problem it finds, not only the first, and exits with status 1 when
+there is any error (0 with warnings only). `--format json` gives the same diagnostics as JSON.
+The codes are grouped by the stage that finds them: M00xx files, M01xx syntax, M02xx names and
+imports, M03xx rigidity, M04xx expressions and units, M05xx the mechanism model.
+"""
+
+
+def _wrap(text: str) -> str:
+    return textwrap.fill(" ".join(text.split()), width=100, break_long_words=False,
+                         break_on_hyphens=False)
+
+
+def _anchor(code: str, name: str) -> str:
+    return f"#{code.lower()}-{name.lower()}"
+
+
+def render() -> str:
+    from mechc.compiler.diagnostics import CODES
+
+    missing = sorted(set(CODES) - set(EXPLANATIONS))
+    if missing:
+        raise SystemExit(f"gen_diagnostics.py: no explanation for {', '.join(missing)}: "
+                         "add them to EXPLANATIONS")
+    from mechc.compiler.parse import MAX_FILE_BYTES, MAX_NESTING
+
+    limits = {"file": f"{MAX_FILE_BYTES / 2**20:g} MiB", "nesting": str(MAX_NESTING)}
+    generated = _generated()
+    cases = _cases()
+    out = [HEADER]
+    # the table of contents
+    out.append("\n| code | name | summary |\n| --- | --- | --- |\n")
+    for code, info in CODES.items():
+        out.append(f"| [{code}]({_anchor(code, info.name)}) | {info.name} | {info.summary} |\n")
+    stage = None
+    for code, info in CODES.items():
+        if code[1:3] != stage:
+            stage = code[1:3]
+            title = STAGES.get(stage, (None, f"M{stage}xx"))[1]
+            out.append(f"\n---\n\n**M{stage}xx: {title.lower()}**\n")
+        preferred, text = EXPLANATIONS[code]
+        paragraph = _wrap(text.replace("@MAX_FILE@", limits["file"])
+                          .replace("@MAX_NESTING@", limits["nesting"]))
+        out.append(f"\n## {code} {info.name}\n\n{paragraph}\n")
+        mine = cases.get(code, [])
+        example = preferred if preferred in mine else (mine[0] if mine else None)
+        if example is None:
+            out.append("\nNo example yet.\n")
+            continue
+        shown = _output(example)
+        out.append("\n" + _input(example, generated))
+        if shown:
+            out.append("\n" + shown)
+        else:
+            out.append(f"\n{_wrap(PENDING_NOTE)}\n")
+        others = [c for c in mine if c != example]
+        if others:
+            links = ", ".join(
+                f"[`{c.split('/')[-1]}`](../tests/diagnostics/{c}"
+                f"{'.err' if c in generated else '.mech'})" for c in others)
+            out.append(f"\n{_wrap(f'More cases: {links}.')}\n")
+    return "".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--check", action="store_true",
+                   help="do not write; exit 1 if docs/diagnostics.md is out of date")
+    args = p.parse_args(argv)
+    text = render()
+    if args.check:
+        current = DOC.read_text(encoding="utf-8") if DOC.exists() else ""
+        if current != text:
+            print("docs/diagnostics.md is out of date: run python3 docs/gen_diagnostics.py",
+                  file=sys.stderr)
+            return 1
+        return 0
+    DOC.write_text(text, encoding="utf-8", newline="\n")
+    print(f"wrote {DOC.relative_to(REPO)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

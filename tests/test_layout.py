@@ -1,0 +1,172 @@
+"""Package layout rules (STYLE.md §1, DESIGN.md): one import root, imports that go one way."""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+COMPILER = REPO / "compiler"
+
+
+def fresh_modules(code: str, cwd: Path) -> set[str]:
+    """Run `code` in a clean interpreter and return the names in its sys.modules."""
+    script = code + "\nimport json, sys\nprint(json.dumps(sorted(sys.modules)))\n"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          cwd=cwd, env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return set(json.loads(proc.stdout.splitlines()[-1]))
+
+
+def roots(modules: set[str]) -> set[str]:
+    return {m.split(".")[0] for m in modules}
+
+
+@pytest.fixture(scope="module")
+def compiler_modules(tmp_path_factory) -> set[str]:
+    return fresh_modules("import mechc.compiler", tmp_path_factory.mktemp("clean"))
+
+
+def test_importing_the_compiler_does_not_import_matplotlib(compiler_modules):
+    assert "matplotlib" not in roots(compiler_modules)
+
+
+def test_importing_the_compiler_does_not_import_scipy(compiler_modules):
+    assert "scipy" not in roots(compiler_modules)
+
+
+def test_importing_the_compiler_does_not_import_runtime_or_cli(compiler_modules):
+    assert "mechc.runtime" not in compiler_modules
+    assert "mechc.cli" not in compiler_modules
+
+
+def test_compiling_a_file_does_not_import_matplotlib(tmp_path):
+    modules = fresh_modules(
+        "from mechc.compiler import compile_text\n"
+        "r = compile_text('mechanism m { ground O = (0, 0); joint A = (0, 20)\\n"
+        "link l = [O, A]\\ndrive d rotary at O from ground to A { speed 60 rpm } }')\n"
+        "assert r.ok\n"
+        "r.models[0].drives[0].law([0.0, 0.5])\n", tmp_path)
+    assert not roots(modules) & {"matplotlib", "scipy"}
+    assert "mechc.runtime" not in modules and "mechc.cli" not in modules
+
+
+def test_the_cli_imports_matplotlib_lazily(tmp_path):
+    modules = fresh_modules("import mechc.cli\nmechc.cli.build_parser()", tmp_path)
+    assert "matplotlib" not in roots(modules)
+
+
+def _imports(path: Path) -> list[tuple[str, int]]:
+    """(module, level) of every import statement in a file, including ones inside functions."""
+    tree = ast.parse(path.read_text("utf-8"), str(path))
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(alias.name, 0) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            out.append((base, node.level))
+            if not base:  # `from .. import runtime`
+                out += [(alias.name, node.level) for alias in node.names]
+    return out
+
+
+COMPILER_SOURCES = sorted(COMPILER.glob("*.py"))
+
+
+MATPLOTLIB_TEXT = re.compile(r"^\s*(import|from)\s+matplotlib\b|import_module\(\s*['\"]matplotlib"
+                             r"|__import__\(\s*['\"]matplotlib", re.M)
+
+
+@pytest.mark.parametrize("path", COMPILER_SOURCES, ids=lambda p: p.name)
+def test_no_compiler_module_imports_matplotlib(path):
+    for name, level in _imports(path):
+        assert not (level == 0 and name.split(".")[0] == "matplotlib"), f"{path.name}: {name}"
+    match = MATPLOTLIB_TEXT.search(path.read_text("utf-8"))
+    assert match is None, f"{path.name}: {match.group(0)!r}"
+
+
+@pytest.mark.parametrize("path", COMPILER_SOURCES, ids=lambda p: p.name)
+def test_no_compiler_module_imports_runtime_or_cli(path):
+    for name, level in _imports(path):
+        parts = name.split(".")
+        if level == 0:
+            inside = parts[0] == "mechc" and len(parts) > 1 and parts[1] in ("runtime", "cli")
+            assert not inside, f"{path.name}: import {name}"
+            assert parts[0] not in ("runtime", "cli"), f"{path.name}: import {name}"
+        elif level >= 2:  # `from ..runtime import x` or `from .. import cli`
+            assert parts[0] not in ("runtime", "cli"), f"{path.name}: from {'.' * level}{name}"
+
+
+def test_the_compiler_sources_were_found():
+    assert COMPILER_SOURCES, COMPILER
+
+
+# ---- the installed distribution ----------------------------------------------------------------
+
+FORBIDDEN = ("compiler", "runtime", "grammar", "stdlib")
+
+
+def test_installed_distribution_has_one_top_level_package(tmp_path):
+    # Run outside the repository, so that its `mechc.egg-info` folder is not what is found.
+    code = ("import importlib.metadata as md, json\n"
+            "d = md.distribution('mechc')\n"
+            "print(json.dumps({'top': d.read_text('top_level.txt'),\n"
+            "                  'files': [str(f) for f in (d.files or ())],\n"
+            "                  'at': str(getattr(d, '_path', ''))}))\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=tmp_path, env=env, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    info = json.loads(proc.stdout)
+    if info["top"] is not None:
+        assert set(info["top"].split()) == {"mechc"}, info["top"]
+    for f in info["files"]:
+        first = Path(f).parts[0]
+        assert first not in FORBIDDEN, f"installed top-level {first!r}: {f} ({info['at']})"
+
+
+@pytest.mark.parametrize("name", FORBIDDEN)
+def test_no_top_level_package_outside_the_repo(name, tmp_path):
+    # from a folder that is not the repository, the card's folder names are not importable
+    code = ("import importlib.util, sys\n"
+            f"spec = importlib.util.find_spec({name!r})\n"
+            "origin = getattr(spec, 'origin', None) or str(getattr(spec, "
+            "'submodule_search_locations', ''))\n"
+            "print('ABSENT' if spec is None else 'FOUND ' + origin)\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=tmp_path, env=env, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "ABSENT", proc.stdout
+
+
+def test_mechc_subpackages_map_the_card_folders(tmp_path):
+    code = ("import json, mechc.compiler, mechc.grammar, mechc.runtime, mechc.stdlib\n"
+            "from pathlib import Path\n"
+            "print(json.dumps({m.__name__: str(Path(m.__file__).parent) for m in "
+            "(mechc.compiler, mechc.grammar, mechc.runtime, mechc.stdlib)}))\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=tmp_path, env=env, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    where = json.loads(proc.stdout)
+    assert Path(where["mechc.compiler"]).name == "compiler"
+    assert Path(where["mechc.grammar"]).name == "grammar"
+    assert Path(where["mechc.runtime"]).name == "runtime"
+    assert Path(where["mechc.stdlib"]).name == "stdlib"
+
+
+def test_grammar_and_stdlib_are_package_data():
+    from importlib import resources
+
+    assert resources.files("mechc.grammar").joinpath("mech.lark").is_file()
+    assert resources.files("mechc.stdlib").joinpath("fourbar.mech").is_file()
