@@ -4,7 +4,9 @@ Nothing here imports matplotlib; numpy is imported only where a drive law is eva
 """
 
 from .diagnostics import CODES, Diagnostic, Diagnostics, InternalError, Label, Severity
-from .driver import CompileResult, Session, compile_file, compile_text
+from .driver import Analysis, CompileResult, Session, compile_file, compile_text
+from .lower import ConstraintGraph, lower
+from .rigidity import Mobility, analyze_rigidity
 from .law import DriveLaw
 from .model import (Body, BodyKind, Drive, DriveKind, Model, Pair, PairKind, ParamValue, Point,
                     PointKind, Slot, Wheel)
@@ -12,7 +14,9 @@ from .source import SourceMap, Span
 
 __all__ = [
     # driver
-    "CompileResult", "Session", "compile_file", "compile_text",
+    "Analysis", "CompileResult", "Session", "compile_file", "compile_text",
+    # later stages
+    "ConstraintGraph", "Mobility", "analyze_rigidity", "lower",
     # diagnostics
     "CODES", "Diagnostic", "Diagnostics", "InternalError", "Label", "Severity",
     # model

@@ -1,4 +1,4 @@
-"""The front end as one call: read, parse, resolve and check files into Models."""
+"""The compiler as one call: read, parse, resolve, check, lower and analyse files."""
 
 from __future__ import annotations
 
@@ -9,19 +9,33 @@ from pathlib import Path
 
 from .checks import check_model
 from .diagnostics import Diagnostic, Diagnostics, Severity
+from .lower import ConstraintGraph, lower
 from .model import Model
+from .rigidity import Mobility, analyze_rigidity
 from .resolve import MAX_DEFINITION_DEPTH, FileUnit, Resolver
 from .source import SourceMap, Span
 
-__all__ = ["CompileResult", "Session", "compile_file", "compile_text"]
+__all__ = ["Analysis", "CompileResult", "Session", "compile_file", "compile_text"]
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """A mechanism that got as far as rigidity analysis: its Model, graph and mobility."""
+
+    model: Model
+    graph: ConstraintGraph
+    mobility: Mobility
+    ok: bool  # no errors anywhere in this mechanism
 
 
 @dataclass
 class FileResult:
-    """What one file gave: the valid Models and the names of all its mechanisms."""
+    """What one file gave: the valid Models, every analysis, and the names of all its
+    mechanisms."""
 
     path: str
     models: list[Model] = field(default_factory=list)
+    analyses: list[Analysis] = field(default_factory=list)
     mechanisms: list[str] = field(default_factory=list)
     errors: int = 0
 
@@ -35,6 +49,10 @@ class CompileResult:
     @property
     def models(self) -> list[Model]:
         return [m for f in self.files for m in f.models]
+
+    @property
+    def analyses(self) -> list[Analysis]:
+        return [a for f in self.files for a in f.analyses]
 
     @property
     def ok(self) -> bool:
@@ -81,7 +99,13 @@ class Session:
             if model is None:
                 continue
             check_model(model, self.diagnostics)
-            if self.diagnostics.error_count == mark:
+            if self.diagnostics.error_count > mark:
+                continue
+            graph = lower(model)
+            mobility = analyze_rigidity(model, graph, self.diagnostics)
+            ok = self.diagnostics.error_count == mark
+            result.analyses.append(Analysis(model, graph, mobility, ok))
+            if ok:
                 result.models.append(model)
         result.errors = self.diagnostics.error_count - before
         return result

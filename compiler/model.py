@@ -189,8 +189,8 @@ class Model:
         return sum(max(0, len(self.bodies_of(i)) - 1) for i in range(len(self.points)))
 
     def summary(self) -> str:
-        """One line: bodies, joints and drives, e.g. `3 moving bodies + ground, 4 joints
-        (4 revolute), 1 drive`."""
+        """Bodies and joints in one line, e.g. `3 moving bodies + ground, 4 joints
+        (4 revolute)`."""
         meshes = sum(1 for p in self.pairs if p.kind.is_mesh)
         slots = sum(1 for s in self.slots if not s.is_prismatic)
         kinds = [(self.revolute_joints(), "revolute", "revolute"), (slots, "slot", "slots"),
@@ -199,8 +199,7 @@ class Model:
         total = sum(k for k, _, _ in kinds)
         parts = ", ".join(f"{k} {one if k == 1 else many}" for k, one, many in kinds if k)
         return (f"{_count(self.moving_bodies, 'moving body', 'moving bodies')} + ground, "
-                f"{_count(total, 'joint', 'joints')}" + (f" ({parts})" if parts else "") +
-                f", {_count(len(self.drives), 'drive', 'drives')}")
+                f"{_count(total, 'joint', 'joints')}" + (f" ({parts})" if parts else ""))
 
 
 def _count(n: int, one: str, many: str) -> str:

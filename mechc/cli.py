@@ -19,6 +19,8 @@ examples:
   mechc check examples/fourbar.mech        check one file
   mechc check examples/                    check every .mech file below a folder
   mechc check --format json a.mech b.mech  diagnostics as JSON, for editors and CI
+  mechc check --emit graph a.mech          print the constraint graph as text
+  mechc graph a.mech -o a-graph.png        draw the constraint graph
 
 exit status: 0 no errors, 1 errors reported, 2 bad usage
 """
@@ -47,7 +49,24 @@ def build_parser() -> argparse.ArgumentParser:
                "  mechc check --format json broken.mech\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     check.add_argument("paths", nargs="+", metavar="FILE", help="`.mech` files or folders")
+    check.add_argument("--emit", choices=("graph",), default=None,
+                       help="also print an intermediate form: `graph` is the constraint graph")
     _add_output_options(check)
+
+    graph = sub.add_parser(
+        "graph", help="draw a mechanism's constraint graph",
+        description="Draw the constraint graph (points, links, drives and the conceptual "
+                    "joints of slots and rolling pairs) in the style of the paper's figures.",
+        epilog="examples:\n  mechc graph examples/fourbar.mech -o fourbar-graph.png\n"
+               "  mechc graph examples/planetary.mech -o planetary.svg\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    graph.add_argument("file", metavar="FILE", help="a `.mech` file")
+    graph.add_argument("-o", "--output", required=True, metavar="OUT",
+                       help="the picture to write: .png or .svg")
+    graph.add_argument("--mechanism", metavar="NAME",
+                       help="which mechanism of the file (default: the last one)")
+    graph.add_argument("--color", choices=("auto", "always", "never"), default="auto",
+                       help="colour diagnostics (default: %(default)s)")
     return p
 
 
@@ -104,23 +123,71 @@ def cmd_check(args: argparse.Namespace) -> int:
         session.add_file(f, str(f))
     result = session.result()
     diags = result.diagnostics.sorted()
-    summaries = [
-        {"file": fr.path, "mechanism": m.name, "moving_bodies": m.moving_bodies,
-         "joints": m.revolute_joints() + len(m.slots) + len(m.pairs), "drives": len(m.drives),
-         "summary": m.summary()}
-        for fr in result.files for m in fr.models]
+    summaries = [_summary(fr.path, a) for fr in result.files for a in fr.analyses]
+    ok = sum(1 for s in summaries if s["ok"])
     errors, warnings = result.diagnostics.error_count, result.diagnostics.warning_count
     if args.format == "json":
+        extra = {"graphs": [a.graph.dump() for a in result.analyses]} if args.emit else {}
         print(render_json(diags, result.sources, mechanisms=summaries, errors=errors,
-                          warnings=warnings))
+                          warnings=warnings, **extra))
     else:
         print_diagnostics(diags, result.sources, sys.stderr,
                           color=_use_color(args.color, sys.stderr))
         if not args.quiet:
             for s in summaries:
                 print(f"{s['file']}: `{s['mechanism']}`: {s['summary']}")
-            print(_tally(len(files), errors, warnings, len(summaries)))
+            print(_tally(len(files), errors, warnings, ok))
+        if args.emit == "graph":
+            for a in result.analyses:
+                print(a.graph.dump())
     return EXIT_ERRORS if errors else EXIT_OK
+
+
+def _summary(path: str, a) -> dict:
+    m, mob = a.model, a.mobility
+    return {"file": path, "mechanism": m.name, "ok": a.ok, "dof": mob.dof_free,
+            "dof_after_drives": mob.dof, "grubler": mob.grubler, "drives": len(m.drives),
+            "verdict": mob.verdict, "moving_bodies": m.moving_bodies,
+            "joints": m.revolute_joints() + len(m.slots) + len(m.pairs),
+            "summary": f"{mob.summary()} — {m.summary()}"}
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    from .compiler import Session
+    from .compiler.render import print_diagnostics
+
+    out = Path(args.output)
+    if out.suffix not in (".png", ".svg"):
+        print(f"mechc: error: `{args.output}` must end in .png or .svg", file=sys.stderr)
+        return EXIT_USAGE
+    if not Path(args.file).is_file():
+        print(f"mechc: error: no such file: `{args.file}`", file=sys.stderr)
+        return EXIT_USAGE
+    session = Session()
+    session.add_file(args.file, args.file)
+    result = session.result()
+    print_diagnostics(result.diagnostics.sorted(), result.sources, sys.stderr,
+                      color=_use_color(args.color, sys.stderr))
+    chosen = _choose(result.analyses, args.mechanism, args.file)
+    if chosen is None:
+        return EXIT_ERRORS if result.diagnostics.has_errors else EXIT_USAGE
+    from .graphplot import draw_graph
+
+    draw_graph(chosen.graph, out)
+    print(f"wrote {out} (the constraint graph of `{chosen.model.name}`)")
+    return EXIT_OK
+
+
+def _choose(analyses, name: str | None, path: str):
+    """The mechanism named with --mechanism, or the last one in the file."""
+    if name is None:
+        return analyses[-1] if analyses else None
+    for a in analyses:
+        if a.model.name == name:
+            return a
+    known = ", ".join(f"`{a.model.name}`" for a in analyses) or "none that compiled"
+    print(f"mechc: error: no mechanism `{name}` in `{path}` (it has {known})", file=sys.stderr)
+    return None
 
 
 def _tally(files: int, errors: int, warnings: int, ok: int) -> str:
@@ -140,7 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     try:
-        return {"check": cmd_check}[args.command](args)
+        return {"check": cmd_check, "graph": cmd_graph}[args.command](args)
     except KeyboardInterrupt:
         print("mechc: interrupted", file=sys.stderr)
         return 130

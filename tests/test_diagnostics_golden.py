@@ -58,8 +58,7 @@ EXIT_LINE = re.compile(r"# exit: (\d+)\n")
 HEAD = re.compile(r"^(error|warning)\[(M\d{4})\]", re.MULTILINE)
 
 #: Codes in CODES that `mechc check` does not report yet, and why.
-PENDING = {code: "rigidity analysis (compiler/rigidity.py) is not wired into `mechc check` yet"
-           for code in ("M0301", "M0302", "M0303", "M0304", "M0305", "M0306", "M0307")}
+PENDING: dict[str, str] = {}
 STAGES = {"00": "files", "01": "syntax", "02": "names", "03": "rigidity", "04": "units",
           "05": "model"}
 
