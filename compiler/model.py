@@ -186,7 +186,8 @@ class Model:
 
     def revolute_joints(self) -> int:
         """Revolute joints counted as Grübler does: a point on k bodies is k-1 joints."""
-        return sum(max(0, len(self.bodies_of(i)) - 1) for i in range(len(self.points)))
+        held = {p for body in self.bodies for p in body.points}
+        return sum(len(body.points) for body in self.bodies) - len(held)
 
     def summary(self) -> str:
         """Bodies and joints in one line, e.g. `3 moving bodies + ground, 4 joints

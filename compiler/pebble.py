@@ -109,17 +109,18 @@ class PebbleGame:
         for x, other in ((a, b), (b, a)):
             while self.pebbles[x] < 2 and self._pull(x, {other}):
                 pass
-        rigid = {a, b}
-        floppy: set[int] = set()
-        for w in range(self.n):
-            if w in rigid or w in floppy:
-                continue
-            if self.pebbles[w] > 0:
-                floppy.add(w)
-                continue
-            path = self._search(w, {a, b})
-            if path is None:
-                rigid |= self._seen
-            else:
-                floppy.add(w)
-        return rigid
+        # A vertex moves against a-b exactly when a directed path leads from it to a free
+        # pebble other than the pinned ones; one backward sweep from those pebbles finds all.
+        into: list[list[int]] = [[] for _ in range(self.n)]
+        for x in range(self.n):
+            for y in self.out[x]:
+                into[y].append(x)
+        floppy = {x for x in range(self.n) if self.pebbles[x] > 0 and x not in (a, b)}
+        stack = list(floppy)
+        while stack:
+            y = stack.pop()
+            for x in into[y]:
+                if x not in floppy:
+                    floppy.add(x)
+                    stack.append(x)
+        return (set(range(self.n)) - floppy) | {a, b}
