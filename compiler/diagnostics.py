@@ -135,7 +135,7 @@ def _codes(*rows: tuple[str, str, str]) -> dict[str, CodeInfo]:
 
 #: Every diagnostic code: (code, name after the user's mistake, one-line summary).
 #: M00xx files, M01xx syntax, M02xx names and scopes, M03xx rigidity (later),
-#: M04xx expressions and units, M05xx the mechanism model.
+#: M04xx expressions and units, M05xx the mechanism model, M06xx simulation.
 CODES: dict[str, CodeInfo] = _codes(
     ("M0001", "NotUtf8", "the file is not UTF-8 text"),
     ("M0002", "EmptyFile", "the file holds nothing but blanks and comments"),
@@ -205,4 +205,8 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0523", "WheelsOnOneBody", "two wheels fixed to the same body cannot roll on each other"),
     ("M0524", "PairListedTwice", "the same two wheels paired twice"),
     ("M0525", "DriveDuplicate", "two drives on the same joint or slot"),
+    ("M0601", "CannotAssemble", "at some sample a joint cannot be placed (a link too short)"),
+    ("M0602", "NoSolution", "at some sample a group of bodies cannot be assembled"),
+    ("M0603", "SlotOverrun", "a point runs past the end of its slot (a warning)"),
+    ("M0604", "CannotSimulate", "the mechanism uses what the simulator cannot run yet"),
 )

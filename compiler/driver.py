@@ -15,7 +15,8 @@ from .rigidity import Mobility, analyze_rigidity
 from .resolve import MAX_DEFINITION_DEPTH, FileUnit, Resolver
 from .source import SourceMap, Span
 
-__all__ = ["Analysis", "CompileResult", "Session", "compile_file", "compile_text"]
+__all__ = ["Analysis", "CompileResult", "Session", "compile_file", "compile_text",
+           "resolve_design"]
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,7 @@ class CompileResult:
     sources: SourceMap
     diagnostics: Diagnostics
     files: list[FileResult]
+    session: "Session | None" = None
 
     @property
     def models(self) -> list[Model]:
@@ -111,7 +113,36 @@ class Session:
         return result
 
     def result(self) -> CompileResult:
-        return CompileResult(self.sources, self.diagnostics, self.files)
+        return CompileResult(self.sources, self.diagnostics, self.files, self)
+
+    def resolve_design(self, model: Model, overrides: dict[str, float]) -> Model:
+        """``model`` again with some params set to other values (a design of the same
+        topology). Raises ValueError with the diagnostics if that design is invalid."""
+        unit = next((u for u in self.resolver.files.values()
+                     if u.sf is not None and u.sf.path == model.path), None)
+        if unit is None or model.name not in unit.mechanisms:
+            raise ValueError(f"`{model.name}` is not from this session")
+        known = {p.name for p in model.params} | {
+            n for n, d in unit.scope.names.items() if d.kind == "param"}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise ValueError(f"`{model.name}` has no param " + ", ".join(f"`{n}`"
+                                                                        for n in unknown))
+        res = self.resolver
+        saved = res.diags, res.memo, res.ranges, res.overrides
+        res.diags, res.memo, res.ranges, res.overrides = Diagnostics(), {}, {}, dict(overrides)
+        try:
+            with _deep_enough():
+                design = res.mechanism(unit, unit.mechanisms[model.name])
+                if design is not None:
+                    check_model(design, res.diags)
+            if design is None or res.diags.has_errors:
+                from .render import render_text
+                raise ValueError(render_text([d for d in res.diags if d.is_error],
+                                             self.sources))
+            return design
+        finally:
+            res.diags, res.memo, res.ranges, res.overrides = saved
 
 
 @contextmanager
@@ -145,3 +176,8 @@ def compile_text(text: str, name: str = "<input>") -> CompileResult:
     s = Session()
     s.add_text(text, name)
     return s.result()
+
+
+def resolve_design(mech, overrides: dict[str, float]) -> Model:
+    """The mechanism ``mech`` (an api.Mechanism) with some params overridden."""
+    return mech.result.session.resolve_design(mech.model, overrides)

@@ -123,6 +123,8 @@ class Resolver:
         self.in_progress: list[tuple[tuple, Def]] = []
         # id of a file scope -> the paths it failed to import
         self.failed_imports: dict[int, list[str]] = {}
+        # param name -> value (in the mechanism's units) replacing the file's, for designs
+        self.overrides: dict[str, float] = {}
 
     # ---- files and imports ---------------------------------------------------------------------
 
@@ -403,6 +405,8 @@ class Resolver:
                                 where=f"in the definition of `{d.ident.name}`")
             if d.kind == "param":
                 v = self._param_value(ev, d.node, unit)
+                if d.ident.name in self.overrides and isinstance(v, Scalar):
+                    v = Scalar(float(self.overrides[d.ident.name]), v.dim)
             else:
                 node: ast.PointDecl = d.node
                 v = ev.expect_vec(ev.eval(node.value), node.value.span,
@@ -668,6 +672,9 @@ class _MechanismResolver:
             for w in ready or on_wheels:
                 self._wheel(w)
             on_wheels = [w for w in on_wheels if w not in (ready or on_wheels)]
+        # wheels in declaration order (the result file's wheel_names), whatever was done first
+        self.wheels.sort(key=lambda w: w.origin.start)
+        self.wheel_index = {w.name: i for i, w in enumerate(self.wheels)}
 
     def _waits_for_wheel(self, w: ast.WheelDecl, pending: list[ast.WheelDecl]) -> bool:
         target = w.on[0].name

@@ -18,6 +18,7 @@ command line.
 
 from importlib.metadata import PackageNotFoundError, version
 
+from .api import Mechanism, MechcError, SimulationError, load, loads
 from .compiler import CompileResult, Model, compile_file, compile_text
 
 try:
@@ -25,4 +26,5 @@ try:
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
-__all__ = ["CompileResult", "Model", "__version__", "compile_file", "compile_text"]
+__all__ = ["CompileResult", "Mechanism", "MechcError", "Model", "SimulationError",
+           "__version__", "compile_file", "compile_text", "load", "loads"]

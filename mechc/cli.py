@@ -67,6 +67,45 @@ def build_parser() -> argparse.ArgumentParser:
                        help="which mechanism of the file (default: the last one)")
     graph.add_argument("--color", choices=("auto", "always", "never"), default="auto",
                        help="colour diagnostics (default: %(default)s)")
+
+    run = sub.add_parser(
+        "run", help="simulate a mechanism and write its positions",
+        description="Simulate the mechanism's schedule and write the result file (.npz: P, "
+                    "Phi, valid, the structure matrices; see docs/results.md).",
+        epilog="examples:\n  mechc run examples/fourbar.mech -o fourbar.npz\n"
+               "  mechc run examples/jansen_leg.mech --steps 3600 --duration 2 -o leg.npz\n"
+               "  mechc run bad/lockup.mech --allow-partial -o partial.npz\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    run.add_argument("file", metavar="FILE", help="a `.mech` file")
+    run.add_argument("-o", "--output", metavar="OUT.npz",
+                     help="the result file (default: the file's name with .npz, here)")
+    run.add_argument("--steps", type=int, metavar="N", help="samples (overrides the file)")
+    run.add_argument("--duration", type=float, metavar="T",
+                     help="simulated time in seconds (overrides the file)")
+    run.add_argument("--allow-partial", action="store_true",
+                     help="write samples that cannot be assembled as NaN with valid false, "
+                          "instead of stopping")
+    run.add_argument("--mechanism", metavar="NAME",
+                     help="which mechanism of the file (default: the last one)")
+    run.add_argument("--format", choices=("npz", "csv"), default="npz",
+                     help="csv also writes a tidy CSV (time, point, x, y) beside the .npz")
+    run.add_argument("--color", choices=("auto", "always", "never"), default="auto",
+                     help="colour diagnostics (default: %(default)s)")
+    run.add_argument("-q", "--quiet", action="store_true", help="print only diagnostics")
+
+    plan = sub.add_parser(
+        "plan", help="print the solving path",
+        description="Print how mechc solves the mechanism: each step, what it solves, from "
+                    "what, and how (closed form, or a numeric block of N unknowns).",
+        epilog="examples:\n  mechc plan examples/jansen_leg.mech\n"
+               "  mechc plan examples/class3_triad.mech --json\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    plan.add_argument("file", metavar="FILE", help="a `.mech` file")
+    plan.add_argument("--mechanism", metavar="NAME",
+                      help="which mechanism of the file (default: the last one)")
+    plan.add_argument("--json", action="store_true", help="print the plan as JSON")
+    plan.add_argument("--color", choices=("auto", "always", "never"), default="auto",
+                      help="colour diagnostics (default: %(default)s)")
     return p
 
 
@@ -122,8 +161,10 @@ def cmd_check(args: argparse.Namespace) -> int:
     for f in files:
         session.add_file(f, str(f))
     result = session.result()
+    failed = _run_schedules(result)
     diags = result.diagnostics.sorted()
-    summaries = [_summary(fr.path, a) for fr in result.files for a in fr.analyses]
+    summaries = [_summary(fr.path, a, a.model.name in failed.get(fr.path, ()))
+                 for fr in result.files for a in fr.analyses]
     ok = sum(1 for s in summaries if s["ok"])
     errors, warnings = result.diagnostics.error_count, result.diagnostics.warning_count
     if args.format == "json":
@@ -143,13 +184,46 @@ def cmd_check(args: argparse.Namespace) -> int:
     return EXIT_ERRORS if errors else EXIT_OK
 
 
-def _summary(path: str, a) -> dict:
+#: `check` runs a mechanism's own schedule when it has at most this many samples.
+CHECK_RUN_LIMIT = 200_000
+
+
+def _run_schedules(result) -> dict[str, set[str]]:
+    """Run each valid mechanism's own schedule (spec §5: check reports where it cannot be
+    assembled, as run would). Returns file -> names of mechanisms that failed."""
+    from .api import SimulationError
+    from .compiler.plan import PlanError, compile_plan
+    from .simulate import simulate_model
+
+    failed: dict[str, set[str]] = {}
+    for fr in result.files:
+        for a in fr.analyses:
+            if not a.ok or a.model.steps > CHECK_RUN_LIMIT:
+                continue
+            try:
+                plan = compile_plan(a.model)
+            except PlanError:
+                continue  # checks clean; `run` says what it cannot simulate yet
+            try:
+                res = simulate_model(a.model, plan, result, a.model.steps, a.model.duration)
+            except SimulationError as exc:
+                result.diagnostics.extend(exc.diagnostics)
+                failed.setdefault(fr.path, set()).add(a.model.name)
+                continue
+            result.diagnostics.extend(res.warnings)
+    return failed
+
+
+def _summary(path: str, a, failed_run: bool = False) -> dict:
     m, mob = a.model, a.mobility
-    return {"file": path, "mechanism": m.name, "ok": a.ok, "dof": mob.dof_free,
+    return {"file": path, "mechanism": m.name, "ok": a.ok and not failed_run,
+            "dof": mob.dof_free,
             "dof_after_drives": mob.dof, "grubler": mob.grubler, "drives": len(m.drives),
             "verdict": mob.verdict, "moving_bodies": m.moving_bodies,
             "joints": m.revolute_joints() + len(m.slots) + len(m.pairs),
-            "summary": f"{mob.summary()} — {m.summary()}"}
+            "summary": f"{mob.summary()} — {m.summary()}"
+                       + ("; it cannot be assembled through its whole schedule"
+                          if failed_run else "")}
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
@@ -176,6 +250,124 @@ def cmd_graph(args: argparse.Namespace) -> int:
     draw_graph(chosen.graph, out)
     print(f"wrote {out} (the constraint graph of `{chosen.model.name}`)")
     return EXIT_OK
+
+
+def _compile_one(args) -> tuple[object, object]:
+    """Compile FILE; print its diagnostics; return (result, the chosen Analysis or None)."""
+    from .compiler import Session
+    from .compiler.render import print_diagnostics
+
+    session = Session()
+    session.add_file(args.file, args.file)
+    result = session.result()
+    print_diagnostics(result.diagnostics.sorted(), result.sources, sys.stderr,
+                      color=_use_color(args.color, sys.stderr))
+    if result.diagnostics.has_errors:
+        return result, None
+    return result, _choose(result.analyses, args.mechanism, args.file)
+
+
+def _plan_or_report(result, analysis, args):
+    from .compiler.diagnostics import Diagnostic
+    from .compiler.plan import PlanError, compile_plan
+    from .compiler.render import print_diagnostics
+
+    try:
+        return compile_plan(analysis.model)
+    except PlanError as exc:
+        d = Diagnostic("M0604", f"`{analysis.model.name}` cannot be simulated yet: {exc}",
+                       analysis.model.origin, "checks clean, but cannot run",
+                       help="see the project's issue tracker for the rolling-joint stage")
+        print_diagnostics([d], result.sources, sys.stderr,
+                          color=_use_color(args.color, sys.stderr))
+        return None
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    if not Path(args.file).is_file():
+        print(f"mechc: error: no such file: `{args.file}`", file=sys.stderr)
+        return EXIT_USAGE
+    result, analysis = _compile_one(args)
+    if analysis is None:
+        return EXIT_ERRORS if result.diagnostics.has_errors else EXIT_USAGE
+    plan = _plan_or_report(result, analysis, args)
+    if plan is None:
+        return EXIT_ERRORS
+    print(plan.to_json() if args.json else plan.describe())
+    return EXIT_OK
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    import time as _time
+
+    from .api import Mechanism, SimulationError
+    from .compiler.render import print_diagnostics
+    from .simulate import simulate_model
+
+    if not Path(args.file).is_file():
+        print(f"mechc: error: no such file: `{args.file}`", file=sys.stderr)
+        return EXIT_USAGE
+    if args.steps is not None and args.steps < 1:
+        print("mechc: error: --steps must be at least 1", file=sys.stderr)
+        return EXIT_USAGE
+    if args.duration is not None and not args.duration > 0:
+        print("mechc: error: --duration must be positive", file=sys.stderr)
+        return EXIT_USAGE
+    out = Path(args.output) if args.output else Path(Path(args.file).stem + ".npz")
+    if out.suffix != ".npz":
+        print(f"mechc: error: `{out}` must end in .npz", file=sys.stderr)
+        return EXIT_USAGE
+    result, analysis = _compile_one(args)
+    if analysis is None:
+        return EXIT_ERRORS if result.diagnostics.has_errors else EXIT_USAGE
+    plan = _plan_or_report(result, analysis, args)
+    if plan is None:
+        return EXIT_ERRORS
+    model = analysis.model
+    steps = args.steps or model.steps
+    duration = args.duration or model.duration
+    t0 = _time.perf_counter()
+    try:
+        res = simulate_model(model, plan, result, steps, duration, args.allow_partial)
+    except SimulationError as exc:
+        print_diagnostics(exc.diagnostics, result.sources, sys.stderr,
+                          color=_use_color(args.color, sys.stderr))
+        print(f"mechc: nothing written: `{model.name}` cannot be assembled at every sample "
+              "(--allow-partial writes the file with NaN there)", file=sys.stderr)
+        return EXIT_ERRORS
+    elapsed = _time.perf_counter() - t0
+    print_diagnostics(res.warnings, result.sources, sys.stderr,
+                      color=_use_color(args.color, sys.stderr))
+    res.save(out)
+    written = [str(out)]
+    if args.format == "csv":
+        written.append(str(res.save_csv(out.with_suffix(".csv"))))
+    if not args.quiet:
+        _run_table(model, plan, res, elapsed, written)
+    return EXIT_OK
+
+
+def _run_table(model, plan, res, elapsed: float, written: list[str]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    from .compiler.plan import StepKind
+
+    numeric = [s for s in plan.steps if s.kind is StepKind.NUMERIC]
+    table = Table(title=f"`{model.name}` simulated", show_header=False, box=None)
+    table.add_column(justify="right", style="bold")
+    table.add_column()
+    s = res.P.shape[0]
+    valid = int(res.valid.sum())
+    table.add_row("samples", f"{s} over {res.times[-1] + (res.times[1] - res.times[0] if s > 1 else 0):g} s"
+                  f" ({valid} assembled)")
+    table.add_row("points", str(res.P.shape[1]))
+    table.add_row("plan", f"{len(plan.steps)} steps, {len(plan.steps) - len(numeric)} closed "
+                  f"form" + (f", {len(numeric)} numeric" if numeric else ""))
+    rate = s / elapsed if elapsed > 0 else float("inf")
+    table.add_row("time", f"{elapsed * 1e3:.1f} ms ({rate:,.0f} samples/s)")
+    table.add_row("written", ", ".join(written))
+    Console(highlight=False).print(table)
 
 
 def _choose(analyses, name: str | None, path: str):
@@ -207,7 +399,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     try:
-        return {"check": cmd_check, "graph": cmd_graph}[args.command](args)
+        return {"check": cmd_check, "graph": cmd_graph, "run": cmd_run,
+                "plan": cmd_plan}[args.command](args)
     except KeyboardInterrupt:
         print("mechc: interrupted", file=sys.stderr)
         return 130

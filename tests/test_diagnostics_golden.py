@@ -60,7 +60,7 @@ HEAD = re.compile(r"^(error|warning)\[(M\d{4})\]", re.MULTILINE)
 #: Codes in CODES that `mechc check` does not report yet, and why.
 PENDING: dict[str, str] = {}
 STAGES = {"00": "files", "01": "syntax", "02": "names", "03": "rigidity", "04": "units",
-          "05": "model"}
+          "05": "model", "06": "simulation"}
 
 
 def _load_generated():
@@ -103,8 +103,17 @@ def normalise(text: str, path: Path) -> str:
 
 
 def check_in_process(path: Path, capsys) -> tuple[int, str]:
+    """`mechc check` on the case; a case whose first line is `# mechc: run` is run instead
+    (its output file goes to a temporary folder)."""
     capsys.readouterr()
-    rc = main(["check", "--color", "never", "-q", str(path)])
+    first = path.read_bytes().split(b"\n", 1)[0]
+    if first.strip() == b"# mechc: run":
+        import tempfile
+        with tempfile.TemporaryDirectory() as tmp:
+            rc = main(["run", "--color", "never", "-q", str(path), "-o",
+                       str(Path(tmp) / "out.npz")])
+    else:
+        rc = main(["check", "--color", "never", "-q", str(path)])
     return rc, capsys.readouterr().err
 
 

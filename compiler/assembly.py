@@ -1,0 +1,142 @@
+"""Explain in the user's words why a mechanism could not be assembled at some sample.
+
+The runtime reports the first sample at which each plan step failed; this module turns that
+into a diagnostic naming the time, the joint, the links and the numbers, with a help line on
+what would let the mechanism go further. It reads only arrays and the Model (no runtime code).
+"""
+
+from __future__ import annotations
+
+import math
+
+from .diagnostics import Diagnostic, Label, Severity
+from .evaluate import fmt
+from .model import DriveKind, Model
+from .plan import Plan, StepKind
+
+__all__ = ["explain_failure", "slot_overruns"]
+
+
+def _holder(model: Model, a: int, b: int) -> str | None:
+    for body in model.bodies:
+        if a in body.points and b in body.points:
+            return body.name
+    return None
+
+
+def _drive_value(model: Model, k: int, value: float) -> str:
+    d = model.drives[k]
+    if d.kind is DriveKind.ROTARY:
+        return f"{fmt(math.degrees(value))} deg"
+    return f"{fmt(value)} {model.unit}"
+
+
+def explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
+                    sample: int, design: int = 0) -> Diagnostic:
+    """The diagnostic for the first failure of step ``step_index`` at ``sample``.
+
+    ``P`` is (designs, samples, points, 2) as the runtime filled it before masking; ``Phi`` is
+    (designs, drives, samples).
+    """
+    step = plan.steps[step_index]
+    u = model.unit
+    t = float(times[sample])
+    when = f"at t = {fmt(t)} s (sample {sample})"
+    names = plan.point_names
+    drives_now = [f"`{d.name}` = {_drive_value(model, k, Phi[design, k, sample])}"
+                  for k, d in enumerate(model.drives)]
+    last_ok = None
+    if sample > 0:
+        last_ok = [f"`{d.name}` = {_drive_value(model, k, Phi[design, k, sample - 1])}"
+                   for k, d in enumerate(model.drives)]
+    notes = [f"the drives are at " + ", ".join(drives_now)]
+    if last_ok:
+        notes.append(f"the sample before (t = {fmt(float(times[sample - 1]))} s) assembled, "
+                     f"with " + ", ".join(last_ok))
+    drive_span = model.drives[0].origin if model.drives else model.origin
+
+    def xy(i: int):
+        return P[design, sample, i]
+
+    if step.kind is StepKind.DYAD:
+        a, c, x = step.points
+        r1 = plan.constants[step.consts[0]]
+        by_drive = step.drive >= 0
+        r2 = Phi[design, step.drive, sample] if by_drive else plan.constants[step.consts[1]]
+        d = float(math.hypot(*(xy(c) - xy(a))))
+        arm1 = _holder(model, a, x) or f"link {names[a]}{names[x]}"
+        arm2 = _holder(model, c, x) or f"link {names[c]}{names[x]}"
+        second = f"drive `{model.drives[step.drive].name}`" if by_drive else f"`{arm2}`"
+        if d > r1 + r2:
+            why = f"they reach {fmt(r1 + r2)} {u} at most: {fmt(d - r1 - r2)} {u} short"
+            fix = f"lengthen `{arm1}` or {second} by at least {fmt(d - r1 - r2)} {u}"
+        else:
+            why = (f"they cannot come closer than {fmt(abs(r1 - r2))} {u}, the difference of "
+                   f"their lengths: {fmt(abs(r1 - r2) - d)} {u} too close")
+            fix = f"make `{arm1}` and {second} closer in length"
+        what2 = f"drive `{model.drives[step.drive].name}`" if by_drive else arm2
+        msg = (f"{when} the {arm1} ({fmt(r1)} {u}) and {what2} ({fmt(r2)} {u}) cannot reach "
+               f"from {names[a]} to {names[c]}, {fmt(d)} {u} apart")
+        notes.insert(0, why)
+        secondary = [Label(body.origin, "one of the two links") for body in model.bodies
+                     if body.name in (arm1, arm2)][:2]
+        secondary.append(Label(drive_span, "drives it there"))
+        return Diagnostic("M0601", msg, model.points[x].origin,
+                          f"`{names[x]}` cannot be placed", Severity.ERROR, tuple(notes),
+                          f"{fix}, or keep the drive in the range the mechanism can reach (a "
+                          "linkage that is not Grashof cannot turn fully)", tuple(secondary))
+    if step.kind is StepKind.CIRCLE_LINE:
+        a, p, q, x = step.points
+        r = plan.constants[step.consts[0]]
+        off = plan.constants[step.consts[1]]
+        pa, pp, pq = xy(a), xy(p), xy(q)
+        e = (pq - pp) / max(float(math.hypot(*(pq - pp))), 1e-300)
+        dist = abs(float((pa[0] - pp[0]) * e[1] - (pa[1] - pp[1]) * e[0]) - off)
+        link = _holder(model, a, x) or "link"
+        msg = (f"{when} `{names[x]}` cannot reach the line {names[p]}→{names[q]}: the {link} "
+               f"({fmt(r)} {u}) from {names[a]} is {fmt(dist)} {u} from it")
+        notes.insert(0, f"{fmt(dist - r)} {u} short")
+        return Diagnostic("M0601", msg, model.points[x].origin, f"`{names[x]}` cannot be placed",
+                          Severity.ERROR, tuple(notes),
+                          f"lengthen `{link}` by at least {fmt(dist - r)} {u}, or keep the drive "
+                          "within reach", (Label(drive_span, "drives it there"),))
+    bodies = ", ".join(f"`{plan.body_names[b]}`" for b in step.bodies) or "the block"
+    solves = ", ".join(names[i] for i in step.solves)
+    what = "numeric block" if step.kind is StepKind.NUMERIC else step.kind.value
+    msg = f"{when} {solves} cannot be assembled ({bodies}: the {what} found no solution)"
+    origin = model.bodies[step.bodies[0]].origin if step.bodies else model.origin
+    return Diagnostic("M0602", msg, origin, "no position satisfies every constraint here",
+                      Severity.ERROR, tuple(notes),
+                      "a link is too short or a slot too short for this drive position; check "
+                      "the dimensions, or keep the drive within the range the mechanism reaches",
+                      (Label(drive_span, "drives it there"),))
+
+
+def slot_overruns(model: Model, P, times, valid) -> list[Diagnostic]:
+    """A warning for each slot whose carried point runs past the slot's ends (spec §3)."""
+    import numpy as np
+
+    out = []
+    names = [p.name for p in model.points]
+    for s in model.slots:
+        a, b, c = P[:, s.start], P[:, s.end], P[:, s.carried]
+        e = b - a
+        L = np.hypot(e[:, 0], e[:, 1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            along = ((c - a) * e).sum(axis=1) / L
+        tol = 1e-9 * np.nanmax(L)
+        past = valid & ((along < -tol) | (along > L + tol))
+        if not past.any():
+            continue
+        k = int(np.argmax(past))
+        beyond = -along[k] if along[k] < 0 else along[k] - L[k]
+        end = names[s.start] if along[k] < 0 else names[s.end]
+        what = "prismatic" if s.is_prismatic else "slot"
+        out.append(Diagnostic(
+            "M0603", f"`{names[s.carried]}` runs past the end {end} of {what} `{s.name}` at "
+                     f"t = {fmt(float(times[k]))} s (sample {k})", s.origin,
+            f"{fmt(float(beyond))} {model.unit} beyond {end}", Severity.WARNING,
+            (f"it is past an end at {int(past.sum())} of {len(past)} samples",),
+            f"lengthen the {what} (move {end}) if the real part is this long; the simulation "
+            "treats the line as endless"))
+    return out

@@ -1,0 +1,551 @@
+"""Compile a well-constrained Model into a solving plan: a short sequence of small steps.
+
+The planner follows the paper's solving paths (§2.6, §3.2, §4, Figs. 7–8): starting from the
+ground it repeatedly takes the cheapest step whose inputs are known —
+
+- ``PLACE``   the remaining points of a body whose frame is known (two known points, or one
+  known point and a known orientation, as for a prismatic block on its guide);
+- ``POLAR``   the point a rotary drive turns about its joint, from the reference ray;
+- ``SLIDE``   the point a linear drive moves along its slot or guide;
+- ``DYAD``    a joint from two known distances (circle–circle; a linear drive between two pins
+  gives one of the distances);
+- ``CIRCLE_LINE`` a point on a slot line (or a prismatic block's point on its shifted line) at
+  a known distance from a known point;
+- ``NUMERIC`` when nothing closed-form applies: the smallest set of bodies whose constraints
+  determine them together (a class-III triad, a Scotch yoke's block), solved by damped Newton.
+
+Each closed-form step records from the sketch which of its two solutions it takes (its branch).
+The Plan is plain data — enum kinds, integer index tuples and a table of constants computed from
+the sketch — so it serialises to JSON and a runtime can execute it without the compiler. The
+constants are recomputed per design (:func:`plan_constants`), so one plan serves many designs of
+the same topology.
+"""
+
+from __future__ import annotations
+
+import enum
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+
+from .law import DriveLaw
+from .model import GROUND, DriveKind, Model
+
+__all__ = ["Equation", "EqKind", "Plan", "PlanError", "Step", "StepKind", "compile_plan",
+           "plan_constants", "SCHEMA_VERSION"]
+
+SCHEMA_VERSION = 1
+#: The largest set of bodies the planner looks through for a minimal numeric block.
+MAX_BLOCK_BODIES = 6
+
+
+class PlanError(Exception):
+    """The model cannot be planned (it is not well constrained, or uses what is not built)."""
+
+
+class StepKind(enum.Enum):
+    PLACE = "place"
+    POLAR = "polar"
+    SLIDE = "slide"
+    DYAD = "dyad"
+    CIRCLE_LINE = "circle-line"
+    NUMERIC = "numeric"
+
+
+class EqKind(enum.Enum):
+    """Equations of a numeric block, over body poses (x, y, θ) relative to the sketch."""
+
+    PIN = "pin"  # a point of two bodies (or of a body and a known place) coincides: 2 rows
+    ON_LINE = "on-line"  # a point lies on a slot line: 1 row
+    ANGLE = "angle"  # θ_a − θ_b = const (prismatic): 1 row
+    ROTARY = "rotary"  # θ_driven − θ_reference = law − initial: 1 row
+    ALONG = "along"  # signed distance along a slot = law: 1 row
+    LENGTH = "length"  # distance between two points = law: 1 row
+
+
+#: rows each equation kind contributes
+EQ_ROWS = {EqKind.PIN: 2, EqKind.ON_LINE: 1, EqKind.ANGLE: 1, EqKind.ROTARY: 1,
+           EqKind.ALONG: 1, EqKind.LENGTH: 1}
+
+
+@dataclass(frozen=True, slots=True)
+class Equation:
+    """One constraint inside a numeric block.
+
+    ``refs`` are (body, point) pairs: body -1 means "the point's known position". Their meaning
+    per kind: PIN (p on body a, p on body b); ON_LINE (carried, line start, line end); ANGLE and
+    ROTARY (body a, body b) with refs of known points giving a known body's direction;
+    ALONG (start, carried, end); LENGTH (p, q). ``drive`` indexes the model's drives.
+    """
+
+    kind: EqKind
+    refs: tuple[tuple[int, int], ...]
+    bodies: tuple[int, ...]  # the unknown bodies it involves (indices into the step's bodies)
+    drive: int = -1
+    angle_bodies: tuple[int, ...] = ()  # model body indices whose θ enters (ANGLE, ROTARY)
+
+
+@dataclass(frozen=True, slots=True)
+class Step:
+    """One step of the plan.
+
+    ``points`` are point indices: for closed forms the inputs then the outputs, as documented
+    per kind in ``runtime/kernels.py``; ``solves`` the points it determines; ``consts`` slots
+    into the plan's constant table; ``drive`` a drive index (or -1).
+    """
+
+    kind: StepKind
+    solves: tuple[int, ...]
+    points: tuple[int, ...]
+    consts: tuple[int, ...]
+    drive: int = -1
+    bodies: tuple[int, ...] = ()  # NUMERIC: the bodies it solves; PLACE: the body placed
+    equations: tuple[Equation, ...] = ()
+    note: str = ""  # how the step was found, in words (for `mechc plan`)
+
+
+@dataclass(frozen=True)
+class Plan:
+    schema: int
+    mechanism: str
+    point_names: tuple[str, ...]
+    body_names: tuple[str, ...]
+    drive_names: tuple[str, ...]
+    laws: tuple[DriveLaw, ...]
+    steps: tuple[Step, ...]
+    constants: tuple[float, ...]
+    const_names: tuple[str, ...] = field(default=())
+    ground_points: tuple[int, ...] = ()
+    ground_consts: tuple[int, ...] = ()  # (x, y) slots of each ground point
+    body_points: tuple[tuple[int, ...], ...] = ()
+    length_unit: str = "mm"
+
+    @property
+    def n_points(self) -> int:
+        return len(self.point_names)
+
+    def to_json(self) -> str:
+        def step(s: Step) -> dict:
+            return {"kind": s.kind.value, "solves": list(s.solves), "points": list(s.points),
+                    "consts": list(s.consts), "drive": s.drive, "bodies": list(s.bodies),
+                    "note": s.note,
+                    "equations": [{"kind": e.kind.value, "refs": [list(r) for r in e.refs],
+                                   "bodies": list(e.bodies), "drive": e.drive,
+                                   "angle_bodies": list(e.angle_bodies)}
+                                  for e in s.equations]}
+        return json.dumps({
+            "schema": self.schema, "mechanism": self.mechanism,
+            "point_names": list(self.point_names), "body_names": list(self.body_names),
+            "drive_names": list(self.drive_names), "laws": [law.to_json() for law in self.laws],
+            "steps": [step(s) for s in self.steps], "constants": list(self.constants),
+            "const_names": list(self.const_names), "ground_points": list(self.ground_points),
+            "ground_consts": list(self.ground_consts),
+            "body_points": [list(b) for b in self.body_points],
+            "length_unit": self.length_unit}, indent=1)
+
+    @staticmethod
+    def from_json(text: str) -> Plan:
+        data = json.loads(text)
+        if data.get("schema") != SCHEMA_VERSION:
+            raise PlanError(f"plan schema {data.get('schema')} is not {SCHEMA_VERSION}")
+
+        def step(d: dict) -> Step:
+            eqs = tuple(Equation(EqKind(e["kind"]), tuple(tuple(r) for r in e["refs"]),
+                                 tuple(e["bodies"]), e["drive"], tuple(e["angle_bodies"]))
+                        for e in d["equations"])
+            return Step(StepKind(d["kind"]), tuple(d["solves"]), tuple(d["points"]),
+                        tuple(d["consts"]), d["drive"], tuple(d["bodies"]), eqs, d["note"])
+        return Plan(data["schema"], data["mechanism"], tuple(data["point_names"]),
+                    tuple(data["body_names"]), tuple(data["drive_names"]),
+                    tuple(DriveLaw.from_json(x) for x in data["laws"]),
+                    tuple(step(s) for s in data["steps"]), tuple(data["constants"]),
+                    tuple(data["const_names"]), tuple(data["ground_points"]),
+                    tuple(data["ground_consts"]), tuple(tuple(b) for b in data["body_points"]),
+                    data["length_unit"])
+
+    def describe(self) -> str:
+        """The solving path in the user's names (``mechc plan``)."""
+        P = self.point_names
+        lines = [f"solving path of `{self.mechanism}`: {len(self.steps)} steps"]
+        for n, s in enumerate(self.steps, 1):
+            what = ", ".join(P[i] for i in s.solves)
+            if s.kind is StepKind.NUMERIC:
+                unknowns = 3 * len(s.bodies)
+                how = (f"numeric block of {unknowns} unknowns ({len(s.bodies)} bodies: "
+                       + ", ".join(f"`{self.body_names[b]}`" for b in s.bodies) + ")")
+            else:
+                how = "closed form"
+            lines.append(f"  {n:>2}. {what:<16} {s.note}  [{how}]")
+        return "\n".join(lines)
+
+
+# ---- the planner -------------------------------------------------------------------------------
+
+def _angle(dx: float, dy: float) -> float:
+    return math.atan2(dy, dx)
+
+
+class _Consts:
+    """The plan's constant table, filled from one model's sketch."""
+
+    def __init__(self) -> None:
+        self.values: list[float] = []
+        self.names: list[str] = []
+
+    def add(self, value: float, name: str) -> int:
+        self.values.append(float(value))
+        self.names.append(name)
+        return len(self.values) - 1
+
+
+def compile_plan(model: Model) -> Plan:
+    """Plan how to solve ``model`` (which must be well constrained)."""
+    planner = _Planner(model)
+    planner.run()
+    return Plan(SCHEMA_VERSION, model.name, tuple(p.name for p in model.points),
+                tuple(b.name for b in model.bodies), tuple(d.name for d in model.drives),
+                tuple(d.law for d in model.drives), tuple(planner.steps),
+                tuple(planner.c.values), tuple(planner.c.names),
+                tuple(model.bodies[GROUND].points), tuple(planner.ground_consts),
+                tuple(b.points for b in model.bodies), model.unit)
+
+
+def plan_constants(plan: Plan, model: Model) -> list[float]:
+    """The constant table of ``plan`` for another design (same topology) ``model``."""
+    again = _Planner(model)
+    again.run()
+    if [s.kind for s in again.steps] != [s.kind for s in plan.steps] or \
+            len(again.c.values) != len(plan.constants):
+        raise PlanError("the design does not have the plan's topology")
+    return again.c.values
+
+
+class _Planner:
+    def __init__(self, model: Model):
+        if model.pairs:
+            raise PlanError("simulating meshes and belts arrives with the rolling-joint stage")
+        self.m = model
+        self.c = _Consts()
+        self.steps: list[Step] = []
+        self.known: set[int] = set(model.bodies[GROUND].points)
+        self.frame: dict[int, tuple[int, int, int]] = {}  # body -> (anchor, dir from, dir to)
+        self.holders = [[b for b, body in enumerate(model.bodies) if i in body.points]
+                        for i in range(len(model.points))]
+        self.oriented: dict[int, tuple[int, int]] = {}  # body -> direction (p, q) it keeps
+        self.done_drives: set[int] = set()
+        self.done_slots: set[int] = set()
+        for s in model.slots:
+            if s.is_prismatic:
+                self.oriented.setdefault(s.block, (s.start, s.end))
+        self.ground_consts: list[int] = []
+        for g in model.bodies[GROUND].points:
+            x, y = self.xy(g)
+            self.ground_consts += [self.c.add(x, f"{self.name(g)}.x"),
+                                   self.c.add(y, f"{self.name(g)}.y")]
+
+    # -- geometry helpers
+
+    def xy(self, i: int) -> tuple[float, float]:
+        p = self.m.points[i]
+        return p.x, p.y
+
+    def dist(self, a: int, b: int) -> float:
+        (ax, ay), (bx, by) = self.xy(a), self.xy(b)
+        return math.hypot(bx - ax, by - ay)
+
+    def name(self, i: int) -> str:
+        return self.m.points[i].name
+
+    def bname(self, b: int) -> str:
+        return self.m.bodies[b].name
+
+    # -- frames
+
+    def frame_of(self, b: int) -> tuple[int, int, int] | None:
+        """(anchor, p, q): a known anchor point and a known direction p->q fixed to body b."""
+        if b in self.frame:
+            return self.frame[b]
+        pts = [p for p in self.m.bodies[b].points if p in self.known]
+        for a, c in itertools.combinations(pts, 2):
+            if self.dist(a, c) > 1e-9 * max(1.0, abs(self.xy(a)[0]) + abs(self.xy(a)[1])):
+                self.frame[b] = (a, a, c)
+                return self.frame[b]
+        if pts and b in self.oriented:
+            p, q = self.oriented[b]
+            if p in self.known and q in self.known:
+                self.frame[b] = (pts[0], p, q)
+                return self.frame[b]
+        return None
+
+    # -- steps
+
+    def add(self, step: Step) -> None:
+        self.steps.append(step)
+        self.known.update(step.solves)
+
+    def place(self, b: int) -> bool:
+        fr = self.frame_of(b)
+        if fr is None:
+            return False
+        todo = [p for p in self.m.bodies[b].points if p not in self.known]
+        if not todo:
+            return False
+        a, p, q = fr
+        (ax, ay), (px, py), (qx, qy) = self.xy(a), self.xy(p), self.xy(q)
+        L = math.hypot(qx - px, qy - py)
+        ex, ey = (qx - px) / L, (qy - py) / L
+        consts = []
+        for t in todo:
+            tx, ty = self.xy(t)
+            dx, dy = tx - ax, ty - ay
+            consts.append(self.c.add(dx * ex + dy * ey, f"{self.name(t)}.u"))
+            consts.append(self.c.add(-dx * ey + dy * ex, f"{self.name(t)}.v"))
+        how = (f"on `{self.bname(b)}` from {self.name(p)}, {self.name(q)}" if a == p else
+               f"on `{self.bname(b)}` from {self.name(a)}, turned as {self.name(p)}→"
+               f"{self.name(q)}")
+        self.add(Step(StepKind.PLACE, tuple(todo), (a, p, q) + tuple(todo), tuple(consts),
+                      bodies=(b,), note=how))
+        return True
+
+    def polar(self, k: int) -> bool:
+        d = self.m.drives[k]
+        if d.kind is not DriveKind.ROTARY:
+            return False
+        i, j, t = d.points
+        if j not in self.known or t in self.known or (i >= 0 and i not in self.known):
+            return False
+        (jx, jy), (tx, ty) = self.xy(j), self.xy(t)
+        r = self.c.add(math.hypot(tx - jx, ty - jy), f"|{self.name(j)}{self.name(t)}|")
+        ref = "the +x axis" if i < 0 else f"ray {self.name(j)}→{self.name(i)}"
+        self.add(Step(StepKind.POLAR, (t,), (i, j, t), (r,), drive=k,
+                      note=f"turned by drive `{d.name}` about {self.name(j)} from {ref}"))
+        return True
+
+    def slide(self, k: int) -> bool:
+        d = self.m.drives[k]
+        if d.kind is not DriveKind.LINEAR_SLOT:
+            return False
+        p, s, q = d.points
+        if s in self.known or p not in self.known or q not in self.known:
+            return False
+        self.add(Step(StepKind.SLIDE, (s,), (p, q, s), (), drive=k,
+                      note=f"moved by drive `{d.name}` along {self.name(p)}→{self.name(q)}"))
+        return True
+
+    def dyad(self, x: int) -> bool:
+        """x from two known distances: two bodies through x, each with one known point, or a
+        linear drive between x and a known point."""
+        if x in self.known:
+            return False
+        arms: list[tuple[int, int | None, int]] = []  # (known point, radius const, drive)
+        for b in self.holders[x]:
+            if self.frame_of(b) is not None:
+                continue
+            kp = [p for p in self.m.bodies[b].points if p in self.known]
+            if len(kp) == 1:
+                arms.append((kp[0], None, -1))
+        for k, d in enumerate(self.m.drives):
+            if d.kind is DriveKind.LINEAR_BETWEEN and x in d.points[:2]:
+                other = d.points[0] if d.points[1] == x else d.points[1]
+                if other in self.known:
+                    arms.append((other, None, k))
+        for (a, _, da), (c, _, dc) in itertools.combinations(arms, 2):
+            if da >= 0 and dc >= 0:
+                continue
+            if self.dist(a, c) <= 1e-12:
+                continue
+            if da >= 0:  # keep the drive's arm second
+                (a, da), (c, dc) = (c, dc), (a, da)
+            (ax, ay), (cx, cy), (xx, xy_) = self.xy(a), self.xy(c), self.xy(x)
+            r1 = self.c.add(math.hypot(xx - ax, xy_ - ay), f"|{self.name(a)}{self.name(x)}|")
+            r2 = self.c.add(math.hypot(xx - cx, xy_ - cy), f"|{self.name(c)}{self.name(x)}|")
+            side = (cx - ax) * (xy_ - ay) - (cy - ay) * (xx - ax)
+            br = self.c.add(1.0 if side >= 0 else -1.0, f"{self.name(x)}.branch")
+            how = (f"from {self.name(a)} and {self.name(c)} (circle–circle, "
+                   f"{'left' if side >= 0 else 'right'} of {self.name(a)}→{self.name(c)})")
+            if dc >= 0:
+                how += f", length set by drive `{self.m.drives[dc].name}`"
+            self.add(Step(StepKind.DYAD, (x,), (a, c, x), (r1, r2, br), drive=dc, note=how))
+            return True
+        return False
+
+    def circle_line(self, x: int) -> bool:
+        """x on a known line (a slot, or a prismatic block's line) at a known distance."""
+        if x in self.known:
+            return False
+        for s in self.m.slots:
+            p, q = s.start, s.end
+            if p not in self.known or q not in self.known:
+                continue
+            if s.is_prismatic:
+                if x not in self.m.bodies[s.block].points or self.frame_of(s.block) is not None:
+                    continue
+                others = [b for b in self.holders[x] if b != s.block]
+            else:
+                if x != s.carried:
+                    continue
+                others = list(self.holders[x])
+            for b in others:
+                if self.frame_of(b) is not None:
+                    continue
+                kp = [p2 for p2 in self.m.bodies[b].points if p2 in self.known]
+                if len(kp) != 1:
+                    continue
+                a = kp[0]
+                (px, py), (qx, qy), (xx, xy_), (ax, ay) = (self.xy(p), self.xy(q), self.xy(x),
+                                                           self.xy(a))
+                L = math.hypot(qx - px, qy - py)
+                ex, ey = (qx - px) / L, (qy - py) / L
+                off = -(xx - px) * ey + (xy_ - py) * ex  # x's side offset from the line
+                bx, by = px - off * ey, py + off * ex
+                foot = (ax - bx) * ex + (ay - by) * ey
+                along = (xx - bx) * ex + (xy_ - by) * ey - foot
+                r = self.c.add(math.hypot(xx - ax, xy_ - ay), f"|{self.name(a)}{self.name(x)}|")
+                o = self.c.add(off, f"{self.name(x)}.offset")
+                br = self.c.add(1.0 if along >= 0 else -1.0, f"{self.name(x)}.branch")
+                self.add(Step(StepKind.CIRCLE_LINE, (x,), (a, p, q, x), (r, o, br),
+                              note=f"on the line of `{s.name}` at a fixed distance from "
+                                   f"{self.name(a)} (circle–line)"))
+                return True
+        return False
+
+    def run(self) -> None:
+        m = self.m
+        n = len(m.points)
+        guard = 0
+        while len(self.known) < n:
+            guard += 1
+            if guard > 4 * n + 10:
+                raise PlanError("the planner made no progress")
+            if any(self.place(b) for b in range(len(m.bodies))):
+                continue
+            if any(self.polar(k) or self.slide(k) for k in range(len(m.drives))):
+                continue
+            unknown = [x for x in range(n) if x not in self.known]
+            if any(self.dyad(x) for x in unknown):
+                continue
+            if any(self.circle_line(x) for x in unknown):
+                continue
+            self.numeric()
+
+    # -- numeric blocks
+
+    def equations(self) -> list[tuple[EqKind, tuple, frozenset[int], int, tuple[int, ...]]]:
+        """Every constraint of the model as (kind, refs, unknown bodies, drive, angle bodies),
+        with refs (body, point); body -1 stands for a known point's position."""
+        m = self.m
+        unknown_body = {b for b in range(len(m.bodies)) if not self._body_known(b)}
+        out = []
+
+        def ref(b: int, p: int) -> tuple[int, int]:
+            return (b, p) if b in unknown_body and p not in self.known else (-1, p)
+
+        def some_holder(p: int, prefer: int | None = None) -> int:
+            hs = self.holders[p]
+            if prefer is not None and prefer in hs:
+                return prefer
+            unk = [b for b in hs if b in unknown_body]
+            return unk[0] if unk else hs[0]
+
+        for p in range(len(m.points)):
+            hs = self.holders[p]
+            unk = [b for b in hs if b in unknown_body]
+            if not unk:
+                continue
+            if p in self.known:
+                for b in unk:
+                    out.append((EqKind.PIN, ((b, p), (-1, p)), frozenset((b,)), -1, ()))
+            else:
+                for b in unk[1:]:
+                    out.append((EqKind.PIN, ((unk[0], p), (b, p)), frozenset((unk[0], b)), -1,
+                                ()))
+        for s in m.slots:
+            carrier = s.block if s.is_prismatic else some_holder(s.carried)
+            refs = (ref(carrier, s.carried), ref(s.body, s.start), ref(s.body, s.end))
+            bodies = frozenset(b for b, _ in refs if b >= 0)
+            if bodies:
+                out.append((EqKind.ON_LINE, refs, bodies, -1, ()))
+            if s.is_prismatic:
+                bodies = frozenset(b for b in (s.block, s.body) if b in unknown_body)
+                if bodies:
+                    out.append((EqKind.ANGLE, (), bodies, -1, (s.block, s.body)))
+        for k, d in enumerate(m.drives):
+            i, j, t = d.points
+            if d.kind is DriveKind.ROTARY:
+                bodies = frozenset(b for b in (d.driven, d.reference) if b in unknown_body)
+                if bodies:
+                    out.append((EqKind.ROTARY, (), bodies, k, (d.driven, d.reference)))
+            elif d.kind is DriveKind.LINEAR_SLOT:
+                s = m.slots[d.slot]
+                carrier = s.block if s.is_prismatic else some_holder(s.carried)
+                refs = (ref(s.body, s.start), ref(carrier, s.carried), ref(s.body, s.end))
+                bodies = frozenset(b for b, _ in refs if b >= 0)
+                if bodies:
+                    out.append((EqKind.ALONG, refs, bodies, k, ()))
+            else:
+                refs = (ref(some_holder(i), i), ref(some_holder(j), j))
+                bodies = frozenset(b for b, _ in refs if b >= 0)
+                if bodies:
+                    out.append((EqKind.LENGTH, refs, bodies, k, ()))
+        return out
+
+    def _body_known(self, b: int) -> bool:
+        return all(p in self.known for p in self.m.bodies[b].points) and (
+            len(self.m.bodies[b].points) >= 2 or b == GROUND)
+
+    def numeric(self) -> None:
+        m = self.m
+        eqs = self.equations()
+        unknown = sorted({b for e in eqs for b in e[2]})
+        if not unknown:
+            raise PlanError("nothing left to solve but points are unknown")
+        best = None
+        for size in range(1, min(MAX_BLOCK_BODIES, len(unknown)) + 1):
+            for combo in itertools.combinations(unknown, size):
+                cs = set(combo)
+                inside = [e for e in eqs if e[2] <= cs]
+                rows = sum(EQ_ROWS[e[0]] for e in inside)
+                if rows == 3 * size and all(any(b in e[2] for e in inside) for b in cs):
+                    best = (combo, inside)
+                    break
+            if best:
+                break
+        if best is None:
+            combo = tuple(unknown)
+            best = (combo, [e for e in eqs if e[2] <= set(combo)])
+        combo, inside = best
+        index = {b: n for n, b in enumerate(combo)}
+        equations = tuple(Equation(kind, refs, tuple(sorted(index[b] for b in bodies)), drive,
+                                   angle_bodies)
+                          for kind, refs, bodies, drive, angle_bodies in inside)
+        solves = tuple(sorted({p for b in combo for p in m.bodies[b].points} - self.known))
+        consts = []
+        for b in combo:
+            for p in m.bodies[b].points:
+                x, y = self.xy(p)
+                consts += [self.c.add(x, f"{self.name(p)}.x"), self.c.add(y, f"{self.name(p)}.y")]
+        # known bodies (other than ground, which never turns) whose orientation enters:
+        # two of their points and the sketched direction between them
+        angle_refs = []
+        for e in equations:
+            for b in e.angle_bodies:
+                if b != GROUND and b not in index and b not in [a for a, _, _ in angle_refs]:
+                    pts = list(m.bodies[b].points)
+                    if len(pts) >= 2:
+                        angle_refs.append((b, pts[0], pts[1]))
+        pts_all = tuple(p for b in combo for p in m.bodies[b].points)
+        extra = []
+        for b, p, q in angle_refs:
+            (px, py), (qx, qy) = self.xy(p), self.xy(q)
+            extra += [b, p, q]
+            consts.append(self.c.add(_angle(qx - px, qy - py), f"{self.bname(b)}.angle0"))
+        for k in sorted({e.drive for e in equations if e.kind is EqKind.ROTARY}):
+            consts.append(self.c.add(m.drives[k].law.initial, f"{m.drives[k].name}.initial"))
+        self.add(Step(StepKind.NUMERIC, solves, pts_all + tuple(extra), tuple(consts),
+                      bodies=combo, equations=equations,
+                      note="together (no closed form applies)"))
+        for b in combo:
+            pts = list(m.bodies[b].points)
+            if len(pts) >= 2:
+                self.frame[b] = (pts[0], pts[0], pts[1])

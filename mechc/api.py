@@ -1,0 +1,111 @@
+"""The Python API: load a mechanism, check it, plan it and simulate it.
+
+>>> import mechc
+>>> m = mechc.load("examples/fourbar.mech")          # doctest: +SKIP
+>>> r = m.simulate(steps=8, duration=1.0)            # doctest: +SKIP
+>>> r.P.shape, r.point("B").shape                    # doctest: +SKIP
+((8, 5, 2), (8, 2))
+
+The example above is run for real by ``tests/test_api.py``; see ``docs/api.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from .compiler import CompileResult, Diagnostic, Model, Session
+from .compiler.plan import Plan, PlanError, compile_plan
+
+__all__ = ["Mechanism", "MechcError", "SimulationError", "load", "loads"]
+
+
+class MechcError(Exception):
+    """The file has errors; ``diagnostics`` holds them and ``str()`` renders them."""
+
+    def __init__(self, result: CompileResult, diagnostics: list[Diagnostic] | None = None):
+        from .compiler.render import render_text
+
+        self.result = result
+        self.diagnostics = diagnostics if diagnostics is not None else [
+            d for d in result.diagnostics if d.is_error]
+        super().__init__(render_text(self.diagnostics, result.sources).rstrip())
+
+
+class SimulationError(MechcError):
+    """A sample could not be assembled (a lock-up, a dead point)."""
+
+
+@dataclass
+class Mechanism:
+    """One compiled, valid mechanism."""
+
+    model: Model
+    result: CompileResult
+    _plan: Plan | None = None
+
+    @property
+    def name(self) -> str:
+        return self.model.name
+
+    def check(self) -> list[Diagnostic]:
+        """Every diagnostic (warnings included) of the file this mechanism came from."""
+        return list(self.result.diagnostics)
+
+    @property
+    def plan(self) -> Plan:
+        if self._plan is None:
+            self._plan = compile_plan(self.model)
+        return self._plan
+
+    def simulate(self, steps: int | None = None, duration: float | None = None, *,
+                 params: dict | None = None, allow_partial: bool = False):
+        """Simulate the mechanism's own schedule (or ``steps``/``duration``, in s).
+
+        With ``params`` (a dict of param name → a sequence of values, in the mechanism's
+        units: its length unit, rad, s), every design is run through the same plan and a list
+        of Results is returned, one per design.
+        """
+        from .simulate import simulate_model, simulate_designs
+
+        steps = self.model.steps if steps is None else int(steps)
+        duration = self.model.duration if duration is None else float(duration)
+        if params:
+            return simulate_designs(self, params, steps, duration, allow_partial)
+        return simulate_model(self.model, self.plan, self.result, steps, duration,
+                              allow_partial)
+
+
+def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:
+    if result.diagnostics.has_errors:
+        raise MechcError(result)
+    models = result.models
+    if not models:
+        raise MechcError(result, [])
+    if mechanism is None:
+        return Mechanism(models[-1], result)
+    for m in models:
+        if m.name == mechanism:
+            return Mechanism(m, result)
+    raise KeyError(f"no mechanism `{mechanism}`; the file has "
+                   + ", ".join(f"`{m.name}`" for m in models))
+
+
+def load(path: str | Path, mechanism: str | None = None) -> Mechanism:
+    """Compile a `.mech` file; the last mechanism unless ``mechanism`` names one.
+
+    Raises :class:`MechcError` (with the rendered diagnostics) when the file has errors.
+    """
+    s = Session()
+    s.add_file(path, str(path))
+    return _pick(s.result(), mechanism)
+
+
+def loads(text: str, mechanism: str | None = None, name: str = "<string>") -> Mechanism:
+    """Compile `.mech` source text."""
+    s = Session()
+    s.add_text(text, name)
+    return _pick(s.result(), mechanism)
+
+
+__all__ += ["PlanError"]

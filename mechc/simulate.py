@@ -1,0 +1,102 @@
+"""Simulation glue between the compiler's Model/Plan and the runtime (used by the API and CLI)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .compiler import CompileResult, Model
+from .compiler.assembly import explain_failure, slot_overruns
+from .compiler.plan import Plan, plan_constants
+from .compiler.structure import structure_matrices
+from .runtime.execute import run_plan
+from .runtime.result import Result
+
+__all__ = ["simulate_model", "simulate_designs", "sample_times"]
+
+
+def sample_times(steps: int, duration: float) -> np.ndarray:
+    """t_k = k·duration/steps, k = 0 … steps−1 (spec §3)."""
+    return np.arange(steps, dtype=float) * (duration / steps)
+
+
+def _wheel_angles(model: Model, P: np.ndarray) -> np.ndarray:
+    """Each wheel's orientation, unwrapped, 0 in the sketch (NaN when nothing on the wheel
+    but its center is tracked)."""
+    out = np.full((P.shape[0], len(model.wheels)), np.nan)
+    for w_i, w in enumerate(model.wheels):
+        others = [p for p in model.bodies[w.body].points if p != w.center]
+        if not others:
+            continue
+        q = others[0]
+        c0, q0 = model.points[w.center], model.points[q]
+        a0 = math.atan2(q0.y - c0.y, q0.x - c0.x)
+        v = P[:, q] - P[:, w.center]
+        ang = np.arctan2(v[:, 1], v[:, 0]) - a0
+        good = np.isfinite(ang)
+        if good.any():
+            ang[good] = np.unwrap(ang[good])
+            ang[good] -= 2 * np.pi * np.round(ang[good][0] / (2 * np.pi))
+        out[:, w_i] = ang
+    return out
+
+
+def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
+                   duration: float, allow_partial: bool = False) -> Result:
+    """Run one design; raise SimulationError at the first sample that cannot be assembled."""
+    from .api import SimulationError
+
+    times = sample_times(steps, duration)
+    out = run_plan(plan, times)
+    warnings = slot_overruns(model, out.P[0], times, out.valid[0])
+    if out.failures and not allow_partial:
+        first = min(out.failures, key=lambda f: (f.sample, f.step))
+        diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step,
+                               first.sample)
+        raise SimulationError(result, [diag])
+    return _result(model, out, times, 0, warnings)
+
+
+def _result(model: Model, out, times, d: int, warnings) -> Result:
+    from . import __version__
+
+    P = out.P[d]
+    Phi = np.vstack([times[None, :], out.Phi[d]])
+    meta = {"length_unit": model.unit, "source": model.path, "mechanism": model.name,
+            "mechc_version": __version__, "steps": int(times.shape[0]),
+            "samples_valid": int(out.valid[d].sum())}
+    r = Result(P, Phi, out.valid[d].copy(), tuple(p.name for p in model.points),
+               tuple(dr.name for dr in model.drives), _wheel_angles(model, P),
+               tuple(w.name for w in model.wheels), structure_matrices(model), meta)
+    r.warnings = warnings
+    return r
+
+
+def simulate_designs(mech, params: dict, steps: int, duration: float,
+                     allow_partial: bool = False) -> list[Result]:
+    """Run many designs of one topology through one plan: the params override the file's
+    (values in the mechanism's units), one design per index."""
+    from .api import SimulationError
+    from .compiler.driver import resolve_design
+
+    values = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in params.items()}
+    sizes = {len(v) for v in values.values()}
+    if len(sizes) != 1:
+        raise ValueError("every param needs the same number of designs")
+    (D,) = sizes
+    plan = mech.plan
+    models, consts = [], []
+    for d in range(D):
+        model = resolve_design(mech, {k: float(v[d]) for k, v in values.items()})
+        models.append(model)
+        consts.append(plan_constants(plan, model))
+    times = sample_times(steps, duration)
+    out = run_plan(plan, times, np.array(consts), laws=[tuple(dr.law for dr in m.drives)
+                                                        for m in models])
+    if out.failures and not allow_partial:
+        first = min(out.failures, key=lambda f: (f.sample, f.step))
+        diag = explain_failure(models[first.design], plan, out.P_raw, out.Phi, times,
+                               first.step, first.sample, first.design)
+        raise SimulationError(mech.result, [diag])
+    return [_result(models[d], out, times, d, []) for d in range(D)]

@@ -1,0 +1,90 @@
+"""Simulation results: the result file of spec §6, written atomically."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Result", "atomic_write"]
+
+
+def atomic_write(path: str | Path, write) -> None:
+    """Call ``write(file)`` on a temporary file beside ``path``, then rename it into place: a
+    failing run never leaves a partial file."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@dataclass
+class Result:
+    """Positions and drive values of one design over time.
+
+    ``P`` is (samples, points, 2) in the mechanism's length unit; ``Phi`` is (drives + 1,
+    samples): row 0 the times in s, then each drive's value (rad, or the length unit).
+    """
+
+    P: np.ndarray
+    Phi: np.ndarray
+    valid: np.ndarray
+    point_names: tuple[str, ...]
+    drive_names: tuple[str, ...]
+    wheel_angles: np.ndarray
+    wheel_names: tuple[str, ...]
+    structure: dict = field(default_factory=dict)  # B, D, S, I, W
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def times(self) -> np.ndarray:
+        return self.Phi[0]
+
+    def point(self, name: str) -> np.ndarray:
+        """The path of one point: (samples, 2)."""
+        try:
+            return self.P[:, self.point_names.index(name)]
+        except ValueError:
+            raise KeyError(f"no point `{name}`; the points are "
+                           + ", ".join(self.point_names)) from None
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"P": self.P, "point_names": np.array(self.point_names, dtype=str),
+                "Phi": self.Phi, "drive_names": np.array(self.drive_names, dtype=str),
+                "wheel_angles": self.wheel_angles,
+                "wheel_names": np.array(self.wheel_names, dtype=str), **self.structure,
+                "valid": self.valid, "metadata": np.array(json.dumps(self.metadata))}
+
+    def save(self, path: str | Path) -> Path:
+        """Write the `.npz` result file (atomically)."""
+        path = Path(path)
+        atomic_write(path, lambda f: np.savez_compressed(f, **self.arrays()))
+        return path
+
+    def save_csv(self, path: str | Path) -> Path:
+        """Write a tidy CSV: one row per (time, point) with x and y."""
+        path = Path(path)
+
+        def write(f):
+            import io
+            text = io.TextIOWrapper(f, encoding="utf-8", newline="")
+            w = csv.writer(text)
+            w.writerow(["time", "point", "x", "y"])
+            for s, t in enumerate(self.times):
+                for i, name in enumerate(self.point_names):
+                    x, y = self.P[s, i]
+                    w.writerow([f"{t:.9g}", name, f"{x:.12g}", f"{y:.12g}"])
+            text.flush()
+            text.detach()
+        atomic_write(path, write)
+        return path

@@ -1,0 +1,255 @@
+"""The plan and runtime against independent solutions.
+
+Closed forms are written out here (not taken from mechc); where no closed form is practical
+(a class-III triad, a hydraulic boom, Jansen's leg) the brute-force solver of
+``tests/reference_solver.py`` (all equations at once, scipy) is the reference.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import mechc
+from mechc.compiler import compile_file, compile_text
+from mechc.compiler.plan import Plan, StepKind, compile_plan
+from mechc.runtime.execute import run_plan
+from mechc.simulate import sample_times
+from reference_solver import solve_reference
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+
+
+def run(model, steps=None, duration=None):
+    steps = steps or model.steps
+    duration = duration or model.duration
+    t = sample_times(steps, duration)
+    out = run_plan(compile_plan(model), t)
+    return t, out.P[0], out.valid[0]
+
+
+def model_of(text: str):
+    r = compile_text(text)
+    assert r.ok, [d.message for d in r.diagnostics]
+    return r.models[0]
+
+
+def idx(model, name):
+    return model.point_index(name)
+
+
+FOURBAR = """
+mechanism m {
+    ground O2 = (0, 0)
+    ground O4 = (60, 0)
+    joint  A  = (0, 20)
+    joint  B  = intersect(circle(A, 70), circle(O4, 50), SIDE)
+    point  P  = intersect(circle(A, 30), circle(B, 45), left)
+    link crank = [O2, A]
+    link coupler = [A, B, P]
+    link rocker = [O4, B]
+    drive motor rotary at O2 from ground to A { speed 60 rpm }
+}"""
+
+
+@pytest.mark.parametrize("side, sign", [("left", 1.0), ("right", -1.0)])
+def test_fourbar_both_branches_against_the_closed_form(side, sign):
+    m = model_of(FOURBAR.replace("SIDE", side))
+    t, P, valid = run(m)
+    assert valid.all()
+    th = math.pi / 2 + 2 * math.pi * t  # 60 rpm from the sketched 90 deg
+    A = np.stack([20 * np.cos(th), 20 * np.sin(th)], axis=1)
+    O4 = np.array([60.0, 0.0])
+    d = np.linalg.norm(O4 - A, axis=1)
+    a = (70 ** 2 - 50 ** 2 + d ** 2) / (2 * d)
+    h = np.sqrt(70 ** 2 - a ** 2)
+    e = (O4 - A) / d[:, None]
+    n = np.stack([-e[:, 1], e[:, 0]], axis=1)
+    B = A + a[:, None] * e + sign * h[:, None] * n
+    assert np.abs(P[:, idx(m, "A")] - A).max() < 1e-9
+    assert np.abs(P[:, idx(m, "B")] - B).max() < 1e-9
+
+
+def test_slider_crank_against_the_closed_form():
+    m = compile_file(EXAMPLES / "slider_crank.mech").models[0]
+    t, P, valid = run(m)
+    assert valid.all()
+    A = P[:, idx(m, "A")]
+    crank = math.dist((m.points[idx(m, "A")].x, m.points[idx(m, "A")].y),
+                      (m.points[idx(m, "O")].x, m.points[idx(m, "O")].y))
+    rod = math.dist((m.points[idx(m, "A")].x, m.points[idx(m, "A")].y),
+                    (m.points[idx(m, "C")].x, m.points[idx(m, "C")].y))
+    th = np.arctan2(A[:, 1], A[:, 0])
+    x = crank * np.cos(th) + np.sqrt(rod ** 2 - (crank * np.sin(th)) ** 2)
+    C = P[:, idx(m, "C")]
+    assert np.abs(C[:, 0] - x).max() < 1e-9 and np.abs(C[:, 1]).max() < 1e-9
+
+
+def test_offset_slider_on_a_tilted_rail():
+    m = model_of("""
+mechanism tilted {
+    ground O = (0, 0)
+    ground R1 = polar(-100, 30 deg) + (0, 15)
+    ground R2 = polar(200, 30 deg) + (0, 15)
+    joint  A = polar(20, 0 deg)
+    joint  C = intersect(circle(A, 80), line(R1, R2), near (80, 60))
+    link crank = [O, A]
+    link rod = [A, C]
+    slot rail on ground from R1 to R2 carries C
+    drive motor rotary at O from ground to A { speed 30 rpm }
+}""")
+    t, P, valid = run(m)
+    assert valid.all()
+    # closed form in rail coordinates: u along the rail, w across it
+    e = np.array([math.cos(math.radians(30)), math.sin(math.radians(30))])
+    nrm = np.array([-e[1], e[0]])
+    base = np.array([0.0, 15.0])
+    A = P[:, idx(m, "A")]
+    wa = (A - base) @ nrm
+    ua = (A - base) @ e
+    u = ua + np.sqrt(80 ** 2 - wa ** 2)
+    C = base + u[:, None] * e
+    assert np.abs(P[:, idx(m, "C")] - C).max() < 1e-9
+
+
+def test_inverted_slider_crank_slot_on_a_moving_link():
+    m = compile_file(EXAMPLES / "inverted_slider_crank.mech").models[0]
+    t, P, valid = run(m)
+    assert valid.all()
+    s = m.slots[0]
+    # the pin lies on the slot line of the moving link at every sample, and the slotted link
+    # turns about its ground pivot as atan2 of the pin seen from it
+    a, b, c = P[:, s.start], P[:, s.end], P[:, s.carried]
+    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    assert np.abs(cross / np.linalg.norm(b - a, axis=1)).max() < 1e-9
+    ref = solve_reference(m, t)
+    assert np.nanmax(np.abs(ref["P"] - P)) < 1e-8
+
+
+def test_scotch_yoke_prismatic_and_slot():
+    m = compile_file(ROOT / "examples" / "scotch_yoke.mech").models[0]
+    t, P, valid = run(m)
+    assert valid.all()
+    A = P[:, idx(m, "A")]
+    Y = P[:, idx(m, "Y")]
+    y0 = m.points[idx(m, "Y")]
+    a0 = m.points[idx(m, "A")]
+    # the yoke translates only horizontally, by exactly the pin's x displacement
+    assert np.abs(Y[:, 1] - y0.y).max() < 1e-9
+    assert np.abs((Y[:, 0] - y0.x) - (A[:, 0] - a0.x)).max() < 1e-9
+
+
+def test_five_bar_with_two_drives():
+    m = compile_file(EXAMPLES / "five_bar.mech").models[0]
+    t, P, valid = run(m)
+    assert valid.all()
+    ref = solve_reference(m, t)
+    assert np.nanmax(np.abs(ref["P"] - P)) < 1e-8
+
+
+@pytest.mark.parametrize("name", ["class3_triad", "hydraulic_boom", "jansen_leg",
+                                  "quick_return", "tilted_slider", "watt_six_bar",
+                                  "stephenson_six_bar", "cam_follower_like"])
+def test_against_the_brute_force_reference(name):
+    m = compile_file(EXAMPLES / f"{name}.mech").models[0]
+    t, P, valid = run(m, steps=90)
+    ref = solve_reference(m, t)
+    assert valid.all() and ref["valid"].all()
+    assert np.abs(ref["P"] - P).max() < 1e-8 * max(1.0, np.abs(P).max())
+
+
+def test_class3_triad_is_one_numeric_block():
+    m = compile_file(EXAMPLES / "class3_triad.mech").models[0]
+    plan = compile_plan(m)
+    numeric = [s for s in plan.steps if s.kind is StepKind.NUMERIC]
+    assert len(numeric) == 1 and len(numeric[0].bodies) == 4
+
+
+@pytest.mark.parametrize("law, expected", [
+    ("angle = interp(t, [0 s, 0.5 s, 1 s], [0 deg, 90 deg, 45 deg])",
+     lambda t: np.radians(np.interp(t, [0, 0.5, 1], [0, 90, 45]))),
+    ("angle = 90 deg * smoothstep(0.2 s, 0.8 s, t)",
+     lambda t: np.radians(90) * (lambda x: x * x * (3 - 2 * x))(np.clip((t - 0.2) / 0.6, 0, 1))),
+    ("angle = initial + 30 deg * sin(360 deg/s * t)",
+     lambda t: np.radians(0) + np.radians(30) * np.sin(2 * np.pi * t)),
+])
+def test_schedules_drive_the_crank(law, expected):
+    m = model_of(f"""
+mechanism c {{
+    ground O = (0, 0); ground O4 = (60, 0)
+    joint A = (20, 0)
+    joint B = intersect(circle(A, 70), circle(O4, 50), left)
+    link crank = [O, A]; link coupler = [A, B]; link rocker = [O4, B]
+    drive d rotary at O from ground to A {{ {law} }}
+}}""")
+    t, P, valid = run(m, steps=101)
+    th = expected(t)
+    A = P[:, idx(m, "A")]
+    assert np.abs(A - 20 * np.stack([np.cos(th), np.sin(th)], axis=1)).max() < 1e-9
+
+
+def every_example_model():
+    for path in sorted(EXAMPLES.glob("*.mech")):
+        for m in compile_file(path).models:
+            if not m.pairs:
+                yield m
+
+
+@pytest.mark.parametrize("model", list(every_example_model()), ids=lambda m: m.name)
+def test_every_distance_holds_at_every_valid_sample(model):
+    t, P, valid = run(model)
+    assert valid.all()
+    size = max(1.0, np.abs(P[valid]).max())
+    for body in model.bodies:
+        pts = list(body.points)
+        for i, j in zip(pts, pts[1:] + pts[:1]):
+            if i == j:
+                continue
+            d0 = math.dist((model.points[i].x, model.points[i].y),
+                           (model.points[j].x, model.points[j].y))
+            d = np.linalg.norm(P[:, i] - P[:, j], axis=1)
+            assert np.abs(d - d0).max() < 1e-9 * size
+
+
+@pytest.mark.parametrize("model", list(every_example_model()), ids=lambda m: m.name)
+def test_plan_json_round_trip(model):
+    plan = compile_plan(model)
+    again = Plan.from_json(plan.to_json())
+    assert again == plan
+    t = sample_times(20, 1.0)
+    assert np.array_equal(run_plan(plan, t).P, run_plan(again, t).P, equal_nan=True)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.floats(15, 25), st.floats(65, 75), st.floats(45, 55)),
+                min_size=1, max_size=4))
+def test_a_batch_of_designs_equals_one_at_a_time(designs):
+    mech = mechc.loads("""
+param crank = 20 mm
+param coupler = 70 mm
+param rocker = 50 mm
+mechanism f {
+    ground O2 = (0, 0); ground O4 = (60, 0)
+    joint A = polar(crank, 90 deg)
+    joint B = intersect(circle(A, coupler), circle(O4, rocker), left)
+    link l1 = [O2, A]; link l2 = [A, B]; link l3 = [O4, B]
+    drive d rotary at O2 from ground to A { speed 60 rpm }
+}""")
+    cr, co, ro = (np.array(v) for v in zip(*designs))
+    batch = mech.simulate(steps=36, params={"crank": cr, "coupler": co, "rocker": ro},
+                          allow_partial=True)
+    for k, (a, b, c) in enumerate(designs):
+        one = mechc.loads(f"""
+mechanism f {{
+    ground O2 = (0, 0); ground O4 = (60, 0)
+    joint A = polar({a}, 90 deg)
+    joint B = intersect(circle(A, {b}), circle(O4, {c}), left)
+    link l1 = [O2, A]; link l2 = [A, B]; link l3 = [O4, B]
+    drive d rotary at O2 from ground to A {{ speed 60 rpm }}
+}}""").simulate(steps=36, allow_partial=True)
+        assert np.array_equal(batch[k].valid, one.valid)
+        assert np.allclose(batch[k].P, one.P, atol=1e-9, equal_nan=True)
