@@ -6,6 +6,12 @@
 Sections:
   rigidity  lowering + the pebble game on chains of N bodies, against the rank of the numeric
             rigidity matrix at a random pose (numpy SVD: the "just compute it" reference)
+  fourbar   the four-bar example through plan + runtime, against a hand-written numpy closed
+            form (the near-limit reference) and a whole-system Newton per sample (fsolve,
+            warm-started: the "solve everything at once" approach)
+  jansen    Jansen's leg, likewise
+  designs   many four-bar designs x 360 samples through the batched API, against numpy
+  triad     the class-III triad (one numeric block), against whole-system fsolve
 """
 
 from __future__ import annotations
@@ -13,6 +19,8 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # noqa: E402  (a source checkout)
 
@@ -80,7 +88,160 @@ def bench_rigidity() -> list[tuple]:
     return rows
 
 
-SECTIONS = {"rigidity": ("lowering + rigidity analysis vs numeric rank (SVD)", bench_rigidity)}
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _mechanism(name: str):
+    import mechc
+
+    return mechc.load(EXAMPLES / f"{name}.mech")
+
+
+def _fsolve_rate(model, samples: int) -> float:
+    """Samples per second of the whole-system Newton (the reference solver of the tests, which
+    solves every equation at once per sample with scipy, warm-started)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from reference_solver import solve_reference
+
+    from mechc.simulate import sample_times
+
+    t = sample_times(samples, 1.0)
+    dt = _best(lambda: solve_reference(model, t), repeat=1)
+    return samples / dt
+
+
+def numpy_fourbar(t, r2=20.0, r3=70.0, r4=50.0, d=60.0, th0=np.pi / 2, w=2 * np.pi):
+    """The four-bar in closed form with numpy: crank pin, rocker pin, coupler point."""
+    th = th0 + w * t
+    ax, ay = r2 * np.cos(th), r2 * np.sin(th)
+    dx, dy = d - ax, -ay
+    L = np.hypot(dx, dy)
+    a = (r3 * r3 - r4 * r4 + L * L) / (2 * L)
+    h = np.sqrt(r3 * r3 - a * a)
+    ex, ey = dx / L, dy / L
+    bx, by = ax + a * ex - h * ey, ay + a * ey + h * ex
+    # coupler point at fixed local coordinates (u, v) in the frame A -> B
+    u, v = 12.0, 25.0
+    cx, cy = (bx - ax) / r3, (by - ay) / r3
+    return ax, ay, bx, by, ax + u * cx - v * cy, ay + u * cy + v * cx
+
+
+def bench_fourbar() -> list[tuple]:
+    from mechc.runtime.execute import run_plan
+    from mechc.simulate import sample_times
+
+    mech = _mechanism("fourbar")
+    plan = mech.plan
+    rows = []
+    fs = _fsolve_rate(mech.model, 360)
+    for n in (360, 36_000, 360_000):
+        t = sample_times(n, 1.0)
+        ours = n / _best(lambda: run_plan(plan, t))
+        ref = n / _best(lambda: numpy_fourbar(t))
+        rows.append((f"four-bar, {n:,} samples", f"{ours / 1e6:.2f} M/s",
+                     f"numpy {ref / 1e6:.2f} M/s", f"{ours / ref:.2f}x numpy",
+                     f"{ours / fs:,.0f}x fsolve"))
+    return rows
+
+
+def numpy_jansen(t, w=-2 * np.pi):
+    """Jansen's leg in closed form with numpy (the holy numbers, the example's branches)."""
+    a, b, c, d, e, f, g, h, i, j, k, l, m = (38, 41.5, 39.3, 40.1, 55.8, 39.4, 36.7, 65.7, 49,
+                                             50, 61.9, 7.8, 15)
+
+    def cc(p, r1, q, r2, left):
+        dx, dy = q[0] - p[0], q[1] - p[1]
+        L = np.hypot(dx, dy)
+        aa = (r1 * r1 - r2 * r2 + L * L) / (2 * L)
+        hh = np.sqrt(r1 * r1 - aa * aa) * (1 if left else -1)
+        ex, ey = dx / L, dy / L
+        return (p[0] + aa * ex - hh * ey, p[1] + aa * ey + hh * ex)
+
+    th = np.pi / 2 + w * t
+    X = (m * np.cos(th), m * np.sin(th))
+    Z = (-a, -l)
+    T = cc(X, j, Z, b, False)
+    W = cc(Z, d, T, e, True)
+    M = cc(X, k, Z, c, True)
+    N = cc(W, f, M, g, False)
+    F = cc(N, h, M, i, False)
+    return X, T, W, M, N, F
+
+
+def bench_jansen() -> list[tuple]:
+    from mechc.runtime.execute import run_plan
+    from mechc.simulate import sample_times
+
+    mech = _mechanism("jansen_leg")
+    plan = mech.plan
+    fs = _fsolve_rate(mech.model, 180)
+    rows = []
+    for n in (360, 36_000, 360_000):
+        t = sample_times(n, 1.0)
+        ours = n / _best(lambda: run_plan(plan, t))
+        ref = n / _best(lambda: numpy_jansen(t))
+        rows.append((f"Jansen's leg, {n:,} samples", f"{ours / 1e6:.2f} M/s",
+                     f"numpy {ref / 1e6:.2f} M/s", f"{ours / ref:.2f}x numpy",
+                     f"{ours / fs:,.0f}x fsolve"))
+    return rows
+
+
+def bench_designs() -> list[tuple]:
+    mech = _mechanism("drag_link") if False else None
+    import mechc
+
+    mech = mechc.loads(DESIGN_SOURCE)
+    rows = []
+    rng = np.random.default_rng(1)
+    for D in (100, 1000):
+        cr = rng.uniform(15, 25, D)
+        co = rng.uniform(65, 75, D)
+        ro = rng.uniform(45, 55, D)
+        t0 = time.perf_counter()
+        mech.simulate(steps=360, params={"crank": cr, "coupler": co, "rocker": ro},
+                      allow_partial=True)
+        ours = D * 360 / (time.perf_counter() - t0)
+        t = np.arange(360) / 360
+        ref = D * 360 / _best(lambda: numpy_fourbar(t[None, :], cr[:, None], co[:, None],
+                                                    ro[:, None]))
+        rows.append((f"{D:,} four-bar designs x 360", f"{ours / 1e6:.3f} M/s",
+                     f"numpy {ref / 1e6:.2f} M/s", f"{ours / ref:.3f}x numpy", ""))
+    return rows
+
+
+DESIGN_SOURCE = """
+param crank = 20 mm
+param coupler = 70 mm
+param rocker = 50 mm
+mechanism f {
+    ground O2 = (0, 0); ground O4 = (60, 0)
+    joint A = polar(crank, 90 deg)
+    joint B = intersect(circle(A, coupler), circle(O4, rocker), left)
+    link l1 = [O2, A]; link l2 = [A, B]; link l3 = [O4, B]
+    drive d rotary at O2 from ground to A { speed 60 rpm }
+}"""
+
+
+def bench_triad() -> list[tuple]:
+    from mechc.runtime.execute import run_plan
+    from mechc.simulate import sample_times
+
+    mech = _mechanism("class3_triad")
+    fs = _fsolve_rate(mech.model, 90)
+    rows = []
+    for n in (360, 3600):
+        t = sample_times(n, 1.0)
+        ours = n / _best(lambda: run_plan(mech.plan, t), repeat=1)
+        rows.append((f"class-III triad, {n:,} samples", f"{ours / 1e3:.1f} k/s",
+                     f"fsolve {fs / 1e3:.2f} k/s", f"{ours / fs:.1f}x fsolve", ""))
+    return rows
+
+
+SECTIONS = {"rigidity": ("lowering + rigidity analysis vs numeric rank (SVD)", bench_rigidity),
+            "fourbar": ("four-bar: samples per second", bench_fourbar),
+            "jansen": ("Jansen's leg: samples per second", bench_jansen),
+            "designs": ("batched designs through one plan", bench_designs),
+            "triad": ("class-III triad: a numeric block", bench_triad)}
 
 
 def main(argv: list[str]) -> int:
@@ -89,7 +250,8 @@ def main(argv: list[str]) -> int:
         title, fn = SECTIONS[key]
         rows = fn()
         print(f"\n## {key}: {title}\n")
-        head = ("case", "mechc", "reference", "speed-up", "reference agrees")
+        head = (("case", "mechc", "reference", "speed-up", "reference agrees") if key == "rigidity"
+                else ("case", "mechc", "reference", "vs reference", "vs whole-system Newton"))
         widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
         print("| " + " | ".join(h.ljust(w) for h, w in zip(head, widths)) + " |")
         print("|" + "|".join("-" * (w + 2) for w in widths) + "|")

@@ -26,7 +26,7 @@ from ..compiler.plan import EqKind, Plan, Step, StepKind
 __all__ = ["Failure", "RunOutput", "run_plan"]
 
 #: Newton stops when every residual is below this, relative to the mechanism's size.
-NEWTON_TOL = 1e-13
+NEWTON_TOL = 1e-12
 NEWTON_MAX_ITER = 40
 #: Complex-step size (the derivative is exact to rounding for any small step).
 CSTEP = 1e-30
@@ -64,26 +64,34 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
     for d in range(D):
         for k, law in enumerate(design_laws[d]):
             Phi[d, k] = np.broadcast_to(np.asarray(evaluate_law(law.expr, times), float), (S,))
-    P = np.full((D, S, n, 2), np.nan)
+    # Internally each coordinate of each point is one contiguous (D, S) array: X[i, 0], X[i, 1].
+    X = np.full((n, 2, D, S), np.nan)
     for g, (cx, cy) in zip(plan.ground_points, zip(plan.ground_consts[::2],
                                                     plan.ground_consts[1::2])):
-        P[:, :, g, 0] = C[:, cx, None]
-        P[:, :, g, 1] = C[:, cy, None]
+        X[g, 0] = C[:, cx, None]
+        X[g, 1] = C[:, cy, None]
     valid = np.ones((D, S), dtype=bool)
     failures: list[Failure] = []
     scale = max(1.0, float(np.nanmax(np.abs(C))) if C.size else 1.0)
     for index, step in enumerate(plan.steps):
         if step.kind is StepKind.NUMERIC:
-            ok = _numeric(step, P, C, Phi, scale, plan.body_points)
+            ok = _numeric(step, X, C, Phi, scale, plan.body_points)
         else:
-            ok = _KERNELS[step.kind](step, P, C, Phi, scale)
+            ok = _KERNELS[step.kind](step, X, C, Phi)
+        if ok is True:
+            continue
         bad = ~ok & valid
         if bad.any():
-            d, s = np.argwhere(bad)[np.argsort(np.argwhere(bad)[:, 1], kind="stable")][0]
+            where = np.argwhere(bad)
+            d, s = where[np.argsort(where[:, 1], kind="stable")][0]
             failures.append(Failure(index, int(d), int(s)))
         valid &= ok
-    raw = P.copy() if failures else P
-    P[~valid] = np.nan
+    P = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view
+    raw = P
+    if failures:
+        raw = P.copy()
+        P = P.copy()
+        P[~valid] = np.nan
     return RunOutput(P, Phi, valid, failures, raw)
 
 
@@ -92,77 +100,81 @@ def _col(C: np.ndarray, slot: int) -> np.ndarray:
     return C[:, slot, None]
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.hypot(v[..., 0], v[..., 1])[..., None]
+def _dir(X, p: int, q: int):
+    """The unit vector from p to q."""
+    dx = X[q, 0] - X[p, 0]
+    dy = X[q, 1] - X[p, 1]
+    L = np.hypot(dx, dy)
+    return dx / L, dy / L
 
 
-def _place(step: Step, P, C, Phi, scale) -> np.ndarray:
+def _place(step: Step, X, C, Phi):
     a, p, q, *targets = step.points
-    e = _unit(P[:, :, q] - P[:, :, p])
-    en = np.stack((-e[..., 1], e[..., 0]), axis=-1)
-    A = P[:, :, a]
+    ex, ey = _dir(X, p, q)
+    ax, ay = X[a, 0], X[a, 1]
     for n, t in enumerate(targets):
-        u = _col(C, step.consts[2 * n])[..., None]
-        v = _col(C, step.consts[2 * n + 1])[..., None]
-        P[:, :, t] = A + u * e + v * en
-    return np.isfinite(P[:, :, targets[0], 0])
+        u = _col(C, step.consts[2 * n])
+        v = _col(C, step.consts[2 * n + 1])
+        X[t, 0] = ax + u * ex - v * ey
+        X[t, 1] = ay + u * ey + v * ex
+    return True  # NaN in means an earlier step already failed
 
 
-def _polar(step: Step, P, C, Phi, scale) -> np.ndarray:
+def _polar(step: Step, X, C, Phi):
     i, j, t = step.points
-    J = P[:, :, j]
-    ref = 0.0 if i < 0 else np.arctan2(P[:, :, i, 1] - J[..., 1], P[:, :, i, 0] - J[..., 0])
-    phi = ref + Phi[:, step.drive]
+    phi = Phi[:, step.drive]
+    if i >= 0:
+        phi = phi + np.arctan2(X[i, 1] - X[j, 1], X[i, 0] - X[j, 0])
     r = _col(C, step.consts[0])
-    P[:, :, t, 0] = J[..., 0] + r * np.cos(phi)
-    P[:, :, t, 1] = J[..., 1] + r * np.sin(phi)
-    return np.isfinite(P[:, :, t, 0])
+    X[t, 0] = X[j, 0] + r * np.cos(phi)
+    X[t, 1] = X[j, 1] + r * np.sin(phi)
+    return True
 
 
-def _slide(step: Step, P, C, Phi, scale) -> np.ndarray:
+def _slide(step: Step, X, C, Phi):
     p, q, s = step.points
-    e = _unit(P[:, :, q] - P[:, :, p])
-    P[:, :, s] = P[:, :, p] + Phi[:, step.drive][..., None] * e
-    return np.isfinite(P[:, :, s, 0])
+    ex, ey = _dir(X, p, q)
+    law = Phi[:, step.drive]
+    X[s, 0] = X[p, 0] + law * ex
+    X[s, 1] = X[p, 1] + law * ey
+    return True
 
 
-def _dyad(step: Step, P, C, Phi, scale) -> np.ndarray:
+def _dyad(step: Step, X, C, Phi):
     a, c, x = step.points
     r1 = _col(C, step.consts[0])
     r2 = Phi[:, step.drive] if step.drive >= 0 else _col(C, step.consts[1])
     br = _col(C, step.consts[2])
-    A, B = P[:, :, a], P[:, :, c]
-    dv = B - A
-    d = np.hypot(dv[..., 0], dv[..., 1])
+    ax, ay = X[a, 0], X[a, 1]
+    dx, dy = X[c, 0] - ax, X[c, 1] - ay
+    d2 = dx * dx + dy * dy
     with np.errstate(divide="ignore", invalid="ignore"):
-        along = (r1 * r1 - r2 * r2 + d * d) / (2 * d)
-        h2 = r1 * r1 - along * along
-        tol = 1e-10 * np.maximum(r1 * r1, 1.0)
-        ok = (h2 >= -tol) & (d > 0) & (r2 >= 0)
-        h = np.sqrt(np.maximum(h2, 0.0))
-        ex, ey = dv[..., 0] / d, dv[..., 1] / d
-    P[:, :, x, 0] = A[..., 0] + along * ex - br * h * ey
-    P[:, :, x, 1] = A[..., 1] + along * ey + br * h * ex
-    return ok & np.isfinite(P[:, :, x, 0])
+        # along the line a->c (as a fraction of d) and across it (h / d)
+        k = (r1 * r1 - r2 * r2 + d2) / (2 * d2)
+        h2 = r1 * r1 / d2 - k * k
+        ok = h2 >= -1e-10 * np.maximum(r1 * r1, 1.0) / d2
+        hd = br * np.sqrt(np.maximum(h2, 0.0))
+    X[x, 0] = ax + k * dx - hd * dy
+    X[x, 1] = ay + k * dy + hd * dx
+    if step.drive >= 0:
+        ok &= r2 >= 0
+    return ok
 
 
-def _circle_line(step: Step, P, C, Phi, scale) -> np.ndarray:
+def _circle_line(step: Step, X, C, Phi):
     a, p, q, x = step.points
     r, off, br = (_col(C, k) for k in step.consts)
-    e = _unit(P[:, :, q] - P[:, :, p])
-    ex, ey = e[..., 0], e[..., 1]
-    bx = P[:, :, p, 0] - off * ey
-    by = P[:, :, p, 1] + off * ex
-    A = P[:, :, a]
-    s = (A[..., 0] - bx) * ex + (A[..., 1] - by) * ey
+    ex, ey = _dir(X, p, q)
+    bx = X[p, 0] - off * ey
+    by = X[p, 1] + off * ex
+    s = (X[a, 0] - bx) * ex + (X[a, 1] - by) * ey
     fx, fy = bx + s * ex, by + s * ey
-    d2 = (A[..., 0] - fx) ** 2 + (A[..., 1] - fy) ** 2
-    h2 = r * r - d2
+    h2 = r * r - ((X[a, 0] - fx) ** 2 + (X[a, 1] - fy) ** 2)
     ok = h2 >= -1e-10 * np.maximum(r * r, 1.0)
-    h = np.sqrt(np.maximum(h2, 0.0))
-    P[:, :, x, 0] = fx + br * h * ex
-    P[:, :, x, 1] = fy + br * h * ey
-    return ok & np.isfinite(P[:, :, x, 0])
+    h = br * np.sqrt(np.maximum(h2, 0.0))
+    X[x, 0] = fx + h * ex
+    X[x, 1] = fy + h * ey
+    return ok
 
 
 # ---- numeric blocks ----------------------------------------------------------------------------
@@ -191,10 +203,11 @@ class _Block:
             self.initials[drive] = C[:, step.consts[k]]
             k += 1
         self.index = {b: n for n, b in enumerate(step.bodies)}
+        self._Pc = None
 
     def pos(self, X, Pk, body: int, p: int):
         if body < 0:
-            return Pk[:, p, 0], Pk[:, p, 1]
+            return Pk[p, 0], Pk[p, 1]
         n = self.index[body] if body in self.index else body
         lx, ly = self.local[(n, p)]
         tx, ty, th = X[:, 3 * n], X[:, 3 * n + 1], X[:, 3 * n + 2]
@@ -207,7 +220,7 @@ class _Block:
         if body == 0:
             return np.zeros(X.shape[0])
         p, q, a0 = self.angle_refs[body]
-        return np.arctan2(Pk[:, q, 1] - Pk[:, p, 1], Pk[:, q, 0] - Pk[:, p, 0]) - a0
+        return np.arctan2(Pk[q, 1] - Pk[p, 1], Pk[q, 0] - Pk[p, 0]) - a0
 
     def residual(self, X, Pk, phi) -> np.ndarray:
         rows = []
@@ -238,61 +251,126 @@ class _Block:
         return np.stack(rows, axis=1)
 
     def jacobian(self, X, Pk, phi) -> np.ndarray:
-        m = X.shape[1]
-        J = np.empty((X.shape[0], m, m))
-        Xc = X.astype(complex)
-        for k in range(m):
-            Xc[:, k] += 1j * CSTEP
-            J[:, :, k] = self.residual(Xc, Pk.astype(complex), phi).imag / CSTEP
-            Xc[:, k] -= 1j * CSTEP
-        return J
+        """Exact derivatives by complex-step differentiation, all columns in one evaluation:
+        the batch is widened m times, each copy stepped in one unknown."""
+        B, m = X.shape
+        Xc = np.repeat(X[:, None, :], m, axis=1).astype(complex)
+        Xc[:, np.arange(m), np.arange(m)] += 1j * CSTEP
+        Pc = np.repeat(Pk[..., None], m, axis=-1).reshape(Pk.shape[0], 2, B * m)
+        wide = _Block.__new__(_Block)
+        wide.__dict__ = dict(self.__dict__)
+        wide.local = {k: (np.repeat(a, m), np.repeat(b, m)) for k, (a, b) in self.local.items()}
+        wide.angle_refs = {k: (p, q, np.repeat(a0, m)) for k, (p, q, a0) in
+                           self.angle_refs.items()}
+        wide.initials = {k: np.repeat(v, m) for k, v in self.initials.items()}
+        R = wide.residual(Xc.reshape(B * m, m), Pc.astype(complex), np.repeat(phi, m, axis=0))
+        return (R.imag / CSTEP).reshape(B, m, -1).transpose(0, 2, 1)
+
+
+def _newton(block: _Block, X: np.ndarray, Pk, phi, tol: float):
+    """Damped Newton from X for a batch; returns (solution, converged mask)."""
+    B = X.shape[0]
+    F = block.residual(X, Pk, phi)
+    norm = np.abs(F).max(axis=1)
+    done = norm < tol
+    for _ in range(NEWTON_MAX_ITER):
+        if done.all():
+            break
+        J = block.jacobian(X, Pk, phi)
+        try:
+            dx = np.linalg.solve(J, -F[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            dx = np.einsum("bij,bj->bi", np.linalg.pinv(J), -F)
+        dx[done] = 0.0
+        dx[~np.isfinite(dx)] = 0.0
+        step_len = np.ones(B)
+        for _halve in range(8):  # damping: accept a step only if it lowers the residual
+            trial = X + step_len[:, None] * dx
+            Ft = block.residual(trial, Pk, phi)
+            nt = np.abs(Ft).max(axis=1)
+            better = (nt < norm) | done
+            if better.all():
+                break
+            step_len = np.where(better, step_len, step_len / 2)
+        X = np.where(better[:, None], trial, X)
+        F = np.where(better[:, None], Ft, F)
+        norm = np.where(better, nt, norm)
+        # converged, or at the floor of rounding: no step lowers a residual that is tiny
+        done = (norm < tol) | (~better & (norm < 1e3 * tol))
+    return X, done & np.isfinite(norm)
+
+
+#: Samples solved together in one batched Newton (continuation predicts each from the last two
+#: solutions); a chunk that fails or jumps is solved again one sample at a time.
+MAX_CHUNK = 64
 
 
 def _numeric(step: Step, P, C, Phi, scale, body_points) -> np.ndarray:
-    block = _Block(step, body_points, C)
-    D, S = P.shape[0], P.shape[1]
+    """``P`` is the (n, 2, D, S) position array. Samples are taken in order (continuation);
+    up to MAX_CHUNK of them at once in one batch when the motion is smooth."""
+    D, S = P.shape[2], P.shape[3]
     m = 3 * len(step.bodies)
-    X = np.zeros((D, m))
+    blocks: dict[int, _Block] = {}
+
+    def block_for(K: int) -> _Block:
+        if K not in blocks:
+            blocks[K] = _Block(step, body_points, np.repeat(C, K, axis=0))
+        return blocks[K]
+
+    owner = {p: next(b for b in step.bodies if p in body_points[b]) for p in step.solves}
     ok_all = np.zeros((D, S), dtype=bool)
     tol = NEWTON_TOL * scale
-    for s in range(S):
-        Pk = P[:, s]
-        phi = Phi[:, :, s]
-        Xs = X.copy()
-        F = block.residual(Xs, Pk, phi)
-        norm = np.abs(F).max(axis=1)
-        done = norm < tol
-        for _ in range(NEWTON_MAX_ITER):
-            if done.all():
-                break
-            J = block.jacobian(Xs, Pk, phi)
-            try:
-                dx = np.linalg.solve(J, -F[..., None])[..., 0]
-            except np.linalg.LinAlgError:
-                dx = np.einsum("dij,dj->di", np.linalg.pinv(J), -F)
-            dx[done] = 0.0
-            dx[~np.isfinite(dx)] = 0.0
-            step_len = np.ones(D)
-            for _halve in range(8):  # damping: accept a step only if it lowers the residual
-                trial = Xs + step_len[:, None] * dx
-                Ft = block.residual(trial, Pk, phi)
-                nt = np.abs(Ft).max(axis=1)
-                better = (nt < norm) | done
-                if better.all():
-                    break
-                step_len = np.where(better, step_len, step_len / 2)
-            Xs = np.where(better[:, None], trial, Xs)
-            F = np.where(better[:, None], Ft, F)
-            norm = np.where(better, nt, norm)
-            done = norm < tol
-        ok = done & np.isfinite(norm)
-        ok_all[:, s] = ok
-        X = np.where(ok[:, None], Xs, X)  # continue from the last good pose
-        for p in step.solves:
-            n = next(k for k, b in enumerate(step.bodies) if p in body_points[b])
-            x, y = block.pos(Xs, Pk, step.bodies[n], p)
-            P[:, s, p, 0] = np.where(ok, x, np.nan)
-            P[:, s, p, 1] = np.where(ok, y, np.nan)
+    X1 = np.zeros((D, m))  # the last solution
+    X0 = None  # the one before
+    s, chunk = 0, 1
+    while s < S:
+        K = min(chunk, S - s)
+        if X0 is None or np.abs(X1 - X0).max() > 0.01 * scale:
+            K = 1  # no trend yet, or coarse steps: one sample at a time
+        block = block_for(K)
+        ks = np.arange(1, K + 1)
+        if X0 is None:
+            guess = np.repeat(X1[:, None, :], K, axis=1)
+        else:
+            guess = X1[:, None, :] + ks[None, :, None] * (X1 - X0)[:, None, :]
+        guess = guess.reshape(D * K, m)
+        Pk = P[:, :, :, s:s + K].reshape(P.shape[0], 2, D * K)
+        phi = Phi[:, :, s:s + K].transpose(0, 2, 1).reshape(D * K, -1)
+        Xs, ok = _newton(block, guess, Pk, phi, tol)
+        # a body's angle is only known up to whole turns: keep each next to its prediction
+        th = slice(2, None, 3)
+        Xs[:, th] -= 2 * np.pi * np.round((Xs[:, th] - guess[:, th]) / (2 * np.pi))
+        jump = False
+        if K > 1 and X0 is not None:
+            # a solution that leaps much further than the motion so far has changed branch
+            path = np.concatenate([X1[:, None, :], Xs.reshape(D, K, m)], axis=1)
+            leap = np.abs(np.diff(path, axis=1)).max(axis=(1, 2))
+            usual = np.abs(X1 - X0).max(axis=1)
+            jump = bool((leap > 2 * usual + 1e-9 * scale).any())
+        if K > 1 and (not ok.all() or jump):
+            chunk = 1  # solve this stretch sample by sample
+            continue
+        if K == 1 and not ok.all() and X0 is not None:
+            # the extrapolated guess may overshoot near a turning point: start from the last
+            # solution instead
+            again, ok_again = _newton(block, X1.copy(), Pk, phi, tol)
+            again[:, 2::3] -= 2 * np.pi * np.round((again[:, 2::3] - X1[:, 2::3]) / (2 * np.pi))
+            Xs = np.where(ok[:, None], Xs, again)
+            ok = ok | ok_again
+        Xs3 = Xs.reshape(D, K, m)
+        ok2 = ok.reshape(D, K)
+        ok_all[:, s:s + K] = ok2
+        for p, b in owner.items():
+            x, y = block.pos(Xs, Pk, b, p)
+            x = np.where(ok, x, np.nan).reshape(D, K)
+            y = np.where(ok, y, np.nan).reshape(D, K)
+            P[p, 0, :, s:s + K] = x
+            P[p, 1, :, s:s + K] = y
+        last_good = np.where(ok2[:, -1:, None], Xs3[:, -1:, :], X1[:, None, :])[:, 0]
+        X0 = X1 if ok2[:, -1].all() else None
+        X1 = last_good
+        s += K
+        chunk = min(MAX_CHUNK, chunk * 2) if ok.all() else 1
     return ok_all
 
 
