@@ -83,7 +83,8 @@ def bench_rigidity() -> list[tuple]:
         # chains (tiny singular values), which is why the combinatorial count is used
         assert ours().dof == 0, n
         agrees = "yes" if numeric_rank_dof(graph) == 0 else "no (ill-conditioned)"
-        rows.append((f"chain of {n} bodies", f"{t_ours * 1e3:.1f} ms",
+        rows.append((f"chain of {n} dyads ({len(model.bodies) - 1} links)",
+                     f"{t_ours * 1e3:.1f} ms",
                      f"{t_ref * 1e3:.1f} ms", f"{t_ref / t_ours:.1f}x", agrees))
     return rows
 
@@ -245,6 +246,14 @@ SECTIONS = {"rigidity": ("lowering + rigidity analysis vs numeric rank (SVD)", b
 
 
 def main(argv: list[str]) -> int:
+    if any(a in ("-h", "--help") for a in argv):
+        print(__doc__)
+        return 0
+    unknown = [a for a in argv if a not in SECTIONS]
+    if unknown:
+        print(f"unknown section {', '.join(unknown)}; the sections are {', '.join(SECTIONS)}",
+              file=sys.stderr)
+        return 2
     wanted = argv or list(SECTIONS)
     for key in wanted:
         title, fn = SECTIONS[key]

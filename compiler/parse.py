@@ -511,7 +511,8 @@ STATEMENT_FORMS = {
              "`offset = ...` or `length = ...",
     "trace": "trace P, Q, ...",
     "simulate": "simulate { duration 1 s  steps 360 }",
-    "speed": "speed 60 rpm` (a rotary drive) or `speed 10 mm/s` (a linear drive)",
+    "speed": "speed 60 rpm` for a rotary drive, `speed 10 mm/s` for a linear one, or "
+             "`angle = ...`, `offset = ...`, `length = ...",
     "angle": "angle = initial + 360 deg/s * t",
     "offset": "offset = initial + 10 mm/s * t",
     "length": "length = initial + 10 mm/s * t",

@@ -863,7 +863,7 @@ class _MechanismResolver:
                 a -= math.atan2(pi_.y - pj.y, pi_.x - pj.x)
             initial = math.atan2(math.sin(a), math.cos(a))
             if initial <= -math.pi + 1e-12:  # the range is (-180 deg, 180 deg]
-                initial += 2 * math.pi
+                initial = min(initial + 2 * math.pi, math.pi)
             law = self._law(s, "angle", initial)
             if law is None:
                 return None

@@ -115,10 +115,17 @@ class _Analysis:
 
     # -- naming
 
-    def point_names(self, vertices) -> list[str]:
-        """The declared points among ``vertices``, in declaration order."""
+    def point_names(self, vertices, moving_only: bool = False) -> list[str]:
+        """The declared points among ``vertices``, in declaration order (without the ground
+        points when ``moving_only``)."""
+        ground = set(self.g.ground) if moving_only else set()
         return [f"`{self.g.vertices[v].name}`" for v in sorted(vertices)
-                if self.g.vertices[v].kind is VertexKind.POINT]
+                if self.g.vertices[v].kind is VertexKind.POINT and v not in ground]
+
+    def own_label(self, e) -> str:
+        """How ``holders`` names the declaration an edge came from."""
+        what, _, name = e.owner.partition(" ")
+        return f"`{name}`" if e.kind is EdgeKind.STATIC else f"{what} `{name}`"
 
     def holders(self, vertices, skip_edge: int | None = None) -> list[str]:
         """The declarations whose edges lie inside ``vertices``."""
@@ -142,7 +149,9 @@ class _Analysis:
         static = [e for e in g.edges if e.kind is not EdgeKind.DYNAMIC]
         dynamic = [e for e in g.edges if e.kind is EdgeKind.DYNAMIC]
         sgame, sredundant = _game(g, static)
-        dof_free = sgame.free - 3
+        # the three motions of the plane are fixed by the ground (when there is one)
+        trivial = 3 if g.ground else 0
+        dof_free = sgame.free - trivial
         gr = grubler(self.m)
         floating = self.floating()
         for eid, rigid in sredundant.items():
@@ -154,7 +163,7 @@ class _Analysis:
             if not r.independent:
                 fredundant[e.id] = r.rigid_set
                 self.redundant_drive(e, r.rigid_set, dof_free, sgame)
-        dof = fgame.free - 3
+        dof = fgame.free - trivial
         moving: tuple[int, ...] = ()
         if not floating and len(g.ground) >= 2:
             held = fgame.rigid_with(g.ground[0], g.ground[1])
@@ -167,7 +176,7 @@ class _Analysis:
             elif not dynamic and not sredundant:
                 self.d.warning("M0306", f"`{self.m.name}` cannot move: it is a rigid structure",
                                self.m.origin, "no free motion",
-                               notes=[f"Grübler–Kutzbach gives {gr}"],
+                               notes=[f"Grübler–Kutzbach gives {gr}", _GENERIC],
                                help="remove a link or a joint constraint to let it move")
         note = None
         if gr != dof_free and not floating:
@@ -217,7 +226,7 @@ class _Analysis:
         what, _, name = e.owner.partition(" ")
         pts = self.point_names(rigid)
         by = self.holders(rigid, skip_edge=eid)
-        own = f"`{name}`"
+        own = self.own_label(e)
         by = [b for b in by if b != own] or by
         self.d.error("M0302", f"{what} `{name}` is redundant: {_names(pts)} are already held "
                               f"rigid by {_names(by)}", e.origin, "adds no constraint",
@@ -254,7 +263,8 @@ class _Analysis:
         self.d.error("M0304", f"drive `{name}` is one drive too many: the mechanism has "
                               f"{dof_free} degree{'s' if dof_free != 1 else ''} of freedom and "
                               f"{len(self.m.drives)} drives", e.origin, "over-drives the mechanism",
-                     notes=[f"the earlier drives already fix {_names(pts)}"],
+                     notes=[f"the earlier drives already fix "
+                            f"{_names(self.point_names(rigid, moving_only=True)) or 'them'}"],
                      help="remove this drive, or free another motion for it to drive")
 
     def extra_link_with_drive(self, drive_edge) -> tuple[str, str] | None:
@@ -270,8 +280,11 @@ class _Analysis:
                 continue
             what, _, name = e.owner.partition(" ")
             by = [b for b in self.holders(rigid, skip_edge=eid)
-                  if b != f"`{name}`" and not b.startswith("drive ")]
+                  if b != self.own_label(e) and not b.startswith("drive ")]
             pts = self.point_names(rigid)
+            if not by:
+                return (f"with the drive turning, {what} `{name}` is one link too many: "
+                        f"{_names(pts)} are already held in place", name)
             return (f"with the drive turning, {what} `{name}` is one link too many: "
                     f"{_names(by)} already {_verb(by, 'holds', 'hold')} {_names(pts)} in place",
                     name)
@@ -349,8 +362,9 @@ class _Analysis:
         g = self.g
         game = copy.deepcopy(sgame)
         held = game.rigid_with(g.ground[0], g.ground[1])
+        # (a body of one point, such as a wheel that carries nothing, spins unseen: not stuck)
         stuck = [b for b in range(1, len(self.m.bodies))
-                 if self.m.bodies[b].points
+                 if len(self.m.bodies[b].points) >= 2
                  and all(p in held for p in self.m.bodies[b].points)]
         if not stuck:
             return

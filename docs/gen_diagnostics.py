@@ -29,13 +29,8 @@ DOC = REPO / "docs" / "diagnostics.md"
 
 STAGES = {"00": ("files", "Files"), "01": ("syntax", "Syntax"),
           "02": ("names", "Names, scopes and imports"), "03": ("rigidity", "Rigidity"),
-          "04": ("units", "Expressions and units"), "05": ("model", "The mechanism model")}
-
-#: Codes that `mechc check` does not report yet (keep in step with PENDING in
-#: tests/test_diagnostics_golden.py); their sections show the input only.
-PENDING_NOTE = ("`mechc check` does not report this code yet: the rigidity analysis "
-                "(`compiler/rigidity.py`) is being wired in. The example shows the input; its "
-                "output appears here once the golden files are regenerated.")
+          "04": ("units", "Expressions and units"), "05": ("model", "The mechanism model"),
+          "06": ("simulation", "Simulation")}
 
 #: code -> (example case, or None for the first case named after the code; explanation).
 EXPLANATIONS: dict[str, tuple[str | None, str]] = {
@@ -94,8 +89,10 @@ from a copy."""),
     "M0104": (None, """
 A number is followed by a word that is not a unit. Units are read only right after a number
 (`20 mm`, `60 rpm`, `360 deg/s`), they are written in lower case, and compound units have no
-spaces around `/`. The note lists every unit, and the help suggests the closest one. A word
-after a number that is meant as something else needs an operator between them (`2 * r`)."""),
+spaces around `/`. The note lists every unit, and the help suggests the closest one. A compound
+unit written with spaces (`360 deg / s`) gets the help to write it together (`360 deg/s`), and
+a unit that mechc spells another way (`60 rev/min`) gets its spelling (`60 rpm`). A word after
+a number that is meant as something else needs an operator between them (`2 * r`)."""),
     # ---- M02xx names
     "M0201": ("names/m0201_unknown_point", """
 A name that no declaration in scope defines. Usually it is a typo, and the help suggests the
@@ -146,7 +143,9 @@ Give one of them a value that does not refer back, for example a number."""),
     "M0210": ("names/m0210_units_twice", """
 A setting that can be given once is given twice: `units` in one mechanism, `simulate`, a
 `duration` or `steps` inside `simulate`, or `on` or `carries` on one wheel. Only one value could
-count, and mechc does not guess which one you meant. Keep one of them."""),
+count, and mechc does not guess which one you meant. Keep one of them. The same code, as a
+warning, marks a file that imports the same file twice (by its resolved path): the second
+import is ignored, so remove it."""),
     "M0211": ("names/m0211_unknown_function", """
 A call to a function that does not exist. The functions are `sin cos tan asin acos atan atan2
 sqrt abs min max exp log clamp interp smoothstep polar rotate dist` (and the shapes `circle` and
@@ -166,32 +165,58 @@ their own unit where they are written (`90 deg`, `2 s`, `60 rpm`)."""),
     # ---- M03xx rigidity
     "M0301": ("rigidity/m0301_no_drive", """
 The mechanism can still move once its drives are applied: it has more degrees of freedom than
-drives, or no drive at all. A simulation needs every motion driven. The note names the points
-and links that still move, and the help suggests where a drive could go. Add a drive, or a link
-that braces the free part."""),
+drives ("1 free motion remains after the drive", reported on the last drive), or no drive at
+all ("the mechanism has no drive", reported on the mechanism). A simulation needs every motion
+driven. The label gives the degrees of freedom, the `-` labels mark the links that can still
+move, the note names the points they move, and the help gives a drive statement that would
+take up a free motion (with several free motions, how many drives to add). Add the drive, or a
+link that braces the free part. The pebble game counts which points are joined, not the
+dimensions (see docs/language.md, "Degrees of freedom")."""),
     "M0302": (None, """
 A link adds no constraint: the points it joins are already held rigid by other declarations,
-named in the message. Such a link can only be satisfied in a special sketch, and the solver
-cannot choose which constraint to drop. Remove it, or free a joint in the part it braces."""),
+named in the message. A slot, a prismatic, a mesh or a belt can be redundant in the same way.
+The constraint repeats what is already fixed, and mechc asks for constraints that do not repeat
+each other: the solver places each point from independent ones, and a repeated one could only
+agree with them or make the mechanism impossible to assemble. The summary line then shows
+Grübler–Kutzbach's count beside the DOF, because that count subtracts the redundant link as if
+it constrained something. The note says that the count is generic: a special shape (equal or
+parallel links) may really move, but it still has to be modelled without the repetition.
+Remove the link, or free a joint in the part it braces."""),
     "M0303": (None, """
 A drive on a structure that cannot move: without the drive, the mechanism already has no degree
 of freedom (too many links, or a brace that turns the linkage into a truss). The notes name what
-holds it rigid. Remove the drive, or remove the link that makes the structure rigid."""),
+holds it rigid and, when counting the drive first makes one link redundant, that link ("with
+the drive turning, link `brace` is one link too many"), which the help then proposes to
+remove. A parallelogram with a third equal, parallel bar lands here too: it really moves, but
+only because of its special shape, and the count is generic. Remove the link that makes the
+structure rigid, or the drive."""),
     "M0304": (None, """
 More drives than degrees of freedom: the earlier drives already fix the motion, and this one
-would fight them. Remove the drive, or free another motion for it to drive."""),
+would fight them. Drives are counted in declaration order, so the error is on the first drive
+too many; the message gives the degrees of freedom and the number of drives, and the note the
+points that the earlier drives already fix. Remove the drive, or free another motion for it to
+drive."""),
     "M0305": (None, """
 A group of points and links that is not connected to ground: nothing holds it, so it can drift
-and turn as a whole. Usually a joint name is misspelt, so that two links that should share a
-pin do not. Join the group to the rest with a shared joint, or pivot it on a `ground` point."""),
+and turn as a whole. The caret marks the group's first point, the `-` labels the links that
+float, and the note names the group. Usually a joint name is misspelt, or a copy of a joint was
+declared where the joint itself was meant, so that two links that should share a pin do not.
+Join the group to the rest with a shared joint, or pivot it on a `ground` point. A mechanism
+with no `ground` point at all floats as a whole, and the help says to declare one."""),
     "M0306": (None, """
-A warning: a part of the mechanism, or the whole of it, cannot move at all, because it is held
-rigid with the ground. That is correct for a structure, and then there is nothing to do. If the
-part should move, free one of its joints (a link fewer, or a slot instead of a pivot)."""),
+A warning: a part of the mechanism, or the whole of it, cannot move at all. A mechanism without
+drives and without any free motion is a structure ("`bracket` cannot move: it is a rigid
+structure", with Grübler–Kutzbach's count in a note); in a mechanism that does move, the links
+held rigid with the ground are named ("`lower` and `upper` cannot move: they are held rigid
+with the ground"), which often comes with M0307. That is correct for a structure, and then
+there is nothing to do: the exit status stays 0. If the part should move, free one of its
+joints (a link fewer, or a slot instead of a pivot)."""),
     "M0307": (None, """
 A drive between two bodies that are already held rigid together, while the rest of the
-mechanism can move: there is nothing for this drive to turn. Move the drive to a joint between
-bodies that can move relative to each other."""),
+mechanism can move: there is nothing for this drive to turn. The message names the two bodies
+and the note what holds them rigid; the bodies usually get the warning M0306 as well. Move the
+drive to a joint between bodies that can move relative to each other, or free a joint of the
+rigid part."""),
     # ---- M04xx expressions and units
     "M0401": ("units/m0401_length_plus_angle", """
 Quantities of different kinds combined where they must be alike: in a sum or difference, in
@@ -201,8 +226,9 @@ speed (`360 deg/s * t`), and a plain number next to an angle needs a unit."""),
     "M0402": ("units/m0402_bare_angle", """
 A number without a unit where an angle, a time or a speed is expected. Only lengths may be
 written bare (they are in the mechanism's `units`); everything else says its unit, because a
-bare `90` could be degrees or radians. The help shows the number with its unit, for example
-`90 deg`."""),
+bare `90` could be degrees or radians. The help shows the value in both units: a whole number
+(or one beyond a full turn) is read as degrees and a fraction within a turn as radians, so both
+`90` and `pi/2` get "write `90 deg` or `1.5708 rad`"."""),
     "M0403": ("units/m0403_angle_as_radius", """
 A value whose unit is of the wrong kind for its place: an angle as a circle's radius, a length
 given to `sin`, a speed where an angle is expected, an exponent with a unit. The label gives
@@ -242,7 +268,8 @@ An intersection without a usable pick. Two circles meet in two points, so `inter
 `left`, `right` (of the line from the first center to the second) or `near (x, y)`; a circle
 and a line need `near`. The note gives both solutions so that you can choose. The same code is
 used for `circle(...)` or `line(...)` outside `intersect`, and for something other than a shape
-inside it."""),
+inside it. Two lines meet in one point, so a pick for them is not needed: that is a warning
+("the pick is ignored"), and the help says to remove it."""),
     "M0412": ("units/m0412_same_circle", """
 An intersection with infinitely many solutions: the same circle twice, the same line twice, or
 a line through two points at the same place. Usually one of the centers or points is the wrong
@@ -336,6 +363,34 @@ Remove one of them."""),
     "M0525": (None, """
 Two drives on the same motion: the same joint between the same two bodies, or the same slot.
 One motion takes one drive; remove one of them."""),
+    # ---- M06xx simulation
+    "M0601": (None, """
+At some sample of the schedule a joint cannot be placed: the two links that meet there cannot
+reach each other, or a link cannot reach the line of its slot. `mechc check` runs each
+mechanism's own schedule (its `simulate`, or one second in 360 steps), so a linkage that locks
+up is found before anything is run. The message gives the time and the sample, the links and
+how far apart the points they must reach are; the notes say how much is missing, where the
+drives are, and the last sample that assembled. Usually the linkage is not Grashof, so its
+crank cannot turn all the way round: lengthen a link as the help says, or keep the drive within
+the range the mechanism reaches (a law such as `angle = initial + 30 deg * sin(360 deg/s * t)`
+instead of a `speed`)."""),
+    "M0602": (None, """
+At some sample of the schedule a group of bodies that mechc solves together (a numeric block,
+as in a class-III triad) has no position that satisfies all of its constraints. The message
+names the points and the bodies of the group; the notes give the drive values there and the
+last sample that assembled. A link or a slot is too short for this drive position: check the
+dimensions, or keep the drive within the range the mechanism reaches."""),
+    "M0603": (None, """
+A warning: during the schedule, the point that a slot or prismatic carries runs past one of the
+slot's ends. The simulation treats the slot's line as endless, so the positions are still
+computed. The message gives the first time it happens, the label how far past the end the point
+is then, and the note at how many samples it is past an end. If the real part is that long,
+move the end point; otherwise shorten the stroke. The exit status stays 0."""),
+    "M0604": (None, """
+`mechc run` and `mechc plan` refuse a mechanism that checks clean but uses something the
+simulator cannot run yet: today, meshes and belts, whose simulation arrives with the rolling-joint
+stage. `mechc check` accepts such a mechanism and does not run its schedule. Nothing can be done
+in the file; the example shows `mechc run`."""),
 }
 
 
@@ -386,6 +441,15 @@ def _input(case: str, generated: dict) -> str:
     return f"Input, {link}{note}:\n\n```mech\n{text.rstrip()}\n```\n"
 
 
+def _command(case: str) -> str:
+    """The command a case runs: `mechc run` when its first line is `# mechc: run` (as in
+    tests/test_diagnostics_golden.py), else `mechc check`."""
+    path = CASES / f"{case}.mech"
+    if path.is_file() and path.read_bytes().split(b"\n", 1)[0].strip() == b"# mechc: run":
+        return "mechc run"
+    return "mechc check"
+
+
 def _output(case: str) -> str:
     text = (CASES / f"{case}.err").read_text(encoding="utf-8")
     m = re.match(r"# exit: (\d+)\n", text)
@@ -393,7 +457,7 @@ def _output(case: str) -> str:
     if not body.strip():
         return ""
     body = body.replace("$FILE", case.split("/")[-1] + ".mech").rstrip("\n")
-    return f"`mechc check` prints (exit status {status}):\n\n```text\n{body}\n```\n"
+    return f"`{_command(case)}` prints (exit status {status}):\n\n```text\n{body}\n```\n"
 
 
 # ---- the page ----------------------------------------------------------------------------------
@@ -406,7 +470,8 @@ HEADER = """\
 Every problem mechc reports has a stable code, such as `M0201`, and a name for the mistake,
 such as `UnknownName`. This page lists every code: what it means, its common causes, how to fix
 it, and an example taken from the golden tests in `tests/diagnostics/` (each example is checked
-by the test suite, so the output shown is exactly what `mechc check` prints).
+by the test suite, so the output shown is exactly what `mechc check`, or where it says so
+`mechc run`, prints).
 
 A diagnostic reads like this:
 
@@ -429,7 +494,8 @@ error[M0201]: unknown point `BB`
 `mechc check` reports every problem it finds, not only the first, and exits with status 1 when
 there is any error (0 with warnings only). `--format json` gives the same diagnostics as JSON.
 The codes are grouped by the stage that finds them: M00xx files, M01xx syntax, M02xx names and
-imports, M03xx rigidity, M04xx expressions and units, M05xx the mechanism model.
+imports, M03xx rigidity, M04xx expressions and units, M05xx the mechanism model, M06xx
+simulation.
 """
 
 
@@ -475,11 +541,11 @@ def render() -> str:
             out.append("\nNo example yet.\n")
             continue
         shown = _output(example)
+        if not shown:
+            raise SystemExit(f"gen_diagnostics.py: the example for {code}, `{example}`, reports "
+                             "nothing: regenerate its golden, or choose a case that reports it")
         out.append("\n" + _input(example, generated))
-        if shown:
-            out.append("\n" + shown)
-        else:
-            out.append(f"\n{_wrap(PENDING_NOTE)}\n")
+        out.append("\n" + shown)
         others = [c for c in mine if c != example]
         if others:
             links = ", ".join(

@@ -177,6 +177,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         if not args.quiet:
             for s in summaries:
                 print(f"{s['file']}: `{s['mechanism']}`: {s['summary']}")
+                if s["grubler_note"]:
+                    print(f"  note: {s['grubler_note']}")
             print(_tally(len(files), errors, warnings, ok))
         if args.emit == "graph":
             for a in result.analyses:
@@ -217,6 +219,7 @@ def _run_schedules(result) -> dict[str, set[str]]:
 def _summary(path: str, a, failed_run: bool = False) -> dict:
     m, mob = a.model, a.mobility
     return {"file": path, "mechanism": m.name, "ok": a.ok and not failed_run,
+            "grubler_note": mob.grubler_note,
             "dof": mob.dof_free,
             "dof_after_drives": mob.dof, "grubler": mob.grubler, "drives": len(m.drives),
             "verdict": mob.verdict, "moving_bodies": m.moving_bodies,
