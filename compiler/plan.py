@@ -11,6 +11,8 @@ ground it repeatedly takes the cheapest step whose inputs are known —
   gives one of the distances);
 - ``CIRCLE_LINE`` a point on a slot line (or a prismatic block's point on its shifted line) at
   a known distance from a known point;
+- ``ROLL``    a wheel's orientation from the wheel it meshes with (or is belted to), by the exact
+  rolling relation on unwrapped angles (spec §3); the wheel's points are then placed on it;
 - ``NUMERIC`` when nothing closed-form applies: the smallest set of bodies whose constraints
   determine them together (a class-III triad, a Scotch yoke's block), solved by damped Newton.
 
@@ -50,6 +52,7 @@ class StepKind(enum.Enum):
     SLIDE = "slide"
     DYAD = "dyad"
     CIRCLE_LINE = "circle-line"
+    ROLL = "roll"
     NUMERIC = "numeric"
 
 
@@ -169,7 +172,7 @@ class Plan:
         P = self.point_names
         lines = [f"solving path of `{self.mechanism}`: {len(self.steps)} steps"]
         for n, s in enumerate(self.steps, 1):
-            what = ", ".join(P[i] for i in s.solves)
+            what = ", ".join(P[i] for i in s.solves) or f"∠{self.body_names[s.bodies[-1]]}"
             if s.kind is StepKind.NUMERIC:
                 unknowns = 3 * len(s.bodies)
                 how = (f"numeric block of {unknowns} unknowns ({len(s.bodies)} bodies: "
@@ -223,8 +226,6 @@ def plan_constants(plan: Plan, model: Model) -> list[float]:
 
 class _Planner:
     def __init__(self, model: Model):
-        if model.pairs:
-            raise PlanError("simulating meshes and belts arrives with the rolling-joint stage")
         self.m = model
         self.c = _Consts()
         self.steps: list[Step] = []
@@ -234,6 +235,9 @@ class _Planner:
                         for i in range(len(model.points))]
         self.oriented: dict[int, tuple[int, int]] = {}  # body -> direction (p, q) it keeps
         self.done_drives: set[int] = set()
+        # bodies whose orientation is computed by a ROLL step (the runtime's angle state)
+        self.angle_known: set[int] = {GROUND}
+        self.done_pairs: set[int] = set()
         self.done_slots: set[int] = set()
         for s in model.slots:
             if s.is_prismatic:
@@ -276,7 +280,14 @@ class _Planner:
             if p in self.known and q in self.known:
                 self.frame[b] = (pts[0], p, q)
                 return self.frame[b]
+        if pts and b in self.angle_known and b != GROUND:
+            self.frame[b] = (pts[0], -1, -1)  # turned by the body's angle state
+            return self.frame[b]
         return None
+
+    def has_angle(self, b: int) -> bool:
+        return b in self.angle_known or (self.frame_of(b) is not None
+                                         and self.frame_of(b)[1] >= 0)
 
     # -- steps
 
@@ -292,18 +303,26 @@ class _Planner:
         if not todo:
             return False
         a, p, q = fr
-        (ax, ay), (px, py), (qx, qy) = self.xy(a), self.xy(p), self.xy(q)
-        L = math.hypot(qx - px, qy - py)
-        ex, ey = (qx - px) / L, (qy - py) / L
+        ax, ay = self.xy(a)
+        if p < 0:
+            ex, ey = 1.0, 0.0  # the body's angle is 0 in the sketch
+        else:
+            (px, py), (qx, qy) = self.xy(p), self.xy(q)
+            L = math.hypot(qx - px, qy - py)
+            ex, ey = (qx - px) / L, (qy - py) / L
         consts = []
         for t in todo:
             tx, ty = self.xy(t)
             dx, dy = tx - ax, ty - ay
             consts.append(self.c.add(dx * ex + dy * ey, f"{self.name(t)}.u"))
             consts.append(self.c.add(-dx * ey + dy * ex, f"{self.name(t)}.v"))
-        how = (f"on `{self.bname(b)}` from {self.name(p)}, {self.name(q)}" if a == p else
-               f"on `{self.bname(b)}` from {self.name(a)}, turned as {self.name(p)}→"
-               f"{self.name(q)}")
+        if p < 0:
+            how = f"on `{self.bname(b)}` from {self.name(a)}, turned as the wheel rolls"
+        elif a == p:
+            how = f"on `{self.bname(b)}` from {self.name(p)}, {self.name(q)}"
+        else:
+            how = (f"on `{self.bname(b)}` from {self.name(a)}, turned as {self.name(p)}→"
+                   f"{self.name(q)}")
         self.add(Step(StepKind.PLACE, tuple(todo), (a, p, q) + tuple(todo), tuple(consts),
                       bodies=(b,), note=how))
         return True
@@ -410,6 +429,44 @@ class _Planner:
                 return True
         return False
 
+    def roll(self, k: int) -> bool:
+        """A wheel's orientation from its partner's, through mesh or belt k."""
+        if k in self.done_pairs:
+            return False
+        pair = self.m.pairs[k]
+        for src, dst in ((pair.first, pair.second), (pair.second, pair.first)):
+            w1, w2 = self.m.wheels[src], self.m.wheels[dst]
+            b1, b2 = w1.body, w2.body
+            if w1.center not in self.known or w2.center not in self.known:
+                continue
+            if not self.has_angle(b1) or self.has_angle(b2):
+                continue
+            fr = self.frame_of(b1)
+            p, q = (-1, -1) if b1 in self.angle_known else fr[1:]
+            (c1x, c1y), (c2x, c2y) = self.xy(w1.center), self.xy(w2.center)
+            # the relation holds with φ from either center to the other (only its constant
+            # changes, and that is taken from the sketch), so it is written from src to dst
+            sign = 1.0 if pair.kind.value in (0, 3) else -1.0  # external mesh, crossed belt
+            phi0 = _angle(c2x - c1x, c2y - c1y)
+            a0 = 0.0
+            if p >= 0:
+                (px, py), (qx, qy) = self.xy(p), self.xy(q)
+                a0 = _angle(qx - px, qy - py)
+            consts = (self.c.add(w1.radius, f"{w1.name}.r"), self.c.add(w2.radius, f"{w2.name}.r"),
+                      self.c.add(sign, f"{w1.name}-{w2.name}.sign"),
+                      self.c.add(phi0, f"{w1.name}-{w2.name}.phi0"),
+                      self.c.add(a0, f"{self.bname(b1)}.angle0"))
+            kind = "meshes with" if pair.kind.is_mesh else "is belted to"
+            self.steps.append(Step(StepKind.ROLL, (), (w1.center, w2.center, p, q), consts,
+                                   bodies=(b1, b2),
+                                   note=f"`{w2.name}` turns as it rolls: it {kind} "
+                                        f"`{w1.name}`"))
+            self.angle_known.add(b2)
+            self.done_pairs.add(k)
+            self.frame.pop(b2, None)
+            return True
+        return False
+
     def run(self) -> None:
         m = self.m
         n = len(m.points)
@@ -422,12 +479,16 @@ class _Planner:
                 continue
             if any(self.polar(k) or self.slide(k) for k in range(len(m.drives))):
                 continue
+            if any(self.roll(k) for k in range(len(m.pairs))):
+                continue
             unknown = [x for x in range(n) if x not in self.known]
             if any(self.dyad(x) for x in unknown):
                 continue
             if any(self.circle_line(x) for x in unknown):
                 continue
             self.numeric()
+        while any(self.roll(k) for k in range(len(m.pairs))):
+            pass  # the angles of wheels that carry nothing, for the result's wheel_angles
 
     # -- numeric blocks
 
@@ -496,6 +557,9 @@ class _Planner:
 
     def numeric(self) -> None:
         m = self.m
+        if len(self.done_pairs) < len(m.pairs):
+            raise PlanError("a mesh or belt whose wheels are solved together with the linkage "
+                            "(a numeric block with a rolling relation) is not simulated yet")
         eqs = self.equations()
         unknown = sorted({b for e in eqs for b in e[2]})
         if not unknown:

@@ -21,11 +21,17 @@ def sample_times(steps: int, duration: float) -> np.ndarray:
     return np.arange(steps, dtype=float) * (duration / steps)
 
 
-def _wheel_angles(model: Model, P: np.ndarray) -> np.ndarray:
-    """Each wheel's orientation, unwrapped, 0 in the sketch (NaN when nothing on the wheel
-    but its center is tracked)."""
+def _wheel_angles(model: Model, P: np.ndarray, TH: np.ndarray | None = None) -> np.ndarray:
+    """Each wheel's orientation, unwrapped, 0 in the sketch: the rolling relation's angle where
+    the plan computed one, else from a point on the wheel (NaN when the wheel has none)."""
     out = np.full((P.shape[0], len(model.wheels)), np.nan)
     for w_i, w in enumerate(model.wheels):
+        if TH is not None and w.body > 0 and np.isfinite(TH[w.body]).any():
+            out[:, w_i] = TH[w.body]
+            continue
+        if w.body == 0:
+            out[:, w_i] = 0.0
+            continue
         others = [p for p in model.bodies[w.body].points if p != w.center]
         if not others:
             continue
@@ -66,8 +72,11 @@ def _result(model: Model, out, times, d: int, warnings) -> Result:
     meta = {"length_unit": model.unit, "source": model.path, "mechanism": model.name,
             "mechc_version": __version__, "steps": int(times.shape[0]),
             "samples_valid": int(out.valid[d].sum())}
+    TH = out.TH[:, d] if out.TH is not None else None
+    wheels = _wheel_angles(model, P, TH)
+    wheels[~out.valid[d]] = np.nan
     r = Result(P, Phi, out.valid[d].copy(), tuple(p.name for p in model.points),
-               tuple(dr.name for dr in model.drives), _wheel_angles(model, P),
+               tuple(dr.name for dr in model.drives), wheels,
                tuple(w.name for w in model.wheels), structure_matrices(model), meta)
     r.warnings = warnings
     return r

@@ -48,6 +48,7 @@ class RunOutput:
     valid: np.ndarray  # (D, S)
     failures: list[Failure]
     P_raw: np.ndarray  # positions as far as each step got (for explaining failures)
+    TH: np.ndarray | None = None  # (bodies, D, S) unwrapped orientations that ROLL computed
 
 
 def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
@@ -73,9 +74,16 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
     valid = np.ones((D, S), dtype=bool)
     failures: list[Failure] = []
     scale = max(1.0, float(np.nanmax(np.abs(C))) if C.size else 1.0)
+    # bodies' orientations relative to the sketch, unwrapped over the samples (ground: 0)
+    TH = np.full((len(plan.body_names), D, S), np.nan)
+    TH[0] = 0.0
     for index, step in enumerate(plan.steps):
         if step.kind is StepKind.NUMERIC:
             ok = _numeric(step, X, C, Phi, scale, plan.body_points)
+        elif step.kind is StepKind.ROLL:
+            ok = _roll(step, X, C, TH)
+        elif step.kind is StepKind.PLACE and step.points[1] < 0:
+            ok = _place_turned(step, X, C, TH)
         else:
             ok = _KERNELS[step.kind](step, X, C, Phi)
         if ok is True:
@@ -92,7 +100,7 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
         raw = P.copy()
         P = P.copy()
         P[~valid] = np.nan
-    return RunOutput(P, Phi, valid, failures, raw)
+    return RunOutput(P, Phi, valid, failures, raw, TH)
 
 
 def _col(C: np.ndarray, slot: int) -> np.ndarray:
@@ -118,6 +126,46 @@ def _place(step: Step, X, C, Phi):
         X[t, 0] = ax + u * ex - v * ey
         X[t, 1] = ay + u * ey + v * ex
     return True  # NaN in means an earlier step already failed
+
+
+def _unwrapped(angle: np.ndarray, near: np.ndarray | float) -> np.ndarray:
+    """``angle`` (D, S) made continuous along the samples, its first sample the turn nearest
+    to ``near`` (per design)."""
+    out = np.unwrap(angle, axis=-1)
+    first = out[..., :1]
+    return out - 2 * np.pi * np.round((first - near) / (2 * np.pi))
+
+
+def _roll(step: Step, X, C, TH):
+    """The second wheel's orientation from the first's: r1·(θ1 − φ) ± r2·(θ2 − φ) = const
+    (± is + for an external mesh and a crossed belt), exact for any number of turns."""
+    c1, c2, p, q = step.points
+    b1, b2 = step.bodies
+    r1, r2, sign, phi0, a0 = (_col(C, k) for k in step.consts)
+    if p >= 0:
+        raw = np.arctan2(X[q, 1] - X[p, 1], X[q, 0] - X[p, 0]) - a0
+        th1 = _unwrapped(raw, 0.0)
+    else:
+        th1 = TH[b1]
+    phi = _unwrapped(np.arctan2(X[c2, 1] - X[c1, 1], X[c2, 0] - X[c1, 0]), phi0)
+    # at the sketch both angles are 0 and phi = phi0
+    const = -(r1 + sign * r2) * phi0
+    TH[b2] = phi + (const - r1 * (th1 - phi)) / (sign * r2)
+    return True
+
+
+def _place_turned(step: Step, X, C, TH):
+    """PLACE on a body whose orientation comes from the angle state."""
+    a, _, _, *targets = step.points
+    th = TH[step.bodies[0]]
+    ex, ey = np.cos(th), np.sin(th)
+    ax, ay = X[a, 0], X[a, 1]
+    for n, t in enumerate(targets):
+        u = _col(C, step.consts[2 * n])
+        v = _col(C, step.consts[2 * n + 1])
+        X[t, 0] = ax + u * ex - v * ey
+        X[t, 1] = ay + u * ey + v * ex
+    return True
 
 
 def _polar(step: Step, X, C, Phi):

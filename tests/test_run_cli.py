@@ -105,11 +105,21 @@ def test_usage_errors(tmp_path):
     assert main(["run", str(EXAMPLES / "fourbar.mech"), "--steps", "0"]) == 2
 
 
-def test_gears_are_not_simulated_yet(tmp_path, capsys):
-    assert main(["run", str(EXAMPLES / "planetary.mech"), "-o", str(tmp_path / "p.npz"),
+def test_rolling_inside_a_numeric_block_is_not_simulated_yet(tmp_path, capsys):
+    assert main(["run", str(EXAMPLES / "wheel_linkage_1.mech"), "-o", str(tmp_path / "p.npz"),
                  "--color", "never"]) == 1
     assert "M0604" in capsys.readouterr().err
     assert not (tmp_path / "p.npz").exists()
+
+
+def test_gears_run_and_write_wheel_angles(tmp_path):
+    out = tmp_path / "p.npz"
+    assert main(["run", str(EXAMPLES / "planetary.mech"), "-o", str(out), "-q"]) == 0
+    with np.load(out) as f:
+        assert list(f["wheel_names"]) == ["sun", "planet", "ring"]
+        assert f["wheel_angles"].shape == (f["P"].shape[0], 3)
+        assert np.all(f["wheel_angles"][0] == 0) or np.allclose(f["wheel_angles"][0], 0)
+        assert f["W"].shape == (2, 8)
 
 
 def test_plan_prints_the_solving_path(capsys):

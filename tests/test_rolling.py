@@ -1,0 +1,109 @@
+"""Gears and belts in the runtime: the rolling relation against closed forms (Willis, speed
+ratios over many turns) and against the brute-force reference solver."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mechc
+from reference_solver import solve_reference
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+
+
+def angles(r, name):
+    return r.wheel_angles[:, r.wheel_names.index(name)]
+
+
+def test_gear_pair_turns_at_minus_r1_over_r2_for_many_turns():
+    m = mechc.loads("""
+mechanism g {
+    ground O1 = (0, 0); ground O2 = (60, 0); joint M = (0, 10); joint N = (60, 15)
+    wheel a center O1 radius 20 carries [M]
+    wheel b center O2 radius 40 carries [N]
+    mesh a with b
+    drive d rotary at O1 from ground to M { speed 600 rpm }
+}""")
+    r = m.simulate(steps=20000, duration=10.0)  # 100 turns of the driving gear
+    th1, th2 = angles(r, "a"), angles(r, "b")
+    assert abs(th1[-1] - th1[0]) > 99 * 2 * math.pi
+    assert np.abs(th2 - (-(20 / 40) * th1)).max() < 1e-9 * np.abs(th1).max()
+    # a point on the driven gear sits where its angle says
+    N = r.point("N")
+    expect = np.stack([60 + 15 * np.cos(np.pi / 2 + th2), 15 * np.sin(np.pi / 2 + th2)], 1)
+    assert np.abs(N - expect).max() < 1e-9
+
+
+@pytest.mark.parametrize("kind, ratio", [("open", 0.5), ("crossed", -0.5)])
+def test_belt_keeps_its_ratio_without_drift(kind, ratio):
+    m = mechc.loads(f"""
+mechanism b {{
+    ground O1 = (0, 0); ground O2 = (100, 0); joint M = (0, 10)
+    wheel a center O1 radius 20 carries [M]
+    wheel b center O2 radius 40
+    belt a with b {kind}
+    drive d rotary at O1 from ground to M {{ speed 600 rpm }}
+}}""")
+    r = m.simulate(steps=20000, duration=10.0)
+    th1, th2 = angles(r, "a"), angles(r, "b")
+    assert np.abs(th2 - ratio * th1).max() < 1e-9 * np.abs(th1).max()
+
+
+def test_willis_fixed_sun_planet_on_a_driven_arm():
+    mech = mechc.load(ROOT.parent / "shared" / "spec" / "examples" / "planetary.mech") \
+        if (ROOT.parent / "shared").is_dir() else None
+    if mech is None:
+        pytest.skip("../shared is not here")
+    r = mech.simulate(steps=7200, duration=20.0)
+    arm = np.unwrap(np.arctan2(r.point("A")[:, 1], r.point("A")[:, 0]))
+    arm -= arm[0]
+    planet = angles(r, "planet")
+    # Willis with the sun fixed: the planet turns (1 + r_sun / r_planet) times the arm
+    assert np.abs(planet - (1 + 20 / 10) * arm).max() < 1e-9 * np.abs(arm).max()
+
+
+def test_willis_planetary_with_a_ring():
+    r = mechc.load(EXAMPLES / "planetary.mech").simulate(steps=3600, duration=10.0)
+    model = mechc.load(EXAMPLES / "planetary.mech").model
+    radius = {w.name: w.radius for w in model.wheels}
+    assert "ring" in r.wheel_names
+    arm = r.Phi[1] - r.Phi[1][0]
+    # the ring turns at (1 + r_sun / r_ring) times the carrier when the sun is fixed
+    ring = angles(r, "ring")
+    assert np.abs(ring - (1 + radius["sun"] / radius["ring"]) * arm).max() < 1e-9 * 100
+
+
+@pytest.mark.parametrize("name", ["planetary", "belt_drive", "gear_pair", "geared_five_bar",
+                                  "crossed_belt"])
+def test_gear_examples_against_the_reference(name):
+    mech = mechc.load(EXAMPLES / f"{name}.mech")
+    r = mech.simulate(steps=120)
+    ref = solve_reference(mech.model, r.times, wheel_angles=True)
+    assert r.valid.all() and ref["valid"].all()
+    assert np.abs(ref["P"] - r.P).max() < 1e-8 * max(1.0, np.abs(r.P).max())
+    assert np.nanmax(np.abs(ref["wheel_angles"] - r.wheel_angles)) < 1e-8
+
+
+@pytest.mark.parametrize("name", ["planetary", "belt_drive", "gear_pair", "geared_five_bar",
+                                  "crossed_belt"])
+def test_rolling_condition_holds_at_every_sample(name):
+    """Arc lengths rolled: r1·(θ1 − φ) ± r2·(θ2 − φ) stays at its sketched value."""
+    mech = mechc.load(EXAMPLES / f"{name}.mech")
+    m = mech.model
+    r = mech.simulate(steps=400)
+    for pair in m.pairs:
+        w1, w2 = m.wheels[pair.first], m.wheels[pair.second]
+        c1, c2 = r.P[:, w1.center], r.P[:, w2.center]
+        phi = np.unwrap(np.arctan2(c2[:, 1] - c1[:, 1], c2[:, 0] - c1[:, 0]))
+        p0 = m.points[w1.center], m.points[w2.center]
+        phi0 = math.atan2(p0[1].y - p0[0].y, p0[1].x - p0[0].x)
+        phi += 2 * math.pi * round((phi0 - phi[0]) / (2 * math.pi))
+        sign = 1 if pair.kind.value in (0, 3) else -1
+        t1 = angles(r, w1.name)
+        t2 = angles(r, w2.name)
+        rolled = w1.radius * (t1 - phi) + sign * w2.radius * (t2 - phi)
+        start = w1.radius * (0 - phi0) + sign * w2.radius * (0 - phi0)
+        assert np.abs(rolled - start).max() < 1e-9 * max(1.0, np.abs(rolled).max())
