@@ -127,22 +127,27 @@ def numpy_fourbar(t, r2=20.0, r3=70.0, r4=50.0, d=60.0, th0=np.pi / 2, w=2 * np.
     return ax, ay, bx, by, ax + u * cx - v * cy, ay + u * cy + v * cx
 
 
-def bench_fourbar() -> list[tuple]:
+def _rate_rows(label: str, mech, reference, fsolve_samples: int) -> list[tuple]:
+    """Samples per second of plan + runtime against ``reference(t)`` and the whole-system
+    Newton, at 360, 36 000 and 360 000 samples."""
     from mechc.runtime.execute import run_plan
     from mechc.simulate import sample_times
 
-    mech = _mechanism("fourbar")
     plan = mech.plan
+    fs = _fsolve_rate(mech.model, fsolve_samples)
     rows = []
-    fs = _fsolve_rate(mech.model, 360)
     for n in (360, 36_000, 360_000):
         t = sample_times(n, 1.0)
         ours = n / _best(lambda: run_plan(plan, t))
-        ref = n / _best(lambda: numpy_fourbar(t))
-        rows.append((f"four-bar, {n:,} samples", f"{ours / 1e6:.2f} M/s",
+        ref = n / _best(lambda: reference(t))
+        rows.append((f"{label}, {n:,} samples", f"{ours / 1e6:.2f} M/s",
                      f"numpy {ref / 1e6:.2f} M/s", f"{ours / ref:.2f}x numpy",
                      f"{ours / fs:,.0f}x fsolve"))
     return rows
+
+
+def bench_fourbar() -> list[tuple]:
+    return _rate_rows("four-bar", _mechanism("fourbar"), numpy_fourbar, 360)
 
 
 def numpy_jansen(t, w=-2 * np.pi):
@@ -170,25 +175,10 @@ def numpy_jansen(t, w=-2 * np.pi):
 
 
 def bench_jansen() -> list[tuple]:
-    from mechc.runtime.execute import run_plan
-    from mechc.simulate import sample_times
-
-    mech = _mechanism("jansen_leg")
-    plan = mech.plan
-    fs = _fsolve_rate(mech.model, 180)
-    rows = []
-    for n in (360, 36_000, 360_000):
-        t = sample_times(n, 1.0)
-        ours = n / _best(lambda: run_plan(plan, t))
-        ref = n / _best(lambda: numpy_jansen(t))
-        rows.append((f"Jansen's leg, {n:,} samples", f"{ours / 1e6:.2f} M/s",
-                     f"numpy {ref / 1e6:.2f} M/s", f"{ours / ref:.2f}x numpy",
-                     f"{ours / fs:,.0f}x fsolve"))
-    return rows
+    return _rate_rows("Jansen's leg", _mechanism("jansen_leg"), numpy_jansen, 180)
 
 
 def bench_designs() -> list[tuple]:
-    mech = _mechanism("drag_link") if False else None
     import mechc
 
     mech = mechc.loads(DESIGN_SOURCE)

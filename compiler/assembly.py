@@ -49,7 +49,7 @@ def explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
     if sample > 0:
         last_ok = [f"`{d.name}` = {_drive_value(model, k, Phi[design, k, sample - 1])}"
                    for k, d in enumerate(model.drives)]
-    notes = [f"the drives are at " + ", ".join(drives_now)]
+    notes = ["the drives are at " + ", ".join(drives_now)]
     if last_ok:
         notes.append(f"the sample before (t = {fmt(float(times[sample - 1]))} s) assembled, "
                      f"with " + ", ".join(last_ok))

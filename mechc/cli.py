@@ -230,21 +230,13 @@ def _summary(path: str, a, failed_run: bool = False) -> dict:
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
-    from .compiler import Session
-    from .compiler.render import print_diagnostics
-
     out = Path(args.output)
     if out.suffix not in (".png", ".svg"):
-        print(f"mechc: error: `{args.output}` must end in .png or .svg", file=sys.stderr)
-        return EXIT_USAGE
+        return _usage(f"`{args.output}` must end in .png or .svg")
     if not Path(args.file).is_file():
-        print(f"mechc: error: no such file: `{args.file}`", file=sys.stderr)
-        return EXIT_USAGE
-    session = Session()
-    session.add_file(args.file, args.file)
-    result = session.result()
-    print_diagnostics(result.diagnostics.sorted(), result.sources, sys.stderr,
-                      color=_use_color(args.color, sys.stderr))
+        return _usage(f"no such file: `{args.file}`")
+    # a graph is drawn even when the rigidity analysis found problems: it shows them
+    result, _ = _compile_one(args, need_ok=False)
     chosen = _choose(result.analyses, args.mechanism, args.file)
     if chosen is None:
         return EXIT_ERRORS if result.diagnostics.has_errors else EXIT_USAGE
@@ -255,8 +247,9 @@ def cmd_graph(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _compile_one(args) -> tuple[object, object]:
-    """Compile FILE; print its diagnostics; return (result, the chosen Analysis or None)."""
+def _compile_one(args, need_ok: bool = True) -> tuple[object, object]:
+    """Compile FILE; print its diagnostics; return (result, the chosen Analysis, or None when
+    there are errors and ``need_ok``)."""
     from .compiler import Session
     from .compiler.render import print_diagnostics
 
@@ -265,7 +258,7 @@ def _compile_one(args) -> tuple[object, object]:
     result = session.result()
     print_diagnostics(result.diagnostics.sorted(), result.sources, sys.stderr,
                       color=_use_color(args.color, sys.stderr))
-    if result.diagnostics.has_errors:
+    if need_ok and result.diagnostics.has_errors:
         return result, None
     return result, _choose(result.analyses, args.mechanism, args.file)
 
@@ -286,16 +279,30 @@ def _plan_or_report(result, analysis, args):
         return None
 
 
-def cmd_plan(args: argparse.Namespace) -> int:
+def _usage(message: str) -> int:
+    print(f"mechc: error: {message}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def _planned(args):
+    """Compile FILE and plan its chosen mechanism: (result, analysis, plan), or an exit code
+    after the diagnostics have been printed."""
     if not Path(args.file).is_file():
-        print(f"mechc: error: no such file: `{args.file}`", file=sys.stderr)
-        return EXIT_USAGE
+        return _usage(f"no such file: `{args.file}`")
     result, analysis = _compile_one(args)
     if analysis is None:
         return EXIT_ERRORS if result.diagnostics.has_errors else EXIT_USAGE
     plan = _plan_or_report(result, analysis, args)
     if plan is None:
         return EXIT_ERRORS
+    return result, analysis, plan
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    got = _planned(args)
+    if isinstance(got, int):
+        return got
+    plan = got[2]
     print(plan.to_json() if args.json else plan.describe())
     return EXIT_OK
 
@@ -303,29 +310,21 @@ def cmd_plan(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     import time as _time
 
-    from .api import Mechanism, SimulationError
+    from .api import SimulationError
     from .compiler.render import print_diagnostics
     from .simulate import simulate_model
 
-    if not Path(args.file).is_file():
-        print(f"mechc: error: no such file: `{args.file}`", file=sys.stderr)
-        return EXIT_USAGE
     if args.steps is not None and args.steps < 1:
-        print("mechc: error: --steps must be at least 1", file=sys.stderr)
-        return EXIT_USAGE
+        return _usage("--steps must be at least 1")
     if args.duration is not None and not args.duration > 0:
-        print("mechc: error: --duration must be positive", file=sys.stderr)
-        return EXIT_USAGE
+        return _usage("--duration must be positive")
     out = Path(args.output) if args.output else Path(Path(args.file).stem + ".npz")
     if out.suffix != ".npz":
-        print(f"mechc: error: `{out}` must end in .npz", file=sys.stderr)
-        return EXIT_USAGE
-    result, analysis = _compile_one(args)
-    if analysis is None:
-        return EXIT_ERRORS if result.diagnostics.has_errors else EXIT_USAGE
-    plan = _plan_or_report(result, analysis, args)
-    if plan is None:
-        return EXIT_ERRORS
+        return _usage(f"`{out}` must end in .npz")
+    got = _planned(args)
+    if isinstance(got, int):
+        return got
+    result, analysis, plan = got
     model = analysis.model
     steps = args.steps or model.steps
     duration = args.duration or model.duration

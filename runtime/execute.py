@@ -117,15 +117,21 @@ def _dir(X, p: int, q: int):
 
 
 def _place(step: Step, X, C, Phi):
-    a, p, q, *targets = step.points
-    ex, ey = _dir(X, p, q)
+    a, p, q, *_ = step.points
+    _put(step, X, C, *_dir(X, p, q))
+    return True  # NaN in means an earlier step already failed
+
+
+def _put(step: Step, X, C, ex, ey) -> None:
+    """Place a PLACE step's targets at their local coordinates (u along e, v across it) from
+    its anchor."""
+    a, _, _, *targets = step.points
     ax, ay = X[a, 0], X[a, 1]
     for n, t in enumerate(targets):
         u = _col(C, step.consts[2 * n])
         v = _col(C, step.consts[2 * n + 1])
         X[t, 0] = ax + u * ex - v * ey
         X[t, 1] = ay + u * ey + v * ex
-    return True  # NaN in means an earlier step already failed
 
 
 def _unwrapped(angle: np.ndarray, near: np.ndarray | float) -> np.ndarray:
@@ -156,15 +162,8 @@ def _roll(step: Step, X, C, TH):
 
 def _place_turned(step: Step, X, C, TH):
     """PLACE on a body whose orientation comes from the angle state."""
-    a, _, _, *targets = step.points
     th = TH[step.bodies[0]]
-    ex, ey = np.cos(th), np.sin(th)
-    ax, ay = X[a, 0], X[a, 1]
-    for n, t in enumerate(targets):
-        u = _col(C, step.consts[2 * n])
-        v = _col(C, step.consts[2 * n + 1])
-        X[t, 0] = ax + u * ex - v * ey
-        X[t, 1] = ay + u * ey + v * ex
+    _put(step, X, C, np.cos(th), np.sin(th))
     return True
 
 
