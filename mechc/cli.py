@@ -329,14 +329,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     steps = args.steps or model.steps
     duration = args.duration or model.duration
     t0 = _time.perf_counter()
+    bar = _LazyProgress(f"simulating `{model.name}`", enabled=sys.stderr.isatty())
     try:
-        res = simulate_model(model, plan, result, steps, duration, args.allow_partial)
+        res = simulate_model(model, plan, result, steps, duration, args.allow_partial,
+                             progress=bar.update)
     except SimulationError as exc:
+        bar.close()
         print_diagnostics(exc.diagnostics, result.sources, sys.stderr,
                           color=_use_color(args.color, sys.stderr))
         print(f"mechc: nothing written: `{model.name}` cannot be assembled at every sample "
               "(--allow-partial writes the file with NaN there)", file=sys.stderr)
         return EXIT_ERRORS
+    bar.close()
     elapsed = _time.perf_counter() - t0
     print_diagnostics(res.warnings, result.sources, sys.stderr,
                       color=_use_color(args.color, sys.stderr))
@@ -347,6 +351,44 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not args.quiet:
         _run_table(model, plan, res, elapsed, written)
     return EXIT_OK
+
+
+class _LazyProgress:
+    """A rich progress bar on stderr that appears only once a run has taken a second."""
+
+    DELAY = 1.0
+
+    def __init__(self, title: str, enabled: bool):
+        import time as _time
+
+        self.title = title
+        self.enabled = enabled
+        self.start = _time.perf_counter()
+        self.progress = None
+        self.task = None
+
+    def update(self, fraction: float) -> None:
+        import time as _time
+
+        if not self.enabled:
+            return
+        if self.progress is None:
+            if _time.perf_counter() - self.start < self.DELAY:
+                return
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TimeElapsedColumn
+
+            self.progress = Progress("[progress.description]{task.description}", BarColumn(),
+                                     "{task.percentage:>3.0f}%", TimeElapsedColumn(),
+                                     console=Console(stderr=True), transient=True)
+            self.progress.start()
+            self.task = self.progress.add_task(self.title, total=1.0)
+        self.progress.update(self.task, completed=min(1.0, fraction))
+
+    def close(self) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+            self.progress = None
 
 
 def _run_table(model, plan, res, elapsed: float, written: list[str]) -> None:

@@ -49,12 +49,12 @@ def _wheel_angles(model: Model, P: np.ndarray, TH: np.ndarray | None = None) -> 
 
 
 def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
-                   duration: float, allow_partial: bool = False) -> Result:
+                   duration: float, allow_partial: bool = False, progress=None) -> Result:
     """Run one design; raise SimulationError at the first sample that cannot be assembled."""
     from .api import SimulationError
 
     times = sample_times(steps, duration)
-    out = run_plan(plan, times)
+    out = run_plan(plan, times, progress=progress)
     warnings = slot_overruns(model, out.P[0], times, out.valid[0])
     if out.failures and not allow_partial:
         first = min(out.failures, key=lambda f: (f.sample, f.step))

@@ -52,9 +52,10 @@ class RunOutput:
 
 
 def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
-             laws=None) -> RunOutput:
+             laws=None, progress=None) -> RunOutput:
     """Solve every sample. ``constants`` is (D, n_consts) for D designs (default: the plan's
-    own sketch); ``laws`` per design (a list of D tuples of DriveLaw; default: the plan's)."""
+    own sketch); ``laws`` per design (a list of D tuples of DriveLaw; default: the plan's).
+    ``progress(fraction)`` is called as the steps (and a numeric block's samples) are done."""
     times = np.asarray(times, dtype=float)
     C = np.asarray(plan.constants if constants is None else constants, dtype=float)
     if C.ndim == 1:
@@ -77,9 +78,15 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
     # bodies' orientations relative to the sketch, unwrapped over the samples (ground: 0)
     TH = np.full((len(plan.body_names), D, S), np.nan)
     TH[0] = 0.0
+    total = max(1, len(plan.steps))
     for index, step in enumerate(plan.steps):
+        if progress is not None:
+            progress(index / total)
         if step.kind is StepKind.NUMERIC:
-            ok = _numeric(step, X, C, Phi, scale, plan.body_points)
+            done_before = index / total
+            ok = _numeric(step, X, C, Phi, scale, plan.body_points,
+                          None if progress is None else
+                          (lambda f, b=done_before: progress(b + f / total)))
         elif step.kind is StepKind.ROLL:
             ok = _roll(step, X, C, TH)
         elif step.kind is StepKind.PLACE and step.points[1] < 0:
@@ -352,7 +359,7 @@ def _newton(block: _Block, X: np.ndarray, Pk, phi, tol: float):
 MAX_CHUNK = 64
 
 
-def _numeric(step: Step, P, C, Phi, scale, body_points) -> np.ndarray:
+def _numeric(step: Step, P, C, Phi, scale, body_points, progress=None) -> np.ndarray:
     """``P`` is the (n, 2, D, S) position array. Samples are taken in order (continuation);
     up to MAX_CHUNK of them at once in one batch when the motion is smooth."""
     D, S = P.shape[2], P.shape[3]
@@ -418,6 +425,8 @@ def _numeric(step: Step, P, C, Phi, scale, body_points) -> np.ndarray:
         X1 = last_good
         s += K
         chunk = min(MAX_CHUNK, chunk * 2) if ok.all() else 1
+        if progress is not None:
+            progress(s / S)
     return ok_all
 
 
