@@ -14,7 +14,12 @@ from .evaluate import fmt
 from .model import DriveKind, Model
 from .plan import Plan, StepKind
 
-__all__ = ["explain_failure", "slot_overruns"]
+__all__ = ["coarse_wheels", "explain_failure", "slot_overruns"]
+
+#: A wheel may turn at most this much between samples: a rolling relation works on unwrapped
+#: angles, and a turn of half a revolution or more between samples cannot be told from its
+#: opposite.
+MAX_WHEEL_STEP = math.pi / 2
 
 
 def _holder(model: Model, a: int, b: int) -> str | None:
@@ -110,6 +115,32 @@ def explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
                       "a link is too short or a slot too short for this drive position; check "
                       "the dimensions, or keep the drive within the range the mechanism reaches",
                       (Label(drive_span, "drives it there"),))
+
+
+def coarse_wheels(model: Model, wheel_angles, steps: int) -> list[Diagnostic]:
+    """An error for each wheel that turns more than MAX_WHEEL_STEP between two samples."""
+    import numpy as np
+
+    out = []
+    if wheel_angles.shape[0] < 2 or not model.pairs:
+        return out
+    for w_i, w in enumerate(model.wheels):
+        steps_taken = np.abs(np.diff(wheel_angles[:, w_i]))
+        if not np.isfinite(steps_taken).any():
+            continue
+        worst = float(np.nanmax(steps_taken))
+        if worst <= MAX_WHEEL_STEP:
+            continue
+        k = int(np.nanargmax(steps_taken))
+        need = int(math.ceil(steps * worst / (MAX_WHEEL_STEP / 2)))
+        out.append(Diagnostic(
+            "M0605", f"the samples are too far apart for wheel `{w.name}`: it turns "
+                     f"{fmt(math.degrees(worst))} deg between samples {k} and {k + 1}",
+            w.origin, "turns too far between samples", Severity.ERROR,
+            (f"a wheel may turn at most {fmt(math.degrees(MAX_WHEEL_STEP))} deg between "
+             "samples for its rolling to be followed exactly",),
+            f"take more samples: `simulate {{ steps {need} }}` or `--steps {need}`"))
+    return out
 
 
 def slot_overruns(model: Model, P, times, valid) -> list[Diagnostic]:

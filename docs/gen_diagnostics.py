@@ -388,9 +388,17 @@ is then, and the note at how many samples it is past an end. If the real part is
 move the end point; otherwise shorten the stroke. The exit status stays 0."""),
     "M0604": (None, """
 `mechc run` and `mechc plan` refuse a mechanism that checks clean but uses something the
-simulator cannot run yet: today, meshes and belts, whose simulation arrives with the rolling-joint
-stage. `mechc check` accepts such a mechanism and does not run its schedule. Nothing can be done
-in the file; the example shows `mechc run`."""),
+simulator cannot run yet: today, a mesh or belt whose wheels can only be solved together with the
+linkage around them (a numeric block holding a rolling relation, as in the paper's Fig. 8).
+Gear trains whose wheels follow one another (planetary sets, belts, gears on links placed in
+closed form) do run. `mechc check` accepts such a mechanism and does not run its schedule.
+Nothing can be done in the file; the example shows `mechc run`."""),
+    "M0605": (None, """
+A rolling relation is followed on unwrapped angles, so a wheel must not turn by half a revolution
+or more between two samples: such a turn cannot be told from its opposite. mechc stops when a
+wheel turns more than a quarter of a revolution between samples, says which wheel and by how
+much, and suggests a number of samples that keeps every step below an eighth of a turn. Raise
+`steps` in the file's `simulate { ... }` or pass `--steps`."""),
 }
 
 

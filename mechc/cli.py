@@ -225,7 +225,7 @@ def _summary(path: str, a, failed_run: bool = False) -> dict:
             "verdict": mob.verdict, "moving_bodies": m.moving_bodies,
             "joints": m.revolute_joints() + len(m.slots) + len(m.pairs),
             "summary": f"{mob.summary()} — {m.summary()}"
-                       + ("; it cannot be assembled through its whole schedule"
+                       + ("; its schedule cannot be simulated (see above)"
                           if failed_run else "")}
 
 

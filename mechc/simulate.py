@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from .compiler import CompileResult, Model
-from .compiler.assembly import explain_failure, slot_overruns
+from .compiler.assembly import coarse_wheels, explain_failure, slot_overruns
 from .compiler.plan import Plan, plan_constants
 from .compiler.structure import structure_matrices
 from .runtime.execute import run_plan
@@ -61,7 +61,11 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
         diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step,
                                first.sample)
         raise SimulationError(result, [diag])
-    return _result(model, out, times, 0, warnings)
+    res = _result(model, out, times, 0, warnings)
+    coarse = coarse_wheels(model, res.wheel_angles, steps)
+    if coarse:
+        raise SimulationError(result, coarse)
+    return res
 
 
 def _result(model: Model, out, times, d: int, warnings) -> Result:
