@@ -184,14 +184,12 @@ def bench_designs() -> list[tuple]:
     mech = mechc.loads(DESIGN_SOURCE)
     rows = []
     rng = np.random.default_rng(1)
-    for D in (100, 1000):
+    for D in (1000, 10_000):
         cr = rng.uniform(15, 25, D)
         co = rng.uniform(65, 75, D)
         ro = rng.uniform(45, 55, D)
-        t0 = time.perf_counter()
-        mech.simulate(steps=360, params={"crank": cr, "coupler": co, "rocker": ro},
-                      allow_partial=True)
-        ours = D * 360 / (time.perf_counter() - t0)
+        ours = D * 360 / _best(lambda: mech.simulate(
+            steps=360, params={"crank": cr, "coupler": co, "rocker": ro}, allow_partial=True))
         t = np.arange(360) / 360
         ref = D * 360 / _best(lambda: numpy_fourbar(t[None, :], cr[:, None], co[:, None],
                                                     ro[:, None]))

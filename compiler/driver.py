@@ -115,6 +115,14 @@ class Session:
     def result(self) -> CompileResult:
         return CompileResult(self.sources, self.diagnostics, self.files, self)
 
+    def source_of(self, model: Model):
+        """The loaded file and the mechanism's AST that ``model`` came from."""
+        unit = next((u for u in self.resolver.files.values()
+                     if u.sf is not None and u.sf.path == model.path), None)
+        if unit is None or model.name not in unit.mechanisms:
+            raise ValueError(f"`{model.name}` is not from this session")
+        return unit, unit.mechanisms[model.name]
+
     def resolve_design(self, model: Model, overrides: dict[str, float]) -> Model:
         """``model`` again with some params set to other values (a design of the same
         topology). Raises ValueError with the diagnostics if that design is invalid."""

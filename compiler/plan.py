@@ -31,6 +31,8 @@ import json
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .law import DriveLaw
 from .model import GROUND, DriveKind, Model
 
@@ -185,19 +187,36 @@ class Plan:
 
 # ---- the planner -------------------------------------------------------------------------------
 
-def _angle(dx: float, dy: float) -> float:
-    return math.atan2(dy, dx)
+def _angle(dx, dy):
+    return np.arctan2(dy, dx)
+
+
+def _sign(x):
+    """+1 where x >= 0, else -1 (per design when x is an array)."""
+    return np.where(np.asarray(x) >= 0, 1.0, -1.0)
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """The sketch of many designs of one topology: (D, n, 2) positions, (D, wheels) radii and
+    (D, drives) sketched drive values. The planner computes a plan's constants from it."""
+
+    xy: "np.ndarray"
+    radii: "np.ndarray"
+    initials: "np.ndarray"
 
 
 class _Consts:
-    """The plan's constant table, filled from one model's sketch."""
+    """The plan's constant table, filled from one model's sketch (or from a Geometry of many
+    designs: then each value is an array over the designs)."""
 
     def __init__(self) -> None:
-        self.values: list[float] = []
+        self.values: list = []
         self.names: list[str] = []
 
-    def add(self, value: float, name: str) -> int:
-        self.values.append(float(value))
+    def add(self, value, name: str) -> int:
+        value = np.asarray(value, dtype=float)
+        self.values.append(float(value) if value.ndim == 0 else value)
         self.names.append(name)
         return len(self.values) - 1
 
@@ -214,19 +233,26 @@ def compile_plan(model: Model) -> Plan:
                 tuple(b.points for b in model.bodies), model.unit)
 
 
-def plan_constants(plan: Plan, model: Model) -> list[float]:
-    """The constant table of ``plan`` for another design (same topology) ``model``."""
-    again = _Planner(model)
+def plan_constants(plan: Plan, model: Model, geometry: Geometry | None = None):
+    """The constant table of ``plan`` for another design (same topology) ``model``, or — with
+    ``geometry`` — for many designs at once: a (D, n_consts) array. The plan's topology
+    decisions are taken from ``model``; only the numbers come from ``geometry``."""
+    again = _Planner(model, geometry)
     again.run()
     if [s.kind for s in again.steps] != [s.kind for s in plan.steps] or \
             len(again.c.values) != len(plan.constants):
         raise PlanError("the design does not have the plan's topology")
-    return again.c.values
+    if geometry is None:
+        return again.c.values
+    D = geometry.xy.shape[0]
+    return np.stack([np.broadcast_to(np.asarray(v, float), (D,)) for v in again.c.values],
+                    axis=1)
 
 
 class _Planner:
-    def __init__(self, model: Model):
+    def __init__(self, model: Model, geometry: Geometry | None = None):
         self.m = model
+        self.geo = geometry
         self.c = _Consts()
         self.steps: list[Step] = []
         self.known: set[int] = set(model.bodies[GROUND].points)
@@ -250,13 +276,23 @@ class _Planner:
 
     # -- geometry helpers
 
-    def xy(self, i: int) -> tuple[float, float]:
+    def xy(self, i: int):
+        """A point's sketch position: numbers, or arrays over the designs of a Geometry."""
+        if self.geo is not None:
+            return self.geo.xy[:, i, 0], self.geo.xy[:, i, 1]
         p = self.m.points[i]
         return p.x, p.y
 
     def dist(self, a: int, b: int) -> float:
-        (ax, ay), (bx, by) = self.xy(a), self.xy(b)
-        return math.hypot(bx - ax, by - ay)
+        """The distance in the model's own sketch: topology decisions are taken from it."""
+        p, q = self.m.points[a], self.m.points[b]
+        return math.hypot(q.x - p.x, q.y - p.y)
+
+    def radius(self, w: int):
+        return self.m.wheels[w].radius if self.geo is None else self.geo.radii[:, w]
+
+    def initial(self, k: int):
+        return self.m.drives[k].law.initial if self.geo is None else self.geo.initials[:, k]
 
     def name(self, i: int) -> str:
         return self.m.points[i].name
@@ -272,7 +308,8 @@ class _Planner:
             return self.frame[b]
         pts = [p for p in self.m.bodies[b].points if p in self.known]
         for a, c in itertools.combinations(pts, 2):
-            if self.dist(a, c) > 1e-9 * max(1.0, abs(self.xy(a)[0]) + abs(self.xy(a)[1])):
+            pa = self.m.points[a]
+            if self.dist(a, c) > 1e-9 * max(1.0, abs(pa.x) + abs(pa.y)):
                 self.frame[b] = (a, a, c)
                 return self.frame[b]
         if pts and b in self.oriented:
@@ -308,7 +345,7 @@ class _Planner:
             ex, ey = 1.0, 0.0  # the body's angle is 0 in the sketch
         else:
             (px, py), (qx, qy) = self.xy(p), self.xy(q)
-            L = math.hypot(qx - px, qy - py)
+            L = np.hypot(qx - px, qy - py)
             ex, ey = (qx - px) / L, (qy - py) / L
         consts = []
         for t in todo:
@@ -335,7 +372,7 @@ class _Planner:
         if j not in self.known or t in self.known or (i >= 0 and i not in self.known):
             return False
         (jx, jy), (tx, ty) = self.xy(j), self.xy(t)
-        r = self.c.add(math.hypot(tx - jx, ty - jy), f"|{self.name(j)}{self.name(t)}|")
+        r = self.c.add(np.hypot(tx - jx, ty - jy), f"|{self.name(j)}{self.name(t)}|")
         ref = "the +x axis" if i < 0 else f"ray {self.name(j)}→{self.name(i)}"
         self.add(Step(StepKind.POLAR, (t,), (i, j, t), (r,), drive=k,
                       note=f"turned by drive `{d.name}` about {self.name(j)} from {ref}"))
@@ -377,12 +414,13 @@ class _Planner:
             if da >= 0:  # keep the drive's arm second
                 (a, da), (c, dc) = (c, dc), (a, da)
             (ax, ay), (cx, cy), (xx, xy_) = self.xy(a), self.xy(c), self.xy(x)
-            r1 = self.c.add(math.hypot(xx - ax, xy_ - ay), f"|{self.name(a)}{self.name(x)}|")
-            r2 = self.c.add(math.hypot(xx - cx, xy_ - cy), f"|{self.name(c)}{self.name(x)}|")
+            r1 = self.c.add(np.hypot(xx - ax, xy_ - ay), f"|{self.name(a)}{self.name(x)}|")
+            r2 = self.c.add(np.hypot(xx - cx, xy_ - cy), f"|{self.name(c)}{self.name(x)}|")
             side = (cx - ax) * (xy_ - ay) - (cy - ay) * (xx - ax)
-            br = self.c.add(1.0 if side >= 0 else -1.0, f"{self.name(x)}.branch")
+            br = self.c.add(_sign(side), f"{self.name(x)}.branch")
+            left = bool(np.all(np.asarray(side) >= 0))
             how = (f"from {self.name(a)} and {self.name(c)} (circle–circle, "
-                   f"{'left' if side >= 0 else 'right'} of {self.name(a)}→{self.name(c)})")
+                   f"{'left' if left else 'right'} of {self.name(a)}→{self.name(c)})")
             if dc >= 0:
                 how += f", length set by drive `{self.m.drives[dc].name}`"
             self.add(Step(StepKind.DYAD, (x,), (a, c, x), (r1, r2, br), drive=dc, note=how))
@@ -414,15 +452,15 @@ class _Planner:
                 a = kp[0]
                 (px, py), (qx, qy), (xx, xy_), (ax, ay) = (self.xy(p), self.xy(q), self.xy(x),
                                                            self.xy(a))
-                L = math.hypot(qx - px, qy - py)
+                L = np.hypot(qx - px, qy - py)
                 ex, ey = (qx - px) / L, (qy - py) / L
                 off = -(xx - px) * ey + (xy_ - py) * ex  # x's side offset from the line
                 bx, by = px - off * ey, py + off * ex
                 foot = (ax - bx) * ex + (ay - by) * ey
                 along = (xx - bx) * ex + (xy_ - by) * ey - foot
-                r = self.c.add(math.hypot(xx - ax, xy_ - ay), f"|{self.name(a)}{self.name(x)}|")
+                r = self.c.add(np.hypot(xx - ax, xy_ - ay), f"|{self.name(a)}{self.name(x)}|")
                 o = self.c.add(off, f"{self.name(x)}.offset")
-                br = self.c.add(1.0 if along >= 0 else -1.0, f"{self.name(x)}.branch")
+                br = self.c.add(_sign(along), f"{self.name(x)}.branch")
                 self.add(Step(StepKind.CIRCLE_LINE, (x,), (a, p, q, x), (r, o, br),
                               note=f"on the line of `{s.name}` at a fixed distance from "
                                    f"{self.name(a)} (circle–line)"))
@@ -452,7 +490,8 @@ class _Planner:
             if p >= 0:
                 (px, py), (qx, qy) = self.xy(p), self.xy(q)
                 a0 = _angle(qx - px, qy - py)
-            consts = (self.c.add(w1.radius, f"{w1.name}.r"), self.c.add(w2.radius, f"{w2.name}.r"),
+            consts = (self.c.add(self.radius(src), f"{w1.name}.r"),
+                      self.c.add(self.radius(dst), f"{w2.name}.r"),
                       self.c.add(sign, f"{w1.name}-{w2.name}.sign"),
                       self.c.add(phi0, f"{w1.name}-{w2.name}.phi0"),
                       self.c.add(a0, f"{self.bname(b1)}.angle0"))
@@ -605,7 +644,7 @@ class _Planner:
             extra += [b, p, q]
             consts.append(self.c.add(_angle(qx - px, qy - py), f"{self.bname(b)}.angle0"))
         for k in sorted({e.drive for e in equations if e.kind is EqKind.ROTARY}):
-            consts.append(self.c.add(m.drives[k].law.initial, f"{m.drives[k].name}.initial"))
+            consts.append(self.c.add(self.initial(k), f"{m.drives[k].name}.initial"))
         self.add(Step(StepKind.NUMERIC, solves, pts_all + tuple(extra), tuple(consts),
                       bodies=combo, equations=equations,
                       note="together (no closed form applies)"))

@@ -62,9 +62,10 @@ class Mechanism:
                  params: dict | None = None, allow_partial: bool = False):
         """Simulate the mechanism's own schedule (or ``steps``/``duration``, in s).
 
-        With ``params`` (a dict of param name → a sequence of values, in the mechanism's
-        units: its length unit, rad, s), every design is run through the same plan and a list
-        of Results is returned, one per design.
+        With ``params`` (a dict of param name → a sequence of values, one per design, in the
+        mechanism's units: its length unit, rad, s), every design is run through the same plan
+        at once and a :class:`DesignResults` is returned (arrays with a leading design axis;
+        ``results[d]`` is design d as a plain Result).
         """
         from .simulate import simulate_model, simulate_designs
 

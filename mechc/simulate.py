@@ -11,7 +11,7 @@ from .compiler.assembly import coarse_wheels, explain_failure, slot_overruns
 from .compiler.plan import Plan, plan_constants
 from .compiler.structure import structure_matrices
 from .runtime.execute import run_plan
-from .runtime.result import Result
+from .runtime.result import DesignResults, Result
 
 __all__ = ["simulate_model", "simulate_designs", "sample_times"]
 
@@ -68,7 +68,8 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
     return res
 
 
-def _result(model: Model, out, times, d: int, warnings) -> Result:
+def _result(model: Model, out, times, d: int, warnings, sketch=None) -> Result:
+    """The Result of design ``d`` (``sketch``: its (n, 2) sketch, when it is not the model's)."""
     from . import __version__
 
     P = out.P[d]
@@ -79,25 +80,103 @@ def _result(model: Model, out, times, d: int, warnings) -> Result:
     TH = out.TH[:, d] if out.TH is not None else None
     wheels = _wheel_angles(model, P, TH)
     wheels[~out.valid[d]] = np.nan
+    structure = structure_matrices(model)
+    if sketch is not None:  # this design's own distances
+        structure["D"] = np.sqrt(((sketch[:, None, :] - sketch[None, :, :]) ** 2).sum(-1))
+        structure["W"] = structure["W"].copy()
     r = Result(P, Phi, out.valid[d].copy(), tuple(p.name for p in model.points),
                tuple(dr.name for dr in model.drives), wheels,
-               tuple(w.name for w in model.wheels), structure_matrices(model), meta)
+               tuple(w.name for w in model.wheels), structure, meta)
     r.warnings = warnings
     return r
 
 
 def simulate_designs(mech, params: dict, steps: int, duration: float,
-                     allow_partial: bool = False) -> list[Result]:
+                     allow_partial: bool = False) -> DesignResults:
     """Run many designs of one topology through one plan: the params override the file's
     (values in the mechanism's units), one design per index."""
-    from .api import SimulationError
-    from .compiler.driver import resolve_design
+    from .compiler.designs import NotVectorizable
 
     values = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in params.items()}
     sizes = {len(v) for v in values.values()}
     if len(sizes) != 1:
         raise ValueError("every param needs the same number of designs")
-    (D,) = sizes
+    known = {p.name for p in mech.model.params}
+    session = mech.result.session
+    unit, ast_mech = session.source_of(mech.model)
+    known |= {n for n, d in unit.scope.names.items() if d.kind == "param"}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ValueError(f"`{mech.name}` has no param " + ", ".join(f"`{n}`" for n in unknown))
+    try:
+        return _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech)
+    except NotVectorizable:
+        return _designs_one_by_one(mech, values, steps, duration, allow_partial)
+
+
+def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech):
+    """Evaluate every design's sketch with numpy in one pass, then run them as one batch."""
+    from .api import SimulationError
+    from .compiler.designs import evaluate_designs
+    from .compiler.diagnostics import Diagnostic
+    from .compiler.plan import Geometry
+
+    plan = mech.plan
+    times = sample_times(steps, duration)
+    ds = evaluate_designs(mech.model, unit, ast_mech, values, times)
+    C = plan_constants(plan, mech.model, Geometry(ds.xy, ds.radii, ds.initials))
+    out = run_plan(plan, times, C, phi=ds.phi)
+    out.valid &= ds.valid[:, None]
+    out.P[~out.valid] = np.nan
+    if not allow_partial:
+        bad = np.flatnonzero(~ds.valid)
+        if bad.size:
+            d = int(bad[0])
+            raise SimulationError(mech.result, [Diagnostic(
+                "M0601", f"design {d} cannot be sketched: "
+                         + ", ".join(f"`{k}` = {v[d]:g}" for k, v in values.items()),
+                mech.model.origin, "no sketch for these dimensions",
+                help="an intersection has no solution for these dimensions; pass "
+                     "allow_partial=True to keep the other designs")])
+        if out.failures:
+            first = min(out.failures, key=lambda f: (f.sample, f.step))
+            model = _design_model(mech, values, first.design)
+            diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step,
+                                   first.sample, first.design)
+            raise SimulationError(mech.result, [diag])
+    return _batch(mech.model, out, times, values, ds.xy)
+
+
+def _batch(model: Model, out, times, values: dict, sketches: np.ndarray) -> DesignResults:
+    from . import __version__
+
+    D = out.P.shape[0]
+    Phi = np.concatenate([np.broadcast_to(times, (D, 1, times.shape[0])), out.Phi], axis=1)
+    wheels = np.stack([_wheel_angles(model, out.P[d], out.TH[:, d] if out.TH is not None
+                                     else None) for d in range(D)]) \
+        if model.wheels else np.zeros((D, times.shape[0], 0))
+    wheels[~out.valid] = np.nan
+    structure = structure_matrices(model)
+    structure["D"] = np.sqrt(((sketches[:, :, None, :] - sketches[:, None, :, :]) ** 2).sum(-1))
+    meta = {"length_unit": model.unit, "source": model.path, "mechanism": model.name,
+            "mechc_version": __version__, "steps": int(times.shape[0]), "designs": D}
+    return DesignResults(out.P, Phi, out.valid, tuple(p.name for p in model.points),
+                         tuple(dr.name for dr in model.drives), wheels,
+                         tuple(w.name for w in model.wheels), values, structure, meta)
+
+
+def _design_model(mech, values, d: int) -> Model:
+    from .compiler.driver import resolve_design
+
+    return resolve_design(mech, {k: float(v[d]) for k, v in values.items()})
+
+
+def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignResults:
+    """The slow path: resolve each design with the compiler, then run them as one batch."""
+    from .api import SimulationError
+    from .compiler.driver import resolve_design
+
+    (D,) = {len(v) for v in values.values()}
     plan = mech.plan
     models, consts = [], []
     for d in range(D):
@@ -112,4 +191,5 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
         diag = explain_failure(models[first.design], plan, out.P_raw, out.Phi, times,
                                first.step, first.sample, first.design)
         raise SimulationError(mech.result, [diag])
-    return [_result(models[d], out, times, d, []) for d in range(D)]
+    sketches = np.stack([np.array([(p.x, p.y) for p in m.points]) for m in models])
+    return _batch(mech.model, out, times, values, sketches)

@@ -52,7 +52,7 @@ class RunOutput:
 
 
 def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
-             laws=None, progress=None) -> RunOutput:
+             laws=None, progress=None, phi: np.ndarray | None = None) -> RunOutput:
     """Solve every sample. ``constants`` is (D, n_consts) for D designs (default: the plan's
     own sketch); ``laws`` per design (a list of D tuples of DriveLaw; default: the plan's).
     ``progress(fraction)`` is called as the steps (and a numeric block's samples) are done."""
@@ -61,13 +61,19 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
     if C.ndim == 1:
         C = C[None, :]
     D, S, n = C.shape[0], times.shape[0], plan.n_points
-    design_laws = laws if laws is not None else [plan.laws] * D
-    Phi = np.empty((D, len(plan.laws), S))
-    for d in range(D):
-        for k, law in enumerate(design_laws[d]):
-            Phi[d, k] = np.broadcast_to(np.asarray(evaluate_law(law.expr, times), float), (S,))
+    if phi is not None:  # the drive values of every design, already evaluated
+        Phi = np.asarray(phi, dtype=float)
+    else:
+        design_laws = laws if laws is not None else [plan.laws] * D
+        Phi = np.empty((D, len(plan.laws), S))
+        for d in range(D):
+            for k, law in enumerate(design_laws[d]):
+                Phi[d, k] = np.broadcast_to(np.asarray(evaluate_law(law.expr, times), float),
+                                            (S,))
     # Internally each coordinate of each point is one contiguous (D, S) array: X[i, 0], X[i, 1].
-    X = np.full((n, 2, D, S), np.nan)
+    # Every point is written by the ground or by a step (the planner solves them all), so the
+    # array need not be filled first.
+    X = np.empty((n, 2, D, S))
     for g, (cx, cy) in zip(plan.ground_points, zip(plan.ground_consts[::2],
                                                     plan.ground_consts[1::2])):
         X[g, 0] = C[:, cx, None]
@@ -75,9 +81,12 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
     valid = np.ones((D, S), dtype=bool)
     failures: list[Failure] = []
     scale = max(1.0, float(np.nanmax(np.abs(C))) if C.size else 1.0)
-    # bodies' orientations relative to the sketch, unwrapped over the samples (ground: 0)
-    TH = np.full((len(plan.body_names), D, S), np.nan)
-    TH[0] = 0.0
+    # bodies' orientations relative to the sketch, unwrapped over the samples (ground: 0); only
+    # plans with rolling pairs need them
+    TH = None
+    if any(s.kind is StepKind.ROLL for s in plan.steps):
+        TH = np.full((len(plan.body_names), D, S), np.nan)
+        TH[0] = 0.0
     total = max(1, len(plan.steps))
     for index, step in enumerate(plan.steps):
         if progress is not None:
@@ -200,16 +209,31 @@ def _dyad(step: Step, X, C, Phi):
     r2 = Phi[:, step.drive] if step.drive >= 0 else _col(C, step.consts[1])
     br = _col(C, step.consts[2])
     ax, ay = X[a, 0], X[a, 1]
-    dx, dy = X[c, 0] - ax, X[c, 1] - ay
-    d2 = dx * dx + dy * dy
+    dx = X[c, 0] - ax
+    dy = X[c, 1] - ay
+    inv = dx * dx
+    inv += dy * dy
+    np.reciprocal(inv, out=inv)  # 1 / d²
+    r1sq = r1 * r1
     with np.errstate(divide="ignore", invalid="ignore"):
-        # along the line a->c (as a fraction of d) and across it (h / d)
-        k = (r1 * r1 - r2 * r2 + d2) / (2 * d2)
-        h2 = r1 * r1 / d2 - k * k
-        ok = h2 >= -1e-10 * np.maximum(r1 * r1, 1.0) / d2
-        hd = br * np.sqrt(np.maximum(h2, 0.0))
-    X[x, 0] = ax + k * dx - hd * dy
-    X[x, 1] = ay + k * dy + hd * dx
+        # along the line a->c as a fraction of d (k), and across it (h / d)
+        k = (r1sq - r2 * r2) * inv
+        k += 1.0
+        k *= 0.5
+        h2 = r1sq * inv
+        h2 -= k * k
+        ok = h2 >= -1e-10 * np.maximum(r1sq, 1.0) * inv
+        np.maximum(h2, 0.0, out=h2)
+        hd = np.sqrt(h2, out=h2)
+        hd *= br
+    xo = X[x, 0]
+    np.multiply(k, dx, out=xo)
+    xo += ax
+    xo -= hd * dy
+    yo = X[x, 1]
+    np.multiply(k, dy, out=yo)
+    yo += ay
+    yo += hd * dx
     if step.drive >= 0:
         ok &= r2 >= 0
     return ok

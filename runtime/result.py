@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Result", "atomic_write"]
+__all__ = ["DesignResults", "Result", "atomic_write"]
 
 
 def atomic_write(path: str | Path, write) -> None:
@@ -87,4 +87,59 @@ class Result:
             text.flush()
             text.detach()
         atomic_write(path, write)
+        return path
+
+
+@dataclass
+class DesignResults:
+    """Many designs of one mechanism, simulated together: every array has a leading design
+    axis. ``P`` is (designs, samples, points, 2); ``Phi`` (designs, drives + 1, samples);
+    ``valid`` (designs, samples); ``params`` the design values (name -> (designs,))."""
+
+    P: np.ndarray
+    Phi: np.ndarray
+    valid: np.ndarray
+    point_names: tuple[str, ...]
+    drive_names: tuple[str, ...]
+    wheel_angles: np.ndarray
+    wheel_names: tuple[str, ...]
+    params: dict
+    structure: dict = field(default_factory=dict)  # B, S, I, W (shared) and D per design
+    metadata: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return self.P.shape[0]
+
+    def point(self, name: str) -> np.ndarray:
+        """The paths of one point in every design: (designs, samples, 2)."""
+        try:
+            return self.P[:, :, self.point_names.index(name)]
+        except ValueError:
+            raise KeyError(f"no point `{name}`; the points are "
+                           + ", ".join(self.point_names)) from None
+
+    def design(self, d: int) -> Result:
+        """One design as a plain Result."""
+        structure = {k: (v[d] if k == "D" else v) for k, v in self.structure.items()}
+        meta = dict(self.metadata, design=d,
+                    params={k: float(v[d]) for k, v in self.params.items()})
+        return Result(self.P[d], self.Phi[d], self.valid[d], self.point_names,
+                      self.drive_names, self.wheel_angles[d], self.wheel_names, structure, meta)
+
+    def __getitem__(self, d: int) -> Result:
+        return self.design(d)
+
+    def save(self, path: str | Path) -> Path:
+        """Write one `.npz` with a leading design axis, plus a `param_names`/`params` table."""
+        path = Path(path)
+        names = sorted(self.params)
+        arrays = {"P": self.P, "point_names": np.array(self.point_names, dtype=str),
+                  "Phi": self.Phi, "drive_names": np.array(self.drive_names, dtype=str),
+                  "wheel_angles": self.wheel_angles,
+                  "wheel_names": np.array(self.wheel_names, dtype=str), **self.structure,
+                  "valid": self.valid, "param_names": np.array(names, dtype=str),
+                  "params": np.stack([self.params[n] for n in names], axis=1)
+                  if names else np.zeros((len(self), 0)),
+                  "metadata": np.array(json.dumps(self.metadata))}
+        atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
         return path

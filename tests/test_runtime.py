@@ -253,3 +253,26 @@ mechanism f {{
 }}""").simulate(steps=36, allow_partial=True)
         assert np.array_equal(batch[k].valid, one.valid)
         assert np.allclose(batch[k].P, one.P, atol=1e-9, equal_nan=True)
+
+
+def test_the_vectorised_designs_agree_with_the_compiler_one_by_one():
+    from mechc import simulate as sim
+
+    mech = mechc.loads("""
+param crank = 20 mm
+param coupler = 70 mm
+mechanism f {
+    ground O2 = (0, 0); ground O4 = (60, 0)
+    joint A = polar(crank, 90 deg)
+    joint B = intersect(circle(A, coupler), circle(O4, 50), left)
+    point P = intersect(circle(A, 30), circle(B, 45), right)
+    link l1 = [O2, A]; link l2 = [A, B, P]; link l3 = [O4, B]
+    drive d rotary at O2 from ground to A { angle = initial + 20 deg * sin(360 deg/s * t) }
+}""")
+    values = {"crank": np.array([18.0, 20.0, 23.0, 40.0]), "coupler": np.array([68.0, 70.0, 72.0, 45.0])}
+    fast = sim._designs_at_once(mech, values, 50, 1.0, True, *mech.result.session.source_of(mech.model))
+    slow = sim._designs_one_by_one(mech, values, 50, 1.0, True)
+    assert np.array_equal(fast.valid, slow.valid)
+    assert np.allclose(fast.P, slow.P, atol=1e-9, equal_nan=True)
+    assert np.allclose(fast.Phi, slow.Phi, atol=1e-12)
+    assert np.allclose(fast.structure["D"], slow.structure["D"], atol=1e-9)

@@ -1,0 +1,326 @@
+"""Many designs of one mechanism at once: its sketch evaluated with numpy over the designs.
+
+A design sets some params to other values (one value per design). The mechanism's
+expressions are evaluated here with arrays instead of numbers, so that D designs cost one pass
+over the source, not D. The file has already been checked as written (names, dimensions,
+structure); this evaluator trusts that and reads numbers and units only. A design whose sketch
+has no solution (circles that do not meet) gets NaN, and is reported as invalid, not raised.
+
+Anything this evaluator does not know raises :class:`NotVectorizable`; the caller then
+resolves the designs one at a time instead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import ast
+from .model import DriveKind, Model
+from .units import unit_factor
+
+__all__ = ["DesignSet", "NotVectorizable", "evaluate_designs"]
+
+
+class NotVectorizable(Exception):
+    """This mechanism uses something the vectorised evaluator does not handle."""
+
+
+@dataclass(frozen=True)
+class DesignSet:
+    xy: np.ndarray  # (D, n, 2)
+    radii: np.ndarray  # (D, wheels)
+    initials: np.ndarray  # (D, drives)
+    phi: np.ndarray  # (D, drives, S) the drive values at the sample times
+    valid: np.ndarray  # (D,) False where the sketch could not be evaluated
+
+
+class _Vec:
+    __slots__ = ("x", "y")
+
+    def __init__(self, x, y):
+        self.x, self.y = x, y
+
+
+_FUNCS = {"sin": np.sin, "cos": np.cos, "tan": np.tan, "asin": np.arcsin, "acos": np.arccos,
+          "atan": np.arctan, "sqrt": np.sqrt, "abs": np.abs, "exp": np.exp, "log": np.log}
+
+
+def evaluate_designs(model: Model, unit, mech: ast.Mechanism, overrides: dict,
+                     times: np.ndarray) -> DesignSet:
+    """Evaluate ``model``'s sketch and drive laws for every design in ``overrides``
+    (param name -> array of D values, in the mechanism's units)."""
+    return _Designs(model, unit, mech, overrides, times).run()
+
+
+class _Designs:
+    def __init__(self, model: Model, unit, mech: ast.Mechanism, overrides: dict, times):
+        self.m = model
+        self.file_scope = unit.scope
+        self.D = len(next(iter(overrides.values())))
+        self.over = {k: np.asarray(v, dtype=float) for k, v in overrides.items()}
+        self.t = np.asarray(times, dtype=float)
+        self.local: dict[str, object] = {}
+        for s in mech.body:
+            name = getattr(s, "name", None)
+            if isinstance(name, ast.Ident) and name.name not in self.local:
+                self.local[name.name] = s
+        self.memo: dict[tuple, object] = {}
+        self.active: set[tuple] = set()
+
+    # -- values
+
+    def lookup(self, name: str, scope, col: bool):
+        if name == "pi":
+            return math.pi
+        if scope is None and name in self.local:
+            node = self.local[name]
+            key = ("m", name)
+            if isinstance(node, ast.Param):
+                return self._memo(key, lambda: self._param(node, None), col)
+            if isinstance(node, ast.PointDecl):
+                return self._memo(key, lambda: self._vec(self.eval(node.value, None)), col)
+            raise NotVectorizable(f"`{name}` is not a value")
+        s = self.file_scope if scope is None else scope
+        d = s.find(name)
+        if d is None or d.kind != "param":
+            raise NotVectorizable(f"unknown name `{name}`")
+        return self._memo(("f", id(d.scope), name), lambda: self._param(d.node, d.scope), col)
+
+    def _memo(self, key, compute, col: bool):
+        if key not in self.memo:
+            if key in self.active:
+                raise NotVectorizable("a cycle")
+            self.active.add(key)
+            try:
+                self.memo[key] = compute()
+            finally:
+                self.active.discard(key)
+        v = self.memo[key]
+        if col:  # inside a schedule: designs along the first axis, samples along the second
+            if isinstance(v, _Vec):
+                return _Vec(_col(v.x), _col(v.y))
+            return _col(v)
+        return v
+
+    def _param(self, node: ast.Param, scope):
+        name = node.name.name
+        if name in self.over and (scope is None or name not in self.local):
+            return self.over[name]
+        return self._full(self.eval(node.value, scope))
+
+    def _full(self, v):
+        if isinstance(v, _Vec):
+            return _Vec(self._full(v.x), self._full(v.y))
+        return np.broadcast_to(np.asarray(v, dtype=float), (self.D,))
+
+    def _vec(self, v) -> _Vec:
+        if not isinstance(v, _Vec):
+            raise NotVectorizable("a point that is not a vector")
+        return _Vec(self._full(v.x), self._full(v.y))
+
+    # -- expressions
+
+    def eval(self, e, scope, col: bool = False, initial=None):
+        if isinstance(e, ast.Number):
+            if e.unit is None:
+                return e.value
+            return e.value * unit_factor(e.unit, self.m.unit)[1]
+        if isinstance(e, ast.Name):
+            if e.name == "t":
+                if not col:
+                    raise NotVectorizable("`t` outside a schedule")
+                return self.t[None, :]
+            if e.name == "initial":
+                if initial is None:
+                    raise NotVectorizable("`initial` outside a drive")
+                return initial
+            return self.lookup(e.name, scope, col)
+        if isinstance(e, ast.Attr):
+            v = self.eval(e.base, scope, col, initial)
+            return v.x if e.attr.name == "x" else v.y
+        if isinstance(e, ast.Unary):
+            v = self.eval(e.operand, scope, col, initial)
+            if e.op == "+":
+                return v
+            return _Vec(-v.x, -v.y) if isinstance(v, _Vec) else -v
+        if isinstance(e, ast.Binary):
+            a = self.eval(e.left, scope, col, initial)
+            b = self.eval(e.right, scope, col, initial)
+            return _binary(e.op, a, b)
+        if isinstance(e, ast.Vector):
+            return _Vec(self.eval(e.x, scope, col, initial), self.eval(e.y, scope, col, initial))
+        if isinstance(e, ast.Call):
+            return self.call(e, scope, col, initial)
+        if isinstance(e, ast.Intersect):
+            return self.intersect(e, scope)
+        raise NotVectorizable(type(e).__name__)
+
+    def call(self, e: ast.Call, scope, col, initial):
+        name = e.func.name
+        if name == "interp":
+            x = self.eval(e.args[0], scope, col, initial)
+            xs = [float(np.asarray(self.eval(a, scope)).ravel()[0]) for a in e.args[1].items]
+            ys = [self.eval(a, scope) for a in e.args[2].items]
+            if any(np.ndim(y) and np.ptp(y) > 0 for y in ys):
+                raise NotVectorizable("an interp table that differs between designs")
+            ys = [float(np.asarray(y).ravel()[0]) for y in ys]
+            return np.interp(x, xs, ys)
+        args = [self.eval(a, scope, col, initial) for a in e.args]
+        if name in _FUNCS:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                return _FUNCS[name](args[0])
+        if name == "atan2":
+            return np.arctan2(args[0], args[1])
+        if name in ("min", "max"):
+            fn = np.minimum if name == "min" else np.maximum
+            out = args[0]
+            for a in args[1:]:
+                out = fn(out, a)
+            return out
+        if name == "clamp":
+            return np.minimum(np.maximum(args[0], args[1]), args[2])
+        if name == "smoothstep":
+            u = np.clip((args[2] - args[0]) / (args[1] - args[0]), 0.0, 1.0)
+            return u * u * (3 - 2 * u)
+        if name == "polar":
+            return _Vec(args[0] * np.cos(args[1]), args[0] * np.sin(args[1]))
+        if name == "rotate":
+            v, a = args
+            c, s = np.cos(a), np.sin(a)
+            return _Vec(c * v.x - s * v.y, s * v.x + c * v.y)
+        if name == "dist":
+            p, q = args
+            return np.hypot(q.x - p.x, q.y - p.y)
+        raise NotVectorizable(f"function `{name}`")
+
+    def intersect(self, e: ast.Intersect, scope) -> _Vec:
+        shapes = []
+        for s in (e.first, e.second):
+            a, b = (self.eval(x, scope) for x in s.args)
+            shapes.append((s.func.name, a, b))
+        near = self.eval(e.pick.near, scope) if e.pick and e.pick.kind == "near" else None
+        kinds = (shapes[0][0], shapes[1][0])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if kinds == ("circle", "circle"):
+                (_, c1, r1), (_, c2, r2) = shapes
+                dx, dy = c2.x - c1.x, c2.y - c1.y
+                d = np.hypot(dx, dy)
+                a = (r1 * r1 - r2 * r2 + d * d) / (2 * d)
+                h2 = r1 * r1 - a * a
+                tol = 1e-9 * np.maximum(r1 * r1, 1.0)
+                h = np.sqrt(np.where(h2 < 0, np.where(h2 > -tol, 0.0, np.nan), h2))
+                bx, by = c1.x + a * dx / d, c1.y + a * dy / d
+                px, py = -dy / d, dx / d
+                left = _Vec(bx + h * px, by + h * py)
+                right = _Vec(bx - h * px, by - h * py)
+                if e.pick.kind == "left":
+                    return left
+                if e.pick.kind == "right":
+                    return right
+                return _nearest(near, left, right)
+            if kinds == ("line", "line"):
+                (_, p1, q1), (_, p2, q2) = shapes
+                d1x, d1y = q1.x - p1.x, q1.y - p1.y
+                d2x, d2y = q2.x - p2.x, q2.y - p2.y
+                den = d1x * d2y - d1y * d2x
+                s = ((p2.x - p1.x) * d2y - (p2.y - p1.y) * d2x) / den
+                return _Vec(p1.x + s * d1x, p1.y + s * d1y)
+            circle, line = shapes if kinds[0] == "circle" else shapes[::-1]
+            _, c, r = circle
+            _, p, q = line
+            lx, ly = q.x - p.x, q.y - p.y
+            L = np.hypot(lx, ly)
+            ux, uy = lx / L, ly / L
+            s = (c.x - p.x) * ux + (c.y - p.y) * uy
+            fx, fy = p.x + s * ux, p.y + s * uy
+            off2 = (c.x - fx) ** 2 + (c.y - fy) ** 2
+            h = np.sqrt(r * r - off2)
+            return _nearest(near, _Vec(fx - h * ux, fy - h * uy), _Vec(fx + h * ux, fy + h * uy))
+
+    # -- the mechanism
+
+    def run(self) -> DesignSet:
+        m = self.m
+        D = self.D
+        xy = np.empty((D, len(m.points), 2))
+        for i, p in enumerate(m.points):
+            v = self.lookup(p.name, None, False)
+            xy[:, i, 0], xy[:, i, 1] = v.x, v.y
+        radii = np.empty((D, len(m.wheels)))
+        for k, w in enumerate(m.wheels):
+            node = self.local[w.name]
+            if node.radius is not None:
+                radii[:, k] = self._full(self.eval(node.radius, None))
+            else:
+                radii[:, k] = self._full(self.eval(node.module, None)) * \
+                    self._full(self.eval(node.teeth, None)) / 2
+        initials = np.empty((D, len(m.drives)))
+        phi = np.empty((D, len(m.drives), self.t.shape[0]))
+        for k, dr in enumerate(m.drives):
+            initials[:, k] = _initial(dr, xy)
+            sch = self.local[dr.name].schedule
+            init = initials[:, k][:, None]
+            if sch.kind == "speed":
+                rate = self.eval(sch.value, None, col=True, initial=init)
+                phi[:, k] = init + rate * self.t[None, :]
+            else:
+                phi[:, k] = np.broadcast_to(self.eval(sch.value, None, col=True, initial=init),
+                                            (D, self.t.shape[0]))
+        valid = np.isfinite(xy).all(axis=(1, 2)) & np.isfinite(radii).all(axis=1)
+        return DesignSet(xy, radii, initials, phi, valid)
+
+
+def _col(v):
+    return np.asarray(v)[:, None] if np.ndim(v) == 1 else v
+
+
+def _binary(op: str, a, b):
+    if isinstance(a, _Vec) or isinstance(b, _Vec):
+        if op in "+-":
+            sign = 1.0 if op == "+" else -1.0
+            return _Vec(a.x + sign * b.x, a.y + sign * b.y)
+        if op == "*":
+            v, k = (a, b) if isinstance(a, _Vec) else (b, a)
+            return _Vec(v.x * k, v.y * k)
+        if op == "/":
+            return _Vec(a.x / b, a.y / b)
+        raise NotVectorizable(f"`{op}` on vectors")
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        if op == "+":
+            return a + b
+        if op == "-":
+            return a - b
+        if op == "*":
+            return a * b
+        if op == "/":
+            return a / b
+        return np.power(a, b)
+
+
+def _nearest(near: _Vec, a: _Vec, b: _Vec) -> _Vec:
+    da = np.hypot(a.x - near.x, a.y - near.y)
+    db = np.hypot(b.x - near.x, b.y - near.y)
+    pick_a = da <= db
+    return _Vec(np.where(pick_a, a.x, b.x), np.where(pick_a, a.y, b.y))
+
+
+def _initial(d, xy: np.ndarray) -> np.ndarray:
+    """The drive's value in each design's sketch (as resolve computes it for one)."""
+    i, j, k = d.points
+    if d.kind is DriveKind.ROTARY:
+        v = xy[:, k] - xy[:, j]
+        a = np.arctan2(v[:, 1], v[:, 0])
+        if i >= 0:
+            u = xy[:, i] - xy[:, j]
+            a = a - np.arctan2(u[:, 1], u[:, 0])
+        a = np.arctan2(np.sin(a), np.cos(a))
+        return np.where(a <= -np.pi + 1e-12, np.pi, a)
+    if d.kind is DriveKind.LINEAR_SLOT:
+        e = xy[:, k] - xy[:, i]
+        c = xy[:, j] - xy[:, i]
+        return (c * e).sum(axis=1) / np.hypot(e[:, 0], e[:, 1])
+    v = xy[:, j] - xy[:, i]
+    return np.hypot(v[:, 0], v[:, 1])
