@@ -12,6 +12,10 @@ Sections:
   jansen    Jansen's leg, likewise
   designs   many four-bar designs x 360 samples through the batched API, against numpy
   triad     the class-III triad (one numeric block), against whole-system fsolve
+  chain     a chain of N dyads compiled, planned and run for 360 samples: the cost per body
+            as N grows (it should stay about flat: linear growth)
+  pylinkage the four-bar and Jansen's leg in pylinkage (its numba `step_fast`), when it is
+            installed: `pip install -e '.[bench]'`
 """
 
 from __future__ import annotations
@@ -42,7 +46,8 @@ def chain_source(n: int) -> str:
         lines += [f"    ground O{i} = (J{i - 1}.x + 40, 0)",
                   f"    joint  J{i} = intersect(circle(J{i - 1}, 70), circle(O{i}, 50), left)",
                   f"    link c{i} = [J{i - 1}, J{i}]", f"    link r{i} = [O{i}, J{i}]"]
-    lines += ["    drive m rotary at O0 from ground to J0 { speed 60 rpm }", "}"]
+    lines += ["    drive m rotary at O0 from ground to J0 "
+              "{ angle = initial + 3 deg * sin(360 deg/s * t) }", "}"]
     return "\n".join(lines) + "\n"
 
 
@@ -226,11 +231,87 @@ def bench_triad() -> list[tuple]:
     return rows
 
 
+def bench_chain() -> list[tuple]:
+    from mechc.compiler import compile_text
+    from mechc.compiler.plan import compile_plan
+    from mechc.runtime.execute import run_plan
+    from mechc.simulate import sample_times
+
+    rows = []
+    base = None
+    t = sample_times(360, 1.0)
+    for n in (100, 300, 1000):
+        src = chain_source(n)
+        t0 = time.perf_counter()
+        model = compile_text(src).models[0]
+        t1 = time.perf_counter()
+        plan = compile_plan(model)
+        t2 = time.perf_counter()
+        out = run_plan(plan, t)
+        t3 = time.perf_counter()
+        assert out.valid.all()
+        per_body = (t3 - t0) / (len(model.bodies) - 1)
+        base = base or per_body
+        rows.append((f"chain of {n} dyads ({len(model.bodies) - 1} links)",
+                     f"{(t3 - t0):.2f} s in all", f"check {t1 - t0:.2f} s, plan {t2 - t1:.2f} s,"
+                     f" run {t3 - t2:.3f} s", f"{per_body * 1e3:.2f} ms per link",
+                     f"{per_body / base:.2f}x the 100-dyad cost per link"))
+    return rows
+
+
+def _pylinkage_models():
+    """The four-bar and Jansen's leg of examples/ built in pylinkage (same dimensions and
+    branches, the crank turning one degree per step)."""
+    import pylinkage as pl
+
+    step = 2 * np.pi / 360
+    O2, O4 = pl.Ground(0, 0), pl.Ground(60, 0)
+    A = pl.Crank(O2, 20, angular_velocity=step, initial_angle=np.pi / 2)
+    B = pl.RRRDyad(A, O4, 70, 50, x=63.3, y=49.9)
+    fourbar = pl.Linkage([O2, O4, A, B])
+    a, b, c, d, e, f, g, h, i, j, k, l, m = (38, 41.5, 39.3, 40.1, 55.8, 39.4, 36.7, 65.7, 49,
+                                             50, 61.9, 7.8, 15)
+    # the sketch of examples/jansen_leg.mech, as first guesses for each joint's branch
+    mech = _mechanism("jansen_leg")
+    pos = {p.name: (p.x, p.y) for p in mech.model.points}
+    O, Z = pl.Ground(0, 0), pl.Ground(-a, -l)
+    X = pl.Crank(O, m, angular_velocity=-step, initial_angle=np.pi / 2)
+    T = pl.RRRDyad(X, Z, j, b, *pos["T"])
+    W = pl.RRRDyad(Z, T, d, e, *pos["W"])
+    M = pl.RRRDyad(X, Z, k, c, *pos["M"])
+    N = pl.RRRDyad(W, M, f, g, *pos["N"])
+    F = pl.RRRDyad(N, M, h, i, *pos["F"])
+    jansen = pl.Linkage([O, Z, X, T, W, M, N, F])
+    return {"four-bar": (fourbar, _mechanism("fourbar")), "Jansen's leg": (jansen, mech)}
+
+
+def bench_pylinkage() -> list[tuple]:
+    try:
+        import pylinkage  # noqa: F401
+    except ImportError:
+        return [("pylinkage is not installed", "", "", "", "")]
+    from mechc.runtime.execute import run_plan
+    from mechc.simulate import sample_times
+
+    rows = []
+    n = 360_000
+    for label, (linkage, mech) in _pylinkage_models().items():
+        linkage.step_fast(iterations=360)  # compile once, outside the timing
+        ref = n / _best(lambda: linkage.step_fast(iterations=n), repeat=1)
+        t = sample_times(n, 1.0)
+        ours = n / _best(lambda: run_plan(mech.plan, t))
+        rows.append((f"{label}, {n:,} samples", f"{ours / 1e6:.2f} M/s",
+                     f"pylinkage {ref / 1e6:.3f} M/s", f"{ours / ref:.1f}x pylinkage", ""))
+    return rows
+
+
 SECTIONS = {"rigidity": ("lowering + rigidity analysis vs numeric rank (SVD)", bench_rigidity),
             "fourbar": ("four-bar: samples per second", bench_fourbar),
             "jansen": ("Jansen's leg: samples per second", bench_jansen),
             "designs": ("batched designs through one plan", bench_designs),
-            "triad": ("class-III triad: a numeric block", bench_triad)}
+            "triad": ("class-III triad: a numeric block", bench_triad),
+            "chain": ("long chains: compile, plan and run 360 samples", bench_chain),
+            "pylinkage": ("pylinkage's step_fast on the same mechanisms", bench_pylinkage)}
 
 
 def main(argv: list[str]) -> int:
@@ -247,8 +328,9 @@ def main(argv: list[str]) -> int:
         title, fn = SECTIONS[key]
         rows = fn()
         print(f"\n## {key}: {title}\n")
-        head = (("case", "mechc", "reference", "speed-up", "reference agrees") if key == "rigidity"
-                else ("case", "mechc", "reference", "vs reference", "vs whole-system Newton"))
+        head = {"rigidity": ("case", "mechc", "reference", "speed-up", "reference agrees"),
+                "chain": ("case", "total", "stages", "per link", "growth")}.get(
+            key, ("case", "mechc", "reference", "vs reference", "vs whole-system Newton"))
         widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
         print("| " + " | ".join(h.ljust(w) for h, w in zip(head, widths)) + " |")
         print("|" + "|".join("-" * (w + 2) for w in widths) + "|")

@@ -1,12 +1,18 @@
 """The Python API: load a mechanism, check it, plan it and simulate it.
 
 >>> import mechc
->>> m = mechc.load("examples/fourbar.mech")          # doctest: +SKIP
->>> r = m.simulate(steps=8, duration=1.0)            # doctest: +SKIP
->>> r.P.shape, r.point("B").shape                    # doctest: +SKIP
+>>> m = mechc.load("examples/fourbar.mech")
+>>> r = m.simulate(steps=8, duration=1.0)
+>>> r.P.shape, r.point("B").shape
 ((8, 5, 2), (8, 2))
+>>> link = mechc.load("examples/drag_link.mech")
+>>> batch = link.simulate(steps=8, params={"input_len": [3.9, 4.0, 4.1]})  # 3 designs, cm
+>>> batch.P.shape, bool(batch.valid.all())
+((3, 8, 5, 2), True)
+>>> print(m.plan.describe().splitlines()[0])
+solving path of `fourbar`: 3 steps
 
-The example above is run for real by ``tests/test_api.py``; see ``docs/api.md``.
+(``tests/test_docs.py`` runs this example from the repository's root; see ``docs/api.md``.)
 """
 
 from __future__ import annotations
