@@ -11,6 +11,8 @@ ground it repeatedly takes the cheapest step whose inputs are known —
   gives one of the distances);
 - ``CIRCLE_LINE`` a point on a slot line (or a prismatic block's point on its shifted line) at
   a known distance from a known point;
+- ``SLOT_TURN`` a body turning about its one known point so that its slot passes through a known
+  pin (the slotted lever of an inverted slider-crank or a quick-return);
 - ``ROLL``    a wheel's orientation from the wheel it meshes with (or is belted to), by the exact
   rolling relation on unwrapped angles (spec §3); the wheel's points are then placed on it;
 - ``NUMERIC`` when nothing closed-form applies: the smallest set of bodies whose constraints
@@ -55,6 +57,7 @@ class StepKind(enum.Enum):
     DYAD = "dyad"
     CIRCLE_LINE = "circle-line"
     ROLL = "roll"
+    SLOT_TURN = "slot-turn"
     NUMERIC = "numeric"
 
 
@@ -467,6 +470,40 @@ class _Planner:
                 return True
         return False
 
+    def slot_turn(self, s_index: int) -> bool:
+        """A body with one known point K turns so that its slot's line passes through the
+        known pin it carries: closed form (a circle about K meets the slot's line)."""
+        s = self.m.slots[s_index]
+        g = s.body
+        if s.is_prismatic or self.frame_of(g) is not None or s.carried not in self.known:
+            return False
+        pts = self.m.bodies[g].points
+        known = [p for p in pts if p in self.known]
+        todo = [p for p in pts if p not in self.known]
+        if len(known) != 1 or not todo or s.carried in pts:
+            return False
+        k = known[0]
+        (kx, ky), (px, py), (qx, qy), (ax, ay) = (self.xy(k), self.xy(s.start), self.xy(s.end),
+                                                  self.xy(s.carried))
+        L = np.hypot(qx - px, qy - py)
+        dx, dy = (qx - px) / L, (qy - py) / L
+        rx, ry = px - kx, py - ky  # the slot's start seen from K, in the sketch
+        along = rx * dx + ry * dy
+        fx, fy = rx - along * dx, ry - along * dy  # the foot of the line seen from K
+        lam = (ax - kx) * dx + (ay - ky) * dy  # where the pin sits along the line
+        consts = [self.c.add(fx, f"{s.name}.foot.x"), self.c.add(fy, f"{s.name}.foot.y"),
+                  self.c.add(dx, f"{s.name}.dir.x"), self.c.add(dy, f"{s.name}.dir.y"),
+                  self.c.add(_sign(lam), f"{s.name}.branch")]
+        for t in todo:
+            tx, ty = self.xy(t)
+            consts += [self.c.add(tx - kx, f"{self.name(t)}.u"),
+                       self.c.add(ty - ky, f"{self.name(t)}.v")]
+        self.add(Step(StepKind.SLOT_TURN, tuple(todo), (k, s.carried) + tuple(todo),
+                      tuple(consts), bodies=(g,),
+                      note=f"`{self.bname(g)}` turns about {self.name(k)} so that its slot "
+                           f"`{s.name}` passes through {self.name(s.carried)}"))
+        return True
+
     def roll(self, k: int) -> bool:
         """A wheel's orientation from its partner's, through mesh or belt k."""
         if k in self.done_pairs:
@@ -524,6 +561,8 @@ class _Planner:
             if any(self.dyad(x) for x in unknown):
                 continue
             if any(self.circle_line(x) for x in unknown):
+                continue
+            if any(self.slot_turn(k) for k in range(len(m.slots))):
                 continue
             self.numeric()
         while any(self.roll(k) for k in range(len(m.pairs))):

@@ -183,6 +183,27 @@ def _place_turned(step: Step, X, C, TH):
     return True
 
 
+def _slot_turn(step: Step, X, C, Phi):
+    """Turn a body about its known point K until its slot passes through the known pin A."""
+    k, a, *targets = step.points
+    fx, fy, dx, dy, br = (_col(C, i) for i in step.consts[:5])
+    vx, vy = X[a, 0] - X[k, 0], X[a, 1] - X[k, 1]
+    rho2 = vx * vx + vy * vy
+    h2 = rho2 - (fx * fx + fy * fy)
+    ok = h2 >= -1e-10 * np.maximum(rho2, 1.0)
+    lam = br * np.sqrt(np.maximum(h2, 0.0))
+    wx, wy = fx + lam * dx, fy + lam * dy  # the pin in the body's sketch frame, from K
+    th = np.arctan2(vy, vx) - np.arctan2(wy, wx)
+    c, s = np.cos(th), np.sin(th)
+    kx, ky = X[k, 0], X[k, 1]
+    for n, t in enumerate(targets):
+        u = _col(C, step.consts[5 + 2 * n])
+        v = _col(C, step.consts[6 + 2 * n])
+        X[t, 0] = kx + c * u - s * v
+        X[t, 1] = ky + s * u + c * v
+    return ok
+
+
 def _polar(step: Step, X, C, Phi):
     i, j, t = step.points
     phi = Phi[:, step.drive]
@@ -455,4 +476,5 @@ def _numeric(step: Step, P, C, Phi, scale, body_points, progress=None) -> np.nda
 
 
 _KERNELS = {StepKind.PLACE: _place, StepKind.POLAR: _polar, StepKind.SLIDE: _slide,
-            StepKind.DYAD: _dyad, StepKind.CIRCLE_LINE: _circle_line}
+            StepKind.DYAD: _dyad, StepKind.CIRCLE_LINE: _circle_line,
+            StepKind.SLOT_TURN: _slot_turn}

@@ -276,3 +276,84 @@ mechanism f {
     assert np.allclose(fast.P, slow.P, atol=1e-9, equal_nan=True)
     assert np.allclose(fast.Phi, slow.Phi, atol=1e-12)
     assert np.allclose(fast.structure["D"], slow.structure["D"], atol=1e-9)
+
+
+def _circles(p, r1, q, r2, left=True):
+    """The circle-circle intersection, written here for the tests: left of p->q or right."""
+    d = np.linalg.norm(q - p, axis=-1)
+    a = (r1 ** 2 - r2 ** 2 + d ** 2) / (2 * d)
+    h = np.sqrt(r1 ** 2 - a ** 2) * (1 if left else -1)
+    e = (q - p) / d[..., None]
+    n = np.stack([-e[..., 1], e[..., 0]], axis=-1)
+    return p + a[..., None] * e + h[..., None] * n
+
+
+def test_five_bar_with_two_drives_closed_form():
+    m = compile_file(EXAMPLES / "five_bar.mech").models[0]
+    t, P, valid = run(m)
+    assert valid.all()
+    th1 = np.radians(120) + 2 * np.pi * t  # 60 rpm
+    th2 = np.radians(60) - np.pi * t  # -30 rpm
+    A = 30 * np.stack([np.cos(th1), np.sin(th1)], 1)
+    B = np.array([70.0, 0.0]) + 30 * np.stack([np.cos(th2), np.sin(th2)], 1)
+    C = _circles(A, 70, B, 70, left=True)
+    assert np.abs(P[:, idx(m, "C")] - C).max() < 1e-9
+
+
+def test_hydraulic_boom_closed_form():
+    m = compile_file(EXAMPLES / "hydraulic_boom.mech").models[0]
+    t, P, valid = run(m)
+    assert valid.all()
+    Q = np.array([30.0, -50.0])
+    q = np.hypot(*Q)
+    L0 = np.hypot(*(90 * np.array([np.cos(np.radians(20)), np.sin(np.radians(20))]) - Q))
+    L = np.interp(t, [0, 2, 3, 5], [L0, L0 + 20, L0 + 20, L0])  # the drive's law, by hand
+    beta = np.arctan2(Q[1], Q[0]) + np.arccos((q ** 2 + 90 ** 2 - L ** 2) / (2 * 90 * q))
+    H = 220 * np.stack([np.cos(beta), np.sin(beta)], 1)
+    assert np.abs(P[:, idx(m, "H")] - H).max() < 1e-9
+
+
+def test_jansen_leg_closed_form():
+    m = compile_file(EXAMPLES / "jansen_leg.mech").models[0]
+    t, P, valid = run(m)
+    assert valid.all()
+    a, b, c, d, e, f, g, h, i, j, k, l, mm = (38, 41.5, 39.3, 40.1, 55.8, 39.4, 36.7, 65.7, 49,
+                                              50, 61.9, 7.8, 15)
+    th = np.pi / 2 - 2 * np.pi * t  # -60 rpm from 90 degrees
+    X = mm * np.stack([np.cos(th), np.sin(th)], 1)
+    Z = np.broadcast_to(np.array([-a, -l]), X.shape)
+    T = _circles(X, j, Z, b, left=False)
+    W = _circles(Z, d, T, e, left=True)
+    M = _circles(X, k, Z, c, left=True)
+    N = _circles(W, f, M, g, left=False)
+    F = _circles(N, h, M, i, left=False)
+    for name, ref in zip("XTWMNF", (X, T, W, M, N, F)):
+        assert np.abs(P[:, idx(m, name)] - ref).max() < 1e-9, name
+
+
+def test_block_on_a_tilted_guide_with_an_offset_tracer():
+    m = model_of("""
+mechanism block {
+    ground O = (0, 0)
+    ground R1 = polar(40 mm, 30 deg)
+    ground R2 = polar(140 mm, 30 deg)
+    joint A = polar(20, 120 deg)
+    joint C = intersect(circle(A, 80), line(R1, R2), near polar(90 mm, 30 deg))
+    point K = C + rotate((15, 8), 30 deg)
+    link crank = [O, A]
+    link rod = [A, C]
+    link block = [C, K]
+    prismatic guide on ground from R1 to R2 carries block at C
+    drive motor rotary at O from ground to A { speed 120 rpm }
+}""")
+    t, P, valid = run(m, steps=180, duration=0.5)
+    assert valid.all()
+    e = np.array([np.cos(np.radians(30)), np.sin(np.radians(30))])
+    nrm = np.array([-e[1], e[0]])
+    th = np.radians(120) + 4 * np.pi * t
+    A = 20 * np.stack([np.cos(th), np.sin(th)], 1)
+    s = A @ e + np.sqrt(80 ** 2 - (A @ nrm) ** 2)  # C = s e on the guide through O
+    C = s[:, None] * e
+    K = C + 15 * e + 8 * nrm  # the block never turns: the tracer keeps its offset
+    assert np.abs(P[:, idx(m, "C")] - C).max() < 1e-9
+    assert np.abs(P[:, idx(m, "K")] - K).max() < 1e-9
