@@ -1,27 +1,42 @@
-"""The mechc compiler: `.mech` text to Models (and, in later stages, graphs and plans).
+"""The mechc compiler: `.mech` text to Models, constraint graphs, mobility and solving plans.
 
-Nothing here imports matplotlib; numpy is imported only where a drive law is evaluated.
+Nothing here imports matplotlib. The names below are loaded on first use, so that the
+runtime can import the plain data modules (``compiler.plan``, ``compiler.law``) and run a plan
+read from JSON without loading the parser (Lark) at all.
 """
 
-from .diagnostics import CODES, Diagnostic, Diagnostics, InternalError, Label, Severity
-from .driver import Analysis, CompileResult, Session, compile_file, compile_text
-from .lower import ConstraintGraph, lower
-from .rigidity import Mobility, analyze_rigidity
-from .law import DriveLaw
-from .model import (Body, BodyKind, Drive, DriveKind, Model, Pair, PairKind, ParamValue, Point,
-                    PointKind, Slot, Wheel)
-from .source import SourceMap, Span
+import importlib
 
-__all__ = [
+#: public name -> the module that defines it
+_EXPORTS = {
     # driver
-    "Analysis", "CompileResult", "Session", "compile_file", "compile_text",
+    "Analysis": "driver", "CompileResult": "driver", "Session": "driver",
+    "compile_file": "driver", "compile_text": "driver",
     # later stages
-    "ConstraintGraph", "Mobility", "analyze_rigidity", "lower",
+    "ConstraintGraph": "lower", "lower": "lower", "Mobility": "rigidity",
+    "analyze_rigidity": "rigidity", "Plan": "plan", "compile_plan": "plan",
     # diagnostics
-    "CODES", "Diagnostic", "Diagnostics", "InternalError", "Label", "Severity",
+    "CODES": "diagnostics", "Diagnostic": "diagnostics", "Diagnostics": "diagnostics",
+    "InternalError": "diagnostics", "Label": "diagnostics", "Severity": "diagnostics",
     # model
-    "Body", "BodyKind", "Drive", "DriveKind", "DriveLaw", "Model", "Pair", "PairKind",
-    "ParamValue", "Point", "PointKind", "Slot", "Wheel",
+    "Body": "model", "BodyKind": "model", "Drive": "model", "DriveKind": "model",
+    "DriveLaw": "law", "Model": "model", "Pair": "model", "PairKind": "model",
+    "ParamValue": "model", "Point": "model", "PointKind": "model", "Slot": "model",
+    "Wheel": "model",
     # sources
-    "SourceMap", "Span",
-]
+    "SourceMap": "source", "Span": "source",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

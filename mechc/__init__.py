@@ -16,15 +16,26 @@ command line.
 [25.980762, 15.0]
 """
 
+import importlib
 from importlib.metadata import PackageNotFoundError, version
-
-from .api import Mechanism, MechcError, SimulationError, load, loads
-from .compiler import CompileResult, Model, compile_file, compile_text
 
 try:
     __version__ = version("mechc")
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
-__all__ = ["CompileResult", "Mechanism", "MechcError", "Model", "SimulationError",
-           "__version__", "compile_file", "compile_text", "load", "loads"]
+#: public name -> the module that defines it (loaded on first use, so that importing
+#: ``mechc.runtime`` does not load the parser)
+_EXPORTS = {"Mechanism": "api", "MechcError": "api", "SimulationError": "api", "load": "api",
+            "loads": "api", "CompileResult": "compiler", "Model": "compiler",
+            "compile_file": "compiler", "compile_text": "compiler"}
+
+__all__ = ["__version__", *sorted(_EXPORTS)]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -170,3 +170,32 @@ def test_grammar_and_stdlib_are_package_data():
 
     assert resources.files("mechc.grammar").joinpath("mech.lark").is_file()
     assert resources.files("mechc.stdlib").joinpath("fourbar.mech").is_file()
+
+
+def test_the_runtime_runs_a_plan_from_json_without_the_parser(tmp_path):
+    """The runtime sees only plain data: a plan read from JSON runs without Lark (or the AST)."""
+    import subprocess
+    import sys as _sys
+
+    from mechc.compiler import compile_file
+    from mechc.compiler.plan import compile_plan
+
+    root = Path(__file__).resolve().parents[1]
+    plan = compile_plan(compile_file(root / "examples" / "jansen_leg.mech").models[0])
+    path = tmp_path / "plan.json"
+    path.write_text(plan.to_json())
+    code = f"""
+import sys
+import numpy as np
+from mechc.compiler.plan import Plan
+from mechc.runtime.execute import run_plan
+out = run_plan(Plan.from_json(open({str(path)!r}).read()), np.linspace(0, 1, 50))
+assert out.valid.all()
+bad = [m for m in sys.modules if m == "lark" or m.startswith("lark.")
+       or m in ("mechc.compiler.parse", "mechc.compiler.ast", "mechc.compiler.resolve")]
+assert not bad, bad
+print("ok")
+"""
+    r = subprocess.run([_sys.executable, "-c", code], capture_output=True, text=True,
+                       cwd=tmp_path)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
