@@ -7,11 +7,11 @@ Sections:
   rigidity  lowering + the pebble game on chains of N bodies, against the rank of the numeric
             rigidity matrix at a random pose (numpy SVD: the "just compute it" reference)
   fourbar   the four-bar example through plan + runtime, against a hand-written numpy closed
-            form (the near-limit reference) and a whole-system Newton per sample (fsolve,
+            form (the near-limit reference) and a whole-system Newton per sample (scipy,
             warm-started: the "solve everything at once" approach)
   jansen    Jansen's leg, likewise
   designs   many four-bar designs x 360 samples through the batched API, against numpy
-  triad     the class-III triad (one numeric block), against whole-system fsolve
+  triad     the class-III triad (one numeric block), against the whole-system Newton
   chain     a chain of N dyads compiled, planned and run for 360 samples: the cost per body
             as N grows (it should stay about flat: linear growth)
   pylinkage the four-bar and Jansen's leg in pylinkage (its numba `step_fast`), when it is
@@ -103,7 +103,7 @@ def _mechanism(name: str):
     return mechc.load(EXAMPLES / f"{name}.mech")
 
 
-def _fsolve_rate(model, samples: int) -> float:
+def _scipy_rate(model, samples: int) -> float:
     """Samples per second of the whole-system Newton (the reference solver of the tests, which
     solves every equation at once per sample with scipy, warm-started)."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -139,7 +139,7 @@ def _rate_rows(label: str, mech, reference, fsolve_samples: int) -> list[tuple]:
     from mechc.simulate import sample_times
 
     plan = mech.plan
-    fs = _fsolve_rate(mech.model, fsolve_samples)
+    fs = _scipy_rate(mech.model, fsolve_samples)
     rows = []
     for n in (360, 36_000, 360_000):
         t = sample_times(n, 1.0)
@@ -147,7 +147,7 @@ def _rate_rows(label: str, mech, reference, fsolve_samples: int) -> list[tuple]:
         ref = n / _best(lambda: reference(t))
         rows.append((f"{label}, {n:,} samples", f"{ours / 1e6:.2f} M/s",
                      f"numpy {ref / 1e6:.2f} M/s", f"{ours / ref:.2f}x numpy",
-                     f"{ours / fs:,.0f}x fsolve"))
+                     f"{ours / fs:,.0f}x scipy"))
     return rows
 
 
@@ -221,13 +221,13 @@ def bench_triad() -> list[tuple]:
     from mechc.simulate import sample_times
 
     mech = _mechanism("class3_triad")
-    fs = _fsolve_rate(mech.model, 90)
+    fs = _scipy_rate(mech.model, 90)
     rows = []
     for n in (360, 3600):
         t = sample_times(n, 1.0)
         ours = n / _best(lambda: run_plan(mech.plan, t), repeat=1)
         rows.append((f"class-III triad, {n:,} samples", f"{ours / 1e3:.1f} k/s",
-                     f"fsolve {fs / 1e3:.2f} k/s", f"{ours / fs:.1f}x fsolve", ""))
+                     f"scipy {fs / 1e3:.2f} k/s", f"{ours / fs:.1f}x scipy", ""))
     return rows
 
 

@@ -37,7 +37,7 @@ def _drive_value(model: Model, k: int, value: float) -> str:
 
 
 def explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
-                    sample: int, design: int = 0) -> Diagnostic:
+                    sample: int, design: int = 0, of_many: bool = False) -> Diagnostic:
     """The diagnostic for the first failure of step ``step_index`` at ``sample``.
 
     ``P`` is (designs, samples, points, 2) as the runtime filled it before masking; ``Phi`` is
@@ -47,6 +47,8 @@ def explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
     u = model.unit
     t = float(times[sample])
     when = f"at t = {fmt(t)} s (sample {sample})"
+    if of_many:
+        when = f"in design {design}, {when}"
     names = plan.point_names
     drives_now = [f"`{d.name}` = {_drive_value(model, k, Phi[design, k, sample])}"
                   for k, d in enumerate(model.drives)]

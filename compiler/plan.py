@@ -41,7 +41,7 @@ from .model import GROUND, DriveKind, Model
 __all__ = ["Equation", "EqKind", "Plan", "PlanError", "Step", "StepKind", "compile_plan",
            "plan_constants", "SCHEMA_VERSION"]
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: the ROLL and SLOT_TURN step kinds
 #: The largest set of bodies the planner looks through for a minimal numeric block.
 MAX_BLOCK_BODIES = 6
 
@@ -98,8 +98,9 @@ class Equation:
 class Step:
     """One step of the plan.
 
-    ``points`` are point indices: for closed forms the inputs then the outputs, as documented
-    per kind in ``runtime/kernels.py``; ``solves`` the points it determines; ``consts`` slots
+    ``points`` are point indices: for closed forms the inputs then the outputs, as each
+    kernel in ``runtime/execute.py`` reads them; ``solves`` the points it determines; ``consts``
+    slots
     into the plan's constant table; ``drive`` a drive index (or -1).
     """
 
@@ -180,7 +181,8 @@ class Plan:
             what = ", ".join(P[i] for i in s.solves) or f"∠{self.body_names[s.bodies[-1]]}"
             if s.kind is StepKind.NUMERIC:
                 unknowns = 3 * len(s.bodies)
-                how = (f"numeric block of {unknowns} unknowns ({len(s.bodies)} bodies: "
+                bodies = "body" if len(s.bodies) == 1 else "bodies"
+                how = (f"numeric block of {unknowns} unknowns ({len(s.bodies)} {bodies}: "
                        + ", ".join(f"`{self.body_names[b]}`" for b in s.bodies) + ")")
             else:
                 how = "closed form"

@@ -625,6 +625,18 @@ class _MechanismResolver:
             if isinstance(v, Scalar):
                 lo, hi = self.res.ranges.get((id(p), self.unit), (None, None))
                 out.append(ParamValue(p.name.name, v.value, v.dim.describe(), lo, hi, p.span))
+        # the file-level params it can see (its own shadow them), in this mechanism's unit:
+        # they are design parameters too
+        for name, d in self.file.scope.names.items():
+            if d.kind != "param" or name in self.scope.names:
+                continue
+            try:
+                v = self.res.value_of(d, self.unit, None)
+            except EvalFail:
+                continue
+            if isinstance(v, Scalar):
+                lo, hi = self.res.ranges.get((id(d.node), self.unit), (None, None))
+                out.append(ParamValue(name, v.value, v.dim.describe(), lo, hi, d.node.span))
         return out
 
     def _points(self, stmts: list[ast.PointDecl]) -> None:

@@ -27,7 +27,7 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 #: public name -> the module that defines it (loaded on first use, so that importing
 #: ``mechc.runtime`` does not load the parser)
 _EXPORTS = {"Mechanism": "api", "MechcError": "api", "SimulationError": "api", "load": "api",
-            "loads": "api", "CompileResult": "compiler", "Model": "compiler",
+            "loads": "api", "PlanError": "api", "CompileResult": "compiler", "Model": "compiler",
             "compile_file": "compiler", "compile_text": "compiler"}
 
 __all__ = ["__version__", *sorted(_EXPORTS)]

@@ -55,7 +55,8 @@ class Mechanism:
         return self.model.name
 
     def check(self) -> list[Diagnostic]:
-        """Every diagnostic (warnings included) of the file this mechanism came from."""
+        """The diagnostics (warnings included) of compiling the file this mechanism came from;
+        problems of its schedule are raised by :meth:`simulate`."""
         return list(self.result.diagnostics)
 
     @property
@@ -73,14 +74,25 @@ class Mechanism:
         at once and a :class:`DesignResults` is returned (arrays with a leading design axis;
         ``results[d]`` is design d as a plain Result).
         """
-        from .simulate import simulate_model, simulate_designs
+        from .compiler.diagnostics import Diagnostic
+        from .simulate import simulate_designs, simulate_model
 
         steps = self.model.steps if steps is None else int(steps)
         duration = self.model.duration if duration is None else float(duration)
+        if steps < 1:
+            raise ValueError(f"steps must be at least 1, not {steps}")
+        if not duration > 0:
+            raise ValueError(f"duration must be positive, not {duration}")
+        try:
+            plan = self.plan
+        except PlanError as exc:
+            raise SimulationError(self.result, [Diagnostic(
+                "M0604", f"`{self.name}` cannot be simulated yet: {exc}", self.model.origin,
+                "checks clean, but cannot run",
+                help="see the project's issue tracker for the rolling-joint stage")]) from None
         if params:
             return simulate_designs(self, params, steps, duration, allow_partial)
-        return simulate_model(self.model, self.plan, self.result, steps, duration,
-                              allow_partial)
+        return simulate_model(self.model, plan, self.result, steps, duration, allow_partial)
 
 
 def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:
@@ -88,7 +100,7 @@ def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:
         raise MechcError(result)
     models = result.models
     if not models:
-        raise MechcError(result, [])
+        raise MechcError(result, [d for d in result.diagnostics] or [])
     if mechanism is None:
         return Mechanism(models[-1], result)
     for m in models:

@@ -163,7 +163,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     result = session.result()
     failed = _run_schedules(result)
     diags = result.diagnostics.sorted()
-    summaries = [_summary(fr.path, a, a.model.name in failed.get(fr.path, ()))
+    not_run = getattr(result, "schedules_not_run", {})
+    summaries = [_summary(fr.path, a, a.model.name in failed.get(fr.path, ()),
+                          a.model.name in not_run.get(fr.path, ()))
                  for fr in result.files for a in fr.analyses]
     ok = sum(1 for s in summaries if s["ok"])
     errors, warnings = result.diagnostics.error_count, result.diagnostics.warning_count
@@ -198,13 +200,18 @@ def _run_schedules(result) -> dict[str, set[str]]:
     from .simulate import simulate_model
 
     failed: dict[str, set[str]] = {}
+    skipped: dict[str, set[str]] = {}
     for fr in result.files:
         for a in fr.analyses:
-            if not a.ok or a.model.steps > CHECK_RUN_LIMIT:
+            if not a.ok:
+                continue
+            if a.model.steps > CHECK_RUN_LIMIT:
+                skipped.setdefault(fr.path, set()).add(a.model.name)
                 continue
             try:
                 plan = compile_plan(a.model)
             except PlanError:
+                skipped.setdefault(fr.path, set()).add(a.model.name)
                 continue  # checks clean; `run` says what it cannot simulate yet
             try:
                 res = simulate_model(a.model, plan, result, a.model.steps, a.model.duration)
@@ -213,10 +220,11 @@ def _run_schedules(result) -> dict[str, set[str]]:
                 failed.setdefault(fr.path, set()).add(a.model.name)
                 continue
             result.diagnostics.extend(res.warnings)
+    result.schedules_not_run = skipped
     return failed
 
 
-def _summary(path: str, a, failed_run: bool = False) -> dict:
+def _summary(path: str, a, failed_run: bool = False, not_run: bool = False) -> dict:
     m, mob = a.model, a.mobility
     return {"file": path, "mechanism": m.name, "ok": a.ok and not failed_run,
             "grubler_note": mob.grubler_note,
@@ -225,8 +233,9 @@ def _summary(path: str, a, failed_run: bool = False) -> dict:
             "verdict": mob.verdict, "moving_bodies": m.moving_bodies,
             "joints": m.revolute_joints() + len(m.slots) + len(m.pairs),
             "summary": f"{mob.summary()} — {m.summary()}"
-                       + ("; its schedule cannot be simulated (see above)"
-                          if failed_run else "")}
+                       + ("; its schedule cannot be simulated (see above)" if failed_run
+                          else "; its schedule was not run (too many samples, or nothing "
+                               "mechc can simulate yet)" if not_run and a.ok else "")}
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
@@ -321,6 +330,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.output) if args.output else Path(Path(args.file).stem + ".npz")
     if out.suffix != ".npz":
         return _usage(f"`{out}` must end in .npz")
+    if not out.parent.is_dir():
+        return _usage(f"no folder `{out.parent}` to write `{out.name}` in")
     got = _planned(args)
     if isinstance(got, int):
         return got

@@ -88,6 +88,9 @@ def draw_graph(graph: ConstraintGraph, out: str | Path, *, title: str | None = N
     ax.axis("off")
     fd, tmp = tempfile.mkstemp(prefix=".graph-", suffix=out.suffix, dir=out.parent or ".")
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     try:
         fig.savefig(tmp, format=out.suffix[1:], bbox_inches="tight")
         os.replace(tmp, out)

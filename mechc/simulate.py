@@ -108,6 +108,14 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
     unknown = sorted(set(values) - known)
     if unknown:
         raise ValueError(f"`{mech.name}` has no param " + ", ".join(f"`{n}`" for n in unknown))
+    for p in mech.model.params:  # a declared range is a contract for the designs
+        if p.name in values and p.low is not None:
+            v = values[p.name]
+            outside = np.flatnonzero((v < p.low) | (v > p.high))
+            if outside.size:
+                d = int(outside[0])
+                raise ValueError(f"design {d}: `{p.name}` = {v[d]:g} is outside its range "
+                                 f"{p.low:g} .. {p.high:g}")
     try:
         return _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech)
     except NotVectorizable:
@@ -133,16 +141,16 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
         if bad.size:
             d = int(bad[0])
             raise SimulationError(mech.result, [Diagnostic(
-                "M0601", f"design {d} cannot be sketched: "
-                         + ", ".join(f"`{k}` = {v[d]:g}" for k, v in values.items()),
+                "M0405", f"design {d} cannot be sketched: an intersection has no solution "
+                         "with " + ", ".join(f"`{k}` = {v[d]:g}" for k, v in values.items()),
                 mech.model.origin, "no sketch for these dimensions",
-                help="an intersection has no solution for these dimensions; pass "
-                     "allow_partial=True to keep the other designs")])
+                help="pass allow_partial=True to keep the other designs (this one is marked "
+                     "not valid)")])
         if out.failures:
             first = min(out.failures, key=lambda f: (f.sample, f.step))
             model = _design_model(mech, values, first.design)
             diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step,
-                                   first.sample, first.design)
+                                   first.sample, first.design, of_many=True)
             raise SimulationError(mech.result, [diag])
     return _batch(mech.model, out, times, values, ds.xy)
 
@@ -189,7 +197,7 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignR
     if out.failures and not allow_partial:
         first = min(out.failures, key=lambda f: (f.sample, f.step))
         diag = explain_failure(models[first.design], plan, out.P_raw, out.Phi, times,
-                               first.step, first.sample, first.design)
+                               first.step, first.sample, first.design, of_many=True)
         raise SimulationError(mech.result, [diag])
     sketches = np.stack([np.array([(p.x, p.y) for p in m.points]) for m in models])
     return _batch(mech.model, out, times, values, sketches)

@@ -129,7 +129,7 @@ def test_plan_prints_the_solving_path(capsys):
     assert "turned by drive `motor` about O" in out and "circle–circle" in out
     assert main(["plan", str(EXAMPLES / "class3_triad.mech"), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["schema"] == 1 and any(s["kind"] == "numeric" for s in data["steps"])
+    assert data["schema"] == 2 and any(s["kind"] == "numeric" for s in data["steps"])
 
 
 def test_api_example():
@@ -144,3 +144,30 @@ def test_api_example():
     assert "M0601" in str(exc.value)
     with pytest.raises(mechc.MechcError):
         mechc.loads("mechanism m { ground O = (0, 0) link l = [O, X] }")
+
+
+def test_run_into_a_missing_folder_is_a_usage_error(tmp_path):
+    assert main(["run", str(EXAMPLES / "fourbar.mech"), "-o",
+                 str(tmp_path / "nope" / "x.npz")]) == 2
+
+
+def test_result_files_get_ordinary_permissions(tmp_path):
+    import os
+    out = tmp_path / "r.npz"
+    assert main(["run", str(EXAMPLES / "fourbar.mech"), "-o", str(out), "-q"]) == 0
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_api_rejects_bad_steps_and_out_of_range_designs():
+    m = mechc.load(EXAMPLES / "drag_link.mech")
+    with pytest.raises(ValueError):
+        m.simulate(steps=0)
+    with pytest.raises(ValueError):
+        m.simulate(duration=-1.0)
+    with pytest.raises(ValueError, match="outside its range"):
+        m.simulate(steps=8, params={"input_len": [4.0, 9.0]})
+    with pytest.raises(mechc.MechcError) as exc:
+        mechc.loads("param a = 1 mm\n")
+    assert "M0006" in str(exc.value)
