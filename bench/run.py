@@ -12,6 +12,7 @@ Sections:
   jansen    Jansen's leg, likewise
   designs   many four-bar designs x 360 samples through the batched API, against numpy
   triad     the class-III triad (one numeric block), against the whole-system Newton
+  planetary the planetary example (sun fixed, carrier driven, ring free), against numpy
   chain     a chain of N dyads compiled, planned and run for 360 samples: the cost per body
             as N grows (it should stay about flat: linear growth)
   pylinkage the four-bar and Jansen's leg in pylinkage (its numba `step_fast`), when it is
@@ -231,6 +232,33 @@ def bench_triad() -> list[tuple]:
     return rows
 
 
+def numpy_planetary(t, w=np.pi):
+    """examples/planetary.mech in closed form: r_sun 20, r_planet 10, r_ring 40, carrier 30 rpm;
+    the planet turns (1 + 20/10) times the arm, the ring (1 + 20/40) times."""
+    arm = w * t
+    ax, ay = 30 * np.cos(arm), 30 * np.sin(arm)
+    planet = 3.0 * arm
+    mx, my = ax - 8 * np.sin(planet), ay + 8 * np.cos(planet)
+    ring = 1.5 * arm
+    rx, ry = -45 * np.sin(ring), 45 * np.cos(ring)
+    return ax, ay, mx, my, rx, ry
+
+
+def bench_planetary() -> list[tuple]:
+    from mechc.runtime.execute import run_plan
+    from mechc.simulate import sample_times
+
+    mech = _mechanism("planetary")
+    rows = []
+    for n in (3600, 360_000):
+        t = sample_times(n, 2.0)
+        ours = n / _best(lambda: run_plan(mech.plan, t))
+        ref = n / _best(lambda: numpy_planetary(t))
+        rows.append((f"planetary, {n:,} samples", f"{ours / 1e6:.2f} M/s",
+                     f"numpy {ref / 1e6:.2f} M/s", f"{ours / ref:.2f}x numpy", ""))
+    return rows
+
+
 def bench_chain() -> list[tuple]:
     from mechc.compiler import compile_text
     from mechc.compiler.plan import compile_plan
@@ -310,6 +338,7 @@ SECTIONS = {"rigidity": ("lowering + rigidity analysis vs numeric rank (SVD)", b
             "jansen": ("Jansen's leg: samples per second", bench_jansen),
             "designs": ("batched designs through one plan", bench_designs),
             "triad": ("class-III triad: a numeric block", bench_triad),
+            "planetary": ("a planetary train: rolling on unwrapped angles", bench_planetary),
             "chain": ("long chains: compile, plan and run 360 samples", bench_chain),
             "pylinkage": ("pylinkage's step_fast on the same mechanisms", bench_pylinkage)}
 

@@ -34,6 +34,7 @@ REQUIRED = """
     inverted_slider_crank quick_return scotch_yoke five_bar stephenson_six_bar watt_six_bar
     jansen_leg hydraulic_boom class3_triad planetary belt_drive crossed_belt gear_pair
     geared_five_bar cam_follower_like drag_link uses_std wheel_linkage_1 wheel_linkage_2
+    differential hypocycloid
 """.split()
 
 _CACHE: dict[str, object] = {}

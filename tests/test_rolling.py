@@ -107,3 +107,37 @@ def test_rolling_condition_holds_at_every_sample(name):
         rolled = w1.radius * (t1 - phi) + sign * w2.radius * (t2 - phi)
         start = w1.radius * (0 - phi0) + sign * w2.radius * (0 - phi0)
         assert np.abs(rolled - start).max() < 1e-9 * max(1.0, np.abs(rolled).max())
+
+
+def _unwrapped_angle(v):
+    a = np.unwrap(np.arctan2(v[:, 1], v[:, 0]))
+    return a - a[0]
+
+
+@pytest.mark.parametrize("sun_rpm, arm_rpm", [(60, -20), (60, 0), (0, 30), (45, 45)])
+def test_willis_differential_two_inputs(sun_rpm, arm_rpm):
+    """(θ_ring − θ_arm) / (θ_sun − θ_arm) = −r_sun / r_ring, for any pair of inputs: a fixed
+    carrier (arm 0), a fixed sun (sun 0) and both turning together (a locked train)."""
+    src = (EXAMPLES / "differential.mech").read_text()
+    src = src.replace("speed 60 rpm", f"speed {sun_rpm} rpm").replace(
+        "speed -20 rpm", f"speed {arm_rpm} rpm")
+    r = mechc.loads(src).simulate(steps=3600, duration=10.0)
+    t = r.times
+    sun = 2 * np.pi * sun_rpm / 60 * t
+    arm = 2 * np.pi * arm_rpm / 60 * t
+    ring = arm + (-20 / 40) * (sun - arm)
+    planet = arm - (20 / 10) * (sun - arm)  # the planet seen from the arm turns opposite
+    assert np.abs(angles(r, "ring") - ring).max() < 1e-9 * max(1.0, np.abs(ring).max())
+    assert np.abs(angles(r, "planet") - planet).max() < 1e-9 * max(1.0, np.abs(planet).max())
+
+
+def test_hypocycloid_traces_its_curve():
+    r = mechc.load(EXAMPLES / "hypocycloid.mech").simulate()
+    phi = 2 * np.pi * r.times  # the arm, from 0 at 60 rpm
+    R, rr = 60.0, 20.0
+    x = (R - rr) * np.cos(phi) + rr * np.cos((R - rr) / rr * phi)
+    y = (R - rr) * np.sin(phi) - rr * np.sin((R - rr) / rr * phi)
+    assert np.abs(r.point("P") - np.stack([x, y], 1)).max() < 1e-9
+    # three cusps on the ring: the pen touches radius 60 three times a turn
+    radius = np.hypot(*r.point("P").T)
+    assert np.sum(np.isclose(radius, 60.0, atol=1e-9)) == 3
