@@ -208,6 +208,5 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0601", "CannotAssemble", "at some sample a joint cannot be placed (a link too short)"),
     ("M0602", "NoSolution", "at some sample a group of bodies cannot be assembled"),
     ("M0603", "SlotOverrun", "a point runs past the end of its slot (a warning)"),
-    ("M0604", "CannotSimulate", "the mechanism uses what the simulator cannot run yet"),
     ("M0605", "SamplesTooCoarse", "a wheel turns too far between two samples"),
 )

@@ -70,11 +70,13 @@ class EqKind(enum.Enum):
     ROTARY = "rotary"  # θ_driven − θ_reference = law − initial: 1 row
     ALONG = "along"  # signed distance along a slot = law: 1 row
     LENGTH = "length"  # distance between two points = law: 1 row
+    ROLLING = "rolling"  # r1·(θ1 − φ) ± r2·(θ2 − φ) = its sketched value: 1 row
+    DISTANCE = "distance"  # a rolling pair's kept center distance: 1 row
 
 
 #: rows each equation kind contributes
 EQ_ROWS = {EqKind.PIN: 2, EqKind.ON_LINE: 1, EqKind.ANGLE: 1, EqKind.ROTARY: 1,
-           EqKind.ALONG: 1, EqKind.LENGTH: 1}
+           EqKind.ALONG: 1, EqKind.LENGTH: 1, EqKind.ROLLING: 1, EqKind.DISTANCE: 1}
 
 
 @dataclass(frozen=True, slots=True)
@@ -629,6 +631,22 @@ class _Planner:
                 bodies = frozenset(b for b, _ in refs if b >= 0)
                 if bodies:
                     out.append((EqKind.LENGTH, refs, bodies, k, ()))
+        # rolling pairs that no closed-form step has taken (drive = the pair's index)
+        for n, pair in enumerate(m.pairs):
+            if n in self.done_pairs:
+                continue
+            w1, w2 = m.wheels[pair.first], m.wheels[pair.second]
+            refs = (ref(some_holder(w1.center, w1.body), w1.center),
+                    ref(some_holder(w2.center, w2.body), w2.center))
+            angle_bodies = (w1.body, w2.body)
+            bodies = frozenset({b for b, _ in refs if b >= 0} |
+                               {b for b in angle_bodies if b in unknown_body})
+            out.append((EqKind.ROLLING, refs, bodies, n, angle_bodies))
+            if not any(w1.center in body.points and w2.center in body.points
+                       for body in m.bodies):
+                cb = frozenset(b for b, _ in refs if b >= 0)
+                if cb:
+                    out.append((EqKind.DISTANCE, refs, cb, n, ()))
         return out
 
     def _body_known(self, b: int) -> bool:
@@ -637,9 +655,6 @@ class _Planner:
 
     def numeric(self) -> None:
         m = self.m
-        if len(self.done_pairs) < len(m.pairs):
-            raise PlanError("a mesh or belt whose wheels are solved together with the linkage "
-                            "(a numeric block with a rolling relation) is not simulated yet")
         eqs = self.equations()
         unknown = sorted({b for e in eqs for b in e[2]})
         if not unknown:
@@ -676,16 +691,40 @@ class _Planner:
             for b in e.angle_bodies:
                 if b != GROUND and b not in index and b not in [a for a, _, _ in angle_refs]:
                     pts = list(m.bodies[b].points)
-                    if len(pts) >= 2:
+                    if b in self.angle_known:
+                        angle_refs.append((b, -1, -1))  # the runtime's angle state
+                    elif len(pts) >= 2:
                         angle_refs.append((b, pts[0], pts[1]))
+                    else:
+                        raise PlanError(f"the orientation of `{self.bname(b)}` is not known "
+                                        "to the numeric block that needs it")
         pts_all = tuple(p for b in combo for p in m.bodies[b].points)
         extra = []
         for b, p, q in angle_refs:
-            (px, py), (qx, qy) = self.xy(p), self.xy(q)
             extra += [b, p, q]
+            if p < 0:
+                consts.append(self.c.add(0.0, f"{self.bname(b)}.angle0"))
+                continue
+            (px, py), (qx, qy) = self.xy(p), self.xy(q)
             consts.append(self.c.add(_angle(qx - px, qy - py), f"{self.bname(b)}.angle0"))
         for k in sorted({e.drive for e in equations if e.kind is EqKind.ROTARY}):
             consts.append(self.c.add(self.initial(k), f"{m.drives[k].name}.initial"))
+        for e in equations:  # each rolling pair: r1, r2, sign, sketched center direction
+            if e.kind is EqKind.ROLLING or e.kind is EqKind.DISTANCE:
+                pair = m.pairs[e.drive]
+                w1, w2 = m.wheels[pair.first], m.wheels[pair.second]
+                (c1x, c1y), (c2x, c2y) = self.xy(w1.center), self.xy(w2.center)
+                if e.kind is EqKind.DISTANCE:
+                    consts.append(self.c.add(np.hypot(c2x - c1x, c2y - c1y),
+                                             f"{w1.name}-{w2.name}.distance"))
+                    continue
+                consts += [self.c.add(self.radius(pair.first), f"{w1.name}.r"),
+                           self.c.add(self.radius(pair.second), f"{w2.name}.r"),
+                           self.c.add(1.0 if pair.kind.value in (0, 3) else -1.0,
+                                      f"{w1.name}-{w2.name}.sign"),
+                           self.c.add(_angle(c2x - c1x, c2y - c1y),
+                                      f"{w1.name}-{w2.name}.phi0")]
+                self.done_pairs.add(e.drive)
         self.add(Step(StepKind.NUMERIC, solves, pts_all + tuple(extra), tuple(consts),
                       bodies=combo, equations=equations,
                       note="together (no closed form applies)"))

@@ -386,13 +386,6 @@ slot's ends. The simulation treats the slot's line as endless, so the positions 
 computed. The message gives the first time it happens, the label how far past the end the point
 is then, and the note at how many samples it is past an end. If the real part is that long,
 move the end point; otherwise shorten the stroke. The exit status stays 0."""),
-    "M0604": (None, """
-`mechc run` and `mechc plan` refuse a mechanism that checks clean but uses something the
-simulator cannot run yet: today, a mesh or belt whose wheels can only be solved together with the
-linkage around them (a numeric block holding a rolling relation, as in the paper's Fig. 8).
-Gear trains whose wheels follow one another (planetary sets, belts, gears on links placed in
-closed form) do run. `mechc check` accepts such a mechanism and does not run its schedule.
-Nothing can be done in the file; the example shows `mechc run`."""),
     "M0605": (None, """
 A rolling relation is followed on unwrapped angles, so a wheel must not turn by half a revolution
 or more between two samples: such a turn cannot be told from its opposite. mechc stops when a

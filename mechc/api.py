@@ -74,7 +74,6 @@ class Mechanism:
         at once and a :class:`DesignResults` is returned (arrays with a leading design axis;
         ``results[d]`` is design d as a plain Result).
         """
-        from .compiler.diagnostics import Diagnostic
         from .simulate import simulate_designs, simulate_model
 
         steps = self.model.steps if steps is None else int(steps)
@@ -83,13 +82,7 @@ class Mechanism:
             raise ValueError(f"steps must be at least 1, not {steps}")
         if not duration > 0:
             raise ValueError(f"duration must be positive, not {duration}")
-        try:
-            plan = self.plan
-        except PlanError as exc:
-            raise SimulationError(self.result, [Diagnostic(
-                "M0604", f"`{self.name}` cannot be simulated yet: {exc}", self.model.origin,
-                "checks clean, but cannot run",
-                help="see the project's issue tracker for the rolling-joint stage")]) from None
+        plan = self.plan  # a PlanError here is a limitation of mechc: please report it
         if params:
             return simulate_designs(self, params, steps, duration, allow_partial)
         return simulate_model(self.model, plan, self.result, steps, duration, allow_partial)

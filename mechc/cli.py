@@ -273,18 +273,16 @@ def _compile_one(args, need_ok: bool = True) -> tuple[object, object]:
 
 
 def _plan_or_report(result, analysis, args):
-    from .compiler.diagnostics import Diagnostic
+    """The plan, or None after saying why not. Every well-constrained mechanism plans, so a
+    failure here is a limitation of mechc (a bug), not a mistake in the file."""
     from .compiler.plan import PlanError, compile_plan
-    from .compiler.render import print_diagnostics
 
     try:
         return compile_plan(analysis.model)
     except PlanError as exc:
-        d = Diagnostic("M0604", f"`{analysis.model.name}` cannot be simulated yet: {exc}",
-                       analysis.model.origin, "checks clean, but cannot run",
-                       help="see the project's issue tracker for the rolling-joint stage")
-        print_diagnostics([d], result.sources, sys.stderr,
-                          color=_use_color(args.color, sys.stderr))
+        print(f"mechc: internal error: the planner could not break `{analysis.model.name}` into "
+              f"solving steps ({exc}); this is a limitation of mechc, not a mistake in the "
+              "file: please report it", file=sys.stderr)
         return None
 
 
@@ -303,7 +301,7 @@ def _planned(args):
         return EXIT_ERRORS if result.diagnostics.has_errors else EXIT_USAGE
     plan = _plan_or_report(result, analysis, args)
     if plan is None:
-        return EXIT_ERRORS
+        return EXIT_INTERNAL
     return result, analysis, plan
 
 

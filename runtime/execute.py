@@ -84,7 +84,8 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
     # bodies' orientations relative to the sketch, unwrapped over the samples (ground: 0); only
     # plans with rolling pairs need them
     TH = None
-    if any(s.kind is StepKind.ROLL for s in plan.steps):
+    if any(s.kind is StepKind.ROLL or any(e.kind is EqKind.ROLLING for e in s.equations)
+           for s in plan.steps):
         TH = np.full((len(plan.body_names), D, S), np.nan)
         TH[0] = 0.0
     total = max(1, len(plan.steps))
@@ -95,7 +96,7 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
             done_before = index / total
             ok = _numeric(step, X, C, Phi, scale, plan.body_points,
                           None if progress is None else
-                          (lambda f, b=done_before: progress(b + f / total)))
+                          (lambda f, b=done_before: progress(b + f / total)), TH)
         elif step.kind is StepKind.ROLL:
             ok = _roll(step, X, C, TH)
         elif step.kind is StepKind.PLACE and step.points[1] < 0:
@@ -301,8 +302,47 @@ class _Block:
         for drive in sorted({e.drive for e in step.equations if e.kind is EqKind.ROTARY}):
             self.initials[drive] = C[:, step.consts[k]]
             k += 1
+        # per rolling equation: (r1, r2, sign, phi0); per distance equation: (d0,)
+        self.pair_consts: dict[int, tuple] = {}
+        for n, e in enumerate(step.equations):
+            if e.kind is EqKind.ROLLING:
+                self.pair_consts[n] = tuple(C[:, step.consts[k + i]] for i in range(4))
+                k += 4
+            elif e.kind is EqKind.DISTANCE:
+                self.pair_consts[n] = (C[:, step.consts[k]],)
+                k += 1
         self.index = {b: n for n, b in enumerate(step.bodies)}
-        self._Pc = None
+        # set by the caller for each sample: known bodies' unwrapped angles, and each rolling
+        # pair's center direction at the sample before (to keep φ continuous)
+        self.th_now: dict[int, np.ndarray] = {}
+        self.phi_ref: dict[int, np.ndarray] = {}
+
+    @property
+    def rolling(self) -> bool:
+        return bool(self.pair_consts)
+
+    def widened(self, m: int) -> "_Block":
+        """The same block for a batch repeated m times (each design m times in a row)."""
+        wide = _Block.__new__(_Block)
+        wide.__dict__ = dict(self.__dict__)
+        wide.local = {k: (np.repeat(a, m), np.repeat(b, m)) for k, (a, b) in self.local.items()}
+        wide.angle_refs = {k: (p, q, np.repeat(a0, m)) for k, (p, q, a0) in
+                           self.angle_refs.items()}
+        wide.initials = {k: np.repeat(v, m) for k, v in self.initials.items()}
+        wide.pair_consts = {k: tuple(np.repeat(c, m) for c in v)
+                            for k, v in self.pair_consts.items()}
+        wide.th_now = {k: np.repeat(v, m) for k, v in self.th_now.items()}
+        wide.phi_ref = {k: np.repeat(v, m) for k, v in self.phi_ref.items()}
+        return wide
+
+    def phi(self, X, Pk, e: int):
+        """The direction from the pair's first center to its second, continuous from the
+        sample before (an arctangent of the turn since then: complex-step friendly)."""
+        (ax, ay), (bx, by) = (self.pos(X, Pk, *r) for r in self.step.equations[e].refs)
+        ref = self.phi_ref[e]
+        c, s = np.cos(ref), np.sin(ref)
+        vx, vy = bx - ax, by - ay
+        return ref + np.arctan((-vx * s + vy * c) / (vx * c + vy * s))
 
     def pos(self, X, Pk, body: int, p: int):
         if body < 0:
@@ -318,6 +358,8 @@ class _Block:
             return X[:, 3 * self.index[body] + 2]
         if body == 0:
             return np.zeros(X.shape[0])
+        if body in self.th_now:
+            return self.th_now[body]
         p, q, a0 = self.angle_refs[body]
         return np.arctan2(Pk[q, 1] - Pk[p, 1], Pk[q, 0] - Pk[p, 0]) - a0
 
@@ -347,6 +389,17 @@ class _Block:
             elif e.kind is EqKind.LENGTH:
                 (px, py), (qx, qy) = (self.pos(X, Pk, *r) for r in refs)
                 rows.append(np.sqrt((qx - px) ** 2 + (qy - py) ** 2) - phi[:, e.drive])
+            elif e.kind is EqKind.ROLLING:
+                n = self.step.equations.index(e)
+                r1, r2, sign, phi0 = self.pair_consts[n]
+                a, b = e.angle_bodies
+                f = self.phi(X, Pk, n)
+                rows.append(r1 * (self.theta(X, Pk, a) - f) + sign * r2 * (self.theta(X, Pk, b) - f)
+                            + (r1 + sign * r2) * phi0)
+            elif e.kind is EqKind.DISTANCE:
+                n = self.step.equations.index(e)
+                (px, py), (qx, qy) = (self.pos(X, Pk, *r) for r in refs)
+                rows.append(np.sqrt((qx - px) ** 2 + (qy - py) ** 2) - self.pair_consts[n][0])
         return np.stack(rows, axis=1)
 
     def jacobian(self, X, Pk, phi) -> np.ndarray:
@@ -356,12 +409,7 @@ class _Block:
         Xc = np.repeat(X[:, None, :], m, axis=1).astype(complex)
         Xc[:, np.arange(m), np.arange(m)] += 1j * CSTEP
         Pc = np.repeat(Pk[..., None], m, axis=-1).reshape(Pk.shape[0], 2, B * m)
-        wide = _Block.__new__(_Block)
-        wide.__dict__ = dict(self.__dict__)
-        wide.local = {k: (np.repeat(a, m), np.repeat(b, m)) for k, (a, b) in self.local.items()}
-        wide.angle_refs = {k: (p, q, np.repeat(a0, m)) for k, (p, q, a0) in
-                           self.angle_refs.items()}
-        wide.initials = {k: np.repeat(v, m) for k, v in self.initials.items()}
+        wide = self.widened(m)
         R = wide.residual(Xc.reshape(B * m, m), Pc.astype(complex), np.repeat(phi, m, axis=0))
         return (R.imag / CSTEP).reshape(B, m, -1).transpose(0, 2, 1)
 
@@ -404,9 +452,11 @@ def _newton(block: _Block, X: np.ndarray, Pk, phi, tol: float):
 MAX_CHUNK = 64
 
 
-def _numeric(step: Step, P, C, Phi, scale, body_points, progress=None) -> np.ndarray:
+def _numeric(step: Step, P, C, Phi, scale, body_points, progress=None,
+             TH=None) -> np.ndarray:
     """``P`` is the (n, 2, D, S) position array. Samples are taken in order (continuation);
-    up to MAX_CHUNK of them at once in one batch when the motion is smooth."""
+    up to MAX_CHUNK of them at once in one batch when the motion is smooth (one at a time when
+    the block holds a rolling relation, whose angles must stay continuous)."""
     D, S = P.shape[2], P.shape[3]
     m = 3 * len(step.bodies)
     blocks: dict[int, _Block] = {}
@@ -416,6 +466,20 @@ def _numeric(step: Step, P, C, Phi, scale, body_points, progress=None) -> np.nda
             blocks[K] = _Block(step, body_points, np.repeat(C, K, axis=0))
         return blocks[K]
 
+    rolling = block_for(1).rolling
+    series: dict[int, np.ndarray] = {}
+    if rolling:
+        one = block_for(1)
+        for b, (p, q, a0) in one.angle_refs.items():
+            if p < 0:
+                series[b] = TH[b]
+            else:  # a known body's orientation, unwrapped over the samples
+                raw = np.arctan2(P[q, 1] - P[p, 1], P[q, 0] - P[p, 0]) - a0[:, None]
+                series[b] = _unwrapped(raw, 0.0)
+        for n, consts in one.pair_consts.items():
+            if len(consts) == 4:
+                one.phi_ref[n] = consts[3].copy()
+
     owner = {p: next(b for b in step.bodies if p in body_points[b]) for p in step.solves}
     ok_all = np.zeros((D, S), dtype=bool)
     tol = NEWTON_TOL * scale
@@ -424,9 +488,11 @@ def _numeric(step: Step, P, C, Phi, scale, body_points, progress=None) -> np.nda
     s, chunk = 0, 1
     while s < S:
         K = min(chunk, S - s)
-        if X0 is None or np.abs(X1 - X0).max() > 0.01 * scale:
-            K = 1  # no trend yet, or coarse steps: one sample at a time
+        if rolling or X0 is None or np.abs(X1 - X0).max() > 0.01 * scale:
+            K = 1  # no trend yet, coarse steps, or rolling: one sample at a time
         block = block_for(K)
+        if rolling:
+            block.th_now = {b: v[:, s] for b, v in series.items()}
         ks = np.arange(1, K + 1)
         if X0 is None:
             guess = np.repeat(X1[:, None, :], K, axis=1)
@@ -458,6 +524,12 @@ def _numeric(step: Step, P, C, Phi, scale, body_points, progress=None) -> np.nda
             ok = ok | ok_again
         Xs3 = Xs.reshape(D, K, m)
         ok2 = ok.reshape(D, K)
+        if rolling:  # keep each pair's direction continuous, and record the block's angles
+            for n in list(block.phi_ref):
+                block.phi_ref[n] = np.where(ok, block.phi(Xs, Pk, n), block.phi_ref[n])
+            if TH is not None:
+                for k_b, b in enumerate(step.bodies):
+                    TH[b][:, s] = np.where(ok, Xs[:, 3 * k_b + 2], np.nan)
         ok_all[:, s:s + K] = ok2
         for p, b in owner.items():
             x, y = block.pos(Xs, Pk, b, p)

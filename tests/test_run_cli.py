@@ -105,11 +105,12 @@ def test_usage_errors(tmp_path):
     assert main(["run", str(EXAMPLES / "fourbar.mech"), "--steps", "0"]) == 2
 
 
-def test_rolling_inside_a_numeric_block_is_not_simulated_yet(tmp_path, capsys):
-    assert main(["run", str(EXAMPLES / "wheel_linkage_1.mech"), "-o", str(tmp_path / "p.npz"),
-                 "--color", "never"]) == 1
-    assert "M0604" in capsys.readouterr().err
-    assert not (tmp_path / "p.npz").exists()
+def test_rolling_inside_a_numeric_block_runs(tmp_path):
+    for name in ("wheel_linkage_1", "wheel_linkage_2"):
+        out = tmp_path / f"{name}.npz"
+        assert main(["run", str(EXAMPLES / f"{name}.mech"), "-o", str(out), "-q"]) == 0
+        with np.load(out) as f:
+            assert f["valid"].all() and np.isfinite(f["wheel_angles"]).all()
 
 
 def test_gears_run_and_write_wheel_angles(tmp_path):
