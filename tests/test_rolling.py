@@ -77,7 +77,8 @@ def test_willis_planetary_with_a_ring():
 
 
 @pytest.mark.parametrize("name", ["planetary", "belt_drive", "gear_pair", "geared_five_bar",
-                                  "crossed_belt"])
+                                  "crossed_belt", "differential", "hypocycloid",
+                                  "wheel_linkage_1", "wheel_linkage_2"])
 def test_gear_examples_against_the_reference(name):
     mech = mechc.load(EXAMPLES / f"{name}.mech")
     r = mech.simulate(steps=120)
@@ -88,7 +89,8 @@ def test_gear_examples_against_the_reference(name):
 
 
 @pytest.mark.parametrize("name", ["planetary", "belt_drive", "gear_pair", "geared_five_bar",
-                                  "crossed_belt"])
+                                  "crossed_belt", "differential", "hypocycloid",
+                                  "wheel_linkage_1", "wheel_linkage_2"])
 def test_rolling_condition_holds_at_every_sample(name):
     """Arc lengths rolled: r1·(θ1 − φ) ± r2·(θ2 − φ) stays at its sketched value."""
     mech = mechc.load(EXAMPLES / f"{name}.mech")
@@ -141,3 +143,17 @@ def test_hypocycloid_traces_its_curve():
     # three cusps on the ring: the pen touches radius 60 three times a turn
     radius = np.hypot(*r.point("P").T)
     assert np.sum(np.isclose(radius, 60.0, atol=1e-9)) == 3
+
+
+def test_the_two_wheel_and_linkage_systems_take_different_paths():
+    """The paper's Fig. 7 and Fig. 8: the same parts, the left drive moved, other solving paths."""
+    one = mechc.load(EXAMPLES / "wheel_linkage_1.mech").plan
+    two = mechc.load(EXAMPLES / "wheel_linkage_2.mech").plan
+    kinds1 = [s.kind.value for s in one.steps]
+    kinds2 = [s.kind.value for s in two.steps]
+    assert kinds1 != kinds2
+    # system 1 closes its linkage loop alone and passes the angle down the gear train
+    assert kinds1.count("roll") == 2 and kinds1.count("numeric") == 1
+    # system 2 must solve the wheels together with the linkage: rolling inside the block
+    (block,) = [s for s in two.steps if s.kind.value == "numeric"]
+    assert sum(e.kind.value == "rolling" for e in block.equations) == 2
