@@ -308,7 +308,10 @@ class _Analysis:
             span = m.origin
             label = f"{dof_free} degree{'s' if dof_free != 1 else ''} of freedom, no drive"
             msg = f"the mechanism has no drive: {motions}"
-        notes = [f"it moves {_names(pts)}" + (f" (links {_names(bnames)})" if bnames else "")]
+        kinds = {m.bodies[b].kind for b in bodies}
+        word = "links" if kinds == {BodyKind.LINK} else \
+            "wheels" if kinds == {BodyKind.WHEEL} else "bodies"
+        notes = [f"it moves {_names(pts)}" + (f" ({word} {_names(bnames)})" if bnames else "")]
         helptext = (f"add a drive, e.g. `{suggestion}`" if suggestion else
                     "add a drive at a joint of the moving part, or a link that braces it")
         if dof > 1 and suggestion:

@@ -157,3 +157,45 @@ def test_the_two_wheel_and_linkage_systems_take_different_paths():
     # system 2 must solve the wheels together with the linkage: rolling inside the block
     (block,) = [s for s in two.steps if s.kind.value == "numeric"]
     assert sum(e.kind.value == "rolling" for e in block.equations) == 2
+
+
+def test_willis_fixed_ring():
+    """A ring fixed to ground, the arm driven: the sun turns (1 + r_ring / r_sun) times the arm."""
+    r = mechc.loads("""
+mechanism fixed_ring {
+    ground O = (0, 0)
+    joint  S = (0, 10)
+    joint  A = (30, 0)
+    wheel ring   center O radius 50 on ground
+    wheel sun    center O radius 10 carries [S]
+    link  arm    = [O, A]
+    wheel planet center A radius 20
+    mesh  sun with planet external
+    mesh  ring with planet internal
+    drive d rotary at O from ground to A { speed 30 rpm }
+}""").simulate(steps=3600, duration=10.0)
+    arm = np.pi * r.times
+    assert np.abs(angles(r, "sun") - (1 + 50 / 10) * arm).max() < 1e-9 * (6 * np.pi * 10)
+
+
+def test_gear_trains_with_too_few_or_too_many_drives_name_the_wheels():
+    free = mechc.compile_text("""
+mechanism g {
+    ground O1 = (0, 0); ground O2 = (30, 0); joint M = (0, 5); joint N = (30, 5)
+    wheel a center O1 radius 20 carries [M]
+    wheel b center O2 radius 10 carries [N]
+    mesh a with b
+}""")
+    (d,) = [d for d in free.diagnostics if d.code == "M0301"]
+    assert "wheels `a` and `b`" in d.notes[0]
+    both = mechc.compile_text("""
+mechanism g {
+    ground O1 = (0, 0); ground O2 = (30, 0); joint M = (0, 5); joint N = (30, 5)
+    wheel a center O1 radius 20 carries [M]
+    wheel b center O2 radius 10 carries [N]
+    mesh a with b
+    drive da rotary at O1 from ground to M { speed 60 rpm }
+    drive db rotary at O2 from ground to N { speed 60 rpm }
+}""")
+    (d,) = [d for d in both.diagnostics if d.code == "M0304"]
+    assert "`db`" in d.message
