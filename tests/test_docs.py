@@ -16,3 +16,15 @@ def test_doctests(module, monkeypatch):
     mod = importlib.import_module(module)
     failures, tried = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
     assert tried > 0 and failures == 0
+
+
+def test_the_readme_example_checks_clean():
+    import re
+
+    from mechc.compiler import compile_text
+
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"```\n(# A crank-rocker.*?)```", text, re.S).group(1)
+    assert len(block.strip().splitlines()) <= 11
+    r = compile_text(block)
+    assert r.ok and r.analyses[0].mobility.verdict == "well constrained"
