@@ -157,7 +157,7 @@ class _System:
     # -- set-up -------------------------------------------------------------------------------
 
     def _drive(self, d) -> _Drive:
-        m, pts = self.model, self.model.points
+        m = self.model
         kind = int(d.kind)
         law = d.law
         if kind == _ROTARY:
