@@ -271,6 +271,7 @@ class _Planner:
         # bodies whose orientation is computed by a ROLL step (the runtime's angle state)
         self.angle_known: set[int] = {GROUND}
         self.done_pairs: set[int] = set()
+        self.touched: set[int] = set(range(len(model.bodies)))
         self.done_slots: set[int] = set()
         for s in model.slots:
             if s.is_prismatic:
@@ -338,6 +339,13 @@ class _Planner:
     def add(self, step: Step) -> None:
         self.steps.append(step)
         self.known.update(step.solves)
+        # a body can become placeable only when one of its points (or of the guide it keeps
+        # its orientation from) has just become known
+        for p in step.solves:
+            self.touched.update(self.holders[p])
+        for block, (p, q) in self.oriented.items():
+            if p in step.solves or q in step.solves:
+                self.touched.add(block)
 
     def place(self, b: int) -> bool:
         fr = self.frame_of(b)
@@ -544,6 +552,7 @@ class _Planner:
             self.angle_known.add(b2)
             self.done_pairs.add(k)
             self.frame.pop(b2, None)
+            self.touched.add(b2)
             return True
         return False
 
@@ -555,7 +564,9 @@ class _Planner:
             guard += 1
             if guard > 4 * n + 10:
                 raise PlanError("the planner made no progress")
-            if any(self.place(b) for b in range(len(m.bodies))):
+            candidates, self.touched = sorted(self.touched), set()
+            placed = [b for b in candidates if self.place(b)]
+            if placed:
                 continue
             if any(self.polar(k) or self.slide(k) for k in range(len(m.drives))):
                 continue
