@@ -43,8 +43,20 @@ def explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
     ``P`` is (designs, samples, points, 2) as the runtime filled it before masking; ``Phi`` is
     (designs, drives, samples).
     """
-    step = plan.steps[step_index]
     u = model.unit
+    if step_index < 0:  # a drive's schedule has no value here
+        t = float(times[sample])
+        bad = [k for k in range(len(model.drives)) if not math.isfinite(Phi[design, k, sample])]
+        d = model.drives[bad[0]]
+        where = f"in design {design}, " if of_many else ""
+        return Diagnostic("M0606", f"{where}drive `{d.name}` has no value at t = {fmt(t)} s "
+                                   f"(sample {sample}): its schedule is not a number there",
+                          d.origin, "undefined here", Severity.ERROR,
+                          ("a function of the schedule left its domain (`asin` or `acos` beyond "
+                           "±1, `sqrt` or `log` of a negative number, a division by zero)",),
+                          "keep the schedule defined over the whole duration, e.g. with "
+                          "`clamp(x, -1, 1)` inside `asin`")
+    step = plan.steps[step_index]
     t = float(times[sample])
     when = f"at t = {fmt(t)} s (sample {sample})"
     if of_many:
@@ -119,13 +131,34 @@ def explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
                       (Label(drive_span, "drives it there"),))
 
 
-def coarse_wheels(model: Model, wheel_angles, steps: int) -> list[Diagnostic]:
-    """An error for each wheel that turns more than MAX_WHEEL_STEP between two samples."""
+def coarse_wheels(model: Model, wheel_angles, steps: int, Phi=None) -> list[Diagnostic]:
+    """An error for each wheel that turns more than MAX_WHEEL_STEP between two samples (and
+    for each rotary drive that does, in a mechanism with rolling pairs: an angle read back from
+    positions cannot show a step past half a turn)."""
     import numpy as np
 
     out = []
     if wheel_angles.shape[0] < 2 or not model.pairs:
         return out
+    if Phi is not None:
+        for k, d in enumerate(model.drives):
+            if d.kind is not DriveKind.ROTARY:
+                continue
+            jumps = np.abs(np.diff(Phi[k]))
+            if not np.isfinite(jumps).any() or np.nanmax(jumps) <= MAX_WHEEL_STEP:
+                continue
+            worst = float(np.nanmax(jumps))
+            i = int(np.nanargmax(jumps))
+            need = int(math.ceil(steps * worst / (MAX_WHEEL_STEP / 2)))
+            out.append(Diagnostic(
+                "M0605", f"the samples are too far apart for drive `{d.name}`: it turns "
+                         f"{fmt(math.degrees(worst))} deg between samples {i} and {i + 1}",
+                d.origin, "turns too far between samples", Severity.ERROR,
+                (f"with gears or belts a drive may turn at most "
+                 f"{fmt(math.degrees(MAX_WHEEL_STEP))} deg between samples",),
+                f"take more samples: `simulate {{ steps {need} }}` or `--steps {need}`"))
+        if out:
+            return out
     for w_i, w in enumerate(model.wheels):
         steps_taken = np.abs(np.diff(wheel_angles[:, w_i]))
         if not np.isfinite(steps_taken).any():

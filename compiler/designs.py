@@ -34,7 +34,8 @@ class DesignSet:
     radii: np.ndarray  # (D, wheels)
     initials: np.ndarray  # (D, drives)
     phi: np.ndarray  # (D, drives, S) the drive values at the sample times
-    valid: np.ndarray  # (D,) False where the sketch could not be evaluated
+    valid: np.ndarray  # (D,) False where the sketch is not a valid mechanism
+    why: tuple[str, ...] = ()  # per design: why it is not valid ("" when it is)
 
 
 class _Vec:
@@ -269,8 +270,42 @@ class _Designs:
             else:
                 phi[:, k] = np.broadcast_to(self.eval(sch.value, None, col=True, initial=init),
                                             (D, self.t.shape[0]))
-        valid = np.isfinite(xy).all(axis=(1, 2)) & np.isfinite(radii).all(axis=1)
-        return DesignSet(xy, radii, initials, phi, valid)
+        why = [""] * D
+
+        def reject(mask, reason: str) -> None:
+            for d in np.flatnonzero(mask):
+                why[d] = why[d] or reason
+
+        reject(~np.isfinite(xy).all(axis=(1, 2)), "an intersection has no solution")
+        reject(~(np.isfinite(radii).all(axis=1) & (radii > 0).all(axis=1)),
+               "a wheel's size is not positive")
+        # the model checks that depend on dimensions, per design (see checks.py)
+        scale = np.maximum(np.nanmax(np.abs(xy), axis=(1, 2)), 1.0)
+        tol = 1e-7 * scale
+        for k, w in enumerate(m.wheels):
+            node = self.local[w.name]
+            if node.teeth is not None:
+                z = self._full(self.eval(node.teeth, None))
+                reject(z != np.round(z), f"wheel `{w.name}` has a tooth count that is not "
+                                         "a whole number")
+        for pair in m.pairs:
+            a, b = m.wheels[pair.first], m.wheels[pair.second]
+            dv = xy[:, b.center] - xy[:, a.center]
+            dist = np.hypot(dv[:, 0], dv[:, 1])
+            ra, rb = radii[:, pair.first], radii[:, pair.second]
+            if pair.kind.is_mesh:
+                need = ra + rb if pair.kind.value == 0 else np.abs(ra - rb)
+                reject(np.abs(dist - need) > tol, f"wheels `{a.name}` and `{b.name}` do not "
+                                                  "touch")
+            else:
+                need = ra + rb if pair.kind.value == 3 else np.abs(ra - rb)
+                reject(dist <= need + tol, f"pulleys `{a.name}` and `{b.name}` are too close "
+                                           "for their belt")
+        for s in m.slots:
+            dv = xy[:, s.end] - xy[:, s.start]
+            reject(np.hypot(dv[:, 0], dv[:, 1]) <= tol, f"the ends of `{s.name}` coincide")
+        valid = np.array([not w for w in why], dtype=bool)
+        return DesignSet(xy, radii, initials, phi, valid, tuple(why))
 
 
 def _col(v):

@@ -209,4 +209,5 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0602", "NoSolution", "at some sample a group of bodies cannot be assembled"),
     ("M0603", "SlotOverrun", "a point runs past the end of its slot (a warning)"),
     ("M0605", "SamplesTooCoarse", "a wheel turns too far between two samples"),
+    ("M0606", "ScheduleUndefined", "a drive's schedule has no value at some sample"),
 )

@@ -389,7 +389,11 @@ class _Planner:
         (jx, jy), (tx, ty) = self.xy(j), self.xy(t)
         r = self.c.add(np.hypot(tx - jx, ty - jy), f"|{self.name(j)}{self.name(t)}|")
         ref = "the +x axis" if i < 0 else f"ray {self.name(j)}→{self.name(i)}"
-        self.add(Step(StepKind.POLAR, (t,), (i, j, t), (r,), drive=k,
+        init = self.c.add(self.initial(k), f"{d.name}.initial")
+        # (the driven body's turn from the sketch is then known exactly, whole turns and all,
+        # when the drive turns it against the ground: rolling steps read it)
+        self.add(Step(StepKind.POLAR, (t,), (i, j, t), (r, init), drive=k,
+                      bodies=(d.driven, d.reference),
                       note=f"turned by drive `{d.name}` about {self.name(j)} from {ref}"))
         return True
 

@@ -386,6 +386,12 @@ slot's ends. The simulation treats the slot's line as endless, so the positions 
 computed. The message gives the first time it happens, the label how far past the end the point
 is then, and the note at how many samples it is past an end. If the real part is that long,
 move the end point; otherwise shorten the stroke. The exit status stays 0."""),
+    "M0606": (None, """
+A drive's schedule has no value at some sample: a function in it left its domain (`asin` or
+`acos` of a number beyond ±1, `sqrt` or `log` of a negative number, a division by zero), so
+nothing can be placed there. `mechc check` and `mechc run` name the drive and the first time;
+with `--allow-partial` those samples are written as not valid. Keep the schedule defined over
+the whole duration, for example with `clamp(x, -1, 1)` inside `asin`."""),
     "M0605": (None, """
 A rolling relation is followed on unwrapped angles, so a wheel must not turn by half a revolution
 or more between two samples: such a turn cannot be told from its opposite. mechc stops when a

@@ -62,7 +62,7 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
                                first.sample)
         raise SimulationError(result, [diag])
     res = _result(model, out, times, 0, warnings)
-    coarse = coarse_wheels(model, res.wheel_angles, steps)
+    coarse = coarse_wheels(model, res.wheel_angles, steps, out.Phi[0])
     if coarse:
         raise SimulationError(result, coarse)
     return res
@@ -141,8 +141,11 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
         if bad.size:
             d = int(bad[0])
             raise SimulationError(mech.result, [Diagnostic(
-                "M0405", f"design {d} cannot be sketched: an intersection has no solution "
-                         "with " + ", ".join(f"`{k}` = {v[d]:g}" for k, v in values.items()),
+                "M0405" if "intersection" in ds.why[d] else "M0515" if "touch" in ds.why[d]
+                else "M0520" if "belt" in ds.why[d] else "M0506" if "coincide" in ds.why[d]
+                else "M0518" if "size" in ds.why[d] else "M0407",
+                f"design {d} is not a valid mechanism: {ds.why[d]}, with "
+                + ", ".join(f"`{k}` = {v[d]:g}" for k, v in values.items()),
                 mech.model.origin, "no sketch for these dimensions",
                 help="pass allow_partial=True to keep the other designs (this one is marked "
                      "not valid)")])

@@ -78,14 +78,19 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
                                                     plan.ground_consts[1::2])):
         X[g, 0] = C[:, cx, None]
         X[g, 1] = C[:, cy, None]
-    valid = np.ones((D, S), dtype=bool)
+    # a drive whose schedule has no value (NaN, inf) at a sample: nothing can be placed there
+    valid = np.isfinite(Phi).all(axis=1) if Phi.shape[1] else np.ones((D, S), dtype=bool)
     failures: list[Failure] = []
+    if not valid.all():
+        where = np.argwhere(~valid)
+        d, s = where[np.argsort(where[:, 1], kind="stable")][0]
+        failures.append(Failure(-1, int(d), int(s)))
     scale = max(1.0, float(np.nanmax(np.abs(C))) if C.size else 1.0)
     # bodies' orientations relative to the sketch, unwrapped over the samples (ground: 0); only
     # plans with rolling pairs need them
     TH = None
     if any(s.kind is StepKind.ROLL or any(e.kind is EqKind.ROLLING for e in s.equations)
-           for s in plan.steps):
+           for s in plan.steps):  # (the POLAR steps then record the angles they set)
         TH = np.full((len(plan.body_names), D, S), np.nan)
         TH[0] = 0.0
     total = max(1, len(plan.steps))
@@ -101,6 +106,8 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
             ok = _roll(step, X, C, TH)
         elif step.kind is StepKind.PLACE and step.points[1] < 0:
             ok = _place_turned(step, X, C, TH)
+        elif step.kind is StepKind.POLAR:
+            ok = _polar(step, X, C, Phi, TH)
         else:
             ok = _KERNELS[step.kind](step, X, C, Phi)
         if ok is True:
@@ -152,10 +159,19 @@ def _put(step: Step, X, C, ex, ey) -> None:
 
 
 def _unwrapped(angle: np.ndarray, near: np.ndarray | float) -> np.ndarray:
-    """``angle`` (D, S) made continuous along the samples, its first sample the turn nearest
-    to ``near`` (per design)."""
-    out = np.unwrap(angle, axis=-1)
-    first = out[..., :1]
+    """``angle`` (D, S) made continuous along the samples over its finite values (a failed
+    sample in between does not spoil the ones after it), its first sample the turn nearest to
+    ``near`` (per design)."""
+    finite = np.isfinite(angle)
+    if finite.all():
+        out = np.unwrap(angle, axis=-1)
+    else:  # carry the last finite value over the gaps, unwrap, then put the gaps back
+        idx = np.where(finite, np.arange(angle.shape[-1]), 0)
+        np.maximum.accumulate(idx, axis=-1, out=idx)
+        filled = np.take_along_axis(np.where(finite, angle, 0.0), idx, axis=-1)
+        out = np.unwrap(filled, axis=-1)
+        out[~finite] = np.nan
+    first = np.take_along_axis(out, np.argmax(finite, axis=-1)[..., None], axis=-1)
     return out - 2 * np.pi * np.round((first - near) / (2 * np.pi))
 
 
@@ -165,11 +181,11 @@ def _roll(step: Step, X, C, TH):
     c1, c2, p, q = step.points
     b1, b2 = step.bodies
     r1, r2, sign, phi0, a0 = (_col(C, k) for k in step.consts)
-    if p >= 0:
+    if p < 0 or np.isfinite(TH[b1]).any():
+        th1 = TH[b1]  # the angle state: exact (set by a drive, a rolling step or a block)
+    else:
         raw = np.arctan2(X[q, 1] - X[p, 1], X[q, 0] - X[p, 0]) - a0
         th1 = _unwrapped(raw, 0.0)
-    else:
-        th1 = TH[b1]
     phi = _unwrapped(np.arctan2(X[c2, 1] - X[c1, 1], X[c2, 0] - X[c1, 0]), phi0)
     # at the sketch both angles are 0 and phi = phi0
     const = -(r1 + sign * r2) * phi0
@@ -205,9 +221,12 @@ def _slot_turn(step: Step, X, C, Phi):
     return ok
 
 
-def _polar(step: Step, X, C, Phi):
+def _polar(step: Step, X, C, Phi, TH=None):
     i, j, t = step.points
     phi = Phi[:, step.drive]
+    if TH is not None and len(step.bodies) == 2 and step.bodies[1] == 0:
+        # turned against the ground: the body's angle from the sketch, exact for any turn
+        TH[step.bodies[0]] = phi - _col(C, step.consts[1])
     if i >= 0:
         phi = phi + np.arctan2(X[i, 1] - X[j, 1], X[i, 0] - X[j, 0])
     r = _col(C, step.consts[0])
@@ -375,12 +394,13 @@ class _Block:
                 L = np.sqrt((ex - sx) ** 2 + (ey - sy) ** 2)
                 rows.append(((cx - sx) * (ey - sy) - (cy - sy) * (ex - sx)) / L)
             elif e.kind is EqKind.ANGLE:
+                # 2·sin(d/2): zero only at whole turns, not also at half turns as sin(d) is
                 a, b = e.angle_bodies
-                rows.append(np.sin(self.theta(X, Pk, a) - self.theta(X, Pk, b)))
+                rows.append(2 * np.sin((self.theta(X, Pk, a) - self.theta(X, Pk, b)) / 2))
             elif e.kind is EqKind.ROTARY:
                 a, b = e.angle_bodies
-                rows.append(np.sin(self.theta(X, Pk, a) - self.theta(X, Pk, b)
-                                   - (phi[:, e.drive] - self.initials[e.drive])))
+                rows.append(2 * np.sin((self.theta(X, Pk, a) - self.theta(X, Pk, b)
+                                        - (phi[:, e.drive] - self.initials[e.drive])) / 2))
             elif e.kind is EqKind.ALONG:
                 (sx, sy), (cx, cy), (ex, ey) = (self.pos(X, Pk, *r) for r in refs)
                 L = np.sqrt((ex - sx) ** 2 + (ey - sy) ** 2)

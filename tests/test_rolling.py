@@ -199,3 +199,49 @@ mechanism g {
 }""")
     (d,) = [d for d in both.diagnostics if d.code == "M0304"]
     assert "`db`" in d.message
+
+
+def test_a_drive_that_starts_whole_turns_from_the_sketch_keeps_them_in_the_train():
+    m = mechc.loads("""
+mechanism g {
+    ground O1 = (0, 0); ground O2 = (50, 0); joint M = (0, 10); joint N = (50, 15)
+    wheel a center O1 radius 20 carries [M]
+    wheel b center O2 radius 30 carries [N]
+    mesh a with b
+    drive d rotary at O1 from ground to M { angle = initial + 720 deg + 360 deg/s * t }
+}""")
+    r = m.simulate(steps=36)
+    th1 = 4 * np.pi + 2 * np.pi * r.times
+    assert np.abs(angles(r, "a") - th1).max() < 1e-9
+    assert np.abs(angles(r, "b") - (-(20 / 30) * th1)).max() < 1e-9
+    ref = solve_reference(m.model, r.times)
+    assert np.abs(ref["P"] - r.P).max() < 1e-8
+
+
+def test_a_fast_drive_with_gears_asks_for_more_samples():
+    m = mechc.loads("""
+mechanism g {
+    ground O1 = (0, 0); ground O2 = (50, 0); joint M = (0, 10)
+    wheel a center O1 radius 20 carries [M]
+    wheel b center O2 radius 30
+    mesh a with b
+    drive d rotary at O1 from ground to M { speed 288 deg/s }
+}""")
+    with pytest.raises(mechc.SimulationError, match="M0605"):
+        m.simulate(steps=10, duration=10.0)
+
+
+def test_designs_that_break_a_model_check_are_not_valid():
+    m = mechc.loads("""
+param r1 = 20 mm
+mechanism gp {
+    ground O1 = (0, 0); ground O2 = (60, 0); joint M = (0, 5); joint N = (60, 5)
+    wheel a center O1 radius r1 carries [M]
+    wheel b center O2 radius 40 carries [N]
+    mesh a with b
+    drive d rotary at O1 from ground to M { speed 60 rpm }
+}""")
+    r = m.simulate(steps=10, params={"r1": [20, 35]}, allow_partial=True)
+    assert r.valid[0].all() and not r.valid[1].any()
+    with pytest.raises(mechc.SimulationError, match="M0515"):
+        m.simulate(steps=10, params={"r1": [20, 35]})

@@ -357,3 +357,35 @@ mechanism block {
     K = C + 15 * e + 8 * nrm  # the block never turns: the tracer keeps its offset
     assert np.abs(P[:, idx(m, "C")] - C).max() < 1e-9
     assert np.abs(P[:, idx(m, "K")] - K).max() < 1e-9
+
+
+def test_a_numeric_block_does_not_stop_half_a_turn_away():
+    """A drive between two moving links (one numeric block) asked for 180 degrees more than the
+    sketch: a residual with roots at half turns would accept the sketch as it is."""
+    m = model_of("""
+mechanism f {
+    ground O2 = (0, 0); ground O4 = (60, 0)
+    joint A = (0, 20)
+    joint B = intersect(circle(A, 70), circle(O4, 50), left)
+    link crank = [O2, A]; link coupler = [A, B]; link rocker = [O4, B]
+    drive d rotary at A from O2 to B { angle = initial + 100 deg + 5 deg/s * t }
+}""")
+    t, P, valid = run(m, steps=20)
+    ref = solve_reference(m, t)
+    both = valid & ref["valid"]
+    assert both.any()
+    assert np.abs(ref["P"][both] - P[both]).max() < 1e-8
+
+
+def test_a_schedule_without_a_value_stops_the_run():
+    mech = mechc.loads("""
+mechanism s {
+    ground O = (0, 0); joint A = (0, 20)
+    link crank = [O, A]
+    drive d rotary at O from ground to A { angle = 90 deg + asin(2 * t / 1 s - 0.5) }
+    simulate { steps 10 }
+}""")
+    with pytest.raises(mechc.SimulationError, match="M0606"):
+        mech.simulate()
+    r = mech.simulate(allow_partial=True)
+    assert r.valid[:8].all() and not r.valid[8:].any()
