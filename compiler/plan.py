@@ -549,8 +549,12 @@ class _Planner:
                       self.c.add(phi0, f"{w1.name}-{w2.name}.phi0"),
                       self.c.add(a0, f"{self.bname(b1)}.angle0"))
             kind = "meshes with" if pair.kind.is_mesh else "is belted to"
+            # a body holding both centers turns the line between them with it: its angle
+            # state then gives φ exactly (whole turns too)
+            carrier = next((b for b, body in enumerate(self.m.bodies)
+                            if w1.center in body.points and w2.center in body.points), -1)
             self.steps.append(Step(StepKind.ROLL, (), (w1.center, w2.center, p, q), consts,
-                                   bodies=(b1, b2),
+                                   bodies=(b1, b2, carrier),
                                    note=f"`{w2.name}` turns as it rolls: it {kind} "
                                         f"`{w1.name}`"))
             self.angle_known.add(b2)

@@ -179,14 +179,18 @@ def _roll(step: Step, X, C, TH):
     """The second wheel's orientation from the first's: r1·(θ1 − φ) ± r2·(θ2 − φ) = const
     (± is + for an external mesh and a crossed belt), exact for any number of turns."""
     c1, c2, p, q = step.points
-    b1, b2 = step.bodies
+    b1, b2 = step.bodies[:2]
+    carrier = step.bodies[2] if len(step.bodies) > 2 else -1
     r1, r2, sign, phi0, a0 = (_col(C, k) for k in step.consts)
     if p < 0 or np.isfinite(TH[b1]).any():
         th1 = TH[b1]  # the angle state: exact (set by a drive, a rolling step or a block)
     else:
         raw = np.arctan2(X[q, 1] - X[p, 1], X[q, 0] - X[p, 0]) - a0
         th1 = _unwrapped(raw, 0.0)
-    phi = _unwrapped(np.arctan2(X[c2, 1] - X[c1, 1], X[c2, 0] - X[c1, 0]), phi0)
+    if carrier >= 0 and np.isfinite(TH[carrier]).any():
+        phi = phi0 + TH[carrier]  # the line of centers turns with the body that holds both
+    else:
+        phi = _unwrapped(np.arctan2(X[c2, 1] - X[c1, 1], X[c2, 0] - X[c1, 0]), phi0)
     # at the sketch both angles are 0 and phi = phi0
     const = -(r1 + sign * r2) * phi0
     TH[b2] = phi + (const - r1 * (th1 - phi)) / (sign * r2)

@@ -245,3 +245,23 @@ mechanism gp {
     assert r.valid[0].all() and not r.valid[1].any()
     with pytest.raises(mechc.SimulationError, match="M0515"):
         m.simulate(steps=10, params={"r1": [20, 35]})
+
+
+def test_a_carrier_that_starts_whole_turns_from_the_sketch_keeps_them_in_the_planet():
+    text = """
+mechanism planetary {
+    ground O = (0, 0)
+    joint  A = (30, 0)
+    point  M = (30, 10)
+    link  arm = [O, A]
+    wheel sun    center O radius 20 on ground
+    wheel planet center A radius 10 carries [M]
+    mesh  sun with planet external
+    drive spin rotary at O from ground to A { angle = initial + 720 deg + 180 deg/s * t }
+}"""
+    m = mechc.loads(text)
+    r = m.simulate(steps=90)
+    arm = 4 * np.pi + np.pi * r.times
+    assert np.abs(angles(r, "planet") - 3 * arm).max() < 1e-9
+    ref = solve_reference(m.model, r.times)
+    assert np.abs(ref["P"] - r.P).max() < 1e-8
