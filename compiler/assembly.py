@@ -137,44 +137,35 @@ def coarse_wheels(model: Model, wheel_angles, steps: int, Phi=None) -> list[Diag
     positions cannot show a step past half a turn)."""
     import numpy as np
 
-    out = []
+    out: list[Diagnostic] = []
     if wheel_angles.shape[0] < 2 or not model.pairs:
         return out
-    if Phi is not None:
+
+    def check(series, what: str, name: str, origin, note: str) -> None:
+        jumps = np.abs(np.diff(series))
+        if not np.isfinite(jumps).any() or np.nanmax(jumps) <= MAX_WHEEL_STEP:
+            return
+        worst = float(np.nanmax(jumps))
+        i = int(np.nanargmax(jumps))
+        need = int(math.ceil(steps * worst / (MAX_WHEEL_STEP / 2)))
+        out.append(Diagnostic(
+            "M0605", f"the samples are too far apart for {what} `{name}`: it turns "
+                     f"{fmt(math.degrees(worst))} deg between samples {i} and {i + 1}",
+            origin, "turns too far between samples", Severity.ERROR,
+            (note.format(limit=fmt(math.degrees(MAX_WHEEL_STEP))),),
+            f"take more samples: `simulate {{ steps {need} }}` or `--steps {need}`"))
+
+    if Phi is not None:  # the drives first: what they set is exact, not read back
         for k, d in enumerate(model.drives):
-            if d.kind is not DriveKind.ROTARY:
-                continue
-            jumps = np.abs(np.diff(Phi[k]))
-            if not np.isfinite(jumps).any() or np.nanmax(jumps) <= MAX_WHEEL_STEP:
-                continue
-            worst = float(np.nanmax(jumps))
-            i = int(np.nanargmax(jumps))
-            need = int(math.ceil(steps * worst / (MAX_WHEEL_STEP / 2)))
-            out.append(Diagnostic(
-                "M0605", f"the samples are too far apart for drive `{d.name}`: it turns "
-                         f"{fmt(math.degrees(worst))} deg between samples {i} and {i + 1}",
-                d.origin, "turns too far between samples", Severity.ERROR,
-                (f"with gears or belts a drive may turn at most "
-                 f"{fmt(math.degrees(MAX_WHEEL_STEP))} deg between samples",),
-                f"take more samples: `simulate {{ steps {need} }}` or `--steps {need}`"))
+            if d.kind is DriveKind.ROTARY:
+                check(Phi[k], "drive", d.name, d.origin,
+                      "with gears or belts a drive may turn at most {limit} deg between samples")
         if out:
             return out
     for w_i, w in enumerate(model.wheels):
-        steps_taken = np.abs(np.diff(wheel_angles[:, w_i]))
-        if not np.isfinite(steps_taken).any():
-            continue
-        worst = float(np.nanmax(steps_taken))
-        if worst <= MAX_WHEEL_STEP:
-            continue
-        k = int(np.nanargmax(steps_taken))
-        need = int(math.ceil(steps * worst / (MAX_WHEEL_STEP / 2)))
-        out.append(Diagnostic(
-            "M0605", f"the samples are too far apart for wheel `{w.name}`: it turns "
-                     f"{fmt(math.degrees(worst))} deg between samples {k} and {k + 1}",
-            w.origin, "turns too far between samples", Severity.ERROR,
-            (f"a wheel may turn at most {fmt(math.degrees(MAX_WHEEL_STEP))} deg between "
-             "samples for its rolling to be followed exactly",),
-            f"take more samples: `simulate {{ steps {need} }}` or `--steps {need}`"))
+        check(wheel_angles[:, w_i], "wheel", w.name, w.origin,
+              "a wheel may turn at most {limit} deg between samples for its rolling to be "
+              "followed exactly")
     return out
 
 

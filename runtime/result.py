@@ -31,6 +31,13 @@ def atomic_write(path: str | Path, write) -> None:
         raise
 
 
+def _index(names: tuple[str, ...], name: str) -> int:
+    try:
+        return names.index(name)
+    except ValueError:
+        raise KeyError(f"no point `{name}`; the points are " + ", ".join(names)) from None
+
+
 @dataclass
 class Result:
     """Positions and drive values of one design over time.
@@ -55,11 +62,7 @@ class Result:
 
     def point(self, name: str) -> np.ndarray:
         """The path of one point: (samples, 2)."""
-        try:
-            return self.P[:, self.point_names.index(name)]
-        except ValueError:
-            raise KeyError(f"no point `{name}`; the points are "
-                           + ", ".join(self.point_names)) from None
+        return self.P[:, _index(self.point_names, name)]
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {"P": self.P, "point_names": np.array(self.point_names, dtype=str),
@@ -115,11 +118,7 @@ class DesignResults:
 
     def point(self, name: str) -> np.ndarray:
         """The paths of one point in every design: (designs, samples, 2)."""
-        try:
-            return self.P[:, :, self.point_names.index(name)]
-        except ValueError:
-            raise KeyError(f"no point `{name}`; the points are "
-                           + ", ".join(self.point_names)) from None
+        return self.P[:, :, _index(self.point_names, name)]
 
     def design(self, d: int) -> Result:
         """One design as a plain Result."""
