@@ -10,7 +10,7 @@ from .compiler import CompileResult, Model
 from .compiler.assembly import coarse_wheels, explain_failure, slot_overruns
 from .compiler.plan import Plan, plan_constants
 from .compiler.structure import structure_matrices
-from .runtime.execute import run_plan
+from .runtime.execute import run_plan, unwrap_angles
 from .runtime.result import DesignResults, Result
 
 __all__ = ["simulate_model", "simulate_designs", "sample_times"]
@@ -39,12 +39,7 @@ def _wheel_angles(model: Model, P: np.ndarray, TH: np.ndarray | None = None) -> 
         c0, q0 = model.points[w.center], model.points[q]
         a0 = math.atan2(q0.y - c0.y, q0.x - c0.x)
         v = P[:, q] - P[:, w.center]
-        ang = np.arctan2(v[:, 1], v[:, 0]) - a0
-        good = np.isfinite(ang)
-        if good.any():
-            ang[good] = np.unwrap(ang[good])
-            ang[good] -= 2 * np.pi * np.round(ang[good][0] / (2 * np.pi))
-        out[:, w_i] = ang
+        out[:, w_i] = unwrap_angles((np.arctan2(v[:, 1], v[:, 0]) - a0)[None], 0.0)[0]
     return out
 
 

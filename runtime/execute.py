@@ -23,7 +23,7 @@ import numpy as np
 from ..compiler.law import evaluate_law
 from ..compiler.plan import EqKind, Plan, Step, StepKind
 
-__all__ = ["Failure", "RunOutput", "run_plan"]
+__all__ = ["Failure", "RunOutput", "run_plan", "unwrap_angles"]
 
 #: Newton stops when every residual is below this, relative to the mechanism's size.
 NEWTON_TOL = 1e-12
@@ -119,9 +119,8 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
             failures.append(Failure(index, int(d), int(s)))
         valid &= ok
     P = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view
-    raw = P
+    raw = P  # the positions as far as each step got (X is not touched again)
     if failures:
-        raw = P.copy()
         P = P.copy()
         P[~valid] = np.nan
     return RunOutput(P, Phi, valid, failures, raw, TH)
@@ -158,7 +157,7 @@ def _put(step: Step, X, C, ex, ey) -> None:
         X[t, 1] = ay + u * ey + v * ex
 
 
-def _unwrapped(angle: np.ndarray, near: np.ndarray | float) -> np.ndarray:
+def unwrap_angles(angle: np.ndarray, near: np.ndarray | float) -> np.ndarray:
     """``angle`` (D, S) made continuous along the samples over its finite values (a failed
     sample in between does not spoil the ones after it), its first sample the turn nearest to
     ``near`` (per design)."""
@@ -186,11 +185,11 @@ def _roll(step: Step, X, C, TH):
         th1 = TH[b1]  # the angle state: exact (set by a drive, a rolling step or a block)
     else:
         raw = np.arctan2(X[q, 1] - X[p, 1], X[q, 0] - X[p, 0]) - a0
-        th1 = _unwrapped(raw, 0.0)
+        th1 = unwrap_angles(raw, 0.0)
     if carrier >= 0 and np.isfinite(TH[carrier]).any():
         phi = phi0 + TH[carrier]  # the line of centers turns with the body that holds both
     else:
-        phi = _unwrapped(np.arctan2(X[c2, 1] - X[c1, 1], X[c2, 0] - X[c1, 0]), phi0)
+        phi = unwrap_angles(np.arctan2(X[c2, 1] - X[c1, 1], X[c2, 0] - X[c1, 0]), phi0)
     # at the sketch both angles are 0 and phi = phi0
     const = -(r1 + sign * r2) * phi0
     TH[b2] = phi + (const - r1 * (th1 - phi)) / (sign * r2)
@@ -499,7 +498,7 @@ def _numeric(step: Step, P, C, Phi, scale, body_points, progress=None,
                 series[b] = TH[b]
             else:  # a known body's orientation, unwrapped over the samples
                 raw = np.arctan2(P[q, 1] - P[p, 1], P[q, 0] - P[p, 0]) - a0[:, None]
-                series[b] = _unwrapped(raw, 0.0)
+                series[b] = unwrap_angles(raw, 0.0)
         for n, consts in one.pair_consts.items():
             if len(consts) == 4:
                 one.phi_ref[n] = consts[3].copy()
