@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import argparse
 import difflib
-import os
 import sys
 from pathlib import Path
 
 __all__ = ["add_parser", "run"]
 
 from .cli import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, _usage
+from .runtime.files import replace_contents
 
 _EPILOG = """\
 examples:
@@ -115,7 +115,7 @@ def _one(path: Path, args, color: bool) -> str:
             print(f"would reformat {name}")
         return "changed"
     try:
-        write_atomically(path, new)
+        replace_contents(path, new)
     except OSError as exc:
         print(f"mechc: error: cannot write `{name}`: {exc.strerror or exc}", file=sys.stderr)
         return "failed"
@@ -159,19 +159,6 @@ def _print_diff(old: str, new: str, name: str) -> None:
         text = (f"--- {name} (original)\n+++ {name} (formatted)\n"
                 "(only line endings, a byte-order mark or the end of the file change)\n")
     sys.stdout.write(text)
-
-
-def write_atomically(path: Path, data: bytes) -> None:
-    """Replace ``path``'s contents with ``data`` atomically (the runtime's ``atomic_write``),
-    keeping the file's permission bits; refuses (PermissionError) a file that may not be
-    written or is marked read-only, as an editor would."""
-    from .runtime.result import atomic_write
-
-    target = Path(os.path.realpath(path))  # through a symlink, not over it
-    mode = target.stat().st_mode & 0o7777
-    if not os.access(target, os.W_OK) or not mode & 0o222:  # root too keeps off a read-only file
-        raise PermissionError(13, "the file is read-only", str(path))
-    atomic_write(target, lambda f: f.write(data), mode=mode)
 
 
 def _tally(changed: int, unchanged: int, failed: int, dry: bool) -> str:

@@ -9,10 +9,9 @@ matplotlib is imported here only, and only when a graph is drawn.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
+from .runtime.files import atomic_write
 from .compiler.lower import ConstraintGraph, EdgeKind, VertexKind
 
 __all__ = ["draw_graph"]
@@ -86,16 +85,7 @@ def draw_graph(graph: ConstraintGraph, out: str | Path, *, title: str | None = N
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_title(title or f"constraint graph of `{graph.model}`", fontsize=10)
     ax.axis("off")
-    fd, tmp = tempfile.mkstemp(prefix=".graph-", suffix=out.suffix, dir=out.parent or ".")
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
     try:
-        fig.savefig(tmp, format=out.suffix[1:], bbox_inches="tight")
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        atomic_write(out, lambda f: fig.savefig(f, format=out.suffix[1:], bbox_inches="tight"))
     finally:
         plt.close(fig)

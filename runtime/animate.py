@@ -34,7 +34,6 @@ import base64
 import io
 import json
 import math
-import os
 import shutil
 import subprocess
 import tempfile
@@ -44,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .result import atomic_write
+from .files import atomic_path, atomic_write
 
 __all__ = [
     "ANIMATION_FORMATS", "AnimationError", "DEFAULT_DPI", "DEFAULT_FPS", "DEFAULT_SIZE",
@@ -951,23 +950,6 @@ def _rgba(color: str, alpha: float) -> tuple[float, float, float, float]:
 
 # ---- writing files -----------------------------------------------------------------------------
 
-def _atomic_path(path: Path, write) -> None:
-    """Call ``write(tmp_path)`` with a temporary path beside ``path`` (same suffix), then rename
-    it into place; nothing is left behind if it fails (for programs that write by name)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part" + path.suffix,
-                               dir=path.parent if str(path.parent) else ".")
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 class _Quantizer:
     """Map RGBA frames to one palette of 255 colours, exactly where a pixel's colour is in it
     and to the nearest entry otherwise, through a table over all 2^24 colours filled as
@@ -1128,7 +1110,7 @@ def _write_mp4(scene: Scene, indices, path: Path, fps: float, progress) -> None:
                 raise EncoderFailed(f"ffmpeg could not encode the video (exit status {rc})",
                                     said[-1] if said else "")
 
-    _atomic_path(path, encode)
+    atomic_path(path, encode)
 
 
 PLAYER_CSS = """\

@@ -4,36 +4,14 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DesignResults", "Result", "atomic_write"]
+from .files import atomic_write
 
-
-def atomic_write(path: str | Path, write, mode: int | None = None) -> None:
-    """Call ``write(file)`` on a temporary file beside ``path``, then rename it into place: a
-    failing run never leaves a partial file. The file gets permission bits ``mode``, or by
-    default those of an ordinary new file (not mkstemp's 0600)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        if mode is None:
-            umask = os.umask(0)
-            os.umask(umask)
-            mode = 0o666 & ~umask
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+__all__ = ["DesignResults", "Result"]
 
 
 def _index(names: tuple[str, ...], name: str) -> int:

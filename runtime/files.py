@@ -1,0 +1,111 @@
+"""Writing files atomically: the one place every file mechc writes goes through.
+
+Results (`.npz`, `.csv`), pictures and animations, the constraint-graph drawing and the sources
+that `mechc fmt` rewrites are all written to a temporary file beside the target and renamed
+into place, so a reader sees the old file or the whole new one, and a failing or interrupted
+run (an exception, Ctrl-C, a full disk) leaves no partial file and no temporary behind.
+
+The temporary file is created with `O_CREAT | O_EXCL` and mode 0o666, so the kernel applies
+the process's umask exactly as it does for an ordinary new file. Nothing here reads or sets
+the process-wide umask, so writes from several threads at once are safe; each temporary
+name is unique (process id, thread id and a random part), and a name that exists is never
+reused.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import BinaryIO
+
+__all__ = ["atomic_path", "atomic_write", "replace_contents"]
+
+_FLAGS = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0) \
+    | getattr(os, "O_NOFOLLOW", 0)
+
+
+def _create_temporary(path: Path, suffix: str, mode: int | None) -> tuple[int, Path]:
+    folder = path.parent if str(path.parent) else Path(".")
+    while True:
+        name = (f".{path.name}.{os.getpid()}-{threading.get_ident()}-{secrets.token_hex(4)}"
+                f".part{suffix}")
+        tmp = folder / name
+        try:
+            fd = os.open(tmp, _FLAGS, 0o666)
+        except FileExistsError:
+            continue
+        if mode is not None:
+            try:
+                os.fchmod(fd, mode)
+            except BaseException:
+                os.close(fd)
+                tmp.unlink(missing_ok=True)
+                raise
+        return fd, tmp
+
+
+def _sync_folder(folder: Path) -> None:
+    """Make the rename durable (best effort: not every file system opens folders)."""
+    try:
+        fd = os.open(folder if str(folder) else ".", os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def atomic_write(path: str | Path, write: Callable[[BinaryIO], object],
+                 mode: int | None = None) -> None:
+    """Call ``write(file)`` on a temporary binary file beside ``path``, flush and fsync it, then
+    rename it into place. The file gets permission bits ``mode``, or by default those of an
+    ordinary new file (0o666 less the umask)."""
+    path = Path(path)
+    fd, tmp = _create_temporary(path, "", mode)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _sync_folder(path.parent)
+
+
+def atomic_path(path: str | Path, write: Callable[[str], object],
+                mode: int | None = None) -> None:
+    """Call ``write(tmp)`` with the name of a temporary file beside ``path`` that has the same
+    suffix (for programs that write by name and choose the format from it, such as ffmpeg),
+    then rename it into place. The temporary file exists, empty, when ``write`` is called."""
+    path = Path(path)
+    fd, tmp = _create_temporary(path, path.suffix, mode)
+    os.close(fd)
+    try:
+        write(str(tmp))
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _sync_folder(path.parent)
+
+
+def replace_contents(path: str | Path, data: bytes) -> None:
+    """Replace an existing file's contents with ``data`` atomically, keeping its permission
+    bits and writing through a symlink rather than over it. A file that may not be written,
+    or is marked read-only, is refused with PermissionError (root too keeps off it, as an
+    editor would)."""
+    target = Path(os.path.realpath(path))
+    st_mode = target.stat().st_mode & 0o7777
+    if not os.access(target, os.W_OK) or not st_mode & 0o222:
+        raise PermissionError(13, "the file is read-only", str(path))
+    atomic_write(target, lambda f: f.write(data), mode=st_mode)

@@ -1,0 +1,126 @@
+"""`mechc.runtime.files`: the one atomic writer, its permissions, its clean-up and its threads."""
+
+from __future__ import annotations
+
+import os
+import threading
+from pathlib import Path
+
+import pytest
+
+from mechc.runtime.files import atomic_path, atomic_write, replace_contents
+
+
+@pytest.fixture
+def umask_027():
+    old = os.umask(0o027)
+    try:
+        yield 0o027
+    finally:
+        os.umask(old)
+
+
+def test_new_file_gets_the_permissions_of_an_ordinary_new_file(tmp_path, umask_027):
+    out = tmp_path / "a.bin"
+    atomic_write(out, lambda f: f.write(b"data"))
+    assert out.read_bytes() == b"data"
+    assert out.stat().st_mode & 0o777 == 0o640
+    assert os.listdir(tmp_path) == ["a.bin"]
+
+
+def test_explicit_mode(tmp_path):
+    out = tmp_path / "a.bin"
+    atomic_write(out, lambda f: f.write(b"x"), mode=0o600)
+    assert out.stat().st_mode & 0o777 == 0o600
+
+
+@pytest.mark.parametrize("exc", [RuntimeError("boom"), KeyboardInterrupt(), OSError(28, "full")])
+def test_a_failing_write_leaves_the_old_file_and_no_temporary(tmp_path, exc):
+    out = tmp_path / "a.bin"
+    out.write_bytes(b"old")
+
+    def write(f):
+        f.write(b"partial")
+        raise exc
+
+    with pytest.raises(type(exc)):
+        atomic_write(out, write)
+    assert out.read_bytes() == b"old"
+    assert os.listdir(tmp_path) == ["a.bin"]
+
+
+def test_atomic_path_hands_over_a_name_with_the_suffix(tmp_path, umask_027):
+    out = tmp_path / "movie.mp4"
+    seen = []
+
+    def write(name: str):
+        seen.append(name)
+        assert Path(name).exists() and Path(name).parent == tmp_path
+        Path(name).write_bytes(b"frames")
+
+    atomic_path(out, write)
+    assert seen[0].endswith(".mp4")
+    assert out.read_bytes() == b"frames"
+    assert out.stat().st_mode & 0o777 == 0o640
+    assert os.listdir(tmp_path) == ["movie.mp4"]
+
+
+def test_atomic_path_cleans_up_on_failure(tmp_path):
+    def write(name: str):
+        Path(name).write_bytes(b"half")
+        raise RuntimeError("encoder died")
+
+    with pytest.raises(RuntimeError):
+        atomic_path(tmp_path / "movie.mp4", write)
+    assert os.listdir(tmp_path) == []
+
+
+def test_concurrent_writers_under_a_umask(tmp_path, umask_027):
+    """Many threads writing at once: every file whole, every mode from the umask, no leftovers
+    (the umask is never touched, so no thread sees another's temporary umask)."""
+    errors: list[BaseException] = []
+
+    def work(k: int) -> None:
+        try:
+            for j in range(20):
+                atomic_write(tmp_path / f"f{k}.bin", lambda f, k=k, j=j: f.write(bytes([k, j]) * 1000))
+                atomic_write(tmp_path / "shared.bin", lambda f, k=k: f.write(bytes([k]) * 5000))
+        except BaseException as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors
+    assert os.umask(0o027) == 0o027
+    names = sorted(os.listdir(tmp_path))
+    assert names == sorted([f"f{k}.bin" for k in range(8)] + ["shared.bin"])
+    for k in range(8):
+        p = tmp_path / f"f{k}.bin"
+        assert p.read_bytes() == bytes([k, 19]) * 1000
+        assert p.stat().st_mode & 0o777 == 0o640
+    shared = (tmp_path / "shared.bin").read_bytes()
+    assert len(shared) == 5000 and len(set(shared)) == 1
+
+
+def test_replace_contents_keeps_mode_and_writes_through_a_symlink(tmp_path):
+    real = tmp_path / "real.mech"
+    real.write_bytes(b"old")
+    real.chmod(0o751)
+    link = tmp_path / "link.mech"
+    link.symlink_to(real)
+    replace_contents(link, b"new")
+    assert link.is_symlink()
+    assert real.read_bytes() == b"new"
+    assert real.stat().st_mode & 0o777 == 0o751
+
+
+def test_replace_contents_refuses_a_read_only_file(tmp_path):
+    f = tmp_path / "ro.mech"
+    f.write_bytes(b"keep")
+    f.chmod(0o444)
+    with pytest.raises(PermissionError):
+        replace_contents(f, b"new")
+    assert f.read_bytes() == b"keep"
