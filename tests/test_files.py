@@ -83,7 +83,8 @@ def test_concurrent_writers_under_a_umask(tmp_path, umask_027):
     def work(k: int) -> None:
         try:
             for j in range(20):
-                atomic_write(tmp_path / f"f{k}.bin", lambda f, k=k, j=j: f.write(bytes([k, j]) * 1000))
+                data = bytes([k, j]) * 1000
+                atomic_write(tmp_path / f"f{k}.bin", lambda f, data=data: f.write(data))
                 atomic_write(tmp_path / "shared.bin", lambda f, k=k: f.write(bytes([k]) * 5000))
         except BaseException as exc:  # pragma: no cover - reported below
             errors.append(exc)
