@@ -3,10 +3,12 @@
 For each example (the project's `examples/`, the spec's examples and its `bad/` ones when
 `../shared` is there) this runs `check` (plain, `--format json`, `--emit graph`),
 `fmt --check`, `plan`, `plan --json` and `run` in-process from the example's own folder, so
-that paths print as the bare file name, and compares what they print (and, for `run`, a
-digest of every array written) with `tests/golden/cli/<set>/<name>.txt`. The one line that differs from run to run, `run`'s
-elapsed time, is masked. These files pin the CLI's behaviour across refactors: a change in
-output is either a bug or a deliberate change whose golden files are regenerated with
+that paths print as the bare file name. It compares what they print (and, for `run`, a
+digest of every array written) with `tests/golden/cli/<set>/<name>.txt`. The one line that
+differs from run to run, `run`'s elapsed time, is masked.
+
+These files pin the CLI's behaviour across refactors: a change in output is either a bug or
+a deliberate change, whose golden files are regenerated with
 
     python3 tests/test_cli_golden.py --update
 
