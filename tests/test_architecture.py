@@ -222,3 +222,15 @@ def test_every_runtime_dependency_is_imported_by_the_package():
         module = {"pyyaml": "yaml", "pillow": "PIL"}.get(distribution, distribution)
         module = module.replace("-", "_")
         assert module in imported, f"{distribution} is declared but never imported"
+
+
+def test_the_source_tree_has_the_package_shape_for_static_tools():
+    """mechc/<folder> links to each top-level folder that package-dir maps into mechc, so
+    editors and type checkers resolve `mechc.compiler…` without knowing setuptools' mapping."""
+    package_dir: dict[str, str] = _config()["tool"]["setuptools"]["package-dir"]
+    for package, folder in package_dir.items():
+        if package == "mechc":
+            continue
+        link = REPO / "mechc" / package.removeprefix("mechc.")
+        assert link.is_symlink(), f"{link.relative_to(REPO)} is not a link"
+        assert link.resolve() == (REPO / folder).resolve()
