@@ -10,25 +10,70 @@ the process's umask exactly as it does for an ordinary new file. Nothing here re
 the process-wide umask, so writes from several threads at once are safe; each temporary
 name is unique (process id, thread id and a random part), and a name that exists is never
 reused.
+
+A process killed outright (SIGKILL, a power cut) cannot clean up. Its temporaries are
+recognisable by their name, `.<target>.<pid>-<thread>-<random>.part[<suffix>]`, and the next
+write to the same target removes those whose process no longer runs.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import secrets
 import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["atomic_path", "atomic_write", "replace_contents"]
+__all__ = ["atomic_path", "atomic_write", "remove_stale_temporaries", "replace_contents"]
 
 _FLAGS = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0) \
     | getattr(os, "O_NOFOLLOW", 0)
 
 
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    except OSError:
+        return True
+    return True
+
+
+def remove_stale_temporaries(path: str | Path) -> list[Path]:
+    """Remove the temporaries of earlier writes to ``path`` whose process is gone (killed
+    before it could clean up); return what was removed. Temporaries of running processes,
+    this one's included, are left alone."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    pattern = re.compile(rf"\.{re.escape(path.name)}\.(\d+)-\d+-[0-9a-f]{{8}}\.part(\.\w+)?")
+    removed: list[Path] = []
+    try:
+        entries = os.listdir(folder)
+    except OSError:
+        return removed
+    for entry in entries:
+        m = pattern.fullmatch(entry)
+        if m is None:
+            continue
+        pid = int(m.group(1))
+        if pid == os.getpid() or _running(pid):
+            continue
+        try:
+            (folder / entry).unlink()
+        except OSError:
+            continue
+        removed.append(folder / entry)
+    return removed
+
+
 def _create_temporary(path: Path, suffix: str, mode: int | None) -> tuple[int, Path]:
     folder = path.parent if str(path.parent) else Path(".")
+    remove_stale_temporaries(path)
     while True:
         name = (f".{path.name}.{os.getpid()}-{threading.get_ident()}-{secrets.token_hex(4)}"
                 f".part{suffix}")

@@ -125,3 +125,58 @@ def test_replace_contents_refuses_a_read_only_file(tmp_path):
     with pytest.raises(PermissionError):
         replace_contents(f, b"new")
     assert f.read_bytes() == b"keep"
+
+
+def _dead_pid() -> int:
+    """The pid of a process that has exited (and been reaped)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_leftovers_of_a_killed_writer_are_removed_by_the_next_write(tmp_path):
+    """A SIGKILLed process cannot clean up; its temporaries carry its pid, and the next write
+    to the same target removes them — and only them."""
+    dead = _dead_pid()
+    stale = [tmp_path / f".a.npz.{dead}-1-0123abcd.part",
+             tmp_path / f".movie.mp4.{dead}-7-deadbeef.part.mp4"]
+    live = tmp_path / f".a.npz.{os.getpid()}-1-feedf00d.part"  # a running writer's
+    other = tmp_path / f".b.npz.{dead}-1-0123abcd.part"  # another target's
+    unrelated = tmp_path / ".a.npz.notes"
+    for f in [*stale, live, other, unrelated]:
+        f.write_bytes(b"x" * 10)
+    atomic_write(tmp_path / "a.npz", lambda f: f.write(b"new"))
+    assert not stale[0].exists()
+    assert stale[1].exists()  # only the target written is cleaned
+    atomic_path(tmp_path / "movie.mp4", lambda name: Path(name).write_bytes(b"m"))
+    assert not stale[1].exists()
+    assert live.exists() and other.exists() and unrelated.exists()
+
+
+def test_a_real_sigkill_leaves_a_temporary_that_the_next_write_cleans(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    target = tmp_path / "big.bin"
+    code = (
+        "import sys, time\n"
+        "from mechc.runtime.files import atomic_write\n"
+        "def write(f):\n"
+        "    f.write(b'x' * 1000); f.flush(); print('writing', flush=True); time.sleep(60)\n"
+        f"atomic_write({str(target)!r}, write)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE)
+    assert proc.stdout is not None
+    assert proc.stdout.readline().strip() == b"writing"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    time.sleep(0.05)
+    left = [p for p in tmp_path.iterdir() if p.name.startswith(".big.bin.")]
+    assert len(left) == 1 and not target.exists()
+    atomic_write(target, lambda f: f.write(b"whole"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.bin"]
