@@ -418,7 +418,7 @@ def bench_animate() -> list[tuple]:
 
     from matplotlib.animation import PillowWriter
 
-    from mechc.runtime import animate as anim
+    from mechc.runtime import draw as anim
 
     res = _mechanism("fourbar").simulate()  # 360 samples: 360 frames
     n = res.P.shape[0]

@@ -83,14 +83,14 @@ class Result:
         a player); with ``path`` (.gif, .mp4 or .html) the file is written too. Options:
         ``fps``, ``frames``, ``size`` (pixels), ``dpi``, ``loop``, ``trace``, ``labels``
         (docs/animation.md)."""
-        from .animate import animate
+        from .draw import animate
 
         return animate(self, path, **opts)
 
     def plot(self, t: float | None = None, **opts):
         """A still at the sample nearest to time ``t`` (default: the first) as a matplotlib
         ``Figure``; ``path=`` (.png or .svg) writes it too."""
-        from .animate import plot
+        from .draw import plot
 
         return plot(self, t, **opts)
 

@@ -24,7 +24,8 @@ from PIL import Image, ImageSequence
 import mechc
 from mechc import animatecmd
 from mechc.cli import main
-from mechc.runtime import animate as anim
+from mechc.runtime import draw as anim
+from mechc.runtime.draw import gif as gif_writer
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -177,9 +178,9 @@ def test_gif_loop_and_fps(fourbar, tmp_path):
 
 
 def test_gif_delays_average_to_the_fps():
-    assert anim._gif_delays(6, 30) == [3, 4, 3, 3, 4, 3]
-    assert sum(anim._gif_delays(300, 30)) == 1000
-    assert min(anim._gif_delays(10, 100)) == 2
+    assert gif_writer._gif_delays(6, 30) == [3, 4, 3, 3, 4, 3]
+    assert sum(gif_writer._gif_delays(300, 30)) == 1000
+    assert min(gif_writer._gif_delays(10, 100)) == 2
 
 
 def test_html_page_is_self_contained_with_controls(fourbar, tmp_path):

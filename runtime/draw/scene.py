@@ -1,0 +1,396 @@
+"""What the scene is: the geometry of every element of a mechanism, from a Result alone.
+
+This module owns the reading of a Result for drawing (`topology`: the kind of each point, the
+traced points, each body's points, the wheels and the rolling pairs, from the metadata that
+``mechc/simulate.py`` writes or else from the structure matrices), the picture's geometry
+(`Layout`: the fixed limits at equal scale, sizes in points as data units, data to pixels, the
+body colours, the drives' directions, the readout's decimals), the shapes that do not depend on
+matplotlib (convex hulls, arrows, gear outlines, gear phases that interlock) and which samples
+become frames (`frame_indices`, `sample_at`). It imports no matplotlib and no other mechc
+module: the Result is taken duck-typed (`ResultLike`). The artists are made in ``figure.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from .style import BODY_COLORS, MARGIN_PX, READOUT_PT
+
+__all__ = [
+    "DEFAULT_DPI",
+    "DEFAULT_FPS",
+    "DEFAULT_SIZE",
+    "MAX_DEFAULT_FRAMES",
+    "Layout",
+    "ResultLike",
+    "Topology",
+    "Wheel",
+    "arrow",
+    "convex_hull",
+    "frame_indices",
+    "gear_outline",
+    "gear_phases",
+    "sample_at",
+    "topology",
+    "unit",
+]
+
+DEFAULT_SIZE = (640, 480)
+DEFAULT_DPI = 100.0
+DEFAULT_FPS = 30.0
+#: the samples drawn as frames, in order (what `frame_indices` returns)
+Indices = Sequence[int] | np.ndarray
+#: called with the fraction of the frames drawn so far
+Progress = Callable[[float], object]
+
+#: Without ``frames``, one frame per sample, but at most this many (evenly spaced).
+MAX_DEFAULT_FRAMES = 720
+
+
+def frame_indices(samples: int, frames: int | None = None) -> np.ndarray:
+    """The samples shown as frames: every sample, or ``frames`` of them evenly spaced (sample
+    ``k·samples // frames``, so a periodic motion loops without a repeated frame)."""
+    if samples < 1:
+        raise ValueError("there are no samples to draw")
+    if frames is None:
+        frames = min(samples, MAX_DEFAULT_FRAMES)
+    frames = int(frames)
+    if frames < 1:
+        raise ValueError(f"frames must be at least 1, not {frames}")
+    if frames > samples:
+        raise ValueError(f"{frames} frames are more than the {samples} samples simulated: "
+                         "simulate more steps")
+    return (np.arange(frames, dtype=np.int64) * samples) // frames
+
+
+def sample_at(result: ResultLike, t: float) -> int:
+    """The sample nearest to time ``t`` (in s)."""
+    times = np.asarray(result.Phi[0], float)
+    return int(np.argmin(np.abs(times - float(t))))
+
+
+class ResultLike(Protocol):
+    """What drawing reads of a :class:`~mechc.runtime.result.Result` (it is never imported
+    here): positions, times and drive values, validity, names, wheel angles, the structure
+    matrices and the drawing metadata."""
+
+    @property
+    def P(self) -> np.ndarray: ...
+    @property
+    def Phi(self) -> np.ndarray: ...
+    @property
+    def valid(self) -> np.ndarray: ...
+    @property
+    def point_names(self) -> tuple[str, ...]: ...
+    @property
+    def wheel_angles(self) -> np.ndarray: ...
+    @property
+    def structure(self) -> dict[str, Any]: ...
+    @property
+    def metadata(self) -> dict[str, Any]: ...
+
+# ---- the mechanism's structure, from the Result ------------------------------------------------
+
+@dataclass(frozen=True)
+class Wheel:
+    name: str
+    center: int
+    radius: float
+    body: int
+    teeth: int | None
+    module: float | None
+    column: int | None  # its column of wheel_angles
+
+
+@dataclass(frozen=True)
+class Topology:
+    kinds: tuple[str, ...]  # "ground", "joint" or "point", per point
+    traced: tuple[int, ...]
+    bodies: tuple[tuple[str, str, tuple[int, ...]], ...]  # (name, kind, points), 0 = ground
+    wheels: tuple[Wheel, ...]
+    pairs: tuple[tuple[int, int, int], ...]  # (first wheel, second wheel, kind 0..3)
+    S: np.ndarray  # (slots, 4): from, carried, to, block
+    I: np.ndarray  # (drives, 4): kind, i, j, k
+    W: np.ndarray  # (pairs, 8)
+
+
+def topology(result: ResultLike) -> Topology:
+    """What the drawing needs, from the metadata when mechc wrote it (else from B and W)."""
+    meta = result.metadata or {}
+    st = result.structure or {}
+    n = len(result.point_names)
+    B = np.asarray(st.get("B", np.zeros((1, n), np.int8))).reshape(-1, n)
+    if meta.get("bodies"):
+        bodies = tuple((b["name"], b["kind"], tuple(int(p) for p in b["points"]))
+                       for b in meta["bodies"])
+    else:
+        bodies = tuple(("ground" if r == 0 else f"body {r}", "ground" if r == 0 else "link",
+                        tuple(int(p) for p in np.flatnonzero(B[r]))) for r in range(B.shape[0]))
+        if not bodies:
+            bodies = (("ground", "ground", ()),)
+    ground = set(bodies[0][2])
+    kinds = tuple(meta.get("point_kinds") or
+                  ["ground" if i in ground else "joint" for i in range(n)])
+    traced = tuple(int(i) for i in meta.get("traced", ()))
+    W = np.asarray(st.get("W", np.zeros((0, 8))), float).reshape(-1, 8)
+    radii_by_design = meta.get("wheel_radii")
+    design = meta.get("design")
+    wheels: list[Wheel] = []
+    if meta.get("wheels") is not None:
+        for k, w in enumerate(meta["wheels"]):
+            r = float(w["radius"])
+            if radii_by_design is not None and design is not None:
+                r = float(radii_by_design[design][k])
+            module = w.get("module")
+            teeth = w.get("teeth")
+            if teeth and radii_by_design is not None and design is not None:
+                module = 2 * r / teeth  # this design's size
+            wheels.append(Wheel(w["name"], int(w["center"]), r, int(w["body"]),
+                                 int(teeth) if teeth else None,
+                                 float(module) if module else None, k))
+        pairs = tuple((int(p["first"]), int(p["second"]), int(p["kind"]))
+                      for p in meta.get("pairs", ()))
+    else:  # a Result made by hand: the wheels of the rolling pairs, as W describes them
+        index: dict[tuple[int, int], int] = {}
+        plist = []
+        for row in W:
+            ends = []
+            for c, r, b in ((row[0], row[2], row[4]), (row[1], row[3], row[5])):
+                key = (int(c), int(b))
+                if key not in index:
+                    index[key] = len(wheels)
+                    wheels.append(Wheel(f"wheel {len(wheels)}", int(c), float(r), int(b),
+                                         None, None, None))
+                ends.append(index[key])
+            plist.append((ends[0], ends[1], int(row[7])))
+        pairs = tuple(plist)
+    S = np.asarray(st.get("S", np.zeros((0, 4))), np.int64).reshape(-1, 4)
+    I = np.asarray(st.get("I", np.zeros((0, 4))), np.int64).reshape(-1, 4)
+    return Topology(kinds, traced, bodies, tuple(wheels), pairs, S, I, W)
+
+
+def convex_hull(points: np.ndarray) -> list[int]:
+    """Indices (into ``points``) of the convex hull, counter-clockwise (monotone chain)."""
+    order = sorted(range(len(points)), key=lambda i: (points[i][0], points[i][1]))
+    if len(order) <= 2:
+        return order
+    scale = float(np.ptp(points, axis=0).max()) or 1.0
+
+    def cross(o, a, b):
+        return ((points[a][0] - points[o][0]) * (points[b][1] - points[o][1])
+                - (points[a][1] - points[o][1]) * (points[b][0] - points[o][0]))
+
+    tol = 1e-9 * scale * scale
+    lower: list[int] = []
+    for i in order:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], i) <= tol:
+            lower.pop()
+        lower.append(i)
+    upper: list[int] = []
+    for i in reversed(order):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], i) <= tol:
+            upper.pop()
+        upper.append(i)
+    return lower[:-1] + upper[:-1]
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    n = math.hypot(v[0], v[1])
+    return v / n if n > 0 else np.array([np.nan, np.nan])
+
+
+def arrow(tail: np.ndarray, tip: np.ndarray, head: float, both: bool = False) -> np.ndarray:
+    """A polyline (NaN-separated) for an arrow from ``tail`` to ``tip``."""
+    d = unit(tip - tail)
+    n = np.array([-d[1], d[0]])
+    parts = [tail, tip, [np.nan, np.nan],
+             tip - head * d + 0.45 * head * n, tip, tip - head * d - 0.45 * head * n]
+    if both:
+        parts += [[np.nan, np.nan], tail + head * d + 0.45 * head * n, tail,
+                  tail + head * d - 0.45 * head * n]
+    return np.array(parts, float)
+
+
+def gear_outline(teeth: int, radius: float, module: float, phase: float,
+                  internal: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Angles and radii of a ring of teeth (a tooth centred at ``phase``), closed."""
+    pitch = 2 * math.pi / teeth
+    tip, root = (radius - module, radius + 1.25 * module) if internal else \
+        (radius + module, radius - 1.25 * module)
+    base = np.array([-0.5, -0.28, -0.16, 0.16, 0.28]) * pitch
+    rad = np.array([root, root, tip, tip, root])
+    angles = (phase + np.arange(teeth)[:, None] * pitch + base[None, :]).ravel()
+    radii = np.tile(rad, teeth)
+    return np.append(angles, angles[0]), np.append(radii, radii[0])
+
+
+def gear_phases(top: Topology, P0: np.ndarray) -> dict[int, float]:
+    """A tooth phase for each gear so that meshing gears interlock in the sketch (a tooth of
+    one in a gap of the other at the contact point); rolling keeps them so."""
+    phases: dict[int, float] = {}
+    toothed = {k for k, w in enumerate(top.wheels) if w.teeth}
+    meshes = [(a, b, kind) for a, b, kind in top.pairs if kind in (0, 1)
+              and a in toothed and b in toothed]
+    for start in sorted(toothed):
+        if start in phases:
+            continue
+        phases[start] = 0.0
+        grew = True
+        while grew:
+            grew = False
+            for a, b, kind in meshes:
+                if (a in phases) == (b in phases):
+                    continue
+                known, new = (a, b) if a in phases else (b, a)
+                wk, wn = top.wheels[known], top.wheels[new]
+                ck, cn = P0[wk.center], P0[wn.center]
+                if kind == 0:  # external: contact toward the other wheel; the arc flips side
+                    phi_k = math.atan2(cn[1] - ck[1], cn[0] - ck[0])
+                    phi_n, flip = phi_k + math.pi, -1.0
+                else:  # internal: contact on the side away from the ring's centre, for both
+                    ring, pin = (wk, wn) if wk.radius > wn.radius else (wn, wk)
+                    cr, cp = P0[ring.center], P0[pin.center]
+                    phi_k = phi_n = math.atan2(cp[1] - cr[1], cp[0] - cr[0])
+                    flip = 1.0
+                assert wk.teeth and wn.teeth  # both are in `toothed`
+                pk, pn = 2 * math.pi / wk.teeth, 2 * math.pi / wn.teeth
+                delta = (phi_k - phases[known]) % pk  # a tooth of `known` this far before
+                beta = delta * wk.radius / wn.radius
+                phases[new] = phi_n - flip * beta - pn / 2  # ... faces a gap of `new`
+                grew = True
+    return phases
+
+
+
+
+# ---- the picture's geometry --------------------------------------------------------------------
+
+class Layout:
+    """The geometry of one picture of a mechanism, before any artist: the samples, the
+    topology, the traced points, the scale of lines and text, the sketch pose ``P0``, the fixed
+    limits (``xlim``, ``ylim``, ``upp`` data units per pixel, equal in x and y), each body's
+    colour and each drive's direction. :class:`~mechc.runtime.draw.figure.Scene` draws it."""
+
+    def __init__(self, result: ResultLike, *, size: tuple[int, int] = DEFAULT_SIZE,
+                 dpi: float = DEFAULT_DPI, trace: Any = None, labels: bool = False):
+        W, H = int(size[0]), int(size[1])
+        if W < 16 or H < 16:
+            raise ValueError(f"the picture must be at least 16×16 pixels, not {W}×{H}")
+        if not dpi > 0:
+            raise ValueError(f"dpi must be positive, not {dpi}")
+        self.result = result
+        self.size = (W, H)
+        self.dpi = float(dpi)
+        self.P = np.asarray(result.P, float)
+        S, n = self.P.shape[0], self.P.shape[1]
+        self.times = np.asarray(result.Phi[0], float)
+        self.valid = np.asarray(result.valid, bool).reshape(S)
+        self.angles = np.asarray(result.wheel_angles, float).reshape(S, -1)
+        self.top = topology(result)
+        self.names = tuple(result.point_names)
+        self.traced = self._traced(trace)
+        self.labels = labels
+        # lines and marks grow and shrink with the picture, text less so (it must stay legible)
+        self.scale = min(max(min(W, H) / 480.0, 0.6), 2.5)
+        self.text_scale = min(max(min(W, H) / 480.0, 0.85), 2.5)
+        # the sketch pose: the first sample that assembled (rigid shapes are the same at all)
+        ok = np.flatnonzero(self.valid & np.isfinite(self.P).all(axis=(1, 2)))
+        self.P0 = self.P[ok[0]] if ok.size else np.zeros((n, 2))
+        self._limits()
+        #: each moving body's colour, in declaration order
+        self.colors: dict[int, str] = {}
+        for k, b in enumerate(range(1, len(self.top.bodies))):
+            self.colors[b] = BODY_COLORS[k % len(BODY_COLORS)]
+        #: (drives, samples): the direction each drive moves
+        self.signs = self._drive_signs()
+        self.time_decimals(self.times[1] - self.times[0] if S > 1 else 1.0)
+
+    def px(self, points: float) -> float:
+        """A size in points as data units."""
+        return points * self.scale * self.dpi / 72.0 * self.upp
+
+    def to_pixels(self, xy) -> np.ndarray:
+        """Data coordinates → pixel coordinates of the picture (x right, y down from the top)."""
+        xy = np.asarray(xy, float)
+        out = np.empty_like(xy)
+        out[..., 0] = (xy[..., 0] - self.xlim[0]) / self.upp
+        out[..., 1] = (self.ylim[1] - xy[..., 1]) / self.upp
+        return out
+
+    def _traced(self, trace) -> tuple[int, ...]:
+        if trace is None:
+            return self.top.traced
+        if isinstance(trace, str):
+            trace = [t for t in trace.replace(" ", "").split(",") if t]
+        out: list[int] = []
+        for name in trace:
+            if name not in self.names:
+                raise KeyError(f"no point `{name}` to trace; the points are "
+                               + ", ".join(self.names))
+            i = self.names.index(name)
+            if i not in out:
+                out.append(i)
+        return tuple(out)
+
+    def _limits(self) -> None:
+        """Fixed limits covering every valid sample (and the wheels), equal scale, a margin."""
+        W, H = self.size
+        pts = [self.P[self.valid].reshape(-1, 2)]
+        for w in self.top.wheels:
+            c = self.P[self.valid, w.center]
+            extra = w.radius + (2.5 * (w.module or 0.0) if w.teeth else 0.0)
+            pts += [c - extra, c + extra]
+        xy = np.concatenate(pts) if pts else np.zeros((0, 2))
+        xy = xy[np.isfinite(xy).all(axis=1)]
+        if xy.size == 0:
+            lo, hi = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+        else:
+            lo, hi = xy.min(axis=0), xy.max(axis=0)
+        span = hi - lo
+        if span.max() <= 0:
+            lo, hi, span = lo - 1, hi + 1, np.array([2.0, 2.0])
+        margin = MARGIN_PX * self.scale * self.dpi / 100.0
+        top = READOUT_PT * 2.0 * self.text_scale * self.dpi / 72.0
+        avail_w = max(W - 2 * margin, W * 0.3)
+        avail_h = max(H - 2 * margin - top, H * 0.3)
+        upp = max(span[0] / avail_w, span[1] / avail_h)
+        cx, cy = (lo + hi) / 2
+        x0 = cx - W / 2 * upp
+        y0 = cy - (margin + avail_h / 2) * upp
+        self.upp = upp
+        self.xlim = (x0, x0 + W * upp)
+        self.ylim = (y0, y0 + H * upp)
+
+    def _drive_signs(self) -> np.ndarray:
+        """(drives, samples): the direction each drive moves at each sample (+1, -1; 0 if it
+        never moves)."""
+        Phi = np.asarray(self.result.Phi, float)
+        S = Phi.shape[1]
+        out = np.zeros((Phi.shape[0] - 1, S))
+        for d in range(Phi.shape[0] - 1):
+            v = Phi[d + 1]
+            diff = np.diff(v) if S > 1 else np.zeros(0)
+            sgn = np.sign(np.append(diff, diff[-1] if diff.size else 0.0))
+            sgn[~np.isfinite(sgn)] = 0
+            last = 0.0  # carry the last direction over samples where it stands still
+            for s in range(S):
+                if sgn[s] == 0:
+                    sgn[s] = last
+                last = sgn[s]
+            first = next((x for x in sgn if x != 0), 0.0)
+            sgn[sgn == 0] = first
+            out[d] = sgn
+        return out
+
+    def time_decimals(self, step: float) -> None:
+        """Show the time with enough decimals that frames ``step`` s apart read differently."""
+        step = abs(float(step)) or 1.0
+        d = max(1, math.ceil(-math.log10(step) - 1e-9))
+        while d < 6 and abs(round(step, d) - step) > 0.15 * step:  # 0.25 s apart: 2 decimals
+            d += 1
+        self._decimals = int(min(6, d))
