@@ -383,7 +383,7 @@ def bench_pylinkage() -> list[tuple]:
 
 def naive_animation(res, size=(640, 480), dpi=100.0):
     """The obvious matplotlib animation of a Result: every frame clears the axes and plots the
-    links, the joints, the trace and the time again (what `runtime/animate.py` avoids)."""
+    links, the joints, the trace and the time again (what `runtime/draw/` avoids)."""
     from matplotlib.animation import FuncAnimation
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure

@@ -6,6 +6,7 @@ import csv
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +58,8 @@ class Result:
     def save(self, path: str | Path) -> Path:
         """Write the `.npz` result file (atomically)."""
         path = Path(path)
-        atomic_write(path, lambda f: np.savez_compressed(f, **self.arrays()))
+        arrays: dict[str, Any] = self.arrays()  # (not a keyword of savez_compressed)
+        atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
         return path
 
     def save_csv(self, path: str | Path) -> Path:

@@ -12,12 +12,11 @@ added without one is drawn once in the background. Wheels and belts are in ``whe
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .scene import Layout, convex_hull, unit
+from .scene import Add, Layout, convex_hull, unit
 from .style import (
     BAR_PT,
     BLOCK_FACE,
@@ -40,9 +39,6 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 __all__ = ["draw_ground", "draw_links", "draw_points", "draw_slots"]
-
-Add = Callable[..., Any]
-
 
 def draw_ground(scene: Layout, ax: Axes, add: Add, ground: list[int],
                 on_moving: set[int]) -> None:

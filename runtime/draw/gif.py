@@ -45,7 +45,9 @@ class Quantizer:
             rest = self.UNSEEN - len(colors)
             cut = Image.fromarray(strip, "RGB").quantize(
                 colors=rest, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
-            pal = cut.getpalette()[:3 * rest]
+            palette = cut.getpalette()
+            assert palette is not None  # a quantized image has one
+            pal = palette[:3 * rest]
             seen = set(colors)
             for i in range(0, len(pal) - 2, 3):
                 c = (pal[i], pal[i + 1], pal[i + 2])

@@ -12,12 +12,11 @@ shapes are in ``scene.py``; the artists are added through ``add(artist, update)`
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .scene import Layout, arrow, unit
+from .scene import Add, Layout, arrow, unit
 from .style import ARC_PT, ARROW_PT, DRIVE_COLOR, TRACE_COLORS, TRACE_PT
 
 if TYPE_CHECKING:
@@ -25,9 +24,6 @@ if TYPE_CHECKING:
     from matplotlib.lines import Line2D
 
 __all__ = ["draw_drives", "draw_traces"]
-
-Add = Callable[..., Any]
-
 
 def draw_traces(scene: Layout, ax: Axes, add: Add, full_trace: bool) -> dict[str, Line2D]:
     """The traced paths, as they grow (or whole, for a still); returns each point's line."""

@@ -64,17 +64,19 @@ def write_mp4(scene: Scene, indices: Indices, path: Path, fps: float,
             except OSError as exc:
                 raise EncoderFailed(
                     f"ffmpeg could not be started: {exc.strerror or exc}") from exc
+            stdin = proc.stdin
+            assert stdin is not None  # stdin=PIPE
             broken = False
             try:
                 for rgba in scene.frames(indices, progress):
                     try:
-                        proc.stdin.write(memoryview(np.ascontiguousarray(rgba)).cast("B"))
+                        stdin.write(np.ascontiguousarray(rgba).data.cast("B"))
                     except (BrokenPipeError, OSError):
                         broken = True
                         break
             finally:
                 try:
-                    proc.stdin.close()
+                    stdin.close()
                 except OSError:
                     broken = True
                 rc = proc.wait()

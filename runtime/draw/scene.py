@@ -26,7 +26,10 @@ __all__ = [
     "DEFAULT_FPS",
     "DEFAULT_SIZE",
     "MAX_DEFAULT_FRAMES",
+    "Add",
+    "Indices",
     "Layout",
+    "Progress",
     "ResultLike",
     "Topology",
     "Wheel",
@@ -43,13 +46,16 @@ __all__ = [
 DEFAULT_SIZE = (640, 480)
 DEFAULT_DPI = 100.0
 DEFAULT_FPS = 30.0
+#: Without ``frames``, one frame per sample, but at most this many (evenly spaced).
+MAX_DEFAULT_FRAMES = 720
+
+#: how an element module hands an artist to the figure: ``add(artist)`` for the background,
+#: ``add(artist, update)`` for a moving one (``update(sample)`` moves it)
+Add = Callable[..., Any]
 #: the samples drawn as frames, in order (what `frame_indices` returns)
 Indices = Sequence[int] | np.ndarray
 #: called with the fraction of the frames drawn so far
 Progress = Callable[[float], object]
-
-#: Without ``frames``, one frame per sample, but at most this many (evenly spaced).
-MAX_DEFAULT_FRAMES = 720
 
 
 def frame_indices(samples: int, frames: int | None = None) -> np.ndarray:

@@ -9,12 +9,11 @@ glyph outlines, which costs a tenth of laying out a ``Text`` every frame.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .scene import Layout
+from .scene import Add, Layout
 from .style import GROUND_GREY, INK, LABEL_PT, READOUT_PT, VERMILLION
 
 if TYPE_CHECKING:
@@ -22,9 +21,6 @@ if TYPE_CHECKING:
     from matplotlib.text import Text
 
 __all__ = ["GlyphText", "draw_labels", "draw_readout"]
-
-Add = Callable[..., Any]
-
 
 def draw_labels(scene: Layout, ax: Axes, add: Add) -> None:
     """Each point's name beside it, moving with it (hidden where it did not assemble)."""

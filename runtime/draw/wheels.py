@@ -13,21 +13,17 @@ computed in ``scene.py``; the artists are added through ``add(artist, update)`` 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .scene import Layout, gear_outline, gear_phases
+from .scene import Add, Layout, gear_outline, gear_phases
 from .style import GROUND_GREY, INK, rgba
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 __all__ = ["draw_belts", "draw_wheels"]
-
-Add = Callable[..., Any]
-
 
 def draw_wheels(scene: Layout, ax: Axes, add: Add) -> None:
     """The wheels and gears, moving: disc or ring, teeth, spokes."""
