@@ -47,6 +47,7 @@ def tint(color: str, amount: float) -> tuple[float, float, float]:
 
 
 def rgba(color: str, alpha: float) -> tuple[float, float, float, float]:
+    """``color`` with opacity ``alpha`` (for the translucent fills)."""
     from matplotlib.colors import to_rgb
 
     r, g, b = to_rgb(color)
