@@ -6,6 +6,7 @@ import csv
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +58,8 @@ class Result:
     def save(self, path: str | Path) -> Path:
         """Write the `.npz` result file (atomically)."""
         path = Path(path)
-        atomic_write(path, lambda f: np.savez_compressed(f, **self.arrays()))
+        arrays: dict[str, Any] = self.arrays()  # (not a keyword of savez_compressed)
+        atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
         return path
 
     def save_csv(self, path: str | Path) -> Path:
@@ -83,14 +85,14 @@ class Result:
         a player); with ``path`` (.gif, .mp4 or .html) the file is written too. Options:
         ``fps``, ``frames``, ``size`` (pixels), ``dpi``, ``loop``, ``trace``, ``labels``
         (docs/animation.md)."""
-        from .animate import animate
+        from .draw import animate
 
         return animate(self, path, **opts)
 
     def plot(self, t: float | None = None, **opts):
         """A still at the sample nearest to time ``t`` (default: the first) as a matplotlib
         ``Figure``; ``path=`` (.png or .svg) writes it too."""
-        from .animate import plot
+        from .draw import plot
 
         return plot(self, t, **opts)
 
