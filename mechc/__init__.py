@@ -17,20 +17,18 @@ command line.
 """
 
 import importlib
-from importlib.metadata import PackageNotFoundError, version
 
-try:
-    __version__ = version("mechc")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
+from ._version import __version__
 
 #: public name -> the module that defines it (loaded on first use, so that importing
 #: ``mechc.runtime`` does not load the parser)
-_EXPORTS = {"Mechanism": "api", "MechcError": "api", "SimulationError": "api", "load": "api",
-            "loads": "api", "PlanError": "api", "CompileResult": "compiler", "Model": "compiler",
-            "compile_file": "compiler", "compile_text": "compiler"}
+_EXPORTS = {"Mechanism": "api", "MechcError": "errors", "SimulationError": "errors",
+            "load": "api", "loads": "api", "PlanError": "api", "CompileResult": "compiler",
+            "Model": "compiler", "compile_file": "compiler", "compile_text": "compiler"}
 
-__all__ = ["__version__", *sorted(_EXPORTS)]
+#: ``__version__`` and the names of ``_EXPORTS`` (written out: linters cannot read a computed one)
+__all__ = ["CompileResult", "Mechanism", "MechcError", "Model", "PlanError", "SimulationError",
+           "__version__", "compile_file", "compile_text", "load", "loads"]
 
 
 def __getattr__(name: str):

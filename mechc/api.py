@@ -22,24 +22,9 @@ from pathlib import Path
 
 from .compiler import CompileResult, Diagnostic, Model, Session
 from .compiler.plan import Plan, PlanError, compile_plan
+from .errors import MechcError, SimulationError
 
-__all__ = ["Mechanism", "MechcError", "SimulationError", "load", "loads"]
-
-
-class MechcError(Exception):
-    """The file has errors; ``diagnostics`` holds them and ``str()`` renders them."""
-
-    def __init__(self, result: CompileResult, diagnostics: list[Diagnostic] | None = None):
-        from .compiler.render import render_text
-
-        self.result = result
-        self.diagnostics = diagnostics if diagnostics is not None else [
-            d for d in result.diagnostics if d.is_error]
-        super().__init__(render_text(self.diagnostics, result.sources).rstrip())
-
-
-class SimulationError(MechcError):
-    """A sample could not be assembled (a lock-up, a dead point)."""
+__all__ = ["Mechanism", "MechcError", "PlanError", "SimulationError", "load", "loads"]
 
 
 @dataclass
@@ -93,7 +78,7 @@ def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:
         raise MechcError(result)
     models = result.models
     if not models:
-        raise MechcError(result, [d for d in result.diagnostics] or [])
+        raise MechcError(result, list(result.diagnostics))
     if mechanism is None:
         return Mechanism(models[-1], result)
     for m in models:
@@ -119,5 +104,3 @@ def loads(text: str, mechanism: str | None = None, name: str = "<string>") -> Me
     s.add_text(text, name)
     return _pick(s.result(), mechanism)
 
-
-__all__ += ["PlanError"]

@@ -10,22 +10,25 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
-from .runtime.files import atomic_write
 from .compiler.lower import ConstraintGraph, EdgeKind, VertexKind
+from .runtime.files import atomic_write
 
 __all__ = ["draw_graph"]
 
-_EDGE_STYLE = {
-    EdgeKind.STATIC: dict(color="#222222", lw=1.8, ls="-", alpha=1.0),
-    EdgeKind.CENTER: dict(color="#888888", lw=1.8, ls="-", alpha=1.0),
-    EdgeKind.DYNAMIC: dict(color="#d62728", lw=1.8, ls="--", alpha=1.0),
-    EdgeKind.CONCEPTUAL: dict(color="#1f77b4", lw=1.2, ls=":", alpha=0.6),
+#: matplotlib line keywords per kind of edge
+_EDGE_STYLE: dict[EdgeKind, dict[str, Any]] = {
+    EdgeKind.STATIC: {"color": "#222222", "lw": 1.8, "ls": "-", "alpha": 1.0},
+    EdgeKind.CENTER: {"color": "#888888", "lw": 1.8, "ls": "-", "alpha": 1.0},
+    EdgeKind.DYNAMIC: {"color": "#d62728", "lw": 1.8, "ls": "--", "alpha": 1.0},
+    EdgeKind.CONCEPTUAL: {"color": "#1f77b4", "lw": 1.2, "ls": ":", "alpha": 0.6},
 }
 
 
 def _positions(graph: ConstraintGraph) -> dict[int, tuple[float, float]]:
-    pos = {v.id: (v.x, v.y) for v in graph.vertices if v.x is not None}
+    # (a vertex has both coordinates or neither)
+    pos = {v.id: (v.x, v.y) for v in graph.vertices if v.x is not None and v.y is not None}
     known = list(pos.values()) or [(0.0, 0.0)]
     span = max(max(abs(a - b) for a, _ in known for b, _ in known),
                max(abs(a - b) for _, a in known for _, b in known), 1.0)

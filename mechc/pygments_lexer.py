@@ -11,11 +11,12 @@ The keyword list follows ``grammar/mech.lark`` and the built-in names follow
 
 from __future__ import annotations
 
-from pygments.lexer import RegexLexer, bygroups, words
-from pygments.token import (Comment, Keyword, Name, Number, Operator, Punctuation, String,
-                            Whitespace)
+from typing import Any, ClassVar
 
-__all__ = ["MechLexer", "KEYWORDS", "BUILTIN_FUNCTIONS", "BUILTIN_CONSTANTS", "UNITS"]
+from pygments.lexer import RegexLexer, bygroups, words
+from pygments.token import Comment, Keyword, Name, Number, Operator, Punctuation, String, Whitespace
+
+__all__ = ["BUILTIN_CONSTANTS", "BUILTIN_FUNCTIONS", "KEYWORDS", "UNITS", "MechLexer"]
 
 #: Statement keywords that declare something.
 DECLARATIONS = ("mechanism", "param", "use", "ground", "joint", "point", "link", "wheel", "slot",
@@ -46,11 +47,11 @@ class MechLexer(RegexLexer):
     """Lexer for the `.mech` language of planar mechanisms (mechc)."""
 
     name = "mech"
-    aliases = ["mech", "mechc"]
-    filenames = ["*.mech"]
-    mimetypes = ["text/x-mech"]
+    aliases: ClassVar[list[str]] = ["mech", "mechc"]
+    filenames: ClassVar[list[str]] = ["*.mech"]
+    mimetypes: ClassVar[list[str]] = ["text/x-mech"]
 
-    tokens = {
+    tokens: ClassVar[dict[str, list[Any]]] = {
         "root": [
             (r"[ \t\f\r\n]+", Whitespace),
             (r"#.*?$", Comment.Single),

@@ -1,4 +1,7 @@
-"""Simulation glue between the compiler's Model/Plan and the runtime (used by the API and CLI)."""
+"""Simulation glue between the compiler's Model/Plan and the runtime (used by the API and CLI).
+
+It raises the API's `SimulationError` (from ``errors.py``) and never imports ``api.py``: the API
+calls down into this module, not the other way round."""
 
 from __future__ import annotations
 
@@ -6,14 +9,16 @@ import math
 
 import numpy as np
 
+from ._version import __version__
 from .compiler import CompileResult, Model
 from .compiler.assembly import coarse_wheels, explain_failure, slot_overruns
 from .compiler.plan import Plan, plan_constants
 from .compiler.structure import structure_matrices
+from .errors import SimulationError
 from .runtime.execute import run_plan, unwrap_angles
 from .runtime.result import DesignResults, Result
 
-__all__ = ["simulate_model", "simulate_designs", "sample_times"]
+__all__ = ["sample_times", "simulate_designs", "simulate_model"]
 
 
 def sample_times(steps: int, duration: float) -> np.ndarray:
@@ -46,8 +51,6 @@ def _wheel_angles(model: Model, P: np.ndarray, TH: np.ndarray | None = None) -> 
 def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
                    duration: float, allow_partial: bool = False, progress=None) -> Result:
     """Run one design; raise SimulationError at the first sample that cannot be assembled."""
-    from .api import SimulationError
-
     times = sample_times(steps, duration)
     out = run_plan(plan, times, progress=progress)
     warnings = slot_overruns(model, out.P[0], times, out.valid[0])
@@ -80,8 +83,6 @@ def _drawing(model: Model) -> dict:
 
 def _result(model: Model, out, times, d: int, warnings, sketch=None) -> Result:
     """The Result of design ``d`` (``sketch``: its (n, 2) sketch, when it is not the model's)."""
-    from . import __version__
-
     P = out.P[d]
     Phi = np.vstack([times[None, :], out.Phi[d]])
     meta = {"length_unit": model.unit, "source": model.path, "mechanism": model.name,
@@ -97,7 +98,7 @@ def _result(model: Model, out, times, d: int, warnings, sketch=None) -> Result:
     r = Result(P, Phi, out.valid[d].copy(), tuple(p.name for p in model.points),
                tuple(dr.name for dr in model.drives), wheels,
                tuple(w.name for w in model.wheels), structure, meta)
-    r.warnings = warnings
+    r.warnings = warnings  # type: ignore[attr-defined]  # undeclared in Result
     return r
 
 
@@ -134,7 +135,6 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
 
 def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech):
     """Evaluate every design's sketch with numpy in one pass, then run them as one batch."""
-    from .api import SimulationError
     from .compiler.designs import evaluate_designs
     from .compiler.diagnostics import Diagnostic
     from .compiler.plan import Geometry
@@ -170,8 +170,6 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
 
 def _batch(model: Model, out, times, values: dict, sketches: np.ndarray,
            radii: np.ndarray | None = None) -> DesignResults:
-    from . import __version__
-
     D = out.P.shape[0]
     Phi = np.concatenate([np.broadcast_to(times, (D, 1, times.shape[0])), out.Phi], axis=1)
     wheels = np.stack([_wheel_angles(model, out.P[d], out.TH[:, d] if out.TH is not None
@@ -198,7 +196,6 @@ def _design_model(mech, values, d: int) -> Model:
 
 def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignResults:
     """The slow path: resolve each design with the compiler, then run them as one batch."""
-    from .api import SimulationError
     from .compiler.driver import resolve_design
 
     (D,) = {len(v) for v in values.values()}

@@ -22,7 +22,7 @@ import pytest
 from PIL import Image, ImageSequence
 
 import mechc
-from mechc import animatecmd
+from mechc.cli import animate as animatecmd
 from mechc.cli import main
 from mechc.runtime import animate as anim
 

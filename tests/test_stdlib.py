@@ -839,7 +839,7 @@ def test_every_part_of_the_docs_exists():
 
 def _animate_available() -> bool:
     try:
-        import mechc.animatecmd  # noqa: F401
+        import mechc.cli.animate  # noqa: F401
     except Exception:
         return False
     return True

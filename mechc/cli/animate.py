@@ -1,9 +1,10 @@
-"""`mechc animate`: render the motion as a GIF, an MP4 or an HTML page, or one still.
-
-``cli.py`` holds only the subcommand's entry; the work is here. The simulation goes the way of
-``mechc run`` (``cli._planned``, then ``simulate_model`` with the same progress bar and the same
-diagnostics when a sample cannot be assembled), and the drawing is ``runtime/animate.py``.
-Nothing is written unless the whole run and the whole rendering succeed.
+"""`mechc animate`: render the motion as a GIF, an MP4 or an HTML page, or one still. It owns
+the command's options and their checks (size, time, frames, traced points) and the diagnostics
+of a missing or failing ffmpeg. The simulation goes the way of ``mechc run``
+(``common.run_setup``, then ``common.simulate_or_report``, with the same progress bar and the
+same diagnostics when a sample cannot be assembled), and the drawing is the runtime's, imported
+in one place (``_drawing``). Nothing is written unless the whole run and the whole rendering
+succeed.
 """
 
 from __future__ import annotations
@@ -11,9 +12,30 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-__all__ = ["add_parser", "run"]
+from .common import (
+    EXIT_ERRORS,
+    EXIT_OK,
+    LazyProgress,
+    add_color_option,
+    add_mechanism_option,
+    add_sampling_options,
+    run_setup,
+    sampling_usage,
+    simulate_or_report,
+    usage,
+    use_color,
+)
+
+if TYPE_CHECKING:
+    from types import ModuleType
+
+    from ..compiler import CompileResult, Diagnostic, Model
+
+__all__ = ["add_parser", "parse_size", "parse_time", "run"]
 
 # The defaults of runtime/animate.py, repeated here so that building the parser loads neither
 # numpy nor matplotlib (tests/test_animate.py checks that they agree).
@@ -38,7 +60,7 @@ defaults: every sample is a frame (at most 720, evenly spaced), 30 frames per se
 """
 
 
-def add_parser(sub) -> argparse.ArgumentParser:
+def add_parser(sub: Any) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "animate", help="render the motion as a GIF, MP4 or HTML page (or one still)",
         description="Simulate the mechanism's schedule, as `mechc run` does, and draw it: a GIF "
@@ -71,18 +93,22 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--frame", metavar="t=T",
                    help="write one still at the sample nearest to time T, in s (`t=0.25`, "
                         "`0.25` or `0.25s`); -o must then be .png or .svg")
-    p.add_argument("--steps", type=int, metavar="N", help="samples (overrides the file)")
-    p.add_argument("--duration", type=float, metavar="T",
-                   help="simulated time in seconds (overrides the file)")
+    add_sampling_options(p)
     p.add_argument("--allow-partial", action="store_true",
                    help="draw samples that cannot be assembled as gaps (the time readout says "
                         "so), instead of stopping")
-    p.add_argument("--mechanism", metavar="NAME",
-                   help="which mechanism of the file (default: the last one)")
-    p.add_argument("--color", choices=("auto", "always", "never"), default="auto",
-                   help="colour diagnostics (default: %(default)s)")
+    add_mechanism_option(p)
+    add_color_option(p)
     p.add_argument("-q", "--quiet", action="store_true", help="print only diagnostics")
     return p
+
+
+def _drawing() -> ModuleType:
+    """The runtime's drawing module (numpy and matplotlib come with it): the one place this
+    command names it."""
+    from ..runtime import animate
+
+    return animate
 
 
 _SIZE = re.compile(r"^\s*(\d+)\s*[x×X*]\s*(\d+)\s*$")
@@ -100,51 +126,48 @@ def parse_time(text: str) -> float | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .cli import (EXIT_ERRORS, EXIT_OK, _LazyProgress, _run_setup, _sampling_usage,
-                      _simulate_or_report, _usage, _use_color)
-
     # ---- the options, before anything is compiled
-    bad = _sampling_usage(args)
+    bad = sampling_usage(args)
     if bad is not None:
         return bad
     if not args.fps > 0 or args.fps > 1000:
-        return _usage(f"--fps must be more than 0 and at most 1000, not {args.fps:g}")
+        return usage(f"--fps must be more than 0 and at most 1000, not {args.fps:g}")
     if args.frames is not None and args.frames < 1:
-        return _usage("--frames must be at least 1")
+        return usage("--frames must be at least 1")
     size = parse_size(args.size)
     if size is None:
-        return _usage(f"--size `{args.size}` is not WIDTHxHEIGHT in pixels, e.g. 640x480")
+        return usage(f"--size `{args.size}` is not WIDTHxHEIGHT in pixels, e.g. 640x480")
     if not (16 <= size[0] <= 8192 and 16 <= size[1] <= 8192):
-        return _usage(f"--size {size[0]}x{size[1]}: each side must be 16 to 8192 pixels")
+        return usage(f"--size {size[0]}x{size[1]}: each side must be 16 to 8192 pixels")
     if not args.dpi > 0 or args.dpi > 2400:
-        return _usage(f"--dpi must be more than 0 and at most 2400, not {args.dpi:g}")
+        return usage(f"--dpi must be more than 0 and at most 2400, not {args.dpi:g}")
     if args.loop < 0:
-        return _usage("--loop must be 0 (for ever) or a number of plays")
+        return usage("--loop must be 0 (for ever) or a number of plays")
     t_still = None
     if args.frame is not None:
         t_still = parse_time(args.frame)
         if t_still is None:
-            return _usage(f"--frame `{args.frame}` is not a time: write e.g. `t=0.25` (s)")
+            return usage(f"--frame `{args.frame}` is not a time: write e.g. `t=0.25` (s)")
     out = Path(args.output) if args.output else \
         Path(Path(args.file).stem + (".png" if t_still is not None else ".gif"))
     suffix = out.suffix.lower()
     if t_still is not None:
         if suffix not in STILLS:
-            return _usage(f"`{out}`: --frame writes one still, as .png or .svg")
+            return usage(f"`{out}`: --frame writes one still, as .png or .svg")
     elif suffix in STILLS:
-        return _usage(f"`{out}` is a still: pass --frame t=T to draw one, or write an "
-                      "animation (.gif, .mp4 or .html)")
+        return usage(f"`{out}` is a still: pass --frame t=T to draw one, or write an "
+                     "animation (.gif, .mp4 or .html)")
     elif suffix not in ANIMATIONS:
-        return _usage(f"`{out}` must end in .gif, .mp4 or .html (or, with --frame, .png or "
-                      ".svg)")
+        return usage(f"`{out}` must end in .gif, .mp4 or .html (or, with --frame, .png or "
+                     ".svg)")
 
     # ---- compile and plan, as `mechc run` does
-    got = _run_setup(args, out)
+    got = run_setup(args, out)
     if isinstance(got, int):
         return got
     result, model, plan, steps, duration = got
     names = [p.name for p in model.points]
-    trace = None
+    trace: Sequence[str] | None = None
     if args.no_trace:
         trace = ()
     elif args.trace is not None:
@@ -152,30 +175,29 @@ def run(args: argparse.Namespace) -> int:
         unknown = [t for t in trace if t not in names]
         if unknown or not trace:
             what = f"no point `{unknown[0]}`" if unknown else "no point named"
-            return _usage(f"--trace: {what} in `{model.name}` (its points are "
-                          + ", ".join(f"`{n}`" for n in names) + ")")
+            return usage(f"--trace: {what} in `{model.name}` (its points are "
+                         + ", ".join(f"`{n}`" for n in names) + ")")
     if args.frames is not None and args.frames > steps:
-        return _usage(f"--frames {args.frames} is more than the {steps} samples simulated: "
-                      f"pass --steps {args.frames} or more")
+        return usage(f"--frames {args.frames} is more than the {steps} samples simulated: "
+                     f"pass --steps {args.frames} or more")
     if t_still is not None and not 0 <= t_still <= duration:
-        return _usage(f"--frame t={t_still:g} is outside the simulated time, 0 to "
-                      f"{duration:g} s")
+        return usage(f"--frame t={t_still:g} is outside the simulated time, 0 to "
+                     f"{duration:g} s")
 
-    from .runtime import animate as anim
-
-    color = _use_color(args.color, sys.stderr)
+    anim = _drawing()
+    color = use_color(args.color, sys.stderr)
     if suffix == ".mp4" and anim.find_ffmpeg() is None:
         _report(result, color, _no_ffmpeg(model, out))
         return EXIT_ERRORS
 
     # ---- simulate, exactly as `mechc run` does
-    res = _simulate_or_report(args, result, model, plan, steps, duration,
-                              "--allow-partial draws it with gaps there")
+    res = simulate_or_report(args, result, model, plan, steps, duration,
+                             "--allow-partial draws it with gaps there")
     if res is None:
         return EXIT_ERRORS
 
     # ---- draw
-    bar = _LazyProgress(f"rendering `{model.name}`", enabled=sys.stderr.isatty())
+    bar = LazyProgress(f"rendering `{model.name}`", enabled=sys.stderr.isatty())
     try:
         if t_still is not None:
             info = anim.write_still(res, out, t_still, size=size, dpi=args.dpi, trace=trace,
@@ -208,14 +230,14 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _report(result, color: bool, diag) -> None:
-    from .compiler.render import print_diagnostics
+def _report(result: CompileResult, color: bool, diag: Diagnostic) -> None:
+    from ..compiler.render import print_diagnostics
 
     print_diagnostics([diag], result.sources, sys.stderr, color=color)
 
 
-def _no_ffmpeg(model, out: Path):
-    from .compiler.diagnostics import Diagnostic
+def _no_ffmpeg(model: Model, out: Path) -> Diagnostic:
+    from ..compiler.diagnostics import Diagnostic
 
     stem = out.stem or model.name
     return Diagnostic(
@@ -228,8 +250,9 @@ def _no_ffmpeg(model, out: Path):
              f"`-o {stem}.html`")
 
 
-def _ffmpeg_failed(model, out: Path, exc):
-    from .compiler.diagnostics import Diagnostic
+def _ffmpeg_failed(model: Model, out: Path, exc: Any) -> Diagnostic:
+    """``exc``: the drawing module's ``EncoderFailed`` (``detail``: what ffmpeg said)."""
+    from ..compiler.diagnostics import Diagnostic
 
     stem = out.stem or model.name
     notes = (f"ffmpeg said: {exc.detail}",) if exc.detail else ()

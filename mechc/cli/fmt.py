@@ -1,7 +1,7 @@
-"""`mechc fmt`: rewrite `.mech` files in the canonical layout (``compiler/fmt.py``).
-
-``cli.py`` holds only the subcommand's entry; the work is here so that the formatter's file
-handling (stdin, --check, --diff, atomic rewrites) stays in one place.
+"""`mechc fmt`: rewrite `.mech` files in the canonical layout. It owns the command's options and
+the formatter's file handling (standard input, --check, --diff, atomic rewrites, the tally) in
+one place; the layout itself is ``compiler/fmt.py`` and the atomic rewrite is
+``runtime/files.py``.
 """
 
 from __future__ import annotations
@@ -10,11 +10,12 @@ import argparse
 import difflib
 import sys
 from pathlib import Path
+from typing import Any
+
+from ..runtime.files import replace_contents
+from .common import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, add_color_option, collect, usage, use_color
 
 __all__ = ["add_parser", "run"]
-
-from .cli import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, _usage
-from .runtime.files import replace_contents
 
 _EPILOG = """\
 examples:
@@ -28,7 +29,7 @@ does not parse, 2 bad usage
 """
 
 
-def add_parser(sub) -> argparse.ArgumentParser:
+def add_parser(sub: Any) -> argparse.ArgumentParser:
     fmt = sub.add_parser(
         "fmt", help="rewrite files in the one canonical layout",
         description="Lay out `.mech` files in mechc's canonical layout: 4-space indentation,\n"
@@ -43,28 +44,27 @@ def add_parser(sub) -> argparse.ArgumentParser:
                      help="write nothing; exit 1 and list the files that would change")
     fmt.add_argument("--diff", action="store_true",
                      help="write nothing; print a unified diff of what would change")
-    fmt.add_argument("--color", choices=("auto", "always", "never"), default="auto",
-                     help="colour diagnostics (default: %(default)s)")
+    add_color_option(fmt)
     fmt.add_argument("-q", "--quiet", action="store_true",
                      help="print only diagnostics (and, with --check, the files' names)")
     return fmt
 
 
 def run(args: argparse.Namespace) -> int:
-    from .cli import _collect, _use_color
-
-    color = _use_color(args.color, sys.stderr)
+    color = use_color(args.color, sys.stderr)
     paths = list(args.paths)
     if not paths or paths == ["-"]:
         return _stdin(args, color)
     if "-" in paths:
-        return _usage("`-` (standard input) cannot be mixed with files")
-    files, problems = _collect(paths)
+        return usage("`-` (standard input) cannot be mixed with files")
+    files, problems = collect(paths)
     if problems:
         for msg in problems:
-            print(f"mechc: error: {msg}", file=sys.stderr)
+            usage(msg)
         return EXIT_USAGE
-    changed, failed, unchanged = [], [], 0
+    changed: list[Path] = []
+    failed: list[Path] = []
+    unchanged = 0
     for f in dict.fromkeys(files):  # a file named twice is formatted once
         status = _one(f, args, color)
         if status == "changed":
@@ -81,13 +81,13 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _one(path: Path, args, color: bool) -> str:
+def _one(path: Path, args: argparse.Namespace, color: bool) -> str:
     """Format one file: "changed", "unchanged" or "failed" (diagnostics printed)."""
-    from .compiler.diagnostics import Diagnostics, InternalError
-    from .compiler.fmt import format_sourcefile
-    from .compiler.parse import read_source
-    from .compiler.render import print_diagnostics
-    from .compiler.source import SourceMap
+    from ..compiler.diagnostics import Diagnostics, InternalError
+    from ..compiler.fmt import format_sourcefile
+    from ..compiler.parse import read_source
+    from ..compiler.render import print_diagnostics
+    from ..compiler.source import SourceMap
 
     name = str(path)
     sources, diags = SourceMap(), Diagnostics()
@@ -97,7 +97,7 @@ def _one(path: Path, args, color: bool) -> str:
     except InternalError as exc:  # the safety check caught a formatter bug: write nothing
         print(f"mechc: internal error in `{name}`: {exc}", file=sys.stderr)
         return "failed"
-    if out is None:
+    if sf is None or out is None:  # (no source file, no layout)
         print_diagnostics(diags.sorted(), sources, sys.stderr, color=color)
         return "failed"
     try:
@@ -124,18 +124,18 @@ def _one(path: Path, args, color: bool) -> str:
     return "changed"
 
 
-def _stdin(args, color: bool) -> int:
-    from .compiler.diagnostics import Diagnostics
-    from .compiler.fmt import format_sourcefile
-    from .compiler.parse import source_from_bytes
-    from .compiler.render import print_diagnostics
-    from .compiler.source import SourceMap
+def _stdin(args: argparse.Namespace, color: bool) -> int:
+    from ..compiler.diagnostics import Diagnostics
+    from ..compiler.fmt import format_sourcefile
+    from ..compiler.parse import source_from_bytes
+    from ..compiler.render import print_diagnostics
+    from ..compiler.source import SourceMap
 
     data = sys.stdin.buffer.read()
     sources, diags = SourceMap(), Diagnostics()
     sf = source_from_bytes("<stdin>", data, sources, diags)
     out = format_sourcefile(sf, diags) if sf is not None else None
-    if out is None:
+    if sf is None or out is None:  # (no source file, no layout)
         print_diagnostics(diags.sorted(), sources, sys.stderr, color=color)
         return EXIT_ERRORS
     changed = out.encode("utf-8") != data

@@ -1,0 +1,74 @@
+"""The `mechc` command line: `build_parser` puts the commands' sub-parsers together in one
+argparse parser, and `main` runs the chosen command and turns what escapes it (an interrupt, a
+closed pipe, a bug) into an exit code. Each command, its options and its work live in a module
+of its own (``check``, ``graph``, ``run``, ``plan``, ``fmt``, ``animate``); what they share is
+``common``. This is the only module that imports the commands.
+
+Exit codes: 0 no errors, 1 errors were reported, 2 bad usage, 70 an internal error (a bug).
+Diagnostics go to stderr, results to stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+
+from . import animate, check, fmt, graph, plan, run
+from .common import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser
+
+__all__ = ["build_parser", "main"]
+
+_EPILOG = """\
+examples:
+  mechc check examples/fourbar.mech        check one file
+  mechc check examples/                    check every .mech file below a folder
+  mechc check --format json a.mech b.mech  diagnostics as JSON, for editors and CI
+  mechc check --emit graph a.mech          print the constraint graph as text
+  mechc graph a.mech -o a-graph.png        draw the constraint graph
+  mechc animate a.mech -o a.gif            animate the motion (.gif, .mp4, .html)
+  mechc fmt --check lib/                   which files are not in the canonical layout
+
+exit status: 0 no errors, 1 errors reported, 2 bad usage
+"""
+
+#: the commands in the order `mechc --help` lists them
+_COMMANDS = {"check": check, "graph": graph, "run": run, "plan": plan, "fmt": fmt,
+             "animate": animate}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .._version import __version__
+
+    p = Parser(prog="mechc", description="A compiler toolchain for planar mechanisms: "
+               "check, simulate and animate `.mech` files.",
+               epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"mechc {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    for command in _COMMANDS.values():
+        command.add_parser(sub)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return _COMMANDS[args.command].run(args)
+    except KeyboardInterrupt:
+        print("mechc: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+    except Exception as exc:  # a bug in mechc, never the user's input
+        if os.environ.get("MECHC_BACKTRACE"):
+            raise
+        print(f"mechc: internal error (this is a bug in mechc, not in your file): "
+              f"{type(exc).__name__}: {exc}\n"
+              "  run again with MECHC_BACKTRACE=1 to see where, and please report it",
+              file=sys.stderr)
+        return EXIT_INTERNAL

@@ -1,0 +1,256 @@
+"""What every `mechc` command shares, and the only module of ``mechc.cli`` a command imports:
+the exit codes, the argument parser's class and the options several commands repeat (colour,
+--mechanism, the sampling flags of `run` and `animate`), collecting `.mech` files from the
+command line, compiling one file and choosing its mechanism, planning it, simulating it with the
+progress bar (`LazyProgress`) and reporting diagnostics, colour choice and usage errors. It owns
+no command: each command's options and work are in its own module, and ``mechc/cli/__init__.py``
+puts them together. Everything heavy (the compiler, numpy, rich) is imported inside functions,
+so that `mechc --help` stays quick.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO
+
+if TYPE_CHECKING:
+    from ..compiler import Analysis, CompileResult, Model, Plan
+    from ..runtime.result import Result
+
+__all__ = ["EXIT_ERRORS", "EXIT_INTERNAL", "EXIT_OK", "EXIT_USAGE", "LazyProgress", "Parser",
+           "RunSetup", "add_color_option", "add_mechanism_option", "add_sampling_options",
+           "choose", "collect", "compile_one", "plan_or_report", "planned", "run_setup",
+           "sampling_usage", "simulate_or_report", "usage", "use_color"]
+
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 70
+
+#: what `run_setup` hands to `run` and `animate`: (result, model, plan, steps, duration)
+RunSetup = tuple["CompileResult", "Model", "Plan", int, float]
+
+
+# ---- options ---------------------------------------------------------------------------------
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # argparse exits 2 on misuse, as we want
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def add_color_option(p: argparse.ArgumentParser,
+                     help: str = "colour diagnostics (default: %(default)s)") -> None:
+    p.add_argument("--color", choices=("auto", "always", "never"), default="auto", help=help)
+
+
+def add_mechanism_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--mechanism", metavar="NAME",
+                   help="which mechanism of the file (default: the last one)")
+
+
+def add_sampling_options(p: argparse.ArgumentParser) -> None:
+    """--steps and --duration, which `run` and `animate` share (checked by `sampling_usage`)."""
+    p.add_argument("--steps", type=int, metavar="N", help="samples (overrides the file)")
+    p.add_argument("--duration", type=float, metavar="T",
+                   help="simulated time in seconds (overrides the file)")
+
+
+def sampling_usage(args: argparse.Namespace) -> int | None:
+    """The usage error of --steps / --duration, or None when they are fine (or not given)."""
+    if args.steps is not None and args.steps < 1:
+        return usage("--steps must be at least 1")
+    if args.duration is not None and not args.duration > 0:
+        return usage("--duration must be positive")
+    return None
+
+
+def use_color(choice: str, stream: TextIO) -> bool:
+    if choice == "always":
+        return True
+    if choice == "never" or os.environ.get("NO_COLOR"):
+        return False
+    return hasattr(stream, "isatty") and stream.isatty()
+
+
+def usage(message: str) -> int:
+    print(f"mechc: error: {message}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+# ---- files -----------------------------------------------------------------------------------
+
+
+def collect(paths: Sequence[str]) -> tuple[list[Path], list[str]]:
+    files: list[Path] = []
+    problems: list[str] = []
+    for raw in paths:
+        p = Path(raw)
+        try:
+            if p.is_dir():
+                found = sorted(f for f in p.rglob("*.mech")
+                               if not any(part.startswith(".")
+                                          for part in f.relative_to(p).parts))
+                if not found:
+                    os.listdir(p)  # an unreadable folder says so here
+                    problems.append(f"no `.mech` files under `{raw}`")
+                files.extend(found)
+            elif p.exists():
+                files.append(p)
+            else:
+                problems.append(f"no such file or folder: `{raw}`")
+        except OSError as exc:
+            problems.append(f"cannot read `{raw}`: {exc.strerror or exc}")
+    return files, problems
+
+
+# ---- one file: compile, choose, plan, simulate -----------------------------------------------
+
+
+def compile_one(args: argparse.Namespace,
+                need_ok: bool = True) -> tuple[CompileResult, Analysis | None]:
+    """Compile FILE; print its diagnostics; return (result, the chosen Analysis, or None when
+    there are errors and ``need_ok``)."""
+    from ..compiler import Session
+    from ..compiler.render import print_diagnostics
+
+    session = Session()
+    session.add_file(args.file, args.file)
+    result = session.result()
+    print_diagnostics(result.diagnostics.sorted(), result.sources, sys.stderr,
+                      color=use_color(args.color, sys.stderr))
+    if need_ok and result.diagnostics.has_errors:
+        return result, None
+    chosen = choose(result.analyses, args.mechanism, args.file)
+    if need_ok and chosen is not None and chosen.is_part:
+        users = chosen.users_text()
+        print(f"mechc: error: `{chosen.model.name}` is a part used by {users} and has no drive "
+              f"of its own, so it cannot run alone; run {users} (--mechanism), or give "
+              f"`{chosen.model.name}` a drive", file=sys.stderr)
+        return result, None
+    return result, chosen
+
+
+def choose(analyses: Sequence[Analysis], name: str | None, path: str) -> Analysis | None:
+    """The mechanism named with --mechanism, or the last one in the file that is not only a
+    part of another."""
+    if name is None:
+        runnable = [a for a in analyses if not a.is_part]
+        return (runnable or analyses)[-1] if analyses else None
+    for a in analyses:
+        if a.model.name == name:
+            return a
+    known = ", ".join(f"`{a.model.name}`" for a in analyses) or "none that compiled"
+    print(f"mechc: error: no mechanism `{name}` in `{path}` (it has {known})", file=sys.stderr)
+    return None
+
+
+def plan_or_report(result: CompileResult, analysis: Analysis,
+                   args: argparse.Namespace) -> Plan | None:
+    """The plan, or None after saying why not. Every well-constrained mechanism plans, so a
+    failure here is a limitation of mechc (a bug), not a mistake in the file."""
+    from ..compiler.plan import PlanError, compile_plan
+
+    try:
+        return compile_plan(analysis.model)
+    except PlanError as exc:
+        print(f"mechc: internal error: the planner could not break `{analysis.model.name}` into "
+              f"solving steps ({exc}); this is a limitation of mechc, not a mistake in the "
+              "file: please report it", file=sys.stderr)
+        return None
+
+
+def planned(args: argparse.Namespace) -> tuple[CompileResult, Analysis, Plan] | int:
+    """Compile FILE and plan its chosen mechanism: (result, analysis, plan), or an exit code
+    after the diagnostics have been printed."""
+    if not Path(args.file).is_file():
+        return usage(f"no such file: `{args.file}`")
+    result, analysis = compile_one(args)
+    if analysis is None:
+        return EXIT_ERRORS if result.diagnostics.has_errors else EXIT_USAGE
+    plan = plan_or_report(result, analysis, args)
+    if plan is None:
+        return EXIT_INTERNAL
+    return result, analysis, plan
+
+
+def run_setup(args: argparse.Namespace, out: Path) -> RunSetup | int:
+    """What `run` and `animate` share before simulating: the output's folder, the plan, and
+    the sampling (the flags, else the file's `simulate`). (result, model, plan, steps,
+    duration), or an exit code after saying why."""
+    if not out.parent.is_dir():
+        return usage(f"no folder `{out.parent}` to write `{out.name}` in")
+    got = planned(args)
+    if isinstance(got, int):
+        return got
+    result, analysis, plan = got
+    model = analysis.model
+    return result, model, plan, args.steps or model.steps, args.duration or model.duration
+
+
+def simulate_or_report(args: argparse.Namespace, result: CompileResult, model: Model,
+                       plan: Plan, steps: int, duration: float, partial: str) -> Result | None:
+    """Simulate as `mechc run` does, with its progress bar; print the warnings. On a failing
+    sample print the diagnostics and "nothing written" (``partial`` says what
+    --allow-partial would do) and return None."""
+    from ..compiler.render import print_diagnostics
+    from ..errors import SimulationError
+    from ..simulate import simulate_model
+
+    color = use_color(args.color, sys.stderr)
+    bar = LazyProgress(f"simulating `{model.name}`", enabled=sys.stderr.isatty())
+    try:
+        res = simulate_model(model, plan, result, steps, duration, args.allow_partial,
+                             progress=bar.update)
+    except SimulationError as exc:
+        bar.close()
+        print_diagnostics(exc.diagnostics, result.sources, sys.stderr, color=color)
+        print(f"mechc: nothing written: `{model.name}` cannot be assembled at every sample "
+              f"({partial})", file=sys.stderr)
+        return None
+    bar.close()
+    print_diagnostics(res.warnings, result.sources, sys.stderr, color=color)  # type: ignore[attr-defined]  # undeclared in Result
+    return res
+
+
+# ---- progress --------------------------------------------------------------------------------
+
+
+class LazyProgress:
+    """A rich progress bar on stderr that appears only once a run has taken a second."""
+
+    DELAY = 1.0
+
+    def __init__(self, title: str, enabled: bool):
+        import time as _time
+
+        self.title = title
+        self.enabled = enabled
+        self.start = _time.perf_counter()
+        self.progress: Any = None  # a rich Progress, once shown (rich is imported only then)
+        self.task: Any = None
+
+    def update(self, fraction: float) -> None:
+        import time as _time
+
+        if not self.enabled:
+            return
+        if self.progress is None:
+            if _time.perf_counter() - self.start < self.DELAY:
+                return
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TimeElapsedColumn
+
+            self.progress = Progress("[progress.description]{task.description}", BarColumn(),
+                                     "{task.percentage:>3.0f}%", TimeElapsedColumn(),
+                                     console=Console(stderr=True), transient=True)
+            self.progress.start()
+            self.task = self.progress.add_task(self.title, total=1.0)
+        self.progress.update(self.task, completed=min(1.0, fraction))
+
+    def close(self) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+            self.progress = None

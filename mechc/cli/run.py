@@ -1,0 +1,106 @@
+"""`mechc run`: simulate a mechanism's schedule and write the result file (.npz, and with
+--format csv a tidy CSV beside it), then print a short table of what was run. It owns the
+command's options, its output checks and the table; compiling, planning and simulating are
+``common.run_setup`` and ``common.simulate_or_report``, shared with `mechc animate`, and the file
+is written by the runtime's ``Result``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from .common import (
+    EXIT_ERRORS,
+    EXIT_OK,
+    add_color_option,
+    add_mechanism_option,
+    add_sampling_options,
+    run_setup,
+    sampling_usage,
+    simulate_or_report,
+    usage,
+)
+
+if TYPE_CHECKING:
+    from ..compiler import Model, Plan
+    from ..runtime.result import Result
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "run", help="simulate a mechanism and write its positions",
+        description="Simulate the mechanism's schedule and write the result file (.npz: P, "
+                    "Phi, valid, the structure matrices; see docs/results.md).",
+        epilog="examples:\n  mechc run examples/fourbar.mech -o fourbar.npz\n"
+               "  mechc run examples/jansen_leg.mech --steps 3600 --duration 2 -o leg.npz\n"
+               "  mechc run bad/lockup.mech --allow-partial -o partial.npz\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("file", metavar="FILE", help="a `.mech` file")
+    p.add_argument("-o", "--output", metavar="OUT.npz",
+                   help="the result file (default: the file's name with .npz, here)")
+    add_sampling_options(p)
+    p.add_argument("--allow-partial", action="store_true",
+                   help="write samples that cannot be assembled as NaN with valid false, "
+                        "instead of stopping")
+    add_mechanism_option(p)
+    p.add_argument("--format", choices=("npz", "csv"), default="npz",
+                   help="csv also writes a tidy CSV (time, point, x, y) beside the .npz")
+    add_color_option(p)
+    p.add_argument("-q", "--quiet", action="store_true", help="print only diagnostics")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    import time as _time
+
+    bad = sampling_usage(args)
+    if bad is not None:
+        return bad
+    out = Path(args.output) if args.output else Path(Path(args.file).stem + ".npz")
+    if out.suffix != ".npz":
+        return usage(f"`{out}` must end in .npz")
+    got = run_setup(args, out)
+    if isinstance(got, int):
+        return got
+    result, model, plan, steps, duration = got
+    t0 = _time.perf_counter()
+    res = simulate_or_report(args, result, model, plan, steps, duration,
+                             "--allow-partial writes the file with NaN there")
+    if res is None:
+        return EXIT_ERRORS
+    elapsed = _time.perf_counter() - t0
+    res.save(out)
+    written = [str(out)]
+    if args.format == "csv":
+        written.append(str(res.save_csv(out.with_suffix(".csv"))))
+    if not args.quiet:
+        _run_table(model, plan, res, elapsed, written)
+    return EXIT_OK
+
+
+def _run_table(model: Model, plan: Plan, res: Result, elapsed: float,
+               written: list[str]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    from ..compiler.plan import StepKind
+
+    numeric = [s for s in plan.steps if s.kind is StepKind.NUMERIC]
+    table = Table(title=f"`{model.name}` simulated", show_header=False, box=None)
+    table.add_column(justify="right", style="bold")
+    table.add_column()
+    s = res.P.shape[0]
+    valid = int(res.valid.sum())
+    span = res.times[-1] + (res.times[1] - res.times[0] if s > 1 else 0)
+    table.add_row("samples", f"{s} over {span:g} s ({valid} assembled)")
+    table.add_row("points", str(res.P.shape[1]))
+    table.add_row("plan", f"{len(plan.steps)} steps, {len(plan.steps) - len(numeric)} closed "
+                  f"form" + (f", {len(numeric)} numeric" if numeric else ""))
+    rate = s / elapsed if elapsed > 0 else float("inf")
+    table.add_row("time", f"{elapsed * 1e3:.1f} ms ({rate:,.0f} samples/s)")
+    table.add_row("written", ", ".join(written))
+    Console(highlight=False).print(table)
