@@ -2,10 +2,9 @@
 argparse parser, and `main` runs the chosen command and turns what escapes it (an interrupt, a
 closed pipe, a bug) into an exit code. Each command, its options and its work live in a module
 of its own (``check``, ``graph``, ``run``, ``plan``, ``fmt``, ``animate``); what they share is
-``common``. This is the only module that imports the commands.
-
-Exit codes: 0 no errors, 1 errors were reported, 2 bad usage, 70 an internal error (a bug).
-Diagnostics go to stderr, results to stdout.
+``common``. This is the only module that imports the commands. Exit codes: 0 no errors, 1
+errors were reported, 2 bad usage, 70 an internal error (a bug); diagnostics go to stderr,
+results to stdout.
 """
 
 from __future__ import annotations

@@ -35,7 +35,7 @@ if TYPE_CHECKING:
 
     from ..compiler import CompileResult, Diagnostic, Model
 
-__all__ = ["add_parser", "parse_size", "parse_time", "run"]
+__all__ = ["add_parser", "run"]
 
 # The defaults of runtime/animate.py, repeated here so that building the parser loads neither
 # numpy nor matplotlib (tests/test_animate.py checks that they agree).
