@@ -36,6 +36,8 @@ RunSetup = tuple["CompileResult", "Model", "Plan", int, float]
 
 
 class Parser(argparse.ArgumentParser):
+    """The parser of `mechc` and of each command: a usage error prints the usage and exits 2."""
+
     def error(self, message: str) -> NoReturn:  # argparse exits 2 on misuse, as we want
         self.print_usage(sys.stderr)
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
@@ -43,10 +45,12 @@ class Parser(argparse.ArgumentParser):
 
 def add_color_option(p: argparse.ArgumentParser,
                      help: str = "colour diagnostics (default: %(default)s)") -> None:
+    """--color auto|always|never (read by `use_color`)."""
     p.add_argument("--color", choices=("auto", "always", "never"), default="auto", help=help)
 
 
 def add_mechanism_option(p: argparse.ArgumentParser) -> None:
+    """--mechanism NAME (read by `choose`)."""
     p.add_argument("--mechanism", metavar="NAME",
                    help="which mechanism of the file (default: the last one)")
 
@@ -68,6 +72,7 @@ def sampling_usage(args: argparse.Namespace) -> int | None:
 
 
 def use_color(choice: str, stream: TextIO) -> bool:
+    """Whether to colour what goes to ``stream``: --color, then NO_COLOR, then a terminal."""
     if choice == "always":
         return True
     if choice == "never" or os.environ.get("NO_COLOR"):
@@ -76,6 +81,7 @@ def use_color(choice: str, stream: TextIO) -> bool:
 
 
 def usage(message: str) -> int:
+    """Print a usage error and return its exit code (2)."""
     print(f"mechc: error: {message}", file=sys.stderr)
     return EXIT_USAGE
 
@@ -84,6 +90,8 @@ def usage(message: str) -> int:
 
 
 def collect(paths: Sequence[str]) -> tuple[list[Path], list[str]]:
+    """The `.mech` files named or found below the folders named (hidden ones skipped), and the
+    problems with the paths (each a usage error)."""
     files: list[Path] = []
     problems: list[str] = []
     for raw in paths:
@@ -211,7 +219,8 @@ def simulate_or_report(args: argparse.Namespace, result: CompileResult, model: M
               f"({partial})", file=sys.stderr)
         return None
     bar.close()
-    print_diagnostics(res.warnings, result.sources, sys.stderr, color=color)  # type: ignore[attr-defined]  # undeclared in Result
+    warnings = res.warnings  # type: ignore[attr-defined]  # not declared by Result
+    print_diagnostics(warnings, result.sources, sys.stderr, color=color)
     return res
 
 
