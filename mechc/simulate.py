@@ -97,8 +97,7 @@ def _result(model: Model, out, times, d: int, warnings, sketch=None) -> Result:
         structure["W"] = structure["W"].copy()
     r = Result(P, Phi, out.valid[d].copy(), tuple(p.name for p in model.points),
                tuple(dr.name for dr in model.drives), wheels,
-               tuple(w.name for w in model.wheels), structure, meta)
-    r.warnings = warnings  # type: ignore[attr-defined]  # not declared by Result
+               tuple(w.name for w in model.wheels), structure, meta, warnings=list(warnings))
     return r
 
 

@@ -39,6 +39,9 @@ class Result:
     wheel_names: tuple[str, ...]
     structure: dict = field(default_factory=dict)  # B, D, S, I, W
     metadata: dict = field(default_factory=dict)
+    #: the run's warnings (the compiler's M06xx diagnostics, such as slot overruns), set by
+    #: mechc/simulate.py; kept in memory only, not written to the result file
+    warnings: list = field(default_factory=list, repr=False, compare=False)
 
     @property
     def times(self) -> np.ndarray:

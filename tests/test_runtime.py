@@ -428,3 +428,22 @@ def test_a_sliding_block_placed_by_its_slot_pin_is_closed_form(text):
     ref = solve_reference(m, t)
     assert ref["valid"].all()
     assert np.nanmax(np.abs(ref["P"] - P)) < 1e-8
+
+
+def test_every_result_has_warnings_even_a_design_of_a_batch():
+    """`Result.warnings` is a declared field: a design taken from a batch has it too (it used
+    to be set only on single runs, so `batch[d].warnings` raised AttributeError)."""
+    import mechc
+
+    mech = mechc.loads("""\
+param r = 20 in 10 .. 30
+mechanism crank {
+    ground O = (0, 0)
+    joint  A = polar(r, 0 deg)
+    link arm = [O, A]
+    drive d rotary at O from ground to A { speed 60 rpm }
+}
+""")
+    batch = mech.simulate(params={"r": [15, 25]}, steps=8)
+    assert batch[1].warnings == []
+    assert mech.simulate(steps=8).warnings == []

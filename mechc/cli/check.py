@@ -105,7 +105,7 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
                 result.diagnostics.extend(exc.diagnostics)
                 failed.setdefault(fr.path, set()).add(a.model.name)
                 continue
-            result.diagnostics.extend(res.warnings)  # type: ignore[attr-defined]  # not declared by Result
+            result.diagnostics.extend(res.warnings)
     return failed, skipped
 
 

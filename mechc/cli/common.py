@@ -219,7 +219,7 @@ def simulate_or_report(args: argparse.Namespace, result: CompileResult, model: M
               f"({partial})", file=sys.stderr)
         return None
     bar.close()
-    warnings = res.warnings  # type: ignore[attr-defined]  # not declared by Result
+    warnings = res.warnings
     print_diagnostics(warnings, result.sources, sys.stderr, color=color)
     return res
 
