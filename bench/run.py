@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # noqa: E402  (a source checkout)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def _best(fn, repeat: int = 3) -> float:

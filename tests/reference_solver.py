@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-__all__ = ["ReferenceModelError", "solve_reference", "RESIDUAL_TOL"]
+__all__ = ["RESIDUAL_TOL", "ReferenceModelError", "solve_reference"]
 
 #: A sample is valid when its residual norm is at most this times the mechanism's size.
 RESIDUAL_TOL = 1e-9
@@ -146,9 +146,9 @@ class _System:
                 raise ReferenceModelError(f"wheels `{w1.name}` and `{w2.name}` share a centre")
             phi0 = math.atan2(d[1], d[0])
             common = set(self.holders[w1.center]) & set(self.holders[w2.center])
-            self.pairs.append(dict(c1=w1.center, c2=w2.center, r1=float(w1.radius),
-                                   r2=float(w2.radius), b1=w1.body, b2=w2.body, sign=sign,
-                                   d0=d0, phi0=phi0, keep_distance=not common))
+            self.pairs.append({"c1": w1.center, "c2": w2.center, "r1": float(w1.radius),
+                               "r2": float(w2.radius), "b1": w1.body, "b2": w2.body,
+                               "sign": sign, "d0": d0, "phi0": phi0, "keep_distance": not common})
 
         self.n_eq = (2 * len(self.joints) + sum(2 if s[4] is not None else 1 for s in self.slots)
                      + len(self.drives)

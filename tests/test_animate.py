@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import io
+import itertools
 import json
 import os
 import re
@@ -75,7 +76,7 @@ def test_every_example_animates_to_gif_and_html(name, tmp_path, capsys):
     frames = gif_frames(gif)
     assert len(frames) == 12
     assert all(f.shape == (120, 160, 3) for f in frames)
-    for a, b in zip(frames, frames[1:]):
+    for a, b in itertools.pairwise(frames):
         assert (a != b).any(), "two consecutive frames are the same picture"
     text = page.read_text(encoding="utf-8")
     pngs = html_frames(text)

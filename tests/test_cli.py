@@ -80,37 +80,37 @@ def test_good_file_exits_0(files, capsys):
 
 
 def test_bad_file_exits_1(files, capsys):
-    code, out, err = run(["check", files["undefined"]], capsys)
+    code, _out, err = run(["check", files["undefined"]], capsys)
     assert code == 1
     assert "error[M0201]" in err
 
 
 def test_good_and_bad_together_exit_1(files, capsys):
-    code, out, err = run(["check", files["good"], files["undefined"]], capsys)
+    code, out, _err = run(["check", files["good"], files["undefined"]], capsys)
     assert code == 1
     assert "`crank`" in out
 
 
 def test_missing_file_exits_2(tmp_path, capsys):
-    code, out, err = run(["check", tmp_path / "nope.mech"], capsys)
+    code, _out, err = run(["check", tmp_path / "nope.mech"], capsys)
     assert code == 2
     assert "nope.mech" in err
     assert "Traceback" not in err
 
 
 def test_no_command_exits_2(capsys):
-    code, out, err = run([], capsys)
+    code, _out, _err = run([], capsys)
     assert code == 2
 
 
 def test_unknown_option_exits_2(files, capsys):
-    code, out, err = run(["check", "--bogus", files["good"]], capsys)
+    code, _out, err = run(["check", "--bogus", files["good"]], capsys)
     assert code == 2
     assert "--bogus" in err
 
 
 def test_bad_format_choice_exits_2(files, capsys):
-    code, out, err = run(["check", "--format", "xml", files["good"]], capsys)
+    code, _out, _err = run(["check", "--format", "xml", files["good"]], capsys)
     assert code == 2
 
 
@@ -130,14 +130,14 @@ def test_folder_checks_every_mech_file_below_it(tmp_path, capsys):
 def test_folder_with_a_bad_file_exits_1(tmp_path, capsys):
     (tmp_path / "a.mech").write_text(GOOD)
     (tmp_path / "b.mech").write_text(UNDEFINED)
-    code, out, err = run(["check", tmp_path], capsys)
+    code, _out, err = run(["check", tmp_path], capsys)
     assert code == 1
     assert "b.mech" in err
 
 
 def test_folder_without_mech_files_exits_2(tmp_path, capsys):
     (tmp_path / "readme.txt").write_text("nothing here")
-    code, out, err = run(["check", tmp_path], capsys)
+    code, _out, err = run(["check", tmp_path], capsys)
     assert code == 2
     assert ".mech" in err
 
@@ -156,7 +156,7 @@ def test_diagnostics_go_to_stderr_and_summaries_to_stdout(files, capsys):
 
 
 def test_text_diagnostic_has_place_line_and_caret(files, capsys):
-    code, out, err = run(["check", "--color", "never", files["undefined"]], capsys)
+    _code, _out, err = run(["check", "--color", "never", files["undefined"]], capsys)
     lines = err.splitlines()
     assert any(line.strip().startswith("-->") and line.rstrip().endswith("undefined.mech:4:22")
                for line in lines)
@@ -167,7 +167,7 @@ def test_text_diagnostic_has_place_line_and_caret(files, capsys):
 
 
 def test_quiet_prints_no_summary(files, capsys):
-    code, out, err = run(["check", "-q", files["good"]], capsys)
+    code, out, _err = run(["check", "-q", files["good"]], capsys)
     assert code == 0
     assert out == ""
 
@@ -178,7 +178,7 @@ JSON_FIELDS = ("file", "line", "column", "code", "severity", "message", "notes")
 
 
 def test_json_output_parses_and_has_every_field(files, capsys):
-    code, out, err = run(["check", "--format", "json", files["syntax"], files["undefined"],
+    code, out, _err = run(["check", "--format", "json", files["syntax"], files["undefined"],
                           files["good"]], capsys)
     assert code == 1
     payload = json.loads(out)
@@ -198,14 +198,14 @@ def test_json_output_parses_and_has_every_field(files, capsys):
 
 
 def test_json_output_of_a_good_file(files, capsys):
-    code, out, err = run(["check", "--format", "json", files["fourbar"]], capsys)
+    code, out, _err = run(["check", "--format", "json", files["fourbar"]], capsys)
     assert code == 0
     payload = json.loads(out)
     assert payload["diagnostics"] == []
 
 
 def test_json_is_the_only_thing_on_stdout(files, capsys):
-    code, out, err = run(["check", "--format", "json", files["good"], files["undefined"]],
+    _code, out, _err = run(["check", "--format", "json", files["good"], files["undefined"]],
                          capsys)
     json.loads(out)  # no summary lines mixed in
 
@@ -237,14 +237,14 @@ def test_version(capsys):
 
 
 def test_help_mentions_examples(capsys):
-    code, out, err = run(["--help"], capsys)
+    code, out, _err = run(["--help"], capsys)
     assert code == 0
     assert "examples" in out.lower()
     assert "mechc check" in out
 
 
 def test_check_help_mentions_examples_and_options(capsys):
-    code, out, err = run(["check", "--help"], capsys)
+    code, out, _err = run(["check", "--help"], capsys)
     assert code == 0
     assert "examples" in out.lower()
     for option in ("--format", "--color"):
@@ -256,7 +256,7 @@ def test_check_help_mentions_examples_and_options(capsys):
 def test_huge_steps_is_a_diagnostic_not_an_internal_error(tmp_path, capsys):
     p = tmp_path / "steps.mech"
     p.write_text(GOOD[:-2] + "    simulate { steps 1e400 }\n}\n")
-    code, out, err = run(["check", p], capsys)
+    code, _out, err = run(["check", p], capsys)
     assert "internal error" not in err
     assert code == 1
 

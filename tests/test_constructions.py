@@ -15,7 +15,6 @@ import pytest
 from mechc.compiler import compile_text
 from mechc.compiler.render import render_text
 
-
 # ---- helpers -----------------------------------------------------------------------------------
 
 def mech(body: str, unit: str | None = None) -> str:
@@ -240,7 +239,7 @@ def test_circles_too_far_apart_say_how_far_and_by_how_much():
 
 def test_circle_inside_the_other_says_how_far_and_by_how_much():
     src = one_point("intersect(circle(O, 30), circle((10, 10), 5), left)")
-    r, d = errors_of(src, "M0405")
+    _r, d = errors_of(src, "M0405")
     text = " ".join(d.notes)
     dist = math.sqrt(200)
     assert number_before(text, "mm apart") == pytest.approx(dist, rel=1e-5)
@@ -250,7 +249,7 @@ def test_circle_inside_the_other_says_how_far_and_by_how_much():
 
 def test_circle_and_line_that_miss():
     src = one_point("intersect(circle((0, 20), 10), line((0, 0), (100, 0)), near (0, 0))")
-    r, d = errors_of(src, "M0405")
+    _r, d = errors_of(src, "M0405")
     text = " ".join(d.notes)
     # the line y = 0 passes 20 from the centre (0, 20): it misses the radius 10 by 10
     assert float(re.search(r"passes ([0-9.]+) mm", text).group(1)) == pytest.approx(20.0)
@@ -267,7 +266,7 @@ def test_parallel_lines_never_meet():
 
 
 def test_coincident_circles():
-    r, d = errors_of(one_point("intersect(circle(C1, 10), circle(C1, 10), left)",
+    _r, d = errors_of(one_point("intersect(circle(C1, 10), circle(C1, 10), left)",
                                grounds=CC_GROUNDS), "M0412")
     assert "same circle" in d.message
 
@@ -282,7 +281,7 @@ def test_line_through_one_point_twice():
 
 
 def test_circle_circle_without_a_pick():
-    r, d = errors_of(one_point("intersect(circle(C1, 50), circle(C2, 40))",
+    _r, d = errors_of(one_point("intersect(circle(C1, 50), circle(C2, 40))",
                                grounds=CC_GROUNDS), "M0411")
     assert "left" in (d.help or "") and "right" in (d.help or "")
 
@@ -367,7 +366,7 @@ def test_forward_reference_from_param_to_point():
 
 
 def test_cycle_of_points():
-    r, d = errors_of(mech("""
+    _r, d = errors_of(mech("""
     ground O = (0, 0)
     joint A = B + (1, 0)
     joint B = C + (1, 0)
@@ -390,7 +389,7 @@ def test_point_defined_by_itself():
 
 
 def test_cycle_through_a_param_and_a_point():
-    r, d = errors_of(mech("""
+    _r, d = errors_of(mech("""
     param r = dist(O, A)
     ground O = (0, 0)
     joint A = polar(r, 0 deg)

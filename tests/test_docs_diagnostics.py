@@ -48,7 +48,7 @@ def test_doc_is_up_to_date() -> None:
 
 
 def test_every_code_has_a_section() -> None:
-    found = {code: name for code, name in _sections()}
+    found = dict(_sections())
     missing = [c for c in CODES if c not in found]
     assert not missing, f"docs/diagnostics.md has no section for {missing}"
     for code, info in CODES.items():

@@ -29,13 +29,12 @@ EXAMPLES = sorted(EXAMPLES_DIR.glob("*.mech"))
 IDS = [p.stem for p in EXAMPLES]
 
 #: The examples the library promises (more may be added).
-REQUIRED = """
-    fourbar double_rocker parallelogram slider_crank offset_slider_crank tilted_slider
-    inverted_slider_crank quick_return scotch_yoke five_bar stephenson_six_bar watt_six_bar
-    jansen_leg hydraulic_boom class3_triad planetary belt_drive crossed_belt gear_pair
-    geared_five_bar cam_follower_like drag_link uses_std wheel_linkage_1 wheel_linkage_2
-    differential hypocycloid
-""".split()
+REQUIRED = ["fourbar", "double_rocker", "parallelogram", "slider_crank", "offset_slider_crank",
+            "tilted_slider", "inverted_slider_crank", "quick_return", "scotch_yoke", "five_bar",
+            "stephenson_six_bar", "watt_six_bar", "jansen_leg", "hydraulic_boom", "class3_triad",
+            "planetary", "belt_drive", "crossed_belt", "gear_pair", "geared_five_bar",
+            "cam_follower_like", "drag_link", "uses_std", "wheel_linkage_1", "wheel_linkage_2",
+            "differential", "hypocycloid"]
 
 _CACHE: dict[str, object] = {}
 
@@ -196,8 +195,8 @@ def test_stated_dof_matches_hand_counts(path: Path):
 
 # ---- sketches against hand computation ---------------------------------------------------------
 
-HOLY = dict(a=38, b=41.5, c=39.3, d=40.1, e=55.8, f=39.4, g=36.7, h=65.7, i=49, j=50, k=61.9,
-            l=7.8, m=15)
+HOLY = {"a": 38, "b": 41.5, "c": 39.3, "d": 40.1, "e": 55.8, "f": 39.4, "g": 36.7, "h": 65.7,
+        "i": 49, "j": 50, "k": 61.9, "l": 7.8, "m": 15}
 
 
 def test_jansen_leg_has_the_holy_numbers():

@@ -5,12 +5,11 @@ one folder for the whole page) so that the examples importing them find them."""
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
 import pytest
-
-import json
 
 from mechc.cli import main
 
@@ -32,7 +31,7 @@ BLOCKS = _blocks()
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
     d = tmp_path_factory.mktemp("language_doc")
-    for line, body in BLOCKS:
+    for _line, body in BLOCKS:
         m = FILE.match(body)
         if m:
             path = d / m.group(1)

@@ -368,7 +368,7 @@ def test_unclosed_paren_at_end_of_line():
 
 def test_unexpected_end_of_file_points_at_the_end():
     text = "mechanism oops {\n    ground O = (0, 0)\n    joint  A = (0, 20)"
-    diags, sf = syntax_errors(text)
+    diags, _sf = syntax_errors(text)
     d = diags[-1]
     assert d.code == "M0103"
     assert d.span.start == d.span.end == len(text)
@@ -386,14 +386,14 @@ def test_unexpected_end_of_file_with_trailing_blank_lines():
 
 def test_unexpected_end_of_file_in_an_expression():
     text = "param k = (1 +"
-    diags, sf = syntax_errors(text)
+    diags, _sf = syntax_errors(text)
     assert diags[-1].code == "M0103"
     assert diags[-1].span.start == len(text)
 
 
 def test_unknown_unit():
     text = "mechanism m {\n    joint A = (0, 20 mmm)\n}"
-    diags, sf = syntax_errors(text)
+    diags, _sf = syntax_errors(text)
     d = diags[0]
     assert d.code == "M0104"
     assert text[d.span.start:d.span.end] == "mmm"

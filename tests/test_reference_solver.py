@@ -11,10 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from reference_solver import ReferenceModelError, _System, solve_reference
 
 from mechc.compiler import compile_file, compile_text
-
-from reference_solver import ReferenceModelError, _System, solve_reference
 
 SPEC_EXAMPLES = Path("/work/shared/spec/examples")
 TOL = 1e-9
@@ -127,7 +126,7 @@ def test_fourbar_starts_far_from_the_sketch_and_keeps_the_branch(fourbar):
     t = 0.5 + np.arange(17) / 8.0
     res = solve_reference(fourbar, t)
     assert res["valid"].all()
-    A, B, P = fourbar_closed_form(t)
+    _A, B, P = fourbar_closed_form(t)
     assert_close(res["P"][:, fourbar.point_index("B")], B)
     assert_close(res["P"][:, fourbar.point_index("P")], P)
     assert_close(res["theta"][:, 1], TAU * t)
@@ -384,7 +383,7 @@ def test_jacobian_matches_finite_differences():
     q = rng.normal(scale=0.3, size=sysm.nvar)
     targets = [d.law(0.3) for d in m.drives]
     phi = [p["phi0"] for p in sysm.pairs]
-    r, J = sysm.residual(q, targets, phi)
+    _r, J = sysm.residual(q, targets, phi)
     h = 1e-6
     num = np.empty_like(J)
     for i in range(sysm.nvar):

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from reference_solver import solve_reference
 
 import mechc
-from reference_solver import solve_reference
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

@@ -26,6 +26,8 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from reference_solver import solve_reference
+from test_examples import grubler, mobility
 
 import mechc
 from mechc.cli import main
@@ -33,8 +35,6 @@ from mechc.compiler import compile_file
 from mechc.compiler.diagnostics import Severity
 from mechc.compiler.model import GROUND, DriveKind
 from mechc.simulate import sample_times
-from reference_solver import solve_reference
-from test_examples import grubler, mobility
 
 ROOT = Path(__file__).resolve().parents[1]
 STDLIB = ROOT / "stdlib"
@@ -326,7 +326,7 @@ def designs_in_range(draw, mech, n: int = 4):
     out = {}
     for p in ranged(mech):
         if whole(p.name):
-            vals = draw(st.lists(st.integers(int(math.ceil(p.low)), int(math.floor(p.high))),
+            vals = draw(st.lists(st.integers(math.ceil(p.low), math.floor(p.high)),
                                  min_size=n, max_size=n))
             out[p.name] = [float(v) for v in vals]
         else:
@@ -430,7 +430,7 @@ def test_parallelogram_coupler_translates(data):
         assert np.abs((B - O4) - A).max() < 1e-9
 
 
-# ---- slider-cranks, quick returns, Scotch yoke -----------------------------------------------------
+# ---- slider-cranks, quick returns, Scotch yoke ---------------------------------------------------
 
 
 @pytest.mark.parametrize("name", ["inline", "eccentric"])
@@ -619,7 +619,7 @@ def test_pantograph_scales_exactly(data):
             assert np.ptp(P[:, 0]) > 1e-3 and np.ptp(P[:, 1]) > 1e-3
 
 
-# ---- gear trains and belts --------------------------------------------------------------------------
+# ---- gear trains and belts -----------------------------------------------------------------------
 
 
 @settings(max_examples=12, deadline=None, database=None)
@@ -717,8 +717,8 @@ def test_walking_leg_gait(file, name, foot):
 
 def test_jansen_leg_has_the_holy_numbers():
     m = part("jansen", "jansen_leg").model
-    holy = dict(a=38, b=41.5, c=39.3, d=40.1, e=55.8, f=39.4, g=36.7, h=65.7, i=49, j=50,
-                k=61.9, l=7.8, m=15)
+    holy = {"a": 38, "b": 41.5, "c": 39.3, "d": 40.1, "e": 55.8, "f": 39.4, "g": 36.7,
+            "h": 65.7, "i": 49, "j": 50, "k": 61.9, "l": 7.8, "m": 15}
     assert {p.name: p.value for p in m.params} == pytest.approx(holy)
 
     def xy(n):

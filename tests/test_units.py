@@ -15,7 +15,6 @@ import pytest
 from mechc.compiler import compile_text
 from mechc.compiler.render import render_text
 
-
 # ---- helpers -----------------------------------------------------------------------------------
 
 def compile_ok(src: str):
@@ -283,7 +282,7 @@ def test_length_plus_angle_is_a_dimension_error_pointing_at_both_operands():
 
 
 def test_angle_minus_time_is_a_dimension_error():
-    r, errs = errors_of(sketch({"A": "(20, 0)"}, drive="angle = initial + 1 deg - t"))
+    _r, errs = errors_of(sketch({"A": "(20, 0)"}, drive="angle = initial + 1 deg - t"))
     assert any(d.code == "M0401" for d in errs)
 
 
@@ -310,32 +309,32 @@ def test_bare_number_as_a_speed():
 
 
 def test_bare_number_as_a_duration():
-    r, errs = errors_of(sketch({"A": "(20, 0)"}, extra="    simulate { duration 2 }"))
+    _r, errs = errors_of(sketch({"A": "(20, 0)"}, extra="    simulate { duration 2 }"))
     d = next(d for d in errs if d.code == "M0402")
     assert "`2 s`" in (d.help or "")
 
 
 def test_angular_speed_on_a_linear_drive_is_the_wrong_quantity():
-    r, errs = errors_of(_slot_drive("mm", "speed 60 rpm"))
+    _r, errs = errors_of(_slot_drive("mm", "speed 60 rpm"))
     assert any(d.code == "M0403" for d in errs)
 
 
 def test_spaced_compound_unit_is_not_a_unit():
     # compound units have no spaces around `/`; the error says how to write it
-    r, errs = errors_of(sketch({"A": "(20, 0)"}, drive="speed 360 deg / s"))
+    _r, errs = errors_of(sketch({"A": "(20, 0)"}, drive="speed 360 deg / s"))
     assert any("deg/s" in (d.help or "") + d.message for d in errs), [d.code for d in errs]
 
 
 def test_bare_angle_help_converts_the_value_to_radians():
     # LANGUAGE.md §1: the help shows the fix, `write 30 deg or 0.52 rad`.
-    r, errs = errors_of(sketch({"A": "polar(20, 30)"}))
+    _r, errs = errors_of(sketch({"A": "polar(20, 30)"}))
     d = next(d for d in errs if d.code == "M0402")
     assert "`30 deg`" in (d.help or "")
 
 
 def test_bare_angle_help_rad_alternative_is_the_same_angle():
     # LANGUAGE.md: `write 30 deg or 0.52 rad`, the same angle in both units
-    r, errs = errors_of(sketch({"A": "polar(20, 30)"}))
+    _r, errs = errors_of(sketch({"A": "polar(20, 30)"}))
     d = next(d for d in errs if d.code == "M0402")
     rads = [float(x) for x in re.findall(r"`([0-9.]+) rad`", d.help or "")]
     assert rads, d.help
