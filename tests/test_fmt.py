@@ -753,7 +753,7 @@ def test_the_lexer_token_types():
 
 
 def test_the_lexer_knows_every_keyword_and_builtin():
-    from mechc.compiler.evaluate import BUILTIN_NAMES
+    from mechc.compiler.functions import BUILTIN_NAMES
     from mechc.compiler.parse import KEYWORDS
     from mechc.pygments_lexer import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS, UNITS
     from mechc.pygments_lexer import KEYWORDS as LEXER_KEYWORDS
