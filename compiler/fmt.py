@@ -57,7 +57,8 @@ from functools import lru_cache
 from importlib import resources
 
 from .diagnostics import Diagnostics, InternalError
-from .parse import parse_source, source_from_bytes
+from .parse import parse_source
+from .reading import source_from_bytes
 from .source import SourceFile, SourceMap
 
 __all__ = ["INDENT", "FormatError", "format_source", "format_sourcefile"]

@@ -35,7 +35,7 @@ from hypothesis import strategies as st
 from mechc.cli import build_parser, main
 from mechc.compiler.diagnostics import Diagnostics
 from mechc.compiler.fmt import FormatError, format_source, format_sourcefile
-from mechc.compiler.parse import read_source
+from mechc.compiler.reading import read_source
 from mechc.compiler.source import SourceMap, Span
 
 REPO = Path(__file__).resolve().parents[1]
@@ -754,10 +754,10 @@ def test_the_lexer_token_types():
 
 def test_the_lexer_knows_every_keyword_and_builtin():
     from mechc.compiler.functions import BUILTIN_NAMES
-    from mechc.compiler.parse import KEYWORDS
+    from mechc.compiler.lexer import KEYWORDS
     from mechc.pygments_lexer import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS, UNITS
     from mechc.pygments_lexer import KEYWORDS as LEXER_KEYWORDS
-    from mechc.compiler.parse import UNIT_NAMES
+    from mechc.compiler.lexer import UNIT_NAMES
 
     grammar = (REPO / "grammar" / "mech.lark").read_text("utf-8")
     rules = "\n".join(line for line in grammar.splitlines() if not line.lstrip().startswith("//"))

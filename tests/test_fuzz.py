@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mechc.compiler import CODES, CompileResult, compile_file, compile_text
-from mechc.compiler.parse import MAX_FILE_BYTES
+from mechc.compiler.reading import MAX_FILE_BYTES
 from mechc.compiler.render import print_diagnostics, render_json, render_text
 
 REPO = Path(__file__).resolve().parents[1]

@@ -50,7 +50,7 @@ class GeneratedCase:
 
 
 def _max_file_bytes() -> int:
-    from mechc.compiler.parse import MAX_FILE_BYTES
+    from mechc.compiler.reading import MAX_FILE_BYTES
 
     return MAX_FILE_BYTES
 
