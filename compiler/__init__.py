@@ -7,6 +7,12 @@ read from JSON without loading the parser (Lark) at all.
 
 import importlib
 
+# `lower` is also the name of a submodule: importing `compiler.lower` (the driver does) sets the
+# package's attribute `lower` to that module, and the lazy `__getattr__` below is then never
+# asked. Binding the function here, once the submodule is loaded, keeps `compiler.lower` the
+# function whatever is imported later (lower.py needs only the model, neither Lark nor numpy).
+from .lower import lower
+
 #: public name -> the module that defines it
 _EXPORTS = {
     # driver
@@ -27,7 +33,15 @@ _EXPORTS = {
     "SourceMap": "source", "Span": "source",
 }
 
-__all__ = sorted(_EXPORTS)
+#: the same names, written out for the tools that read ``__all__`` without running the module
+#: (tests/test_compiler_package.py keeps the two in step)
+__all__ = [
+    "CODES", "Analysis", "Body", "BodyKind", "CompileResult", "ConstraintGraph", "Diagnostic",
+    "Diagnostics", "Drive", "DriveKind", "DriveLaw", "InternalError", "Label", "Mobility", "Model",
+    "Pair", "PairKind", "ParamValue", "Plan", "Point", "PointKind", "Session", "Severity", "Slot",
+    "SourceMap", "Span", "Wheel", "analyze_rigidity", "compile_file", "compile_plan",
+    "compile_text", "lower",
+]
 
 
 def __getattr__(name: str):

@@ -75,7 +75,8 @@ _CLOSERS = (")", "]")
 _FAMILY = {"ground": "point", "joint": "point", "point": "point",
            "link": "body", "wheel": "body", "slot": "body", "prismatic": "body",
            "mesh": "body", "belt": "body", "drive": "drive", "trace": "drive"}
-#: Keywords padded to the widest one of their family in the paragraph (`prismatic` is too long to pad to).
+#: Keywords padded to the widest one of their family in the paragraph (`prismatic` is too long
+#: to pad to).
 _PADDED = frozenset(k for k in _FAMILY if len(k) <= 6)
 #: Statements whose declared names align together.
 _NAME_CLASS = {"ground": "point", "joint": "point", "point": "point"}
@@ -329,6 +330,7 @@ class _Builder:
             target = self.cur if self.cur is not None else self.out[-1]
             target.pieces[-1].comment = text
         elif self.continuing():
+            assert self.cur is not None  # continuing() holds only inside a statement
             self.cur.pieces.append(_Piece([], text))
             self.soft = True
         else:
@@ -461,7 +463,8 @@ def _render_code(line: _Line) -> list[_Row]:
     rows: list[_Row] = []
     stack: list[list] = []  # per open bracket: [column of its line, column of its first item]
     anchor = None  # column of the value after the first `=` of the first line
-    before = prev = None
+    before: _Tok | None = None
+    prev: _Tok | None = None
     for n, piece in enumerate(line.pieces):
         if n == 0:
             col = base
@@ -475,6 +478,7 @@ def _render_code(line: _Line) -> list[_Row]:
         opened_here: list[list] = []
         for i, t in enumerate(piece.toks):
             if i:
+                assert prev is not None  # the token before `t` in this piece
                 text += _space(before, prev, t)
                 if n == 0 and line.pads.get(i):
                     text += " " * line.pads[i]
@@ -521,6 +525,7 @@ def _layout(items: list) -> str:
             j += 1
         col = max(len(r.code) for r in rows[i:j]) + 2
         for r in rows[i:j]:
+            assert r.comment is not None  # the run holds only rows with a comment
             r.code = r.code.ljust(col) + r.comment
             r.comment = None
         i = j

@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["DriveLaw", "FUNCTIONS", "evaluate_law", "law_from_json", "law_to_json"]
+__all__ = ["FUNCTIONS", "DriveLaw", "evaluate_law", "law_from_json", "law_to_json"]
 
 #: The math functions a law may call, with their arity.
 FUNCTIONS = {"sin": 1, "cos": 1, "tan": 1, "asin": 1, "acos": 1, "atan": 1, "atan2": 2,

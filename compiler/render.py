@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import json
 import unicodedata
-from typing import Final, Iterable
+from collections.abc import Iterable
+from typing import Final
 
 from .diagnostics import Diagnostic, Label, Severity
 from .source import SourceMap, Span
 
-__all__ = ["render_text", "render_json", "diagnostic_to_dict", "print_diagnostics"]
+__all__ = ["diagnostic_to_dict", "print_diagnostics", "render_json", "render_text"]
 
 TAB_WIDTH: Final[int] = 4
 #: Longest source line shown in full; longer lines are cut around the span.
@@ -134,7 +135,7 @@ def _render_one(d: Diagnostic, sources: SourceMap) -> list[tuple[str, str]]:
         if lab.span.file != d.span.file and sources.get(lab.span.file) is not None:
             other = _snippet_lines(sources, lab.span, lab.message, ())
             rows.append((f"{pad}::: {_location(sources, lab.span)}", "gutter"))
-            for gutter, text, style in other:
+            for gutter, text, _style in other:
                 rows.append((f"{gutter}{text}".rstrip().replace("^", "-"),
                              f"snippet:secondary:{len(gutter)}"))
     if d.notes or d.help:
@@ -149,7 +150,7 @@ def _render_one(d: Diagnostic, sources: SourceMap) -> list[tuple[str, str]]:
 
 def render_text(diags: Iterable[Diagnostic], sources: SourceMap) -> str:
     """All diagnostics as plain text, each followed by a blank line."""
-    out = []
+    out: list[str] = []
     for d in diags:
         out.extend(text for text, _ in _render_one(d, sources))
         out.append("")

@@ -9,6 +9,7 @@ inside a transformer loses its span: names are resolved and values checked later
 from __future__ import annotations
 
 import re
+from typing import Any
 
 from lark import Token, Transformer, v_args
 from lark.tree import Meta
@@ -106,11 +107,12 @@ class ToAst(Transformer):
     def use_mirror(self, meta, ch):
         return ("mirror", True, self._span(meta))
 
-    def use_stmt(self, meta, ch):
+    def use_stmt(self, meta: Meta, ch: list[Any]) -> ast.UseDecl:
         name, part, *rest = ch
         args = tuple(a for a in rest if isinstance(a, ast.UseArg))
-        opts: dict = {}
-        repeated = []
+        # each placement option once: word -> (its value, where it was written)
+        opts: dict[str, tuple[Any, Span]] = {}
+        repeated: list[tuple[str, Span, Span]] = []
         for o in rest:
             if isinstance(o, tuple):
                 if o[0] in opts:

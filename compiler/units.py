@@ -11,8 +11,16 @@ import math
 from dataclasses import dataclass
 
 __all__ = [
-    "ANGLE", "ANGULAR_SPEED", "Dim", "LENGTH", "LENGTH_UNITS", "LINEAR_SPEED", "NONE", "TIME",
-    "UNITS", "unit_factor",
+    "ANGLE",
+    "ANGULAR_SPEED",
+    "LENGTH",
+    "LENGTH_UNITS",
+    "LINEAR_SPEED",
+    "NONE",
+    "TIME",
+    "UNITS",
+    "Dim",
+    "unit_factor",
 ]
 
 
