@@ -5,8 +5,9 @@ and construction halves, :mod:`.functions` and :mod:`.constructions`). It owns w
 checked against: ``expect`` a scalar of a dimension (a plain number becomes a length),
 ``expect_vec``, ``scalar``, ``const`` (no ``t``), ``checked`` (finite) and ``unify`` (two
 operands brought to one dimension, or ``M0401``/``M0402`` saying why not), with the unit hints
-and quantity wording of those messages. It holds no evaluator state of its own and evaluates no
-expression: ``eval`` is the evaluator's.
+and quantity wording of those messages, and ``fail`` (report, then stop with :class:`EvalFail`).
+It reads only the evaluator's length unit, diagnostics and sources, and evaluates no expression:
+``eval`` is the evaluator's.
 """
 
 from __future__ import annotations

@@ -22,8 +22,10 @@ from .suggest import closest
 
 __all__ = ["STATEMENT_FORMS", "report_eof", "report_syntax_error"]
 
+# Operators, left out of an "expected" list that has other things in it.
 _OPERATORS = frozenset({"PLUS", "MINUS", "STAR", "SLASH", "CARET", "_DOT"})
 
+# How each terminal is named in a message.
 _WORDS = {
     "_RPAR": "`)`", "_LPAR": "`(`", "_RSQB": "`]`", "_LSQB": "`[`", "_RBRACE": "`}`",
     "_LBRACE": "`{`", "_COMMA": "`,`", "_EQ": "`=`", "_RANGE": "`..`", "_DOT": "`.`",
