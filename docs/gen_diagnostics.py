@@ -555,7 +555,8 @@ def render() -> str:
     if missing:
         raise SystemExit(f"gen_diagnostics.py: no explanation for {', '.join(missing)}: "
                          "add them to EXPLANATIONS")
-    from mechc.compiler.parse import MAX_FILE_BYTES, MAX_NESTING
+    from mechc.compiler.lexer import MAX_NESTING
+    from mechc.compiler.reading import MAX_FILE_BYTES
 
     limits = {"file": f"{MAX_FILE_BYTES / 2**20:g} MiB", "nesting": str(MAX_NESTING)}
     generated = _generated()

@@ -5,8 +5,9 @@ installed ``pygments.lexers.get_lexer_by_name("mech")`` finds it, and with it Sp
 (```` ```mech ```` / ``.. code-block:: mech``), MkDocs (pymdownx.highlight), Jupyter and
 ``pygmentize -l mech``. This is the only module of mechc that imports Pygments.
 
-The keyword list follows ``grammar/mech.lark`` and the built-in names follow
-``compiler/evaluate.py``; a test checks both, so a new keyword cannot be forgotten here.
+The keyword list follows ``grammar/mech.lark`` (and ``compiler/lexer.py``), and the built-in
+names follow ``compiler/functions.py``; a test checks both, so a new keyword cannot be
+forgotten here.
 """
 
 from __future__ import annotations

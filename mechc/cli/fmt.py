@@ -85,7 +85,7 @@ def _one(path: Path, args: argparse.Namespace, color: bool) -> str:
     """Format one file: "changed", "unchanged" or "failed" (diagnostics printed)."""
     from ..compiler.diagnostics import Diagnostics, InternalError
     from ..compiler.fmt import format_sourcefile
-    from ..compiler.parse import read_source
+    from ..compiler.reading import read_source
     from ..compiler.render import print_diagnostics
     from ..compiler.source import SourceMap
 
@@ -127,7 +127,7 @@ def _one(path: Path, args: argparse.Namespace, color: bool) -> str:
 def _stdin(args: argparse.Namespace, color: bool) -> int:
     from ..compiler.diagnostics import Diagnostics
     from ..compiler.fmt import format_sourcefile
-    from ..compiler.parse import source_from_bytes
+    from ..compiler.reading import source_from_bytes
     from ..compiler.render import print_diagnostics
     from ..compiler.source import SourceMap
 
