@@ -21,6 +21,7 @@ import dataclasses
 import enum
 import functools
 import io
+import itertools
 import math
 import os
 import re
@@ -72,7 +73,7 @@ def load(path: Path) -> tuple[str, str] | None:
     return _load(path, st_.st_mtime_ns, st_.st_size)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _load(path: Path, mtime: int, size: int) -> tuple[str, str] | None:
     sources, diags = SourceMap(), Diagnostics()
     sf = read_source(path, sources, diags, str(path))
@@ -175,7 +176,7 @@ def test_fmt_output_is_tidy(path: Path):
     assert not [line for line in lines if "\t" in line.split("#")[0]]
     assert all(line == line.rstrip() for line in lines)
     assert "" not in (lines[0], lines[-1])
-    for a, b in zip(lines, lines[1:]):
+    for a, b in itertools.pairwise(lines):
         assert not (a == "" and b == ""), "two blank lines in a row"
         assert not (a.endswith("{") and b == ""), "a blank line after `{`"
         assert not (a == "" and b.strip() == "}"), "a blank line before `}`"
@@ -204,7 +205,7 @@ def test_files_that_do_not_parse_are_reported_not_formatted():
 
 def test_the_repository_examples_are_formatted(capsys):
     code = main(["fmt", "--check", str(REPO / "examples")])
-    out, err = capsys.readouterr()
+    out, _err = capsys.readouterr()
     assert code == 0, f"run `mechc fmt examples/`; not formatted:\n{out}"
 
 
@@ -533,26 +534,26 @@ def tree(tmp_path):
 
 
 def test_check_exits_1_and_lists_what_would_change(tree, capsys):
-    code, out, err = run(["fmt", "--check", tree / "lib"], capsys)
+    code, out, _err = run(["fmt", "--check", tree / "lib"], capsys)
     assert code == 1
     assert "ugly.mech" in out and "pretty.mech" not in out
     assert (tree / "lib" / "ugly.mech").read_text() == UGLY  # nothing written
 
 
 def test_check_exits_0_when_everything_is_formatted(tree, capsys):
-    code, out, err = run(["fmt", "--check", tree / "lib" / "deeper"], capsys)
+    code, out, _err = run(["fmt", "--check", tree / "lib" / "deeper"], capsys)
     assert code == 0 and out == ""
 
 
 def test_fmt_rewrites_in_place_and_says_which(tree, capsys):
     before = (tree / "lib" / "deeper" / "pretty.mech").stat().st_mtime_ns
-    code, out, err = run(["fmt", tree / "lib"], capsys)
+    code, out, _err = run(["fmt", tree / "lib"], capsys)
     assert code == 0
     assert "reformatted" in out and "ugly.mech" in out and "pretty.mech" not in out
     assert (tree / "lib" / "ugly.mech").read_text() == PRETTY
     assert (tree / "lib" / "deeper" / "pretty.mech").stat().st_mtime_ns == before
     assert not [p for p in (tree / "lib").iterdir() if p.name.startswith(".")]  # no temp files
-    code, out, err = run(["fmt", "--check", tree / "lib"], capsys)
+    code, out, _err = run(["fmt", "--check", tree / "lib"], capsys)
     assert code == 0
 
 
@@ -567,7 +568,7 @@ def test_fmt_refuses_a_read_only_file_even_as_root(tree, capsys):
     path = tree / "lib" / "ugly.mech"
     path.chmod(0o444)
     try:
-        code, out, err = run(["fmt", path], capsys)
+        code, _out, err = run(["fmt", path], capsys)
         assert code == 1 and "cannot write" in err
         assert path.read_text() == UGLY
     finally:
@@ -575,11 +576,11 @@ def test_fmt_refuses_a_read_only_file_even_as_root(tree, capsys):
 
 
 def test_diff_shows_the_change_and_writes_nothing(tree, capsys):
-    code, out, err = run(["fmt", "--diff", tree / "lib" / "ugly.mech"], capsys)
+    code, out, _err = run(["fmt", "--diff", tree / "lib" / "ugly.mech"], capsys)
     assert code == 0
     assert "-ground O=(0,0)" in out and "+    ground O = (0, 0)" in out
     assert (tree / "lib" / "ugly.mech").read_text() == UGLY
-    code, out, err = run(["fmt", "--diff", "--check", tree / "lib" / "ugly.mech"], capsys)
+    code, out, _err = run(["fmt", "--diff", "--check", tree / "lib" / "ugly.mech"], capsys)
     assert code == 1 and "+    ground O = (0, 0)" in out
 
 
@@ -590,7 +591,7 @@ def test_a_syntax_error_is_reported_as_check_reports_it_and_the_file_is_left_alo
     code, _, check_err = run(["check", path], capsys)
     assert code == 1 and "error[M0101]" in check_err
     for argv in (["fmt", path], ["fmt", "--check", path]):
-        code, out, err = run(argv, capsys)
+        code, _out, err = run(argv, capsys)
         assert code == 1
         assert check_err.strip() in err
         assert path.read_text() == BROKEN
@@ -598,16 +599,16 @@ def test_a_syntax_error_is_reported_as_check_reports_it_and_the_file_is_left_alo
 
 def test_an_error_in_one_file_does_not_stop_the_others(tree, capsys):
     (tree / "lib" / "broken.mech").write_text(BROKEN)
-    code, out, err = run(["fmt", tree / "lib"], capsys)
+    code, _out, _err = run(["fmt", tree / "lib"], capsys)
     assert code == 1
     assert (tree / "lib" / "ugly.mech").read_text() == PRETTY
     assert (tree / "lib" / "broken.mech").read_text() == BROKEN
 
 
 def test_stdin_to_stdout(capsys, monkeypatch):
-    code, out, err = run(["fmt"], capsys, UGLY.encode(), monkeypatch)
+    code, out, _err = run(["fmt"], capsys, UGLY.encode(), monkeypatch)
     assert code == 0 and out == PRETTY
-    code, out, err = run(["fmt", "-"], capsys, UGLY.encode(), monkeypatch)
+    code, out, _err = run(["fmt", "-"], capsys, UGLY.encode(), monkeypatch)
     assert code == 0 and out == PRETTY
 
 
@@ -738,7 +739,7 @@ def test_the_lexer_token_types():
            "    use leg = jansen_leg(O = O, X = X) at (0, 0) rotate 30 deg mirror\n"
            "    trace leg.F\n    drive d rotary at O from ground to X { speed 60 rpm }\n}\n")
     toks = [(tt, v) for tt, v in MechLexer().get_tokens(src) if v.strip()]
-    kinds = dict((v, tt) for tt, v in reversed(toks))  # the first occurrence of each text
+    kinds = {v: tt for tt, v in reversed(toks)}  # the first occurrence of each text
     assert kinds["import"] in Keyword and kinds['"std/fourbar.mech"'] in String
     assert kinds["mechanism"] in Keyword and kinds["walker"] in Name.Class
     assert kinds["param"] in Keyword and kinds["use"] in Keyword and kinds["mirror"] in Keyword
@@ -754,10 +755,9 @@ def test_the_lexer_token_types():
 
 def test_the_lexer_knows_every_keyword_and_builtin():
     from mechc.compiler.functions import BUILTIN_NAMES
-    from mechc.compiler.lexer import KEYWORDS
+    from mechc.compiler.lexer import KEYWORDS, UNIT_NAMES
     from mechc.pygments_lexer import BUILTIN_CONSTANTS, BUILTIN_FUNCTIONS, UNITS
     from mechc.pygments_lexer import KEYWORDS as LEXER_KEYWORDS
-    from mechc.compiler.lexer import UNIT_NAMES
 
     grammar = (REPO / "grammar" / "mech.lark").read_text("utf-8")
     rules = "\n".join(line for line in grammar.splitlines() if not line.lstrip().startswith("//"))
@@ -807,6 +807,6 @@ def test_the_safety_check_refuses_a_layout_that_changes_the_program(monkeypatch,
         format_source(UGLY)
     path = tmp_path / "a.mech"
     path.write_text(UGLY)
-    code, out, err = run(["fmt", path], capsys)
+    code, _out, err = run(["fmt", path], capsys)
     assert code == 1 and "internal error" in err
     assert path.read_text() == UGLY

@@ -12,9 +12,9 @@ it too, to describe these inputs in ``docs/diagnostics.md``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 __all__ = ["GENERATED", "GeneratedCase"]
 
