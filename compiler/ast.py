@@ -8,16 +8,44 @@ evaluated here (that is ``resolve``'s job).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Union
 
 from .source import Span
 
 __all__ = [
-    "Ident", "Number", "Name", "Attr", "Unary", "Binary", "Vector", "ListExpr", "Call",
-    "Intersect", "Pick", "Expr",
-    "Import", "Param", "Units", "PointDecl", "LinkDecl", "WheelDecl", "SlotDecl",
-    "PrismaticDecl", "PairDecl", "RotaryForm", "LinearOnForm", "LinearBetweenForm", "Schedule",
-    "DriveDecl", "TraceDecl", "SimulateDecl", "SimItem", "UseArg", "UseDecl", "Mechanism", "Module", "Stmt",
+    "Attr",
+    "Binary",
+    "Call",
+    "DriveDecl",
+    "Expr",
+    "Ident",
+    "Import",
+    "Intersect",
+    "LinearBetweenForm",
+    "LinearOnForm",
+    "LinkDecl",
+    "ListExpr",
+    "Mechanism",
+    "Module",
+    "Name",
+    "Number",
+    "PairDecl",
+    "Param",
+    "Pick",
+    "PointDecl",
+    "PrismaticDecl",
+    "RotaryForm",
+    "Schedule",
+    "SimItem",
+    "SimulateDecl",
+    "SlotDecl",
+    "Stmt",
+    "TraceDecl",
+    "Unary",
+    "Units",
+    "UseArg",
+    "UseDecl",
+    "Vector",
+    "WheelDecl",
     "iter_exprs",
 ]
 
@@ -110,7 +138,7 @@ class Intersect:
     span: Span
 
 
-Expr = Union[Number, Name, Attr, Unary, Binary, Vector, ListExpr, Call, Intersect]
+Expr = Number | Name | Attr | Unary | Binary | Vector | ListExpr | Call | Intersect
 
 
 # ---- statements --------------------------------------------------------------------------------
@@ -277,8 +305,8 @@ class UseDecl:
     repeated: tuple[tuple[str, Span, Span], ...] = ()
 
 
-Stmt = Union[Param, Units, PointDecl, LinkDecl, WheelDecl, SlotDecl, PrismaticDecl, PairDecl,
-             DriveDecl, TraceDecl, SimulateDecl, UseDecl]
+Stmt = (Param | Units | PointDecl | LinkDecl | WheelDecl | SlotDecl | PrismaticDecl | PairDecl
+        | DriveDecl | TraceDecl | SimulateDecl | UseDecl)
 
 
 @dataclass(frozen=True, slots=True)

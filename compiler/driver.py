@@ -10,12 +10,14 @@ from pathlib import Path
 from . import ast
 from .checks import check_model
 from .diagnostics import Diagnostic, Diagnostics, Severity
+from .imports import FileUnit
 from .instance import annotate_parts
 from .lower import ConstraintGraph, lower
 from .model import Model
+from .resolve import Resolver
 from .rigidity import Mobility, analyze_rigidity
-from .resolve import MAX_DEFINITION_DEPTH, FileUnit, Resolver
 from .source import SourceMap, Span
+from .definitions import MAX_DEFINITION_DEPTH
 
 __all__ = ["Analysis", "CompileResult", "Session", "compile_file", "compile_text",
            "resolve_design"]
@@ -60,7 +62,7 @@ class CompileResult:
     sources: SourceMap
     diagnostics: Diagnostics
     files: list[FileResult]
-    session: "Session | None" = None
+    session: Session | None = None
 
     @property
     def models(self) -> list[Model]:

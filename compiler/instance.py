@@ -5,8 +5,8 @@ resolved again, on its own scope, with the use's arguments given from outside: a
 replaces the param's value (checked against its kind of quantity and its range); a point argument
 binds the part's point to an outer point (a port), so the part's sketch is computed from where
 that outer point is. The part's sketch is then placed: mirrored in its own y axis (left and
-right swapped), rotated, moved
-by the offset, and converted to the outer mechanism's length unit.
+right swapped), rotated, moved by the offset, and converted to the outer mechanism's length
+unit.
 
 What the part brings in is named under the use: its points, links, wheels and slots become
 `NAME.B`, `NAME.crank`, ...; its meshes, belts and traces come along; its drives and `simulate`
@@ -14,7 +14,10 @@ do not (the outer mechanism drives the machine). A link of the part whose points
 body already there (the outer crank a leg is hung on, the ground) is that body, not a second copy.
 
 Diagnostics raised while resolving the part point into the part and, through a note and a
-secondary label, to the use.
+secondary label, to the use (``annotate_parts`` does the same for the later stages).
+
+This module resolves the parts and names what they bring in; copying their points, bodies,
+wheels, slots, pairs and traces into the outer Model is ``merge.py``'s job.
 """
 
 from __future__ import annotations
@@ -25,13 +28,16 @@ import math
 from dataclasses import dataclass, field
 
 from . import ast
+from .building import ModelBuilder
 from .diagnostics import Diagnostic, Diagnostics, Label
 from .evaluate import EvalFail, Vec, dotted_name, fmt
-from .model import GROUND, BodyKind, Model, Pair, PartUse, Point, Slot, Wheel
+from .imports import FileUnit
+from .model import BodyKind, Model, PartUse
+from .names import NAMED_STMTS, Def
 from .suggest import closest
 from .units import ANGLE, LENGTH, LENGTH_UNITS
 
-__all__ = ["Placement", "Instancing", "annotate_parts"]
+__all__ = ["Instance", "Instancing", "Placement", "annotate_parts"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,7 +74,10 @@ class _PartItem:
 
 
 @dataclass(eq=False)
-class _Instance:
+class Instance:
+    """One use resolved: the part's Model, where it is placed and how its indices map into the
+    outer Model (filled in by ``merge.py``)."""
+
     decl: ast.UseDecl
     model: Model
     placement: Placement
@@ -87,12 +96,12 @@ def _part_unit(part: ast.Mechanism) -> str:
     return "mm"
 
 
-class Instancing:
-    """The use-related passes of the mechanism resolver (mixed into it)."""
+class Instancing(ModelBuilder):
+    """The passes that resolve the parts a mechanism uses and name what they bring in."""
 
     # -- resolving the parts
 
-    def _instances(self, uses: list[ast.UseDecl]) -> list[_Instance]:
+    def _instances(self, uses: list[ast.UseDecl]) -> list[Instance]:
         out = []
         for u in self._use_order(uses):
             inst = self._instance(u)
@@ -153,17 +162,18 @@ class Instancing:
             visit(name, [])
         return [u for u in order if u.name.name not in self.scope.failed_uses]
 
-    def _instance(self, u: ast.UseDecl) -> _Instance | None:
+    def _instance(self, u: ast.UseDecl) -> Instance | None:
         res = self.res
+        assert self.scope.parent is not None  # a mechanism's scope is inside its file's
         d = self.scope.parent.find(u.part.name)  # mechanisms live in the file's scope
         if d is None:
-            res._unknown(self.scope, u.part, "mechanism", ("mechanism",), self.name)
+            res.unknown(self.scope, u.part, "mechanism", ("mechanism",), self.name)
             return None
         if d.kind != "mechanism":
-            res._wrong_kind(d, u.part, "mechanism")
+            res.wrong_kind(d, u.part, "mechanism")
             return None
         part: ast.Mechanism = d.node
-        chain = res.instancing + [self.mech]
+        chain = [*self.users, self.mech]
         if part in chain:
             names = [m.name.name for m in chain[chain.index(part):]] + [part.name.name]
             self.diags.error("M0215", f"`{part.name.name}` is used inside itself",
@@ -184,11 +194,10 @@ class Instancing:
         # already reported (the part checked on its own) is enriched with it, not dropped
         outer_diags, found = res.diags, Diagnostics()
         res.diags = found
-        res.instancing.append(self.mech)
         try:
-            model = type(self)(res, part_file, part, overrides=overrides).run()
+            model = type(self)(res, part_file, part, overrides=overrides,
+                               users=(*self.users, self.mech)).run()
         finally:
-            res.instancing.pop()
             res.diags = outer_diags
         pu = self._part_use(u, part)
         for diag in found:
@@ -197,23 +206,23 @@ class Instancing:
             return None
         if ports:
             self._check_shape(u, part, part_file, model, overrides, ports)
-        inst = _Instance(u, model, placement, ports, u.name.name + ".", pu)
+        inst = Instance(u, model, placement, ports, u.name.name + ".", pu)
         self._register(inst)
         return inst
 
-    def _check_shape(self, u: ast.UseDecl, part: ast.Mechanism, part_file, model: Model,
-                     overrides: dict, ports: dict) -> None:
+    def _check_shape(self, u: ast.UseDecl, part: ast.Mechanism, part_file: FileUnit,
+                     model: Model, overrides: dict[str, tuple],
+                     ports: dict[str, ast.Ident]) -> None:
         """Warn when the bound points make a link of the part longer or shorter than the part's
         own sketch (with the use's params) has it: the part's params then no longer say what
         the part is (a 25 mm crank in a part whose `crank_length` is 18 mm)."""
         res = self.res
         outer_diags, res.diags = res.diags, Diagnostics()
-        res.instancing.append(self.mech)
         try:
             own = type(self)(res, part_file, part, overrides={
-                k: v for k, v in overrides.items() if k not in ports}).run()
+                k: v for k, v in overrides.items() if k not in ports},
+                users=(*self.users, self.mech)).run()
         finally:
-            res.instancing.pop()
             res.diags = outer_diags
         if own is None:
             return
@@ -269,10 +278,11 @@ class Instancing:
         scale = LENGTH_UNITS[_part_unit(part)] / LENGTH_UNITS[self.unit]
         return Placement(dx, dy, angle, u.mirror, scale)
 
-    def _arguments(self, u: ast.UseDecl, part: ast.Mechanism, part_file, placement: Placement):
+    def _arguments(self, u: ast.UseDecl, part: ast.Mechanism, part_file: FileUnit,
+                   placement: Placement,
+                   ) -> tuple[dict[str, tuple] | None, dict[str, ast.Ident]]:
         res = self.res
-        decls = {s.name.name: s for s in part.body if hasattr(s, "name")
-                 and isinstance(getattr(s, "name"), ast.Ident)}
+        decls = {s.name.name: s for s in part.body if isinstance(s, NAMED_STMTS)}
         settable = [n for n, s in decls.items() if isinstance(s, (ast.Param, ast.PointDecl))]
         overrides: dict[str, tuple] = {}
         ports: dict[str, ast.Ident] = {}
@@ -390,10 +400,8 @@ class Instancing:
                        f"in part `{part.name.name}` ({psf.path}:{pline}) used at "
                        f"{osf.path}:{uline}:{ucol}")
 
-    def _register(self, inst: _Instance) -> None:
+    def _register(self, inst: Instance) -> None:
         """Make the part's names visible as `use.NAME`, its points with their placed values."""
-        from .resolve import Def  # the resolver imports this module
-
         m, pre = inst.model, inst.prefix
         for p in m.points:
             dn = pre + p.name
@@ -421,116 +429,6 @@ class Instancing:
             self.scope.names[pre + s.name] = Def(
                 "prismatic" if s.is_prismatic else "slot", ast.Ident(pre + s.name, s.origin),
                 _PartItem(inst.decl, s.name), self.scope)
-
-    # -- merging into the outer model
-
-    def _part_uses(self, instances: list[_Instance]) -> tuple[PartUse, ...]:
-        """The uses in the finished model, the nested ones with their full prefix."""
-        out = []
-        for inst in instances:
-            if inst.part_use is not None:
-                out.append(inst.part_use)
-            out += [dataclasses.replace(inner, prefix=inst.prefix + inner.prefix)
-                    for inner in inst.model.parts]
-        return tuple(out)
-
-    def _merge_points(self, instances: list[_Instance]) -> None:
-        for inst in instances:
-            for i, p in enumerate(inst.model.points):
-                dn = inst.prefix + p.name
-                if p.name in inst.ports:
-                    j = self.point(inst.ports[p.name])
-                    if j is None:
-                        self.incomplete = True
-                        continue
-                else:
-                    x, y = inst.placement.forward(p.x, p.y)
-                    j = len(self.points)
-                    self.points.append(Point(dn, p.kind, x, y, p.origin))
-                inst.points[i] = j
-                self.point_index[dn] = j
-
-    def _merge_bodies(self, instances: list[_Instance]) -> None:
-        """The part's links and wheel bodies, right after ground."""
-        for inst in instances:
-            inst.bodies[GROUND] = GROUND
-            for bi, b in enumerate(inst.model.bodies):
-                if bi == GROUND:
-                    continue
-                nb = self._new_body(inst.prefix + b.name, b.kind, b.origin)
-                self.body_points[nb] = [inst.points[i] for i in b.points if i in inst.points]
-                inst.bodies[bi] = nb
-
-    def _merge_wheels(self, instances: list[_Instance]) -> None:
-        for inst in instances:
-            for wi, w in enumerate(inst.model.wheels):
-                if w.center not in inst.points or w.body not in inst.bodies:
-                    continue
-                inst.wheels[wi] = len(self.wheels)
-                sc = inst.placement.scale
-                self.wheels.append(Wheel(inst.prefix + w.name, inst.points[w.center],
-                                         w.radius * sc, inst.bodies[w.body], w.own_body,
-                                         w.teeth, None if w.module is None else w.module * sc,
-                                         w.origin))
-
-    def _fold_bodies(self, instances: list[_Instance]) -> None:
-        """A part's link (or a wheel's own body) whose points all lie on one other body is that
-        body; a wheel so folded is then fixed on that body."""
-        part_links = {nb for inst in instances for bi, nb in inst.bodies.items()
-                      if bi != GROUND and self.bodies[nb].kind in (BodyKind.LINK, BodyKind.WHEEL)}
-        target: dict[int, int] = {}
-        for nb in sorted(part_links):
-            pts = set(self.body_points[nb])
-            if len(pts) < 2:  # a bare wheel's own body is its center: it turns on it
-                continue
-            for c in range(len(self.bodies)):
-                other = set(self.body_points[c])
-                # into a body holding more, or one of the mechanism's own holding the same
-                # points, or the first part's of several that do
-                if c != nb and c not in target and pts <= other and (
-                        pts != other or c not in part_links or c < nb):
-                    target[nb] = c
-                    break
-        if not target:
-            return
-
-        def final(b: int) -> int:
-            while b in target:
-                b = target[b]
-            return b
-
-        keep = [b for b in range(len(self.bodies)) if b not in target]
-        new_index = {b: i for i, b in enumerate(keep)}
-        remap = {b: new_index[final(b)] for b in range(len(self.bodies))}
-        self.bodies = [self.bodies[b] for b in keep]
-        self.body_points = [self.body_points[b] for b in keep]
-        self.body_index = {name: remap[b] for name, b in self.body_index.items()}
-        self.wheels = [dataclasses.replace(w, body=remap[w.body],
-                                           own_body=w.own_body and w.body not in target)
-                       for w in self.wheels]
-        for inst in instances:
-            inst.bodies = {bi: remap[nb] for bi, nb in inst.bodies.items()}
-
-    def _merge_slots(self, instances: list[_Instance]) -> None:
-        for inst in instances:
-            P, B = inst.points, inst.bodies
-            for s in inst.model.slots:
-                if not all(i in P for i in (s.start, s.end, s.carried)) or s.body not in B:
-                    continue
-                block = None if s.block is None else B.get(s.block)
-                self.slot_index[inst.prefix + s.name] = len(self.slots)
-                self.slots.append(Slot(inst.prefix + s.name, B[s.body], P[s.start], P[s.end],
-                                       P[s.carried], block, s.origin, s.spans))
-
-    def _merged_pairs(self, instances: list[_Instance]) -> list[Pair]:
-        return [Pair(p.kind, inst.wheels[p.first], inst.wheels[p.second], p.origin)
-                for inst in instances for p in inst.model.pairs
-                if p.first in inst.wheels and p.second in inst.wheels]
-
-    def _merged_traces(self, instances: list[_Instance]) -> list[int]:
-        return [inst.points[i] for inst in instances for i in inst.model.traced
-                if i in inst.points]
-
 
 
 def _with_use(diag: Diagnostic, pu: PartUse) -> Diagnostic:

@@ -14,9 +14,20 @@ from .law import DriveLaw
 from .source import Span
 
 __all__ = [
-    "Body", "BodyKind", "Drive", "DriveKind", "Model", "ParamValue", "Pair", "PairKind", "PartUse",
+    "GROUND",
+    "Body",
+    "BodyKind",
+    "Drive",
+    "DriveKind",
+    "Model",
+    "Pair",
+    "PairKind",
+    "ParamValue",
+    "PartUse",
     "Point",
-    "PointKind", "Slot", "Wheel", "GROUND",
+    "PointKind",
+    "Slot",
+    "Wheel",
 ]
 
 #: Index of the ground body in :attr:`Model.bodies` (always present, possibly with no points).

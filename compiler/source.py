@@ -10,7 +10,7 @@ import bisect
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Span", "SourceFile", "SourceMap", "NO_SPAN"]
+__all__ = ["NO_SPAN", "SourceFile", "SourceMap", "Span"]
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,0 +1,227 @@
+"""Drives, traces and `simulate` of one mechanism: each drive's kind, its point triple, the
+bodies it turns or moves against each other, its sketched value and its law over time
+(:class:`~.law.DriveLaw`); the traced points; `duration` and `steps`. These passes run after
+the bodies, wheels and slots exist (``bodies.py``); a mechanism used as a part has none of them.
+"""
+
+from __future__ import annotations
+
+import math
+
+from . import ast
+from .building import ModelBuilder
+from .diagnostics import Label
+from .evaluate import EvalFail, Scalar, fmt
+from .law import DriveLaw
+from .model import GROUND, Drive, DriveKind, PointKind
+from .units import ANGLE, ANGULAR_SPEED, LENGTH, LINEAR_SPEED, NONE, TIME
+
+__all__ = ["DEFAULT_DURATION", "DEFAULT_STEPS", "MAX_STEPS", "DrivePasses"]
+
+DEFAULT_DURATION = 1.0
+DEFAULT_STEPS = 360
+#: The most samples one run takes (a guard against a typo such as `steps 1e9`).
+MAX_STEPS = 50_000_000
+
+
+class DrivePasses(ModelBuilder):
+    """The passes that give a mechanism its motion: drives and their laws, traces, `simulate`."""
+
+    def _drives(self, stmts: list[ast.DriveDecl]) -> list[Drive]:
+        out = []
+        for s in stmts:
+            if self.scope.names[s.name.name].node is not s:
+                continue
+            d = self._drive(s)
+            if d is not None:
+                out.append(d)
+        return out
+
+    def _drive(self, s: ast.DriveDecl) -> Drive | None:
+        f = s.form
+        P = self.points
+        name = s.name.name
+        if isinstance(f, ast.RotaryForm):
+            j = self.point(f.at)
+            k = self.point(f.to)
+            from_ground = f.reference.name == "ground"
+            i = -1 if from_ground else self.point(f.reference)
+            if j is None or k is None or i is None:
+                return None
+            if from_ground:
+                ref = GROUND if j in self.body_points[GROUND] else None
+                if ref is None:
+                    self.diags.error("M0512", f"drive `{name}` turns from ground at "
+                                              f"`{f.at.name}`, which is not a ground point",
+                                     f.at.span, "not on ground",
+                                     help=f"declare `{f.at.name}` with `ground`, or name the "
+                                          "reference point: `from P`")
+                    return None
+            else:
+                ref = self._holder(j, i)
+                if ref is None and self.incomplete:
+                    return None
+                if ref is None:
+                    self.diags.error("M0512", f"no body holds both `{f.at.name}` and "
+                                              f"`{f.reference.name}`", f.reference.span,
+                                     "the reference ray needs one body through both points",
+                                     secondary=[Label(f.at.span, "the joint")],
+                                     help=f"the drive measures the angle at `{f.at.name}` from "
+                                          f"a body through `{f.at.name}` and "
+                                          f"`{f.reference.name}`")
+                    return None
+            drv = self._holder(j, k)
+            if drv is None and self.incomplete:
+                return None
+            if drv is None:
+                self.diags.error("M0512", f"no body holds both `{f.at.name}` and `{f.to.name}`",
+                                 f.to.span, "the driven ray needs one body through both points",
+                                 secondary=[Label(f.at.span, "the joint")],
+                                 help=f"`{f.at.name}` must be the joint between the two bodies "
+                                      "the drive turns against each other")
+                return None
+            if drv == ref:
+                self.diags.error("M0513", f"drive `{name}` would turn "
+                                          f"`{self.bodies[ref].name}` against itself",
+                                 f.span, "both rays lie on one body",
+                                 help="the two rays must lie on two bodies joined at "
+                                      f"`{f.at.name}`")
+                return None
+            pj, pk = P[j], P[k]
+            a = math.atan2(pk.y - pj.y, pk.x - pj.x)
+            if not from_ground:
+                pi_ = P[i]
+                a -= math.atan2(pi_.y - pj.y, pi_.x - pj.x)
+            initial = math.atan2(math.sin(a), math.cos(a))
+            if initial <= -math.pi + 1e-12:  # the range is (-180 deg, 180 deg]
+                initial = min(initial + 2 * math.pi, math.pi)
+            law = self._law(s, "angle", initial)
+            if law is None:
+                return None
+            return Drive(name, DriveKind.ROTARY, (i, j, k), ref, drv, None, law, s.span)
+        if isinstance(f, ast.LinearOnForm):
+            d = self.ref(f.slot, ("slot", "prismatic"), "slot")
+            if d is None:
+                return None
+            si = self.slot_index.get(f.slot.name)
+            if si is None:
+                return None
+            sl = self.slots[si]
+            p, q, c = P[sl.start], P[sl.end], P[sl.carried]
+            length = math.hypot(q.x - p.x, q.y - p.y)
+            initial = ((c.x - p.x) * (q.x - p.x) + (c.y - p.y) * (q.y - p.y)) / length \
+                if length > 0 else 0.0
+            law = self._law(s, "offset", initial)
+            if law is None:
+                return None
+            driven = sl.block if sl.block is not None else (
+                next((b for b, pts in enumerate(self.body_points) if sl.carried in pts), GROUND))
+            return Drive(name, DriveKind.LINEAR_SLOT, (sl.start, sl.carried, sl.end), sl.body,
+                         driven, si, law, s.span)
+        pa, pb = self.point(f.first), self.point(f.second)
+        if pa is None or pb is None:
+            return None
+        if pa == pb:
+            self.diags.error("M0513", f"drive `{name}` runs between `{f.first.name}` and itself",
+                             f.span, "the same point twice", help="name two different points")
+            return None
+        same = self._holder(pa, pb)
+        if same is not None:
+            self.diags.error("M0513", f"drive `{name}` would change the distance between "
+                                      f"`{f.first.name}` and `{f.second.name}`, which are both "
+                                      f"on `{self.bodies[same].name}`", f.span,
+                             "a rigid body keeps this distance",
+                             help="put the actuator between points of two different bodies")
+            return None
+        a, b = P[pa], P[pb]
+        law = self._law(s, "length", math.hypot(b.x - a.x, b.y - a.y))
+        if law is None:
+            return None
+        ref = next((i for i, pts in enumerate(self.body_points) if pa in pts), GROUND)
+        drv = next((i for i, pts in enumerate(self.body_points) if pb in pts), GROUND)
+        return Drive(name, DriveKind.LINEAR_BETWEEN, (pa, pb, -1), ref, drv, None, law, s.span)
+
+    def _law(self, s: ast.DriveDecl, natural: str, initial: float) -> DriveLaw | None:
+        sch = s.schedule
+        quantity = "angle" if natural == "angle" else "length"
+        dim = ANGLE if quantity == "angle" else LENGTH
+        kind_word = {"angle": "a rotary drive", "offset": "a linear drive on a slot",
+                     "length": "a linear drive between two points"}[natural]
+        if sch.kind not in ("speed", natural):
+            self.diags.error("M0410", f"`{sch.kind} =` does not fit {kind_word}", sch.span,
+                             f"{kind_word} sets its {natural}",
+                             help=f"write `{natural} = ...` or `speed ...`")
+            return None
+        if not math.isfinite(initial):
+            return None
+        ev = self.ev(time=True, initial=Scalar(initial, dim),
+                     where=f"in drive `{s.name.name}`")
+        try:
+            v = ev.eval(sch.value)
+            if sch.kind == "speed":
+                rate = ANGULAR_SPEED if quantity == "angle" else LINEAR_SPEED
+                v = ev.expect(v, rate, sch.value.span, "the speed of " + kind_word)
+                speed = ev.const(v, sch.value.span, "a constant `speed`")
+                expr = ("add", ("const", initial), ("mul", ("const", speed), ("t",)))
+            else:
+                v = ev.expect(v, dim, sch.value.span, f"the {natural} of " + kind_word)
+                expr = v.law
+        except EvalFail:
+            return None
+        return DriveLaw(quantity, initial, expr)
+
+    def _traces(self, stmts: list[ast.TraceDecl]) -> list[int]:
+        traced = [i for i, p in enumerate(self.points) if p.kind is PointKind.TRACER]
+        for s in stmts:
+            for ident in s.points:
+                i = self.point(ident)
+                if i is not None and i not in traced:
+                    traced.append(i)
+        return traced
+
+    def _simulate(self, stmts: list[ast.SimulateDecl]) -> tuple[float, int]:
+        duration, steps = DEFAULT_DURATION, DEFAULT_STEPS
+        if not stmts:
+            return duration, steps
+        for extra in stmts[1:]:
+            self.diags.error("M0210", "`simulate` is given twice", extra.span, "again here",
+                             secondary=[Label(stmts[0].span, "first given here")],
+                             help="put `duration` and `steps` in one `simulate { ... }`")
+        seen: dict[str, ast.SimItem] = {}
+        ev = self.ev(where="in `simulate`")
+        for item in stmts[0].items:
+            if item.key in seen:
+                self.diags.error("M0210", f"`{item.key}` is given twice", item.span,
+                                 "again here", secondary=[Label(seen[item.key].span,
+                                                                "first given here")],
+                                 help=f"keep one `{item.key}`")
+                continue
+            seen[item.key] = item
+            try:
+                v = ev.eval(item.value)
+                if item.key == "duration":
+                    duration = ev.const(ev.expect(v, TIME, item.value.span, "`duration`"),
+                                        item.value.span, "`duration`")
+                    if duration <= 0:
+                        self.diags.error("M0522", f"`duration` must be positive, found "
+                                                  f"{fmt(duration)} s", item.value.span,
+                                         "not positive", help="write e.g. `duration 1 s`")
+                else:
+                    n = ev.const(ev.expect(v, NONE, item.value.span, "`steps`"),
+                                 item.value.span, "`steps`")
+                    if n != int(n):
+                        raise ev.fail("M0407", f"`steps` must be a whole number, found {fmt(n)}",
+                                      item.value.span, "not a whole number",
+                                      help=f"write `steps {max(1, round(n))}`")
+                    steps = int(n)
+                    if steps > MAX_STEPS:
+                        self.diags.error("M0521", f"`steps` {steps} is more than mechc runs at "
+                                                  f"once ({MAX_STEPS:,})", item.value.span,
+                                         "too many", help="run in several shorter durations")
+                    if steps < 1:
+                        self.diags.error("M0521", f"`steps` must be at least 1, found {steps}",
+                                         item.value.span, "too few",
+                                         help="write e.g. `steps 360`")
+            except EvalFail:
+                continue
+        return duration, steps

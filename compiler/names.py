@@ -1,0 +1,208 @@
+"""Names and scopes: :class:`Def` (a named declaration), :class:`Scope` (a table of names with
+its parent) and :class:`Names`, which defines names in a scope and reports what goes wrong with
+them: a name defined twice, a keyword or built-in used as a name, an unknown name (with "did you
+mean" and the hint that a failed import may have defined it) and a name of the wrong kind. It
+owns the words each kind of declaration is called by in messages. It does not evaluate anything
+(``definitions.py``) nor load files (``imports.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from . import ast
+from .diagnostics import Diagnostics, Label
+from .evaluate import BUILTIN_NAMES, EvalFail
+from .parse import KEYWORDS, UNIT_NAMES
+from .suggest import closest
+
+__all__ = ["DECL_KINDS", "KIND_WORDS", "NAMED_STMTS", "POINT_KINDS", "VALUE_KINDS", "Def",
+           "Names", "Scope", "with_article"]
+
+POINT_KINDS = ("ground", "joint", "point")
+DECL_KINDS = {ast.Param: "param", ast.LinkDecl: "link", ast.WheelDecl: "wheel",
+               ast.SlotDecl: "slot", ast.PrismaticDecl: "prismatic", ast.DriveDecl: "drive",
+               ast.UseDecl: "use"}
+#: the statements that declare a name
+NAMED_STMTS = (ast.Param, ast.PointDecl, ast.LinkDecl, ast.WheelDecl, ast.SlotDecl,
+               ast.PrismaticDecl, ast.DriveDecl, ast.UseDecl)
+VALUE_KINDS = ("param",) + POINT_KINDS
+KIND_WORDS = {"param": "param", "ground": "ground point", "joint": "joint",
+               "point": "tracer point", "link": "link", "wheel": "wheel", "slot": "slot",
+               "prismatic": "prismatic joint", "drive": "drive", "mechanism": "mechanism",
+               "use": "part"}
+
+
+_WRONG_KIND_HELP = {
+    "point": "bodies are made of points: name a `ground`, `joint` or `point` here",
+    "body": "name a `link`, a `wheel` or `ground` here",
+    "wheel": "`mesh` and `belt` join two wheels declared with `wheel`",
+    "slot": "`drive ... linear on` names a `slot` or a `prismatic`",
+}
+
+
+
+def with_article(word: str) -> str:
+    """``word`` with its indefinite article: `a joint`, `an angle`."""
+    return ("an " if word[0] in "aeiou" else "a ") + word
+
+
+@dataclass(eq=False)
+class Def:
+    """A named declaration and the scope its expression is evaluated in."""
+
+    kind: str
+    ident: ast.Ident
+    node: Any
+    scope: Scope
+
+
+class Scope:
+    """A table of names; ``mechanism`` is set for a mechanism's scope (its parent is the
+    file's)."""
+
+    def __init__(self, label: str, parent: Scope | None = None, mechanism: str | None = None):
+        self.label = label
+        self.parent = parent
+        self.mechanism = mechanism
+        self.names: dict[str, Def] = {}
+        #: values given from outside (a `use` of this mechanism): name -> (value, span, unit)
+        self.overrides: dict[str, tuple] = {}
+        #: uses whose part failed: names under them are not reported again
+        self.failed_uses: set[str] = set()
+        #: the scope of a mechanism resolved as a part of another (designs do not reach in)
+        self.part = False
+
+    def failed(self, name: str) -> bool:
+        head = name.split(".", 1)[0]
+        s: Scope | None = self
+        while s is not None:
+            if head in s.failed_uses:
+                return True
+            s = s.parent
+        return False
+
+    def find(self, name: str) -> Def | None:
+        s: Scope | None = self
+        while s is not None:
+            if name in s.names:
+                return s.names[name]
+            s = s.parent
+        return None
+
+    def visible(self, kinds: tuple[str, ...] | None = None) -> list[str]:
+        out: list[str] = []
+        s: Scope | None = self
+        while s is not None:
+            out += [n for n, d in s.names.items() if kinds is None or d.kind in kinds]
+            s = s.parent
+        return out
+
+
+class Names:
+    """Defines names in scopes and reports the problems with names, into ``diags`` (which the
+    resolver swaps for a list of its own while it resolves a part or a design)."""
+
+    def __init__(self, diags: Diagnostics):
+        self.diags = diags
+        # id of a file scope -> the paths it failed to import
+        self.failed_imports: dict[int, list[str]] = {}
+
+    def define(self, into: Scope, kind: str, ident: ast.Ident, node: Any, *,
+                scope: Scope | None = None, via: ast.Import | None = None) -> Def:
+        """Add a name to ``into``; ``scope`` is where its value is evaluated (default: into)."""
+        name = ident.name
+        if via is None:
+            self._check_reserved(ident, kind)
+        d = Def(kind, ident, node, scope or into)
+        old = into.names.get(name)
+        if old is not None and old.node is node:
+            return old  # the same definition reached twice (a file imported by two routes)
+        if old is not None:
+            here = via.span if via is not None else ident.span
+            first = old.ident.span
+            if via is not None:
+                msg = f"`{via.path}` brings in `{name}`, which is already defined"
+            else:
+                msg = f"`{name}` is defined twice"
+            self.diags.error("M0202", msg, here,
+                             f"{with_article(KIND_WORDS[kind])} named `{name}` again",
+                             secondary=[Label(first, "first defined here")],
+                             help="give one of them another name")
+            return old
+        into.names[name] = d
+        return d
+
+    def _check_reserved(self, ident: ast.Ident, kind: str) -> None:
+        name = ident.name
+        what = with_article(KIND_WORDS[kind])
+        if name in KEYWORDS:
+            self.diags.error("M0203", f"`{name}` is a keyword and cannot name {what}",
+                             ident.span, "a keyword", help=f"rename it, e.g. `{name}_1` or "
+                                                           f"a more specific name")
+        elif name in BUILTIN_NAMES:
+            word = {"pi": "the built-in constant", "t": "the time variable",
+                    "initial": "a drive's sketched value"}.get(name, "a built-in function")
+            self.diags.error("M0203", f"`{name}` is {word} and cannot name {what}",
+                             ident.span, "built in", help="rename it")
+
+    def unknown(self, scope: Scope, ident: ast.Ident | ast.Name, what: str,
+                 kinds: tuple[str, ...] | None, mech: str | None) -> EvalFail:
+        name = ident.name
+        if "." in name and scope.failed(name):
+            return EvalFail()  # the part it belongs to failed, and that was reported
+        pool = scope.visible(kinds)
+        if kinds is None or "param" in kinds:
+            pool.append("pi")
+        guess = closest(name, pool)
+        helptext = f"did you mean `{guess}`?" if guess else None
+        notes: list[str] = []
+        if name in UNIT_NAMES:
+            helptext = helptext or ("a unit goes right after its number, as in `20 mm`; "
+                                    "compound units have no spaces: `360 deg/s`")
+        where = f"mechanism `{mech}`" if mech else scope.label
+        failed = self._failed_imports(scope)
+        if failed and not guess:
+            self.diags.error("M0201", f"unknown {what} `{name}`", ident.span,
+                             f"not defined in {where}",
+                             notes=[f"`{failed[0]}` could not be imported, and `{name}` may come "
+                                    "from it"], help="fix the import first (see above)")
+            return EvalFail()
+        if name in KEYWORDS and not guess:
+            thing = "a name" if what == "name" else f"the name of {with_article(what)}"
+            self.diags.error("M0203", f"`{name}` is a keyword, not {thing}",
+                             ident.span, "a keyword",
+                             help="keywords cannot be names; name things like `A`, `O2` or "
+                                  "`crank`")
+            return EvalFail()
+        if helptext is None and "." in name:
+            head = name.rsplit(".", 1)[0]
+            inside = sorted(n for n in pool if n.startswith(head + ".")
+                            and "." not in n[len(head) + 1:])
+            helptext = (f"`{head}` brings in " + ", ".join(f"`{n}`" for n in inside[:8]) +
+                        (", ..." if len(inside) > 8 else "")) if inside else \
+                f"`{head}` is not a part used here: write `use {head} = PART(...)` first"
+        if helptext is None:
+            if kinds is not None and set(kinds) <= set(POINT_KINDS):
+                helptext = f"declare it, e.g. `joint {name} = (0, 0)`"
+            elif what == "name":
+                helptext = f"declare it, e.g. `param {name} = 10`"
+            else:
+                helptext = f"declare {with_article(what)} named `{name}`, or check the spelling"
+        self.diags.error("M0201", f"unknown {what} `{name}`", ident.span,
+                         f"not defined in {where}", notes=notes, help=helptext)
+        return EvalFail()
+
+    def _failed_imports(self, scope: Scope) -> list[str]:
+        while scope.parent is not None:
+            scope = scope.parent
+        return self.failed_imports.get(id(scope), [])
+
+    def wrong_kind(self, d: Def, ident: ast.Ident | ast.Name, what: str) -> EvalFail:
+        self.diags.error("M0204", f"`{ident.name}` is {with_article(KIND_WORDS[d.kind])}, not "
+                                  f"{with_article(what)}", ident.span,
+                         f"expected {with_article(what)}",
+                         secondary=[Label(d.ident.span, f"`{d.ident.name}` is defined here")],
+                         help=_WRONG_KIND_HELP.get(what, f"name {with_article(what)} here"))
+        return EvalFail()
