@@ -60,6 +60,8 @@ class BodyPasses(ModelBuilder):
                 radius = ev.const(ev.expect(ev.eval(s.radius), LENGTH, s.radius.span,
                                             "a wheel's radius"), s.radius.span, "a radius")
             else:
+                # the grammar gives `radius`, or `teeth` and `module`
+                assert s.teeth is not None and s.module is not None
                 z = ev.const(ev.expect(ev.eval(s.teeth), NONE, s.teeth.span,
                                        "a tooth count"), s.teeth.span, "a tooth count")
                 if z != int(z):
@@ -75,10 +77,10 @@ class BodyPasses(ModelBuilder):
         for extra in s.on[1:]:
             self.diags.error("M0210", f"wheel `{s.name.name}` is given `on` twice", extra.span,
                              "again here", help="a wheel is fixed to one body")
-        for extra in s.carries[1:]:
-            if extra:
+        for group in s.carries[1:]:
+            if group:
                 self.diags.error("M0210", f"wheel `{s.name.name}` is given `carries` twice",
-                                 extra[0].span, "again here",
+                                 group[0].span, "again here",
                                  help="list every carried point in one `carries [...]`")
         center = self.point(s.center)
         if s.on:
@@ -105,7 +107,7 @@ class BodyPasses(ModelBuilder):
         self.wheel_index[s.name.name] = len(self.wheels)
         self.wheels.append(Wheel(s.name.name, center, radius, b, own, teeth, module, s.span))
 
-    def _slots(self, stmts) -> None:
+    def _slots(self, stmts: Sequence[ast.Stmt]) -> None:
         for s in stmts:
             if not isinstance(s, (ast.SlotDecl, ast.PrismaticDecl)):
                 continue
@@ -122,7 +124,7 @@ class BodyPasses(ModelBuilder):
                 spans = (s.guide.span, s.start.span, s.end.span, s.at.span, s.block.span)
                 if block is None:
                     continue
-            if None in (body, start, end, carried):
+            if body is None or start is None or end is None or carried is None:
                 continue
             self.slot_index[s.name.name] = len(self.slots)
             self.slots.append(Slot(s.name.name, body, start, end, carried, block, s.span,

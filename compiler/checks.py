@@ -121,7 +121,7 @@ class _Checker:
                                        "coincide",
                              help="the two ends give the slot its direction: move one of them")
                 continue
-            if s.is_prismatic:
+            if s.block is not None:  # a prismatic joint
                 block = m.bodies[s.block]
                 if s.block == s.body:
                     self.d.error("M0511", f"prismatic `{s.name}` slides `{block.name}` along "
@@ -248,6 +248,7 @@ class _Checker:
         m = self.m
         seen: dict[tuple, int] = {}
         for n, dr in enumerate(m.drives):
+            key: tuple
             if dr.slot is not None:
                 key = (dr.kind, dr.slot)
             elif dr.kind is DriveKind.LINEAR_BETWEEN:

@@ -12,7 +12,7 @@ from typing import Any
 
 from . import ast
 from .diagnostics import Diagnostics, Label
-from .evaluate import EvalFail, Evaluator, Scalar, Vec, fmt
+from .evaluate import EvalFail, Evaluator, Scalar, Value, Vec, fmt
 from .names import KIND_WORDS, VALUE_KINDS, Def, Names, Scope, with_article
 from .source import SourceMap, Span
 from .units import ANGLE, ANGULAR_SPEED, LENGTH_UNITS, LINEAR_SPEED, TIME
@@ -25,6 +25,11 @@ MAX_DEFINITION_DEPTH = 1000
 #: the unit to suggest for a bare number given where a quantity of this kind is expected
 _UNIT_OF = {ANGLE: "deg", TIME: "s", ANGULAR_SPEED: "rpm", LINEAR_SPEED: "mm/s"}
 _FAILED = object()
+
+
+def _no_names(name: str, span: Span) -> Value:
+    """The lookup of an evaluator that only formats quantities (it evaluates no names)."""
+    raise EvalFail()
 
 
 class Definitions(Names):
@@ -198,7 +203,7 @@ class Definitions(Names):
                 v = ev.eval(p.value)
             except EvalFail:
                 v = None
-            if p.low is not None:
+            if p.low is not None and p.high is not None:
                 try:
                     lo = ev.scalar(ev.eval(p.low), p.low.span, "a range")
                     hi = ev.scalar(ev.eval(p.high), p.high.span, "a range")
@@ -206,6 +211,8 @@ class Definitions(Names):
                     if isinstance(v, Scalar):
                         v, lo = ev.unify(v, lo, p.low.span, p.value.span, p.low.span, "a range")
                         v, hi = ev.unify(v, hi, p.high.span, p.value.span, p.high.span, "a range")
+                    # evaluated without `t`: constants
+                    assert lo.value is not None and hi.value is not None
                     self.ranges[(id(p), unit)] = (lo.value, hi.value)
                 except EvalFail:
                     pass
@@ -271,8 +278,9 @@ class Definitions(Names):
             return True
 
         def q(x: float) -> str:
-            return Evaluator(unit, lambda n, s: None, Diagnostics(), self.sources).quantity(
+            return Evaluator(unit, _no_names, Diagnostics(), self.sources).quantity(
                 Scalar(x, dim))
+        assert p.low is not None and p.high is not None  # it has a range
         self.diags.error("M0406", f"`{name}` = {q(v)} lies outside its range "
                                   f"{q(rng[0])} .. {q(rng[1])}", span, "outside the range",
                          secondary=[Label(p.low.span.join(p.high.span), "the range")],
@@ -282,7 +290,7 @@ class Definitions(Names):
 
     def _param_value(self, ev: Evaluator, p: ast.Param, unit: str):
         v = ev.eval(p.value)
-        if p.low is None:
+        if p.low is None or p.high is None:  # the grammar gives both ends or neither
             return v
         what = f"the range of `{p.name.name}`"
         v = ev.scalar(v, p.value.span, f"`{p.name.name}`, which has a range,")
@@ -291,6 +299,8 @@ class Definitions(Names):
         v, lo = ev.unify(v, lo, p.low.span, p.value.span, p.low.span, "a param and its range")
         v, hi = ev.unify(v, hi, p.high.span, p.value.span, p.high.span, "a param and its range")
         q = ev.quantity
+        # a param is evaluated without `t`: its value and range are constants
+        assert v.value is not None and lo.value is not None and hi.value is not None
         if lo.value > hi.value:
             raise ev.fail("M0406", f"the range of `{p.name.name}` is empty: "
                                    f"{q(lo)} is above {q(hi)}",

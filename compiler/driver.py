@@ -152,9 +152,9 @@ class Session:
         file read so far (computed again only when more files have been read)."""
         if self._users is not None and self._users[0] == len(self.resolver.files):
             return self._users[1]
-        users: dict[int, list[str]] = {}
+        users: dict[int, list[tuple[str, str]]] = {}
         for u in self.resolver.files.values():
-            if u.module is None:
+            if u.module is None or u.sf is None:  # (a parsed file was read)
                 continue
             for m in u.module.mechanisms:
                 for st in m.body:

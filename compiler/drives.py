@@ -133,8 +133,8 @@ class DrivePasses(ModelBuilder):
                              "a rigid body keeps this distance",
                              help="put the actuator between points of two different bodies")
             return None
-        a, b = P[pa], P[pb]
-        law = self._law(s, "length", math.hypot(b.x - a.x, b.y - a.y))
+        first, second = P[pa], P[pb]
+        law = self._law(s, "length", math.hypot(second.x - first.x, second.y - first.y))
         if law is None:
             return None
         ref = next((i for i, pts in enumerate(self.body_points) if pa in pts), GROUND)

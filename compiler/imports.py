@@ -117,6 +117,7 @@ class Loader(Definitions):
             self.diags.error("M0207", f"`{imp.path}` has errors", imp.path_span,
                              "imported here", help="fix the errors reported in that file")
             return
+        assert other.sf is not None  # a file that loaded without errors was read
         for d in other.scope.names.values():
             if d.kind in ("param", "mechanism") and d.ident.span.file == other.sf.id:
                 self.define(unit.scope, d.kind, d.ident, d.node, scope=d.scope,
@@ -131,6 +132,7 @@ class Loader(Definitions):
         else:
             here = unit.path.parent if unit.path is not None else Path(".")
             target = here / raw
+            assert unit.sf is not None  # only a file that was read has imports
             shown = os.path.normpath(os.path.join(os.path.dirname(unit.sf.path), raw))
         try:
             if target.is_file():

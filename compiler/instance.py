@@ -312,6 +312,7 @@ class Instancing(ModelBuilder):
             if target is None:
                 fd = part_file.scope.names.get(name)
                 if fd is not None and fd.kind == "param":
+                    assert part_file.sf is not None  # it holds the part: it was read
                     self.diags.error("M0216", f"`{name}` is a file-level param of "
                                               f"`{part_file.sf.path}`, not a param of part "
                                               f"`{part.name.name}`", arg.name.span,
@@ -407,6 +408,7 @@ class Instancing(ModelBuilder):
             dn = pre + p.name
             if p.name in inst.ports:
                 od = self.scope.find(inst.ports[p.name].name)
+                assert od is not None  # a port is bound to a point found in this scope
                 kind = od.kind
                 value = self.res.value_of(od, self.unit, self.name)
             else:

@@ -18,7 +18,7 @@ from .evaluate import EvalFail, Scalar, Vec
 from .instance import Instance, Instancing
 from .merge import PartMerging
 from .model import Body, BodyKind, Model, ParamValue, Point, PointKind
-from .names import DECL_KINDS
+from .names import DECL_KINDS, NAMED_STMTS
 from .suggest import closest
 from .units import LENGTH_UNITS, UNITS
 
@@ -32,8 +32,8 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
         stmts = self.mech.body
         mark = self.diags.errors_seen
         for s in stmts:
-            kind = s.kind if isinstance(s, ast.PointDecl) else DECL_KINDS.get(type(s))
-            if kind is not None:
+            if isinstance(s, NAMED_STMTS):
+                kind = s.kind if isinstance(s, ast.PointDecl) else DECL_KINDS[type(s)]
                 self.res.define(self.scope, kind, s.name, s)
         if self.diags.errors_seen > mark:
             self.incomplete = True  # a name defined twice: only the first counts
@@ -57,6 +57,7 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
             self._simulate([s for s in stmts if isinstance(s, ast.SimulateDecl)])
         if self.diags.errors_seen > self.errors_before or self.scope.failed_uses:
             return None
+        assert self.file.sf is not None  # the file holds this mechanism: it was read
         bodies = tuple(Body(b.name, b.kind, tuple(pts), b.origin)
                        for b, pts in zip(self.bodies, self.body_points))
         return Model(self.name, self.unit, tuple(self.points), bodies, tuple(self.wheels),
@@ -100,6 +101,7 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
             except EvalFail:
                 continue
             if isinstance(v, Scalar):
+                assert v.value is not None  # a param is evaluated without `t`
                 lo, hi = self.res.ranges.get((id(p), self.unit), (None, None))
                 out.append(ParamValue(p.name.name, v.value, v.dim.describe(), lo, hi, p.span))
         # the file-level params it can see (its own shadow them), in this mechanism's unit:
@@ -112,6 +114,7 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
             except EvalFail:
                 continue
             if isinstance(v, Scalar):
+                assert v.value is not None  # a param is evaluated without `t`
                 lo, hi = self.res.ranges.get((id(d.node), self.unit), (None, None))
                 out.append(ParamValue(name, v.value, v.dim.describe(), lo, hi, d.node.span))
         return out

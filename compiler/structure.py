@@ -35,10 +35,10 @@ def structure_matrices(model: Model) -> dict:
     I = np.array(rows, dtype=np.int64).reshape(len(model.drives), 4)
     wrows = []
     for p in model.pairs:
-        a, b = model.wheels[p.first], model.wheels[p.second]
+        wa, wb = model.wheels[p.first], model.wheels[p.second]
         carrier = next((k for k, body in enumerate(model.bodies)
-                        if a.center in body.points and b.center in body.points), -1)
-        wrows.append([a.center, b.center, a.radius, b.radius, a.body, b.body, carrier,
+                        if wa.center in body.points and wb.center in body.points), -1)
+        wrows.append([wa.center, wb.center, wa.radius, wb.radius, wa.body, wb.body, carrier,
                       int(p.kind)])
     W = np.array(wrows, dtype=float).reshape(len(model.pairs), 8)
     return {"B": B, "D": D, "S": S, "I": I, "W": W}
