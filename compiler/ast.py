@@ -7,6 +7,7 @@ evaluated here (that is ``resolve``'s job).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 from .source import Span
@@ -326,7 +327,7 @@ class Module:
     span: Span
 
 
-def iter_exprs(expr: Expr):
+def iter_exprs(expr: Expr) -> Iterator[Expr]:
     """Yield ``expr`` and every sub-expression, parents first (iteratively, any depth)."""
     stack = [expr]
     while stack:

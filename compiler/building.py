@@ -9,6 +9,7 @@ params, points and the order of all passes), ``instance.py`` and ``merge.py`` (p
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 
 from . import ast
 from .evaluate import Evaluator
@@ -58,7 +59,7 @@ class ModelBuilder:
         """The Model, or None if the mechanism has errors (the passes are in ``mechanism.py``)."""
         raise NotImplementedError
 
-    def ev(self, **kw) -> Evaluator:
+    def ev(self, **kw: Any) -> Evaluator:
         return self.res.evaluator(self.scope, self.unit, self.name, **kw)
 
     def ref(self, ident: ast.Ident, kinds: tuple[str, ...], what: str) -> Def | None:

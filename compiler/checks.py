@@ -10,7 +10,7 @@ import math
 
 from .diagnostics import Diagnostics, Label
 from .evaluate import fmt
-from .model import GROUND, BodyKind, DriveKind, Model, PairKind, PointKind
+from .model import GROUND, BodyKind, DriveKind, Model, PairKind, PointKind, Wheel
 
 __all__ = ["check_model", "sketch_tolerance"]
 
@@ -238,7 +238,7 @@ class _Checker:
                                  "the belt cannot wrap both pulleys",
                                  help="move the pulleys apart or make them smaller")
 
-    def _mesh_help(self, a, b, need: float, d: float) -> str:
+    def _mesh_help(self, a: Wheel, b: Wheel, need: float, d: float) -> str:
         if d > 0 and math.isfinite(d):
             return (f"move `{self.pname(b.center)}` to {self.L(need)} from "
                     f"`{self.pname(a.center)}`, or change the radii to match {self.L(d)}")

@@ -15,7 +15,7 @@ from .diagnostics import Diagnostics, Label
 from .evaluate import EvalFail, Evaluator, Scalar, Value, Vec, fmt
 from .names import KIND_WORDS, VALUE_KINDS, Def, Names, Scope, with_article
 from .source import SourceMap, Span
-from .units import ANGLE, ANGULAR_SPEED, LENGTH_UNITS, LINEAR_SPEED, TIME
+from .units import ANGLE, ANGULAR_SPEED, LENGTH_UNITS, LINEAR_SPEED, TIME, Dim
 
 __all__ = ["MAX_DEFINITION_DEPTH", "Definitions"]
 
@@ -47,7 +47,7 @@ class Definitions(Names):
         # with overrides: (the designed mechanism's file scope, the names of its own params)
         self.override_scope: tuple[Scope, set[str]] | None = None
 
-    def lookup(self, scope: Scope, name: str, span: Span, unit: str, mech: str | None):
+    def lookup(self, scope: Scope, name: str, span: Span, unit: str, mech: str | None) -> Value:
         d = scope.find(name)
         if d is None:
             raise self.unknown(scope, ast.Name(name, span), "name", None, mech)
@@ -60,7 +60,7 @@ class Definitions(Names):
             raise EvalFail()
         return self.value_of(d, unit, mech)
 
-    def evaluator(self, scope: Scope, unit: str, mech: str | None, **kw) -> Evaluator:
+    def evaluator(self, scope: Scope, unit: str, mech: str | None, **kw: Any) -> Evaluator:
         def is_part(n: str) -> bool:
             d = scope.find(n)
             return d is not None and d.kind == "use"
@@ -69,7 +69,7 @@ class Definitions(Names):
                          self.sources, defined=lambda n: scope.find(n) is not None,
                          is_part=is_part, **kw)
 
-    def value_of(self, d: Def, unit: str, mech: str | None):
+    def value_of(self, d: Def, unit: str, mech: str | None) -> Value:
         if unit != "mm" and d.scope.mechanism is None:
             # A file-level param: report its problems once (in mm), then evaluate it quietly in
             # this mechanism's unit (bare numbers take the unit of the mechanism using them).
@@ -91,7 +91,7 @@ class Definitions(Names):
                     self.diags = saved
         return self._value_of(d, unit, mech)
 
-    def _value_of(self, d: Def, unit: str, mech: str | None):
+    def _value_of(self, d: Def, unit: str, mech: str | None) -> Value:
         key = (d.scope, d.ident.name, unit)
         v = self.memo.get(key)
         if v is _FAILED:
@@ -191,7 +191,7 @@ class Definitions(Names):
         file_scope, own = self.override_scope
         return d.scope is file_scope and d.ident.name not in own
 
-    def _declared_for_use(self, d: Def, unit: str):
+    def _declared_for_use(self, d: Def, unit: str) -> Value | None:
         """A part's param that a use sets: its declared value only for its kind of quantity
         (None if it does not evaluate: the use's value is what counts), and its range recorded.
         Nothing is reported; the part's own check reports its problems."""
@@ -220,7 +220,8 @@ class Definitions(Names):
         finally:
             self.diags = saved
 
-    def _given_param(self, d: Def, declared, given: tuple, unit: str):
+    def _given_param(self, d: Def, declared: Value | None, given: tuple,
+                     unit: str) -> Value:
         """The value a `use` gives a part's param (evaluated in the outer mechanism's unit),
         checked against the param's kind of quantity and range and converted to the part's
         unit. A length given to a bare param becomes a bare number in the part's unit."""
@@ -272,7 +273,8 @@ class Definitions(Names):
             return Scalar(v, dim, None, value.bare)
         return Scalar(v, declared.dim, None, bare and (value.bare or dim.is_pure_length))
 
-    def _in_range(self, p: ast.Param, name: str, v: float, span: Span, unit: str, dim) -> bool:
+    def _in_range(self, p: ast.Param, name: str, v: float, span: Span, unit: str,
+                  dim: Dim) -> bool:
         rng = self.ranges.get((id(p), unit))
         if rng is None or rng[0] - 1e-12 * abs(rng[0]) <= v <= rng[1] + 1e-12 * abs(rng[1]):
             return True
@@ -288,7 +290,7 @@ class Definitions(Names):
                               "in the part")
         return False
 
-    def _param_value(self, ev: Evaluator, p: ast.Param, unit: str):
+    def _param_value(self, ev: Evaluator, p: ast.Param, unit: str) -> Value:
         v = ev.eval(p.value)
         if p.low is None or p.high is None:  # the grammar gives both ends or neither
             return v

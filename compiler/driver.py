@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from . import ast
 from .checks import check_model
@@ -92,7 +94,7 @@ class Session:
             unit = self.resolver.load(path, display)
             return self._finish(unit, display or str(path))
 
-    def add_files(self, paths) -> list[FileResult]:
+    def add_files(self, paths: Iterable[str | Path]) -> list[FileResult]:
         """Check many files as one library: all are read first, so that a part (a mechanism
         without drive) used by a mechanism in any of them, or in what they import, is known as
         a part when its own file is checked."""
@@ -180,7 +182,7 @@ class Session:
     def result(self) -> CompileResult:
         return CompileResult(self.sources, self.diagnostics, self.files, self)
 
-    def source_of(self, model: Model):
+    def source_of(self, model: Model) -> tuple[FileUnit, ast.Mechanism]:
         """The loaded file and the mechanism's AST that ``model`` came from."""
         unit = next((u for u in self.resolver.files.values()
                      if u.sf is not None and u.sf.path == model.path), None)
@@ -222,7 +224,7 @@ class Session:
 
 
 @contextmanager
-def _deep_enough():
+def _deep_enough() -> Iterator[None]:
     """Room for definitions that refer to later ones (up to MAX_DEFINITION_DEPTH of them,
     each a few Python frames deep); Python 3.11 frames do not use the C stack."""
     old = sys.getrecursionlimit()
@@ -254,6 +256,7 @@ def compile_text(text: str, name: str = "<input>") -> CompileResult:
     return s.result()
 
 
-def resolve_design(mech, overrides: dict[str, float]) -> Model:
-    """The mechanism ``mech`` (an api.Mechanism) with some params overridden."""
+def resolve_design(mech: Any, overrides: dict[str, float]) -> Model:
+    """The mechanism ``mech`` (an api.Mechanism: the compiler does not import the API) with
+    some params overridden."""
     return mech.result.session.resolve_design(mech.model, overrides)

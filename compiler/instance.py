@@ -384,6 +384,7 @@ class Instancing(ModelBuilder):
                                  help="bind each point of the part to its own point")
                 ok = False
                 continue
+            assert isinstance(v, Vec)  # the value of a point is its position
             x, y = placement.inverse(v.x, v.y)
             overrides[name] = (Vec(x, y, LENGTH), arg.value.span, self.unit)
             ports[name] = ident

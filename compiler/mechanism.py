@@ -126,7 +126,8 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
                 continue
             try:
                 self.res.warm(d, self.unit, self.name)
-                v: Vec = self.res.value_of(d, self.unit, self.name)
+                v = self.res.value_of(d, self.unit, self.name)
+                assert isinstance(v, Vec)  # the value of a point is its position
                 x, y = v.x, v.y
             except EvalFail:
                 x = y = math.nan
