@@ -15,7 +15,7 @@ from . import ast
 from .evaluate import Evaluator
 from .imports import FileUnit, Loader
 from .model import GROUND, Body, BodyKind, Model, Point, Slot, Wheel
-from .names import POINT_KINDS, Def, Scope
+from .names import POINT_KINDS, Def, Given, Scope
 from .source import Span
 
 __all__ = ["ModelBuilder"]
@@ -25,7 +25,7 @@ class ModelBuilder:
     """The state of one mechanism being resolved into a Model, and its lookups by name."""
 
     def __init__(self, res: Loader, unit: FileUnit, mech: ast.Mechanism, *,
-                 overrides: dict[str, tuple] | None = None,
+                 overrides: dict[str, Given] | None = None,
                  users: tuple[ast.Mechanism, ...] = ()):
         self.res = res
         self.diags = res.diags

@@ -13,7 +13,7 @@ from typing import Any
 from . import ast
 from .diagnostics import Diagnostics, Label
 from .evaluate import EvalFail, Evaluator, Scalar, Value, Vec, fmt
-from .names import KIND_WORDS, VALUE_KINDS, Def, Names, Scope, with_article
+from .names import KIND_WORDS, VALUE_KINDS, Def, Given, Names, Scope, with_article
 from .source import SourceMap, Span
 from .units import ANGLE, ANGULAR_SPEED, LENGTH_UNITS, LINEAR_SPEED, TIME, Dim
 
@@ -220,7 +220,7 @@ class Definitions(Names):
         finally:
             self.diags = saved
 
-    def _given_param(self, d: Def, declared: Value | None, given: tuple,
+    def _given_param(self, d: Def, declared: Value | None, given: Given,
                      unit: str) -> Value:
         """The value a `use` gives a part's param (evaluated in the outer mechanism's unit),
         checked against the param's kind of quantity and range and converted to the part's
@@ -250,11 +250,18 @@ class Definitions(Names):
             elif ddim.is_none and bare and dim.is_pure_length:
                 ddim = dim  # a bare param of the part: the length given, in the part's unit
             elif dim.is_none and value.bare:
+                unit_word = _UNIT_OF.get(ddim, "deg")
+                if isinstance(value, Vec):  # a part's vector param of another kind than length
+                    plain = "plain vector"
+                    example = f"({fmt(value.x)}, {fmt(value.y)}) * 1 {unit_word}"
+                else:
+                    assert value.value is not None  # constant: checked above
+                    plain = "plain number"
+                    example = f"{fmt(value.value)} {unit_word}"
                 self.diags.error("M0402", f"`{name}` is {ddim.describe()}, but the use gives a "
-                                          "plain number", span, "needs a unit",
+                                          f"{plain}", span, "needs a unit",
                                  secondary=[Label(p.span, "the param")],
-                                 help=f"write its unit, as in `{name} = {fmt(value.value)} "
-                                      f"{_UNIT_OF.get(ddim, 'deg')}`")
+                                 help=f"write its unit, as in `{name} = {example}`")
                 raise EvalFail()
             else:
                 self.diags.error("M0401", f"`{name}` is {ddim.describe()}, but the use gives "
@@ -266,6 +273,7 @@ class Definitions(Names):
         if isinstance(value, Vec):
             return Vec(value.x * k, value.y * k, declared.dim if declared is not None else dim,
                        value.bare)
+        assert value.value is not None  # constant: checked above
         v = value.value * k
         if not self._in_range(p, name, v, span, unit, ddim):
             raise EvalFail()

@@ -33,7 +33,7 @@ from .diagnostics import Diagnostic, Diagnostics, Label
 from .evaluate import EvalFail, Vec, dotted_name, fmt
 from .imports import FileUnit
 from .model import BodyKind, Model, PartUse
-from .names import NAMED_STMTS, Def
+from .names import NAMED_STMTS, Def, Given
 from .suggest import closest
 from .units import ANGLE, LENGTH, LENGTH_UNITS
 
@@ -211,7 +211,7 @@ class Instancing(ModelBuilder):
         return inst
 
     def _check_shape(self, u: ast.UseDecl, part: ast.Mechanism, part_file: FileUnit,
-                     model: Model, overrides: dict[str, tuple],
+                     model: Model, overrides: dict[str, Given],
                      ports: dict[str, ast.Ident]) -> None:
         """Warn when the bound points make a link of the part longer or shorter than the part's
         own sketch (with the use's params) has it: the part's params then no longer say what
@@ -280,11 +280,11 @@ class Instancing(ModelBuilder):
 
     def _arguments(self, u: ast.UseDecl, part: ast.Mechanism, part_file: FileUnit,
                    placement: Placement,
-                   ) -> tuple[dict[str, tuple] | None, dict[str, ast.Ident]]:
+                   ) -> tuple[dict[str, Given] | None, dict[str, ast.Ident]]:
         res = self.res
         decls = {s.name.name: s for s in part.body if isinstance(s, NAMED_STMTS)}
         settable = [n for n, s in decls.items() if isinstance(s, (ast.Param, ast.PointDecl))]
-        overrides: dict[str, tuple] = {}
+        overrides: dict[str, Given] = {}
         ports: dict[str, ast.Ident] = {}
         given: dict[str, ast.UseArg] = {}
         ok = True

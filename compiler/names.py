@@ -13,12 +13,17 @@ from typing import Any
 
 from . import ast
 from .diagnostics import Diagnostics, Label
-from .evaluate import BUILTIN_NAMES, EvalFail
+from .evaluate import BUILTIN_NAMES, EvalFail, Value
 from .parse import KEYWORDS, UNIT_NAMES
+from .source import Span
 from .suggest import closest
 
 __all__ = ["DECL_KINDS", "KIND_WORDS", "NAMED_STMTS", "POINT_KINDS", "VALUE_KINDS", "Def",
-           "Names", "Scope", "with_article"]
+           "Given", "Names", "Scope", "with_article"]
+
+#: a value a `use` gives a part's param or point: (the value, where it is written, the unit of
+#: the mechanism that gives it)
+Given = tuple[Value, Span, str]
 
 POINT_KINDS = ("ground", "joint", "point")
 DECL_KINDS = {ast.Param: "param", ast.LinkDecl: "link", ast.WheelDecl: "wheel",
@@ -68,7 +73,7 @@ class Scope:
         self.mechanism = mechanism
         self.names: dict[str, Def] = {}
         #: values given from outside (a `use` of this mechanism): name -> (value, span, unit)
-        self.overrides: dict[str, tuple] = {}
+        self.overrides: dict[str, Given] = {}
         #: uses whose part failed: names under them are not reported again
         self.failed_uses: set[str] = set()
         #: the scope of a mechanism resolved as a part of another (designs do not reach in)

@@ -548,3 +548,25 @@ mechanism machine {
     assert main(["check", str(tmp_path / "legs.mech")]) == 1
     err = capsys.readouterr().err
     assert "error[M0301]" in err and "check `arm` together with a file that uses it" in err
+
+
+def test_a_plain_vector_given_to_a_vector_param_of_another_kind_is_reported():
+    """Regression (found by mypy): a bare vector given to a part's vector param that is not a
+    length (a time here) crashed the resolver while it wrote the help; it is M0402."""
+    part = """
+mechanism part {
+    param off = (1, 2) * 1 s
+    ground O = (0, 0)
+    joint  A = (10, 0)
+    link l = [O, A]
+}
+mechanism m {
+    use p = part(off = GIVEN)
+    drive d rotary at p.O from ground to p.A { speed 60 rpm }
+}"""
+    r = compile_text(part.replace("GIVEN", "(1, 2)"))
+    (d,) = [d for d in r.diagnostics if d.is_error]
+    assert d.code == "M0402"
+    assert d.message == "`off` is a time, but the use gives a plain vector"
+    assert d.help == "write its unit, as in `off = (1, 2) * 1 s`"
+    ok(compile_text(part.replace("GIVEN", "(1, 2) * 1 s")))
