@@ -99,8 +99,6 @@ def _part_unit(part: ast.Mechanism) -> str:
 class Instancing(ModelBuilder):
     """The passes that resolve the parts a mechanism uses and name what they bring in."""
 
-    # -- resolving the parts
-
     def _instances(self, uses: list[ast.UseDecl]) -> list[Instance]:
         out = []
         for u in self._use_order(uses):

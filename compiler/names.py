@@ -25,19 +25,22 @@ __all__ = ["DECL_KINDS", "KIND_WORDS", "NAMED_STMTS", "POINT_KINDS", "VALUE_KIND
 #: the mechanism that gives it)
 Given = tuple[Value, Span, str]
 
+#: the kinds of point (`ground`, `joint`, `point`), which are also the kinds of their names
 POINT_KINDS = ("ground", "joint", "point")
+#: the kind of name each declaration defines (a point's is its own `kind`)
 DECL_KINDS = {ast.Param: "param", ast.LinkDecl: "link", ast.WheelDecl: "wheel",
-               ast.SlotDecl: "slot", ast.PrismaticDecl: "prismatic", ast.DriveDecl: "drive",
-               ast.UseDecl: "use"}
+              ast.SlotDecl: "slot", ast.PrismaticDecl: "prismatic", ast.DriveDecl: "drive",
+              ast.UseDecl: "use"}
 #: the statements that declare a name
 NAMED_STMTS = (ast.Param, ast.PointDecl, ast.LinkDecl, ast.WheelDecl, ast.SlotDecl,
                ast.PrismaticDecl, ast.DriveDecl, ast.UseDecl)
+#: the kinds of name that have a value in expressions
 VALUE_KINDS = ("param",) + POINT_KINDS
+#: each kind of name as messages call it
 KIND_WORDS = {"param": "param", "ground": "ground point", "joint": "joint",
-               "point": "tracer point", "link": "link", "wheel": "wheel", "slot": "slot",
-               "prismatic": "prismatic joint", "drive": "drive", "mechanism": "mechanism",
-               "use": "part"}
-
+              "point": "tracer point", "link": "link", "wheel": "wheel", "slot": "slot",
+              "prismatic": "prismatic joint", "drive": "drive", "mechanism": "mechanism",
+              "use": "part"}
 
 _WRONG_KIND_HELP = {
     "point": "bodies are made of points: name a `ground`, `joint` or `point` here",
@@ -45,7 +48,6 @@ _WRONG_KIND_HELP = {
     "wheel": "`mesh` and `belt` join two wheels declared with `wheel`",
     "slot": "`drive ... linear on` names a `slot` or a `prismatic`",
 }
-
 
 
 def with_article(word: str) -> str:
