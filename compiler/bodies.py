@@ -12,9 +12,9 @@ from collections.abc import Sequence
 from . import ast
 from .building import ModelBuilder
 from .diagnostics import Label
-from .evaluate import EvalFail, fmt
 from .model import BodyKind, Pair, PairKind, Slot, Wheel
 from .units import LENGTH, NONE
+from .values import EvalFail, fmt
 
 __all__ = ["BodyPasses"]
 

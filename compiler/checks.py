@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 
 from .diagnostics import Diagnostics, Label
-from .evaluate import fmt
 from .model import GROUND, BodyKind, DriveKind, Model, PairKind, PointKind, Wheel
+from .values import fmt
 
 __all__ = ["check_model", "sketch_tolerance"]
 

@@ -1,8 +1,9 @@
-"""The values of definitions in a scope: the lazy, memoised evaluation of params and points (in a given length
-unit), cycles and over-long chains of definitions, the ranges of params, the values a `use`
-gives a part's params (checked against their kind of quantity and range) and the values a
-design sets. :class:`Definitions` hands out the :class:`~.evaluate.Evaluator` of a scope; the
-arithmetic itself is in ``evaluate.py``. It does not build Models (``mechanism.py``).
+"""The values of the definitions in a scope (params and points): their lazy, memoised
+evaluation in a given length unit, cycles and over-long chains of definitions, the ranges of
+params, the values a `use` gives a part's params (checked against their kind of quantity and
+range) and the values a design sets. :class:`Definitions` hands out the
+:class:`~.evaluate.Evaluator` of a scope; the arithmetic itself is in ``evaluate.py`` and the
+value types in ``values.py``. It does not build Models (``mechanism.py``).
 """
 
 from __future__ import annotations
@@ -12,10 +13,11 @@ from typing import Any
 
 from . import ast
 from .diagnostics import Diagnostics, Label
-from .evaluate import EvalFail, Evaluator, Scalar, Value, Vec, fmt
+from .evaluate import Evaluator
 from .names import KIND_WORDS, VALUE_KINDS, Def, Given, Names, Scope, with_article
 from .source import SourceMap, Span
 from .units import ANGLE, ANGULAR_SPEED, LENGTH_UNITS, LINEAR_SPEED, TIME, Dim
+from .values import EvalFail, Scalar, Value, Vec, fmt
 
 __all__ = ["MAX_DEFINITION_DEPTH", "Definitions"]
 

@@ -11,6 +11,7 @@ from typing import Any
 
 from . import ast
 from .checks import check_model
+from .definitions import MAX_DEFINITION_DEPTH
 from .diagnostics import Diagnostic, Diagnostics, Severity
 from .imports import FileUnit
 from .instance import annotate_parts
@@ -19,7 +20,6 @@ from .model import Model
 from .resolve import Resolver
 from .rigidity import Mobility, analyze_rigidity
 from .source import SourceMap, Span
-from .definitions import MAX_DEFINITION_DEPTH
 
 __all__ = ["Analysis", "CompileResult", "Session", "compile_file", "compile_text",
            "resolve_design"]

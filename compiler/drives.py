@@ -11,10 +11,10 @@ import math
 from . import ast
 from .building import ModelBuilder
 from .diagnostics import Label
-from .evaluate import EvalFail, Scalar, fmt
 from .law import DriveLaw
 from .model import GROUND, Drive, DriveKind, PointKind
 from .units import ANGLE, ANGULAR_SPEED, LENGTH, LINEAR_SPEED, NONE, TIME
+from .values import EvalFail, Scalar, fmt
 
 __all__ = ["DEFAULT_DURATION", "DEFAULT_STEPS", "MAX_STEPS", "DrivePasses"]
 

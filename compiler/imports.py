@@ -14,13 +14,14 @@ from importlib import resources
 from pathlib import Path
 
 from . import ast
+from .definitions import Definitions
 from .diagnostics import Diagnostics, Label
-from .evaluate import EvalFail
 from .names import Scope
-from .parse import parse_source, read_source, source_from_bytes
+from .parse import parse_source
+from .reading import read_source, source_from_bytes
 from .source import SourceFile, SourceMap
 from .suggest import closest
-from .definitions import Definitions
+from .values import EvalFail
 
 __all__ = ["FileUnit", "Loader"]
 

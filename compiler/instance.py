@@ -30,12 +30,12 @@ from dataclasses import dataclass, field
 from . import ast
 from .building import ModelBuilder
 from .diagnostics import Diagnostic, Diagnostics, Label
-from .evaluate import EvalFail, Vec, dotted_name, fmt
 from .imports import FileUnit
 from .model import BodyKind, Model, PartUse
 from .names import NAMED_STMTS, Def, Given
 from .suggest import closest
 from .units import ANGLE, LENGTH, LENGTH_UNITS
+from .values import EvalFail, Vec, dotted_name, fmt
 
 __all__ = ["Instance", "Instancing", "Placement", "annotate_parts"]
 

@@ -14,13 +14,13 @@ from . import ast
 from .bodies import BodyPasses
 from .diagnostics import Label
 from .drives import DEFAULT_DURATION, DEFAULT_STEPS, DrivePasses
-from .evaluate import EvalFail, Scalar, Vec
 from .instance import Instance, Instancing
 from .merge import PartMerging
 from .model import Body, BodyKind, Model, ParamValue, Point, PointKind
 from .names import DECL_KINDS, NAMED_STMTS
 from .suggest import closest
 from .units import LENGTH_UNITS, UNITS
+from .values import EvalFail, Scalar, Vec
 
 __all__ = ["MechanismResolver"]
 

@@ -13,10 +13,11 @@ from typing import Any
 
 from . import ast
 from .diagnostics import Diagnostics, Label
-from .evaluate import BUILTIN_NAMES, EvalFail, Value
-from .parse import KEYWORDS, UNIT_NAMES
+from .functions import BUILTIN_NAMES
+from .lexer import KEYWORDS, UNIT_NAMES
 from .source import Span
 from .suggest import closest
+from .values import EvalFail, Value
 
 __all__ = ["DECL_KINDS", "KIND_WORDS", "NAMED_STMTS", "POINT_KINDS", "VALUE_KINDS", "Def",
            "Given", "Names", "Scope", "with_article"]
