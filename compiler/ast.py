@@ -7,17 +7,46 @@ evaluated here (that is ``resolve``'s job).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Union
 
 from .source import Span
 
 __all__ = [
-    "Ident", "Number", "Name", "Attr", "Unary", "Binary", "Vector", "ListExpr", "Call",
-    "Intersect", "Pick", "Expr",
-    "Import", "Param", "Units", "PointDecl", "LinkDecl", "WheelDecl", "SlotDecl",
-    "PrismaticDecl", "PairDecl", "RotaryForm", "LinearOnForm", "LinearBetweenForm", "Schedule",
-    "DriveDecl", "TraceDecl", "SimulateDecl", "SimItem", "UseArg", "UseDecl", "Mechanism", "Module", "Stmt",
+    "Attr",
+    "Binary",
+    "Call",
+    "DriveDecl",
+    "Expr",
+    "Ident",
+    "Import",
+    "Intersect",
+    "LinearBetweenForm",
+    "LinearOnForm",
+    "LinkDecl",
+    "ListExpr",
+    "Mechanism",
+    "Module",
+    "Name",
+    "Number",
+    "PairDecl",
+    "Param",
+    "Pick",
+    "PointDecl",
+    "PrismaticDecl",
+    "RotaryForm",
+    "Schedule",
+    "SimItem",
+    "SimulateDecl",
+    "SlotDecl",
+    "Stmt",
+    "TraceDecl",
+    "Unary",
+    "Units",
+    "UseArg",
+    "UseDecl",
+    "Vector",
+    "WheelDecl",
     "iter_exprs",
 ]
 
@@ -110,7 +139,7 @@ class Intersect:
     span: Span
 
 
-Expr = Union[Number, Name, Attr, Unary, Binary, Vector, ListExpr, Call, Intersect]
+Expr = Number | Name | Attr | Unary | Binary | Vector | ListExpr | Call | Intersect
 
 
 # ---- statements --------------------------------------------------------------------------------
@@ -277,8 +306,8 @@ class UseDecl:
     repeated: tuple[tuple[str, Span, Span], ...] = ()
 
 
-Stmt = Union[Param, Units, PointDecl, LinkDecl, WheelDecl, SlotDecl, PrismaticDecl, PairDecl,
-             DriveDecl, TraceDecl, SimulateDecl, UseDecl]
+Stmt = (Param | Units | PointDecl | LinkDecl | WheelDecl | SlotDecl | PrismaticDecl | PairDecl
+        | DriveDecl | TraceDecl | SimulateDecl | UseDecl)
 
 
 @dataclass(frozen=True, slots=True)
@@ -298,7 +327,7 @@ class Module:
     span: Span
 
 
-def iter_exprs(expr: Expr):
+def iter_exprs(expr: Expr) -> Iterator[Expr]:
     """Yield ``expr`` and every sub-expression, parents first (iteratively, any depth)."""
     stack = [expr]
     while stack:

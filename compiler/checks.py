@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 
 from .diagnostics import Diagnostics, Label
-from .evaluate import fmt
-from .model import GROUND, BodyKind, DriveKind, Model, PairKind, PointKind
+from .model import GROUND, BodyKind, DriveKind, Model, PairKind, PointKind, Wheel
+from .values import fmt
 
 __all__ = ["check_model", "sketch_tolerance"]
 
@@ -121,7 +121,7 @@ class _Checker:
                                        "coincide",
                              help="the two ends give the slot its direction: move one of them")
                 continue
-            if s.is_prismatic:
+            if s.block is not None:  # a prismatic joint
                 block = m.bodies[s.block]
                 if s.block == s.body:
                     self.d.error("M0511", f"prismatic `{s.name}` slides `{block.name}` along "
@@ -238,7 +238,7 @@ class _Checker:
                                  "the belt cannot wrap both pulleys",
                                  help="move the pulleys apart or make them smaller")
 
-    def _mesh_help(self, a, b, need: float, d: float) -> str:
+    def _mesh_help(self, a: Wheel, b: Wheel, need: float, d: float) -> str:
         if d > 0 and math.isfinite(d):
             return (f"move `{self.pname(b.center)}` to {self.L(need)} from "
                     f"`{self.pname(a.center)}`, or change the radii to match {self.L(d)}")
@@ -248,6 +248,7 @@ class _Checker:
         m = self.m
         seen: dict[tuple, int] = {}
         for n, dr in enumerate(m.drives):
+            key: tuple
             if dr.slot is not None:
                 key = (dr.kind, dr.slot)
             elif dr.kind is DriveKind.LINEAR_BETWEEN:

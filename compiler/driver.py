@@ -3,18 +3,22 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from . import ast
 from .checks import check_model
+from .definitions import MAX_DEFINITION_DEPTH
 from .diagnostics import Diagnostic, Diagnostics, Severity
+from .imports import FileUnit
 from .instance import annotate_parts
 from .lower import ConstraintGraph, lower
 from .model import Model
+from .resolve import Resolver
 from .rigidity import Mobility, analyze_rigidity
-from .resolve import MAX_DEFINITION_DEPTH, FileUnit, Resolver
 from .source import SourceMap, Span
 
 __all__ = ["Analysis", "CompileResult", "Session", "compile_file", "compile_text",
@@ -60,7 +64,7 @@ class CompileResult:
     sources: SourceMap
     diagnostics: Diagnostics
     files: list[FileResult]
-    session: "Session | None" = None
+    session: Session | None = None
 
     @property
     def models(self) -> list[Model]:
@@ -90,7 +94,7 @@ class Session:
             unit = self.resolver.load(path, display)
             return self._finish(unit, display or str(path))
 
-    def add_files(self, paths) -> list[FileResult]:
+    def add_files(self, paths: Iterable[str | Path]) -> list[FileResult]:
         """Check many files as one library: all are read first, so that a part (a mechanism
         without drive) used by a mechanism in any of them, or in what they import, is known as
         a part when its own file is checked."""
@@ -150,9 +154,9 @@ class Session:
         file read so far (computed again only when more files have been read)."""
         if self._users is not None and self._users[0] == len(self.resolver.files):
             return self._users[1]
-        users: dict[int, list[str]] = {}
+        users: dict[int, list[tuple[str, str]]] = {}
         for u in self.resolver.files.values():
-            if u.module is None:
+            if u.module is None or u.sf is None:  # (a parsed file was read)
                 continue
             for m in u.module.mechanisms:
                 for st in m.body:
@@ -178,7 +182,7 @@ class Session:
     def result(self) -> CompileResult:
         return CompileResult(self.sources, self.diagnostics, self.files, self)
 
-    def source_of(self, model: Model):
+    def source_of(self, model: Model) -> tuple[FileUnit, ast.Mechanism]:
         """The loaded file and the mechanism's AST that ``model`` came from."""
         unit = next((u for u in self.resolver.files.values()
                      if u.sf is not None and u.sf.path == model.path), None)
@@ -220,7 +224,7 @@ class Session:
 
 
 @contextmanager
-def _deep_enough():
+def _deep_enough() -> Iterator[None]:
     """Room for definitions that refer to later ones (up to MAX_DEFINITION_DEPTH of them,
     each a few Python frames deep); Python 3.11 frames do not use the C stack."""
     old = sys.getrecursionlimit()
@@ -252,6 +256,7 @@ def compile_text(text: str, name: str = "<input>") -> CompileResult:
     return s.result()
 
 
-def resolve_design(mech, overrides: dict[str, float]) -> Model:
-    """The mechanism ``mech`` (an api.Mechanism) with some params overridden."""
+def resolve_design(mech: Any, overrides: dict[str, float]) -> Model:
+    """The mechanism ``mech`` (an api.Mechanism: the compiler does not import the API) with
+    some params overridden."""
     return mech.result.session.resolve_design(mech.model, overrides)
