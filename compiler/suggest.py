@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import difflib
-from typing import Iterable
+from collections.abc import Iterable
 
-__all__ = ["closest", "UNIT_ALIASES"]
+__all__ = ["UNIT_ALIASES", "closest"]
 
 #: Words people write for units, and the unit mechc spells.
 UNIT_ALIASES = {

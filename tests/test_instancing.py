@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from reference_solver import solve_reference
 
 from mechc.cli import main
 from mechc.compiler import compile_file, compile_text
 from mechc.compiler.render import render_text
-from reference_solver import solve_reference
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
@@ -261,9 +261,10 @@ mechanism machine {
 def test_placement_is_a_rigid_motion_of_the_sketch(angle, dx, dy, mirror, crank):
     """Property: placing a part moves its sketch rigidly (distances kept, handedness flipped
     exactly when mirrored), with the params given."""
+    placement = f"at ({dx!r}, {dy!r}) rotate {angle!r} deg {'mirror' if mirror else ''}"
     text = ROCKER.replace("UNIT", "mm") + f"""
 mechanism machine {{
-    use arm = rocker(crank = {crank!r}) at ({dx!r}, {dy!r}) rotate {angle!r} deg {"mirror" if mirror else ""}
+    use arm = rocker(crank = {crank!r}) {placement}
     drive motor rotary at arm.O2 from ground to arm.A {{ speed 60 rpm }}
 }}
 """
