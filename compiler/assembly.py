@@ -13,7 +13,7 @@ from .diagnostics import Diagnostic, Label, Severity
 from .evaluate import fmt
 from .instance import annotate_parts
 from .model import DriveKind, Model
-from .plan import Plan, StepKind
+from .steps import Plan, StepKind
 
 __all__ = ["coarse_wheels", "explain_failure", "slot_overruns"]
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..compiler.law import evaluate_law
-from ..compiler.plan import EqKind, Plan, Step, StepKind
+from ..compiler.steps import EqKind, Plan, Step, StepKind
 
 __all__ = ["Failure", "RunOutput", "run_plan", "unwrap_angles"]
 

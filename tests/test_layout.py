@@ -187,7 +187,7 @@ def test_the_runtime_runs_a_plan_from_json_without_the_parser(tmp_path):
     code = f"""
 import sys
 import numpy as np
-from mechc.compiler.plan import Plan
+from mechc.compiler.steps import Plan
 from mechc.runtime.execute import run_plan
 out = run_plan(Plan.from_json(open({str(path)!r}).read()), np.linspace(0, 1, 50))
 assert out.valid.all()

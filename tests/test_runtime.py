@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 
 import mechc
 from mechc.compiler import compile_file, compile_text
-from mechc.compiler.plan import Plan, StepKind, compile_plan
+from mechc.compiler.plan import compile_plan
+from mechc.compiler.steps import Plan, StepKind
 from mechc.runtime.execute import run_plan
 from mechc.simulate import sample_times
 from reference_solver import solve_reference

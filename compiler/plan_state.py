@@ -1,0 +1,152 @@
+"""What the planner knows while it searches: the bookkeeping shared by every step finder.
+
+This module owns :class:`PlannerState`, the planner's state for one Model (which points are
+known, which bodies have a frame or an angle state, which drives, pairs and slots are done, which
+bodies to look at again) and its helpers (the sketch's positions, distances, radii and drive
+initials, read from the Model or, for many designs at once, from a :class:`Geometry`; the frame
+of a body; adding a step), and the plan's constant table as it fills (``_Consts``). It finds no
+step itself: the closed forms are ``compiler/closed_forms.py``, the numeric blocks
+``compiler/numeric_blocks.py`` and the order in which they are tried ``compiler/plan.py``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import GROUND, Model
+from .steps import Step
+
+__all__ = ["Geometry", "PlannerState"]
+
+
+def _angle(dx, dy):
+    return np.arctan2(dy, dx)
+
+
+def _sign(x):
+    """+1 where x >= 0, else -1 (per design when x is an array)."""
+    return np.where(np.asarray(x) >= 0, 1.0, -1.0)
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """The sketch of many designs of one topology: (D, n, 2) positions, (D, wheels) radii and
+    (D, drives) sketched drive values. The planner computes a plan's constants from it."""
+
+    xy: "np.ndarray"
+    radii: "np.ndarray"
+    initials: "np.ndarray"
+
+
+class _Consts:
+    """The plan's constant table, filled from one model's sketch (or from a Geometry of many
+    designs: then each value is an array over the designs)."""
+
+    def __init__(self) -> None:
+        self.values: list = []
+        self.names: list[str] = []
+
+    def add(self, value, name: str) -> int:
+        value = np.asarray(value, dtype=float)
+        self.values.append(float(value) if value.ndim == 0 else value)
+        self.names.append(name)
+        return len(self.values) - 1
+
+
+
+class PlannerState:
+    """The planner's state for one Model (and, optionally, the Geometry of many designs)."""
+
+    def __init__(self, model: Model, geometry: Geometry | None = None):
+        self.m = model
+        self.geo = geometry
+        self.c = _Consts()
+        self.steps: list[Step] = []
+        self.known: set[int] = set(model.bodies[GROUND].points)
+        self.frame: dict[int, tuple[int, int, int]] = {}  # body -> (anchor, dir from, dir to)
+        self.holders = [[b for b, body in enumerate(model.bodies) if i in body.points]
+                        for i in range(len(model.points))]
+        self.oriented: dict[int, tuple[int, int]] = {}  # body -> direction (p, q) it keeps
+        self.done_drives: set[int] = set()
+        # bodies whose orientation is computed by a ROLL step (the runtime's angle state)
+        self.angle_known: set[int] = {GROUND}
+        self.done_pairs: set[int] = set()
+        self.touched: set[int] = set(range(len(model.bodies)))
+        self.done_slots: set[int] = set()
+        for s in model.slots:
+            if s.is_prismatic:
+                self.oriented.setdefault(s.block, (s.start, s.end))
+        self.ground_consts: list[int] = []
+        for g in model.bodies[GROUND].points:
+            x, y = self.xy(g)
+            self.ground_consts += [self.c.add(x, f"{self.name(g)}.x"),
+                                   self.c.add(y, f"{self.name(g)}.y")]
+
+    # -- geometry helpers
+
+    def xy(self, i: int):
+        """A point's sketch position: numbers, or arrays over the designs of a Geometry."""
+        if self.geo is not None:
+            return self.geo.xy[:, i, 0], self.geo.xy[:, i, 1]
+        p = self.m.points[i]
+        return p.x, p.y
+
+    def dist(self, a: int, b: int) -> float:
+        """The distance in the model's own sketch: topology decisions are taken from it."""
+        p, q = self.m.points[a], self.m.points[b]
+        return math.hypot(q.x - p.x, q.y - p.y)
+
+    def radius(self, w: int):
+        return self.m.wheels[w].radius if self.geo is None else self.geo.radii[:, w]
+
+    def initial(self, k: int):
+        return self.m.drives[k].law.initial if self.geo is None else self.geo.initials[:, k]
+
+    def name(self, i: int) -> str:
+        return self.m.points[i].name
+
+    def bname(self, b: int) -> str:
+        return self.m.bodies[b].name
+
+    # -- frames
+
+    def frame_of(self, b: int) -> tuple[int, int, int] | None:
+        """(anchor, p, q): a known anchor point and a known direction p->q fixed to body b."""
+        if b in self.frame:
+            return self.frame[b]
+        pts = [p for p in self.m.bodies[b].points if p in self.known]
+        for a, c in itertools.combinations(pts, 2):
+            pa = self.m.points[a]
+            if self.dist(a, c) > 1e-9 * max(1.0, abs(pa.x) + abs(pa.y)):
+                self.frame[b] = (a, a, c)
+                return self.frame[b]
+        if pts and b in self.oriented:
+            p, q = self.oriented[b]
+            if p in self.known and q in self.known:
+                self.frame[b] = (pts[0], p, q)
+                return self.frame[b]
+        if pts and b in self.angle_known and b != GROUND:
+            self.frame[b] = (pts[0], -1, -1)  # turned by the body's angle state
+            return self.frame[b]
+        return None
+
+    def has_angle(self, b: int) -> bool:
+        return b in self.angle_known or (self.frame_of(b) is not None
+                                         and self.frame_of(b)[1] >= 0)
+
+    # -- steps
+
+    def add(self, step: Step) -> None:
+        self.steps.append(step)
+        self.known.update(step.solves)
+        # a body can become placeable only when one of its points (or of the guide it keeps
+        # its orientation from) has just become known
+        for p in step.solves:
+            self.touched.update(self.holders[p])
+        for block, (p, q) in self.oriented.items():
+            if p in step.solves or q in step.solves:
+                self.touched.add(block)
