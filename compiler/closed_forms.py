@@ -16,7 +16,7 @@ import itertools
 import numpy as np
 
 from .model import DriveKind
-from .plan_state import PlannerState, _angle, _sign
+from .plan_state import PlannerState, Value, _angle, _sign
 from .steps import Step, StepKind
 
 __all__ = ["ClosedForms"]
@@ -34,6 +34,8 @@ class ClosedForms(PlannerState):
             return False
         a, p, q = fr
         ax, ay = self.xy(a)
+        ex: Value
+        ey: Value
         if p < 0:
             ex, ey = 1.0, 0.0  # the body's angle is 0 in the sketch
         else:
@@ -132,7 +134,7 @@ class ClosedForms(PlannerState):
             p, q = s.start, s.end
             if p not in self.known or q not in self.known:
                 continue
-            if s.is_prismatic:
+            if s.block is not None:  # a prismatic block's point, on its shifted line
                 if x not in self.m.bodies[s.block].points or self.frame_of(s.block) is not None:
                     continue
                 others = [b for b in self.holders[x] if b != s.block]
@@ -170,7 +172,7 @@ class ClosedForms(PlannerState):
         line through the pin along the block's slot (shifted by the point's offset from the
         slot), closed form. The angle between the two lines never changes, so it cannot fail."""
         s = self.m.slots[s_index]
-        if not s.is_prismatic or s.carried in self.known:
+        if s.block is None or s.carried in self.known:
             return False
         b, x = s.block, s.carried
         if s.start not in self.known or s.end not in self.known or \
@@ -250,14 +252,18 @@ class ClosedForms(PlannerState):
                 continue
             if not self.has_angle(b1) or self.has_angle(b2):
                 continue
-            fr = self.frame_of(b1)
-            p, q = (-1, -1) if b1 in self.angle_known else fr[1:]
+            fr = self.frame_of(b1)  # (called either way: it caches the body's frame)
+            if b1 in self.angle_known:
+                p, q = -1, -1
+            else:
+                assert fr is not None  # has_angle(b1), and no angle state
+                p, q = fr[1:]
             (c1x, c1y), (c2x, c2y) = self.xy(w1.center), self.xy(w2.center)
             # the relation holds with φ from either center to the other (only its constant
             # changes, and that is taken from the sketch), so it is written from src to dst
             sign = 1.0 if pair.kind.value in (0, 3) else -1.0  # external mesh, crossed belt
             phi0 = _angle(c2x - c1x, c2y - c1y)
-            a0 = 0.0
+            a0: Value = 0.0
             if p >= 0:
                 (px, py), (qx, qy) = self.xy(p), self.xy(q)
                 a0 = _angle(qx - px, qy - py)
@@ -314,11 +320,14 @@ class ClosedForms(PlannerState):
                 continue
             refs = []
             consts = []
+            a0: Value
             for wi in (w1, w2):
                 if wi.body in self.angle_known:
                     p, q, a0 = -1, -1, 0.0
                 else:
-                    _, p, q = self.frame_of(wi.body)
+                    fr = self.frame_of(wi.body)
+                    assert fr is not None  # has_angle(wi.body), and no angle state
+                    _, p, q = fr
                     (px, py), (qx, qy) = self.xy(p), self.xy(q)
                     a0 = _angle(qx - px, qy - py)
                 refs += [p, q]

@@ -12,14 +12,20 @@ is ``compiler/plan.py``'s.
 from __future__ import annotations
 
 import itertools
+from typing import TypeAlias
 
 import numpy as np
 
 from .model import GROUND, DriveKind
 from .plan_state import PlannerState, _angle
-from .steps import EQ_ROWS, Equation, EqKind, PlanError, Step, StepKind
+from .steps import EQ_ROWS, EqKind, Equation, PlanError, Step, StepKind
 
 __all__ = ["MAX_BLOCK_BODIES", "NumericBlocks"]
+
+#: one constraint before it becomes an :class:`Equation`: (kind, refs, unknown bodies, drive,
+#: angle bodies), refs being (body, point) pairs
+_Constraint: TypeAlias = tuple[EqKind, tuple[tuple[int, int], ...], frozenset[int], int,
+                               tuple[int, ...]]
 
 #: The largest set of bodies the planner looks through for a minimal numeric block.
 MAX_BLOCK_BODIES = 6
@@ -28,12 +34,13 @@ MAX_BLOCK_BODIES = 6
 class NumericBlocks(PlannerState):
     """The numeric-block assembly, as methods over the planner's state."""
 
-    def equations(self) -> list[tuple[EqKind, tuple, frozenset[int], int, tuple[int, ...]]]:
+    def equations(self) -> list[_Constraint]:
         """Every constraint of the model as (kind, refs, unknown bodies, drive, angle bodies),
         with refs (body, point); body -1 stands for a known point's position."""
         m = self.m
         unknown_body = {b for b in range(len(m.bodies)) if not self._body_known(b)}
-        out = []
+        out: list[_Constraint] = []
+        refs: tuple[tuple[int, int], ...]
 
         def ref(b: int, p: int) -> tuple[int, int]:
             return (b, p) if b in unknown_body and p not in self.known else (-1, p)
@@ -58,24 +65,25 @@ class NumericBlocks(PlannerState):
                     out.append((EqKind.PIN, ((unk[0], p), (b, p)), frozenset((unk[0], b)), -1,
                                 ()))
         for s in m.slots:
-            carrier = s.block if s.is_prismatic else some_holder(s.carried)
+            carrier = s.block if s.block is not None else some_holder(s.carried)
             refs = (ref(carrier, s.carried), ref(s.body, s.start), ref(s.body, s.end))
             bodies = frozenset(b for b, _ in refs if b >= 0)
             if bodies:
                 out.append((EqKind.ON_LINE, refs, bodies, -1, ()))
-            if s.is_prismatic:
+            if s.block is not None:  # a prismatic block keeps its angle to its guide
                 bodies = frozenset(b for b in (s.block, s.body) if b in unknown_body)
                 if bodies:
                     out.append((EqKind.ANGLE, (), bodies, -1, (s.block, s.body)))
         for k, d in enumerate(m.drives):
-            i, j, t = d.points
+            i, j, _ = d.points
             if d.kind is DriveKind.ROTARY:
                 bodies = frozenset(b for b in (d.driven, d.reference) if b in unknown_body)
                 if bodies:
                     out.append((EqKind.ROTARY, (), bodies, k, (d.driven, d.reference)))
             elif d.kind is DriveKind.LINEAR_SLOT:
+                assert d.slot is not None  # a `linear on` drive names its slot
                 s = m.slots[d.slot]
-                carrier = s.block if s.is_prismatic else some_holder(s.carried)
+                carrier = s.block if s.block is not None else some_holder(s.carried)
                 refs = (ref(s.body, s.start), ref(carrier, s.carried), ref(s.body, s.end))
                 bodies = frozenset(b for b, _ in refs if b >= 0)
                 if bodies:
@@ -140,7 +148,7 @@ class NumericBlocks(PlannerState):
                 consts += [self.c.add(x, f"{self.name(p)}.x"), self.c.add(y, f"{self.name(p)}.y")]
         # known bodies (other than ground, which never turns) whose orientation enters:
         # two of their points and the sketched direction between them
-        angle_refs = []
+        angle_refs: list[tuple[int, int, int]] = []  # (body, p, q)
         for e in equations:
             for b in e.angle_bodies:
                 if b != GROUND and b not in index and b not in [a for a, _, _ in angle_refs]:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["PebbleGame", "EdgeResult"]
+__all__ = ["EdgeResult", "PebbleGame"]
 
 
 @dataclass(frozen=True, slots=True)

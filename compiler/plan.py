@@ -56,7 +56,7 @@ def compile_plan(model: Model) -> Plan:
     return Plan(SCHEMA_VERSION, model.name, tuple(p.name for p in model.points),
                 tuple(b.name for b in model.bodies), tuple(d.name for d in model.drives),
                 tuple(d.law for d in model.drives), tuple(planner.steps),
-                tuple(planner.c.values), tuple(planner.c.names),
+                tuple(float(v) for v in planner.c.values), tuple(planner.c.names),
                 tuple(model.bodies[GROUND].points), tuple(planner.ground_consts),
                 tuple(b.points for b in model.bodies), model.unit)
 

@@ -14,20 +14,24 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
 
 from .model import GROUND, Model
 from .steps import Step
 
-__all__ = ["Geometry", "PlannerState"]
+__all__ = ["Geometry", "PlannerState", "Value"]
+
+#: a number of one design's sketch, or an array of it over the designs of a Geometry
+Value: TypeAlias = float | np.ndarray
 
 
-def _angle(dx, dy):
+def _angle(dx: Value, dy: Value) -> Value:
     return np.arctan2(dy, dx)
 
 
-def _sign(x):
+def _sign(x: Value) -> np.ndarray:
     """+1 where x >= 0, else -1 (per design when x is an array)."""
     return np.where(np.asarray(x) >= 0, 1.0, -1.0)
 
@@ -37,9 +41,9 @@ class Geometry:
     """The sketch of many designs of one topology: (D, n, 2) positions, (D, wheels) radii and
     (D, drives) sketched drive values. The planner computes a plan's constants from it."""
 
-    xy: "np.ndarray"
-    radii: "np.ndarray"
-    initials: "np.ndarray"
+    xy: np.ndarray
+    radii: np.ndarray
+    initials: np.ndarray
 
 
 class _Consts:
@@ -47,12 +51,12 @@ class _Consts:
     designs: then each value is an array over the designs)."""
 
     def __init__(self) -> None:
-        self.values: list = []
+        self.values: list[Value] = []
         self.names: list[str] = []
 
-    def add(self, value, name: str) -> int:
-        value = np.asarray(value, dtype=float)
-        self.values.append(float(value) if value.ndim == 0 else value)
+    def add(self, value: Value, name: str) -> int:
+        array = np.asarray(value, dtype=float)
+        self.values.append(float(array) if array.ndim == 0 else array)
         self.names.append(name)
         return len(self.values) - 1
 
@@ -78,7 +82,7 @@ class PlannerState:
         self.touched: set[int] = set(range(len(model.bodies)))
         self.done_slots: set[int] = set()
         for s in model.slots:
-            if s.is_prismatic:
+            if s.block is not None:  # a prismatic block keeps its guide's direction
                 self.oriented.setdefault(s.block, (s.start, s.end))
         self.ground_consts: list[int] = []
         for g in model.bodies[GROUND].points:
@@ -88,7 +92,7 @@ class PlannerState:
 
     # -- geometry helpers
 
-    def xy(self, i: int):
+    def xy(self, i: int) -> tuple[Value, Value]:
         """A point's sketch position: numbers, or arrays over the designs of a Geometry."""
         if self.geo is not None:
             return self.geo.xy[:, i, 0], self.geo.xy[:, i, 1]
@@ -100,10 +104,10 @@ class PlannerState:
         p, q = self.m.points[a], self.m.points[b]
         return math.hypot(q.x - p.x, q.y - p.y)
 
-    def radius(self, w: int):
+    def radius(self, w: int) -> Value:
         return self.m.wheels[w].radius if self.geo is None else self.geo.radii[:, w]
 
-    def initial(self, k: int):
+    def initial(self, k: int) -> Value:
         return self.m.drives[k].law.initial if self.geo is None else self.geo.initials[:, k]
 
     def name(self, i: int) -> str:
@@ -135,8 +139,10 @@ class PlannerState:
         return None
 
     def has_angle(self, b: int) -> bool:
-        return b in self.angle_known or (self.frame_of(b) is not None
-                                         and self.frame_of(b)[1] >= 0)
+        if b in self.angle_known:
+            return True
+        fr = self.frame_of(b)
+        return fr is not None and fr[1] >= 0
 
     # -- steps
 

@@ -388,7 +388,7 @@ class _Block:
     def rolling(self) -> bool:
         return bool(self.pair_consts)
 
-    def widened(self, m: int) -> "_Block":
+    def widened(self, m: int) -> _Block:
         """The same block for a batch repeated m times (each design m times in a row)."""
         wide = _Block.__new__(_Block)
         wide.__dict__ = dict(self.__dict__)
