@@ -83,20 +83,20 @@ def _explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
         r1 = plan.constants[step.consts[0]]
         by_drive = step.drive >= 0
         r2 = Phi[design, step.drive, sample] if by_drive else plan.constants[step.consts[1]]
-        d = float(math.hypot(*(xy(c) - xy(a))))
+        dist = float(math.hypot(*(xy(c) - xy(a))))
         arm1 = _holder(model, a, x) or f"link {names[a]}{names[x]}"
         arm2 = _holder(model, c, x) or f"link {names[c]}{names[x]}"
         second = f"drive `{model.drives[step.drive].name}`" if by_drive else f"`{arm2}`"
-        if d > r1 + r2:
-            why = f"they reach {fmt(r1 + r2)} {u} at most: {fmt(d - r1 - r2)} {u} short"
-            fix = f"lengthen `{arm1}` or {second} by at least {fmt(d - r1 - r2)} {u}"
+        if dist > r1 + r2:
+            why = f"they reach {fmt(r1 + r2)} {u} at most: {fmt(dist - r1 - r2)} {u} short"
+            fix = f"lengthen `{arm1}` or {second} by at least {fmt(dist - r1 - r2)} {u}"
         else:
             why = (f"they cannot come closer than {fmt(abs(r1 - r2))} {u}, the difference of "
-                   f"their lengths: {fmt(abs(r1 - r2) - d)} {u} too close")
+                   f"their lengths: {fmt(abs(r1 - r2) - dist)} {u} too close")
             fix = f"make `{arm1}` and {second} closer in length"
         what2 = f"drive `{model.drives[step.drive].name}`" if by_drive else arm2
         msg = (f"{when} the {arm1} ({fmt(r1)} {u}) and {what2} ({fmt(r2)} {u}) cannot reach "
-               f"from {names[a]} to {names[c]}, {fmt(d)} {u} apart")
+               f"from {names[a]} to {names[c]}, {fmt(dist)} {u} apart")
         notes.insert(0, why)
         secondary = [Label(body.origin, "one of the two links") for body in model.bodies
                      if body.name in (arm1, arm2)][:2]
@@ -148,7 +148,7 @@ def _coarse_wheels(model: Model, wheel_angles, steps: int, Phi=None) -> list[Dia
             return
         worst = float(np.nanmax(jumps))
         i = int(np.nanargmax(jumps))
-        need = int(math.ceil(steps * worst / (MAX_WHEEL_STEP / 2)))
+        need = math.ceil(steps * worst / (MAX_WHEEL_STEP / 2))
         out.append(Diagnostic(
             "M0605", f"the samples are too far apart for {what} `{name}`: it turns "
                      f"{fmt(math.degrees(worst))} deg between samples {i} and {i + 1}",

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -22,6 +23,8 @@ from .model import DriveKind, Model
 from .units import unit_factor
 
 __all__ = ["DesignSet", "NotVectorizable", "evaluate_designs"]
+
+_Decl = TypeVar("_Decl", ast.WheelDecl, ast.DriveDecl)
 
 
 class NotVectorizable(Exception):
@@ -63,7 +66,7 @@ class _Designs:
         self.D = len(next(iter(overrides.values())))
         self.over = {k: np.asarray(v, dtype=float) for k, v in overrides.items()}
         self.t = np.asarray(times, dtype=float)
-        self.local: dict[str, object] = {}
+        self.local: dict[str, ast.Stmt] = {}
         for s in mech.body:
             name = getattr(s, "name", None)
             if isinstance(name, ast.Ident) and name.name not in self.local:
@@ -75,6 +78,13 @@ class _Designs:
             raise NotVectorizable("a mechanism with parts (`use`)")
 
     # -- values
+
+    def decl(self, name: str, kind: type[_Decl]) -> _Decl:
+        """The mechanism's own declaration of ``name``, which must be a ``kind``."""
+        node = self.local.get(name)
+        if not isinstance(node, kind):
+            raise NotVectorizable(f"`{name}` is not declared in the mechanism itself")
+        return node
 
     def lookup(self, name: str, scope, col: bool):
         if name == "pi":
@@ -166,8 +176,11 @@ class _Designs:
         name = e.func.name
         if name == "interp":
             x = self.eval(e.args[0], scope, col, initial)
-            xs = [float(np.asarray(self.eval(a, scope)).ravel()[0]) for a in e.args[1].items]
-            ys = [self.eval(a, scope) for a in e.args[2].items]
+            xs_list, ys_list = e.args[1], e.args[2]
+            if not (isinstance(xs_list, ast.ListExpr) and isinstance(ys_list, ast.ListExpr)):
+                raise NotVectorizable("an interp table that is not written as two lists")
+            xs = [float(np.asarray(self.eval(a, scope)).ravel()[0]) for a in xs_list.items]
+            ys = [self.eval(a, scope) for a in ys_list.items]
             if any(np.ndim(y) and np.ptp(y) > 0 for y in ys):
                 raise NotVectorizable("an interp table that differs between designs")
             ys = [float(np.asarray(y).ravel()[0]) for y in ys]
@@ -203,9 +216,13 @@ class _Designs:
     def intersect(self, e: ast.Intersect, scope) -> _Vec:
         shapes = []
         for s in (e.first, e.second):
+            if not isinstance(s, ast.Call):
+                raise NotVectorizable("an intersection of something not a circle or a line")
             a, b = (self.eval(x, scope) for x in s.args)
             shapes.append((s.func.name, a, b))
-        near = self.eval(e.pick.near, scope) if e.pick and e.pick.kind == "near" else None
+        pick = e.pick
+        near = (self.eval(pick.near, scope) if pick is not None and pick.kind == "near"
+                and pick.near is not None else None)
         kinds = (shapes[0][0], shapes[1][0])
         with np.errstate(invalid="ignore", divide="ignore"):
             if kinds == ("circle", "circle"):
@@ -220,10 +237,12 @@ class _Designs:
                 px, py = -dy / d, dx / d
                 left = _Vec(bx + h * px, by + h * py)
                 right = _Vec(bx - h * px, by - h * py)
-                if e.pick.kind == "left":
+                if pick is not None and pick.kind == "left":
                     return left
-                if e.pick.kind == "right":
+                if pick is not None and pick.kind == "right":
                     return right
+                if near is None:  # the checks require a pick: this file was not checked
+                    raise NotVectorizable("two circles meet without a pick")
                 return _nearest(near, left, right)
             if kinds == ("line", "line"):
                 (_, p1, q1), (_, p2, q2) = shapes
@@ -242,6 +261,8 @@ class _Designs:
             fx, fy = p.x + s * ux, p.y + s * uy
             off2 = (c.x - fx) ** 2 + (c.y - fy) ** 2
             h = np.sqrt(r * r - off2)
+            if near is None:  # the checks require `near`: this file was not checked
+                raise NotVectorizable("a circle and a line meet without `near`")
             return _nearest(near, _Vec(fx - h * ux, fy - h * uy), _Vec(fx + h * ux, fy + h * uy))
 
     # -- the mechanism
@@ -255,17 +276,19 @@ class _Designs:
             xy[:, i, 0], xy[:, i, 1] = v.x, v.y
         radii = np.empty((D, len(m.wheels)))
         for k, w in enumerate(m.wheels):
-            node = self.local[w.name]
+            node = self.decl(w.name, ast.WheelDecl)
             if node.radius is not None:
                 radii[:, k] = self._full(self.eval(node.radius, None))
-            else:
+            elif node.module is not None and node.teeth is not None:
                 radii[:, k] = self._full(self.eval(node.module, None)) * \
                     self._full(self.eval(node.teeth, None)) / 2
+            else:  # the checks require a radius, or a module and teeth
+                raise NotVectorizable(f"wheel `{w.name}` has no size")
         initials = np.empty((D, len(m.drives)))
         phi = np.empty((D, len(m.drives), self.t.shape[0]))
         for k, dr in enumerate(m.drives):
             initials[:, k] = _initial(dr, xy)
-            sch = self.local[dr.name].schedule
+            sch = self.decl(dr.name, ast.DriveDecl).schedule
             init = initials[:, k][:, None]
             if sch.kind == "speed":
                 rate = self.eval(sch.value, None, col=True, initial=init)
@@ -285,8 +308,8 @@ class _Designs:
         # the model checks that depend on dimensions, per design (see checks.py)
         scale = np.maximum(np.nanmax(np.abs(xy), axis=(1, 2)), 1.0)
         tol = 1e-7 * scale
-        for k, w in enumerate(m.wheels):
-            node = self.local[w.name]
+        for w in m.wheels:
+            node = self.decl(w.name, ast.WheelDecl)
             if node.teeth is not None:
                 z = self._full(self.eval(node.teeth, None))
                 reject(z != np.round(z), f"wheel `{w.name}` has a tooth count that is not "

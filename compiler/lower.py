@@ -83,7 +83,8 @@ class ConstraintGraph:
         """A stable text form (``mechc check --emit graph``)."""
         lines = [f"graph {self.model}: {len(self.vertices)} vertices, {len(self.edges)} edges"]
         for v in self.vertices:
-            pos = f" @ ({_num(v.x)}, {_num(v.y)})" if v.x is not None else ""
+            pos = (f" @ ({_num(v.x)}, {_num(v.y)})" if v.x is not None and v.y is not None
+                   else "")
             lines.append(f"  v{v.id} {v.kind.value} {v.name}{pos}")
         for e in self.edges:
             lines.append(f"  e{e.id} {e.kind.value} {self.vertices[e.u].name} -- "
@@ -119,29 +120,29 @@ class _Lowering:
 
     def run(self) -> ConstraintGraph:
         m = self.m
-        for i, p in enumerate(m.points):
-            self.vertex(VertexKind.POINT, p.name, p.origin, i, p.x, p.y)
+        for i, pt in enumerate(m.points):
+            self.vertex(VertexKind.POINT, pt.name, pt.origin, i, pt.x, pt.y)
         body_vertices = [list(b.points) for b in m.bodies]
         ground = body_vertices[GROUND]
         if len(ground) == 1:
-            g = m.points[ground[0]]
+            g0 = m.points[ground[0]]
             ground.append(self.vertex(VertexKind.GROUND_REF, "ground-ref", m.bodies[0].origin,
-                                      None, g.x + 1.0, g.y))
+                                      None, g0.x + 1.0, g0.y))
         # markers: one per wheel per rolling pair, on the wheel's body at its radius
-        markers = []
+        markers: list[tuple[int, int]] = []
         for n, pair in enumerate(m.pairs):
-            ids = []
+            ids: list[int] = []
             for w_index, other in ((pair.first, pair.second), (pair.second, pair.first)):
                 w = m.wheels[w_index]
                 c = m.points[w.center]
                 o = m.points[m.wheels[other].center]
-                d = math.hypot(o.x - c.x, o.y - c.y) or 1.0
-                x = c.x + w.radius * (o.x - c.x) / d
-                y = c.y + w.radius * (o.y - c.y) / d
+                dist = math.hypot(o.x - c.x, o.y - c.y) or 1.0
+                x = c.x + w.radius * (o.x - c.x) / dist
+                y = c.y + w.radius * (o.y - c.y) / dist
                 v = self.vertex(VertexKind.MARKER, f"{w.name}.m{n}", w.origin, None, x, y)
                 body_vertices[w.body].append(v)
                 ids.append(v)
-            markers.append(tuple(ids))
+            markers.append((ids[0], ids[1]))  # (marker on first, on second)
         # static links: a triangulation of each body
         for b, verts in enumerate(body_vertices):
             body = m.bodies[b]
@@ -156,7 +157,7 @@ class _Lowering:
             f = self.vertex(VertexKind.FAR_JOINT, f"{s.name}.far", s.origin)
             for p in (s.start, s.end, s.carried):
                 self.edge(EdgeKind.CONCEPTUAL, f, p, f"{what} {s.name}", s.origin)
-            if s.is_prismatic:
+            if s.block is not None:  # prismatic: the block keeps its angle to the guide
                 block = [p for p in m.bodies[s.block].points if p != s.carried]
                 if block:
                     a = self.vertex(VertexKind.ANGLE_JOINT, f"{s.name}.angle", s.origin)
@@ -164,15 +165,15 @@ class _Lowering:
                         self.edge(EdgeKind.CONCEPTUAL, a, p, f"{what} {s.name}", s.origin)
         # rolling pairs: the four-point model
         for n, pair in enumerate(m.pairs):
-            a, b = m.wheels[pair.first], m.wheels[pair.second]
+            wa, wb = m.wheels[pair.first], m.wheels[pair.second]
             what = "mesh" if pair.kind.is_mesh else "belt"
-            owner = f"{what} {a.name}-{b.name}"
-            if not any(a.center in body.points and b.center in body.points
+            owner = f"{what} {wa.name}-{wb.name}"
+            if not any(wa.center in body.points and wb.center in body.points
                        for body in m.bodies):
-                self.edge(EdgeKind.CENTER, a.center, b.center, owner, pair.origin)
-            r = self.vertex(VertexKind.ROLLING_JOINT, f"{a.name}-{b.name}.roll", pair.origin)
+                self.edge(EdgeKind.CENTER, wa.center, wb.center, owner, pair.origin)
+            r = self.vertex(VertexKind.ROLLING_JOINT, f"{wa.name}-{wb.name}.roll", pair.origin)
             p2, p3 = markers[n]
-            for v in (a.center, p2, p3):
+            for v in (wa.center, p2, p3):
                 self.edge(EdgeKind.CONCEPTUAL, r, v, owner, pair.origin)
         # drives: dynamic links
         for d in m.drives:

@@ -13,6 +13,7 @@ comparison with brute-force Laman counting.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 __all__ = ["EdgeResult", "PebbleGame"]
@@ -74,7 +75,7 @@ class PebbleGame:
             return False
         w = path[-1]
         self.pebbles[w] -= 1
-        for a, b in zip(path, path[1:]):  # edge a -> b becomes b -> a
+        for a, b in itertools.pairwise(path):  # edge a -> b becomes b -> a
             self.out[a].remove(b)
             self.out[b].append(a)
         self.pebbles[start] += 1

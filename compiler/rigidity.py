@@ -172,8 +172,8 @@ class _Analysis:
         moving: tuple[int, ...] = ()
         if not floating and len(g.ground) >= 2:
             held = fgame.rigid_with(g.ground[0], g.ground[1])
-            moving = tuple(sorted(v.point for v in g.vertices
-                                  if v.kind is VertexKind.POINT and v.id not in held))
+            moving = tuple(sorted(v.point for v in g.vertices if v.kind is VertexKind.POINT
+                                  and v.point is not None and v.id not in held))
             if dof > 0:
                 self.under_actuated(dof, dof_free, moving, held)
             if dof_free > 0:
@@ -204,7 +204,7 @@ class _Analysis:
         roots = {find(v) for v in g.ground}
         parts: dict[int, list[int]] = {}
         for v in g.vertices:
-            if v.kind is VertexKind.POINT and find(v.id) not in roots:
+            if v.kind is VertexKind.POINT and v.point is not None and find(v.id) not in roots:
                 parts.setdefault(find(v.id), []).append(v.point)
         out = tuple(tuple(p) for p in parts.values())
         for part in out:
@@ -352,6 +352,7 @@ class _Analysis:
                     k = next((p for p in body.points if p != j and p in moving), None)
                     if k is None:
                         continue
+                    frm: str | None
                     if on_ground:
                         frm = "ground"
                     else:

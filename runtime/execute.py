@@ -87,10 +87,10 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
         failures.append(Failure(-1, int(d), int(s)))
     scale = max(1.0, float(np.nanmax(np.abs(C))) if C.size else 1.0)
     # bodies' orientations relative to the sketch, unwrapped over the samples (ground: 0); only
-    # plans with rolling pairs need them
+    # plans with rolling pairs need them (the POLAR steps then record the angles they set)
     TH = None
     if any(s.kind in (StepKind.ROLL, StepKind.EPICYCLIC)
-           or any(e.kind is EqKind.ROLLING for e in s.equations) for s in plan.steps):  # (the POLAR steps then record the angles they set)
+           or any(e.kind is EqKind.ROLLING for e in s.equations) for s in plan.steps):
         TH = np.full((len(plan.body_names), D, S), np.nan)
         TH[0] = 0.0
     total = max(1, len(plan.steps))
@@ -142,7 +142,7 @@ def _dir(X, p: int, q: int):
 
 
 def _place(step: Step, X, C, Phi):
-    a, p, q, *_ = step.points
+    _, p, q, *_ = step.points
     _put(step, X, C, *_dir(X, p, q))
     return True  # NaN in means an earlier step already failed
 
@@ -414,7 +414,7 @@ class _Block:
     def pos(self, X, Pk, body: int, p: int):
         if body < 0:
             return Pk[p, 0], Pk[p, 1]
-        n = self.index[body] if body in self.index else body
+        n = self.index.get(body, body)
         lx, ly = self.local[(n, p)]
         tx, ty, th = X[:, 3 * n], X[:, 3 * n + 1], X[:, 3 * n + 2]
         c, s = np.cos(th), np.sin(th)
