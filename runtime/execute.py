@@ -16,14 +16,19 @@ This module imports only the compiler's plain data types (the Plan and its drive
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
 
-from ..compiler.law import evaluate_law
+from ..compiler.law import DriveLaw, evaluate_law
 from ..compiler.steps import EqKind, Plan, Step, StepKind
 
 __all__ = ["Failure", "RunOutput", "run_plan", "unwrap_angles"]
+
+#: what a kernel returns: a (D, S) mask of the samples it solved, or True when it cannot fail
+Solved: TypeAlias = np.ndarray | bool
 
 #: Newton stops when every residual is below this, relative to the mechanism's size.
 NEWTON_TOL = 1e-12
@@ -52,7 +57,9 @@ class RunOutput:
 
 
 def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
-             laws=None, progress=None, phi: np.ndarray | None = None) -> RunOutput:
+             laws: Sequence[Sequence[DriveLaw]] | None = None,
+             progress: Callable[[float], None] | None = None,
+             phi: np.ndarray | None = None) -> RunOutput:
     """Solve every sample. ``constants`` is (D, n_consts) for D designs (default: the plan's
     own sketch); ``laws`` per design (a list of D tuples of DriveLaw; default: the plan's).
     ``progress(fraction)`` is called as the steps (and a numeric block's samples) are done."""
@@ -88,26 +95,31 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
     scale = max(1.0, float(np.nanmax(np.abs(C))) if C.size else 1.0)
     # bodies' orientations relative to the sketch, unwrapped over the samples (ground: 0); only
     # plans with rolling pairs need them (the POLAR steps then record the angles they set)
-    TH = None
+    TH: np.ndarray | None = None
     if any(s.kind in (StepKind.ROLL, StepKind.EPICYCLIC)
            or any(e.kind is EqKind.ROLLING for e in s.equations) for s in plan.steps):
         TH = np.full((len(plan.body_names), D, S), np.nan)
         TH[0] = 0.0
     total = max(1, len(plan.steps))
+    ok: Solved
     for index, step in enumerate(plan.steps):
         if progress is not None:
             progress(index / total)
         if step.kind is StepKind.NUMERIC:
             done_before = index / total
-            ok = _numeric(step, X, C, Phi, scale, plan.body_points,
-                          None if progress is None else
-                          (lambda f, b=done_before: progress(b + f / total)), TH)
-        elif step.kind is StepKind.ROLL:
-            ok = _roll(step, X, C, TH)
-        elif step.kind is StepKind.EPICYCLIC:
-            ok = _epicyclic(step, X, C, TH)
-        elif step.kind is StepKind.PLACE and step.points[1] < 0:
-            ok = _place_turned(step, X, C, TH)
+            block_progress: Callable[[float], None] | None = (
+                None if progress is None else
+                (lambda f, b=done_before: progress(b + f / total)))
+            ok = _numeric(step, X, C, Phi, scale, plan.body_points, block_progress, TH)
+        elif step.kind in (StepKind.ROLL, StepKind.EPICYCLIC) or (
+                step.kind is StepKind.PLACE and step.points[1] < 0):
+            assert TH is not None  # allocated above for every plan with rolling steps
+            if step.kind is StepKind.ROLL:
+                ok = _roll(step, X, C, TH)
+            elif step.kind is StepKind.EPICYCLIC:
+                ok = _epicyclic(step, X, C, TH)
+            else:
+                ok = _place_turned(step, X, C, TH)
         elif step.kind is StepKind.POLAR:
             ok = _polar(step, X, C, Phi, TH)
         else:
@@ -133,7 +145,7 @@ def _col(C: np.ndarray, slot: int) -> np.ndarray:
     return C[:, slot, None]
 
 
-def _dir(X, p: int, q: int):
+def _dir(X: np.ndarray, p: int, q: int) -> tuple[np.ndarray, np.ndarray]:
     """The unit vector from p to q."""
     dx = X[q, 0] - X[p, 0]
     dy = X[q, 1] - X[p, 1]
@@ -141,13 +153,14 @@ def _dir(X, p: int, q: int):
     return dx / L, dy / L
 
 
-def _place(step: Step, X, C, Phi):
+def _place(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
     _, p, q, *_ = step.points
     _put(step, X, C, *_dir(X, p, q))
     return True  # NaN in means an earlier step already failed
 
 
-def _put(step: Step, X, C, ex, ey) -> None:
+def _put(step: Step, X: np.ndarray, C: np.ndarray, ex: np.ndarray | float,
+         ey: np.ndarray | float) -> None:
     """Place a PLACE step's targets at their local coordinates (u along e, v across it) from
     its anchor."""
     a, _, _, *targets = step.points
@@ -176,7 +189,7 @@ def unwrap_angles(angle: np.ndarray, near: np.ndarray | float) -> np.ndarray:
     return out - 2 * np.pi * np.round((first - near) / (2 * np.pi))
 
 
-def _roll(step: Step, X, C, TH):
+def _roll(step: Step, X: np.ndarray, C: np.ndarray, TH: np.ndarray) -> Solved:
     """The second wheel's orientation from the first's: r1·(θ1 − φ) ± r2·(θ2 − φ) = const
     (± is + for an external mesh and a crossed belt), exact for any number of turns."""
     c1, c2, p, q = step.points
@@ -198,7 +211,8 @@ def _roll(step: Step, X, C, TH):
     return True
 
 
-def _known_angle(TH, X, b: int, p: int, q: int, a0):
+def _known_angle(TH: np.ndarray, X: np.ndarray, b: int, p: int, q: int,
+                 a0: np.ndarray) -> np.ndarray:
     """Body b's orientation relative to the sketch: the angle state when it has one, else read
     from its known direction p -> q (sketched at a0), unwrapped."""
     if p < 0 or np.isfinite(TH[b]).any():
@@ -206,7 +220,7 @@ def _known_angle(TH, X, b: int, p: int, q: int, a0):
     return unwrap_angles(np.arctan2(X[q, 1] - X[p, 1], X[q, 0] - X[p, 0]) - a0, 0.0)
 
 
-def _epicyclic(step: Step, X, C, TH):
+def _epicyclic(step: Step, X: np.ndarray, C: np.ndarray, TH: np.ndarray) -> Solved:
     """A carrier's and its planet's orientations from the two wheels the planet rolls on, both
     centered where the carrier pivots: with φ = φ0 + θ_carrier the line of centers of both
     pairs, the relations r_i·(θ_i − φ) ± r_p·(θ_p − φ) = const are
@@ -224,14 +238,14 @@ def _epicyclic(step: Step, X, C, TH):
     return True
 
 
-def _place_turned(step: Step, X, C, TH):
+def _place_turned(step: Step, X: np.ndarray, C: np.ndarray, TH: np.ndarray) -> Solved:
     """PLACE on a body whose orientation comes from the angle state."""
     th = TH[step.bodies[0]]
     _put(step, X, C, np.cos(th), np.sin(th))
     return True
 
 
-def _slot_turn(step: Step, X, C, Phi):
+def _slot_turn(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
     """Turn a body about its known point K until its slot passes through the known pin A."""
     k, a, *targets = step.points
     fx, fy, dx, dy, br = (_col(C, i) for i in step.consts[:5])
@@ -252,7 +266,8 @@ def _slot_turn(step: Step, X, C, Phi):
     return ok
 
 
-def _polar(step: Step, X, C, Phi, TH=None):
+def _polar(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
+           TH: np.ndarray | None = None) -> Solved:
     i, j, t = step.points
     phi = Phi[:, step.drive]
     if TH is not None and len(step.bodies) == 2 and step.bodies[1] == 0:
@@ -266,7 +281,7 @@ def _polar(step: Step, X, C, Phi, TH=None):
     return True
 
 
-def _slide(step: Step, X, C, Phi):
+def _slide(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
     p, q, s = step.points
     ex, ey = _dir(X, p, q)
     law = Phi[:, step.drive]
@@ -275,7 +290,7 @@ def _slide(step: Step, X, C, Phi):
     return True
 
 
-def _dyad(step: Step, X, C, Phi):
+def _dyad(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
     a, c, x = step.points
     r1 = _col(C, step.consts[0])
     r2 = Phi[:, step.drive] if step.drive >= 0 else _col(C, step.consts[1])
@@ -311,7 +326,7 @@ def _dyad(step: Step, X, C, Phi):
     return ok
 
 
-def _circle_line(step: Step, X, C, Phi):
+def _circle_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
     a, p, q, x = step.points
     r, off, br = (_col(C, k) for k in step.consts)
     ex, ey = _dir(X, p, q)
@@ -327,7 +342,7 @@ def _circle_line(step: Step, X, C, Phi):
     return ok
 
 
-def _line_line(step: Step, X, C, Phi):
+def _line_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
     """A sliding block's point x on its guide's line (shifted by its offset) where the block's
     slot, turned as the guide turns, passes through the pin a: two lines meet."""
     p, q, a, x = step.points
@@ -349,7 +364,7 @@ def _line_line(step: Step, X, C, Phi):
 class _Block:
     """The residual of one numeric block for a batch of designs at one sample."""
 
-    def __init__(self, step: Step, plan_body_points, C: np.ndarray):
+    def __init__(self, step: Step, plan_body_points: Sequence[Sequence[int]], C: np.ndarray):
         self.step = step
         self.bodies = step.bodies
         self.local: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
@@ -402,7 +417,7 @@ class _Block:
         wide.phi_ref = {k: np.repeat(v, m) for k, v in self.phi_ref.items()}
         return wide
 
-    def phi(self, X, Pk, e: int):
+    def phi(self, X: np.ndarray, Pk: np.ndarray, e: int) -> np.ndarray:
         """The direction from the pair's first center to its second, continuous from the
         sample before (an arctangent of the turn since then: complex-step friendly)."""
         (ax, ay), (bx, by) = (self.pos(X, Pk, *r) for r in self.step.equations[e].refs)
@@ -411,7 +426,8 @@ class _Block:
         vx, vy = bx - ax, by - ay
         return ref + np.arctan((-vx * s + vy * c) / (vx * c + vy * s))
 
-    def pos(self, X, Pk, body: int, p: int):
+    def pos(self, X: np.ndarray, Pk: np.ndarray, body: int,
+            p: int) -> tuple[np.ndarray, np.ndarray]:
         if body < 0:
             return Pk[p, 0], Pk[p, 1]
         n = self.index.get(body, body)
@@ -420,7 +436,7 @@ class _Block:
         c, s = np.cos(th), np.sin(th)
         return c * lx - s * ly + tx, s * lx + c * ly + ty
 
-    def theta(self, X, Pk, body: int):
+    def theta(self, X: np.ndarray, Pk: np.ndarray, body: int) -> np.ndarray:
         if body in self.index:
             return X[:, 3 * self.index[body] + 2]
         if body == 0:
@@ -430,7 +446,7 @@ class _Block:
         p, q, a0 = self.angle_refs[body]
         return np.arctan2(Pk[q, 1] - Pk[p, 1], Pk[q, 0] - Pk[p, 0]) - a0
 
-    def residual(self, X, Pk, phi) -> np.ndarray:
+    def residual(self, X: np.ndarray, Pk: np.ndarray, phi: np.ndarray) -> np.ndarray:
         rows = []
         for e in self.step.equations:
             refs = e.refs
@@ -470,7 +486,7 @@ class _Block:
                 rows.append(np.sqrt((qx - px) ** 2 + (qy - py) ** 2) - self.pair_consts[n][0])
         return np.stack(rows, axis=1)
 
-    def jacobian(self, X, Pk, phi) -> np.ndarray:
+    def jacobian(self, X: np.ndarray, Pk: np.ndarray, phi: np.ndarray) -> np.ndarray:
         """Exact derivatives by complex-step differentiation, all columns in one evaluation:
         the batch is widened m times, each copy stepped in one unknown."""
         B, m = X.shape
@@ -482,7 +498,8 @@ class _Block:
         return (R.imag / CSTEP).reshape(B, m, -1).transpose(0, 2, 1)
 
 
-def _newton(block: _Block, X: np.ndarray, Pk, phi, tol: float):
+def _newton(block: _Block, X: np.ndarray, Pk: np.ndarray, phi: np.ndarray,
+            tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Damped Newton from X for a batch; returns (solution, converged mask)."""
     B = X.shape[0]
     F = block.residual(X, Pk, phi)
@@ -520,8 +537,10 @@ def _newton(block: _Block, X: np.ndarray, Pk, phi, tol: float):
 MAX_CHUNK = 64
 
 
-def _numeric(step: Step, P, C, Phi, scale, body_points, progress=None,
-             TH=None) -> np.ndarray:
+def _numeric(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray, scale: float,
+             body_points: Sequence[Sequence[int]],
+             progress: Callable[[float], None] | None = None,
+             TH: np.ndarray | None = None) -> np.ndarray:
     """``P`` is the (n, 2, D, S) position array. Samples are taken in order (continuation);
     up to MAX_CHUNK of them at once in one batch when the motion is smooth. A block holding a
     rolling relation keeps each pair's center direction continuous: every sample of a chunk
@@ -544,6 +563,7 @@ def _numeric(step: Step, P, C, Phi, scale, body_points, progress=None,
         one = block_for(1)
         for b, (p, q, a0) in one.angle_refs.items():
             if p < 0:
+                assert TH is not None  # run_plan allocates it for a block with rolling pairs
                 series[b] = TH[b]
             else:  # a known body's orientation, unwrapped over the samples
                 raw = np.arctan2(P[q, 1] - P[p, 1], P[q, 0] - P[p, 0]) - a0[:, None]
