@@ -13,9 +13,10 @@ comparison with brute-force Laman counting.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
-__all__ = ["PebbleGame", "EdgeResult"]
+__all__ = ["EdgeResult", "PebbleGame"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,7 +75,7 @@ class PebbleGame:
             return False
         w = path[-1]
         self.pebbles[w] -= 1
-        for a, b in zip(path, path[1:]):  # edge a -> b becomes b -> a
+        for a, b in itertools.pairwise(path):  # edge a -> b becomes b -> a
             self.out[a].remove(b)
             self.out[b].append(a)
         self.pebbles[start] += 1
