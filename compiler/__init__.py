@@ -1,7 +1,7 @@
 """The mechc compiler: `.mech` text to Models, constraint graphs, mobility and solving plans.
 
 Nothing here imports matplotlib. The names below are loaded on first use, so that the
-runtime can import the plain data modules (``compiler.plan``, ``compiler.law``) and run a plan
+runtime can import the plain data modules (``compiler.steps``, ``compiler.law``) and run a plan
 read from JSON without loading the parser (Lark) at all.
 """
 
@@ -20,7 +20,7 @@ _EXPORTS = {
     "compile_file": "driver", "compile_text": "driver",
     # later stages
     "ConstraintGraph": "lower", "lower": "lower", "Mobility": "rigidity",
-    "analyze_rigidity": "rigidity", "Plan": "plan", "compile_plan": "plan",
+    "analyze_rigidity": "rigidity", "Plan": "steps", "compile_plan": "plan",
     # diagnostics
     "CODES": "diagnostics", "Diagnostic": "diagnostics", "Diagnostics": "diagnostics",
     "InternalError": "diagnostics", "Label": "diagnostics", "Severity": "diagnostics",

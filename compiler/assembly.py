@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 
 from .diagnostics import Diagnostic, Label, Severity
-from .evaluate import fmt
 from .instance import annotate_parts
 from .model import DriveKind, Model
 from .steps import Plan, StepKind
+from .values import fmt
 
 __all__ = ["coarse_wheels", "explain_failure", "slot_overruns"]
 

@@ -20,15 +20,13 @@ from collections.abc import Callable
 from . import ast
 from .constructions import Constructions
 from .diagnostics import Diagnostics, Label
-from .functions import BUILTIN_NAMES, FunctionCalls
+from .functions import FunctionCalls
 from .source import SourceMap, Span
 from .units import NONE, TIME, Dim, unit_factor
 from .units import UNITS as UNIT_TABLE
-from .values import EvalFail, Scalar, Value, Vec, dotted_name, fmt, fmt_len
+from .values import Scalar, Value, Vec, dotted_name, fmt
 
-# The value types and formatting are re-exported for the modules that import them from here.
-__all__ = ["BUILTIN_NAMES", "EvalFail", "Evaluator", "Scalar", "Value", "Vec", "dotted_name",
-           "fmt", "fmt_len"]
+__all__ = ["Evaluator"]
 
 _PI = Scalar(math.pi, NONE)
 

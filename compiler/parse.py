@@ -5,9 +5,7 @@ parses one file through the parser and post-lexer of :mod:`.lexer`, reports each
 through :mod:`.syntax_errors` and recovers (the line of an error is blanked, up to
 ``MAX_SYNTAX_ERRORS``) to find further errors, guards how deep and long an expression may be
 (``M0005``), and hands a tree that parsed to :mod:`.tree_to_ast`. Reading files is
-:mod:`.reading`'s; the word lists (``KEYWORDS``, ``UNIT_NAMES``) are :mod:`.lexer`'s, and are
-re-exported here with ``read_source`` and ``source_from_bytes`` for the modules that import them
-from the parser.
+:mod:`.reading`'s, and the word lists (``KEYWORDS``, ``UNIT_NAMES``) are :mod:`.lexer`'s.
 """
 
 from __future__ import annotations
@@ -17,23 +15,12 @@ from lark.exceptions import UnexpectedInput
 
 from . import ast
 from .diagnostics import Diagnostic, Diagnostics
-from .lexer import KEYWORDS, MAX_NESTING, UNIT_NAMES, NestingTooDeep, parser, token_span
-from .reading import MAX_FILE_BYTES, read_source, source_from_bytes
+from .lexer import MAX_NESTING, NestingTooDeep, parser, token_span
 from .source import SourceFile, Span
 from .syntax_errors import report_syntax_error
 from .tree_to_ast import ToAst, meta_span
 
-__all__ = [
-    "KEYWORDS",
-    "MAX_CHAIN",
-    "MAX_FILE_BYTES",
-    "MAX_NESTING",
-    "MAX_SYNTAX_ERRORS",
-    "UNIT_NAMES",
-    "parse_source",
-    "read_source",
-    "source_from_bytes",
-]
+__all__ = ["MAX_CHAIN", "MAX_SYNTAX_ERRORS", "parse_source"]
 
 #: The most operands one sum or product may chain (M0005); evaluation recurses along chains.
 MAX_CHAIN = 2000

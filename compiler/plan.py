@@ -43,10 +43,10 @@ from .closed_forms import ClosedForms
 from .model import GROUND, Model
 from .numeric_blocks import NumericBlocks
 from .plan_state import Geometry
-from .steps import SCHEMA_VERSION, Plan, PlanError, StepKind
+from .steps import SCHEMA_VERSION, Plan, PlanError
 
-# Plan, PlanError and StepKind are re-exported for the CLI and the API, which import them from here
-__all__ = ["Geometry", "Plan", "PlanError", "StepKind", "compile_plan", "plan_constants"]
+# Geometry (plan_state.py) is the input of plan_constants, so its callers find it here
+__all__ = ["Geometry", "compile_plan", "plan_constants"]
 
 
 def compile_plan(model: Model) -> Plan:

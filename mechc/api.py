@@ -21,7 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .compiler import CompileResult, Diagnostic, Model, Session
-from .compiler.plan import Plan, PlanError, compile_plan
+from .compiler.plan import compile_plan
+from .compiler.steps import Plan, PlanError
 from .errors import MechcError, SimulationError
 
 __all__ = ["Mechanism", "MechcError", "PlanError", "SimulationError", "load", "loads"]

@@ -12,7 +12,8 @@ import numpy as np
 from ._version import __version__
 from .compiler import CompileResult, Model
 from .compiler.assembly import coarse_wheels, explain_failure, slot_overruns
-from .compiler.plan import Plan, plan_constants
+from .compiler.plan import plan_constants
+from .compiler.steps import Plan
 from .compiler.structure import structure_matrices
 from .errors import SimulationError
 from .runtime.execute import run_plan, unwrap_angles

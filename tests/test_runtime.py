@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from reference_solver import solve_reference
 
 import mechc
 from mechc.compiler import compile_file, compile_text
@@ -19,7 +20,6 @@ from mechc.compiler.plan import compile_plan
 from mechc.compiler.steps import Plan, StepKind
 from mechc.runtime.execute import run_plan
 from mechc.simulate import sample_times
-from reference_solver import solve_reference
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -77,7 +77,7 @@ def test_fourbar_both_branches_against_the_closed_form(side, sign):
 
 def test_slider_crank_against_the_closed_form():
     m = compile_file(EXAMPLES / "slider_crank.mech").models[0]
-    t, P, valid = run(m)
+    _t, P, valid = run(m)
     assert valid.all()
     A = P[:, idx(m, "A")]
     crank = math.dist((m.points[idx(m, "A")].x, m.points[idx(m, "A")].y),
@@ -103,7 +103,7 @@ mechanism tilted {
     slot rail on ground from R1 to R2 carries C
     drive motor rotary at O from ground to A { speed 30 rpm }
 }""")
-    t, P, valid = run(m)
+    _t, P, valid = run(m)
     assert valid.all()
     # closed form in rail coordinates: u along the rail, w across it
     e = np.array([math.cos(math.radians(30)), math.sin(math.radians(30))])
@@ -133,7 +133,7 @@ def test_inverted_slider_crank_slot_on_a_moving_link():
 
 def test_scotch_yoke_prismatic_and_slot():
     m = compile_file(ROOT / "examples" / "scotch_yoke.mech").models[0]
-    t, P, valid = run(m)
+    _t, P, valid = run(m)
     assert valid.all()
     A = P[:, idx(m, "A")]
     Y = P[:, idx(m, "Y")]
@@ -187,7 +187,7 @@ mechanism c {{
     link crank = [O, A]; link coupler = [A, B]; link rocker = [O4, B]
     drive d rotary at O from ground to A {{ {law} }}
 }}""")
-    t, P, valid = run(m, steps=101)
+    t, P, _valid = run(m, steps=101)
     th = expected(t)
     A = P[:, idx(m, "A")]
     assert np.abs(A - 20 * np.stack([np.cos(th), np.sin(th)], axis=1)).max() < 1e-9
@@ -202,7 +202,7 @@ def every_example_model():
 
 @pytest.mark.parametrize("model", list(every_example_model()), ids=lambda m: m.name)
 def test_every_distance_holds_at_every_valid_sample(model):
-    t, P, valid = run(model)
+    _t, P, valid = run(model)
     assert valid.all()
     size = max(1.0, np.abs(P[valid]).max())
     for body in model.bodies:
@@ -270,8 +270,10 @@ mechanism f {
     link l1 = [O2, A]; link l2 = [A, B, P]; link l3 = [O4, B]
     drive d rotary at O2 from ground to A { angle = initial + 20 deg * sin(360 deg/s * t) }
 }""")
-    values = {"crank": np.array([18.0, 20.0, 23.0, 40.0]), "coupler": np.array([68.0, 70.0, 72.0, 45.0])}
-    fast = sim._designs_at_once(mech, values, 50, 1.0, True, *mech.result.session.source_of(mech.model))
+    values = {"crank": np.array([18.0, 20.0, 23.0, 40.0]),
+              "coupler": np.array([68.0, 70.0, 72.0, 45.0])}
+    source = mech.result.session.source_of(mech.model)
+    fast = sim._designs_at_once(mech, values, 50, 1.0, True, *source)
     slow = sim._designs_one_by_one(mech, values, 50, 1.0, True)
     assert np.array_equal(fast.valid, slow.valid)
     assert np.allclose(fast.P, slow.P, atol=1e-9, equal_nan=True)

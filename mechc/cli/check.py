@@ -81,7 +81,8 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
     """Run each valid mechanism's own schedule (spec §5: check reports where it cannot be
     assembled, as run would); its diagnostics join the result's. Returns (file -> names of
     mechanisms that failed, file -> names of those whose schedule was not run)."""
-    from ..compiler.plan import PlanError, compile_plan
+    from ..compiler.plan import compile_plan
+    from ..compiler.steps import PlanError
     from ..errors import SimulationError
     from ..simulate import simulate_model
 

@@ -159,7 +159,8 @@ def plan_or_report(result: CompileResult, analysis: Analysis,
                    args: argparse.Namespace) -> Plan | None:
     """The plan, or None after saying why not. Every well-constrained mechanism plans, so a
     failure here is a limitation of mechc (a bug), not a mistake in the file."""
-    from ..compiler.plan import PlanError, compile_plan
+    from ..compiler.plan import compile_plan
+    from ..compiler.steps import PlanError
 
     try:
         return compile_plan(analysis.model)

@@ -87,7 +87,7 @@ def _run_table(model: Model, plan: Plan, res: Result, elapsed: float,
     from rich.console import Console
     from rich.table import Table
 
-    from ..compiler.plan import StepKind
+    from ..compiler.steps import StepKind
 
     numeric = [s for s in plan.steps if s.kind is StepKind.NUMERIC]
     table = Table(title=f"`{model.name}` simulated", show_header=False, box=None)
