@@ -106,6 +106,18 @@ def _sync_folder(folder: Path) -> None:
         os.close(fd)
 
 
+def _commit(tmp: Path, path: Path, fill: Callable[[], object]) -> None:
+    """Run ``fill`` (which writes and fsyncs ``tmp``), rename ``tmp`` over ``path`` and make
+    the rename durable; on any failure, or an interruption, remove ``tmp`` and re-raise."""
+    try:
+        fill()
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _sync_folder(path.parent)
+
+
 def atomic_write(path: str | Path, write: Callable[[BinaryIO], object],
                  mode: int | None = None) -> None:
     """Call ``write(file)`` on a temporary binary file beside ``path``, flush and fsync it, then
@@ -113,16 +125,14 @@ def atomic_write(path: str | Path, write: Callable[[BinaryIO], object],
     ordinary new file (0o666 less the umask)."""
     path = Path(path)
     fd, tmp = _create_temporary(path, "", mode)
-    try:
+
+    def fill() -> None:
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    _sync_folder(path.parent)
+
+    _commit(tmp, path, fill)
 
 
 def atomic_path(path: str | Path, write: Callable[[str], object],
@@ -133,15 +143,13 @@ def atomic_path(path: str | Path, write: Callable[[str], object],
     path = Path(path)
     fd, tmp = _create_temporary(path, path.suffix, mode)
     os.close(fd)
-    try:
+
+    def fill() -> None:
         write(str(tmp))
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    _sync_folder(path.parent)
+
+    _commit(tmp, path, fill)
 
 
 def replace_contents(path: str | Path, data: bytes) -> None:

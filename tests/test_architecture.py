@@ -215,13 +215,34 @@ def _top_level_imports() -> set[str]:
     return names
 
 
-def test_every_runtime_dependency_is_imported_by_the_package():
-    imported = _top_level_imports()
+#: distribution name → the import name, where they differ
+_IMPORT_NAME = {"pillow": "PIL", "pyyaml": "yaml"}
+
+
+def _declared() -> dict[str, str]:
+    """import name → the distribution declared in [project] dependencies"""
+    out = {}
     for requirement in _config()["project"]["dependencies"]:
         distribution = re.split(r"[<>=!~\[; ]", requirement, maxsplit=1)[0].lower()
-        module = {"pyyaml": "yaml", "pillow": "PIL"}.get(distribution, distribution)
-        module = module.replace("-", "_")
+        out[_IMPORT_NAME.get(distribution, distribution.replace("-", "_"))] = distribution
+    return out
+
+
+def test_every_runtime_dependency_is_imported_by_the_package():
+    imported = _top_level_imports()
+    for module, distribution in _declared().items():
         assert module in imported, f"{distribution} is declared but never imported"
+
+
+def test_every_third_party_import_of_the_package_is_declared():
+    """A dependency is declared where the installed package imports it, even when another
+    dependency happens to bring it along."""
+    import sys
+
+    third_party = {m for m in _top_level_imports()
+                   if m not in sys.stdlib_module_names and m != "mechc" and m != "__future__"}
+    undeclared = third_party - set(_declared())
+    assert not undeclared, f"imported but not declared in pyproject.toml: {sorted(undeclared)}"
 
 
 def test_the_source_tree_has_the_package_shape_for_static_tools():

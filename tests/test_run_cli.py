@@ -172,3 +172,29 @@ def test_api_rejects_bad_steps_and_out_of_range_designs():
     with pytest.raises(mechc.MechcError) as exc:
         mechc.loads("param a = 1 mm\n")
     assert "M0006" in str(exc.value)
+
+
+def test_sigterm_while_writing_leaves_no_temporary_and_exits_143(tmp_path):
+    """SIGTERM (timeout, CI runners, docker stop) unwinds like Ctrl-C: the file being written
+    is removed with its temporary, and the exit status says so (128 + 15)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    src = tmp_path / "fourbar.mech"
+    src.write_text((Path(__file__).resolve().parents[1] / "examples" / "fourbar.mech").read_text())
+    proc = subprocess.Popen([sys.executable, "-m", "mechc", "animate", str(src), "-o",
+                             str(tmp_path / "out.gif"), "--steps", "1440", "--frames", "1440", "-q"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if any(p.name.startswith(".out.gif.") for p in tmp_path.iterdir()):
+            break
+        time.sleep(0.01)
+    assert proc.poll() is None, "the animation finished before it could be interrupted"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert b"terminated" in err and b"Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fourbar.mech"]

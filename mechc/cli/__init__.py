@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from . import animate, check, fmt, graph, plan, run
@@ -50,17 +52,33 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class Terminated(BaseException):
+    """SIGTERM (what `timeout`, CI runners and `docker stop` send), raised where the program
+    is, so that it unwinds as Ctrl-C does: every file being written is removed, not left as a
+    temporary."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return _COMMANDS[args.command].run(args)
     except KeyboardInterrupt:
         print("mechc: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("mechc: terminated", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except BrokenPipeError:
         return EXIT_OK
     except Exception as exc:  # a bug in mechc, never the user's input
@@ -71,3 +89,6 @@ def main(argv: Sequence[str] | None = None) -> int:
               "  run again with MECHC_BACKTRACE=1 to see where, and please report it",
               file=sys.stderr)
         return EXIT_INTERNAL
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
