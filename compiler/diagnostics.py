@@ -241,4 +241,5 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0605", "SamplesTooCoarse", "a wheel turns too far between two samples"),
     ("M0606", "ScheduleUndefined", "a drive's schedule has no value at some sample"),
     ("M0701", "NoVideoEncoder", "an MP4 needs ffmpeg, which is missing or failed"),
+    ("M0702", "CannotWriteOutput", "the output file cannot be written where it was asked for"),
 )

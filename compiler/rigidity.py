@@ -179,15 +179,20 @@ class _Analysis:
             if dof_free > 0:
                 self.immobile(sgame)
             elif not dynamic and not sredundant:
-                self.d.warning("M0306", f"`{self.m.name}` cannot move: it is a rigid structure",
-                               self.m.origin, "no free motion",
-                               notes=[f"Grübler–Kutzbach gives {gr}", _GENERIC],
-                               help="remove a link or a joint constraint to let it move")
+                self.rigid_structure(gr)
+        elif not g.vertices and not dynamic:  # an empty mechanism: as a ground-only one
+            self.rigid_structure(gr)
         note = None
         if gr != dof_free and not floating:
             note = self.why_grubler_differs(gr, dof_free, sredundant)
         return Mobility(dof_free, gr, dof, len(self.m.drives),
                         tuple(sorted(sredundant) + sorted(fredundant)), moving, floating, note)
+
+    def rigid_structure(self, gr: int) -> None:
+        self.d.warning("M0306", f"`{self.m.name}` cannot move: it is a rigid structure",
+                       self.m.origin, "no free motion",
+                       notes=[f"Grübler–Kutzbach gives {gr}", _GENERIC],
+                       help="remove a link or a joint constraint to let it move")
 
     def floating(self) -> tuple[tuple[int, ...], ...]:
         g = self.g

@@ -426,6 +426,16 @@ so nothing is drawn and nothing is written. Install ffmpeg (`apt install ffmpeg`
 ffmpeg`, or a build from ffmpeg.org), or write one of the formats that need nothing else: a GIF
 (`-o NAME.gif`) or a self-contained HTML page with play/pause and a scrubber
 (`-o NAME.html`)."""),
+    "M0702": (None, """
+The output could not be written where it was asked for, and the reason is the place, not the
+mechanism: there is no such folder, the path names a folder, the folder may not be written or is
+on a read-only disk, or the disk filled up while writing. Every command that writes (`mechc run`
+with its `.npz` and `.csv`, `mechc animate` in every format, `mechc graph`, `mechc fmt`) says
+which path and why, and exits 1. The problems that can be seen at once are found before
+anything is simulated. Nothing is left behind: a file already there keeps its old contents, and
+no temporary file remains. From Python, `Result.save`, `save_csv`, `DesignResults.save` and
+`animate(path)` raise `OutputError`, an `OSError` with the same words. Create the folder, free
+some space, or write elsewhere with `-o`."""),
 }
 
 
@@ -535,7 +545,7 @@ error[M0201]: unknown point `BB`
 there is any error (0 with warnings only). `--format json` gives the same diagnostics as JSON.
 The codes are grouped by the stage that finds them: M00xx files, M01xx syntax, M02xx names and
 imports, M03xx rigidity, M04xx expressions and units, M05xx the mechanism model, M06xx
-simulation, M07xx animation.
+simulation, M07xx animation and output.
 """
 
 

@@ -14,10 +14,17 @@ reused.
 A process killed outright (SIGKILL, a power cut) cannot clean up. Its temporaries are
 recognisable by their name, `.<target>.<pid>-<thread>-<random>.part[<suffix>]`, and the next
 write to the same target removes those whose process no longer runs.
+
+What goes wrong while writing is the user's environment, not a bug: a full disk, a read-only
+or unwritable folder, a missing folder, an output path that names a folder. Every such
+``OSError`` comes out of these functions as :class:`OutputError` (an ``OSError`` with the errno
+kept), whose text is "cannot write `OUT`: reason"; the CLI reports it as M0702, and the API lets
+it through as it is. The old file, if any, is left as it was.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import secrets
@@ -26,10 +33,70 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["atomic_path", "atomic_write", "remove_stale_temporaries", "replace_contents"]
+__all__ = ["OutputError", "atomic_path", "atomic_write", "check_writable",
+           "remove_stale_temporaries", "replace_contents"]
 
 _FLAGS = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0) \
     | getattr(os, "O_NOFOLLOW", 0)
+
+
+class OutputError(OSError):
+    """A file could not be written because of where it goes (a full disk, a read-only or
+    unwritable folder, no such folder, a folder in the way): ``filename`` is the path asked
+    for, ``strerror`` the reason, ``errno`` the system's error number (or None). Its text is
+    "cannot write `OUT`: reason"."""
+
+    def __init__(self, path: str | Path, reason: str, code: int | None = None):
+        super().__init__(code, reason, str(path))
+
+    def __str__(self) -> str:
+        return f"cannot write `{self.filename}`: {self.strerror}"
+
+    def __reduce__(self):  # (OSError's would pass the arguments in the wrong order)
+        return (type(self), (self.filename, self.strerror, self.errno))
+
+
+def _reason(exc: OSError, path: Path) -> str:
+    """The reason a write failed, in words: the system's, or plainer ones for a folder in the
+    way or no folder to write in."""
+    folder = path.parent if str(path.parent) else Path(".")
+    if exc.errno in (errno.EISDIR, errno.ENOTEMPTY, errno.EEXIST) and path.is_dir():
+        return "it is a folder"
+    if exc.errno == errno.ENOENT and not folder.is_dir():
+        return f"there is no folder `{folder}`"
+    if exc.errno == errno.ENOTDIR and not folder.is_dir():
+        return f"`{folder}` is not a folder"
+    return exc.strerror or str(exc)
+
+
+def _as_output_error(exc: OSError, path: Path) -> OutputError:
+    if isinstance(exc, OutputError):
+        return exc
+    return OutputError(path, _reason(exc, path), exc.errno)
+
+
+def check_writable(path: str | Path) -> OutputError | None:
+    """Why ``path`` cannot be written, found before any work is done (so that a long run does
+    not end in a refusal), or None when it looks writable: no folder to write in, the path a
+    folder, a folder that may not be written. The write itself can still fail (a full disk);
+    it then raises :class:`OutputError` too."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        return OutputError(path, "it is a folder", errno.EISDIR)
+    if not folder.exists():
+        return OutputError(path, f"there is no folder `{folder}`", errno.ENOENT)
+    if not folder.is_dir():
+        return OutputError(path, f"`{folder}` is not a folder", errno.ENOTDIR)
+    if not os.access(folder, os.W_OK | os.X_OK):
+        try:
+            readonly = bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
+        except (OSError, AttributeError):
+            readonly = False
+        if readonly:
+            return OutputError(path, f"`{folder}` is on a read-only file system", errno.EROFS)
+        return OutputError(path, f"no permission to write in `{folder}`", errno.EACCES)
+    return None
 
 
 def _running(pid: int) -> bool:
@@ -72,7 +139,16 @@ def remove_stale_temporaries(path: str | Path) -> list[Path]:
 
 
 def _create_temporary(path: Path, suffix: str, mode: int | None) -> tuple[int, Path]:
+    try:
+        return _open_temporary(path, suffix, mode)
+    except OSError as exc:
+        raise _as_output_error(exc, path) from None
+
+
+def _open_temporary(path: Path, suffix: str, mode: int | None) -> tuple[int, Path]:
     folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise OutputError(path, "it is a folder", errno.EISDIR)
     remove_stale_temporaries(path)
     while True:
         name = (f".{path.name}.{os.getpid()}-{threading.get_ident()}-{secrets.token_hex(4)}"
@@ -108,14 +184,25 @@ def _sync_folder(folder: Path) -> None:
 
 def _commit(tmp: Path, path: Path, fill: Callable[[], object]) -> None:
     """Run ``fill`` (which writes and fsyncs ``tmp``), rename ``tmp`` over ``path`` and make
-    the rename durable; on any failure, or an interruption, remove ``tmp`` and re-raise."""
+    the rename durable; on any failure, or an interruption, remove ``tmp`` and re-raise (an
+    ``OSError`` as :class:`OutputError`)."""
     try:
         fill()
         os.replace(tmp, path)
+    except OSError as exc:
+        _unlink_quietly(tmp)
+        raise _as_output_error(exc, path) from None
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        _unlink_quietly(tmp)
         raise
     _sync_folder(path.parent)
+
+
+def _unlink_quietly(tmp: Path) -> None:
+    try:
+        tmp.unlink(missing_ok=True)
+    except OSError:
+        pass
 
 
 def atomic_write(path: str | Path, write: Callable[[BinaryIO], object],
@@ -155,10 +242,13 @@ def atomic_path(path: str | Path, write: Callable[[str], object],
 def replace_contents(path: str | Path, data: bytes) -> None:
     """Replace an existing file's contents with ``data`` atomically, keeping its permission
     bits and writing through a symlink rather than over it. A file that may not be written,
-    or is marked read-only, is refused with PermissionError (root too keeps off it, as an
-    editor would)."""
+    or is marked read-only, is refused with :class:`OutputError` (root too keeps off it, as
+    an editor would)."""
     target = Path(os.path.realpath(path))
-    st_mode = target.stat().st_mode & 0o7777
+    try:
+        st_mode = target.stat().st_mode & 0o7777
+    except OSError as exc:
+        raise _as_output_error(exc, Path(path)) from None
     if not os.access(target, os.W_OK) or not st_mode & 0o222:
-        raise PermissionError(13, "the file is read-only", str(path))
+        raise OutputError(path, "the file is read-only", errno.EACCES)
     atomic_write(target, lambda f: f.write(data), mode=st_mode)

@@ -325,7 +325,6 @@ def test_a_render_that_fails_half_way_leaves_no_file(fourbar, tmp_path, monkeypa
     (["--trace", "Q"], "--trace: no point `Q` in `fourbar`"),
     (["--loop", "-1"], "--loop must be 0"),
     (["--dpi", "0"], "--dpi must be more than 0"),
-    (["-o", "no/such/folder/x.gif"], "no folder"),
 ])
 def test_bad_usage_is_exit_2_with_a_message(args, message, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)

@@ -107,8 +107,8 @@ def check_in_process(path: Path, capsys) -> tuple[int, str]:
     """`mechc check` on the case; a case whose first line is `# mechc: run` is run instead
     (its output file goes to a temporary folder), and one whose first line is
     `# mechc: animate -o NAME.EXT ...` is animated with those arguments (the output in a
-    temporary folder, and with ffmpeg hidden, so that the output is the same on every
-    machine)."""
+    temporary folder, written `$OUT` in the golden output, and with ffmpeg hidden, so that the
+    output is the same on every machine)."""
     capsys.readouterr()
     first = path.read_bytes().split(b"\n", 1)[0]
     if first.strip() == b"# mechc: run":
@@ -129,6 +129,8 @@ def check_in_process(path: Path, capsys) -> tuple[int, str]:
             args = [str(Path(tmp) / a) if before in ("-o", "--output") else a
                     for before, a in zip([""] + args, args)]
             rc = main(["animate", "--color", "never", "-q", str(path), *args])
+            # the output's folder is written `$OUT` (M07xx name it)
+            return rc, capsys.readouterr().err.replace(tmp, "$OUT")
     else:
         rc = main(["check", "--color", "never", "-q", str(path)])
     return rc, capsys.readouterr().err

@@ -17,7 +17,7 @@ import threading
 from collections.abc import Sequence
 
 from . import animate, check, fmt, graph, plan, run
-from .common import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser
+from .common import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, report_output_error
 
 __all__ = ["build_parser", "main"]
 
@@ -62,6 +62,19 @@ def _terminate(signum: int, frame: object) -> None:
     raise Terminated
 
 
+def _interruption(exc: BaseException) -> type[BaseException] | None:
+    """KeyboardInterrupt or Terminated when ``exc`` was raised while one of them unwound (it
+    is in the chain of causes and contexts), else None."""
+    seen: set[int] = set()
+    link: BaseException | None = exc
+    while link is not None and id(link) not in seen:
+        seen.add(id(link))
+        if isinstance(link, (KeyboardInterrupt, Terminated)):
+            return type(link)
+        link = link.__cause__ or link.__context__
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -82,6 +95,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         return EXIT_OK
     except Exception as exc:  # a bug in mechc, never the user's input
+        from ..runtime.files import OutputError
+
+        cause = _interruption(exc)
+        if cause is not None:  # raised while an interrupt unwound: the interrupt is the news
+            print(f"mechc: {'interrupted' if cause is KeyboardInterrupt else 'terminated'}",
+                  file=sys.stderr)
+            return 130 if cause is KeyboardInterrupt else 128 + signal.SIGTERM
+        if isinstance(exc, OutputError):  # (every command reports its own; this is the net)
+            return report_output_error(exc, False)
         if os.environ.get("MECHC_BACKTRACE"):
             raise
         print(f"mechc: internal error (this is a bug in mechc, not in your file): "

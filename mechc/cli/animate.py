@@ -23,6 +23,7 @@ from .common import (
     add_color_option,
     add_mechanism_option,
     add_sampling_options,
+    report_output_error,
     run_setup,
     sampling_usage,
     simulate_or_report,
@@ -214,18 +215,19 @@ def run(args: argparse.Namespace) -> int:
         bar.close()
         _report(result, color, _ffmpeg_failed(model, out, exc))
         return EXIT_ERRORS
-    except OSError as exc:
+    except OSError as exc:  # the runtime's OutputError: where the file goes, not a bug
         bar.close()
-        print(f"mechc: error: cannot write `{out}`: {exc.strerror or exc}", file=sys.stderr)
-        return EXIT_ERRORS
-    bar.close()
+        return report_output_error(exc, color, out)
+    finally:  # an interrupt too takes the bar away (and gives the cursor back)
+        bar.close()
     if not args.quiet:
         W, H = info["size"]
         if t_still is not None:
             print(f"wrote {out} (`{model.name}` at t = {info['time']:g} s, sample "
                   f"{info['sample']}; {W}x{H} pixels)")
         else:
-            print(f"wrote {out} (`{model.name}`: {info['frames']} frames, {W}x{H} pixels, "
+            n = info["frames"]
+            print(f"wrote {out} (`{model.name}`: {n} frame{'' if n == 1 else 's'}, {W}x{H} pixels, "
                   f"{info['seconds']:.3g} s at {args.fps:g} fps)")
     return EXIT_OK
 

@@ -2,7 +2,8 @@
 the exit codes, the argument parser's class and the options several commands repeat (colour,
 --mechanism, the sampling flags of `run` and `animate`), collecting `.mech` files from the
 command line, compiling one file and choosing its mechanism, planning it, simulating it with the
-progress bar (`LazyProgress`) and reporting diagnostics, colour choice and usage errors. It owns
+progress bar (`LazyProgress`) and reporting diagnostics, colour choice, usage errors and the
+output's problems (`output_problem`, `report_output_error`: M0702, the user's environment). It owns
 no command: each command's options and work are in its own module, and ``mechc/cli/__init__.py``
 puts them together. Everything heavy (the compiler, numpy, rich) is imported inside functions,
 so that `mechc --help` stays quick.
@@ -23,8 +24,9 @@ if TYPE_CHECKING:
 
 __all__ = ["EXIT_ERRORS", "EXIT_INTERNAL", "EXIT_OK", "EXIT_USAGE", "LazyProgress", "Parser",
            "RunSetup", "add_color_option", "add_mechanism_option", "add_sampling_options",
-           "choose", "collect", "compile_one", "plan_or_report", "planned", "run_setup",
-           "sampling_usage", "simulate_or_report", "usage", "use_color"]
+           "choose", "collect", "compile_one", "output_problem", "plan_or_report", "planned",
+           "report_output_error", "run_setup", "sampling_usage", "simulate_or_report", "usage",
+           "use_color"]
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 70
 
@@ -189,8 +191,9 @@ def run_setup(args: argparse.Namespace, out: Path) -> RunSetup | int:
     """What `run` and `animate` share before simulating: the output's folder, the plan, and
     the sampling (the flags, else the file's `simulate`). (result, model, plan, steps,
     duration), or an exit code after saying why."""
-    if not out.parent.is_dir():
-        return usage(f"no folder `{out.parent}` to write `{out.name}` in")
+    bad = output_problem(args, out)
+    if bad is not None:
+        return bad
     got = planned(args)
     if isinstance(got, int):
         return got
@@ -219,10 +222,73 @@ def simulate_or_report(args: argparse.Namespace, result: CompileResult, model: M
         print(f"mechc: nothing written: `{model.name}` cannot be assembled at every sample "
               f"({partial})", file=sys.stderr)
         return None
-    bar.close()
+    finally:  # an interrupt too takes the bar away (and gives the cursor back)
+        bar.close()
     warnings = res.warnings
     print_diagnostics(warnings, result.sources, sys.stderr, color=color)
     return res
+
+
+# ---- the output: its problems are the user's environment, not a bug -------------------------
+
+
+def output_problem(args: argparse.Namespace, out: Path) -> int | None:
+    """Report (M0702) why ``out`` cannot be written, before any work is done, and return the
+    exit code; None when it looks writable."""
+    from ..runtime.files import check_writable
+
+    problem = check_writable(out)
+    if problem is None:
+        return None
+    return report_output_error(problem, use_color(args.color, sys.stderr))
+
+
+def report_output_error(exc: OSError, color: bool, out: Path | None = None) -> int:
+    """Print M0702 for an output that could not be written (the path and the reason, and
+    what to do) and return the exit code (1). ``out``: the path asked for, when ``exc`` is not
+    the runtime's ``OutputError`` (whose file name is that path; another error's may be a
+    temporary, never shown)."""
+    import errno
+
+    from ..compiler.diagnostics import Diagnostic
+    from ..compiler.render import print_diagnostics
+    from ..compiler.source import SourceMap, Span
+    from ..runtime.files import OutputError
+
+    if out is not None:
+        name = str(out)
+    elif isinstance(exc, OutputError) and exc.filename is not None:
+        name = str(exc.filename)
+    else:
+        name = "the output"
+    reason = exc.strerror or str(exc)
+    folder = Path(name).parent
+    where = f"`{folder}`" if str(folder) not in ("", ".") else "the current folder"
+    helps = {
+        errno.ENOSPC: "free some space on that disk, or write elsewhere with `-o`",
+        errno.EDQUOT: "free some of your disk quota, or write elsewhere with `-o`",
+        errno.EROFS: "write to a folder on a writable disk with `-o`",
+        errno.EACCES: f"write in a folder you may write in with `-o`, or ask for write "
+                      f"permission on {where}",
+        errno.EPERM: f"write in a folder you may write in with `-o`, or ask for write "
+                     f"permission on {where}",
+        errno.EISDIR: f"name a file with `-o`, in that folder (`-o {Path(name) / 'NAME'}"
+                      f"{Path(name).suffix}`) or elsewhere",
+        errno.ENOENT: f"create the folder first (`mkdir -p {folder}`), or write elsewhere "
+                      "with `-o`",
+        errno.ENOTDIR: "name a file in an existing folder with `-o`",
+    }
+    sources = SourceMap()
+    sf = sources.add(name, "")
+    diag = Diagnostic("M0702", f"cannot write `{name}`: {reason}", Span(sf.id, 0, 0),
+                      notes=(f"`{Path(name).name}` is not written (a file already there is "
+                             "left as it was)",),
+                      help=helps.get(exc.errno or 0, "check the path, the folder's permissions "
+                                                     "and the free space, or write elsewhere "
+                                                     "with `-o`"),
+                      snippet=False)
+    print_diagnostics([diag], sources, sys.stderr, color=color)
+    return EXIT_ERRORS
 
 
 # ---- progress --------------------------------------------------------------------------------
@@ -261,6 +327,6 @@ class LazyProgress:
         self.progress.update(self.task, completed=min(1.0, fraction))
 
     def close(self) -> None:
-        if self.progress is not None:
-            self.progress.stop()
-            self.progress = None
+        progress, self.progress = self.progress, None
+        if progress is not None:
+            progress.stop()

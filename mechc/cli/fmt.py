@@ -12,8 +12,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..runtime.files import replace_contents
-from .common import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, add_color_option, collect, usage, use_color
+from ..runtime.files import OutputError, replace_contents
+from .common import (
+    EXIT_ERRORS,
+    EXIT_OK,
+    EXIT_USAGE,
+    add_color_option,
+    collect,
+    report_output_error,
+    usage,
+    use_color,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -116,8 +125,10 @@ def _one(path: Path, args: argparse.Namespace, color: bool) -> str:
         return "changed"
     try:
         replace_contents(path, new)
-    except OSError as exc:
-        print(f"mechc: error: cannot write `{name}`: {exc.strerror or exc}", file=sys.stderr)
+    except OSError as exc:  # (replace_contents raises OutputError; anything else is one too)
+        if not isinstance(exc, OutputError):
+            exc = OutputError(name, exc.strerror or str(exc), exc.errno)
+        report_output_error(exc, color)
         return "failed"
     if not args.quiet:
         print(f"reformatted {name}")

@@ -6,6 +6,7 @@ graph, usable from Python as well), loaded only when a picture is written.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +18,10 @@ from .common import (
     add_mechanism_option,
     choose,
     compile_one,
+    output_problem,
+    report_output_error,
     usage,
+    use_color,
 )
 
 __all__ = ["add_parser", "run"]
@@ -45,13 +49,20 @@ def run(args: argparse.Namespace) -> int:
         return usage(f"`{args.output}` must end in .png or .svg")
     if not Path(args.file).is_file():
         return usage(f"no such file: `{args.file}`")
+    bad = output_problem(args, out)
+    if bad is not None:
+        return bad
     # a graph is drawn even when the rigidity analysis found problems: it shows them
     result, _ = compile_one(args, need_ok=False)
     chosen = choose(result.analyses, args.mechanism, args.file)
     if chosen is None:
         return EXIT_ERRORS if result.diagnostics.has_errors else EXIT_USAGE
     from ..graphplot import draw_graph
+    from ..runtime.files import OutputError
 
-    draw_graph(chosen.graph, out)
+    try:
+        draw_graph(chosen.graph, out)
+    except OutputError as exc:
+        return report_output_error(exc, use_color(args.color, sys.stderr))
     print(f"wrote {out} (the constraint graph of `{chosen.model.name}`)")
     return EXIT_OK

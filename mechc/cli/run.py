@@ -8,6 +8,7 @@ is written by the runtime's ``Result``.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -17,10 +18,12 @@ from .common import (
     add_color_option,
     add_mechanism_option,
     add_sampling_options,
+    report_output_error,
     run_setup,
     sampling_usage,
     simulate_or_report,
     usage,
+    use_color,
 )
 
 if TYPE_CHECKING:
@@ -73,10 +76,19 @@ def run(args: argparse.Namespace) -> int:
     if res is None:
         return EXIT_ERRORS
     elapsed = _time.perf_counter() - t0
-    res.save(out)
+    from ..runtime.files import OutputError, check_writable
+
     written = [str(out)]
-    if args.format == "csv":
-        written.append(str(res.save_csv(out.with_suffix(".csv"))))
+    try:
+        if args.format == "csv":  # (the CSV's name could be a folder: say so before writing)
+            problem = check_writable(out.with_suffix(".csv"))
+            if problem is not None:
+                raise problem
+        res.save(out)
+        if args.format == "csv":
+            written.append(str(res.save_csv(out.with_suffix(".csv"))))
+    except OutputError as exc:
+        return report_output_error(exc, use_color(args.color, sys.stderr))
     if not args.quiet:
         _run_table(model, plan, res, elapsed, written)
     return EXIT_OK

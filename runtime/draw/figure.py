@@ -8,10 +8,20 @@ one sample, :meth:`Scene.frames` as the blitting loop on the Agg buffer (the bac
 drawn once, then only the moving artists, frame after frame) and :meth:`Scene.still`. How each
 element looks is in ``bodies.py``, ``wheels.py``, ``motion.py`` and ``text.py``; the files are
 written by the writer modules. matplotlib is imported when a Scene is made.
+
+Interruptions: Ctrl-C (SIGINT) and SIGTERM are held while matplotlib builds or draws (`held`)
+and acted on as soon as it is done, between two frames, so that an interrupt never lands inside
+matplotlib (where it left half-updated transforms behind: "Invalid affine transformation
+matrix" from the next draw) and always unwinds the same way: the file is not written, its
+temporary is removed, `mechc` exits 130 (143 for SIGTERM).
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import threading
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -23,7 +33,50 @@ from .scene import DEFAULT_DPI, DEFAULT_SIZE, Indices, Layout, Progress, ResultL
 from .text import draw_labels, draw_readout
 from .wheels import draw_belts, draw_wheels
 
-__all__ = ["Scene"]
+__all__ = ["Scene", "held"]
+
+_HELD_SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None),
+                                  getattr(signal, "SIGTERM", None)) if s is not None)
+
+
+@contextlib.contextmanager
+def held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM for the duration (in the main thread; elsewhere nothing is
+    held, as Python delivers signals to the main thread only), then act on the first that
+    came, through the handler that was in place: Ctrl-C raises KeyboardInterrupt there, after
+    the block, never inside it. Nested uses hold until the outermost ends."""
+    if threading.current_thread() is not threading.main_thread() or _held_state["depth"]:
+        yield  # (another thread, or inside an outer `held`, which acts on what comes)
+        return
+    came: list[int] = []
+    previous: dict[int, Any] = {}
+    for signum in _HELD_SIGNALS:
+        before = signal.signal(signum, lambda n, f: came.append(n))
+        previous[signum] = signal.SIG_DFL if before is None else before
+    _held_state["depth"] = 1
+    try:
+        yield
+    finally:
+        _held_state["depth"] = 0
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        if came:
+            _deliver(came[0], previous[came[0]])
+
+
+_held_state = {"depth": 0}
+
+
+def _deliver(signum: int, handler: Any) -> None:
+    """Act on a held signal as its handler would have."""
+    if callable(handler):
+        handler(signum, None)
+    elif handler == signal.SIG_IGN:
+        return
+    elif signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    else:  # the default action: end the process by that signal
+        os.kill(os.getpid(), signum)
 
 
 class Scene(Layout):
@@ -34,10 +87,14 @@ class Scene(Layout):
     def __init__(self, result: ResultLike, *, size: tuple[int, int] = DEFAULT_SIZE,
                  dpi: float = DEFAULT_DPI, trace: Any = None, labels: bool = False,
                  full_trace: bool = False):
+        super().__init__(result, size=size, dpi=dpi, trace=trace, labels=labels)
+        with held():
+            self._make_figure(full_trace)
+
+    def _make_figure(self, full_trace: bool) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        super().__init__(result, size=size, dpi=dpi, trace=trace, labels=labels)
         W, H = self.size
         fig = Figure(figsize=((W + 1e-3) / self.dpi, (H + 1e-3) / self.dpi), dpi=self.dpi,
                      facecolor="white")
@@ -100,32 +157,37 @@ class Scene(Layout):
         valid until the next frame): the background is drawn once, then only the moving
         artists, frame after frame (blitting on the Agg buffer)."""
         canvas, ax = self.canvas, self.ax
-        for a in self._ordered:
-            a.set_animated(True)
-        self.glyphs.fast(True)  # the readout from cached glyphs, not a Text laid out anew
-        self.readout.set_visible(False)
         try:
-            self.update(indices[0])
-            canvas.draw()
-            background = canvas.copy_from_bbox(self.fig.bbox)
+            with held():
+                for a in self._ordered:
+                    a.set_animated(True)
+                self.glyphs.fast(True)  # the readout from cached glyphs, not a Text laid out
+                self.readout.set_visible(False)
+                self.update(indices[0])
+                canvas.draw()
+                background = canvas.copy_from_bbox(self.fig.bbox)
             total = len(indices)
             for k, s in enumerate(indices):
-                canvas.restore_region(background)
-                self.update(s)
-                for a in self._ordered:
-                    ax.draw_artist(a)
-                yield np.asarray(canvas.buffer_rgba())
+                with held():  # (an interrupt waits for the frame: never inside matplotlib)
+                    canvas.restore_region(background)
+                    self.update(s)
+                    for a in self._ordered:
+                        ax.draw_artist(a)
+                    frame = np.asarray(canvas.buffer_rgba())
+                yield frame
                 if progress is not None:
                     progress((k + 1) / total)
         finally:
-            for a in self._ordered:
-                a.set_animated(False)
-            self.glyphs.fast(False)
-            self.readout.set_visible(True)
+            with held():
+                for a in self._ordered:
+                    a.set_animated(False)
+                self.glyphs.fast(False)
+                self.readout.set_visible(True)
 
     def still(self, s: int):
         """The whole figure at sample ``s`` (every artist drawn normally)."""
-        for a in self._ordered:
-            a.set_animated(False)
-        self.update(s)
+        with held():
+            for a in self._ordered:
+                a.set_animated(False)
+            self.update(s)
         return self.fig

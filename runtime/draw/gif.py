@@ -12,6 +12,7 @@ The HTML player uses the same quantizer for its PNG frames.
 from __future__ import annotations
 
 import itertools
+from contextlib import closing
 from pathlib import Path
 
 import numpy as np
@@ -113,7 +114,8 @@ def write_gif(scene: Scene, indices: Indices, path: Path, fps: float, loop: int,
     from PIL import GifImagePlugin
 
     probe = sorted({0, len(indices) // 2, len(indices) - 1})
-    quantize = Quantizer([f.copy() for f in scene.frames([indices[k] for k in probe])])
+    with closing(scene.frames([indices[k] for k in probe])) as sample:
+        quantize = Quantizer([f.copy() for f in sample])
     delays = _gif_delays(len(indices), fps)
     info = {"optimize": False, "duration": delays[0] * 10}
     if loop == 0:
@@ -125,23 +127,25 @@ def write_gif(scene: Scene, indices: Indices, path: Path, fps: float, loop: int,
     def write(f) -> None:
         before = None
         report = (lambda x: progress(0.98 * x)) if progress else None
-        for k, rgba in enumerate(scene.frames(indices, report)):
-            im = quantize(rgba)
-            now = np.asarray(im)
-            if before is None:
-                header, _ = GifImagePlugin.getheader(im, None, dict(info))
-                f.write(b"".join(header))
-                box = (0, 0, W, H)
-            else:
-                diff = now != before
-                rows, cols = np.flatnonzero(diff.any(axis=1)), np.flatnonzero(diff.any(axis=0))
-                box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1) \
-                    if rows.size else (0, 0, 1, 1)  # the same picture: one pixel, kept
-            part = im if box == (0, 0, W, H) else im.crop(box)
-            for chunk in GifImagePlugin.getdata(part, box[:2], duration=delays[k] * 10,
-                                                disposal=1):
-                f.write(chunk)
-            before = now
+        with closing(scene.frames(indices, report)) as frames:  # (closed here, not by the GC)
+            for k, rgba in enumerate(frames):
+                im = quantize(rgba)
+                now = np.asarray(im)
+                if before is None:
+                    header, _ = GifImagePlugin.getheader(im, None, dict(info))
+                    f.write(b"".join(header))
+                    box = (0, 0, W, H)
+                else:
+                    diff = now != before
+                    rows = np.flatnonzero(diff.any(axis=1))
+                    cols = np.flatnonzero(diff.any(axis=0))
+                    box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1) \
+                        if rows.size else (0, 0, 1, 1)  # the same picture: one pixel, kept
+                part = im if box == (0, 0, W, H) else im.crop(box)
+                for chunk in GifImagePlugin.getdata(part, box[:2], duration=delays[k] * 10,
+                                                    disposal=1):
+                    f.write(chunk)
+                before = now
         f.write(b";")
 
     atomic_write(path, write)

@@ -5,11 +5,19 @@ padded to even sizes on white, ``+faststart``), the pipe that feeds it a
 :class:`~mechc.runtime.draw.figure.Scene`'s frames, and the errors the CLI turns into
 diagnostics: :class:`AnimationError` and its two kinds, :class:`EncoderMissing` (no ffmpeg,
 raised before anything is drawn) and :class:`EncoderFailed` (ffmpeg ran and failed, with the
-last line it said). ffmpeg writes a temporary file beside the target, through ``atomic_path``.
+last line it said). ffmpeg writes a temporary file beside the target, through ``atomic_path``;
+when it fails because of where the file goes (a full disk, a read-only folder) that is an
+``OutputError``, as for every other format.
+
+ffmpeg runs in a session of its own, so that Ctrl-C in a terminal reaches mechc only: mechc
+then stops ffmpeg (it does not let it finish a partial video) and removes the temporary. The
+same happens on SIGTERM and on any failure while the frames are drawn.
 """
 
 from __future__ import annotations
 
+import errno
+import os
 import shutil
 import subprocess
 import tempfile
@@ -17,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import atomic_path
+from ..files import OutputError, atomic_path
 from .figure import Scene
 from .scene import Indices, Progress
 
@@ -45,6 +53,21 @@ def find_ffmpeg() -> str | None:
     return shutil.which("ffmpeg")
 
 
+def _stop(proc: subprocess.Popen) -> None:
+    """Kill ffmpeg and reap it, whatever state it is in."""
+    try:
+        proc.kill()
+    except OSError:
+        pass
+    for stream in (proc.stdin,):
+        try:
+            if stream is not None:
+                stream.close()
+        except OSError:
+            pass
+    proc.wait()
+
+
 def write_mp4(scene: Scene, indices: Indices, path: Path, fps: float,
               progress: Progress | None) -> None:
     ffmpeg = find_ffmpeg()
@@ -60,7 +83,7 @@ def write_mp4(scene: Scene, indices: Indices, path: Path, fps: float,
         with tempfile.TemporaryFile() as err:
             try:
                 proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                                        stderr=err)
+                                        stderr=err, start_new_session=True)
             except OSError as exc:
                 raise EncoderFailed(
                     f"ffmpeg could not be started: {exc.strerror or exc}") from exc
@@ -68,22 +91,32 @@ def write_mp4(scene: Scene, indices: Indices, path: Path, fps: float,
             assert stdin is not None  # stdin=PIPE
             broken = False
             try:
-                for rgba in scene.frames(indices, progress):
-                    try:
-                        stdin.write(np.ascontiguousarray(rgba).data.cast("B"))
-                    except (BrokenPipeError, OSError):
-                        broken = True
-                        break
-            finally:
+                frames = scene.frames(indices, progress)
+                try:
+                    for rgba in frames:
+                        try:
+                            stdin.write(np.ascontiguousarray(rgba).data.cast("B"))
+                        except (BrokenPipeError, OSError):
+                            broken = True
+                            break
+                finally:
+                    frames.close()
                 try:
                     stdin.close()
                 except OSError:
                     broken = True
                 rc = proc.wait()
+            except BaseException:  # an interrupt, or drawing failed: stop ffmpeg, now
+                _stop(proc)
+                raise
             if rc != 0 or broken:
                 err.seek(0)
                 said = err.read().decode("utf-8", "replace").strip().splitlines()
+                last = said[-1] if said else ""
+                for code in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES):
+                    if os.strerror(code).lower() in "\n".join(said).lower():
+                        raise OutputError(path, os.strerror(code), code)
                 raise EncoderFailed(f"ffmpeg could not encode the video (exit status {rc})",
-                                    said[-1] if said else "")
+                                    last)
 
     atomic_path(path, encode)

@@ -14,6 +14,7 @@ import base64
 import io
 import json
 import uuid
+from contextlib import closing
 from html import escape
 from pathlib import Path
 
@@ -89,14 +90,16 @@ def render_html(scene: Scene, indices: Indices, fps: float, loop: int,
     """The player of ``scene`` at ``indices``: a whole page, or (``page=False``) the fragment
     a notebook shows."""
     probe = sorted({0, len(indices) // 2, len(indices) - 1})
-    quantize = Quantizer([f.copy() for f in scene.frames([indices[k] for k in probe])])
+    with closing(scene.frames([indices[k] for k in probe])) as sample:
+        quantize = Quantizer([f.copy() for f in sample])
     pngs = []
     report = (lambda f: progress(0.95 * f)) if progress else None
-    for rgba in scene.frames(indices, report):
-        im = quantize(rgba)
-        buf = io.BytesIO()
-        im.save(buf, format="PNG", compress_level=6)
-        pngs.append(buf.getvalue())
+    with closing(scene.frames(indices, report)) as frames:  # (closed here, not by the GC)
+        for rgba in frames:
+            im = quantize(rgba)
+            buf = io.BytesIO()
+            im.save(buf, format="PNG", compress_level=6)
+            pngs.append(buf.getvalue())
     d = scene._decimals
     times = [f"{scene.times[s]:.{d}f} s" for s in indices]
     title = (scene.result.metadata or {}).get("mechanism") or "mechanism"

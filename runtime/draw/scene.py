@@ -130,7 +130,8 @@ def topology(result: ResultLike) -> Topology:
     meta = result.metadata or {}
     st = result.structure or {}
     n = len(result.point_names)
-    B = np.asarray(st.get("B", np.zeros((1, n), np.int8))).reshape(-1, n)
+    B = np.asarray(st.get("B", np.zeros((1, n), np.int8)))
+    B = B.reshape(-1, n) if n else np.zeros((max(1, B.shape[0] if B.ndim == 2 else 1), 0))
     if meta.get("bodies"):
         bodies = tuple((b["name"], b["kind"], tuple(int(p) for p in b["points"]))
                        for b in meta["bodies"])
@@ -296,7 +297,8 @@ class Layout:
         S, n = self.P.shape[0], self.P.shape[1]
         self.times = np.asarray(result.Phi[0], float)
         self.valid = np.asarray(result.valid, bool).reshape(S)
-        self.angles = np.asarray(result.wheel_angles, float).reshape(S, -1)
+        angles = np.asarray(result.wheel_angles, float)
+        self.angles = angles.reshape(S, angles.size // S if S else 0)
         self.top = topology(result)
         self.names = tuple(result.point_names)
         self.traced = self._traced(trace)

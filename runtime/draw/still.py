@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..files import atomic_write
-from .figure import Scene
+from .figure import Scene, held
 from .scene import DEFAULT_DPI, DEFAULT_SIZE, ResultLike, sample_at
 
 __all__ = ["STILL_FORMATS", "plot", "write_still"]
@@ -34,8 +34,12 @@ def write_still(result: ResultLike, path: str | Path, t: float | None = None, *,
     s = 0 if t is None else sample_at(result, t)
     scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels, full_trace=True)
     fig = scene.still(s)
-    atomic_write(path, lambda f: fig.savefig(f, format=suffix[1:], dpi=scene.dpi,
-                                             facecolor="white"))
+
+    def write(f) -> None:
+        with held():  # (an interrupt waits for matplotlib, then removes the temporary)
+            fig.savefig(f, format=suffix[1:], dpi=scene.dpi, facecolor="white")
+
+    atomic_write(path, write)
     return {"path": path, "sample": s, "time": float(scene.times[s]), "size": scene.size}
 
 
@@ -52,7 +56,11 @@ def plot(result: ResultLike, t: float | None = None, *, size: tuple[int, int] = 
     fig = scene.still(s)
     if path is not None:
         fmt = Path(path).suffix.lower()[1:]
-        atomic_write(path, lambda f: fig.savefig(f, format=fmt, dpi=scene.dpi,
-                                                 facecolor="white"))
+
+        def write(f) -> None:
+            with held():
+                fig.savefig(f, format=fmt, dpi=scene.dpi, facecolor="white")
+
+        atomic_write(path, write)
     fig.scene = scene
     return fig
