@@ -24,6 +24,7 @@ it through as it is. The old file, if any, is left as it was.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import re
@@ -199,10 +200,8 @@ def _commit(tmp: Path, path: Path, fill: Callable[[], object]) -> None:
 
 
 def _unlink_quietly(tmp: Path) -> None:
-    try:
+    with contextlib.suppress(OSError):
         tmp.unlink(missing_ok=True)
-    except OSError:
-        pass
 
 
 def atomic_write(path: str | Path, write: Callable[[BinaryIO], object],

@@ -255,11 +255,10 @@ def _fake_ffmpeg(tmp_path: Path, body: str) -> str:
 
 def test_held_defers_an_interrupt_to_the_end_of_the_block():
     done = []
-    with pytest.raises(KeyboardInterrupt):
-        with held():
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.05)  # (Python runs its handlers between bytecodes: here)
-            done.append("the block ran to its end")
+    with pytest.raises(KeyboardInterrupt), held():
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # (Python runs its handlers between bytecodes: here)
+        done.append("the block ran to its end")
     assert done == ["the block ran to its end"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
@@ -399,3 +398,53 @@ def test_one_frame_is_said_in_the_singular(tmp_path, capsys):
     rc = main(["animate", str(FOURBAR), "--steps", "3", "--frames", "1", "--size", "32x32",
                "-o", str(tmp_path / "a.gif")])
     assert rc == 0 and "1 frame," in capsys.readouterr().out
+
+
+# ---- numpy's warnings: never a path inside the package on a user's screen --------------------
+
+HUGE = """\
+mechanism m {
+    ground O2 = (0, 0)
+    ground O4 = (6e307, 0)
+    joint  A  = (0, 2e307)
+    joint  B  = intersect(circle(A, 7e307), circle(O4, 5e307), left)
+    link crank   = [O2, A]
+    link coupler = [A, B]
+    link rocker  = [O4, B]
+    drive motor rotary at O2 from ground to A { speed 60 rpm }
+}
+"""
+
+
+def test_numpy_warnings_inside_mechc_do_not_reach_the_cli_user(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("MECHC_BACKTRACE", raising=False)
+    src = tmp_path / "huge.mech"
+    src.write_text(HUGE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        for argv in (["run", "-o", str(tmp_path / "h.npz")],
+                     ["animate", "--size", "32x32", "-o", str(tmp_path / "h.gif")]):
+            _, err = _run(capsys, [argv[0], str(src), "--steps", "8", "--allow-partial",
+                                   "-q", "--color", "never", *argv[1:]])
+            assert "Warning" not in err and "mechc/" not in err, err
+
+
+@pytest.mark.parametrize("scale", [1e-200, 1e-150, 1.0, 1e150, 1e200, 1e250, 1e300])
+def test_huge_and_tiny_mechanisms_draw_without_warnings(fourbar, scale, tmp_path):
+    from mechc.runtime.draw.scene import convex_hull
+
+    P = (fourbar.P - fourbar.P.mean()) * scale
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert convex_hull(P[0]) == convex_hull(fourbar.P[0] - fourbar.P.mean())
+        dataclasses.replace(fourbar, P=P).animate(tmp_path / "a.gif", size=(32, 32))
+
+
+def test_a_mechanism_too_large_for_double_precision_is_refused_in_words(fourbar):
+    from mechc.runtime.draw import TooLargeToDraw
+
+    P = (fourbar.P - fourbar.P.mean()) * 1e306
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(TooLargeToDraw, match="too large to be drawn"):
+            dataclasses.replace(fourbar, P=P).plot()

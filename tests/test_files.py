@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import threading
 from pathlib import Path
 
 import pytest
 
-from mechc.runtime.files import atomic_path, atomic_write, replace_contents
+from mechc.runtime.files import OutputError, atomic_path, atomic_write, replace_contents
 
 
 @pytest.fixture
@@ -122,8 +123,9 @@ def test_replace_contents_refuses_a_read_only_file(tmp_path):
     f = tmp_path / "ro.mech"
     f.write_bytes(b"keep")
     f.chmod(0o444)
-    with pytest.raises(PermissionError):
+    with pytest.raises(OutputError, match="the file is read-only") as exc:
         replace_contents(f, b"new")
+    assert exc.value.errno == errno.EACCES
     assert f.read_bytes() == b"keep"
 
 

@@ -147,9 +147,11 @@ def test_api_example():
         mechc.loads("mechanism m { ground O = (0, 0) link l = [O, X] }")
 
 
-def test_run_into_a_missing_folder_is_a_usage_error(tmp_path):
+def test_run_into_a_missing_folder_is_m0702_not_a_usage_error(tmp_path, capsys):
+    # (the user's environment: exit 1 with a coded error; tests/test_faults.py has the rest)
     assert main(["run", str(EXAMPLES / "fourbar.mech"), "-o",
-                 str(tmp_path / "nope" / "x.npz")]) == 2
+                 str(tmp_path / "nope" / "x.npz")]) == 1
+    assert "error[M0702]" in capsys.readouterr().err
 
 
 def test_result_files_get_ordinary_permissions(tmp_path):

@@ -14,6 +14,7 @@ import os
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Sequence
 
 from . import animate, check, fmt, graph, plan, run
@@ -85,7 +86,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _terminate)
     try:
-        return _COMMANDS[args.command].run(args)
+        with warnings.catch_warnings():
+            if not os.environ.get("MECHC_BACKTRACE"):
+                # numpy's overflow and invalid-value warnings inside mechc (a NaN or inf that
+                # the code then handles: the sample is not valid, with a reason) say nothing
+                # a user can act on, and name files inside the package: never shown
+                warnings.filterwarnings("ignore", category=RuntimeWarning,
+                                        module=r"mechc(\.|$)")
+            return _COMMANDS[args.command].run(args)
     except KeyboardInterrupt:
         print("mechc: interrupted", file=sys.stderr)
         return 130

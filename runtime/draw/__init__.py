@@ -45,6 +45,7 @@ from .scene import (
     DEFAULT_FPS,
     DEFAULT_SIZE,
     MAX_DEFAULT_FRAMES,
+    TooLargeToDraw,
     frame_indices,
     sample_at,
 )
@@ -65,6 +66,7 @@ __all__ = [
     "EncoderFailed",
     "EncoderMissing",
     "Scene",
+    "TooLargeToDraw",
     "animate",
     "find_ffmpeg",
     "frame_indices",

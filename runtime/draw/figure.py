@@ -22,7 +22,7 @@ import contextlib
 import os
 import signal
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator, Iterator
 from typing import Any
 
 import numpy as np
@@ -152,7 +152,7 @@ class Scene(Layout):
         return self._ordered
 
     def frames(self, indices: Indices,
-               progress: Progress | None = None) -> Iterator[np.ndarray]:
+               progress: Progress | None = None) -> Generator[np.ndarray, None, None]:
         """Yield each frame as an (H, W, 4) uint8 RGBA array (a view of the canvas's buffer,
         valid until the next frame): the background is drawn once, then only the moving
         artists, frame after frame (blitting on the Agg buffer)."""

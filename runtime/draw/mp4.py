@@ -16,6 +16,7 @@ same happens on SIGTERM and on any failure while the frames are drawn.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import shutil
@@ -55,16 +56,11 @@ def find_ffmpeg() -> str | None:
 
 def _stop(proc: subprocess.Popen) -> None:
     """Kill ffmpeg and reap it, whatever state it is in."""
-    try:
+    with contextlib.suppress(OSError):
         proc.kill()
-    except OSError:
-        pass
-    for stream in (proc.stdin,):
-        try:
-            if stream is not None:
-                stream.close()
-        except OSError:
-            pass
+    with contextlib.suppress(OSError):
+        if proc.stdin is not None:
+            proc.stdin.close()
     proc.wait()
 
 

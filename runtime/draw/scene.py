@@ -31,6 +31,7 @@ __all__ = [
     "Layout",
     "Progress",
     "ResultLike",
+    "TooLargeToDraw",
     "Topology",
     "Wheel",
     "arrow",
@@ -56,6 +57,11 @@ Add = Callable[..., Any]
 Indices = Sequence[int] | np.ndarray
 #: called with the fraction of the frames drawn so far
 Progress = Callable[[float], object]
+
+
+class TooLargeToDraw(ValueError):
+    """The mechanism's extent cannot be drawn in double precision (coordinates near the
+    largest float: the picture's limits overflow). The CLI reports it as M0703."""
 
 
 def frame_indices(samples: int, frames: int | None = None) -> np.ndarray:
@@ -186,7 +192,15 @@ def convex_hull(points: np.ndarray) -> list[int]:
     order = sorted(range(len(points)), key=lambda i: (points[i][0], points[i][1]))
     if len(order) <= 2:
         return order
-    scale = float(np.ptp(points, axis=0).max()) or 1.0
+    # on coordinates scaled to the points' spread, so that huge and tiny mechanisms neither
+    # overflow nor underflow (the hull does not change with scale)
+    points = np.asarray(points, float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        spread = float(np.max(hi / 2 - lo / 2)) * 2
+        if np.isfinite(spread) and spread > 0:
+            points = (points - (lo / 2 + hi / 2)) / spread
+    scale = 1.0
 
     def cross(o, a, b):
         return ((points[a][0] - points[o][0]) * (points[b][1] - points[o][1])
@@ -359,20 +373,32 @@ class Layout:
             lo, hi = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
         else:
             lo, hi = xy.min(axis=0), xy.max(axis=0)
-        span = hi - lo
+        with np.errstate(over="ignore", invalid="ignore"):
+            span = hi - lo
+        if not np.isfinite(span).all():
+            raise TooLargeToDraw(f"the mechanism spans more than {np.finfo(float).max:.3g} "
+                                 "length units, which cannot be drawn")
         if span.max() <= 0:
             lo, hi, span = lo - 1, hi + 1, np.array([2.0, 2.0])
         margin = MARGIN_PX * self.scale * self.dpi / 100.0
         top = READOUT_PT * 2.0 * self.text_scale * self.dpi / 72.0
         avail_w = max(W - 2 * margin, W * 0.3)
         avail_h = max(H - 2 * margin - top, H * 0.3)
-        upp = max(span[0] / avail_w, span[1] / avail_h)
-        cx, cy = (lo + hi) / 2
-        x0 = cx - W / 2 * upp
-        y0 = cy - (margin + avail_h / 2) * upp
-        self.upp = upp
-        self.xlim = (x0, x0 + W * upp)
-        self.ylim = (y0, y0 + H * upp)
+        with np.errstate(over="ignore", invalid="ignore"):
+            upp = max(span[0] / avail_w, span[1] / avail_h)
+            cx, cy = lo / 2 + hi / 2
+            x0 = cx - W / 2 * upp
+            y0 = cy - (margin + avail_h / 2) * upp
+            self.upp = upp
+            self.xlim = (x0, x0 + W * upp)
+            self.ylim = (y0, y0 + H * upp)
+            # matplotlib works in pixels of the whole figure: that too must stay finite
+            fits = np.isfinite([*self.xlim, *self.ylim, upp, W * upp * 16]).all()
+        if not fits or not upp > 0:
+            raise TooLargeToDraw(f"the mechanism spans {float(span.max()):.3g} length units "
+                                 "near coordinates of "
+                                 f"{float(np.abs(np.concatenate([lo, hi])).max()):.3g}, too "
+                                 "large to be drawn in double precision")
 
     def _drive_signs(self) -> np.ndarray:
         """(drives, samples): the direction each drive moves at each sample (+1, -1; 0 if it
