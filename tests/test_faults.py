@@ -448,3 +448,20 @@ def test_a_mechanism_too_large_for_double_precision_is_refused_in_words(fourbar)
         warnings.simplefilter("error")
         with pytest.raises(TooLargeToDraw, match="too large to be drawn"):
             dataclasses.replace(fourbar, P=P).plot()
+
+
+def test_a_huge_picture_takes_its_palette_from_a_sample_of_its_pixels():
+    """(8192x8192 spent 50 s and 4 GB on the palette alone.) The strided sample keeps the flat
+    colours exact, and a colour it missed still finds its nearest entry."""
+    from mechc.runtime.draw.gif import Quantizer
+
+    frame = np.full((1500, 1500, 4), 255, np.uint8)
+    colours = [(0, 114, 178), (230, 159, 0), (0, 158, 115), (213, 94, 0)]
+    for k, c in enumerate(colours):
+        frame[300 * k:300 * k + 200, :, :3] = c
+    frame[1499, 1499, :3] = (1, 113, 179)  # one pixel, off the sample's grid
+    quantize = Quantizer([frame])
+    rgb = np.asarray(quantize(frame).convert("RGB"))
+    for k, c in enumerate(colours):
+        assert tuple(rgb[300 * k + 5, 7]) == c
+    assert tuple(rgb[1499, 1499]) == colours[0]

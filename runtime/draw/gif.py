@@ -12,6 +12,7 @@ The HTML player uses the same quantizer for its PNG frames.
 from __future__ import annotations
 
 import itertools
+import math
 from contextlib import closing
 from pathlib import Path
 
@@ -32,9 +33,18 @@ class Quantizer:
     the lines' cores) exactly, the rest by median cut (the anti-aliased edges)."""
 
     UNSEEN = 255
+    #: the palette is taken from at most this many pixels of the sample frames (evenly
+    #: strided beyond that: a 8192x8192 picture would otherwise spend a minute and gigabytes
+    #: on it; colours met later find their nearest entry as always)
+    PALETTE_PIXELS = 2_000_000
 
     def __init__(self, samples: list[np.ndarray]):
         from PIL import Image
+
+        total = sum(f.shape[0] * f.shape[1] for f in samples)
+        if total > self.PALETTE_PIXELS:
+            step = math.ceil(math.sqrt(total / self.PALETTE_PIXELS))
+            samples = [np.ascontiguousarray(f[::step, ::step]) for f in samples]
 
         strip = np.ascontiguousarray(np.concatenate([f[:, :, :3] for f in samples], axis=0))
         keys = self._keys(np.concatenate(list(samples), axis=0))
