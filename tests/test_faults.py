@@ -420,13 +420,14 @@ def test_numpy_warnings_inside_mechc_do_not_reach_the_cli_user(tmp_path, capsys,
     monkeypatch.delenv("MECHC_BACKTRACE", raising=False)
     src = tmp_path / "huge.mech"
     src.write_text(HUGE)
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(record=True) as shown:
         warnings.simplefilter("always")
         for argv in (["run", "-o", str(tmp_path / "h.npz")],
                      ["animate", "--size", "32x32", "-o", str(tmp_path / "h.gif")]):
             _, err = _run(capsys, [argv[0], str(src), "--steps", "8", "--allow-partial",
                                    "-q", "--color", "never", *argv[1:]])
             assert "Warning" not in err and "mechc/" not in err, err
+    assert [f"{w.filename}:{w.lineno}: {w.message}" for w in shown] == []
 
 
 @pytest.mark.parametrize("scale", [1e-200, 1e-150, 1.0, 1e150, 1e200, 1e250, 1e300])
@@ -465,3 +466,57 @@ def test_a_huge_picture_takes_its_palette_from_a_sample_of_its_pixels():
     for k, c in enumerate(colours):
         assert tuple(rgb[300 * k + 5, 7]) == c
     assert tuple(rgb[1499, 1499]) == colours[0]
+
+
+def _drop_dac_override() -> None:
+    """In a child: give up root's right to write anywhere (Linux capabilities)."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    for cap in (1, 2):  # CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH
+        if libc.prctl(24, cap, 0, 0, 0) != 0:  # PR_CAPBSET_DROP
+            raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP) failed")
+
+
+def test_an_unwritable_current_folder_is_m0702(tmp_path):
+    folder = tmp_path / "shared"
+    folder.mkdir()
+    (folder / "fourbar.npz").write_bytes(b"old")
+    folder.chmod(0o555)
+    root = hasattr(os, "geteuid") and os.geteuid() == 0
+    if root and not sys.platform.startswith("linux"):
+        pytest.skip("dropping root's write permission needs Linux capabilities")
+    env = {k: v for k, v in os.environ.items() if k != "MECHC_BACKTRACE"}
+    try:
+        r = subprocess.run([sys.executable, "-m", "mechc", "run", str(FOURBAR), "--steps", "4",
+                            "-q", "--color", "never"], cwd=folder, capture_output=True,
+                           text=True, env=env, timeout=120,
+                           preexec_fn=_drop_dac_override if root else None)
+    finally:
+        folder.chmod(0o755)
+    if root and "Operation not permitted" in r.stderr:
+        pytest.skip("cannot drop CAP_DAC_OVERRIDE here")
+    _is_m0702(r.returncode, r.stderr, "fourbar.npz", "no permission to write in `.`")
+    assert "write permission on the current folder" in r.stderr
+    assert sorted(p.name for p in folder.iterdir()) == ["fourbar.npz"]
+    assert (folder / "fourbar.npz").read_bytes() == b"old"
+
+
+@pytest.mark.parametrize("interrupt, code", [("KeyboardInterrupt", 130), ("Terminated", 143)])
+def test_graph_interrupted_while_writing_leaves_nothing(interrupt, code, tmp_path, capsys,
+                                                       monkeypatch):
+    import matplotlib.figure
+
+    import mechc.cli as cli
+
+    exc = KeyboardInterrupt if interrupt == "KeyboardInterrupt" else cli.Terminated
+
+    def savefig(self, f, **kw):
+        f.write(b"half a picture")
+        raise exc
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
+    out = tmp_path / "g.png"
+    rc, err = _run(capsys, ["graph", str(FOURBAR), "-o", str(out), "--color", "never"])
+    assert rc == code and err.endswith(("mechc: interrupted\n", "mechc: terminated\n"))
+    assert list(tmp_path.iterdir()) == []
