@@ -68,7 +68,7 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
 
 
 def _drawing(model: Model) -> dict:
-    """Plain data for drawing the mechanism (runtime/animate.py), beside the structure
+    """Plain data for drawing the mechanism (runtime/draw/), beside the structure
     matrices: each point's kind, the traced points, each body's points in declared order, the
     wheels (with their teeth) and the rolling pairs by wheel."""
     return {"point_kinds": [p.kind.value for p in model.points],

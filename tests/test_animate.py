@@ -1,4 +1,4 @@
-"""`mechc animate`, `Result.animate` and `Result.plot` (runtime/animate.py), under Agg.
+"""`mechc animate`, `Result.animate` and `Result.plot` (runtime/draw/), under Agg.
 
 The files are checked with Pillow: frame counts, sizes, that the frames change, and that the
 traced path is drawn where the simulation put it (the bounding box of its pixels against the

@@ -1,4 +1,4 @@
-"""`mechc fmt` (compiler/fmt.py, mechc/fmtcmd.py), the pre-commit hooks and the Pygments lexer.
+"""`mechc fmt` (compiler/fmt.py, mechc/cli/fmt.py), the pre-commit hooks and the Pygments lexer.
 
 The formatter's guarantees, over every `.mech` file in the repository and the specification's
 examples, and over random re-layouts of them (hypothesis):
