@@ -184,9 +184,9 @@ def test_sigterm_while_writing_leaves_no_temporary_and_exits_143(tmp_path):
 
     src = tmp_path / "fourbar.mech"
     src.write_text((Path(__file__).resolve().parents[1] / "examples" / "fourbar.mech").read_text())
-    proc = subprocess.Popen([sys.executable, "-m", "mechc", "animate", str(src), "-o",
-                             str(tmp_path / "out.gif"), "--steps", "1440", "--frames", "1440", "-q"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path)
+    argv = [sys.executable, "-m", "mechc", "animate", str(src), "-o", str(tmp_path / "out.gif"),
+            "--steps", "1440", "--frames", "1440", "-q"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None:
         if any(p.name.startswith(".out.gif.") for p in tmp_path.iterdir()):

@@ -37,8 +37,8 @@ if TYPE_CHECKING:
 
 __all__ = ["add_parser", "run"]
 
-# The defaults of runtime/draw/ (scene.py and the writers), repeated here so that building the parser loads neither
-# numpy nor matplotlib (tests/test_animate.py checks that they agree).
+# The defaults of runtime/draw/ (scene.py and the writers), repeated here so that building the
+# parser loads neither numpy nor matplotlib (tests/test_animate.py checks that they agree).
 DEFAULT_FPS = 30.0
 DEFAULT_SIZE = (640, 480)
 DEFAULT_DPI = 100.0
