@@ -255,3 +255,11 @@ def test_the_source_tree_has_the_package_shape_for_static_tools():
         link = REPO / "mechc" / package.removeprefix("mechc.")
         assert link.is_symlink(), f"{link.relative_to(REPO)} is not a link"
         assert link.resolve() == (REPO / folder).resolve()
+
+
+def test_no_source_file_outside_the_tests_is_over_the_limit():
+    """The same limit for the scripts beside the package (bench/, docs/, .ci/)."""
+    for folder in ("bench", "docs", ".ci"):
+        for path in sorted((REPO / folder).rglob("*.py")):
+            lines = path.read_text(encoding="utf-8").count("\n")
+            assert lines <= MAX_LINES, f"{path.relative_to(REPO)} has {lines} lines"
