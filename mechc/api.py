@@ -17,15 +17,55 @@ solving path of `fourbar`: 3 steps
 
 from __future__ import annotations
 
+import math
+import numbers
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
 from .compiler import CompileResult, Diagnostic, Model, Session
 from .compiler.plan import compile_plan
 from .compiler.steps import Plan, PlanError
-from .errors import MechcError, SimulationError
+from .errors import MechcError, RunTooLarge, SimulationError
 
-__all__ = ["Mechanism", "MechcError", "PlanError", "SimulationError", "load", "loads"]
+__all__ = ["Mechanism", "MechcError", "PlanError", "RunTooLarge", "SimulationError", "load",
+           "loads"]
+
+
+def _steps(steps) -> int:
+    """``steps`` as the CLI's --steps takes it: a whole number (an int or a numpy integer,
+    not a bool, a float or a string), at least 1 and at most MAX_STEPS."""
+    from .simulate import MAX_STEPS
+
+    if isinstance(steps, (bool, float)) or not isinstance(steps, numbers.Integral):
+        raise TypeError(f"steps must be a whole number (an int), not {steps!r} "
+                        f"({type(steps).__name__})")
+    n = int(steps)
+    if n < 1:
+        raise ValueError(f"steps must be at least 1, not {n}")
+    if n > MAX_STEPS:
+        raise ValueError(f"steps {n:,} is more than mechc runs at once ({MAX_STEPS:,}): run "
+                         "in several shorter durations")
+    return n
+
+
+def _duration(duration) -> float:
+    """``duration`` in seconds: a real number (not a bool or a string), finite and positive."""
+    if isinstance(duration, bool) or not isinstance(duration, numbers.Real):
+        raise TypeError(f"duration must be a number of seconds, not {duration!r} "
+                        f"({type(duration).__name__})")
+    t = float(duration)
+    if not (t > 0 and math.isfinite(t)):
+        raise ValueError(f"duration must be positive and finite, not {t}")
+    return t
+
+
+def _flag(name: str, value) -> bool:
+    import numpy as np
+
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, not {value!r} ({type(value).__name__})")
+    return bool(value)
 
 
 @dataclass
@@ -52,29 +92,34 @@ class Mechanism:
         return self._plan
 
     def simulate(self, steps: int | None = None, duration: float | None = None, *,
-                 params: dict | None = None, allow_partial: bool = False):
+                 params: dict | None = None, allow_partial: bool = False,
+                 check_ranges: bool = True):
         """Simulate the mechanism's own schedule (or ``steps``/``duration``, in s).
 
         With ``params`` (a dict of param name → a sequence of values, one per design, in the
         mechanism's units: its length unit, rad, s), every design is run through the same plan
         at once and a :class:`DesignResults` is returned (arrays with a leading design axis;
-        ``results[d]`` is design d as a plain Result).
+        ``results[d]`` is design d as a plain Result). The values must lie in the params'
+        `in LO .. HI` ranges unless ``check_ranges=False``.
+
+        Arguments are checked as the CLI checks its flags (TypeError, ValueError); a run
+        whose arrays would not fit in memory raises :class:`RunTooLarge` before it starts.
         """
         from .simulate import simulate_designs, simulate_model
 
-        steps = self.model.steps if steps is None else int(steps)
-        duration = self.model.duration if duration is None else float(duration)
-        if steps < 1:
-            raise ValueError(f"steps must be at least 1, not {steps}")
-        if not duration > 0:
-            raise ValueError(f"duration must be positive, not {duration}")
+        steps = self.model.steps if steps is None else _steps(steps)
+        duration = self.model.duration if duration is None else _duration(duration)
+        allow_partial = _flag("allow_partial", allow_partial)
+        check_ranges = _flag("check_ranges", check_ranges)
         plan = self.plan  # a PlanError here is a limitation of mechc: please report it
-        if params:
-            return simulate_designs(self, params, steps, duration, allow_partial)
+        if params is not None:
+            return simulate_designs(self, params, steps, duration, allow_partial, check_ranges)
         return simulate_model(self.model, plan, self.result, steps, duration, allow_partial)
 
 
 def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:
+    if mechanism is not None and not isinstance(mechanism, str):
+        raise TypeError(f"mechanism must be a mechanism's name (a str), not {mechanism!r}")
     if result.diagnostics.has_errors:
         raise MechcError(result)
     models = result.models
@@ -94,6 +139,12 @@ def load(path: str | Path, mechanism: str | None = None) -> Mechanism:
 
     Raises :class:`MechcError` (with the rendered diagnostics) when the file has errors.
     """
+    if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"load takes a file's path (a str or a Path), not "
+                        f"{type(path).__name__}" + ("; to compile source text use loads"
+                                                     if isinstance(path, bytes) else ""))
+    if mechanism is not None and not isinstance(mechanism, str):
+        raise TypeError(f"mechanism must be a mechanism's name (a str), not {mechanism!r}")
     s = Session()
     s.add_file(path, str(path))
     return _pick(s.result(), mechanism)
@@ -101,7 +152,15 @@ def load(path: str | Path, mechanism: str | None = None) -> Mechanism:
 
 def loads(text: str, mechanism: str | None = None, name: str = "<string>") -> Mechanism:
     """Compile `.mech` source text."""
+    if not isinstance(text, str):
+        raise TypeError(f"loads takes the source as a str, not {type(text).__name__}"
+                        + ("; decode it first: loads(data.decode('utf-8'))"
+                           if isinstance(text, (bytes, bytearray)) else ""))
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a str (what diagnostics call the text), not "
+                        f"{type(name).__name__}")
+    if mechanism is not None and not isinstance(mechanism, str):
+        raise TypeError(f"mechanism must be a mechanism's name (a str), not {mechanism!r}")
     s = Session()
     s.add_text(text, name)
     return _pick(s.result(), mechanism)
-

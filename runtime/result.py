@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import csv
+import errno
 import json
+import math
+import numbers
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,7 +19,37 @@ from .files import atomic_write
 __all__ = ["DesignResults", "Result"]
 
 
+def _target(path, what: str, suffix: str) -> Path:
+    """``path`` checked before anything is written: a str or a Path ending in ``suffix``,
+    not a folder, in a folder that exists (TypeError, ValueError, OSError with the path)."""
+    if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"{what} takes a file's path (a str or a Path), not "
+                        f"{type(path).__name__}")
+    path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, f"`{path}` is a folder: give the file's name, "
+                                f"e.g. `{path / ('result' + suffix)}`", str(path))
+    if path.suffix.lower() != suffix:
+        raise ValueError(f"`{path}` must end in {suffix}")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise FileNotFoundError(errno.ENOENT, f"no folder `{folder}` to write `{path.name}` in",
+                                str(folder))
+    return path
+
+
+def _time(t):
+    """A time in s to draw at: None, or a finite real number."""
+    if t is not None and (isinstance(t, bool) or not isinstance(t, numbers.Real)):
+        raise TypeError(f"t must be a time in s (a number) or None, not {t!r}")
+    if t is not None and not math.isfinite(float(t)):
+        raise ValueError(f"t must be a finite time in s, not {t}")
+    return t
+
+
 def _index(names: tuple[str, ...], name: str) -> int:
+    if not isinstance(name, str):
+        raise TypeError(f"a point is named by a str, not {type(name).__name__} ({name!r})")
     try:
         return names.index(name)
     except ValueError:
@@ -60,14 +94,14 @@ class Result:
 
     def save(self, path: str | Path) -> Path:
         """Write the `.npz` result file (atomically)."""
-        path = Path(path)
+        path = _target(path, "save", ".npz")
         arrays: dict[str, Any] = self.arrays()  # (not a keyword of savez_compressed)
         atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
         return path
 
     def save_csv(self, path: str | Path) -> Path:
         """Write a tidy CSV: one row per (time, point) with x and y."""
-        path = Path(path)
+        path = _target(path, "save_csv", ".csv")
 
         def write(f):
             import io
@@ -97,7 +131,7 @@ class Result:
         ``Figure``; ``path=`` (.png or .svg) writes it too."""
         from .draw import plot
 
-        return plot(self, t, **opts)
+        return plot(self, _time(t), **opts)
 
 
 @dataclass
@@ -125,7 +159,12 @@ class DesignResults:
         return self.P[:, :, _index(self.point_names, name)]
 
     def design(self, d: int) -> Result:
-        """One design as a plain Result."""
+        """One design as a plain Result (``d`` counts from 0; negative counts from the end)."""
+        if isinstance(d, bool) or not isinstance(d, numbers.Integral):
+            raise TypeError(f"a design is chosen by its index (an int), not {d!r}")
+        if not -len(self) <= d < len(self):
+            raise IndexError(f"no design {d}: there are {len(self)} (0 .. {len(self) - 1})")
+        d = int(d) % len(self)
         structure = {k: (v[d] if k == "D" else v) for k, v in self.structure.items()}
         meta = dict(self.metadata, design=d,
                     params={k: float(v[d]) for k, v in self.params.items()})
@@ -152,7 +191,7 @@ class DesignResults:
 
     def save(self, path: str | Path) -> Path:
         """Write one `.npz` with a leading design axis, plus a `param_names`/`params` table."""
-        path = Path(path)
+        path = _target(path, "save", ".npz")
         names = sorted(self.params)
         arrays = {"P": self.P, "point_names": np.array(self.point_names, dtype=str),
                   "Phi": self.Phi, "drive_names": np.array(self.drive_names, dtype=str),

@@ -37,10 +37,7 @@ def write_animation(result: ResultLike, path: str | Path, *, fps: float = DEFAUL
     if suffix not in ANIMATION_FORMATS:
         raise ValueError(f"`{path}`: an animation is written as "
                          + ", ".join(ANIMATION_FORMATS) + f", not `{path.suffix or path.name}`")
-    if not fps > 0:
-        raise ValueError(f"fps must be positive, not {fps}")
-    if loop < 0:
-        raise ValueError(f"loop must be 0 (for ever) or a number of plays, not {loop}")
+    _check_timing(fps, loop)
     if suffix == ".mp4" and find_ffmpeg() is None:
         raise EncoderMissing("an MP4 needs ffmpeg, which is not installed")
     indices = frame_indices(result.P.shape[0], frames)
@@ -56,6 +53,13 @@ def write_animation(result: ResultLike, path: str | Path, *, fps: float = DEFAUL
         write_html(scene, indices, path, fps, loop, progress)
     return {"path": path, "frames": len(indices), "size": scene.size, "fps": fps,
             "seconds": len(indices) / fps}
+
+
+def _check_timing(fps: float, loop: int) -> None:
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, not {fps}")
+    if loop < 0:
+        raise ValueError(f"loop must be 0 (for ever) or a number of plays, not {loop}")
 
 
 _ANIMATION_CLASS: type | None = None
@@ -105,6 +109,7 @@ def animate(result: ResultLike, path: str | Path | None = None, *, fps: float = 
             progress: Progress | None = None) -> Any:
     """The animation of ``result`` as a matplotlib ``FuncAnimation`` (a notebook shows it as a
     player); with ``path`` (.gif, .mp4 or .html) the file is written too."""
+    _check_timing(fps, loop)
     indices = frame_indices(result.P.shape[0], frames)
     scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels)
     if len(indices) > 1:
