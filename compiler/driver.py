@@ -216,8 +216,10 @@ class Session:
                     check_model(design, res.diags)
             if design is None or res.diags.has_errors:
                 from .render import render_text
-                raise ValueError(render_text([d for d in res.diags if d.is_error],
-                                             self.sources))
+                errors = [d for d in res.diags if d.is_error]
+                exc = ValueError(render_text(errors, self.sources))
+                exc.diagnostics = errors  # type: ignore[attr-defined]  # for the API's batches
+                raise exc
             return design
         finally:
             res.diags, res.memo, res.ranges, res.overrides, res.override_scope = saved

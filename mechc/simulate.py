@@ -6,25 +6,137 @@ calls down into this module, not the other way round."""
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
 from ._version import __version__
 from .compiler import CompileResult, Model
 from .compiler.assembly import coarse_wheels, explain_failure, slot_overruns
+from .compiler.diagnostics import Diagnostic
+from .compiler.drives import MAX_STEPS
 from .compiler.plan import plan_constants
-from .compiler.steps import Plan
+from .compiler.steps import EqKind, Plan, StepKind
 from .compiler.structure import structure_matrices
-from .errors import SimulationError
+from .errors import RunTooLarge, SimulationError
 from .runtime.execute import run_plan, unwrap_angles
 from .runtime.result import DesignResults, Result
 
-__all__ = ["sample_times", "simulate_designs", "simulate_model"]
+__all__ = ["MAX_STEPS", "available_memory", "check_size", "estimate_bytes", "sample_times",
+           "simulate_designs", "simulate_model"]
 
 
 def sample_times(steps: int, duration: float) -> np.ndarray:
     """t_k = k·duration/steps, k = 0 … steps−1 (spec §3)."""
     return np.arange(steps, dtype=float) * (duration / steps)
+
+
+# ---- how big a run is ------------------------------------------------------------------------
+
+#: bytes per design and sample that every run needs besides its points, wheels and drives: the
+#: times, `valid`, and the runtime's working arrays (a kernel holds about eight (D, S) float
+#: temporaries at once)
+_WORKING_BYTES = 8 * 8 + 8 + 2
+
+
+def estimate_bytes(model: Model, plan: Plan | None, steps: int, designs: int = 1) -> dict:
+    """The memory a run takes at its peak, by what it holds (bytes): the positions (the
+    runtime's array and the NaN-filled copy a run with failing samples makes), the drive values
+    (the runtime's and the Result's, which adds the times), the wheel angles, the bodies'
+    orientations of a plan with rolling pairs, and the working arrays."""
+    n, a, w = len(model.points), len(model.drives), len(model.wheels)
+    rolling = plan is not None and any(
+        st.kind in (StepKind.ROLL, StepKind.EPICYCLIC)
+        or any(e.kind is EqKind.ROLLING for e in st.equations) for st in plan.steps)
+    per = {"positions": 2 * n * 2 * 8, "drive values": (2 * a + 1) * 8,
+           "wheel angles": 2 * w * 8 + (len(model.bodies) * 8 if rolling else 0),
+           "working arrays": _WORKING_BYTES}
+    k = steps * designs
+    out = {name: b * k for name, b in per.items()}
+    out["total"] = sum(out.values())
+    return out
+
+
+def available_memory() -> int | None:
+    """The bytes this process can still allocate: the machine's available memory
+    (/proc/meminfo's MemAvailable, else sysconf), capped by a cgroup limit (a container); None
+    when neither can be read."""
+    avail: int | None = None
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    avail = int(line.split()[1]) * 1024
+                    break
+    except (OSError, ValueError, IndexError):
+        pass
+    if avail is None:
+        try:
+            avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        except (OSError, ValueError, AttributeError):
+            avail = None
+    for limit_file, used_file in (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+                                  ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
+                                   "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
+        try:
+            with open(limit_file) as f:
+                raw = f.read().strip()
+            if raw == "max":
+                continue
+            with open(used_file) as f:
+                room = int(raw) - int(f.read().strip())
+        except (OSError, ValueError):
+            continue
+        if 0 <= room < (1 << 60):  # cgroup v1 writes a huge number for "no limit"
+            avail = room if avail is None else min(avail, room)
+    return avail
+
+
+def _size(b: float) -> str:
+    for unit, scale in (("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if b >= scale:
+            return f"{b / scale:.3g} {unit}"
+    return f"{b:.0f} bytes"
+
+
+def check_size(model: Model, plan: Plan | None, result: CompileResult, steps: int,
+               designs: int = 1) -> None:
+    """Refuse a run over MAX_STEPS samples (as the file's `steps` is refused), and one whose
+    arrays would not fit in the memory available, with RunTooLarge (M0610), before anything
+    is allocated."""
+    if steps > MAX_STEPS:
+        raise ValueError(f"steps {steps:,} is more than mechc runs at once ({MAX_STEPS:,})")
+    need = estimate_bytes(model, plan, steps, designs)
+    avail = available_memory()
+    if avail is None or need["total"] <= avail:
+        return
+    fit = _round_down(steps * 0.8 * avail / need["total"])
+    what = f"{steps:,} samples" + (f" × {designs:,} designs" if designs > 1 else "")
+    parts = ", ".join(f"{k} {_size(v)}" for k, v in need.items() if k != "total" and v)
+    counts = ", ".join(_count(len(xs), one) for xs, one in (
+        (model.points, "point"), (model.drives, "drive"), (model.wheels, "wheel")) if xs)
+    raise RunTooLarge(result, [Diagnostic(
+        "M0610", f"simulating `{model.name}` over {what} needs about {_size(need['total'])} of "
+                 f"memory, more than the {_size(avail)} available",
+        model.origin, "too large to simulate at once",
+        notes=(f"{counts}: {parts}",
+               "--allow-partial (allow_partial=True) does not help: it keeps every sample"),
+        help=(f"use fewer steps (at most about {fit:,} fit"
+              + (" with this many designs), or fewer designs at once" if designs > 1 else ")")
+              + "; the coming `mechc sample` dataset command streams samples to disk instead "
+                "of holding them all"))])
+
+
+def _count(n: int, one: str) -> str:
+    return f"{n:,} {one}" + ("" if n == 1 else "s")
+
+
+def _round_down(x: float) -> int:
+    """``x`` rounded down to two significant digits (a number of steps to suggest)."""
+    if x < 100:
+        return max(0, int(x))
+    scale = 10 ** (int(math.log10(x)) - 1)
+    return int(x // scale * scale)
 
 
 def _wheel_angles(model: Model, P: np.ndarray, TH: np.ndarray | None = None) -> np.ndarray:
@@ -51,7 +163,9 @@ def _wheel_angles(model: Model, P: np.ndarray, TH: np.ndarray | None = None) -> 
 
 def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
                    duration: float, allow_partial: bool = False, progress=None) -> Result:
-    """Run one design; raise SimulationError at the first sample that cannot be assembled."""
+    """Run one design; raise SimulationError at the first sample that cannot be assembled, and
+    RunTooLarge (before running) when the run would not fit in memory."""
+    check_size(model, plan, result, steps)
     times = sample_times(steps, duration)
     out = run_plan(plan, times, progress=progress)
     warnings = slot_overruns(model, out.P[0], times, out.valid[0])
@@ -102,41 +216,176 @@ def _result(model: Model, out, times, d: int, warnings, sketch=None) -> Result:
     return r
 
 
-def simulate_designs(mech, params: dict, steps: int, duration: float,
-                     allow_partial: bool = False) -> DesignResults:
-    """Run many designs of one topology through one plan: the params override the file's
-    (values in the mechanism's units), one design per index."""
-    from .compiler.designs import NotVectorizable
-
-    values = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in params.items()}
+def design_values(mech, params, check_ranges: bool = True) -> dict[str, np.ndarray]:
+    """``params`` checked and made arrays: a dict of param name → a flat sequence of finite
+    numbers, one per design, all of one length, naming params of the mechanism (within their
+    `in LO .. HI` ranges unless ``check_ranges`` is false). TypeError or ValueError otherwise."""
+    if not isinstance(params, dict):
+        raise TypeError("params must be a dict of param name → values (one per design), not "
+                        f"{type(params).__name__}")
+    if not params:
+        raise ValueError("params is empty: name at least one param, or leave params out for "
+                         "a single run")
+    values: dict[str, np.ndarray] = {}
+    for k, v in params.items():
+        if not isinstance(k, str):
+            raise TypeError(f"params are named by strings, not {type(k).__name__} ({k!r})")
+        if isinstance(v, (str, bytes)):
+            raise TypeError(f"`{k}`: the values must be numbers (in the mechanism's units), "
+                            f"not {type(v).__name__}")
+        try:
+            arr = np.asarray(v)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"`{k}`: the values must be a flat sequence of numbers ({exc})") \
+                from None
+        if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.integer)
+                                     or np.issubdtype(arr.dtype, np.floating)):
+            raise TypeError(f"`{k}`: the values must be numbers (in the mechanism's units), "
+                            "not " + ("text" if arr.dtype.kind in "US" else "True/False"
+                                      if arr.dtype == bool else f"{arr.dtype} values"))
+        arr = np.atleast_1d(arr.astype(float))
+        if arr.ndim != 1:
+            raise ValueError(f"`{k}`: the values must be a flat sequence, one number per "
+                             f"design, not an array of shape {arr.shape}")
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            raise ValueError(f"design {int(bad[0])}: `{k}` = {arr[bad[0]]} is not a finite "
+                             "number")
+        values[k] = arr
     sizes = {len(v) for v in values.values()}
     if len(sizes) != 1:
         raise ValueError("every param needs the same number of designs")
+    if sizes == {0}:
+        raise ValueError("params give no designs: every sequence of values is empty")
     known = {p.name for p in mech.model.params}
-    session = mech.result.session
-    unit, ast_mech = session.source_of(mech.model)
+    unit, _ = mech.result.session.source_of(mech.model)
     known |= {n for n, d in unit.scope.names.items() if d.kind == "param"}
     unknown = sorted(set(values) - known)
     if unknown:
         raise ValueError(f"`{mech.name}` has no param " + ", ".join(f"`{n}`" for n in unknown))
-    for p in mech.model.params:  # a declared range is a contract for the designs
+    for p in mech.model.params if check_ranges else ():  # the designer's range of validity
         if p.name in values and p.low is not None:
             v = values[p.name]
             outside = np.flatnonzero((v < p.low) | (v > p.high))
             if outside.size:
                 d = int(outside[0])
                 raise ValueError(f"design {d}: `{p.name}` = {v[d]:g} is outside its range "
-                                 f"{p.low:g} .. {p.high:g}")
+                                 f"{p.low:g} .. {p.high:g} (pass check_ranges=False to "
+                                 "simulate outside the file's ranges)")
+    return values
+
+
+def simulate_designs(mech, params: dict, steps: int, duration: float,
+                     allow_partial: bool = False, check_ranges: bool = True) -> DesignResults:
+    """Run many designs of one topology through one plan: the params override the file's
+    (values in the mechanism's units), one design per index. Every design gets the model
+    checks of a single run (``check_model``); a design that fails them, or whose sketch has no
+    solution, raises SimulationError naming it, or with ``allow_partial`` is kept with
+    ``valid`` false everywhere and its reason in ``metadata["invalid_designs"]``."""
+    from .compiler.designs import NotVectorizable
+
+    values = design_values(mech, params, check_ranges)
+    D = len(next(iter(values.values())))
+    check_size(mech.model, mech.plan, mech.result, steps, D)
+    unit, ast_mech = mech.result.session.source_of(mech.model)
     try:
-        return _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech)
+        with np.errstate(all="ignore"):  # a design without a sketch is reported, not warned
+            return _designs_at_once(mech, values, steps, duration, allow_partial, unit,
+                                    ast_mech)
     except NotVectorizable:
-        return _designs_one_by_one(mech, values, steps, duration, allow_partial)
+        with np.errstate(all="ignore"):
+            return _designs_one_by_one(mech, values, steps, duration, allow_partial)
+
+
+def _with_params(values: dict, d: int) -> str:
+    return ", ".join(f"`{k}` = {v[d]:g}" for k, v in values.items())
+
+
+def _rejected(mech, values: dict, d: int, diag: Diagnostic) -> Diagnostic:
+    """``diag`` (a problem of design d's model) as a problem of design d of the batch."""
+    return Diagnostic(diag.code, f"design {d} ({_with_params(values, d)}): {diag.message}",
+                      diag.span, diag.label, notes=diag.notes,
+                      help=(diag.help + "; or " if diag.help else "")
+                      + "pass allow_partial=True to keep the other designs (this one is marked "
+                        "not valid)", secondary=diag.secondary)
+
+
+def _design_model(mech, values, d: int, xy=None, radii=None) -> Model:
+    """Design d's Model: resolved by the compiler, or (``xy``, ``radii``) the file's Model with
+    this design's sketch."""
+    import dataclasses
+
+    if xy is None:
+        from .compiler.driver import resolve_design
+
+        return resolve_design(mech, {k: float(v[d]) for k, v in values.items()})
+    m = mech.model
+    points = tuple(dataclasses.replace(p, x=float(xy[d, i, 0]), y=float(xy[d, i, 1]))
+                   for i, p in enumerate(m.points))
+    wheels = tuple(dataclasses.replace(w, radius=float(radii[d, k]))
+                   for k, w in enumerate(m.wheels))
+    return dataclasses.replace(m, points=points, wheels=wheels)
+
+
+def _model_checks(mech, values, ds) -> dict[int, Diagnostic]:
+    """The first error of ``check_model`` for each design whose sketch has one (designs with
+    the same sketch are checked once)."""
+    from .compiler.checks import check_model
+    from .compiler.diagnostics import Diagnostics
+
+    D = ds.xy.shape[0]
+    key = np.concatenate([ds.xy.reshape(D, -1), ds.radii.reshape(D, -1)], axis=1)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    found: dict[int, Diagnostic] = {}
+    for u, d in enumerate(first):
+        if not ds.valid[d]:
+            continue
+        diags = Diagnostics()
+        check_model(_design_model(mech, values, int(d), ds.xy, ds.radii), diags)
+        errors = [x for x in diags if x.is_error]
+        if errors:
+            for e in np.flatnonzero(inverse.reshape(-1) == u):
+                found[int(e)] = errors[0]
+    return found
+
+
+def _not_placed(mech, out, d: int) -> Diagnostic:
+    """The reason of a design that the plan placed at NaN although every check passed (its
+    dimensions make a step of the file's plan degenerate: two points that coincide, say)."""
+    model = mech.model
+    P = out.P_raw[d][out.valid[d]]
+    bad = [model.points[i].name for i in range(P.shape[1]) if not np.isfinite(P[:, i]).all()]
+    return Diagnostic("M0601", f"{', '.join(f'`{b}`' for b in bad)} cannot be placed with "
+                               "these dimensions (a step of the solving plan is degenerate)",
+                      model.origin, "no position for these dimensions",
+                      help="change the dimensions (two points that coincide, a link of length "
+                           "0), or simulate this design on its own")
+
+
+def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bool):
+    """Mark the rejected designs not valid (NaN everywhere) and, without ``allow_partial``,
+    raise SimulationError for the first; any other design with a NaN in a valid sample is
+    rejected too, so that NaN appears only where ``valid`` is false, always with a reason."""
+    D = out.P.shape[0]
+    for d in range(D):
+        if d not in reasons and out.valid[d].any() and \
+                not np.isfinite(out.P_raw[d][out.valid[d]]).all():
+            reasons[d] = _not_placed(mech, out, d)
+    for d in reasons:
+        out.valid[d] = False
+    if reasons and out.P is out.P_raw:
+        out.P = out.P.copy()
+    out.P[~out.valid] = np.nan
+    if reasons and not allow_partial:
+        d = min(reasons)
+        raise SimulationError(mech.result, [_rejected(mech, values, d, reasons[d])])
+    return [{"design": d, "params": {k: float(v[d]) for k, v in values.items()},
+             "code": reasons[d].code, "message": reasons[d].message} for d in sorted(reasons)]
 
 
 def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech):
     """Evaluate every design's sketch with numpy in one pass, then run them as one batch."""
     from .compiler.designs import evaluate_designs
-    from .compiler.diagnostics import Diagnostic
     from .compiler.plan import Geometry
 
     plan = mech.plan
@@ -144,32 +393,37 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     ds = evaluate_designs(mech.model, unit, ast_mech, values, times)
     C = plan_constants(plan, mech.model, Geometry(ds.xy, ds.radii, ds.initials))
     out = run_plan(plan, times, C, phi=ds.phi)
+    reasons: dict[int, Diagnostic] = {}
+    for d in np.flatnonzero(~ds.valid):
+        why = ds.why[d]
+        reasons[int(d)] = Diagnostic(
+            "M0405" if "intersection" in why else "M0515" if "touch" in why
+            else "M0520" if "belt" in why else "M0506" if "coincide" in why
+            else "M0518" if "size" in why else "M0407",
+            f"not a valid mechanism: {why}", mech.model.origin, "no sketch for these dimensions")
+    for d, diag in _model_checks(mech, values, ds).items():
+        reasons.setdefault(d, diag)
     out.valid &= ds.valid[:, None]
-    out.P[~out.valid] = np.nan
-    if not allow_partial:
-        bad = np.flatnonzero(~ds.valid)
-        if bad.size:
-            d = int(bad[0])
-            raise SimulationError(mech.result, [Diagnostic(
-                "M0405" if "intersection" in ds.why[d] else "M0515" if "touch" in ds.why[d]
-                else "M0520" if "belt" in ds.why[d] else "M0506" if "coincide" in ds.why[d]
-                else "M0518" if "size" in ds.why[d] else "M0407",
-                f"design {d} is not a valid mechanism: {ds.why[d]}, with "
-                + ", ".join(f"`{k}` = {v[d]:g}" for k, v in values.items()),
-                mech.model.origin, "no sketch for these dimensions",
-                help="pass allow_partial=True to keep the other designs (this one is marked "
-                     "not valid)")])
-        if out.failures:
-            first = min(out.failures, key=lambda f: (f.sample, f.step))
-            model = _design_model(mech, values, first.design)
-            diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step,
-                                   first.sample, first.design, of_many=True)
-            raise SimulationError(mech.result, [diag])
-    return _batch(mech.model, out, times, values, ds.xy, ds.radii)
+    rejected = _settle(mech, out, values, reasons, allow_partial)
+    if out.failures and not allow_partial:
+        _raise_failure(mech, plan, out, times, values, reasons)
+    return _batch(mech.model, out, times, values, ds.xy, ds.radii, rejected)
+
+
+def _raise_failure(mech, plan, out, times, values, skip, models=None) -> None:
+    """SimulationError for the earliest failing sample of a design not rejected already."""
+    first = min((f for f in out.failures if f.design not in skip),
+                key=lambda f: (f.sample, f.step), default=None)
+    if first is None:
+        return
+    model = models[first.design] if models else _design_model(mech, values, first.design)
+    diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step, first.sample,
+                           first.design, of_many=True)
+    raise SimulationError(mech.result, [diag])
 
 
 def _batch(model: Model, out, times, values: dict, sketches: np.ndarray,
-           radii: np.ndarray | None = None) -> DesignResults:
+           radii: np.ndarray | None = None, rejected: list | None = None) -> DesignResults:
     D = out.P.shape[0]
     Phi = np.concatenate([np.broadcast_to(times, (D, 1, times.shape[0])), out.Phi], axis=1)
     wheels = np.stack([_wheel_angles(model, out.P[d], out.TH[:, d] if out.TH is not None
@@ -180,7 +434,7 @@ def _batch(model: Model, out, times, values: dict, sketches: np.ndarray,
     structure["D"] = np.sqrt(((sketches[:, :, None, :] - sketches[:, None, :, :]) ** 2).sum(-1))
     meta = {"length_unit": model.unit, "source": model.path, "mechanism": model.name,
             "mechc_version": __version__, "steps": int(times.shape[0]), "designs": D,
-            **_drawing(model)}
+            "invalid_designs": rejected or [], **_drawing(model)}
     if radii is not None and model.wheels:  # each design's own wheel sizes, for drawing
         meta["wheel_radii"] = np.asarray(radii, float).reshape(D, -1).tolist()
     return DesignResults(out.P, Phi, out.valid, tuple(p.name for p in model.points),
@@ -188,31 +442,45 @@ def _batch(model: Model, out, times, values: dict, sketches: np.ndarray,
                          tuple(w.name for w in model.wheels), values, structure, meta)
 
 
-def _design_model(mech, values, d: int) -> Model:
-    from .compiler.driver import resolve_design
-
-    return resolve_design(mech, {k: float(v[d]) for k, v in values.items()})
-
-
 def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignResults:
-    """The slow path: resolve each design with the compiler, then run them as one batch."""
-    from .compiler.driver import resolve_design
+    """The slow path: resolve each design with the compiler (its model checks included), then
+    run them as one batch; a design the compiler rejects, or that needs another plan, is
+    rejected with the compiler's diagnostic."""
+    from .compiler.steps import PlanError
 
     (D,) = {len(v) for v in values.values()}
     plan = mech.plan
     models, consts = [], []
+    reasons: dict[int, Diagnostic] = {}
     for d in range(D):
-        model = resolve_design(mech, {k: float(v[d]) for k, v in values.items()})
+        try:
+            model = _design_model(mech, values, d)
+            consts.append(plan_constants(plan, model))
+        except ValueError as exc:  # the compiler's diagnostics for this design
+            diags = getattr(exc, "diagnostics", None)
+            reasons[d] = diags[0] if diags else Diagnostic(
+                "M0407", f"not a valid mechanism: {str(exc).splitlines()[0]}",
+                mech.model.origin, "not valid for these dimensions")
+            model = mech.model
+            consts.append(np.full(len(plan.constants), np.nan))
+        except PlanError:
+            reasons[d] = Diagnostic(
+                "M0601", "these dimensions need another solving plan than the file's (two "
+                         "points that coincide, say)", mech.model.origin,
+                "another plan for these dimensions",
+                help="simulate this design on its own (load a file with these values)")
+            model = mech.model
+            consts.append(np.full(len(plan.constants), np.nan))
         models.append(model)
-        consts.append(plan_constants(plan, model))
+    if reasons and not allow_partial:
+        d = min(reasons)
+        raise SimulationError(mech.result, [_rejected(mech, values, d, reasons[d])])
     times = sample_times(steps, duration)
     out = run_plan(plan, times, np.array(consts), laws=[tuple(dr.law for dr in m.drives)
                                                         for m in models])
+    rejected = _settle(mech, out, values, reasons, allow_partial)
     if out.failures and not allow_partial:
-        first = min(out.failures, key=lambda f: (f.sample, f.step))
-        diag = explain_failure(models[first.design], plan, out.P_raw, out.Phi, times,
-                               first.step, first.sample, first.design, of_many=True)
-        raise SimulationError(mech.result, [diag])
+        _raise_failure(mech, plan, out, times, values, reasons, models)
     sketches = np.stack([np.array([(p.x, p.y) for p in m.points]) for m in models])
     radii = np.array([[w.radius for w in m.wheels] for m in models]).reshape(D, -1)
-    return _batch(mech.model, out, times, values, sketches, radii)
+    return _batch(mech.model, out, times, values, sketches, radii, rejected)
