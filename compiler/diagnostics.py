@@ -240,5 +240,6 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0603", "SlotOverrun", "a point runs past the end of its slot (a warning)"),
     ("M0605", "SamplesTooCoarse", "a wheel turns too far between two samples"),
     ("M0606", "ScheduleUndefined", "a drive's schedule has no value at some sample"),
+    ("M0610", "RunTooLarge", "a run whose arrays would not fit in the memory available"),
     ("M0701", "NoVideoEncoder", "an MP4 needs ffmpeg, which is missing or failed"),
 )

@@ -1,5 +1,6 @@
-"""The errors of the Python API: `MechcError` (a file with errors, its diagnostics rendered)
-and `SimulationError` (a sample that cannot be assembled). They live apart from ``api.py`` so
+"""The errors of the Python API: `MechcError` (a file with errors, its diagnostics rendered),
+`SimulationError` (a sample that cannot be assembled) and `RunTooLarge` (a run that would not
+fit in memory, M0610). They live apart from ``api.py`` so
 that ``simulate.py``, which raises them, and ``api.py``, which calls the simulation, each
 import them from here and never each other; this module owns nothing else.
 """
@@ -11,7 +12,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from .compiler import CompileResult, Diagnostic
 
-__all__ = ["MechcError", "SimulationError"]
+__all__ = ["MechcError", "RunTooLarge", "SimulationError"]
 
 
 class MechcError(Exception):
@@ -28,3 +29,9 @@ class MechcError(Exception):
 
 class SimulationError(MechcError):
     """A sample could not be assembled (a lock-up, a dead point)."""
+
+
+class RunTooLarge(MechcError, MemoryError):
+    """A run whose arrays would not fit in the memory available (M0610), refused before
+    anything is allocated; it is also a ``MemoryError``, and not a ``SimulationError``: no
+    sample failed."""

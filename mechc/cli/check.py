@@ -83,7 +83,7 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
     mechanisms that failed, file -> names of those whose schedule was not run)."""
     from ..compiler.plan import compile_plan
     from ..compiler.steps import PlanError
-    from ..errors import SimulationError
+    from ..errors import RunTooLarge, SimulationError
     from ..simulate import simulate_model
 
     failed: dict[str, set[str]] = {}
@@ -102,6 +102,9 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
                 continue  # checks clean; `run` says what it cannot simulate yet
             try:
                 res = simulate_model(a.model, plan, result, a.model.steps, a.model.duration)
+            except RunTooLarge:  # not on this machine: `run` says why (M0610)
+                skipped.setdefault(fr.path, set()).add(a.model.name)
+                continue
             except SimulationError as exc:
                 result.diagnostics.extend(exc.diagnostics)
                 failed.setdefault(fr.path, set()).add(a.model.name)

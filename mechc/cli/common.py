@@ -64,8 +64,13 @@ def add_sampling_options(p: argparse.ArgumentParser) -> None:
 
 def sampling_usage(args: argparse.Namespace) -> int | None:
     """The usage error of --steps / --duration, or None when they are fine (or not given)."""
+    from ..compiler.drives import MAX_STEPS
+
     if args.steps is not None and args.steps < 1:
         return usage("--steps must be at least 1")
+    if args.steps is not None and args.steps > MAX_STEPS:
+        return usage(f"--steps {args.steps:,} is more than mechc runs at once ({MAX_STEPS:,}): "
+                     "run in several shorter durations")
     if args.duration is not None and not args.duration > 0:
         return usage("--duration must be positive")
     return None
@@ -205,7 +210,7 @@ def simulate_or_report(args: argparse.Namespace, result: CompileResult, model: M
     sample print the diagnostics and "nothing written" (``partial`` says what
     --allow-partial would do) and return None."""
     from ..compiler.render import print_diagnostics
-    from ..errors import SimulationError
+    from ..errors import RunTooLarge, SimulationError
     from ..simulate import simulate_model
 
     color = use_color(args.color, sys.stderr)
@@ -213,6 +218,9 @@ def simulate_or_report(args: argparse.Namespace, result: CompileResult, model: M
     try:
         res = simulate_model(model, plan, result, steps, duration, args.allow_partial,
                              progress=bar.update)
+    except RunTooLarge as exc:  # M0610, refused before anything was allocated
+        print_diagnostics(exc.diagnostics, result.sources, sys.stderr, color=color)
+        return None
     except SimulationError as exc:
         bar.close()
         print_diagnostics(exc.diagnostics, result.sources, sys.stderr, color=color)
