@@ -416,6 +416,17 @@ or more between two samples: such a turn cannot be told from its opposite. mechc
 wheel turns more than a quarter of a revolution between samples, says which wheel and by how
 much, and suggests a number of samples that keeps every step below an eighth of a turn. Raise
 `steps` in the file's `simulate { ... }` or pass `--steps`."""),
+    "M0610": (None, """
+A run holds every sample in memory: each point's position, each drive's value and each wheel's
+angle at every sample (and, for a batch of designs, at every sample of every design), plus the
+runtime's working arrays. Before it allocates anything, mechc estimates that size and compares
+it with the memory the machine has available (MemAvailable, or a container's limit); a run that
+would not fit is refused, with the estimate by kind of array, instead of dying with a
+`MemoryError` or being killed by the system. `--allow-partial` does not help, since it keeps
+every sample. Use fewer `steps` (the help says about how many fit), split the duration into
+several runs, or simulate fewer designs at once; the coming `mechc sample` dataset command
+streams samples to disk instead of holding them. The Python API raises `RunTooLarge` (a
+`MechcError` and a `MemoryError`) with the same diagnostic."""),
     # ---- M07xx animation
     "M0701": (None, """
 `mechc animate` was asked for an MP4 video (`-o NAME.mp4`), and MP4s are encoded by the ffmpeg

@@ -362,25 +362,63 @@ def _not_placed(mech, out, d: int) -> Diagnostic:
                            "0), or simulate this design on its own")
 
 
-def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bool):
-    """Mark the rejected designs not valid (NaN everywhere) and, without ``allow_partial``,
-    raise SimulationError for the first; any other design with a NaN in a valid sample is
-    rejected too, so that NaN appears only where ``valid`` is false, always with a reason."""
+def _alone(mech, values, d: int, times, allow_partial: bool):
+    """Design d resolved by the compiler and run with its own plan, as a single run of a file
+    with these values would be (for a design whose dimensions need another plan than the
+    file's); None when the compiler rejects it or cannot plan it."""
+    from .compiler.plan import compile_plan
+    from .compiler.steps import PlanError
+
+    try:
+        model = _design_model(mech, values, d)
+        plan = compile_plan(model)
+    except (ValueError, PlanError):
+        return None
+    own = run_plan(plan, times)
+    if own.failures and not allow_partial:
+        first = min(own.failures, key=lambda f: (f.sample, f.step))
+        diag = explain_failure(model, plan, own.P_raw, own.Phi, times, first.step, first.sample)
+        raise SimulationError(mech.result, [_rejected(mech, values, d, diag)])
+    return own
+
+
+def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bool, times,
+            replan: set[int] | None = None) -> tuple[list, set[int]]:
+    """Finish a batch's arrays. A design placed at NaN where it counts as valid (its
+    dimensions make a step of the file's plan degenerate), and each design of ``replan``, is
+    run on its own plan as a single run would be; if that is not possible it is rejected.
+    Rejected designs are marked not valid (NaN everywhere) and, without ``allow_partial``, the
+    first raises SimulationError. So NaN appears only where ``valid`` is false, always with a
+    reason. Returns (the rejected designs' records, the designs run on their own)."""
     D = out.P.shape[0]
+    replan = set(replan or ())
     for d in range(D):
         if d not in reasons and out.valid[d].any() and \
                 not np.isfinite(out.P_raw[d][out.valid[d]]).all():
-            reasons[d] = _not_placed(mech, out, d)
+            replan.add(d)
+    if out.P is out.P_raw and (replan or reasons):
+        out.P = out.P.copy()
+    alone: set[int] = set()
+    for d in sorted(replan):
+        why = reasons.pop(d, None) or _not_placed(mech, out, d)
+        own = _alone(mech, values, d, times, allow_partial)
+        if own is None:
+            reasons[d] = why
+            continue
+        out.P[d], out.P_raw[d], out.Phi[d] = own.P[0], own.P_raw[0], own.Phi[0]
+        out.valid[d] = own.valid[0]
+        if out.TH is not None:
+            out.TH[:, d] = own.TH[:, 0] if own.TH is not None else np.nan
+        alone.add(d)
     for d in reasons:
         out.valid[d] = False
-    if reasons and out.P is out.P_raw:
-        out.P = out.P.copy()
     out.P[~out.valid] = np.nan
     if reasons and not allow_partial:
         d = min(reasons)
         raise SimulationError(mech.result, [_rejected(mech, values, d, reasons[d])])
     return [{"design": d, "params": {k: float(v[d]) for k, v in values.items()},
-             "code": reasons[d].code, "message": reasons[d].message} for d in sorted(reasons)]
+             "code": reasons[d].code, "message": reasons[d].message}
+            for d in sorted(reasons)], alone
 
 
 def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech):
@@ -404,9 +442,9 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     for d, diag in _model_checks(mech, values, ds).items():
         reasons.setdefault(d, diag)
     out.valid &= ds.valid[:, None]
-    rejected = _settle(mech, out, values, reasons, allow_partial)
+    rejected, alone = _settle(mech, out, values, reasons, allow_partial, times)
     if out.failures and not allow_partial:
-        _raise_failure(mech, plan, out, times, values, reasons)
+        _raise_failure(mech, plan, out, times, values, set(reasons) | alone)
     return _batch(mech.model, out, times, values, ds.xy, ds.radii, rejected)
 
 
@@ -452,6 +490,7 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignR
     plan = mech.plan
     models, consts = [], []
     reasons: dict[int, Diagnostic] = {}
+    replan: set[int] = set()
     for d in range(D):
         try:
             model = _design_model(mech, values, d)
@@ -463,7 +502,8 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignR
                 mech.model.origin, "not valid for these dimensions")
             model = mech.model
             consts.append(np.full(len(plan.constants), np.nan))
-        except PlanError:
+        except PlanError:  # run on its own plan by _settle, if it has one
+            replan.add(d)
             reasons[d] = Diagnostic(
                 "M0601", "these dimensions need another solving plan than the file's (two "
                          "points that coincide, say)", mech.model.origin,
@@ -472,15 +512,15 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignR
             model = mech.model
             consts.append(np.full(len(plan.constants), np.nan))
         models.append(model)
-    if reasons and not allow_partial:
-        d = min(reasons)
+    if set(reasons) - replan and not allow_partial:
+        d = min(set(reasons) - replan)
         raise SimulationError(mech.result, [_rejected(mech, values, d, reasons[d])])
     times = sample_times(steps, duration)
     out = run_plan(plan, times, np.array(consts), laws=[tuple(dr.law for dr in m.drives)
                                                         for m in models])
-    rejected = _settle(mech, out, values, reasons, allow_partial)
+    rejected, alone = _settle(mech, out, values, reasons, allow_partial, times, replan)
     if out.failures and not allow_partial:
-        _raise_failure(mech, plan, out, times, values, reasons, models)
+        _raise_failure(mech, plan, out, times, values, set(reasons) | alone, models)
     sketches = np.stack([np.array([(p.x, p.y) for p in m.points]) for m in models])
     radii = np.array([[w.radius for w in m.wheels] for m in models]).reshape(D, -1)
     return _batch(mech.model, out, times, values, sketches, radii, rejected)

@@ -108,12 +108,14 @@ def check_in_process(path: Path, capsys) -> tuple[int, str]:
     (its output file goes to a temporary folder), and one whose first line is
     `# mechc: animate -o NAME.EXT ...` is animated with those arguments (the output in a
     temporary folder, and with ffmpeg hidden, so that the output is the same on every
-    machine)."""
+    machine). A run sees a machine with 8 GiB available, for the same reason (M0610)."""
     capsys.readouterr()
     first = path.read_bytes().split(b"\n", 1)[0]
     if first.strip() == b"# mechc: run":
         import tempfile
-        with tempfile.TemporaryDirectory() as tmp:
+        from unittest import mock
+        with tempfile.TemporaryDirectory() as tmp, mock.patch(
+                "mechc.simulate.available_memory", lambda: 8 << 30):
             rc = main(["run", "--color", "never", "-q", str(path), "-o",
                        str(Path(tmp) / "out.npz")])
     elif first.startswith(b"# mechc: animate"):
