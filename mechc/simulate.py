@@ -15,6 +15,7 @@ from .compiler import CompileResult, Model
 from .compiler.assembly import coarse_wheels, explain_failure, slot_overruns
 from .compiler.diagnostics import Diagnostic
 from .compiler.drives import MAX_STEPS
+from .compiler.model import Point, Wheel
 from .compiler.plan import plan_constants
 from .compiler.steps import EqKind, Plan, StepKind
 from .compiler.structure import structure_matrices
@@ -310,9 +311,9 @@ def _rejected(mech, values: dict, d: int, diag: Diagnostic) -> Diagnostic:
                         "not valid)", secondary=diag.secondary)
 
 
-def _design_model(mech, values, d: int, xy=None, radii=None) -> Model:
+def _design_model(mech, values, d: int, xy=None, radii=None, fields=None) -> Model:
     """Design d's Model: resolved by the compiler, or (``xy``, ``radii``) the file's Model with
-    this design's sketch."""
+    this design's sketch (``fields``: the file's Model's fields, to build it quickly)."""
     import dataclasses
 
     if xy is None:
@@ -320,16 +321,20 @@ def _design_model(mech, values, d: int, xy=None, radii=None) -> Model:
 
         return resolve_design(mech, {k: float(v[d]) for k, v in values.items()})
     m = mech.model
-    points = tuple(dataclasses.replace(p, x=float(xy[d, i, 0]), y=float(xy[d, i, 1]))
-                   for i, p in enumerate(m.points))
-    wheels = tuple(dataclasses.replace(w, radius=float(radii[d, k]))
-                   for k, w in enumerate(m.wheels))
-    return dataclasses.replace(m, points=points, wheels=wheels)
+    at, r = xy[d].tolist(), radii[d].tolist()  # (dataclasses.replace is slow per point)
+    points = tuple(Point(p.name, p.kind, x, y, p.origin) for p, (x, y) in zip(m.points, at))
+    wheels = tuple(Wheel(w.name, w.center, rk, w.body, w.own_body, w.teeth, w.module, w.origin)
+                   for w, rk in zip(m.wheels, r))
+    if fields is None:
+        return dataclasses.replace(m, points=points, wheels=wheels)
+    return Model(**fields, points=points, wheels=wheels)
 
 
 def _model_checks(mech, values, ds) -> dict[int, Diagnostic]:
     """The first error of ``check_model`` for each design whose sketch has one (designs with
     the same sketch are checked once)."""
+    import dataclasses
+
     from .compiler.checks import check_model
     from .compiler.diagnostics import Diagnostics
 
@@ -337,11 +342,13 @@ def _model_checks(mech, values, ds) -> dict[int, Diagnostic]:
     key = np.concatenate([ds.xy.reshape(D, -1), ds.radii.reshape(D, -1)], axis=1)
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     found: dict[int, Diagnostic] = {}
+    fields = {f.name: getattr(mech.model, f.name) for f in dataclasses.fields(mech.model)
+              if f.init and f.name not in ("points", "wheels")}
     for u, d in enumerate(first):
         if not ds.valid[d]:
             continue
         diags = Diagnostics()
-        check_model(_design_model(mech, values, int(d), ds.xy, ds.radii), diags)
+        check_model(_design_model(mech, values, int(d), ds.xy, ds.radii, fields), diags)
         errors = [x for x in diags if x.is_error]
         if errors:
             for e in np.flatnonzero(inverse.reshape(-1) == u):
@@ -352,73 +359,39 @@ def _model_checks(mech, values, ds) -> dict[int, Diagnostic]:
 def _not_placed(mech, out, d: int) -> Diagnostic:
     """The reason of a design that the plan placed at NaN although every check passed (its
     dimensions make a step of the file's plan degenerate: two points that coincide, say)."""
-    model = mech.model
+    model, plan = mech.model, mech.plan
     P = out.P_raw[d][out.valid[d]]
-    bad = [model.points[i].name for i in range(P.shape[1]) if not np.isfinite(P[:, i]).all()]
-    return Diagnostic("M0601", f"{', '.join(f'`{b}`' for b in bad)} cannot be placed with "
-                               "these dimensions (a step of the solving plan is degenerate)",
-                      model.origin, "no position for these dimensions",
-                      help="change the dimensions (two points that coincide, a link of length "
-                           "0), or simulate this design on its own")
+    bad = [i for i in range(P.shape[1]) if not np.isfinite(P[:, i]).all()]
+    step = next((s for s in plan.steps if bad[0] in s.solves), None)
+    notes = (f"the plan places {model.points[bad[0]].name} {step.note}",) \
+        if step is not None and step.note else ()
+    return Diagnostic("M0601", ", ".join(f"`{model.points[i].name}`" for i in bad)
+                      + " cannot be placed with these dimensions: a step of the file's solving "
+                        "plan is degenerate for them", model.origin,
+                      "no position for these dimensions", notes=notes,
+                      help="change the dimensions (two points of one body at the same place, "
+                           "a link of length 0)")
 
 
-def _alone(mech, values, d: int, times, allow_partial: bool):
-    """Design d resolved by the compiler and run with its own plan, as a single run of a file
-    with these values would be (for a design whose dimensions need another plan than the
-    file's); None when the compiler rejects it or cannot plan it."""
-    from .compiler.plan import compile_plan
-    from .compiler.steps import PlanError
-
-    try:
-        model = _design_model(mech, values, d)
-        plan = compile_plan(model)
-    except (ValueError, PlanError):
-        return None
-    own = run_plan(plan, times)
-    if own.failures and not allow_partial:
-        first = min(own.failures, key=lambda f: (f.sample, f.step))
-        diag = explain_failure(model, plan, own.P_raw, own.Phi, times, first.step, first.sample)
-        raise SimulationError(mech.result, [_rejected(mech, values, d, diag)])
-    return own
-
-
-def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bool, times,
-            replan: set[int] | None = None) -> tuple[list, set[int]]:
-    """Finish a batch's arrays. A design placed at NaN where it counts as valid (its
-    dimensions make a step of the file's plan degenerate), and each design of ``replan``, is
-    run on its own plan as a single run would be; if that is not possible it is rejected.
-    Rejected designs are marked not valid (NaN everywhere) and, without ``allow_partial``, the
-    first raises SimulationError. So NaN appears only where ``valid`` is false, always with a
-    reason. Returns (the rejected designs' records, the designs run on their own)."""
-    D = out.P.shape[0]
-    replan = set(replan or ())
-    for d in range(D):
-        if d not in reasons and out.valid[d].any() and \
-                not np.isfinite(out.P_raw[d][out.valid[d]]).all():
-            replan.add(d)
-    if out.P is out.P_raw and (replan or reasons):
+def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bool) -> list:
+    """Finish a batch's arrays: a design placed at NaN where it counts as valid (its dimensions
+    make a step of the file's plan degenerate: a body placed from two points at one place) is
+    rejected too; rejected designs are marked not valid (NaN everywhere) and, without
+    ``allow_partial``, the first raises SimulationError. So NaN appears only where ``valid``
+    is false, always with a reason. Returns the rejected designs' records."""
+    placed = np.isfinite(out.P_raw).all(axis=(2, 3))  # (D, S)
+    for bad in np.flatnonzero((out.valid & ~placed).any(axis=1)).tolist():
+        reasons.setdefault(bad, _not_placed(mech, out, bad))
+    if out.P is out.P_raw and reasons:
         out.P = out.P.copy()
-    alone: set[int] = set()
-    for d in sorted(replan):
-        why = reasons.pop(d, None) or _not_placed(mech, out, d)
-        own = _alone(mech, values, d, times, allow_partial)
-        if own is None:
-            reasons[d] = why
-            continue
-        out.P[d], out.P_raw[d], out.Phi[d] = own.P[0], own.P_raw[0], own.Phi[0]
-        out.valid[d] = own.valid[0]
-        if out.TH is not None:
-            out.TH[:, d] = own.TH[:, 0] if own.TH is not None else np.nan
-        alone.add(d)
     for d in reasons:
         out.valid[d] = False
     out.P[~out.valid] = np.nan
     if reasons and not allow_partial:
-        d = min(reasons)
-        raise SimulationError(mech.result, [_rejected(mech, values, d, reasons[d])])
+        first = min(reasons)
+        raise SimulationError(mech.result, [_rejected(mech, values, first, reasons[first])])
     return [{"design": d, "params": {k: float(v[d]) for k, v in values.items()},
-             "code": reasons[d].code, "message": reasons[d].message}
-            for d in sorted(reasons)], alone
+             "code": reasons[d].code, "message": reasons[d].message} for d in sorted(reasons)]
 
 
 def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech):
@@ -432,19 +405,19 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     C = plan_constants(plan, mech.model, Geometry(ds.xy, ds.radii, ds.initials))
     out = run_plan(plan, times, C, phi=ds.phi)
     reasons: dict[int, Diagnostic] = {}
-    for d in np.flatnonzero(~ds.valid):
+    for d in np.flatnonzero(~ds.valid).tolist():
         why = ds.why[d]
-        reasons[int(d)] = Diagnostic(
+        reasons[d] = Diagnostic(
             "M0405" if "intersection" in why else "M0515" if "touch" in why
             else "M0520" if "belt" in why else "M0506" if "coincide" in why
             else "M0518" if "size" in why else "M0407",
             f"not a valid mechanism: {why}", mech.model.origin, "no sketch for these dimensions")
-    for d, diag in _model_checks(mech, values, ds).items():
-        reasons.setdefault(d, diag)
+    for k, diag in _model_checks(mech, values, ds).items():
+        reasons.setdefault(k, diag)
     out.valid &= ds.valid[:, None]
-    rejected, alone = _settle(mech, out, values, reasons, allow_partial, times)
+    rejected = _settle(mech, out, values, reasons, allow_partial)
     if out.failures and not allow_partial:
-        _raise_failure(mech, plan, out, times, values, set(reasons) | alone)
+        _raise_failure(mech, plan, out, times, values, set(reasons))
     return _batch(mech.model, out, times, values, ds.xy, ds.radii, rejected)
 
 
@@ -490,7 +463,6 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignR
     plan = mech.plan
     models, consts = [], []
     reasons: dict[int, Diagnostic] = {}
-    replan: set[int] = set()
     for d in range(D):
         try:
             model = _design_model(mech, values, d)
@@ -502,8 +474,7 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignR
                 mech.model.origin, "not valid for these dimensions")
             model = mech.model
             consts.append(np.full(len(plan.constants), np.nan))
-        except PlanError:  # run on its own plan by _settle, if it has one
-            replan.add(d)
+        except PlanError:  # degenerate for the file's plan: two points at one place, say
             reasons[d] = Diagnostic(
                 "M0601", "these dimensions need another solving plan than the file's (two "
                          "points that coincide, say)", mech.model.origin,
@@ -512,15 +483,15 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignR
             model = mech.model
             consts.append(np.full(len(plan.constants), np.nan))
         models.append(model)
-    if set(reasons) - replan and not allow_partial:
-        d = min(set(reasons) - replan)
+    if reasons and not allow_partial:
+        d = min(reasons)
         raise SimulationError(mech.result, [_rejected(mech, values, d, reasons[d])])
     times = sample_times(steps, duration)
     out = run_plan(plan, times, np.array(consts), laws=[tuple(dr.law for dr in m.drives)
                                                         for m in models])
-    rejected, alone = _settle(mech, out, values, reasons, allow_partial, times, replan)
+    rejected = _settle(mech, out, values, reasons, allow_partial)
     if out.failures and not allow_partial:
-        _raise_failure(mech, plan, out, times, values, set(reasons) | alone, models)
+        _raise_failure(mech, plan, out, times, values, set(reasons), models)
     sketches = np.stack([np.array([(p.x, p.y) for p in m.points]) for m in models])
     radii = np.array([[w.radius for w in m.wheels] for m in models]).reshape(D, -1)
     return _batch(mech.model, out, times, values, sketches, radii, rejected)
