@@ -350,6 +350,16 @@ def test_the_cli_refuses_the_same(tmp_path, capsys, monkeypatch):
     assert rc == 2 and "more than mechc runs at once (50,000,000)" in err
 
 
+@pytest.mark.parametrize("value", ["inf", "nan", "0", "-1"])
+def test_the_cli_duration_is_finite_and_positive(tmp_path, capsys, value):
+    """The sibling of duration=inf in the API (before: M0606 "no value at t = nan s")."""
+    rc = main(["run", str(EX / "fourbar.mech"), f"--duration={value}", "-o",
+               str(tmp_path / "f.npz")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "--duration must be positive and finite" in err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_available_memory_is_a_positive_number():
     avail = sim.available_memory()
     assert avail is None or avail > 0

@@ -71,8 +71,8 @@ def sampling_usage(args: argparse.Namespace) -> int | None:
     if args.steps is not None and args.steps > MAX_STEPS:
         return usage(f"--steps {args.steps:,} is more than mechc runs at once ({MAX_STEPS:,}): "
                      "run in several shorter durations")
-    if args.duration is not None and not args.duration > 0:
-        return usage("--duration must be positive")
+    if args.duration is not None and not 0 < args.duration < float("inf"):
+        return usage("--duration must be positive and finite")
     return None
 
 
