@@ -130,6 +130,12 @@ def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:
     for m in models:
         if m.name == mechanism:
             return Mechanism(m, result)
+    for a in result.analyses:  # the words of the CLI's --mechanism for a part
+        if a.model.name == mechanism and a.is_part:
+            users = a.users_text()
+            raise KeyError(f"`{mechanism}` is a part used by {users} and has no drive of its "
+                           f"own, so it cannot run alone; load {users} (mechanism=), or give "
+                           f"`{mechanism}` a drive")
     raise KeyError(f"no mechanism `{mechanism}`; the file has "
                    + ", ".join(f"`{m.name}`" for m in models))
 

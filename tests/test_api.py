@@ -382,3 +382,31 @@ def test_the_api_page_runs_as_shown(tmp_path, monkeypatch):
     runner.run(test)
     got = runner.summarize(verbose=False)
     assert got.attempted > 30 and got.failed == 0
+
+
+def test_a_part_is_named_as_the_cli_names_it():
+    """A part (no drive, used by another mechanism) cannot be loaded to run alone: the words of
+    `mechc run --mechanism`, not "the file has no mechanism `arm`"."""
+    src = """
+mechanism main {
+    use a = arm()
+    drive d rotary at a.P from ground to a.Q { speed 60 rpm }
+}
+mechanism arm {
+    ground P = (0, 0)
+    joint  Q = (10, 0)
+    link l = [P, Q]
+}
+"""
+    assert mechc.loads(src).name == "main"
+    with pytest.raises(KeyError, match="`arm` is a part used by `main` and has no drive of its "
+                                       "own, so it cannot run alone"):
+        mechc.loads(src, mechanism="arm")
+
+
+def test_check_skips_a_schedule_that_does_not_fit(capsys, monkeypatch):
+    monkeypatch.setattr(sim, "available_memory", lambda: 1 << 10)
+    rc = main(["check", "--color", "never", str(EX / "fourbar.mech")])
+    out = capsys.readouterr()
+    assert rc == 0 and "Traceback" not in out.err
+    assert "its schedule was not run" in out.out + out.err
