@@ -330,30 +330,39 @@ def _design_model(mech, values, d: int, xy=None, radii=None, fields=None) -> Mod
     return Model(**fields, points=points, wheels=wheels)
 
 
+#: the Model's parts whose checks in ``check_model`` read dimensions (the slots' ends and
+#: pins, the wheels' sizes, the pairs' distances); a Model with none of them passes the same
+#: checks for every design as the file did, so a batch of it skips the per-design loop.
+#: tests/test_api.py reads compiler/checks.py to hold this list to what the checks read.
+SKETCH_CHECKED_PARTS = ("slots", "wheels", "pairs")
+
+
 def _model_checks(mech, values, ds) -> dict[int, Diagnostic]:
     """The first error of ``check_model`` for each design whose sketch has one (designs with
-    the same sketch are checked once)."""
+    the same sketch are checked once; none when no check reads a dimension of this Model)."""
     import dataclasses
 
     from .compiler.checks import check_model
     from .compiler.diagnostics import Diagnostics
 
+    if not any(getattr(mech.model, part) for part in SKETCH_CHECKED_PARTS):
+        return {}
     D = ds.xy.shape[0]
     key = np.concatenate([ds.xy.reshape(D, -1), ds.radii.reshape(D, -1)], axis=1)
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    found: dict[int, Diagnostic] = {}
+    inverse = inverse.reshape(-1)
     fields = {f.name: getattr(mech.model, f.name) for f in dataclasses.fields(mech.model)
               if f.init and f.name not in ("points", "wheels")}
-    for u, d in enumerate(first):
+    by_sketch: dict[int, Diagnostic] = {}
+    for u, d in enumerate(first.tolist()):
         if not ds.valid[d]:
             continue
         diags = Diagnostics()
-        check_model(_design_model(mech, values, int(d), ds.xy, ds.radii, fields), diags)
+        check_model(_design_model(mech, values, d, ds.xy, ds.radii, fields), diags)
         errors = [x for x in diags if x.is_error]
         if errors:
-            for e in np.flatnonzero(inverse.reshape(-1) == u):
-                found[int(e)] = errors[0]
-    return found
+            by_sketch[u] = errors[0]
+    return {d: by_sketch[u] for d, u in enumerate(inverse.tolist()) if u in by_sketch}
 
 
 def _not_placed(mech, out, d: int) -> Diagnostic:

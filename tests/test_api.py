@@ -410,3 +410,24 @@ def test_check_skips_a_schedule_that_does_not_fit(capsys, monkeypatch):
     out = capsys.readouterr()
     assert rc == 0 and "Traceback" not in out.err
     assert "its schedule was not run" in out.out + out.err
+
+
+def test_the_batch_runs_every_check_that_reads_a_dimension():
+    """A batch skips the per-design check_model for a Model without slots, wheels and pairs,
+    because today only those checks read dimensions. Hold that to compiler/checks.py: every
+    method of its checker that reads a coordinate, a radius, a distance or the tolerance must
+    be one of the checks of those parts (or a helper they call). A new dimension check
+    elsewhere (on links, say) fails here: add its part to SKETCH_CHECKED_PARTS."""
+    import ast
+
+    tree = ast.parse((ROOT / "compiler" / "checks.py").read_text(encoding="utf-8"))
+    checker = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "_Checker")
+    reads = {"x", "y", "radius", "dist", "_off_line", "tol", "module", "teeth"}
+    readers = {f.name for f in checker.body if isinstance(f, ast.FunctionDef)
+               and any(isinstance(n, ast.Attribute) and n.attr in reads for n in ast.walk(f))}
+    helpers = {"__init__", "dist", "_off_line", "_mesh_help"}
+    checks = {"slots", "wheels", "pairs"}
+    assert set(sim.SKETCH_CHECKED_PARTS) == checks
+    assert readers - helpers <= checks, (
+        f"check_model reads dimensions in {sorted(readers - helpers - checks)}: make batches "
+        "run it per design for those parts too (mechc/simulate.py SKETCH_CHECKED_PARTS)")
