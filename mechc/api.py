@@ -118,8 +118,6 @@ class Mechanism:
 
 
 def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:
-    if mechanism is not None and not isinstance(mechanism, str):
-        raise TypeError(f"mechanism must be a mechanism's name (a str), not {mechanism!r}")
     if result.diagnostics.has_errors:
         raise MechcError(result)
     models = result.models

@@ -1,5 +1,12 @@
 """Simulation glue between the compiler's Model/Plan and the runtime (used by the API and CLI).
 
+It owns what a run must satisfy before it starts: the cap on steps (the file's ``MAX_STEPS``)
+and the size estimate against the memory available (``check_size``, M0610, for one design or a
+batch); the validation of a batch's ``params`` (``design_values``: names, flat finite numbers,
+the params' ranges); the model checks of every design of a batch (``check_model`` per distinct
+sketch) and the contract that a batch's positions are NaN only where ``valid`` is false, each
+rejected design with its reason; and the packing of the runtime's arrays into Results.
+
 It raises the API's `SimulationError` (from ``errors.py``) and never imports ``api.py``: the API
 calls down into this module, not the other way round."""
 
@@ -23,8 +30,9 @@ from .errors import RunTooLarge, SimulationError
 from .runtime.execute import run_plan, unwrap_angles
 from .runtime.result import DesignResults, Result
 
-__all__ = ["MAX_STEPS", "available_memory", "check_size", "estimate_bytes", "sample_times",
-           "simulate_designs", "simulate_model"]
+__all__ = ["MAX_STEPS", "SKETCH_CHECKED_PARTS", "available_memory", "check_size",
+           "design_values", "estimate_bytes", "sample_times", "simulate_designs",
+           "simulate_model"]
 
 
 def sample_times(steps: int, duration: float) -> np.ndarray:
