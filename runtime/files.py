@@ -34,7 +34,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["OutputError", "atomic_path", "atomic_write", "check_writable",
+__all__ = ["OutputError", "atomic_path", "atomic_write", "check_writable", "output_error",
            "remove_stale_temporaries", "replace_contents"]
 
 _FLAGS = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0) \
@@ -57,6 +57,35 @@ class OutputError(OSError):
         return (type(self), (self.filename, self.strerror, self.errno))
 
 
+# OutputError is also the OSError subclass of its errno, so `except PermissionError` and the
+# like keep working: `output_error` picks the class.
+class OutputIsAFolder(OutputError, IsADirectoryError):
+    """OutputError: the path names a folder."""
+
+
+class OutputFolderMissing(OutputError, FileNotFoundError):
+    """OutputError: there is no folder to write in."""
+
+
+class OutputNotPermitted(OutputError, PermissionError):
+    """OutputError: the folder (or the file) may not be written."""
+
+
+class OutputNotAFolder(OutputError, NotADirectoryError):
+    """OutputError: what should be the folder is a file."""
+
+
+_KINDS: dict[int, type[OutputError]] = {
+    errno.EISDIR: OutputIsAFolder, errno.ENOENT: OutputFolderMissing,
+    errno.EACCES: OutputNotPermitted, errno.EPERM: OutputNotPermitted,
+    errno.ENOTDIR: OutputNotAFolder}
+
+
+def output_error(path: str | Path, reason: str, code: int | None = None) -> OutputError:
+    """The OutputError for ``path`` (of the OSError subclass that ``code`` names)."""
+    return _KINDS.get(code or 0, OutputError)(path, reason, code)
+
+
 def _reason(exc: OSError, path: Path) -> str:
     """The reason a write failed, in words: the system's, or plainer ones for a folder in the
     way or no folder to write in."""
@@ -64,7 +93,7 @@ def _reason(exc: OSError, path: Path) -> str:
     if exc.errno in (errno.EISDIR, errno.ENOTEMPTY, errno.EEXIST) and path.is_dir():
         return "it is a folder"
     if exc.errno == errno.ENOENT and not folder.is_dir():
-        return f"there is no folder `{folder}`"
+        return f"there is no folder `{folder}` to write `{path.name}` in"
     if exc.errno == errno.ENOTDIR and not folder.is_dir():
         return f"`{folder}` is not a folder"
     return exc.strerror or str(exc)
@@ -73,7 +102,7 @@ def _reason(exc: OSError, path: Path) -> str:
 def _as_output_error(exc: OSError, path: Path) -> OutputError:
     if isinstance(exc, OutputError):
         return exc
-    return OutputError(path, _reason(exc, path), exc.errno)
+    return output_error(path, _reason(exc, path), exc.errno)
 
 
 def check_writable(path: str | Path) -> OutputError | None:
@@ -84,19 +113,20 @@ def check_writable(path: str | Path) -> OutputError | None:
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
-        return OutputError(path, "it is a folder", errno.EISDIR)
+        return output_error(path, "it is a folder", errno.EISDIR)
     if not folder.exists():
-        return OutputError(path, f"there is no folder `{folder}`", errno.ENOENT)
+        return output_error(path, f"there is no folder `{folder}` to write `{path.name}` in",
+                            errno.ENOENT)
     if not folder.is_dir():
-        return OutputError(path, f"`{folder}` is not a folder", errno.ENOTDIR)
+        return output_error(path, f"`{folder}` is not a folder", errno.ENOTDIR)
     if not os.access(folder, os.W_OK | os.X_OK):
         try:
             readonly = bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
         except (OSError, AttributeError):
             readonly = False
         if readonly:
-            return OutputError(path, f"`{folder}` is on a read-only file system", errno.EROFS)
-        return OutputError(path, f"no permission to write in `{folder}`", errno.EACCES)
+            return output_error(path, f"`{folder}` is on a read-only file system", errno.EROFS)
+        return output_error(path, f"no permission to write in `{folder}`", errno.EACCES)
     return None
 
 
@@ -149,7 +179,7 @@ def _create_temporary(path: Path, suffix: str, mode: int | None) -> tuple[int, P
 def _open_temporary(path: Path, suffix: str, mode: int | None) -> tuple[int, Path]:
     folder = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
-        raise OutputError(path, "it is a folder", errno.EISDIR)
+        raise output_error(path, "it is a folder", errno.EISDIR)
     remove_stale_temporaries(path)
     while True:
         name = (f".{path.name}.{os.getpid()}-{threading.get_ident()}-{secrets.token_hex(4)}"
@@ -249,5 +279,5 @@ def replace_contents(path: str | Path, data: bytes) -> None:
     except OSError as exc:
         raise _as_output_error(exc, Path(path)) from None
     if not os.access(target, os.W_OK) or not st_mode & 0o222:
-        raise OutputError(path, "the file is read-only", errno.EACCES)
+        raise output_error(path, "the file is read-only", errno.EACCES)
     atomic_write(target, lambda f: f.write(data), mode=st_mode)

@@ -14,27 +14,27 @@ from typing import Any
 
 import numpy as np
 
-from .files import atomic_write
+from .files import atomic_write, check_writable, output_error
 
 __all__ = ["DesignResults", "Result"]
 
 
 def _target(path, what: str, suffix: str) -> Path:
     """``path`` checked before anything is written: a str or a Path ending in ``suffix``,
-    not a folder, in a folder that exists (TypeError, ValueError, OSError with the path)."""
+    not a folder, in a folder that exists and may be written (TypeError, ValueError, or the
+    OutputError, an OSError, that the writing would raise: "cannot write `OUT`: reason")."""
     if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"{what} takes a file's path (a str or a Path), not "
                         f"{type(path).__name__}")
     path = Path(path)
     if path.is_dir():
-        raise IsADirectoryError(errno.EISDIR, f"`{path}` is a folder: give the file's name, "
-                                f"e.g. `{path / ('result' + suffix)}`", str(path))
+        raise output_error(path, f"it is a folder: give the file's name, e.g. "
+                                 f"`{path / ('result' + suffix)}`", errno.EISDIR)
     if path.suffix.lower() != suffix:
         raise ValueError(f"`{path}` must end in {suffix}")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise FileNotFoundError(errno.ENOENT, f"no folder `{folder}` to write `{path.name}` in",
-                                str(folder))
+    problem = check_writable(path)
+    if problem is not None:
+        raise problem
     return path
 
 

@@ -520,3 +520,20 @@ def test_graph_interrupted_while_writing_leaves_nothing(interrupt, code, tmp_pat
     rc, err = _run(capsys, ["graph", str(FOURBAR), "-o", str(out), "--color", "never"])
     assert rc == code and err.endswith(("mechc: interrupted\n", "mechc: terminated\n"))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_output_error_is_also_the_oserror_of_its_errno(fourbar, tmp_path):
+    import pickle
+
+    with pytest.raises(IsADirectoryError):
+        fourbar.save(tmp_path)
+    with pytest.raises(FileNotFoundError, match="there is no folder"):
+        files.atomic_write(tmp_path / "none" / "a.bin", lambda f: f.write(b"x"))
+    ro = tmp_path / "ro.mech"
+    ro.write_text("x")
+    ro.chmod(0o444)
+    with pytest.raises(PermissionError) as exc:
+        files.replace_contents(ro, b"y")
+    again = pickle.loads(pickle.dumps(exc.value))
+    assert type(again) is type(exc.value) and str(again) == str(exc.value)
+    assert isinstance(again, OutputError)

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..runtime.files import OutputError, replace_contents
+from ..runtime.files import OutputError, output_error, replace_contents
 from .common import (
     EXIT_ERRORS,
     EXIT_OK,
@@ -127,7 +127,7 @@ def _one(path: Path, args: argparse.Namespace, color: bool) -> str:
         replace_contents(path, new)
     except OSError as exc:  # (replace_contents raises OutputError; anything else is one too)
         if not isinstance(exc, OutputError):
-            exc = OutputError(name, exc.strerror or str(exc), exc.errno)
+            exc = output_error(name, exc.strerror or str(exc), exc.errno)
         report_output_error(exc, color)
         return "failed"
     if not args.quiet:

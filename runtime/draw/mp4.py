@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import OutputError, atomic_path
+from ..files import atomic_path, output_error
 from .figure import Scene
 from .scene import Indices, Progress
 
@@ -111,7 +111,7 @@ def write_mp4(scene: Scene, indices: Indices, path: Path, fps: float,
                 last = said[-1] if said else ""
                 for code in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES):
                     if os.strerror(code).lower() in "\n".join(said).lower():
-                        raise OutputError(path, os.strerror(code), code)
+                        raise output_error(path, os.strerror(code), code)
                 raise EncoderFailed(f"ffmpeg could not encode the video (exit status {rc})",
                                     last)
 
