@@ -1,9 +1,15 @@
-"""The compiler as one call: read, parse, resolve, check, lower and analyse files."""
+"""The compiler as one call: read, parse, resolve, check, lower and analyse files.
+
+A :class:`Session` also decides which folders imports may read (its roots, section "Imports"
+of docs/language.md): the ones it is given, or else the folder of each file it compiles (the
+current folder for text).
+"""
 
 from __future__ import annotations
 
+import os
 import sys
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,8 +27,11 @@ from .resolve import Resolver
 from .rigidity import Mobility, analyze_rigidity
 from .source import SourceMap, Span
 
-__all__ = ["Analysis", "CompileResult", "Session", "compile_file", "compile_text",
+__all__ = ["Analysis", "CompileResult", "Roots", "Session", "compile_file", "compile_text",
            "resolve_design"]
+
+#: what ``root=`` takes: one folder, or several
+Roots = str | os.PathLike[str] | Sequence[str | os.PathLike[str]]
 
 
 @dataclass(frozen=True)
@@ -80,16 +89,37 @@ class CompileResult:
 
 
 class Session:
-    """One compilation over any number of files, sharing imports and one SourceMap."""
+    """One compilation over any number of files, sharing imports and one SourceMap.
 
-    def __init__(self) -> None:
+    ``root`` is the folder, or the folders, whose `.mech` files imports may read (besides the
+    standard library, `std/...`). Without it, each file added brings its own folder, and text
+    the current folder.
+    """
+
+    def __init__(self, root: Roots | None = None) -> None:
         self.sources = SourceMap()
         self.diagnostics = Diagnostics()
         self.resolver = Resolver(self.sources, self.diagnostics)
         self.files: list[FileResult] = []
         self._users: tuple[int, dict] | None = None  # (files read, _part_users() then)
+        self._fixed_roots = root is not None
+        if root is not None:
+            for folder in _root_list(root):
+                if not Path(folder).is_dir():
+                    raise ValueError(f"root `{os.fspath(folder)}` is not a folder")
+                self.resolver.add_root(folder)
+
+    @property
+    def roots(self) -> list[Path]:
+        """The folders (links resolved) whose `.mech` files imports may read."""
+        return list(self.resolver.roots)
+
+    def _default_root(self, folder: str | Path) -> None:
+        if not self._fixed_roots:
+            self.resolver.add_root(folder)
 
     def add_file(self, path: str | Path, display: str | None = None) -> FileResult:
+        self._default_root(Path(path).absolute().parent)
         with _deep_enough():
             unit = self.resolver.load(path, display)
             return self._finish(unit, display or str(path))
@@ -98,11 +128,15 @@ class Session:
         """Check many files as one library: all are read first, so that a part (a mechanism
         without drive) used by a mechanism in any of them, or in what they import, is known as
         a part when its own file is checked."""
+        paths = list(paths)
+        for p in paths:  # every file's folder is a root before any file's imports are read
+            self._default_root(Path(p).absolute().parent)
         with _deep_enough():
             units = [(self.resolver.load(p, str(p)), str(p)) for p in paths]
             return [self._finish(u, name) for u, name in units]
 
     def add_text(self, text: str, name: str = "<input>") -> FileResult:
+        self._default_root(Path.cwd())
         with _deep_enough():
             return self._finish(self.resolver.load_text(text, name), name)
 
@@ -142,7 +176,9 @@ class Session:
             else:
                 mobility = analyze_rigidity(model, graph, self.diagnostics)
             self._about_parts(model, first)
-            ok = self.diagnostics.errors_seen == mark
+            # a mechanism is ok only if its file is: an import that failed (or a file-level
+            # param in error) is an error of every mechanism in the file
+            ok = self.diagnostics.errors_seen == mark and not unit.failed
             result.analyses.append(Analysis(model, graph, mobility, ok, used_by))
             if ok and not used_by:
                 result.models.append(model)
@@ -235,8 +271,22 @@ def _deep_enough() -> Iterator[None]:
         sys.setrecursionlimit(old)
 
 
-def compile_file(path: str | Path) -> CompileResult:
+def _root_list(root: Roots) -> list[str | os.PathLike[str]]:
+    if isinstance(root, (str, os.PathLike)):
+        return [root]
+    if isinstance(root, bytes) or not isinstance(root, Sequence):
+        raise TypeError(f"root must be a folder's path or a list of them, not "
+                        f"{type(root).__name__}")
+    for r in root:
+        if not isinstance(r, (str, os.PathLike)):
+            raise TypeError(f"root must be a folder's path or a list of them; "
+                            f"{r!r} is a {type(r).__name__}")
+    return list(root)
+
+
+def compile_file(path: str | Path, root: Roots | None = None) -> CompileResult:
     """Compile one `.mech` file: every diagnostic and the Models of its valid mechanisms.
+    Its imports may read the `.mech` files below ``root`` (default: the file's folder).
 
     >>> r = compile_text("mechanism m { ground O = (0, 0); joint A = (0, 10)\\n"
     ...                  "link crank = [O, A]\\n"
@@ -244,14 +294,15 @@ def compile_file(path: str | Path) -> CompileResult:
     >>> r.ok, r.models[0].points[1].y
     (True, 10.0)
     """
-    s = Session()
+    s = Session(root)
     s.add_file(path)
     return s.result()
 
 
-def compile_text(text: str, name: str = "<input>") -> CompileResult:
-    """Compile `.mech` source given as a string (imports are relative to the current directory)."""
-    s = Session()
+def compile_text(text: str, name: str = "<input>", root: Roots | None = None) -> CompileResult:
+    """Compile `.mech` source given as a string. Imports are relative to the current folder
+    and may read the `.mech` files below ``root`` (default: the current folder)."""
+    s = Session(root)
     s.add_text(text, name)
     return s.result()
 

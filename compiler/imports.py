@@ -1,8 +1,11 @@
 """Files and imports: :class:`FileUnit` (one loaded file: its text, AST and file scope) and
 :class:`Loader`, which reads and parses files, follows their imports (paths relative to the
-importing file, and ``std/...`` from the bundled standard library), reports missing files,
-imports given twice and import cycles, brings the imported params and mechanisms into the file
-scope and evaluates every file-level param once. Resolving a mechanism is ``mechanism.py``'s job.
+importing file, and ``std/...`` from the bundled standard library), refuses imports that lead
+outside the roots or the library or to a file that is not `.mech` (``M0007``, decided on the
+path with its links resolved, before anything of the file is read) and imports of a folder, a
+pipe or a device (``M0008``), reports missing files, imports given twice and import cycles,
+brings the imported params and mechanisms into the file scope and evaluates every file-level
+param once. Resolving a mechanism is ``mechanism.py``'s job.
 """
 
 from __future__ import annotations
@@ -18,12 +21,21 @@ from .definitions import Definitions
 from .diagnostics import Diagnostics, Label
 from .names import Scope
 from .parse import parse_source
-from .reading import read_source, source_from_bytes
+from .reading import file_kind, read_source, source_from_bytes
 from .source import SourceFile, SourceMap
 from .suggest import closest
 from .values import EvalFail
 
-__all__ = ["FileUnit", "Loader"]
+__all__ = ["FileUnit", "Loader", "stdlib_folder"]
+
+
+def stdlib_folder() -> Path:
+    """The bundled standard library's folder (what `std/` names), links resolved."""
+    return Path(str(resources.files("mechc.stdlib"))).resolve()
+
+
+def _inside(path: Path, folders: list[Path]) -> bool:
+    return any(path == f or f in path.parents for f in folders)
 
 
 @dataclass(eq=False)
@@ -46,6 +58,14 @@ class Loader(Definitions):
         super().__init__(sources, diags)
         self.files: dict[str, FileUnit] = {}
         self.loading: list[str] = []
+        #: the folders (links resolved) whose `.mech` files imports may read, besides `std/`
+        self.roots: list[Path] = []
+
+    def add_root(self, folder: str | os.PathLike[str]) -> None:
+        """Let imports read the `.mech` files below ``folder`` (its links resolved)."""
+        real = Path(folder).resolve()
+        if real not in self.roots:
+            self.roots.append(real)
 
     def load(self, path: str | Path, display: str | None = None) -> FileUnit:
         """Read, parse and scope one file (and, recursively, what it imports)."""
@@ -125,24 +145,77 @@ class Loader(Definitions):
                              via=imp)
 
     def _import_path(self, unit: FileUnit, imp: ast.Import) -> tuple[Path | None, str]:
+        """The file an import names, links resolved, or None after its diagnostic. Whether it
+        may be read is decided on its path alone: nothing outside the roots is opened, probed
+        or listed."""
         raw = imp.path
-        if raw.startswith("std/"):
-            base = Path(str(resources.files("mechc.stdlib")))
+        std = raw.startswith("std/")
+        assert unit.sf is not None  # only a file that was read has imports
+        if std:
+            base = stdlib_folder()
+            allowed = [base]
             target = base / raw[4:]
             shown = raw
         else:
             here = unit.path.parent if unit.path is not None else Path(".")
+            allowed = self.roots
             target = here / raw
-            assert unit.sf is not None  # only a file that was read has imports
             shown = os.path.normpath(os.path.join(os.path.dirname(unit.sf.path), raw))
         try:
-            if target.is_file():
-                return target, shown
+            real = target.resolve()
+        except (OSError, RuntimeError):  # a loop of links
+            real = None
+        if real is None or not _inside(real, allowed):
+            lexical = Path(os.path.normpath(os.path.abspath(target)))
+            if std:
+                why = "it leaves the standard library"
+            elif _inside(lexical, allowed):
+                why = "it goes through a symbolic link to a place outside the folders " \
+                      "imports may read"
+            else:
+                why = "it is outside the folders imports may read"
+            self._refuse(imp, why, std)
+            return None, shown
+        try:
+            mode = real.stat().st_mode
+        except FileNotFoundError:
+            self._not_found(imp, target, std)
+            return None, shown
         except OSError as exc:
             self.diags.error("M0004", f"cannot read `{raw}`: {exc.strerror or exc}",
                              imp.path_span, "cannot be read",
                              help="check the path and the permissions of its folders")
             return None, shown
+        kind = file_kind(mode)
+        if kind is not None:
+            self.diags.error("M0008", f"cannot import `{raw}`: it is {kind}, not a file",
+                             imp.path_span, f"{kind}",
+                             help="an import names one `.mech` file"
+                                  + (": import the files in the folder one by one"
+                                     if kind == "a folder" else ""))
+            return None, shown
+        if not (raw.endswith(".mech") and real.suffix == ".mech"):
+            self._refuse(imp, "it is not a `.mech` file" if not raw.endswith(".mech")
+                         else "it is a link to a file that is not a `.mech` file", std)
+            return None, shown
+        return real, shown
+
+    def _refuse(self, imp: ast.Import, why: str, std: bool) -> None:
+        """M0007: the import is not followed, and nothing of its file is read or shown."""
+        if std:
+            note = "`std/...` names a file of the bundled standard library, and only that"
+            helptext = "write the path of a library file, such as `std/fourbar.mech` " \
+                       "(see docs/stdlib.md)"
+        else:
+            where = ", ".join(f"`{r}`" for r in self.roots) or "none"
+            note = f"imports may read `.mech` files below {where}, and `std/...`"
+            helptext = "import a `.mech` file inside the project; to allow another folder, " \
+                       "pass `--root DIR` or add it to MECHC_PATH (from Python: `root=`)"
+        self.diags.error("M0007", f"import `{imp.path}` is refused: {why}", imp.path_span,
+                         "refused: not read", notes=(note,), help=helptext)
+
+    def _not_found(self, imp: ast.Import, target: Path, std: bool) -> None:
+        raw = imp.path
         folder = target.parent
         guess = None
         try:
@@ -151,16 +224,15 @@ class Loader(Definitions):
                 guess = closest(target.name, names)
         except OSError:
             pass
-        where = "the standard library" if raw.startswith("std/") else f"`{folder}`"
+        where = "the standard library" if std else f"`{folder}`"
         if guess:
             helptext = f"did you mean `{Path(raw).parent / guess}`?"
-        elif raw.startswith("std/"):
+        elif std:
             helptext = "`std/...` names the bundled standard library; see docs/stdlib.md"
         else:
             helptext = "paths are relative to the importing file"
         self.diags.error("M0205", f"cannot find `{raw}`", imp.path_span,
                          f"no such file in {where}", help=helptext)
-        return None, shown
 
     def check_file_params(self, unit: FileUnit) -> None:
         """Evaluate every file-level param once (in mm), so errors in unused ones are seen."""

@@ -1,45 +1,134 @@
 """Reading a `.mech` file: its bytes to a registered :class:`~.source.SourceFile`, or a diagnostic.
 
-This module owns ``read_source`` (a path, with the size limit ``MAX_FILE_BYTES``, ``M0003``, and
-unreadable files, ``M0004``) and ``source_from_bytes`` (strict UTF-8 with an optional BOM; UTF-16,
+This module owns ``read_bytes`` (a path's bytes, read only from a regular file and only up to the
+size limit ``MAX_FILE_BYTES``, counted in bytes actually read, not in what ``stat`` claims),
+``read_source`` (the same, as diagnostics: too large ``M0003``, unreadable ``M0004``, a folder, a
+pipe or a device ``M0008``) and ``source_from_bytes`` (strict UTF-8 with an optional BOM; UTF-16,
 invalid UTF-8 and NUL bytes are ``M0001``). It parses nothing: that is :mod:`.parse`'s.
 """
 
 from __future__ import annotations
 
+import errno
+import os
+import stat
 from pathlib import Path
 
 from .diagnostics import Diagnostic, Diagnostics
 from .source import SourceFile, SourceMap, Span
 
-__all__ = ["MAX_FILE_BYTES", "read_source", "source_from_bytes"]
+__all__ = ["MAX_FILE_BYTES", "NotAFile", "TooLarge", "file_kind", "read_bytes", "read_source",
+           "source_from_bytes"]
 
 #: Files larger than this are refused (M0003): a mechanism is never this big, a mistake often is.
 MAX_FILE_BYTES = 8 * 1024 * 1024
+
+_CHUNK = 1 << 16
+
+
+class NotAFile(OSError):
+    """The path is a folder, a pipe, a socket or a device, not a regular file (``kind``)."""
+
+    def __init__(self, path: str, kind: str):
+        super().__init__(errno.EINVAL, f"is {kind}, not a file", path)
+        self.kind = kind
+
+
+class TooLarge(OSError):
+    """The file holds more than the limit; ``size`` is its size when known (else None)."""
+
+    def __init__(self, path: str, size: int | None):
+        super().__init__(errno.EFBIG, "file is too large", path)
+        self.size = size
+
+
+def file_kind(mode: int) -> str | None:
+    """None for a regular file, else what the path is, in words (`a folder`, …)."""
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISFIFO(mode):
+        return "a pipe (FIFO)"
+    if stat.S_ISCHR(mode):
+        return "a character device"
+    if stat.S_ISBLK(mode):
+        return "a block device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def read_bytes(path: str | Path, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of the regular file ``path`` (links followed), at most ``limit`` of them.
+
+    Raises :class:`NotAFile` at once for a folder, a pipe, a socket or a device (nothing is
+    opened that could block), :class:`TooLarge` when the file holds more than ``limit`` bytes
+    (whatever its size claims: a file under /proc, one still growing), and ``OSError`` when the
+    file cannot be read.
+    """
+    name = str(path)
+    kind = file_kind(os.stat(path).st_mode)
+    if kind is not None:
+        raise NotAFile(name, kind)
+    # O_NONBLOCK: should the path become a pipe between the stat and the open, opening it does
+    # not wait for a writer; the fstat below then refuses it.
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) \
+        | getattr(os, "O_BINARY", 0)
+    fd = os.open(path, flags)
+    try:
+        st = os.fstat(fd)
+        kind = file_kind(st.st_mode)
+        if kind is not None:
+            raise NotAFile(name, kind)
+        if st.st_size > limit:
+            raise TooLarge(name, st.st_size)
+        chunks: list[bytes] = []
+        got = 0
+        while got <= limit:
+            chunk = os.read(fd, min(_CHUNK, limit + 1 - got))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            got += len(chunk)
+        if got > limit:
+            raise TooLarge(name, None)
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
 
 
 def read_source(path: str | Path, sources: SourceMap, diags: Diagnostics,
                 display: str | None = None) -> SourceFile | None:
     """Read ``path`` as UTF-8 text and register it in ``sources``.
 
-    Returns None (with a diagnostic) for a file that cannot be read, is too large or is not text.
+    Returns None (with a diagnostic) for a file that cannot be read, is too large, is not a
+    regular file or is not text.
     """
     name = display or str(path)
     existing = sources.by_path(name)
     if existing is not None:
         return existing
     try:
-        size = Path(path).stat().st_size
-        if size > MAX_FILE_BYTES:
-            sf = sources.add(name, "")
-            diags.add(Diagnostic("M0003", f"file is too large to be a mechanism ({_mib(size)})",
-                                 Span(sf.id, 0, 0),
-                                 notes=(f"mechc reads files of up to {_mib(MAX_FILE_BYTES)}",),
-                                 help="check that this is the file you meant; split a large "
-                                      "library into several files that import each other",
-                                 snippet=False))
-            return None
-        data = Path(path).read_bytes()
+        data = read_bytes(path)
+    except NotAFile as exc:
+        sf = sources.add(name, "")
+        diags.add(Diagnostic("M0008", f"`{name}` is {exc.kind}, not a file", Span(sf.id, 0, 0),
+                             notes=("mechc reads `.mech` files; it opens no folder, pipe or "
+                                    "device, so that nothing can make it wait or read without "
+                                    "end",),
+                             help=_not_a_file_help(exc.kind), snippet=False))
+        return None
+    except TooLarge as exc:
+        sf = sources.add(name, "")
+        size = _mib(exc.size) if exc.size is not None else f"more than {_mib(MAX_FILE_BYTES)}"
+        diags.add(Diagnostic("M0003", f"file is too large to be a mechanism ({size})",
+                             Span(sf.id, 0, 0),
+                             notes=(f"mechc reads files of up to {_mib(MAX_FILE_BYTES)}",),
+                             help="check that this is the file you meant; split a large "
+                                  "library into several files that import each other",
+                             snippet=False))
+        return None
     except OSError as exc:
         sf = sources.add(name, "")
         diags.add(Diagnostic("M0004", f"cannot read `{name}`: {exc.strerror or exc}",
@@ -47,6 +136,13 @@ def read_source(path: str | Path, sources: SourceMap, diags: Diagnostics,
                              snippet=False))
         return None
     return source_from_bytes(name, data, sources, diags)
+
+
+def _not_a_file_help(kind: str) -> str:
+    if kind == "a folder":
+        return "name a `.mech` file in it (`mechc check` also takes a folder and checks every " \
+               "`.mech` file below it)"
+    return "save the text to a `.mech` file and name that file"
 
 
 def source_from_bytes(name: str, data: bytes, sources: SourceMap,

@@ -85,7 +85,8 @@ def test_import_paths_are_relative_to_the_importing_file(tmp_path):
     write(tmp_path, "lib/more.mech", 'import "parts.mech"\nparam twice = 2 * arm\n')
     main = write(tmp_path, "app/deep/main.mech",
                  using('import "../../lib/more.mech"', "(twice, 0)"))
-    r = ok(compile_file(main))
+    # `..` may leave the file's folder when the root (here the project) allows it
+    r = ok(compile_file(main, root=tmp_path))
     assert xy(r, "m", "A") == pytest.approx((50.0, 0.0))
 
 

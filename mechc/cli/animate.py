@@ -22,6 +22,7 @@ from .common import (
     LazyProgress,
     add_color_option,
     add_mechanism_option,
+    add_root_option,
     add_sampling_options,
     run_setup,
     sampling_usage,
@@ -99,6 +100,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                         "so), instead of stopping")
     add_mechanism_option(p)
     add_color_option(p)
+    add_root_option(p)
     p.add_argument("-q", "--quiet", action="store_true", help="print only diagnostics")
     return p
 

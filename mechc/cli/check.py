@@ -10,7 +10,17 @@ import argparse
 import sys
 from typing import TYPE_CHECKING, Any
 
-from .common import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, add_color_option, collect, usage, use_color
+from .common import (
+    EXIT_ERRORS,
+    EXIT_OK,
+    EXIT_USAGE,
+    add_color_option,
+    add_root_option,
+    collect,
+    import_roots,
+    usage,
+    use_color,
+)
 
 if TYPE_CHECKING:
     from ..compiler import Analysis, CompileResult
@@ -35,6 +45,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     check.add_argument("--format", choices=("text", "json"), default="text",
                        help="how to print diagnostics (default: %(default)s)")
     add_color_option(check, "colour diagnostics (default: %(default)s: only on a terminal)")
+    add_root_option(check)
     check.add_argument("-q", "--quiet", action="store_true", help="print only diagnostics")
     return check
 
@@ -48,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         for msg in problems:
             usage(msg)
         return EXIT_USAGE
-    session = Session()
+    session = Session(import_roots(args, args.paths))
     session.add_files(files)
     result = session.result()
     failed, not_run = _run_schedules(result)

@@ -1,11 +1,13 @@
 """What every `mechc` command shares, and the only module of ``mechc.cli`` a command imports:
 the exit codes, the argument parser's class and the options several commands repeat (colour,
---mechanism, the sampling flags of `run` and `animate`), collecting `.mech` files from the
-command line, compiling one file and choosing its mechanism, planning it, simulating it with the
-progress bar (`LazyProgress`) and reporting diagnostics, colour choice and usage errors. It owns
-no command: each command's options and work are in its own module, and ``mechc/cli/__init__.py``
-puts them together. Everything heavy (the compiler, numpy, rich) is imported inside functions,
-so that `mechc --help` stays quick.
+--mechanism, --root, the sampling flags of `run` and `animate`), collecting `.mech` files from
+the command line (a link below a folder that leads outside it is refused), the folders imports
+may read (`import_roots`: the files' folders, --root, MECHC_PATH), compiling one file and
+choosing its mechanism, planning it, simulating it with the progress bar (`LazyProgress`) and
+reporting diagnostics, colour choice and usage errors. It owns no command: each command's
+options and work are in its own module, and ``mechc/cli/__init__.py`` puts them together.
+Everything heavy (the compiler, numpy, rich) is imported inside functions, so that `mechc
+--help` stays quick.
 """
 
 from __future__ import annotations
@@ -21,12 +23,16 @@ if TYPE_CHECKING:
     from ..compiler import Analysis, CompileResult, Model, Plan
     from ..runtime.result import Result
 
-__all__ = ["EXIT_ERRORS", "EXIT_INTERNAL", "EXIT_OK", "EXIT_USAGE", "LazyProgress", "Parser",
-           "RunSetup", "add_color_option", "add_mechanism_option", "add_sampling_options",
-           "choose", "collect", "compile_one", "plan_or_report", "planned", "run_setup",
-           "sampling_usage", "simulate_or_report", "usage", "use_color"]
+__all__ = ["EXIT_ERRORS", "EXIT_INTERNAL", "EXIT_OK", "EXIT_USAGE", "PATH_VARIABLE",
+           "LazyProgress", "Parser", "RunSetup", "add_color_option", "add_mechanism_option",
+           "add_root_option", "add_sampling_options", "choose", "collect", "compile_one",
+           "import_roots", "plan_or_report", "planned", "run_setup", "sampling_usage",
+           "simulate_or_report", "usage", "use_color"]
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 70
+
+#: the environment variable of further folders imports may read (like --root), `:`-separated
+PATH_VARIABLE = "MECHC_PATH"
 
 #: what `run_setup` hands to `run` and `animate`: (result, model, plan, steps, duration)
 RunSetup = tuple["CompileResult", "Model", "Plan", int, float]
@@ -53,6 +59,22 @@ def add_mechanism_option(p: argparse.ArgumentParser) -> None:
     """--mechanism NAME (read by `choose`)."""
     p.add_argument("--mechanism", metavar="NAME",
                    help="which mechanism of the file (default: the last one)")
+
+
+def _folder(text: str) -> Path:
+    p = Path(text)
+    if not p.is_dir():
+        raise argparse.ArgumentTypeError(f"`{text}` is not a folder")
+    return p
+
+
+def add_root_option(p: argparse.ArgumentParser) -> None:
+    """--root DIR, repeatable (read by `import_roots`)."""
+    p.add_argument("--root", action="append", type=_folder, default=[], metavar="DIR",
+                   help="let imports also read the `.mech` files below DIR (repeatable; "
+                        "without it imports may read only below the folder of each file "
+                        f"named, or each folder checked, and `std/...`; {PATH_VARIABLE}, "
+                        f"folders separated by `{os.pathsep}`, adds more)")
 
 
 def add_sampling_options(p: argparse.ArgumentParser) -> None:
@@ -89,9 +111,23 @@ def usage(message: str) -> int:
 # ---- files -----------------------------------------------------------------------------------
 
 
+def import_roots(args: argparse.Namespace, named: Sequence[str]) -> list[Path]:
+    """The folders whose `.mech` files imports may read (docs/language.md, "Imports"): each
+    folder named and the folder of each file named, the --root folders, and the folders of
+    MECHC_PATH (empty entries and entries that are no folder are ignored)."""
+    roots = [p if p.is_dir() else p.parent for p in map(Path, named)]
+    roots.extend(getattr(args, "root", None) or ())
+    for entry in os.environ.get(PATH_VARIABLE, "").split(os.pathsep):
+        if entry and Path(entry).is_dir():
+            roots.append(Path(entry))
+    return list(dict.fromkeys(r.absolute() for r in roots))
+
+
 def collect(paths: Sequence[str]) -> tuple[list[Path], list[str]]:
     """The `.mech` files named or found below the folders named (hidden ones skipped), and the
-    problems with the paths (each a usage error)."""
+    problems with the paths (each a usage error). A file named is taken as it is; one found
+    below a folder is refused when it is a link that leads outside that folder (a project
+    checked by CI must not make mechc read, show or rewrite a file elsewhere)."""
     files: list[Path] = []
     problems: list[str] = []
     for raw in paths:
@@ -104,7 +140,14 @@ def collect(paths: Sequence[str]) -> tuple[list[Path], list[str]]:
                 if not found:
                     os.listdir(p)  # an unreadable folder says so here
                     problems.append(f"no `.mech` files under `{raw}`")
-                files.extend(found)
+                real = p.resolve()
+                for f in found:
+                    if real in f.resolve().parents:
+                        files.append(f)
+                    else:
+                        problems.append(f"`{f}` is a link to a file outside `{raw}`: not "
+                                        "read (name it on the command line to check it "
+                                        "anyway)")
             elif p.exists():
                 files.append(p)
             else:
@@ -124,7 +167,7 @@ def compile_one(args: argparse.Namespace,
     from ..compiler import Session
     from ..compiler.render import print_diagnostics
 
-    session = Session()
+    session = Session(import_roots(args, [args.file]))
     session.add_file(args.file, args.file)
     result = session.result()
     print_diagnostics(result.diagnostics.sorted(), result.sources, sys.stderr,
@@ -174,7 +217,7 @@ def plan_or_report(result: CompileResult, analysis: Analysis,
 def planned(args: argparse.Namespace) -> tuple[CompileResult, Analysis, Plan] | int:
     """Compile FILE and plan its chosen mechanism: (result, analysis, plan), or an exit code
     after the diagnostics have been printed."""
-    if not Path(args.file).is_file():
+    if not Path(args.file).exists():  # (a folder, a pipe or a device: M0008 when it is read)
         return usage(f"no such file: `{args.file}`")
     result, analysis = compile_one(args)
     if analysis is None:

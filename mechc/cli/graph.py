@@ -15,6 +15,7 @@ from .common import (
     EXIT_USAGE,
     add_color_option,
     add_mechanism_option,
+    add_root_option,
     choose,
     compile_one,
     usage,
@@ -36,6 +37,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                        help="the picture to write: .png or .svg")
     add_mechanism_option(graph)
     add_color_option(graph)
+    add_root_option(graph)
     return graph
 
 
@@ -43,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.suffix not in (".png", ".svg"):
         return usage(f"`{args.output}` must end in .png or .svg")
-    if not Path(args.file).is_file():
+    if not Path(args.file).exists():
         return usage(f"no such file: `{args.file}`")
     # a graph is drawn even when the rigidity analysis found problems: it shows them
     result, _ = compile_one(args, need_ok=False)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import EXIT_OK, add_color_option, add_mechanism_option, planned
+from .common import EXIT_OK, add_color_option, add_mechanism_option, add_root_option, planned
 
 __all__ = ["add_parser", "run"]
 
@@ -25,6 +25,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     add_mechanism_option(plan)
     plan.add_argument("--json", action="store_true", help="print the plan as JSON")
     add_color_option(plan)
+    add_root_option(plan)
     return plan
 
 

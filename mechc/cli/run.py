@@ -16,6 +16,7 @@ from .common import (
     EXIT_OK,
     add_color_option,
     add_mechanism_option,
+    add_root_option,
     add_sampling_options,
     run_setup,
     sampling_usage,
@@ -50,6 +51,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("npz", "csv"), default="npz",
                    help="csv also writes a tidy CSV (time, point, x, y) beside the .npz")
     add_color_option(p)
+    add_root_option(p)
     p.add_argument("-q", "--quiet", action="store_true", help="print only diagnostics")
     return p
 
