@@ -68,6 +68,23 @@ A warning: the file is valid but defines no mechanism. That is exactly right for
 shared `param`s that other files import, and then there is nothing to do; the warning only says
 that checking this file on its own checks nothing that could be simulated. Check the file that
 imports it instead, or add a `mechanism NAME { ... }`. The exit status stays 0."""),
+    "M0007": ("files/m0007_import_etc_passwd", """
+An `import` was refused, and nothing of the file it names was read or shown. Imports may read
+only `.mech` files below the roots (the folder of each file named on the command line, each
+folder checked, every `--root DIR` and the folders of `MECHC_PATH`; from Python, `root=`) and
+the standard library (`std/...`). The message says why: the path leaves the roots (an absolute
+path such as `/etc/passwd`, or `..` climbing out), it goes through a symbolic link to a place
+outside them (links are resolved before the check), `std/..` leaves the standard library, or
+the file is not a `.mech` file. This keeps a file from someone else from making mechc print
+another file (its lines would appear in syntax errors) in CI or in a service. Move the file
+into the project, or allow its folder with `--root DIR`."""),
+    "M0008": ("files/m0008_named_pipe", """
+A folder, a named pipe (FIFO), a socket or a device (`/dev/zero`, a terminal) was given where
+mechc expects a file: on the command line of `run`, `plan`, `graph`, `animate` or `check`, or
+in an `import`. mechc refuses it at once, before opening it, since reading it could wait for
+ever (a pipe nothing writes to) or never end (`/dev/zero`). `/dev/stdin` is read when standard
+input is a file (`mechc check /dev/stdin < lib.mech`) and refused when it is a pipe. Name a
+`.mech` file; `mechc check` takes a folder and checks every `.mech` file below it."""),
     # ---- M01xx syntax
     "M0101": ("syntax/m0101_missing_comma", """
 The parser met a token that cannot stand at this place. The message says what was expected and

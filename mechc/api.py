@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .compiler import CompileResult, Diagnostic, Model, Session
+from .compiler.driver import Roots
 from .compiler.plan import compile_plan
 from .compiler.steps import Plan, PlanError
 from .errors import MechcError, SimulationError
@@ -89,19 +90,25 @@ def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:
                    + ", ".join(f"`{m.name}`" for m in models))
 
 
-def load(path: str | Path, mechanism: str | None = None) -> Mechanism:
+def load(path: str | Path, mechanism: str | None = None, *,
+         root: Roots | None = None) -> Mechanism:
     """Compile a `.mech` file; the last mechanism unless ``mechanism`` names one.
 
-    Raises :class:`MechcError` (with the rendered diagnostics) when the file has errors.
+    Its imports may read the `.mech` files below ``root`` (a folder or a list of folders;
+    default: the file's folder) and `std/...`. Raises :class:`MechcError` (with the rendered
+    diagnostics) when the file has errors.
     """
-    s = Session()
+    s = Session(root)
     s.add_file(path, str(path))
     return _pick(s.result(), mechanism)
 
 
-def loads(text: str, mechanism: str | None = None, name: str = "<string>") -> Mechanism:
-    """Compile `.mech` source text."""
-    s = Session()
+def loads(text: str, mechanism: str | None = None, name: str = "<string>", *,
+          root: Roots | None = None) -> Mechanism:
+    """Compile `.mech` source text. Its imports are relative to the current folder and may read
+    the `.mech` files below ``root`` (default: the current folder) and `std/...`; text from
+    someone else should be given ``root=`` a folder of its own (or one with no `.mech` files)."""
+    s = Session(root)
     s.add_text(text, name)
     return _pick(s.result(), mechanism)
 

@@ -110,7 +110,8 @@ def check_in_process(path: Path, capsys) -> tuple[int, str]:
     temporary folder, and with ffmpeg hidden, so that the output is the same on every
     machine)."""
     capsys.readouterr()
-    first = path.read_bytes().split(b"\n", 1)[0]
+    # (a case may be a named pipe, M0008: reading it here would wait for ever)
+    first = path.read_bytes().split(b"\n", 1)[0] if path.is_file() else b""
     if first.strip() == b"# mechc: run":
         import tempfile
         with tempfile.TemporaryDirectory() as tmp:

@@ -85,7 +85,7 @@ def _one(path: Path, args: argparse.Namespace, color: bool) -> str:
     """Format one file: "changed", "unchanged" or "failed" (diagnostics printed)."""
     from ..compiler.diagnostics import Diagnostics, InternalError
     from ..compiler.fmt import format_sourcefile
-    from ..compiler.reading import read_source
+    from ..compiler.reading import read_bytes, read_source
     from ..compiler.render import print_diagnostics
     from ..compiler.source import SourceMap
 
@@ -101,7 +101,7 @@ def _one(path: Path, args: argparse.Namespace, color: bool) -> str:
         print_diagnostics(diags.sorted(), sources, sys.stderr, color=color)
         return "failed"
     try:
-        raw = path.read_bytes()
+        raw = read_bytes(path)  # bounded, and no pipe or device, as read_source
     except OSError as exc:
         print(f"mechc: error: cannot read `{name}`: {exc.strerror or exc}", file=sys.stderr)
         return "failed"
@@ -127,11 +127,11 @@ def _one(path: Path, args: argparse.Namespace, color: bool) -> str:
 def _stdin(args: argparse.Namespace, color: bool) -> int:
     from ..compiler.diagnostics import Diagnostics
     from ..compiler.fmt import format_sourcefile
-    from ..compiler.reading import source_from_bytes
+    from ..compiler.reading import MAX_FILE_BYTES, source_from_bytes
     from ..compiler.render import print_diagnostics
     from ..compiler.source import SourceMap
 
-    data = sys.stdin.buffer.read()
+    data = sys.stdin.buffer.read(MAX_FILE_BYTES + 1)  # one byte over is enough for M0003
     sources, diags = SourceMap(), Diagnostics()
     sf = source_from_bytes("<stdin>", data, sources, diags)
     out = format_sourcefile(sf, diags) if sf is not None else None

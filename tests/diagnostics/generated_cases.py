@@ -1,7 +1,8 @@
 """Golden diagnostic cases whose input is made at test time instead of being committed.
 
 Some inputs cannot sensibly live in the repository: a file larger than mechc reads (M0003), a
-file that cannot be read (M0004), an expression nested thousands of levels deep (M0005). Each
+file that cannot be read (M0004), an expression nested thousands of levels deep (M0005), a
+symbolic link that leads out of the project (M0007), a named pipe (M0008). Each
 entry below writes its input into a temporary folder; its golden output is committed as
 ``tests/diagnostics/<name>.err`` like every other case, and the runner in
 ``tests/test_diagnostics_golden.py`` checks it the same way.
@@ -98,6 +99,34 @@ def _nested(folder: Path, opener: str, closer: str, depth: int, name: str) -> Pa
     return path
 
 
+def _fifo(folder: Path) -> Path:
+    import os
+
+    path = folder / "fourbar.mech"
+    os.mkfifo(path)  # nothing ever writes to it: reading it would wait for ever
+    return path
+
+
+def _imports_fifo(folder: Path) -> Path:
+    import os
+
+    os.mkfifo(folder / "dims.mech")
+    path = folder / "fourbar.mech"
+    path.write_text('import "dims.mech"\n' + _FOURBAR, encoding="utf-8")
+    return path
+
+
+def _link_outside(folder: Path) -> Path:
+    project, elsewhere = folder / "project", folder / "elsewhere"
+    project.mkdir()
+    elsewhere.mkdir()
+    (elsewhere / "secret.mech").write_text("SECRET-TOKEN = 1234\n", encoding="utf-8")
+    (project / "dims.mech").symlink_to(elsewhere / "secret.mech")
+    path = project / "fourbar.mech"
+    path.write_text('import "dims.mech"\n' + _FOURBAR, encoding="utf-8")
+    return path
+
+
 GENERATED: tuple[GeneratedCase, ...] = (
     GeneratedCase(
         "files/m0003_file_too_large",
@@ -127,4 +156,17 @@ GENERATED: tuple[GeneratedCase, ...] = (
         "a four-bar whose crank length is `20` after 150 minus signs: "
         "`param crank_length = - - - ... - 20`",
         lambda folder: _nested(folder, "- ", "", 150, "fourbar.mech")),
+    GeneratedCase(
+        "files/m0007_import_link_outside",
+        "a four-bar whose folder holds `dims.mech`, a symbolic link to a file in another "
+        "folder; the four-bar imports `dims.mech`",
+        _link_outside),
+    GeneratedCase(
+        "files/m0008_named_pipe",
+        "`fourbar.mech` is a named pipe (made with `mkfifo`) that nothing writes to",
+        _fifo),
+    GeneratedCase(
+        "files/m0008_import_named_pipe",
+        "a four-bar that imports `dims.mech`, a named pipe that nothing writes to",
+        _imports_fifo),
 )
