@@ -59,8 +59,9 @@ def file_kind(mode: int) -> str | None:
     return "not a regular file"
 
 
-def read_bytes(path: str | Path, limit: int = MAX_FILE_BYTES) -> bytes:
-    """The bytes of the regular file ``path`` (links followed), at most ``limit`` of them.
+def read_bytes(path: str | Path, limit: int | None = None) -> bytes:
+    """The bytes of the regular file ``path`` (links followed), at most ``limit`` of them
+    (default ``MAX_FILE_BYTES``).
 
     Raises :class:`NotAFile` at once for a folder, a pipe, a socket or a device (nothing is
     opened that could block), :class:`TooLarge` when the file holds more than ``limit`` bytes
@@ -68,6 +69,7 @@ def read_bytes(path: str | Path, limit: int = MAX_FILE_BYTES) -> bytes:
     file cannot be read.
     """
     name = str(path)
+    limit = MAX_FILE_BYTES if limit is None else limit
     kind = file_kind(os.stat(path).st_mode)
     if kind is not None:
         raise NotAFile(name, kind)
