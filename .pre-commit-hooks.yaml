@@ -22,7 +22,7 @@
   files: \.mech$
 - id: mechc-check
   name: mechc check
-  description: Check .mech files; fail on any error (warnings are printed, not fatal).
-  entry: mechc check
+  description: Check .mech files; fail on any error (warnings are printed, not fatal); imports may read the whole repository (--root .).
+  entry: mechc check --root .
   language: python
   files: \.mech$

@@ -56,8 +56,8 @@ mechanism. mechc refuses the file without reading it. Check the path; keep data 
 of mechanism files, and split a large library into several files that import each other."""),
     "M0004": ("files/m0004_permission_denied", """
 The operating system refused to let mechc read the file; the message ends with its reason (for
-example `Permission denied`, or `Is a directory`). Check the path, and that your user may read
-the file (`ls -l`, `chmod u+r FILE`)."""),
+example `Permission denied`; a folder, a pipe or a device is M0008). Check the path, and that
+your user may read the file (`ls -l`, `chmod u+r FILE`)."""),
     "M0005": ("files/m0005_nested_parentheses", """
 An expression nests brackets, or operators, more than @MAX_NESTING@ levels deep
 (`MAX_NESTING`). A hand-written mechanism never comes close; this usually means text produced

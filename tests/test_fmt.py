@@ -668,7 +668,8 @@ def test_pre_commit_hooks_are_defined():
     assert set(hooks) == {"mechc-fmt", "mechc-fmt-check", "mechc-check"}
     assert hooks["mechc-fmt"]["entry"] == "mechc fmt"
     assert hooks["mechc-fmt-check"]["entry"] == "mechc fmt --check"
-    assert hooks["mechc-check"]["entry"] == "mechc check"
+    # pre-commit runs hooks at the repository's top: imports may read the whole checkout
+    assert hooks["mechc-check"]["entry"] == "mechc check --root ."
     for hook in hooks.values():
         assert hook["language"] == "python"
         assert re.search(hook["files"], "lib/walker.mech")
