@@ -207,8 +207,9 @@ class Loader(Definitions):
             helptext = "write the path of a library file, such as `std/fourbar.mech` " \
                        "(see docs/stdlib.md)"
         else:
-            where = ", ".join(f"`{r}`" for r in self.roots) or "none"
-            note = f"imports may read `.mech` files below {where}, and `std/...`"
+            where = ", ".join(f"`{r}`" for r in self.roots)
+            note = f"imports may read `.mech` files below {where}, and `std/...`" if where \
+                else "imports may read only `std/...` here (no folder was given as a root)"
             helptext = "import a `.mech` file inside the project; to allow another folder, " \
                        "pass `--root DIR` or add it to MECHC_PATH (from Python: `root=`)"
         self.diags.error("M0007", f"import `{imp.path}` is refused: {why}", imp.path_span,
@@ -218,9 +219,10 @@ class Loader(Definitions):
         raw = imp.path
         folder = target.parent
         guess = None
-        try:
-            if folder.is_dir():
-                names = [p.name for p in folder.iterdir() if p.suffix == ".mech"]
+        try:  # (the folder, links resolved, is inside a root: `_import_path` checked)
+            listed = target.resolve().parent
+            if listed.is_dir():
+                names = [p.name for p in listed.iterdir() if p.suffix == ".mech"]
                 guess = closest(target.name, names)
         except OSError:
             pass
