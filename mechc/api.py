@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .compiler import CompileResult, Diagnostic, Model, Session
+from .compiler.driver import Roots
 from .compiler.plan import compile_plan
 from .compiler.steps import Plan, PlanError
 from .errors import MechcError, RunTooLarge, SimulationError
@@ -138,10 +139,13 @@ def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:
                    + ", ".join(f"`{m.name}`" for m in models))
 
 
-def load(path: str | Path, mechanism: str | None = None) -> Mechanism:
+def load(path: str | Path, mechanism: str | None = None, *,
+         root: Roots | None = None) -> Mechanism:
     """Compile a `.mech` file; the last mechanism unless ``mechanism`` names one.
 
-    Raises :class:`MechcError` (with the rendered diagnostics) when the file has errors.
+    Its imports may read the `.mech` files below ``root`` (a folder or a list of folders;
+    default: the file's folder) and `std/...`. Raises :class:`MechcError` (with the rendered
+    diagnostics) when the file has errors.
     """
     if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"load takes a file's path (a str or a Path), not "
@@ -149,13 +153,16 @@ def load(path: str | Path, mechanism: str | None = None) -> Mechanism:
                                                      if isinstance(path, bytes) else ""))
     if mechanism is not None and not isinstance(mechanism, str):
         raise TypeError(f"mechanism must be a mechanism's name (a str), not {mechanism!r}")
-    s = Session()
+    s = Session(root)
     s.add_file(path, str(path))
     return _pick(s.result(), mechanism)
 
 
-def loads(text: str, mechanism: str | None = None, name: str = "<string>") -> Mechanism:
-    """Compile `.mech` source text."""
+def loads(text: str, mechanism: str | None = None, name: str = "<string>", *,
+          root: Roots | None = None) -> Mechanism:
+    """Compile `.mech` source text. Its imports are relative to the current folder and may read
+    the `.mech` files below ``root`` (default: the current folder) and `std/...`; text from
+    someone else should be given ``root=`` a folder of its own (or one with no `.mech` files)."""
     if not isinstance(text, str):
         raise TypeError(f"loads takes the source as a str, not {type(text).__name__}"
                         + ("; decode it first: loads(data.decode('utf-8'))"
@@ -165,6 +172,6 @@ def loads(text: str, mechanism: str | None = None, name: str = "<string>") -> Me
                         f"{type(name).__name__}")
     if mechanism is not None and not isinstance(mechanism, str):
         raise TypeError(f"mechanism must be a mechanism's name (a str), not {mechanism!r}")
-    s = Session()
+    s = Session(root)
     s.add_text(text, name)
     return _pick(s.result(), mechanism)
