@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import sys
-from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import ast
 from .checks import check_model
-from .definitions import MAX_DEFINITION_DEPTH
+from .definitions import deep_enough as _deep_enough
 from .diagnostics import Diagnostic, Diagnostics, Severity
 from .imports import FileUnit
 from .instance import annotate_parts
@@ -223,18 +221,6 @@ class Session:
             return design
         finally:
             res.diags, res.memo, res.ranges, res.overrides, res.override_scope = saved
-
-
-@contextmanager
-def _deep_enough() -> Iterator[None]:
-    """Room for definitions that refer to later ones (up to MAX_DEFINITION_DEPTH of them,
-    each a few Python frames deep); Python 3.11 frames do not use the C stack."""
-    old = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(old, 12 * MAX_DEFINITION_DEPTH + 2000))
-    try:
-        yield
-    finally:
-        sys.setrecursionlimit(old)
 
 
 def compile_file(path: str | Path) -> CompileResult:

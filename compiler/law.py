@@ -13,10 +13,19 @@ Ops: ``("const", v)``, ``("t",)``, ``("neg", a)``, ``("add"|"sub"|"mul"|"div"|"p
 
 from __future__ import annotations
 
+import contextlib
+import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["FUNCTIONS", "DriveLaw", "evaluate_law", "law_from_json", "law_to_json"]
+__all__ = ["FUNCTIONS", "MAX_LAW_DEPTH", "DriveLaw", "evaluate_law", "json_room", "law_depth",
+           "law_from_json", "law_to_json"]
+
+#: The deepest law a drive may have (``M0413``): two chains of the parser's 2 000 terms, one
+#: inside the other's brackets. Walks over laws keep their own stacks; only the JSON of a plan
+#: (the standard library's encoder) recurses, within :func:`json_room`.
+MAX_LAW_DEPTH = 4000
 
 #: The math functions a law may call, with their arity.
 FUNCTIONS = {"sin": 1, "cos": 1, "tan": 1, "asin": 1, "acos": 1, "atan": 1, "atan2": 2,
@@ -57,72 +66,162 @@ class DriveLaw:
 
 
 def evaluate_law(expr: tuple, t):
-    """Evaluate a law expression with numpy at times ``t`` (an array)."""
+    """Evaluate a law expression with numpy at times ``t`` (an array).
+
+    The walk keeps its own stack, so a law as deep as the parser allows (a chain of 2 000
+    terms folds to a tree 2 000 deep) needs no Python recursion."""
     import numpy as np
 
-    op = expr[0]
+    done: dict[int, Any] = {}  # id(node) -> its value, for the nodes evaluated so far
+    stack: list[tuple[tuple, bool]] = [(expr, False)]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        while stack:
+            node, ready = stack.pop()
+            if id(node) in done:
+                continue
+            kids = _children(node)
+            if not ready and kids:
+                stack.append((node, True))
+                stack.extend((k, False) for k in kids if id(k) not in done)
+                continue
+            done[id(node)] = _apply(np, node, [done[id(k)] for k in kids], t)
+    return done[id(expr)]
+
+
+def _children(node: tuple) -> list[tuple]:
+    """The sub-laws of one law node (its operands that are laws themselves)."""
+    op = node[0]
+    if op in ("const", "t"):
+        return []
+    if op == "fn":
+        return list(node[2:])
+    if op == "interp":
+        return [node[1]]
+    return list(node[1:])
+
+
+def _apply(np: Any, node: tuple, args: list, t):
+    """One law node's value from its operands' values."""
+    op = node[0]
     if op == "const":
-        return expr[1]
+        return node[1]
     if op == "t":
         return t
     if op == "neg":
-        return -evaluate_law(expr[1], t)
-    if op in ("add", "sub", "mul", "div", "pow"):
-        a = evaluate_law(expr[1], t)
-        b = evaluate_law(expr[2], t)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            if op == "add":
-                return np.add(a, b)
-            if op == "sub":
-                return np.subtract(a, b)
-            if op == "mul":
-                return np.multiply(a, b)
-            if op == "div":
-                return np.divide(a, b)
-            return np.power(a, b)
+        return np.negative(args[0])
+    if op == "add":
+        return np.add(args[0], args[1])
+    if op == "sub":
+        return np.subtract(args[0], args[1])
+    if op == "mul":
+        return np.multiply(args[0], args[1])
+    if op == "div":
+        return np.divide(args[0], args[1])
+    if op == "pow":
+        return np.power(args[0], args[1])
     if op == "fn":
-        name = expr[1]
-        args = [evaluate_law(e, t) for e in expr[2:]]
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            if name == "atan2":
-                return np.arctan2(args[0], args[1])
-            fn = {"asin": np.arcsin, "acos": np.arccos, "atan": np.arctan, "abs": np.abs}.get(
-                name) or getattr(np, name)
-            return fn(args[0])
+        name = node[1]
+        if name == "atan2":
+            return np.arctan2(args[0], args[1])
+        fn = {"asin": np.arcsin, "acos": np.arccos, "atan": np.arctan, "abs": np.abs}.get(
+            name) or getattr(np, name)
+        return fn(args[0])
     if op in ("min", "max"):
-        vals = [evaluate_law(e, t) for e in expr[1:]]
         fn = np.minimum if op == "min" else np.maximum
-        out = vals[0]
-        for v in vals[1:]:
+        out = args[0]
+        for v in args[1:]:
             out = fn(out, v)
         return out
     if op == "clamp":
-        x, lo, hi = (evaluate_law(e, t) for e in expr[1:])
+        x, lo, hi = args
         return np.minimum(np.maximum(x, lo), hi)
     if op == "interp":
-        x = evaluate_law(expr[1], t)
-        return np.interp(x, np.asarray(expr[2], dtype=float), np.asarray(expr[3], dtype=float))
+        return np.interp(args[0], np.asarray(node[2], dtype=float),
+                         np.asarray(node[3], dtype=float))
     if op == "smoothstep":
-        t0, t1, x = (evaluate_law(e, t) for e in expr[1:])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = np.clip((np.subtract(x, t0)) / np.subtract(t1, t0), 0.0, 1.0)
+        t0, t1, x = args
+        u = np.clip((np.subtract(x, t0)) / np.subtract(t1, t0), 0.0, 1.0)
         return u * u * (3.0 - 2.0 * u)
     raise ValueError(f"unknown law op {op!r}")
 
 
+def law_depth(expr: tuple) -> int:
+    """How deep a law's tree is (a constant is 1), without recursion."""
+    deepest = 0
+    stack = [(expr, 1)]
+    while stack:
+        node, depth = stack.pop()
+        deepest = max(deepest, depth)
+        stack.extend((k, depth + 1) for k in _children(node))
+    return deepest
+
+
+@contextlib.contextmanager
+def json_room() -> Iterator[None]:
+    """Room for :mod:`json` to write or read laws up to MAX_LAW_DEPTH deep (it recurses)."""
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 3 * MAX_LAW_DEPTH + 1000))
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(old)
+
+
 def law_to_json(expr: tuple) -> list:
-    return [law_to_json(e) if isinstance(e, tuple) and e and isinstance(e[0], str) else
-            (list(e) if isinstance(e, tuple) else e) for e in expr]
+    """The law as nested JSON lists (built with an explicit stack: no recursion)."""
+    return _convert(expr, _to_json_node)
 
 
 def law_from_json(data: list) -> tuple:
+    """The law of :func:`law_to_json`'s lists (built with an explicit stack: no recursion)."""
+    return _convert(data, _from_json_node)
+
+
+def _is_law_json(e: Any) -> bool:
+    return isinstance(e, (list, tuple)) and bool(e) and isinstance(e[0], str)
+
+
+def _to_json_node(node: tuple, kids: dict[int, Any]) -> list:
+    return [kids[id(e)] if id(e) in kids else (list(e) if isinstance(e, tuple) else e)
+            for e in node]
+
+
+def _from_json_node(data: list, kids: dict[int, Any]) -> tuple:
     op = data[0]
     if op == "interp":
-        return ("interp", law_from_json(data[1]), tuple(data[2]), tuple(data[3]))
-    if op in ("const",):
+        return ("interp", kids[id(data[1])], tuple(data[2]), tuple(data[3]))
+    if op == "const":
         return ("const", float(data[1]))
     if op == "t":
         return ("t",)
     if op == "fn":
-        return ("fn", data[1], *(law_from_json(e) for e in data[2:]))
-    return (op, *(law_from_json(e) for e in data[1:]))
+        return ("fn", data[1], *(kids[id(e)] for e in data[2:]))
+    return (op, *(kids[id(e)] for e in data[1:]))
+
+
+def _sub_laws(node: Any) -> list:
+    op = node[0]
+    if op in ("const", "t"):
+        return []
+    if op == "interp":
+        return [node[1]]
+    return [e for e in node[(2 if op == "fn" else 1):] if _is_law_json(e)]
+
+
+def _convert(root: Any, build) -> Any:
+    """Rebuild a law tree bottom-up with ``build(node, converted children by id)``."""
+    out: dict[int, Any] = {}
+    keep: list[Any] = []  # holds every visited node, so that no id is reused meanwhile
+    stack: list[tuple[Any, bool]] = [(root, False)]
+    while stack:
+        node, ready = stack.pop()
+        if id(node) in out:
+            continue
+        kids = _sub_laws(node)
+        if not ready and kids:
+            stack.append((node, True))
+            stack.extend((k, False) for k in kids if id(k) not in out)
+            continue
+        keep.append(node)
+        out[id(node)] = build(node, {id(k): out[id(k)] for k in kids})
+    return out[id(root)]

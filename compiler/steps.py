@@ -15,7 +15,7 @@ import enum
 import json
 from dataclasses import dataclass, field
 
-from .law import DriveLaw
+from .law import DriveLaw, json_room
 
 __all__ = ["EQ_ROWS", "SCHEMA_VERSION", "EqKind", "Equation", "Plan", "PlanError", "Step",
            "StepKind"]
@@ -124,7 +124,7 @@ class Plan:
                                    "bodies": list(e.bodies), "drive": e.drive,
                                    "angle_bodies": list(e.angle_bodies)}
                                   for e in s.equations]}
-        return json.dumps({
+        data = {
             "schema": self.schema, "mechanism": self.mechanism,
             "point_names": list(self.point_names), "body_names": list(self.body_names),
             "drive_names": list(self.drive_names), "laws": [law.to_json() for law in self.laws],
@@ -132,11 +132,14 @@ class Plan:
             "const_names": list(self.const_names), "ground_points": list(self.ground_points),
             "ground_consts": list(self.ground_consts),
             "body_points": [list(b) for b in self.body_points],
-            "length_unit": self.length_unit}, indent=1)
+            "length_unit": self.length_unit}
+        with json_room():  # a law nests as deep as its expression (MAX_LAW_DEPTH)
+            return json.dumps(data, indent=1)
 
     @staticmethod
     def from_json(text: str) -> Plan:
-        data = json.loads(text)
+        with json_room():
+            data = json.loads(text)
         if data.get("schema") != SCHEMA_VERSION:
             raise PlanError(f"plan schema {data.get('schema')} is not {SCHEMA_VERSION}")
 
