@@ -11,6 +11,7 @@ solver has its own kernels; this is the sketch's.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 from . import ast
@@ -92,19 +93,37 @@ class Constructions(DimensionRules):
 
     def _circle_circle(self, e: ast.Intersect, s1: _Circle, s2: _Circle,
                        near: Vec | None) -> Vec:
-        c1, r1 = s1.center, s1.radius
-        c2, r2 = s2.center, s2.radius
-        dx, dy = c2.x - c1.x, c2.y - c1.y
+        # computed in units of a power of two near the largest magnitude (exact scaling): the
+        # squares neither overflow for huge sketches nor underflow for tiny ones
+        k = _pow2(s1.center.x, s1.center.y, s2.center.x, s2.center.y, s1.radius, s2.radius)
+        x1, y1, r1 = s1.center.x / k, s1.center.y / k, s1.radius / k
+        x2, y2, r2 = s2.center.x / k, s2.center.y / k, s2.radius / k
+        dx, dy = x2 - x1, y2 - y1
         d = math.hypot(dx, dy)
         scale = max(r1, r2, d)
         tol = 1e-9 * scale
         u = self.unit
         if d <= tol:
-            if abs(r1 - r2) <= tol:
+            # centers closer than the circles' size can resolve: the same place (up to the
+            # rounding of the coordinates themselves), or apart but too close for double
+            # precision to place an intersection
+            same = d <= 8 * _EPS * max(abs(x1), abs(y1), abs(x2), abs(y2))
+            if abs(r1 - r2) <= tol and same:
                 raise self.fail("M0412", "the two circles are the same circle", e.span,
                                 "every point of the circle is a solution",
                                 help="give the circles different centers")
-            raise self.fail("M0405", "the two circles have the same center and never meet",
+            if abs(r1 - r2) <= tol:
+                raise self.fail("M0414", "the centers of these circles are too close together "
+                                         "for their size to place an intersection", e.span,
+                                "cannot be resolved in double precision",
+                                notes=[f"{self._describe_circle(s1)} and "
+                                       f"{self._describe_circle(s2)}",
+                                       f"the centers are {fmt_len(d * k, u)} apart, less than "
+                                       f"10⁻⁹ of the radii"],
+                                help="move the centers apart, or give the circles sizes "
+                                     "closer to the distance between their centers")
+            what = "the same center" if same else "nearly the same center"
+            raise self.fail("M0405", f"the two circles have {what} and never meet",
                             e.span, "no solution",
                             notes=[f"{self._describe_circle(s1)} and "
                                    f"{self._describe_circle(s2)}"],
@@ -115,24 +134,26 @@ class Constructions(DimensionRules):
             miss = d - (r1 + r2) if d > r1 + r2 else abs(r1 - r2) - d
             if miss > tol:
                 if d > r1 + r2:
-                    why = (f"their centers are {fmt_len(d, u)} apart but the radii add up to "
-                           f"only {fmt_len(r1 + r2, u)}: they miss by {fmt_len(miss, u)}")
-                    helptext = (f"lengthen a radius by at least {fmt_len(miss, u)} or move "
+                    why = (f"their centers are {fmt_len(d * k, u)} apart but the radii add up "
+                           f"to only {fmt_len((r1 + r2) * k, u)}: they miss by "
+                           f"{fmt_len(miss * k, u)}")
+                    helptext = (f"lengthen a radius by at least {fmt_len(miss * k, u)} or move "
                                 "the centers closer")
                 else:
-                    why = (f"their centers are only {fmt_len(d, u)} apart, so one circle lies "
-                           f"inside the other (the radii differ by {fmt_len(abs(r1 - r2), u)}"
-                           f"): they miss by {fmt_len(miss, u)}")
+                    why = (f"their centers are only {fmt_len(d * k, u)} apart, so one circle "
+                           f"lies inside the other (the radii differ by "
+                           f"{fmt_len(abs(r1 - r2) * k, u)}): they miss by "
+                           f"{fmt_len(miss * k, u)}")
                     helptext = "make the radii closer in size or move the centers apart"
                 raise self.fail("M0405", "these circles do not meet", e.span, "no solution",
                                 notes=[f"{self._describe_circle(s1)} and "
                                        f"{self._describe_circle(s2)}", why], help=helptext)
             h2 = 0.0
         h = math.sqrt(h2)
-        bx, by = c1.x + a * dx / d, c1.y + a * dy / d
+        bx, by = x1 + a * dx / d, y1 + a * dy / d
         px, py = -dy / d, dx / d  # left of the directed line c1 -> c2
-        left = Vec(bx + h * px, by + h * py, LENGTH)
-        right = Vec(bx - h * px, by - h * py, LENGTH)
+        left = Vec((bx + h * px) * k, (by + h * py) * k, LENGTH)
+        right = Vec((bx - h * px) * k, (by - h * py) * k, LENGTH)
         pick = e.pick
         if pick is None:
             raise self.fail("M0411", "two circles meet in two points: say which one", e.span,
@@ -151,8 +172,10 @@ class Constructions(DimensionRules):
 
     def _circle_line(self, e: ast.Intersect, circle: _Circle, line: _Line,
                      near: Vec | None) -> Vec:
-        c, r = circle.center, circle.radius
-        p, q = line.p, line.q
+        c0, p0, q0 = circle.center, line.p, line.q
+        k = _pow2(c0.x, c0.y, p0.x, p0.y, q0.x, q0.y, circle.radius)
+        c, p, q = _Pt(c0.x / k, c0.y / k), _Pt(p0.x / k, p0.y / k), _Pt(q0.x / k, q0.y / k)
+        r = circle.radius / k
         lx, ly = q.x - p.x, q.y - p.y
         length = math.hypot(lx, ly)
         ux, uy = lx / length, ly / length
@@ -166,13 +189,13 @@ class Constructions(DimensionRules):
                             notes=[f"{self._describe_circle(circle)} and the line through "
                                    f"`{self.text(line.node.args[0].span)}` and "
                                    f"`{self.text(line.node.args[1].span)}`",
-                                   f"the line passes {fmt_len(off, u)} from the center: it "
-                                   f"misses the circle by {fmt_len(off - r, u)}"],
-                            help=f"lengthen the radius by at least {fmt_len(off - r, u)} or "
-                                 "move the line")
+                                   f"the line passes {fmt_len(off * k, u)} from the center: it "
+                                   f"misses the circle by {fmt_len((off - r) * k, u)}"],
+                            help=f"lengthen the radius by at least {fmt_len((off - r) * k, u)} "
+                                 "or move the line")
         h = math.sqrt(max(r * r - off * off, 0.0))
-        a = Vec(fx - h * ux, fy - h * uy, LENGTH)
-        b = Vec(fx + h * ux, fy + h * uy, LENGTH)
+        a = Vec((fx - h * ux) * k, (fy - h * uy) * k, LENGTH)
+        b = Vec((fx + h * ux) * k, (fy + h * uy) * k, LENGTH)
         pick = e.pick
         if pick is None or pick.kind != "near":
             where = pick.span if pick is not None else e.span
@@ -190,8 +213,9 @@ class Constructions(DimensionRules):
         if e.pick is not None:
             self.diags.warning("M0411", "two lines meet in one point: the pick is ignored",
                                e.pick.span, "not needed", help="remove the pick")
-        p1, q1 = l1.p, l1.q
-        p2, q2 = l2.p, l2.q
+        k = _pow2(l1.p.x, l1.p.y, l1.q.x, l1.q.y, l2.p.x, l2.p.y, l2.q.x, l2.q.y)
+        p1, q1 = _Pt(l1.p.x / k, l1.p.y / k), _Pt(l1.q.x / k, l1.q.y / k)
+        p2, q2 = _Pt(l2.p.x / k, l2.p.y / k), _Pt(l2.q.x / k, l2.q.y / k)
         d1x, d1y = q1.x - p1.x, q1.y - p1.y
         d2x, d2y = q2.x - p2.x, q2.y - p2.y
         den = d1x * d2y - d1y * d2x
@@ -205,8 +229,26 @@ class Constructions(DimensionRules):
             raise self.fail("M0405", "the two lines are parallel and never meet", e.span,
                             "no solution", help="tilt one of the lines")
         s = (wx * d2y - wy * d2x) / den
-        return Vec(p1.x + s * d1x, p1.y + s * d1y, LENGTH)
+        return Vec((p1.x + s * d1x) * k, (p1.y + s * d1y) * k, LENGTH)
 
+
+
+_EPS = sys.float_info.epsilon
+
+
+@dataclass(frozen=True, slots=True)
+class _Pt:
+    """A point in the units of a construction's own scale (see :func:`_pow2`)."""
+
+    x: float
+    y: float
+
+
+def _pow2(*values: float) -> float:
+    """The power of two at the largest magnitude among ``values``: dividing by it is exact
+    (the sketch's numbers keep every bit) and brings them to at most 1 in size."""
+    big = max(abs(v) for v in values)
+    return math.ldexp(1.0, math.frexp(big)[1]) if big > 0 and math.isfinite(big) else 1.0
 
 
 def _nearest(near: Vec, a: Vec, b: Vec) -> Vec:

@@ -9,6 +9,9 @@ value types in ``values.py``. It does not build Models (``mechanism.py``).
 from __future__ import annotations
 
 import contextlib
+import math
+import sys
+from collections.abc import Iterator
 from typing import Any
 
 from . import ast
@@ -19,10 +22,23 @@ from .source import SourceMap, Span
 from .units import ANGLE, ANGULAR_SPEED, LENGTH_UNITS, LINEAR_SPEED, TIME, Dim
 from .values import EvalFail, Scalar, Value, Vec, fmt
 
-__all__ = ["MAX_DEFINITION_DEPTH", "Definitions"]
+__all__ = ["MAX_DEFINITION_DEPTH", "Definitions", "deep_enough"]
 
 #: How long a chain of definitions referring to later ones may be (each link recurses).
 MAX_DEFINITION_DEPTH = 1000
+
+
+@contextlib.contextmanager
+def deep_enough() -> Iterator[None]:
+    """Room for definitions that refer to later ones (up to MAX_DEFINITION_DEPTH of them,
+    each a few Python frames deep); Python 3.11 frames do not use the C stack. Every walk that
+    follows definitions into each other (resolving, the designs' evaluator) runs inside it."""
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 12 * MAX_DEFINITION_DEPTH + 2000))
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(old)
 
 #: the unit to suggest for a bare number given where a quantity of this kind is expected
 _UNIT_OF = {ANGLE: "deg", TIME: "s", ANGULAR_SPEED: "rpm", LINEAR_SPEED: "mm/s"}
@@ -131,6 +147,11 @@ class Definitions(Names):
                 if d.ident.name in self.overrides and isinstance(v, Scalar) and \
                         self._designed(d):
                     v = Scalar(float(self.overrides[d.ident.name]), v.dim)
+                    if not math.isfinite(v.number):  # a design's value: check it as written
+                        raise ev.fail("M0404", f"the design gives `{d.ident.name}` the value "
+                                               f"{fmt(v.number)}, not a finite number",
+                                      d.ident.span, "set by the design",
+                                      help="give every design a finite value")
             elif given is not None:  # a port of a used part: where the outer point is
                 v = given[0]
             else:

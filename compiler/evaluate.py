@@ -54,6 +54,19 @@ class Evaluator(FunctionCalls, Constructions):
         self.where = where
 
     def eval(self, e: ast.Expr) -> Value:
+        """The value of ``e``; a value that is not finite (an overflow, a vector's too) is an
+        error here, at the expression that made it, never a NaN passed on to the sketch."""
+        v = self._eval(e)
+        if isinstance(v, Vec):
+            if not (math.isfinite(v.x) and math.isfinite(v.y)):
+                raise self.fail("M0404", "the result is not a finite number", e.span,
+                                f"overflows: ({fmt(v.x)}, {fmt(v.y)})",
+                                help="check the magnitudes in this expression")
+        elif v.value is not None:
+            self.checked(v.value, e.span)
+        return v
+
+    def _eval(self, e: ast.Expr) -> Value:
         match e:
             case ast.Number():
                 return self.number(e)
@@ -144,11 +157,26 @@ class Evaluator(FunctionCalls, Constructions):
         return Scalar(base.x if e.attr.name == "x" else base.y, base.dim, None, base.bare)
 
     def binary(self, e: ast.Binary) -> Value:
+        """A chain ``a + b - c ...`` is a tree as deep as it is long (2 000 terms parse): walk
+        its left spine with a loop, so that only brackets (at most 100 deep) recurse."""
+        spine = [e]
+        while isinstance(spine[-1].left, ast.Binary):
+            spine.append(spine[-1].left)
+        base = spine[-1]
+        self._check_compound(base)
+        a = self.eval(base.left)
+        for node in reversed(spine):
+            if node is not base:
+                self._check_compound(node)
+            a = self._combine(node, a, self.eval(node.right))
+        return a
+
+    def _check_compound(self, e: ast.Binary) -> None:
         if (e.op == "/" and isinstance(e.left, ast.Number) and e.left.unit is not None
                 and isinstance(e.right, ast.Name) and not self.defined(e.right.name)):
             self._compound_unit(e.left, e.right)
-        a = self.eval(e.left)
-        b = self.eval(e.right)
+
+    def _combine(self, e: ast.Binary, a: Value, b: Value) -> Value:
         op = e.op
         if op in "+-":
             if isinstance(a, Vec) or isinstance(b, Vec):

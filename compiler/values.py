@@ -9,6 +9,7 @@ use too. It evaluates nothing: that is :mod:`.evaluate`'s.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from . import ast
@@ -69,9 +70,14 @@ def dotted_name(e: ast.Expr) -> str | None:
 
 
 def fmt(v: float) -> str:
-    """A number for a message: up to 6 significant digits, no trailing zeros."""
+    """A number for a message: up to 6 significant digits, no trailing zeros (``1.5e+300`` for
+    a huge one, ``∞`` and ``NaN`` for what is not a number: never Python's ``inf``/``nan``)."""
     if v == 0:
         return "0"
+    if math.isnan(v):
+        return "NaN"
+    if math.isinf(v):
+        return "∞" if v > 0 else "-∞"
     text = f"{v:.6g}"
     if "e" not in text and "." in text:
         text = text.rstrip("0").rstrip(".")
