@@ -12,14 +12,30 @@ from .diagnostics import Diagnostics, Label
 from .model import GROUND, BodyKind, DriveKind, Model, PairKind, PointKind, Wheel
 from .values import fmt
 
-__all__ = ["check_model", "sketch_tolerance"]
+__all__ = ["SKETCH_RANGE", "check_model", "sketch_scale", "sketch_tolerance"]
+
+#: The sizes of sketch double precision resolves (length unit): the solvers square lengths, so
+#: a sketch must stay well inside the square root of the floating-point range (M0528).
+SKETCH_RANGE = (1e-100, 1e100)
+
+#: The fewest significant digits a sketch must keep between its size and its distance from
+#: the origin (M0528): 10⁻⁹ of the coordinates is the finest difference the checks resolve.
+_DIGITS = 1e-9
+
+
+def sketch_scale(model: Model) -> float:
+    """The mechanism's size (length unit): the largest coordinate or wheel radius; 1 for a
+    sketch that is all at the origin. Every "same place" decision scales with it, so that a
+    mechanism drawn 10⁻¹¹ or 10¹¹ times as large is judged the same."""
+    sizes = [abs(c) for p in model.points for c in (p.x, p.y) if math.isfinite(c)]
+    sizes += [w.radius for w in model.wheels if math.isfinite(w.radius) and w.radius > 0]
+    big = max(sizes, default=0.0)
+    return big if big > 0 else 1.0
 
 
 def sketch_tolerance(model: Model) -> float:
     """How far apart two sketched places may be and still count as the same (length unit)."""
-    coords = [abs(c) for p in model.points for c in (p.x, p.y) if math.isfinite(c)]
-    scale = max(coords + [w.radius for w in model.wheels if math.isfinite(w.radius)] + [1.0])
-    return 1e-7 * scale
+    return 1e-7 * sketch_scale(model)
 
 
 def check_model(model: Model, diags: Diagnostics) -> None:
@@ -52,12 +68,59 @@ class _Checker:
         return math.hypot(q.x - p.x, q.y - p.y)
 
     def run(self) -> None:
+        if not self.finite() or not self.resolvable():
+            return  # every later check measures the sketch
         self.points()
         self.links()
         self.slots()
         self.wheels()
         self.pairs()
         self.drives()
+
+    def finite(self) -> bool:
+        """No position or wheel size that is not a finite number (a placed part can overflow
+        where each expression did not)."""
+        ok = True
+        for p in self.m.points:
+            if not (math.isfinite(p.x) and math.isfinite(p.y)):
+                self.d.error("M0404", f"the position of `{p.name}` is not a finite number",
+                             p.origin, f"at ({fmt(p.x)}, {fmt(p.y)})",
+                             help="check the magnitudes that place this point")
+                ok = False
+        for w in self.m.wheels:
+            if not math.isfinite(w.radius):
+                self.d.error("M0404", f"the size of wheel `{w.name}` is not a finite number",
+                             w.origin, f"radius {self.L(w.radius)}",
+                             help="check the magnitudes of its radius, teeth and module")
+                ok = False
+        return ok
+
+    def resolvable(self) -> bool:
+        """The sketch's size is one double precision can simulate (M0528)."""
+        m = self.m
+        coords = [(p.x, p.y) for p in m.points]
+        if not coords:
+            return True
+        xs, ys = [c[0] for c in coords], [c[1] for c in coords]
+        extent = max(max(xs) - min(xs), max(ys) - min(ys),
+                     max((w.radius for w in m.wheels), default=0.0))
+        far = max(max(abs(v) for v in xs), max(abs(v) for v in ys))
+        lo, hi = SKETCH_RANGE
+        if extent == 0:
+            return True  # all at one place: the structural checks say what is wrong
+        if extent < lo or far > hi:
+            why = (f"its size is {self.L(extent)}, below {self.L(lo)}" if extent < lo else
+                   f"its coordinates reach {self.L(far)}, beyond {self.L(hi)}")
+        elif extent < _DIGITS * far:
+            why = (f"it is {self.L(extent)} across but {self.L(far)} from the origin: its "
+                   "points differ only in their last digits")
+        else:
+            return True
+        self.d.error("M0528", f"the sketch of `{m.name}` cannot be resolved in double "
+                              "precision", m.origin, "this mechanism", notes=[why],
+                     help="choose a length unit that gives the mechanism a size nearer 1 "
+                          "(`units mm`, `units m`), and place it near the origin")
+        return False
 
     def points(self) -> None:
         m = self.m
@@ -204,6 +267,8 @@ class _Checker:
                 continue
             if not (a.radius > 0 and b.radius > 0):
                 continue
+            if pair.kind.is_mesh and not self._modules_match(pair.origin, a, b):
+                continue
             d = self.dist(a.center, b.center)
             ra, rb = a.radius, b.radius
             if pair.kind is PairKind.EXTERNAL or pair.kind is PairKind.INTERNAL:
@@ -237,6 +302,23 @@ class _Checker:
                                           f"{self.L(need)} needed", pair.origin,
                                  "the belt cannot wrap both pulleys",
                                  help="move the pulleys apart or make them smaller")
+
+    def _modules_match(self, origin, a: Wheel, b: Wheel) -> bool:
+        """Gear teeth mesh only with teeth of one size: two gears (teeth and module) in a mesh
+        need the same module (a wheel given by its radius is a friction wheel: any size)."""
+        if a.module is None or b.module is None:
+            return True
+        if abs(a.module - b.module) <= 1e-9 * max(a.module, b.module):
+            return True
+        self.d.error("M0526", f"gears `{a.name}` and `{b.name}` cannot mesh: their modules "
+                              f"differ ({self.L(a.module)} and {self.L(b.module)})", origin,
+                     "teeth of different sizes",
+                     secondary=[Label(a.origin, f"module {self.L(a.module)}"),
+                                Label(b.origin, f"module {self.L(b.module)}")],
+                     notes=["meshing gears have teeth of one size: the same module"],
+                     help=f"give both gears one module, e.g. `module {fmt(a.module)} "
+                          f"{self.u}` for `{b.name}`")
+        return False
 
     def _mesh_help(self, a: Wheel, b: Wheel, need: float, d: float) -> str:
         if d > 0 and math.isfinite(d):

@@ -108,7 +108,7 @@ class ClosedForms(PlannerState):
         for (a, _, da), (c, _, dc) in itertools.combinations(arms, 2):
             if da >= 0 and dc >= 0:
                 continue
-            if self.dist(a, c) <= 1e-12:
+            if self.dist(a, c) <= self.same_place:
                 continue
             if da >= 0:  # keep the drive's arm second
                 (a, da), (c, dc) = (c, dc), (a, da)

@@ -19,6 +19,8 @@ from typing import TypeVar
 import numpy as np
 
 from . import ast
+from .checks import SKETCH_RANGE
+from .definitions import deep_enough
 from .model import DriveKind, Model
 from .units import unit_factor
 
@@ -56,7 +58,8 @@ def evaluate_designs(model: Model, unit, mech: ast.Mechanism, overrides: dict,
                      times: np.ndarray) -> DesignSet:
     """Evaluate ``model``'s sketch and drive laws for every design in ``overrides``
     (param name -> array of D values, in the mechanism's units)."""
-    return _Designs(model, unit, mech, overrides, times).run()
+    with deep_enough():  # params defined through each other, as in resolving one design
+        return _Designs(model, unit, mech, overrides, times).run()
 
 
 class _Designs:
@@ -160,10 +163,14 @@ class _Designs:
             if e.op == "+":
                 return v
             return _Vec(-v.x, -v.y) if isinstance(v, _Vec) else -v
-        if isinstance(e, ast.Binary):
-            a = self.eval(e.left, scope, col, initial)
-            b = self.eval(e.right, scope, col, initial)
-            return _binary(e.op, a, b)
+        if isinstance(e, ast.Binary):  # a chain's left spine by a loop (2 000 terms parse)
+            spine = [e]
+            while isinstance(spine[-1].left, ast.Binary):
+                spine.append(spine[-1].left)
+            a = self.eval(spine[-1].left, scope, col, initial)
+            for node in reversed(spine):
+                a = _binary(node.op, a, self.eval(node.right, scope, col, initial))
+            return a
         if isinstance(e, ast.Vector):
             return _Vec(self.eval(e.x, scope, col, initial), self.eval(e.y, scope, col, initial))
         if isinstance(e, ast.Call):
@@ -227,16 +234,20 @@ class _Designs:
         with np.errstate(invalid="ignore", divide="ignore"):
             if kinds == ("circle", "circle"):
                 (_, c1, r1), (_, c2, r2) = shapes
-                dx, dy = c2.x - c1.x, c2.y - c1.y
+                # in units of a power of two at the largest magnitude, as the checked sketch
+                # is (constructions.py): squares neither overflow nor underflow
+                k = _pow2(c1.x, c1.y, c2.x, c2.y, r1, r2)
+                x1, y1, x2, y2, r1, r2 = (v / k for v in (c1.x, c1.y, c2.x, c2.y, r1, r2))
+                dx, dy = x2 - x1, y2 - y1
                 d = np.hypot(dx, dy)
                 a = (r1 * r1 - r2 * r2 + d * d) / (2 * d)
                 h2 = r1 * r1 - a * a
-                tol = 1e-9 * np.maximum(r1 * r1, 1.0)
+                tol = 1e-9 * np.maximum(r1, r2) ** 2
                 h = np.sqrt(np.where(h2 < 0, np.where(h2 > -tol, 0.0, np.nan), h2))
-                bx, by = c1.x + a * dx / d, c1.y + a * dy / d
+                bx, by = x1 + a * dx / d, y1 + a * dy / d
                 px, py = -dy / d, dx / d
-                left = _Vec(bx + h * px, by + h * py)
-                right = _Vec(bx - h * px, by - h * py)
+                left = _Vec((bx + h * px) * k, (by + h * py) * k)
+                right = _Vec((bx - h * px) * k, (by - h * py) * k)
                 if pick is not None and pick.kind == "left":
                     return left
                 if pick is not None and pick.kind == "right":
@@ -302,20 +313,50 @@ class _Designs:
             for d in np.flatnonzero(mask):
                 why[d] = why[d] or reason
 
-        reject(~np.isfinite(xy).all(axis=(1, 2)), "an intersection has no solution")
+        for name, v in self.over.items():
+            reject(~np.isfinite(v), f"param `{name}` is not a finite number")
+        for k, dr in enumerate(m.drives):
+            reject(~np.isfinite(phi[:, k]).all(axis=1),
+                   f"the value of drive `{dr.name}` is not a finite number")
+        for i, p in enumerate(m.points):
+            decl = self.local.get(p.name)
+            if isinstance(decl, ast.PointDecl) and isinstance(decl.value, ast.Intersect):
+                why_p = f"the intersection that places `{p.name}` has no solution"
+            else:
+                why_p = f"the position of `{p.name}` is not a finite number"
+            reject(~np.isfinite(xy[:, i]).all(axis=1), why_p)
         reject(~(np.isfinite(radii).all(axis=1) & (radii > 0).all(axis=1)),
                "a wheel's size is not positive")
         # the model checks that depend on dimensions, per design (see checks.py)
-        scale = np.maximum(np.nanmax(np.abs(xy), axis=(1, 2)), 1.0)
+        # the mechanism's size per design, as sketch_scale (checks.py) takes it for one
+        with np.errstate(invalid="ignore"):
+            sizes = np.concatenate([np.abs(xy).reshape(D, -1), np.abs(radii)], axis=1)
+            scale = np.nanmax(np.where(np.isfinite(sizes), sizes, np.nan), axis=1,
+                              initial=0.0) if sizes.size else np.zeros(D)
+        scale = np.where(scale > 0, scale, 1.0)
         tol = 1e-7 * scale
+        lo, hi = SKETCH_RANGE
+        extent = np.ptp(xy, axis=1).max(axis=1) if len(m.points) else np.zeros(D)
+        reject((extent > 0) & ((extent < lo) | (scale > hi) | (extent < 1e-9 * scale)),
+               "the sketch cannot be resolved in double precision (too small, too large or "
+               "too far from the origin for its size)")
         for w in m.wheels:
             node = self.decl(w.name, ast.WheelDecl)
             if node.teeth is not None:
                 z = self._full(self.eval(node.teeth, None))
                 reject(z != np.round(z), f"wheel `{w.name}` has a tooth count that is not "
                                          "a whole number")
+        modules = {}
+        for k, w in enumerate(m.wheels):
+            node = self.decl(w.name, ast.WheelDecl)
+            if node.radius is None and node.module is not None:
+                modules[k] = self._full(self.eval(node.module, None))
         for pair in m.pairs:
             a, b = m.wheels[pair.first], m.wheels[pair.second]
+            if pair.kind.is_mesh and pair.first in modules and pair.second in modules:
+                ma, mb = modules[pair.first], modules[pair.second]
+                reject(np.abs(ma - mb) > 1e-9 * np.maximum(np.abs(ma), np.abs(mb)),
+                       f"gears `{a.name}` and `{b.name}` have different modules")
             dv = xy[:, b.center] - xy[:, a.center]
             dist = np.hypot(dv[:, 0], dv[:, 1])
             ra, rb = radii[:, pair.first], radii[:, pair.second]
@@ -359,6 +400,16 @@ def _binary(op: str, a, b):
         if op == "/":
             return a / b
         return np.power(a, b)
+
+
+def _pow2(*values) -> np.ndarray:
+    """Per design, the power of two at the largest magnitude among ``values`` (1 where that
+    is 0 or not finite): dividing by it is exact."""
+    with np.errstate(invalid="ignore"):
+        big = np.max(np.abs(np.broadcast_arrays(*(np.asarray(v, dtype=float)
+                                                   for v in values))), axis=0)
+    ok = np.isfinite(big) & (big > 0)
+    return np.where(ok, np.ldexp(1.0, np.frexp(np.where(ok, big, 1.0))[1]), 1.0)
 
 
 def _nearest(near: _Vec, a: _Vec, b: _Vec) -> _Vec:

@@ -11,7 +11,7 @@ import math
 from . import ast
 from .building import ModelBuilder
 from .diagnostics import Label
-from .law import DriveLaw
+from .law import MAX_LAW_DEPTH, DriveLaw, law_depth
 from .model import GROUND, Drive, DriveKind, PointKind
 from .units import ANGLE, ANGULAR_SPEED, LENGTH, LINEAR_SPEED, NONE, TIME
 from .values import EvalFail, Scalar, fmt
@@ -47,6 +47,8 @@ class DrivePasses(ModelBuilder):
             from_ground = f.reference.name == "ground"
             i = -1 if from_ground else self.point(f.reference)
             if j is None or k is None or i is None:
+                return None
+            if self._same_point_twice(s, f, i, j, k):
                 return None
             if from_ground:
                 ref = GROUND if j in self.body_points[GROUND] else None
@@ -141,6 +143,30 @@ class DrivePasses(ModelBuilder):
         drv = next((i for i, pts in enumerate(self.body_points) if pb in pts), GROUND)
         return Drive(name, DriveKind.LINEAR_BETWEEN, (pa, pb, -1), ref, drv, None, law, s.span)
 
+    def _same_point_twice(self, s: ast.DriveDecl, f: ast.RotaryForm, i: int, j: int,
+                          k: int) -> bool:
+        """A rotary drive measures the angle at `at` between the ray to `from` and the ray to
+        `to`: each ray needs a point other than the joint, and the two rays two points."""
+        name, at = s.name.name, f.at.name
+        if k == j:
+            first, second, why = f.at, f.to, (f"the driven ray from `{at}` to `{at}` has no "
+                                              "direction")
+        elif i == j:
+            first, second, why = f.at, f.reference, (f"the reference ray from `{at}` to `{at}` "
+                                                     "has no direction")
+        elif i == k:
+            first, second, why = f.reference, f.to, ("both rays are the same ray, so there is "
+                                                     "no angle between them")
+        else:
+            return False
+        self.diags.error("M0527", f"drive `{name}` names `{second.name}` twice", second.span,
+                         "the same point again", secondary=[Label(first.span, "first here")],
+                         notes=[why],
+                         help=f"write `drive {name} rotary at J from R to P`: `J` the joint, "
+                              "`R` a point (or `ground`) on the body it turns from, `P` a point "
+                              "on the body it turns, three different points")
+        return True
+
     def _law(self, s: ast.DriveDecl, natural: str, initial: float) -> DriveLaw | None:
         sch = s.schedule
         quantity = "angle" if natural == "angle" else "length"
@@ -166,6 +192,12 @@ class DrivePasses(ModelBuilder):
             else:
                 v = ev.expect(v, dim, sch.value.span, f"the {natural} of " + kind_word)
                 expr = v.law
+                if law_depth(expr) > MAX_LAW_DEPTH:
+                    raise ev.fail("M0413", f"the schedule of drive `{s.name.name}` nests more "
+                                           f"than {MAX_LAW_DEPTH} operations deep",
+                                  sch.value.span, "too deep to run",
+                                  help="fold constant parts into `param`s, or split the law "
+                                       "into shorter sums")
         except EvalFail:
             return None
         return DriveLaw(quantity, initial, expr)

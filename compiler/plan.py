@@ -37,6 +37,8 @@ which the step finders are tried (``_Planner.run``). The plan's data types are
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from .closed_forms import ClosedForms
@@ -66,7 +68,10 @@ def plan_constants(plan: Plan, model: Model, geometry: Geometry | None = None):
     ``geometry`` — for many designs at once: a (D, n_consts) array. The plan's topology
     decisions are taken from ``model``; only the numbers come from ``geometry``."""
     again = _Planner(model, geometry)
-    again.run()
+    # designs marked not valid (NaN or huge sketches) give NaN constants here: the runtime
+    # skips them, so numpy's warnings about them would only leak internal paths
+    with np.errstate(all="ignore") if geometry is not None else contextlib.nullcontext():
+        again.run()
     if [s.kind for s in again.steps] != [s.kind for s in plan.steps] or \
             len(again.c.values) != len(plan.constants):
         raise PlanError("the design does not have the plan's topology")

@@ -18,6 +18,7 @@ from typing import TypeAlias
 
 import numpy as np
 
+from .checks import sketch_scale
 from .model import GROUND, Model
 from .steps import Step
 
@@ -69,6 +70,9 @@ class PlannerState:
         self.m = model
         self.geo = geometry
         self.c = _Consts()
+        #: below this distance two sketched points are one place: 10⁻⁹ of the mechanism's
+        #: size (not of the length unit: a sketch 10⁻¹¹ units across plans as one of 1)
+        self.same_place = 1e-9 * sketch_scale(model)
         self.steps: list[Step] = []
         self.known: set[int] = set(model.bodies[GROUND].points)
         self.frame: dict[int, tuple[int, int, int]] = {}  # body -> (anchor, dir from, dir to)
@@ -124,8 +128,7 @@ class PlannerState:
             return self.frame[b]
         pts = [p for p in self.m.bodies[b].points if p in self.known]
         for a, c in itertools.combinations(pts, 2):
-            pa = self.m.points[a]
-            if self.dist(a, c) > 1e-9 * max(1.0, abs(pa.x) + abs(pa.y)):
+            if self.dist(a, c) > self.same_place:
                 self.frame[b] = (a, a, c)
                 return self.frame[b]
         if pts and b in self.oriented:
