@@ -292,6 +292,17 @@ inside it. Two lines meet in one point, so a pick for them is not needed: that i
 An intersection with infinitely many solutions: the same circle twice, the same line twice, or
 a line through two points at the same place. Usually one of the centers or points is the wrong
 name. Give the shapes distinct centers or points."""),
+    "M0413": (None, """
+A drive schedule nested deeper than mechc evaluates (4000 operations). Each chain of `+` or
+`*` may have up to 2000 terms (`M0005`), but chains inside each other's brackets add up, and
+the runtime and the plan's JSON walk the law as one tree. Such laws come from scripts: fold the
+constant parts into `param`s, or write the law with fewer, larger terms."""),
+    "M0414": (None, """
+An intersection that double precision cannot place: the two circles' centers are closer
+together than 10⁻⁹ of the circles' size, so where they cross depends on digits a floating-point
+number does not keep. (Exactly the same circle twice is `M0412`.) Usually a center or a radius
+is wrong by orders of magnitude; move the centers apart or give the circles sizes closer to the
+distance between their centers."""),
     # ---- M05xx the model
     "M0501": (None, """
 A declared point that belongs to no body: no link lists it, no wheel carries it, and it is not
@@ -381,6 +392,25 @@ Remove one of them."""),
     "M0525": (None, """
 Two drives on the same motion: the same joint between the same two bodies, or the same slot.
 One motion takes one drive; remove one of them."""),
+    "M0526": (None, """
+Two gears in a `mesh` with different modules. Teeth mesh only with teeth of the same size, and
+the module is that size (a gear's pitch radius is `module × teeth / 2`), so two meshing gears
+need one module, even when their centers happen to be the right distance apart. Both
+declarations are shown. A wheel given by its `radius` is a friction wheel and meshes with any
+size."""),
+    "M0527": (None, """
+A rotary drive that names the same point twice: `at J from R to P` measures the angle at the
+joint `J` between the ray to `R` (or the ground) and the ray to `P`, so `J`, `R` and `P` must be
+three different points. `to J` or `from J` gives a ray with no direction, and `from P to P`
+gives the same ray twice. Usually one of the names is a typo for the driven point."""),
+    "M0528": (None, """
+A sketch that double precision cannot resolve: its size (the largest coordinate or radius) is
+beyond 10¹⁰⁰ or below 10⁻¹⁰⁰ of the length unit, where the solvers' squares of lengths
+overflow or underflow, or it is less than 10⁻⁹ of its distance from the origin across, so its
+points differ only in the last digits of their coordinates. Between these limits mechc plans
+and solves a mechanism the same way whatever its size. Choose a length unit that gives the
+mechanism a size nearer 1, and place it near the origin. A batch design with such a sketch is
+marked not valid, with this reason."""),
     # ---- M06xx simulation
     "M0601": (None, """
 At some sample of the schedule a joint cannot be placed: the two links that meet there cannot

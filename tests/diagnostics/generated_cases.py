@@ -98,6 +98,23 @@ def _nested(folder: Path, opener: str, closer: str, depth: int, name: str) -> Pa
     return path
 
 
+def _deep_schedule(folder: Path) -> Path:
+    """A drive law of three chains of 2 000 terms, each inside the first term of the next:
+    every chain is within the parser's limits, but the law is about 6 000 operations deep."""
+    terms = ["0.01 deg/s * t"] * 1998
+    chain = "\n            + ".join(" + ".join(terms[i:i + 6]) for i in range(0, len(terms), 6))
+    law = "0 deg"
+    for _ in range(3):
+        law = f"({law})\n            + {chain}"
+    path = folder / "fourbar.mech"
+    path.write_text(
+        "# Crank-rocker four-bar whose schedule was generated term by term by a script.\n"
+        + _FOURBAR.split("\n", 1)[1].replace(
+            "{ speed 60 rpm }", "{\n        angle = initial + (" + law + ")\n    }"),
+        encoding="utf-8")
+    return path
+
+
 GENERATED: tuple[GeneratedCase, ...] = (
     GeneratedCase(
         "files/m0003_file_too_large",
@@ -127,4 +144,10 @@ GENERATED: tuple[GeneratedCase, ...] = (
         "a four-bar whose crank length is `20` after 150 minus signs: "
         "`param crank_length = - - - ... - 20`",
         lambda folder: _nested(folder, "- ", "", 150, "fourbar.mech")),
+    GeneratedCase(
+        "units/m0413_schedule_too_deep",
+        "a four-bar whose `angle =` law, written by a script, is three chains of 2000 terms "
+        "`0.01 deg/s * t`, each in brackets as the first term of the next: about 6000 "
+        "operations deep",
+        _deep_schedule),
 )
