@@ -41,6 +41,17 @@ class DesignSet:
     phi: np.ndarray  # (D, drives, S) the drive values at the sample times
     valid: np.ndarray  # (D,) False where the sketch is not a valid mechanism
     why: tuple[str, ...] = ()  # per design: why it is not valid ("" when it is)
+    codes: tuple[str, ...] = ()  # per design: the code of that reason (a single run's code)
+
+    def rejecting(self, why: tuple[str, ...], code: str) -> DesignSet:
+        """These designs also marked not valid where ``why`` gives a reason (the first reason
+        of a design stays its reason)."""
+        new_why = tuple(old or extra for old, extra in zip(self.why, why))
+        new_codes = tuple(c if old else (code if extra else c)
+                          for old, extra, c in zip(self.why, why, self.codes))
+        return DesignSet(self.xy, self.radii, self.initials, self.phi,
+                         self.valid & np.array([not w for w in why], dtype=bool), new_why,
+                         new_codes)
 
 
 class _Vec:
@@ -309,24 +320,29 @@ class _Designs:
                                             (D, self.t.shape[0]))
         why = [""] * D
 
-        def reject(mask, reason: str) -> None:
+        codes = [""] * D
+
+        def reject(mask, reason: str, code: str) -> None:
             for d in np.flatnonzero(mask):
-                why[d] = why[d] or reason
+                if not why[d]:
+                    why[d], codes[d] = reason, code
 
         for name, v in self.over.items():
-            reject(~np.isfinite(v), f"param `{name}` is not a finite number")
+            reject(~np.isfinite(v), f"param `{name}` is not a finite number", "M0404")
         for k, dr in enumerate(m.drives):
             reject(~np.isfinite(phi[:, k]).all(axis=1),
-                   f"the value of drive `{dr.name}` is not a finite number")
+                   f"the value of drive `{dr.name}` is not a finite number", "M0404")
         for i, p in enumerate(m.points):
             decl = self.local.get(p.name)
             if isinstance(decl, ast.PointDecl) and isinstance(decl.value, ast.Intersect):
                 why_p = f"the intersection that places `{p.name}` has no solution"
+                code_p = "M0405"
             else:
                 why_p = f"the position of `{p.name}` is not a finite number"
-            reject(~np.isfinite(xy[:, i]).all(axis=1), why_p)
+                code_p = "M0404"
+            reject(~np.isfinite(xy[:, i]).all(axis=1), why_p, code_p)
         reject(~(np.isfinite(radii).all(axis=1) & (radii > 0).all(axis=1)),
-               "a wheel's size is not positive")
+               "a wheel's size is not positive", "M0518")
         # the model checks that depend on dimensions, per design (see checks.py)
         # the mechanism's size per design, as sketch_scale (checks.py) takes it for one
         with np.errstate(invalid="ignore"):
@@ -339,13 +355,13 @@ class _Designs:
         extent = np.ptp(xy, axis=1).max(axis=1) if len(m.points) else np.zeros(D)
         reject((extent > 0) & ((extent < lo) | (scale > hi) | (extent < 1e-9 * scale)),
                "the sketch cannot be resolved in double precision (too small, too large or "
-               "too far from the origin for its size)")
+               "too far from the origin for its size)", "M0528")
         for w in m.wheels:
             node = self.decl(w.name, ast.WheelDecl)
             if node.teeth is not None:
                 z = self._full(self.eval(node.teeth, None))
                 reject(z != np.round(z), f"wheel `{w.name}` has a tooth count that is not "
-                                         "a whole number")
+                                         "a whole number", "M0407")
         modules = {}
         for k, w in enumerate(m.wheels):
             node = self.decl(w.name, ast.WheelDecl)
@@ -356,23 +372,23 @@ class _Designs:
             if pair.kind.is_mesh and pair.first in modules and pair.second in modules:
                 ma, mb = modules[pair.first], modules[pair.second]
                 reject(np.abs(ma - mb) > 1e-9 * np.maximum(np.abs(ma), np.abs(mb)),
-                       f"gears `{a.name}` and `{b.name}` have different modules")
+                       f"gears `{a.name}` and `{b.name}` have different modules", "M0526")
             dv = xy[:, b.center] - xy[:, a.center]
             dist = np.hypot(dv[:, 0], dv[:, 1])
             ra, rb = radii[:, pair.first], radii[:, pair.second]
             if pair.kind.is_mesh:
                 need = ra + rb if pair.kind.value == 0 else np.abs(ra - rb)
                 reject(np.abs(dist - need) > tol, f"wheels `{a.name}` and `{b.name}` do not "
-                                                  "touch")
+                                                  "touch", "M0515")
             else:
                 need = ra + rb if pair.kind.value == 3 else np.abs(ra - rb)
                 reject(dist <= need + tol, f"pulleys `{a.name}` and `{b.name}` are too close "
-                                           "for their belt")
+                                           "for their belt", "M0520")
         for s in m.slots:
             dv = xy[:, s.end] - xy[:, s.start]
-            reject(np.hypot(dv[:, 0], dv[:, 1]) <= tol, f"the ends of `{s.name}` coincide")
+            reject(np.hypot(dv[:, 0], dv[:, 1]) <= tol, f"the ends of `{s.name}` coincide", "M0506")
         valid = np.array([not w for w in why], dtype=bool)
-        return DesignSet(xy, radii, initials, phi, valid, tuple(why))
+        return DesignSet(xy, radii, initials, phi, valid, tuple(why), tuple(codes))
 
 
 def _col(v):

@@ -414,21 +414,20 @@ def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bo
 def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech):
     """Evaluate every design's sketch with numpy in one pass, then run them as one batch."""
     from .compiler.designs import evaluate_designs
-    from .compiler.plan import Geometry
+    from .compiler.plan import Geometry, design_constants
 
     plan = mech.plan
     times = sample_times(steps, duration)
     ds = evaluate_designs(mech.model, unit, ast_mech, values, times)
-    C = plan_constants(plan, mech.model, Geometry(ds.xy, ds.radii, ds.initials))
+    C, lost = design_constants(plan, mech.model, Geometry(ds.xy, ds.radii, ds.initials))
+    ds = ds.rejecting(lost, "M0528")  # designs the plan made from the file's sketch cannot run
     out = run_plan(plan, times, C, phi=ds.phi)
     reasons: dict[int, Diagnostic] = {}
     for d in np.flatnonzero(~ds.valid).tolist():
         why = ds.why[d]
         reasons[d] = Diagnostic(
-            "M0405" if "intersection" in why else "M0515" if "touch" in why
-            else "M0520" if "belt" in why else "M0506" if "coincide" in why
-            else "M0518" if "size" in why else "M0407",
-            f"not a valid mechanism: {why}", mech.model.origin, "no sketch for these dimensions")
+            ds.codes[d], f"not a valid mechanism: {why}", mech.model.origin,
+            "no sketch for these dimensions")
     for k, diag in _model_checks(mech, values, ds).items():
         reasons.setdefault(k, diag)
     out.valid &= ds.valid[:, None]

@@ -323,3 +323,19 @@ def test_a_nan_param_in_a_batch_resolved_design_by_design_is_refused_by_name():
     m = mechc.load(Path(__file__).resolve().parent.parent / "examples" / "uses_std.mech")
     with pytest.raises((SimulationError, ValueError), match=r"`extension`.*not a finite number"):
         m.simulate(steps=4, params={"extension": [1.6, float("nan")]})
+
+
+def test_a_batch_design_that_joins_the_points_orienting_a_body_is_not_valid():
+    """A design r = 0 puts A on O2: the plan (made from r = 20) orients the crank by O2 -> A.
+    Before, its positions were NaN in samples marked valid."""
+    text = _fourbar().replace("param k = 1", "param k = 1\n    param r = 20").replace(
+        "(0, 20 * k)", "(0, r)").replace("link crank   = [O2, A]", "point C = (5, 5)\n"
+                                         "    link crank   = [O2, A, C]")
+    m = mechc.loads(text)
+    res = m.simulate(steps=4, params={"r": [20.0, 0.0]}, allow_partial=True)
+    for d in range(2):
+        assert np.isfinite(res[d].P[res[d].valid]).all()  # NaN only where not valid
+    assert res[0].valid.all() and not res[1].valid.any()
+    with pytest.raises(SimulationError, match="`O2` and `A` of `crank` are at one place"):
+        m.simulate(steps=4, params={"r": [20.0, 0.0]})
+    assert compile_text(text.replace("param r = 20", "param r = 0")).ok  # as written: fine
