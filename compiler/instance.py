@@ -226,6 +226,8 @@ class Instancing(ModelBuilder):
             return
         where = {p.name: (p.x, p.y) for p in own.points}
         changed = []
+        # relative to the part's size, not to its length unit (a part 1e-11 units across)
+        size = max((abs(c) for xy in where.values() for c in xy), default=0.0) or 1.0
         for b in model.bodies[1:]:
             names = [model.points[i].name for i in b.points]
             here = {n: (model.points[i].x, model.points[i].y) for n, i in zip(names, b.points)}
@@ -234,7 +236,7 @@ class Instancing(ModelBuilder):
                     continue
                 d_here = math.dist(here[n1], here[n2])
                 d_own = math.dist(where[n1], where[n2])
-                if abs(d_here - d_own) > 1e-6 * max(1.0, d_own):
+                if abs(d_here - d_own) > 1e-6 * max(1e-3 * size, d_own):
                     changed.append((b, n1, n2, d_here, d_own))
                     break
         if not changed:

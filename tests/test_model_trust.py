@@ -339,3 +339,29 @@ def test_a_batch_design_that_joins_the_points_orienting_a_body_is_not_valid():
     with pytest.raises(SimulationError, match="`O2` and `A` of `crank` are at one place"):
         m.simulate(steps=4, params={"r": [20.0, 0.0]})
     assert compile_text(text.replace("param r = 20", "param r = 0")).ok  # as written: fine
+
+
+@pytest.mark.parametrize("s", ["1", "1e-11"])
+def test_a_port_that_stretches_a_tiny_part_is_reported(s):
+    """M0217's tolerance was 10⁻⁶ of the length unit at least: a part 10⁻¹¹ across was never
+    reported stretched, whatever the ports did to it."""
+    text = f"""mechanism arm {{
+    param s = 1
+    ground O  = (0, 0)
+    ground O4 = (60 * s, 0)
+    joint  A  = (0, 20 * s)
+    joint  B  = intersect(circle(A, 70 * s), circle(O4, 50 * s), left)
+    link crank   = [O, A]
+    link coupler = [A, B]
+    link rocker  = [O4, B]
+}}
+
+mechanism press {{
+    ground O = (0, 0)
+    joint  A = (0, 25 * {s})
+    link crank = [O, A]
+    use four = arm(s = {s}, O = O, A = A)
+    drive motor rotary at O from ground to A {{ speed 60 rpm }}
+}}
+"""
+    assert "M0217" in [d.code for d in compile_text(text).diagnostics]
