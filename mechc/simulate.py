@@ -26,6 +26,7 @@ from .compiler.model import Point, Wheel
 from .compiler.plan import plan_constants
 from .compiler.steps import EqKind, Plan, StepKind
 from .compiler.structure import structure_matrices
+from .compiler.values import fmt
 from .errors import RunTooLarge, SimulationError
 from .runtime.execute import run_plan, unwrap_angles
 from .runtime.result import DesignResults, Result
@@ -307,7 +308,7 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
 
 
 def _with_params(values: dict, d: int) -> str:
-    return ", ".join(f"`{k}` = {v[d]:g}" for k, v in values.items())
+    return ", ".join(f"`{k}` = {fmt(float(v[d]))}" for k, v in values.items())
 
 
 def _rejected(mech, values: dict, d: int, diag: Diagnostic) -> Diagnostic:

@@ -194,6 +194,8 @@ def test_a_nan_param_in_a_batch_names_the_param_not_an_intersection():
     with pytest.raises(SimulationError) as exc:
         m.simulate(steps=4, params={"r": [20.0, float("nan")]})
     assert "param `r` is not a finite number" in str(exc.value)
+    assert "`r` = NaN" in str(exc.value)  # written as mechc writes numbers, not `nan`
+    assert exc.value.diagnostics[0].code == "M0404"
     assert "intersection" not in str(exc.value)
 
 
