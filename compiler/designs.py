@@ -43,16 +43,6 @@ class DesignSet:
     why: tuple[str, ...] = ()  # per design: why it is not valid ("" when it is)
     codes: tuple[str, ...] = ()  # per design: the code of that reason (a single run's code)
 
-    def rejecting(self, why: tuple[str, ...], code: str) -> DesignSet:
-        """These designs also marked not valid where ``why`` gives a reason (the first reason
-        of a design stays its reason)."""
-        new_why = tuple(old or extra for old, extra in zip(self.why, why))
-        new_codes = tuple(c if old else (code if extra else c)
-                          for old, extra, c in zip(self.why, why, self.codes))
-        return DesignSet(self.xy, self.radii, self.initials, self.phi,
-                         self.valid & np.array([not w for w in why], dtype=bool), new_why,
-                         new_codes)
-
 
 class _Vec:
     __slots__ = ("x", "y")

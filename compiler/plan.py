@@ -48,7 +48,7 @@ from .plan_state import Geometry
 from .steps import SCHEMA_VERSION, Plan, PlanError
 
 # Geometry (plan_state.py) is the input of plan_constants, so its callers find it here
-__all__ = ["Geometry", "compile_plan", "design_constants", "plan_constants"]
+__all__ = ["Geometry", "compile_plan", "plan_constants"]
 
 
 def compile_plan(model: Model) -> Plan:
@@ -67,19 +67,6 @@ def plan_constants(plan: Plan, model: Model, geometry: Geometry | None = None):
     """The constant table of ``plan`` for another design (same topology) ``model``, or — with
     ``geometry`` — for many designs at once: a (D, n_consts) array. The plan's topology
     decisions are taken from ``model``; only the numbers come from ``geometry``."""
-    return _constants(plan, model, geometry)[0]
-
-
-def design_constants(plan: Plan, model: Model,
-                     geometry: Geometry) -> tuple[np.ndarray, tuple[str, ...]]:
-    """``plan_constants`` for many designs, and per design why the plan does not fit it ("" for
-    the designs it fits): a design whose sketch lacks a direction the plan takes from
-    ``model``'s (two points that orient a body, at one place) must be marked not valid."""
-    consts, lost = _constants(plan, model, geometry)
-    return consts, tuple(lost)
-
-
-def _constants(plan: Plan, model: Model, geometry: Geometry | None):
     again = _Planner(model, geometry)
     # designs marked not valid (NaN or huge sketches) give NaN constants here: the runtime
     # skips them, so numpy's warnings about them would only leak internal paths
@@ -92,10 +79,10 @@ def _constants(plan: Plan, model: Model, geometry: Geometry | None):
             len(again.c.values) != len(plan.constants):
         raise PlanError("the design does not have the plan's topology")
     if geometry is None:
-        return again.c.values, again.lost
+        return again.c.values
     D = geometry.xy.shape[0]
     return np.stack([np.broadcast_to(np.asarray(v, float), (D,)) for v in again.c.values],
-                    axis=1), again.lost
+                    axis=1)
 
 
 class _Planner(ClosedForms, NumericBlocks):

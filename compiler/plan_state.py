@@ -73,17 +73,6 @@ class PlannerState:
         #: below this distance two sketched points are one place: 10⁻⁹ of the mechanism's
         #: size (not of the length unit: a sketch 10⁻¹¹ units across plans as one of 1)
         self.same_place = 1e-9 * sketch_scale(model)
-        #: with a Geometry: per design, why the plan (whose decisions come from the model's
-        #: sketch) does not fit it ("" where it does)
-        self.lost: list[str] = []
-        if geometry is not None:
-            self.lost = [""] * geometry.xy.shape[0]
-            with np.errstate(invalid="ignore"):
-                sizes = np.abs(np.concatenate([geometry.xy.reshape(len(self.lost), -1),
-                                               geometry.radii], axis=1))
-                sizes = np.where(np.isfinite(sizes), sizes, 0.0)
-            big = sizes.max(axis=1, initial=0.0)
-            self.design_same_place = 1e-9 * np.where(big > 0, big, 1.0)
         self.steps: list[Step] = []
         self.known: set[int] = set(model.bodies[GROUND].points)
         self.frame: dict[int, tuple[int, int, int]] = {}  # body -> (anchor, dir from, dir to)
@@ -141,7 +130,6 @@ class PlannerState:
         for a, c in itertools.combinations(pts, 2):
             if self.dist(a, c) > self.same_place:
                 self.frame[b] = (a, a, c)
-                self._designs_keep(b, a, c)
                 return self.frame[b]
         if pts and b in self.oriented:
             p, q = self.oriented[b]
@@ -152,19 +140,6 @@ class PlannerState:
             self.frame[b] = (pts[0], -1, -1)  # turned by the body's angle state
             return self.frame[b]
         return None
-
-    def _designs_keep(self, b: int, a: int, c: int) -> None:
-        """Body b is oriented by a -> c (apart in the model's sketch): designs where the two
-        meet have no such direction, and this plan does not fit them."""
-        if self.geo is None:
-            return
-        (ax, ay), (cx, cy) = self.xy(a), self.xy(c)
-        with np.errstate(invalid="ignore"):
-            gone = np.hypot(cx - ax, cy - ay) <= self.design_same_place
-        for d in np.flatnonzero(gone):
-            self.lost[d] = self.lost[d] or (
-                f"`{self.name(a)}` and `{self.name(c)}` of `{self.bname(b)}` are at one place, "
-                "but the plan (made from the file's sketch) orients that body by them")
 
     def has_angle(self, b: int) -> bool:
         if b in self.angle_known:

@@ -26,7 +26,6 @@ from .compiler.model import Point, Wheel
 from .compiler.plan import plan_constants
 from .compiler.steps import EqKind, Plan, StepKind
 from .compiler.structure import structure_matrices
-from .compiler.values import fmt
 from .errors import RunTooLarge, SimulationError
 from .runtime.execute import run_plan, unwrap_angles
 from .runtime.result import DesignResults, Result
@@ -308,7 +307,7 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
 
 
 def _with_params(values: dict, d: int) -> str:
-    return ", ".join(f"`{k}` = {fmt(float(v[d]))}" for k, v in values.items())
+    return ", ".join(f"`{k}` = {v[d]:g}" for k, v in values.items())
 
 
 def _rejected(mech, values: dict, d: int, diag: Diagnostic) -> Diagnostic:
@@ -415,13 +414,12 @@ def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bo
 def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech):
     """Evaluate every design's sketch with numpy in one pass, then run them as one batch."""
     from .compiler.designs import evaluate_designs
-    from .compiler.plan import Geometry, design_constants
+    from .compiler.plan import Geometry
 
     plan = mech.plan
     times = sample_times(steps, duration)
     ds = evaluate_designs(mech.model, unit, ast_mech, values, times)
-    C, lost = design_constants(plan, mech.model, Geometry(ds.xy, ds.radii, ds.initials))
-    ds = ds.rejecting(lost, "M0528")  # designs the plan made from the file's sketch cannot run
+    C = plan_constants(plan, mech.model, Geometry(ds.xy, ds.radii, ds.initials))
     out = run_plan(plan, times, C, phi=ds.phi)
     reasons: dict[int, Diagnostic] = {}
     for d in np.flatnonzero(~ds.valid).tolist():

@@ -425,7 +425,10 @@ def test_the_batch_runs_every_check_that_reads_a_dimension():
     reads = {"x", "y", "radius", "dist", "_off_line", "tol", "module", "teeth"}
     readers = {f.name for f in checker.body if isinstance(f, ast.FunctionDef)
                and any(isinstance(n, ast.Attribute) and n.attr in reads for n in ast.walk(f))}
-    helpers = {"__init__", "dist", "_off_line", "_mesh_help"}
+    # finite and resolvable read every sketch: compiler/designs.py applies them to each design
+    # itself (non-finite positions and sizes, SKETCH_RANGE); _modules_match is the pairs' helper
+    helpers = {"__init__", "dist", "_off_line", "_mesh_help", "_modules_match", "finite",
+               "resolvable"}
     checks = {"slots", "wheels", "pairs"}
     assert set(sim.SKETCH_CHECKED_PARTS) == checks
     assert readers - helpers <= checks, (
