@@ -240,9 +240,7 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0525", "DriveDuplicate", "two drives on the same joint or slot"),
     ("M0526", "GearModuleMismatch", "two meshing gears with different modules"),
     ("M0527", "DrivePointTwice", "a drive that names the same point twice"),
-    ("M0528", "SketchUnresolvable",
-     "a sketch too small or too large for double precision, or a batch design without a "
-     "direction its plan needs"),
+    ("M0528", "SketchUnresolvable", "a sketch too small or too large for double precision"),
     ("M0601", "CannotAssemble", "at some sample a joint cannot be placed (a link too short)"),
     ("M0602", "NoSolution", "at some sample a group of bodies cannot be assembled"),
     ("M0603", "SlotOverrun", "a point runs past the end of its slot (a warning)"),

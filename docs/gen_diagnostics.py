@@ -410,11 +410,7 @@ overflow or underflow, or it is less than 10⁻⁹ of its distance from the orig
 points differ only in the last digits of their coordinates. Between these limits mechc plans
 and solves a mechanism the same way whatever its size. Choose a length unit that gives the
 mechanism a size nearer 1, and place it near the origin. A batch design with such a sketch is
-marked not valid, with this reason. So is a batch design (the API's `simulate(params=...)`)
-that puts at one place the two points by which the plan orients a body: the solving plan is made
-once, from the file's sketch, so that design would leave the body without a direction (and its
-positions would not be numbers). Keep those points apart, or write a file with that design's
-dimensions to plan it on its own."""),
+marked not valid, with this reason."""),
     # ---- M06xx simulation
     "M0601": (None, """
 At some sample of the schedule a joint cannot be placed: the two links that meet there cannot
