@@ -425,10 +425,8 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     for d in np.flatnonzero(~ds.valid).tolist():
         why = ds.why[d]
         reasons[d] = Diagnostic(
-            "M0405" if "intersection" in why else "M0515" if "touch" in why
-            else "M0520" if "belt" in why else "M0506" if "coincide" in why
-            else "M0518" if "size" in why else "M0407",
-            f"not a valid mechanism: {why}", mech.model.origin, "no sketch for these dimensions")
+            ds.codes[d], f"not a valid mechanism: {why}", mech.model.origin,
+            "no sketch for these dimensions")
     for k, diag in _model_checks(mech, values, ds).items():
         reasons.setdefault(k, diag)
     out.valid &= ds.valid[:, None]
