@@ -1,17 +1,21 @@
-"""The compiler as one call: read, parse, resolve, check, lower and analyse files."""
+"""The compiler as one call: read, parse, resolve, check, lower and analyse files.
+
+A :class:`Session` also decides which folders imports may read (its roots, section "Imports"
+of docs/language.md): the ones it is given, or else the folder of each file it compiles (the
+current folder for text).
+"""
 
 from __future__ import annotations
 
-import sys
-from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
+import os
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import ast
 from .checks import check_model
-from .definitions import MAX_DEFINITION_DEPTH
+from .definitions import deep_enough as _deep_enough
 from .diagnostics import Diagnostic, Diagnostics, Severity
 from .imports import FileUnit
 from .instance import annotate_parts
@@ -21,8 +25,11 @@ from .resolve import Resolver
 from .rigidity import Mobility, analyze_rigidity
 from .source import SourceMap, Span
 
-__all__ = ["Analysis", "CompileResult", "Session", "compile_file", "compile_text",
+__all__ = ["Analysis", "CompileResult", "Roots", "Session", "compile_file", "compile_text",
            "resolve_design"]
+
+#: what ``root=`` takes: one folder, or several
+Roots = str | os.PathLike[str] | Sequence[str | os.PathLike[str]]
 
 
 @dataclass(frozen=True)
@@ -80,16 +87,37 @@ class CompileResult:
 
 
 class Session:
-    """One compilation over any number of files, sharing imports and one SourceMap."""
+    """One compilation over any number of files, sharing imports and one SourceMap.
 
-    def __init__(self) -> None:
+    ``root`` is the folder, or the folders, whose `.mech` files imports may read (besides the
+    standard library, `std/...`). Without it, each file added brings its own folder, and text
+    the current folder.
+    """
+
+    def __init__(self, root: Roots | None = None) -> None:
         self.sources = SourceMap()
         self.diagnostics = Diagnostics()
         self.resolver = Resolver(self.sources, self.diagnostics)
         self.files: list[FileResult] = []
         self._users: tuple[int, dict] | None = None  # (files read, _part_users() then)
+        self._fixed_roots = root is not None
+        if root is not None:
+            for folder in _root_list(root):
+                if not Path(folder).is_dir():
+                    raise ValueError(f"root `{os.fspath(folder)}` is not a folder")
+                self.resolver.add_root(folder)
+
+    @property
+    def roots(self) -> list[Path]:
+        """The folders (links resolved) whose `.mech` files imports may read."""
+        return list(self.resolver.roots)
+
+    def _default_root(self, folder: str | Path) -> None:
+        if not self._fixed_roots:
+            self.resolver.add_root(folder)
 
     def add_file(self, path: str | Path, display: str | None = None) -> FileResult:
+        self._default_root(Path(path).absolute().parent)
         with _deep_enough():
             unit = self.resolver.load(path, display)
             return self._finish(unit, display or str(path))
@@ -98,11 +126,15 @@ class Session:
         """Check many files as one library: all are read first, so that a part (a mechanism
         without drive) used by a mechanism in any of them, or in what they import, is known as
         a part when its own file is checked."""
+        paths = list(paths)
+        for p in paths:  # every file's folder is a root before any file's imports are read
+            self._default_root(Path(p).absolute().parent)
         with _deep_enough():
             units = [(self.resolver.load(p, str(p)), str(p)) for p in paths]
             return [self._finish(u, name) for u, name in units]
 
     def add_text(self, text: str, name: str = "<input>") -> FileResult:
+        self._default_root(Path.cwd())
         with _deep_enough():
             return self._finish(self.resolver.load_text(text, name), name)
 
@@ -142,7 +174,9 @@ class Session:
             else:
                 mobility = analyze_rigidity(model, graph, self.diagnostics)
             self._about_parts(model, first)
-            ok = self.diagnostics.errors_seen == mark
+            # a mechanism is ok only if its file is: an import that failed (or a file-level
+            # param in error) is an error of every mechanism in the file
+            ok = self.diagnostics.errors_seen == mark and not unit.failed
             result.analyses.append(Analysis(model, graph, mobility, ok, used_by))
             if ok and not used_by:
                 result.models.append(model)
@@ -225,20 +259,22 @@ class Session:
             res.diags, res.memo, res.ranges, res.overrides, res.override_scope = saved
 
 
-@contextmanager
-def _deep_enough() -> Iterator[None]:
-    """Room for definitions that refer to later ones (up to MAX_DEFINITION_DEPTH of them,
-    each a few Python frames deep); Python 3.11 frames do not use the C stack."""
-    old = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(old, 12 * MAX_DEFINITION_DEPTH + 2000))
-    try:
-        yield
-    finally:
-        sys.setrecursionlimit(old)
+def _root_list(root: Roots) -> list[str | os.PathLike[str]]:
+    if isinstance(root, (str, os.PathLike)):
+        return [root]
+    if isinstance(root, bytes) or not isinstance(root, Sequence):
+        raise TypeError(f"root must be a folder's path or a list of them, not "
+                        f"{type(root).__name__}")
+    for r in root:
+        if not isinstance(r, (str, os.PathLike)):
+            raise TypeError(f"root must be a folder's path or a list of them; "
+                            f"{r!r} is a {type(r).__name__}")
+    return list(root)
 
 
-def compile_file(path: str | Path) -> CompileResult:
+def compile_file(path: str | Path, root: Roots | None = None) -> CompileResult:
     """Compile one `.mech` file: every diagnostic and the Models of its valid mechanisms.
+    Its imports may read the `.mech` files below ``root`` (default: the file's folder).
 
     >>> r = compile_text("mechanism m { ground O = (0, 0); joint A = (0, 10)\\n"
     ...                  "link crank = [O, A]\\n"
@@ -246,14 +282,15 @@ def compile_file(path: str | Path) -> CompileResult:
     >>> r.ok, r.models[0].points[1].y
     (True, 10.0)
     """
-    s = Session()
+    s = Session(root)
     s.add_file(path)
     return s.result()
 
 
-def compile_text(text: str, name: str = "<input>") -> CompileResult:
-    """Compile `.mech` source given as a string (imports are relative to the current directory)."""
-    s = Session()
+def compile_text(text: str, name: str = "<input>", root: Roots | None = None) -> CompileResult:
+    """Compile `.mech` source given as a string. Imports are relative to the current folder
+    and may read the `.mech` files below ``root`` (default: the current folder)."""
+    s = Session(root)
     s.add_text(text, name)
     return s.result()
 

@@ -37,6 +37,8 @@ which the step finders are tried (``_Planner.run``). The plan's data types are
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from .closed_forms import ClosedForms
@@ -66,8 +68,14 @@ def plan_constants(plan: Plan, model: Model, geometry: Geometry | None = None):
     ``geometry`` — for many designs at once: a (D, n_consts) array. The plan's topology
     decisions are taken from ``model``; only the numbers come from ``geometry``."""
     again = _Planner(model, geometry)
-    again.run()
-    if [s.kind for s in again.steps] != [s.kind for s in plan.steps] or \
+    # designs marked not valid (NaN or huge sketches) give NaN constants here: the runtime
+    # skips them, so numpy's warnings about them would only leak internal paths
+    with np.errstate(all="ignore") if geometry is not None else contextlib.nullcontext():
+        again.run()
+    # the same steps on the same points: a design whose sketch made the planner orient a body
+    # by other points would give constants that this plan's steps read wrongly
+    if [(s.kind, s.solves, s.points, s.consts) for s in again.steps] != \
+            [(s.kind, s.solves, s.points, s.consts) for s in plan.steps] or \
             len(again.c.values) != len(plan.constants):
         raise PlanError("the design does not have the plan's topology")
     if geometry is None:

@@ -16,6 +16,7 @@ from .common import (
     EXIT_USAGE,
     add_color_option,
     add_mechanism_option,
+    add_root_option,
     choose,
     compile_one,
     output_problem,
@@ -40,6 +41,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                        help="the picture to write: .png or .svg")
     add_mechanism_option(graph)
     add_color_option(graph)
+    add_root_option(graph)
     return graph
 
 
@@ -47,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.suffix not in (".png", ".svg"):
         return usage(f"`{args.output}` must end in .png or .svg")
-    if not Path(args.file).is_file():
+    if not Path(args.file).exists():
         return usage(f"no such file: `{args.file}`")
     bad = output_problem(args, out)
     if bad is not None:
