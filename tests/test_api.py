@@ -164,7 +164,7 @@ def test_load_and_loads_arguments(tmp_path):
         mechc.loads(FAMILY, mechanism=["family"])
     with pytest.raises(KeyError, match="no mechanism `nope`; the file has `fourbar`"):
         mechc.load(EX / "fourbar.mech", mechanism="nope")
-    with pytest.raises(mechc.MechcError, match="M0004"):
+    with pytest.raises(mechc.MechcError, match="M0008"):
         mechc.load(tmp_path)  # a folder
 
 
