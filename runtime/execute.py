@@ -2,10 +2,9 @@
 
 Positions are held in one array ``P`` of shape ``(D, S, n, 2)``: D designs (sets of
 dimensions for the same topology), S samples, n points. Every closed-form step is one kernel
-over the whole ``(D, S)`` batch, with no Python loop over samples or designs. Numeric blocks run
-a damped Newton iteration batched over designs, sample after sample, each sample starting from
-the previous solution (continuation); their Jacobians are exact, by complex-step
-differentiation of the residuals.
+over the whole ``(D, S)`` batch, with no Python loop over samples or designs; its tolerances are
+relative (a sketch of any size is treated alike). Numeric blocks are ``blocks.py``'s: a damped
+Newton batched over designs, sample after sample, following each design's assembly.
 
 A sample where a step has no real solution is not smeared into NaN silently: each step reports
 a validity mask, the first failure of each step is kept (:class:`Failure`), and ``valid`` is
@@ -24,26 +23,24 @@ import numpy as np
 
 from ..compiler.law import DriveLaw, evaluate_law
 from ..compiler.steps import EqKind, Plan, Step, StepKind
+from .blocks import solve_block
 
 __all__ = ["Failure", "RunOutput", "run_plan", "unwrap_angles"]
 
 #: what a kernel returns: a (D, S) mask of the samples it solved, or True when it cannot fail
 Solved: TypeAlias = np.ndarray | bool
 
-#: Newton stops when every residual is below this, relative to the mechanism's size.
-NEWTON_TOL = 1e-12
-NEWTON_MAX_ITER = 40
-#: Complex-step size (the derivative is exact to rounding for any small step).
-CSTEP = 1e-30
-
 
 @dataclass(frozen=True)
 class Failure:
-    """The first sample at which one step could not be solved."""
+    """The first sample at which one step could not be solved. ``cause`` is empty for "no
+    solution", ``"branch"`` for a numeric block that could not follow its assembly (a singular
+    pose between two samples), ``"precision"`` for one too small for double precision."""
 
     step: int
     design: int
     sample: int
+    cause: str = ""
 
 
 @dataclass
@@ -92,7 +89,8 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
         where = np.argwhere(~valid)
         d, s = where[np.argsort(where[:, 1], kind="stable")][0]
         failures.append(Failure(-1, int(d), int(s)))
-    scale = max(1.0, float(np.nanmax(np.abs(C))) if C.size else 1.0)
+    ground = np.stack([X[g, :, :, 0].T for g in plan.ground_points], axis=1) \
+        if plan.ground_points else np.zeros((D, 0, 2))
     # bodies' orientations relative to the sketch, unwrapped over the samples (ground: 0); only
     # plans with rolling pairs need them (the POLAR steps then record the angles they set)
     TH: np.ndarray | None = None
@@ -105,12 +103,14 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
     for index, step in enumerate(plan.steps):
         if progress is not None:
             progress(index / total)
+        causes: dict[int, tuple[int, str]] = {}
         if step.kind is StepKind.NUMERIC:
             done_before = index / total
             block_progress: Callable[[float], None] | None = (
                 None if progress is None else
                 (lambda f, b=done_before: progress(b + f / total)))
-            ok = _numeric(step, X, C, Phi, scale, plan.body_points, block_progress, TH)
+            ok, causes = solve_block(step, X, C, Phi, ground, plan.body_points,
+                                     _known_angles(step, plan, X, C, TH), block_progress, TH)
         elif step.kind in (StepKind.ROLL, StepKind.EPICYCLIC) or (
                 step.kind is StepKind.PLACE and step.points[1] < 0):
             assert TH is not None  # allocated above for every plan with rolling steps
@@ -130,7 +130,8 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
         if bad.any():
             where = np.argwhere(bad)
             d, s = where[np.argsort(where[:, 1], kind="stable")][0]
-            failures.append(Failure(index, int(d), int(s)))
+            at, cause = causes.get(int(d), (-1, ""))
+            failures.append(Failure(index, int(d), int(s), cause if at == s else ""))
         valid &= ok
     P = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view
     raw = P  # the positions as far as each step got (X is not touched again)
@@ -138,6 +139,28 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
         P = P.copy()
         P[~valid] = np.nan
     return RunOutput(P, Phi, valid, failures, raw, TH)
+
+
+def _known_angles(step: Step, plan: Plan, X: np.ndarray, C: np.ndarray,
+                  TH: np.ndarray | None) -> dict[int, np.ndarray]:
+    """The unwrapped orientations of the known bodies a numeric block with rolling pairs
+    reads: the angle state, or the direction between two of their points."""
+    if not any(e.kind is EqKind.ROLLING for e in step.equations):
+        return {}
+    series = {}
+    k = 2 * sum(len(plan.body_points[b]) for b in step.bodies)
+    extra = step.points[k // 2:]
+    for m in range(0, len(extra), 3):
+        b, p, q = extra[m:m + 3]
+        if p < 0:
+            assert TH is not None  # run_plan allocates it for a block with rolling pairs
+            series[b] = TH[b]
+        else:
+            a0 = C[:, step.consts[k], None]
+            series[b] = unwrap_angles(np.arctan2(X[q, 1] - X[p, 1], X[q, 0] - X[p, 0]) - a0,
+                                      0.0)
+        k += 1
+    return series
 
 
 def _col(C: np.ndarray, slot: int) -> np.ndarray:
@@ -252,7 +275,7 @@ def _slot_turn(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Sol
     vx, vy = X[a, 0] - X[k, 0], X[a, 1] - X[k, 1]
     rho2 = vx * vx + vy * vy
     h2 = rho2 - (fx * fx + fy * fy)
-    ok = h2 >= -1e-10 * np.maximum(rho2, 1.0)
+    ok = h2 >= -1e-10 * np.maximum(rho2, fx * fx + fy * fy)  # relative: any sketch size
     lam = br * np.sqrt(np.maximum(h2, 0.0))
     wx, wy = fx + lam * dx, fy + lam * dy  # the pin in the body's sketch frame, from K
     th = np.arctan2(vy, vx) - np.arctan2(wy, wx)
@@ -309,7 +332,7 @@ def _dyad(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
         k *= 0.5
         h2 = r1sq * inv
         h2 -= k * k
-        ok = h2 >= -1e-10 * np.maximum(r1sq, 1.0) * inv
+        ok = h2 >= -1e-10 * np.maximum(r1sq * inv, 1.0)  # h²/d² to 10⁻¹⁰: any sketch size
         np.maximum(h2, 0.0, out=h2)
         hd = np.sqrt(h2, out=h2)
         hd *= br
@@ -334,8 +357,9 @@ def _circle_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> S
     by = X[p, 1] + off * ex
     s = (X[a, 0] - bx) * ex + (X[a, 1] - by) * ey
     fx, fy = bx + s * ex, by + s * ey
-    h2 = r * r - ((X[a, 0] - fx) ** 2 + (X[a, 1] - fy) ** 2)
-    ok = h2 >= -1e-10 * np.maximum(r * r, 1.0)
+    dist2 = (X[a, 0] - fx) ** 2 + (X[a, 1] - fy) ** 2
+    h2 = r * r - dist2
+    ok = h2 >= -1e-10 * np.maximum(r * r, dist2)  # relative: any sketch size
     h = br * np.sqrt(np.maximum(h2, 0.0))
     X[x, 0] = fx + h * ex
     X[x, 1] = fy + h * ey
@@ -357,293 +381,6 @@ def _line_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Sol
     X[x, 0] = ox + lam * gx
     X[x, 1] = oy + lam * gy
     return True
-
-
-# ---- numeric blocks ----------------------------------------------------------------------------
-
-class _Block:
-    """The residual of one numeric block for a batch of designs at one sample."""
-
-    def __init__(self, step: Step, plan_body_points: Sequence[Sequence[int]], C: np.ndarray):
-        self.step = step
-        self.bodies = step.bodies
-        self.local: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
-        k = 0
-        for n, b in enumerate(step.bodies):
-            for p in plan_body_points[b]:
-                self.local[(n, p)] = (C[:, step.consts[k]], C[:, step.consts[k + 1]])
-                k += 2
-        npts = k // 2
-        extra = step.points[npts:]
-        self.angle_refs: dict[int, tuple[int, int, np.ndarray]] = {}
-        for m in range(0, len(extra), 3):
-            b, p, q = extra[m:m + 3]
-            self.angle_refs[b] = (p, q, C[:, step.consts[k]])
-            k += 1
-        self.initials: dict[int, np.ndarray] = {}
-        for drive in sorted({e.drive for e in step.equations if e.kind is EqKind.ROTARY}):
-            self.initials[drive] = C[:, step.consts[k]]
-            k += 1
-        # per rolling equation: (r1, r2, sign, phi0); per distance equation: (d0,)
-        self.pair_consts: dict[int, tuple] = {}
-        for n, e in enumerate(step.equations):
-            if e.kind is EqKind.ROLLING:
-                self.pair_consts[n] = tuple(C[:, step.consts[k + i]] for i in range(4))
-                k += 4
-            elif e.kind is EqKind.DISTANCE:
-                self.pair_consts[n] = (C[:, step.consts[k]],)
-                k += 1
-        self.index = {b: n for n, b in enumerate(step.bodies)}
-        # set by the caller for each sample: known bodies' unwrapped angles, and each rolling
-        # pair's center direction at the sample before (to keep φ continuous)
-        self.th_now: dict[int, np.ndarray] = {}
-        self.phi_ref: dict[int, np.ndarray] = {}
-
-    @property
-    def rolling(self) -> bool:
-        return bool(self.pair_consts)
-
-    def widened(self, m: int) -> _Block:
-        """The same block for a batch repeated m times (each design m times in a row)."""
-        wide = _Block.__new__(_Block)
-        wide.__dict__ = dict(self.__dict__)
-        wide.local = {k: (np.repeat(a, m), np.repeat(b, m)) for k, (a, b) in self.local.items()}
-        wide.angle_refs = {k: (p, q, np.repeat(a0, m)) for k, (p, q, a0) in
-                           self.angle_refs.items()}
-        wide.initials = {k: np.repeat(v, m) for k, v in self.initials.items()}
-        wide.pair_consts = {k: tuple(np.repeat(c, m) for c in v)
-                            for k, v in self.pair_consts.items()}
-        wide.th_now = {k: np.repeat(v, m) for k, v in self.th_now.items()}
-        wide.phi_ref = {k: np.repeat(v, m) for k, v in self.phi_ref.items()}
-        return wide
-
-    def phi(self, X: np.ndarray, Pk: np.ndarray, e: int) -> np.ndarray:
-        """The direction from the pair's first center to its second, continuous from the
-        sample before (an arctangent of the turn since then: complex-step friendly)."""
-        (ax, ay), (bx, by) = (self.pos(X, Pk, *r) for r in self.step.equations[e].refs)
-        ref = self.phi_ref[e]
-        c, s = np.cos(ref), np.sin(ref)
-        vx, vy = bx - ax, by - ay
-        return ref + np.arctan((-vx * s + vy * c) / (vx * c + vy * s))
-
-    def pos(self, X: np.ndarray, Pk: np.ndarray, body: int,
-            p: int) -> tuple[np.ndarray, np.ndarray]:
-        if body < 0:
-            return Pk[p, 0], Pk[p, 1]
-        n = self.index.get(body, body)
-        lx, ly = self.local[(n, p)]
-        tx, ty, th = X[:, 3 * n], X[:, 3 * n + 1], X[:, 3 * n + 2]
-        c, s = np.cos(th), np.sin(th)
-        return c * lx - s * ly + tx, s * lx + c * ly + ty
-
-    def theta(self, X: np.ndarray, Pk: np.ndarray, body: int) -> np.ndarray:
-        if body in self.index:
-            return X[:, 3 * self.index[body] + 2]
-        if body == 0:
-            return np.zeros(X.shape[0])
-        if body in self.th_now:
-            return self.th_now[body]
-        p, q, a0 = self.angle_refs[body]
-        return np.arctan2(Pk[q, 1] - Pk[p, 1], Pk[q, 0] - Pk[p, 0]) - a0
-
-    def residual(self, X: np.ndarray, Pk: np.ndarray, phi: np.ndarray) -> np.ndarray:
-        rows = []
-        for e in self.step.equations:
-            refs = e.refs
-            if e.kind is EqKind.PIN:
-                (ax, ay), (bx, by) = (self.pos(X, Pk, *refs[0]), self.pos(X, Pk, *refs[1]))
-                rows += [ax - bx, ay - by]
-            elif e.kind is EqKind.ON_LINE:
-                (cx, cy), (sx, sy), (ex, ey) = (self.pos(X, Pk, *r) for r in refs)
-                L = np.sqrt((ex - sx) ** 2 + (ey - sy) ** 2)
-                rows.append(((cx - sx) * (ey - sy) - (cy - sy) * (ex - sx)) / L)
-            elif e.kind is EqKind.ANGLE:
-                # 2·sin(d/2): zero only at whole turns, not also at half turns as sin(d) is
-                a, b = e.angle_bodies
-                rows.append(2 * np.sin((self.theta(X, Pk, a) - self.theta(X, Pk, b)) / 2))
-            elif e.kind is EqKind.ROTARY:
-                a, b = e.angle_bodies
-                rows.append(2 * np.sin((self.theta(X, Pk, a) - self.theta(X, Pk, b)
-                                        - (phi[:, e.drive] - self.initials[e.drive])) / 2))
-            elif e.kind is EqKind.ALONG:
-                (sx, sy), (cx, cy), (ex, ey) = (self.pos(X, Pk, *r) for r in refs)
-                L = np.sqrt((ex - sx) ** 2 + (ey - sy) ** 2)
-                rows.append(((cx - sx) * (ex - sx) + (cy - sy) * (ey - sy)) / L
-                            - phi[:, e.drive])
-            elif e.kind is EqKind.LENGTH:
-                (px, py), (qx, qy) = (self.pos(X, Pk, *r) for r in refs)
-                rows.append(np.sqrt((qx - px) ** 2 + (qy - py) ** 2) - phi[:, e.drive])
-            elif e.kind is EqKind.ROLLING:
-                n = self.step.equations.index(e)
-                r1, r2, sign, phi0 = self.pair_consts[n]
-                a, b = e.angle_bodies
-                f = self.phi(X, Pk, n)
-                rows.append(r1 * (self.theta(X, Pk, a) - f) + sign * r2 * (self.theta(X, Pk, b) - f)
-                            + (r1 + sign * r2) * phi0)
-            elif e.kind is EqKind.DISTANCE:
-                n = self.step.equations.index(e)
-                (px, py), (qx, qy) = (self.pos(X, Pk, *r) for r in refs)
-                rows.append(np.sqrt((qx - px) ** 2 + (qy - py) ** 2) - self.pair_consts[n][0])
-        return np.stack(rows, axis=1)
-
-    def jacobian(self, X: np.ndarray, Pk: np.ndarray, phi: np.ndarray) -> np.ndarray:
-        """Exact derivatives by complex-step differentiation, all columns in one evaluation:
-        the batch is widened m times, each copy stepped in one unknown."""
-        B, m = X.shape
-        Xc = np.repeat(X[:, None, :], m, axis=1).astype(complex)
-        Xc[:, np.arange(m), np.arange(m)] += 1j * CSTEP
-        Pc = np.repeat(Pk[..., None], m, axis=-1).reshape(Pk.shape[0], 2, B * m)
-        wide = self.widened(m)
-        R = wide.residual(Xc.reshape(B * m, m), Pc.astype(complex), np.repeat(phi, m, axis=0))
-        return (R.imag / CSTEP).reshape(B, m, -1).transpose(0, 2, 1)
-
-
-def _newton(block: _Block, X: np.ndarray, Pk: np.ndarray, phi: np.ndarray,
-            tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """Damped Newton from X for a batch; returns (solution, converged mask)."""
-    B = X.shape[0]
-    F = block.residual(X, Pk, phi)
-    norm = np.abs(F).max(axis=1)
-    done = norm < tol
-    for _ in range(NEWTON_MAX_ITER):
-        if done.all():
-            break
-        J = block.jacobian(X, Pk, phi)
-        try:
-            dx = np.linalg.solve(J, -F[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            dx = np.einsum("bij,bj->bi", np.linalg.pinv(J), -F)
-        dx[done] = 0.0
-        dx[~np.isfinite(dx)] = 0.0
-        step_len = np.ones(B)
-        for _halve in range(8):  # damping: accept a step only if it lowers the residual
-            trial = X + step_len[:, None] * dx
-            Ft = block.residual(trial, Pk, phi)
-            nt = np.abs(Ft).max(axis=1)
-            better = (nt < norm) | done
-            if better.all():
-                break
-            step_len = np.where(better, step_len, step_len / 2)
-        X = np.where(better[:, None], trial, X)
-        F = np.where(better[:, None], Ft, F)
-        norm = np.where(better, nt, norm)
-        # converged, or at the floor of rounding: no step lowers a residual that is tiny
-        done = (norm < tol) | (~better & (norm < 1e3 * tol))
-    return X, done & np.isfinite(norm)
-
-
-#: Samples solved together in one batched Newton (continuation predicts each from the last two
-#: solutions); a chunk that fails or jumps is solved again one sample at a time.
-MAX_CHUNK = 64
-
-
-def _numeric(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray, scale: float,
-             body_points: Sequence[Sequence[int]],
-             progress: Callable[[float], None] | None = None,
-             TH: np.ndarray | None = None) -> np.ndarray:
-    """``P`` is the (n, 2, D, S) position array. Samples are taken in order (continuation);
-    up to MAX_CHUNK of them at once in one batch when the motion is smooth. A block holding a
-    rolling relation keeps each pair's center direction continuous: every sample of a chunk
-    measures it from the direction extrapolated for that sample from the two before."""
-    D, S = P.shape[2], P.shape[3]
-    m = 3 * len(step.bodies)
-    blocks: dict[int, _Block] = {}
-
-    def block_for(K: int) -> _Block:
-        if K not in blocks:
-            blocks[K] = _Block(step, body_points, np.repeat(C, K, axis=0))
-        return blocks[K]
-
-    rolling = block_for(1).rolling
-    series: dict[int, np.ndarray] = {}
-    # each rolling pair's center direction at the last two solved samples, per design
-    phi_last: dict[int, np.ndarray] = {}
-    phi_before: dict[int, np.ndarray] = {}
-    if rolling:
-        one = block_for(1)
-        for b, (p, q, a0) in one.angle_refs.items():
-            if p < 0:
-                assert TH is not None  # run_plan allocates it for a block with rolling pairs
-                series[b] = TH[b]
-            else:  # a known body's orientation, unwrapped over the samples
-                raw = np.arctan2(P[q, 1] - P[p, 1], P[q, 0] - P[p, 0]) - a0[:, None]
-                series[b] = unwrap_angles(raw, 0.0)
-        for n, consts in one.pair_consts.items():
-            if len(consts) == 4:
-                phi_last[n] = consts[3].copy()
-
-    owner = {p: next(b for b in step.bodies if p in body_points[b]) for p in step.solves}
-    ok_all = np.zeros((D, S), dtype=bool)
-    tol = NEWTON_TOL * scale
-    X1 = np.zeros((D, m))  # the last solution
-    X0 = None  # the one before
-    s, chunk = 0, 1
-    while s < S:
-        K = min(chunk, S - s)
-        if X0 is None or np.abs(X1 - X0).max() > 0.01 * scale:
-            K = 1  # no trend yet, or coarse steps: one sample at a time
-        block = block_for(K)
-        ks = np.arange(1, K + 1)
-        if rolling:
-            block.th_now = {b: v[:, s:s + K].reshape(D * K) for b, v in series.items()}
-            block.phi_ref = {}
-            for n, last in phi_last.items():
-                step_ = (last - phi_before[n]) if n in phi_before and K > 1 else 0.0
-                block.phi_ref[n] = (last[:, None] + ks[None, :] * np.asarray(step_)[..., None]
-                                    if K > 1 else last[:, None]).reshape(D * K)
-        if X0 is None:
-            guess = np.repeat(X1[:, None, :], K, axis=1)
-        else:
-            guess = X1[:, None, :] + ks[None, :, None] * (X1 - X0)[:, None, :]
-        guess = guess.reshape(D * K, m)
-        Pk = P[:, :, :, s:s + K].reshape(P.shape[0], 2, D * K)
-        phi = Phi[:, :, s:s + K].transpose(0, 2, 1).reshape(D * K, -1)
-        Xs, ok = _newton(block, guess, Pk, phi, tol)
-        # a body's angle is only known up to whole turns: keep each next to its prediction
-        th = slice(2, None, 3)
-        Xs[:, th] -= 2 * np.pi * np.round((Xs[:, th] - guess[:, th]) / (2 * np.pi))
-        jump = False
-        if K > 1 and X0 is not None:
-            # a solution that leaps much further than the motion so far has changed branch
-            path = np.concatenate([X1[:, None, :], Xs.reshape(D, K, m)], axis=1)
-            leap = np.abs(np.diff(path, axis=1)).max(axis=(1, 2))
-            usual = np.abs(X1 - X0).max(axis=1)
-            jump = bool((leap > 2 * usual + 1e-9 * scale).any())
-        if K > 1 and (not ok.all() or jump):
-            chunk = 1  # solve this stretch sample by sample
-            continue
-        if K == 1 and not ok.all() and X0 is not None:
-            # the extrapolated guess may overshoot near a turning point: start from the last
-            # solution instead
-            again, ok_again = _newton(block, X1.copy(), Pk, phi, tol)
-            again[:, 2::3] -= 2 * np.pi * np.round((again[:, 2::3] - X1[:, 2::3]) / (2 * np.pi))
-            Xs = np.where(ok[:, None], Xs, again)
-            ok = ok | ok_again
-        Xs3 = Xs.reshape(D, K, m)
-        ok2 = ok.reshape(D, K)
-        if rolling:  # keep each pair's direction continuous, and record the block's angles
-            for n in list(phi_last):
-                got = np.where(ok, block.phi(Xs, Pk, n), block.phi_ref[n]).reshape(D, K)
-                phi_before[n] = got[:, -2] if K > 1 else phi_last[n]
-                phi_last[n] = got[:, -1]
-            if TH is not None:
-                for k_b, b in enumerate(step.bodies):
-                    TH[b][:, s:s + K] = np.where(ok2, Xs3[:, :, 3 * k_b + 2], np.nan)
-        ok_all[:, s:s + K] = ok2
-        for p, b in owner.items():
-            x, y = block.pos(Xs, Pk, b, p)
-            x = np.where(ok, x, np.nan).reshape(D, K)
-            y = np.where(ok, y, np.nan).reshape(D, K)
-            P[p, 0, :, s:s + K] = x
-            P[p, 1, :, s:s + K] = y
-        last_good = np.where(ok2[:, -1:, None], Xs3[:, -1:, :], X1[:, None, :])[:, 0]
-        X0 = X1 if ok2[:, -1].all() else None
-        X1 = last_good
-        s += K
-        chunk = min(MAX_CHUNK, chunk * 2) if ok.all() else 1
-        if progress is not None:
-            progress(s / S)
-    return ok_all
 
 
 _KERNELS = {StepKind.PLACE: _place, StepKind.POLAR: _polar, StepKind.SLIDE: _slide,

@@ -1,0 +1,473 @@
+"""Numeric blocks at run time: the residual, the Newton solve, and following one assembly.
+
+A numeric block's unknowns are the poses (x, y, θ) of its bodies. This module owns the block's
+residual (:class:`Block`), its exact Jacobian (complex step), the damped Newton iteration batched
+over designs × samples (:func:`newton`), and the continuation over the samples
+(:func:`solve_block`) that keeps every design on the assembly it was sketched in:
+
+* tolerances are relative to each design's own size (the extent of the block's sketched points
+  and the ground), and angle equations are weighed by that size, so a sketch drawn 10⁻¹¹ of the
+  unit across is solved as exactly as one 100 units across; a block that cannot be resolved in
+  double precision is refused (cause ``PRECISION``, diagnostic M0608);
+* the branch check, on every sample of every design: the solution must have the same sign of
+  det J as the sample before (two assemblies that can be reached from each other without
+  passing a singular pose have opposite signs, or are told apart by the next test), its
+  Jacobian's determinant must not change by more than ``MAX_LOGDET_CHANGE`` (conditioning
+  changing fast), and it must agree with the tangent prediction from the sample before
+  (``PREDICT_RATIO``);
+* step-size control: a sample that fails the check is reached again from the sample before in
+  4, 16, … up to ``MAX_SUBSTEPS`` sub-steps, the inputs (the block's known points and the drive
+  values) interpolated between the two samples;
+* a design that still cannot be followed (its Jacobian singular between the two samples: a
+  change point or a dead point) stops there (cause ``BRANCH``, diagnostic M0607): it is never
+  switched to the other assembly silently.
+
+It imports only the compiler's plain Plan data.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..compiler.steps import EqKind, Step
+
+__all__ = ["BRANCH", "MAX_CHUNK", "NEWTON_TOL", "PRECISION", "Block", "newton", "solve_block"]
+
+#: Newton stops when every residual is below this, relative to the design's size.
+NEWTON_TOL = 1e-12
+NEWTON_MAX_ITER = 40
+#: Complex-step size, relative to the size for lengths (the derivative is exact to rounding).
+CSTEP = 1e-30
+#: Samples solved together in one batched Newton (continuation predicts each from the last two
+#: solutions); a chunk that fails the branch check is solved again one sample at a time.
+MAX_CHUNK = 64
+#: The corrector may differ from the tangent (Euler) prediction by this fraction of its step.
+PREDICT_RATIO = 0.25
+#: |Δ log|det J|| allowed between samples (a factor of 4).
+MAX_LOGDET_CHANGE = math.log(4.0)
+#: The most sub-steps taken between two samples (4, 16, 64, 256, 1024).
+MAX_SUBSTEPS = 1024
+#: A block is resolvable when its size is at least this fraction of its distance from the
+#: origin (the rounding of a coordinate is then at most ~3·10⁻⁸ of the size) and its squares
+#: neither underflow nor overflow.
+MIN_RELATIVE_SIZE = 1e-8
+SIZE_RANGE = (1e-150, 1e150)
+#: the causes of a failure beyond "no solution": a branch that cannot be followed, a block
+#: too small (or too large) for double precision
+BRANCH, PRECISION = "branch", "precision"
+_EPS = float(np.finfo(float).eps)
+
+
+class Block:
+    """The residual of one numeric block for a batch of rows (designs, or designs × samples)."""
+
+    def __init__(self, step: Step, plan_body_points: Sequence[Sequence[int]], C: np.ndarray,
+                 size: np.ndarray):
+        self.step = step
+        self.bodies = step.bodies
+        self.size = size  # (rows,) the design's size: weighs angle rows, scales complex steps
+        self.local: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+        k = 0
+        for n, b in enumerate(step.bodies):
+            for p in plan_body_points[b]:
+                self.local[(n, p)] = (C[:, step.consts[k]], C[:, step.consts[k + 1]])
+                k += 2
+        npts = k // 2
+        extra = step.points[npts:]
+        self.angle_refs: dict[int, tuple[int, int, np.ndarray]] = {}
+        for m in range(0, len(extra), 3):
+            b, p, q = extra[m:m + 3]
+            self.angle_refs[b] = (p, q, C[:, step.consts[k]])
+            k += 1
+        self.initials: dict[int, np.ndarray] = {}
+        for drive in sorted({e.drive for e in step.equations if e.kind is EqKind.ROTARY}):
+            self.initials[drive] = C[:, step.consts[k]]
+            k += 1
+        # per rolling equation: (r1, r2, sign, phi0); per distance equation: (d0,)
+        self.pair_consts: dict[int, tuple] = {}
+        for n, e in enumerate(step.equations):
+            if e.kind is EqKind.ROLLING:
+                self.pair_consts[n] = tuple(C[:, step.consts[k + i]] for i in range(4))
+                k += 4
+            elif e.kind is EqKind.DISTANCE:
+                self.pair_consts[n] = (C[:, step.consts[k]],)
+                k += 1
+        self.index = {b: n for n, b in enumerate(step.bodies)}
+        # set by the caller for each sample: known bodies' unwrapped angles, and each rolling
+        # pair's center direction at the sample before (to keep φ continuous)
+        self.th_now: dict[int, np.ndarray] = {}
+        self.phi_ref: dict[int, np.ndarray] = {}
+
+    @property
+    def rolling(self) -> bool:
+        return bool(self.pair_consts)
+
+    def take(self, rows: np.ndarray) -> Block:
+        """The same block for the rows ``rows`` of this one's batch (repeats allowed)."""
+        out = Block.__new__(Block)
+        out.__dict__ = dict(self.__dict__)
+        out.size = self.size[rows]
+        out.local = {k: (a[rows], b[rows]) for k, (a, b) in self.local.items()}
+        out.angle_refs = {k: (p, q, a0[rows]) for k, (p, q, a0) in self.angle_refs.items()}
+        out.initials = {k: v[rows] for k, v in self.initials.items()}
+        out.pair_consts = {k: tuple(c[rows] for c in v) for k, v in self.pair_consts.items()}
+        out.th_now = {k: v[rows] for k, v in self.th_now.items()}
+        out.phi_ref = {k: v[rows] for k, v in self.phi_ref.items()}
+        return out
+
+    def phi(self, X: np.ndarray, Pk: np.ndarray, e: int) -> np.ndarray:
+        """The direction from the pair's first center to its second, continuous from the
+        sample before (an arctangent of the turn since then: complex-step friendly)."""
+        (ax, ay), (bx, by) = (self.pos(X, Pk, *r) for r in self.step.equations[e].refs)
+        ref = self.phi_ref[e]
+        c, s = np.cos(ref), np.sin(ref)
+        vx, vy = bx - ax, by - ay
+        return ref + np.arctan((-vx * s + vy * c) / (vx * c + vy * s))
+
+    def pos(self, X: np.ndarray, Pk: np.ndarray, body: int,
+            p: int) -> tuple[np.ndarray, np.ndarray]:
+        if body < 0:
+            return Pk[p, 0], Pk[p, 1]
+        n = self.index.get(body, body)
+        lx, ly = self.local[(n, p)]
+        tx, ty, th = X[:, 3 * n], X[:, 3 * n + 1], X[:, 3 * n + 2]
+        c, s = np.cos(th), np.sin(th)
+        return c * lx - s * ly + tx, s * lx + c * ly + ty
+
+    def theta(self, X: np.ndarray, Pk: np.ndarray, body: int) -> np.ndarray:
+        if body in self.index:
+            return X[:, 3 * self.index[body] + 2]
+        if body == 0:
+            return np.zeros(X.shape[0])
+        if body in self.th_now:
+            return self.th_now[body]
+        p, q, a0 = self.angle_refs[body]
+        return np.arctan2(Pk[q, 1] - Pk[p, 1], Pk[q, 0] - Pk[p, 0]) - a0
+
+    def residual(self, X: np.ndarray, Pk: np.ndarray, phi: np.ndarray) -> np.ndarray:
+        """Every row a length: angle equations are weighed by the design's size."""
+        rows = []
+        for n, e in enumerate(self.step.equations):
+            refs = e.refs
+            if e.kind is EqKind.PIN:
+                (ax, ay), (bx, by) = (self.pos(X, Pk, *refs[0]), self.pos(X, Pk, *refs[1]))
+                rows += [ax - bx, ay - by]
+            elif e.kind is EqKind.ON_LINE:
+                (cx, cy), (sx, sy), (ex, ey) = (self.pos(X, Pk, *r) for r in refs)
+                L = np.sqrt((ex - sx) ** 2 + (ey - sy) ** 2)
+                rows.append(((cx - sx) * (ey - sy) - (cy - sy) * (ex - sx)) / L)
+            elif e.kind is EqKind.ANGLE:
+                # 2·sin(d/2): zero only at whole turns, not also at half turns as sin(d) is
+                a, b = e.angle_bodies
+                rows.append(self.size * 2 * np.sin((self.theta(X, Pk, a)
+                                                    - self.theta(X, Pk, b)) / 2))
+            elif e.kind is EqKind.ROTARY:
+                a, b = e.angle_bodies
+                rows.append(self.size * 2 * np.sin(
+                    (self.theta(X, Pk, a) - self.theta(X, Pk, b)
+                     - (phi[:, e.drive] - self.initials[e.drive])) / 2))
+            elif e.kind is EqKind.ALONG:
+                (sx, sy), (cx, cy), (ex, ey) = (self.pos(X, Pk, *r) for r in refs)
+                L = np.sqrt((ex - sx) ** 2 + (ey - sy) ** 2)
+                rows.append(((cx - sx) * (ex - sx) + (cy - sy) * (ey - sy)) / L
+                            - phi[:, e.drive])
+            elif e.kind is EqKind.LENGTH:
+                (px, py), (qx, qy) = (self.pos(X, Pk, *r) for r in refs)
+                rows.append(np.sqrt((qx - px) ** 2 + (qy - py) ** 2) - phi[:, e.drive])
+            elif e.kind is EqKind.ROLLING:
+                r1, r2, sign, phi0 = self.pair_consts[n]
+                a, b = e.angle_bodies
+                f = self.phi(X, Pk, n)
+                rows.append(r1 * (self.theta(X, Pk, a) - f) + sign * r2 * (self.theta(X, Pk, b) - f)
+                            + (r1 + sign * r2) * phi0)
+            elif e.kind is EqKind.DISTANCE:
+                (px, py), (qx, qy) = (self.pos(X, Pk, *r) for r in refs)
+                rows.append(np.sqrt((qx - px) ** 2 + (qy - py) ** 2) - self.pair_consts[n][0])
+        return np.stack(rows, axis=1)
+
+    def jacobian(self, X: np.ndarray, Pk: np.ndarray, phi: np.ndarray) -> np.ndarray:
+        """Exact derivatives by complex-step differentiation, all columns in one evaluation:
+        the batch is widened m times, each copy stepped in one unknown."""
+        B, m = X.shape
+        h = np.empty((B, m))
+        h[:] = CSTEP * self.size[:, None]
+        h[:, 2::3] = CSTEP
+        Xc = np.repeat(X[:, None, :], m, axis=1).astype(complex)
+        Xc[:, np.arange(m), np.arange(m)] += 1j * h
+        Pc = np.repeat(Pk[..., None], m, axis=-1).reshape(Pk.shape[0], 2, B * m)
+        wide = self.take(np.repeat(np.arange(B), m))
+        R = wide.residual(Xc.reshape(B * m, m), Pc.astype(complex), np.repeat(phi, m, axis=0))
+        return (R.imag.reshape(B, m, -1) / h[:, :, None]).transpose(0, 2, 1)
+
+
+def newton(block: Block, X: np.ndarray, Pk: np.ndarray, phi: np.ndarray,
+           tol: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Damped Newton from X for a batch (``tol`` per row); returns (solution, converged mask,
+    the Jacobian at the solution, or at the last iterate before it)."""
+    B, m = X.shape
+    F = block.residual(X, Pk, phi)
+    norm = np.abs(F).max(axis=1)
+    done = norm < tol
+    Jlast = np.full((B, m, m), np.nan)
+    for _ in range(NEWTON_MAX_ITER):
+        if done.all():
+            break
+        J = block.jacobian(X, Pk, phi)
+        Jlast[~done] = J[~done]
+        try:
+            dx = np.linalg.solve(J, -F[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            dx = np.einsum("bij,bj->bi", np.linalg.pinv(J), -F)
+        dx[done] = 0.0
+        dx[~np.isfinite(dx)] = 0.0
+        step_len = np.ones(B)
+        for _halve in range(8):  # damping: accept a step only if it lowers the residual
+            trial = X + step_len[:, None] * dx
+            Ft = block.residual(trial, Pk, phi)
+            nt = np.abs(Ft).max(axis=1)
+            better = (nt < norm) | done
+            if better.all():
+                break
+            step_len = np.where(better, step_len, step_len / 2)
+        X = np.where(better[:, None], trial, X)
+        F = np.where(better[:, None], Ft, F)
+        norm = np.where(better, nt, norm)
+        # converged, or at the floor of rounding: no step lowers a residual that is tiny
+        done = (norm < tol) | (~better & (norm < 1e3 * tol))
+    fresh = np.isnan(Jlast[:, 0, 0])  # converged without an iteration: no Jacobian yet
+    if fresh.any():
+        rows = np.flatnonzero(fresh)
+        Jlast[rows] = block.take(rows).jacobian(X[rows], Pk[..., rows], phi[rows])
+    return X, done & np.isfinite(norm), Jlast
+
+
+def _measure(X: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """The largest component of pose differences X (rows, m), lengths relative to the size."""
+    out = np.abs(X)
+    out[:, 0::3] /= size[:, None]
+    out[:, 1::3] /= size[:, None]
+    return out.max(axis=1)
+
+
+def _check(block: Block, Xprev: np.ndarray, Xs: np.ndarray, J: np.ndarray, Pk: np.ndarray,
+           phi: np.ndarray, sign: np.ndarray, ld: np.ndarray, sign_prev: np.ndarray,
+           ld_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The branch check of solutions Xs reached from Xprev, with ``sign`` and ``ld`` det J's
+    sign and log|det| at Xs: (passed, same side). ``sign_prev`` 0: nothing to compare with."""
+    with np.errstate(all="ignore"):
+        F = block.residual(Xprev, Pk, phi)  # the old pose under the new inputs
+        try:
+            e = np.linalg.solve(J, -F[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            e = np.einsum("bij,bj->bi", np.linalg.pinv(J), -F)
+        size = block.size
+        dev = _measure(Xs - Xprev - e, size)
+        smooth = dev <= PREDICT_RATIO * _measure(e, size) + 1e-9
+        same = ((sign == sign_prev) | (sign_prev == 0)) & (sign != 0)
+        steady = ~(np.abs(ld - ld_prev) > MAX_LOGDET_CHANGE)
+    return same & smooth & steady, same
+
+
+def _slogdet(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    with np.errstate(all="ignore"):
+        sign, ld = np.linalg.slogdet(J)
+    return np.nan_to_num(sign), ld
+
+
+def _sizes(block: Block, ground: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per design: the size (the bounding-box diagonal of the block's sketched points and the
+    ground points), the tolerance, and whether double precision resolves it."""
+    xs = [a for a, _ in block.local.values()] + [ground[:, g, 0] for g in range(ground.shape[1])]
+    ys = [b for _, b in block.local.values()] + [ground[:, g, 1] for g in range(ground.shape[1])]
+    x, y = np.stack(xs, axis=1), np.stack(ys, axis=1)
+    with np.errstate(all="ignore"):
+        size = np.hypot(x.max(axis=1) - x.min(axis=1), y.max(axis=1) - y.min(axis=1))
+        mag = np.maximum(np.abs(x).max(axis=1), np.abs(y).max(axis=1))
+        ok = (np.isfinite(size) & (size >= SIZE_RANGE[0]) & (size <= SIZE_RANGE[1])
+              & (size >= MIN_RELATIVE_SIZE * mag))
+    size = np.where(ok, size, 1.0)
+    tol = np.maximum(NEWTON_TOL * size, 32 * _EPS * np.where(ok, mag, 1.0))
+    return size, tol, ok
+
+
+def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
+                ground: np.ndarray, body_points: Sequence[Sequence[int]],
+                series: dict[int, np.ndarray],
+                progress: Callable[[float], None] | None = None,
+                TH: np.ndarray | None = None) -> tuple[np.ndarray, dict[int, tuple[int, str]]]:
+    """Solve one block at every sample. ``P`` is the (n, 2, D, S) position array (the block's
+    points are written into it), ``ground`` the (D, g, 2) ground points, ``series`` the known
+    bodies' unwrapped angles a rolling block needs. Returns the (D, S) mask of solved samples
+    and, per design that stopped for a cause other than "no solution", (sample, cause)."""
+    D, S = P.shape[2], P.shape[3]
+    m = 3 * len(step.bodies)
+    one = Block(step, body_points, C, np.ones(D))
+    size, tol, resolvable = _sizes(one, ground)
+    blocks: dict[int, Block] = {}
+
+    def block_for(K: int) -> Block:
+        if K not in blocks:
+            blocks[K] = Block(step, body_points, np.repeat(C, K, axis=0), np.repeat(size, K))
+        return blocks[K]
+
+    rolling = one.rolling
+    phi_last: dict[int, np.ndarray] = {}
+    phi_before: dict[int, np.ndarray] = {}
+    if rolling:
+        for n, consts in one.pair_consts.items():
+            if len(consts) == 4:
+                phi_last[n] = consts[3].copy()
+    owner = {p: next(b for b in step.bodies if p in body_points[b]) for p in step.solves}
+    ok_all = np.zeros((D, S), dtype=bool)
+    causes: dict[int, tuple[int, str]] = {int(d): (0, PRECISION)
+                                          for d in np.flatnonzero(~resolvable)}
+    lost = ~resolvable  # designs no longer followed
+    X1 = np.zeros((D, m))  # the last solution
+    X0 = None  # the one before
+    sign1 = np.zeros(D)  # det J's sign at the last solution (0: none yet)
+    ld1 = np.full(D, np.nan)
+    had = np.zeros(D, dtype=bool)  # the sample before was solved
+    s, chunk = 0, 1
+    while s < S:
+        K = min(chunk, S - s)
+        if X0 is None or (_measure(X1 - X0, size) > 0.01).any():
+            K = 1  # no trend yet, or coarse steps: one sample at a time
+        block = block_for(K)
+        ks = np.arange(1, K + 1)
+        if rolling:
+            block.th_now = {b: v[:, s:s + K].reshape(D * K) for b, v in series.items()}
+            block.phi_ref = {}
+            for n, last in phi_last.items():
+                step_ = (last - phi_before[n]) if n in phi_before and K > 1 else 0.0
+                block.phi_ref[n] = (last[:, None] + ks[None, :] * np.asarray(step_)[..., None]
+                                    if K > 1 else last[:, None]).reshape(D * K)
+        if X0 is None:
+            guess = np.repeat(X1[:, None, :], K, axis=1)
+        else:
+            guess = X1[:, None, :] + ks[None, :, None] * (X1 - X0)[:, None, :]
+        guess = guess.reshape(D * K, m)
+        Pk = P[:, :, :, s:s + K].reshape(P.shape[0], 2, D * K)
+        phi = Phi[:, :, s:s + K].transpose(0, 2, 1).reshape(D * K, -1)
+        Xs, ok, J = newton(block, guess, Pk, phi, np.repeat(tol, K))
+        # a body's angle is only known up to whole turns: keep each next to its prediction
+        Xs[:, 2::3] -= 2 * np.pi * np.round((Xs[:, 2::3] - guess[:, 2::3]) / (2 * np.pi))
+        if K == 1 and X0 is not None and not ok.all():
+            # the extrapolated guess may overshoot near a turning point: start from the last
+            # solution instead
+            again, ok_again, J_again = newton(block, X1.copy(), Pk, phi, tol)
+            again[:, 2::3] -= 2 * np.pi * np.round((again[:, 2::3] - X1[:, 2::3]) / (2 * np.pi))
+            Xs = np.where(ok[:, None], Xs, again)
+            J = np.where(ok[:, None, None], J, J_again)
+            ok = ok | ok_again
+        sign, ld = _slogdet(J)
+        if s > 0:
+            prev = np.concatenate([X1[:, None, :], Xs.reshape(D, K, m)[:, :-1]],
+                                  axis=1).reshape(D * K, m)
+            sprev = np.concatenate([sign1[:, None], sign.reshape(D, K)[:, :-1]], 1).reshape(-1)
+            lprev = np.concatenate([ld1[:, None], ld.reshape(D, K)[:, :-1]], 1).reshape(-1)
+            passed, same = _check(block, prev, Xs, J, Pk, phi, sign, ld, sprev, lprev)
+            # after a sample that was not solved there is no path to follow: only the sign
+            gap = np.repeat(~had, K)
+            passed = np.where(gap, same, passed) & ok
+            if K > 1 and not passed.all():
+                chunk = 1  # solve this stretch sample by sample
+                continue
+            redo = np.flatnonzero(~passed & had & ~lost)  # K is 1 here: rows are designs
+            if redo.size:
+                Xr, okr, sr, lr, stuck = _substeps(block, redo, X1, P, Phi, s, sign1, ld1,
+                                                   tol, series)
+                plain = ok[redo]
+                Xs[redo] = np.where(okr[:, None], Xr, Xs[redo])
+                sign[redo], ld[redo] = np.where(okr, sr, sign[redo]), np.where(okr, lr, ld[redo])
+                ok[redo] = okr
+                # an assembly exists at s, but not one reached from s - 1 by moving
+                for d in redo[stuck & plain]:
+                    causes.setdefault(int(d), (s, BRANCH))
+                lost[redo[stuck & plain]] = True
+            if K == 1:
+                flipped = gap & ok & ~same  # back after a gap, but in the other assembly
+                for d in np.flatnonzero(flipped & ~lost):
+                    causes.setdefault(int(d), (s, BRANCH))
+                lost |= flipped
+        ok = ok & np.repeat(~lost, K)
+        Xs3 = Xs.reshape(D, K, m)
+        ok2 = ok.reshape(D, K)
+        if rolling:  # keep each pair's direction continuous, and record the block's angles
+            for n in list(phi_last):
+                got = np.where(ok, block.phi(Xs, Pk, n), block.phi_ref[n]).reshape(D, K)
+                phi_before[n] = got[:, -2] if K > 1 else phi_last[n]
+                phi_last[n] = got[:, -1]
+            if TH is not None:
+                for k_b, b in enumerate(step.bodies):
+                    TH[b][:, s:s + K] = np.where(ok2, Xs3[:, :, 3 * k_b + 2], np.nan)
+        ok_all[:, s:s + K] = ok2
+        for p, b in owner.items():
+            x, y = block.pos(Xs, Pk, b, p)
+            P[p, 0, :, s:s + K] = np.where(ok, x, np.nan).reshape(D, K)
+            P[p, 1, :, s:s + K] = np.where(ok, y, np.nan).reshape(D, K)
+        last = ok2[:, -1]
+        sign1 = np.where(last, sign.reshape(D, K)[:, -1], sign1)
+        ld1 = np.where(last, ld.reshape(D, K)[:, -1], ld1)
+        X0 = X1 if last.all() else None
+        X1 = np.where(last[:, None], Xs3[:, -1], X1)
+        had = last
+        s += K
+        chunk = min(MAX_CHUNK, chunk * 2) if ok.all() else 1
+        if progress is not None:
+            progress(s / S)
+    return ok_all, causes
+
+
+def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, P: np.ndarray, Phi: np.ndarray,
+              s: int, sign1: np.ndarray, ld1: np.ndarray, tol: np.ndarray,
+              series: dict[int, np.ndarray]):
+    """Reach sample s from sample s − 1 for the designs ``rows`` in 4, 16, … sub-steps, the
+    inputs (known points, drive values, known bodies' angles) interpolated linearly between
+    the two samples, each sub-step checked as a sample is. Returns (poses, reached, sign,
+    log|det|, stuck): stuck where even the finest sub-steps could not follow the assembly
+    (it does not converge on the same side of a singular Jacobian)."""
+    sub = block.take(rows)
+    Pa, Pb = P[:, :, rows, s - 1], P[:, :, rows, s]
+    fa, fb = Phi[rows, :, s - 1], Phi[rows, :, s]
+    tha = {b: v[rows, s - 1] for b, v in series.items()}
+    thb = {b: v[rows, s] for b, v in series.items()}
+    R = rows.size
+    out_X, out_ok = X1[rows].copy(), np.zeros(R, dtype=bool)
+    out_s, out_l = sign1[rows].copy(), ld1[rows].copy()
+    stuck = np.zeros(R, dtype=bool)
+    todo = np.arange(R)
+    n = 4
+    while todo.size:
+        part = sub.take(todo)
+        x, sg, ld = X1[rows][todo].copy(), sign1[rows][todo].copy(), ld1[rows][todo].copy()
+        good = np.ones(todo.size, dtype=bool)  # every sub-step passed the check
+        follow = np.ones(todo.size, dtype=bool)  # every sub-step converged on the same side
+        for j in range(1, n + 1):
+            f = j / n
+            Pk = (1 - f) * Pa[..., todo] + f * Pb[..., todo]
+            phi = (1 - f) * fa[todo] + f * fb[todo]
+            part.th_now = {b: (1 - f) * tha[b][todo] + f * thb[b][todo] for b in tha}
+            xs, okj, J = newton(part, x.copy(), Pk, phi, tol[rows][todo])
+            xs[:, 2::3] -= 2 * np.pi * np.round((xs[:, 2::3] - x[:, 2::3]) / (2 * np.pi))
+            sgj, ldj = _slogdet(J)
+            passed, same = _check(part, x, xs, J, Pk, phi, sgj, ldj, sg, ld)
+            follow &= okj & same
+            good &= passed & follow
+            if not follow.any():
+                break
+            x = np.where(follow[:, None], xs, x)
+            sg, ld = np.where(follow, sgj, sg), np.where(follow, ldj, ld)
+        last_round = n * 4 > MAX_SUBSTEPS
+        # at the finest sub-steps a solution that stays on its side all the way is accepted
+        keep = follow if last_round else good
+        idx = todo[keep]
+        out_X[idx], out_ok[idx], out_s[idx], out_l[idx] = x[keep], True, sg[keep], ld[keep]
+        if last_round:
+            stuck[todo[~keep]] = True
+            break
+        todo = todo[~keep]
+        n *= 4
+    return out_X, out_ok, out_s, out_l, stuck
