@@ -38,11 +38,14 @@ def _drive_value(model: Model, k: int, value: float) -> str:
 
 
 def _explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
-                    sample: int, design: int = 0, of_many: bool = False) -> Diagnostic:
+                    sample: int, design: int = 0, of_many: bool = False,
+                    cause: str = "") -> Diagnostic:
     """The diagnostic for the first failure of step ``step_index`` at ``sample``.
 
     ``P`` is (designs, samples, points, 2) as the runtime filled it before masking; ``Phi`` is
-    (designs, drives, samples).
+    (designs, drives, samples). ``cause`` is the runtime's (``Failure.cause``): ``"branch"``
+    for a numeric block that cannot follow its assembly (M0607), ``"precision"`` for one too
+    small or too far out for double precision (M0608).
     """
     u = model.unit
     if step_index < 0:  # a drive's schedule has no value here
@@ -122,14 +125,53 @@ def _explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
                           "within reach", (Label(drive_span, "drives it there"),))
     bodies = ", ".join(f"`{plan.body_names[b]}`" for b in step.bodies) or "the block"
     solves = ", ".join(names[i] for i in step.solves)
+    origin = model.bodies[step.bodies[0]].origin if step.bodies else model.origin
+    if cause == "precision":
+        return _too_small(model, plan, step, P, design, of_many, bodies, origin)
+    if cause == "branch":
+        before = float(times[sample - 1]) if sample > 0 else 0.0
+        msg = (f"{when} {bodies} pass a singular position: the assembly they followed meets "
+               f"another there, and which one they take after it cannot be decided")
+        notes.insert(0, f"between t = {fmt(before)} s and t = {fmt(t)} s the block's equations "
+                        "are singular (its links line up: a change point or a dead point); "
+                        "mechc followed the assembly up to there in finer steps and stops "
+                        "rather than switch to another one")
+        return Diagnostic("M0607", msg, origin, "these bodies reach a singular position",
+                          Severity.ERROR, tuple(notes),
+                          "change a dimension of these bodies so that their links do not line "
+                          "up (a parallelogram or a kite has change points; make its opposite "
+                          "sides unequal), or keep the drive short of this position",
+                          (Label(drive_span, "drives it there"),))
     what = "numeric block" if step.kind is StepKind.NUMERIC else step.kind.value
     msg = f"{when} {solves} cannot be assembled ({bodies}: the {what} found no solution)"
-    origin = model.bodies[step.bodies[0]].origin if step.bodies else model.origin
     return Diagnostic("M0602", msg, origin, "no position satisfies every constraint here",
                       Severity.ERROR, tuple(notes),
                       "a link is too short or a slot too short for this drive position; check "
                       "the dimensions, or keep the drive within the range the mechanism reaches",
                       (Label(drive_span, "drives it there"),))
+
+
+def _too_small(model: Model, plan: Plan, step, P, design: int, of_many: bool, bodies: str,
+               origin) -> Diagnostic:
+    """M0608: a numeric block whose size double precision cannot resolve."""
+    import numpy as np
+
+    u = model.unit
+    pts = [p for b in step.bodies for p in plan.body_points[b]]
+    xy = np.array([(model.points[p].x, model.points[p].y) for p in pts] +
+                  [(model.points[g].x, model.points[g].y) for g in plan.ground_points], float)
+    with np.errstate(all="ignore"):
+        size = float(np.hypot(*(xy.max(axis=0) - xy.min(axis=0)))) if xy.size else 0.0
+        far = float(np.abs(xy).max()) if xy.size else 0.0
+    where = f"in design {design}, " if of_many else ""
+    msg = (f"{where}{bodies} cannot be solved in double precision: the mechanism is "
+           f"{fmt(size)} {u} across, {fmt(far)} {u} from the origin")
+    return Diagnostic("M0608", msg, origin, "solved numerically, at this size", Severity.ERROR,
+                      ("positions are numbers with about 16 significant digits: a numeric block "
+                       "needs its size to be more than 10⁻⁸ of its distance from the origin, "
+                       "and between 10⁻¹⁵⁰ and 10¹⁵⁰ of the length unit",),
+                      "draw the sketch in a length unit near its size (`units um` for a "
+                      "mechanism a few micrometres across) and near the origin")
 
 
 def _coarse_wheels(model: Model, wheel_angles, steps: int, Phi=None) -> list[Diagnostic]:

@@ -240,5 +240,9 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0603", "SlotOverrun", "a point runs past the end of its slot (a warning)"),
     ("M0605", "SamplesTooCoarse", "a wheel turns too far between two samples"),
     ("M0606", "ScheduleUndefined", "a drive's schedule has no value at some sample"),
+    ("M0607", "SingularPosition", "a numeric block cannot follow its assembly past a singular "
+                                  "position"),
+    ("M0608", "BeyondPrecision", "a numeric block too small (or too far out) for double "
+                                 "precision"),
     ("M0701", "NoVideoEncoder", "an MP4 needs ffmpeg, which is missing or failed"),
 )

@@ -58,7 +58,7 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
     if out.failures and not allow_partial:
         first = min(out.failures, key=lambda f: (f.sample, f.step))
         diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step,
-                               first.sample)
+                               first.sample, cause=first.cause)
         raise SimulationError(result, [diag])
     res = _result(model, out, times, 0, warnings)
     coarse = coarse_wheels(model, res.wheel_angles, steps, out.Phi[0])
@@ -163,7 +163,8 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
             first = min(out.failures, key=lambda f: (f.sample, f.step))
             model = _design_model(mech, values, first.design)
             diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step,
-                                   first.sample, first.design, of_many=True)
+                                   first.sample, first.design, of_many=True,
+                                   cause=first.cause)
             raise SimulationError(mech.result, [diag])
     return _batch(mech.model, out, times, values, ds.xy, ds.radii)
 
@@ -211,7 +212,8 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignR
     if out.failures and not allow_partial:
         first = min(out.failures, key=lambda f: (f.sample, f.step))
         diag = explain_failure(models[first.design], plan, out.P_raw, out.Phi, times,
-                               first.step, first.sample, first.design, of_many=True)
+                               first.step, first.sample, first.design, of_many=True,
+                               cause=first.cause)
         raise SimulationError(mech.result, [diag])
     sketches = np.stack([np.array([(p.x, p.y) for p in m.points]) for m in models])
     radii = np.array([[w.radius for w in m.wheels] for m in models]).reshape(D, -1)

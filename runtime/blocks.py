@@ -254,9 +254,10 @@ def _measure(X: np.ndarray, size: np.ndarray) -> np.ndarray:
 
 def _check(block: Block, Xprev: np.ndarray, Xs: np.ndarray, J: np.ndarray, Pk: np.ndarray,
            phi: np.ndarray, sign: np.ndarray, ld: np.ndarray, sign_prev: np.ndarray,
-           ld_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+           ld_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The branch check of solutions Xs reached from Xprev, with ``sign`` and ``ld`` det J's
-    sign and log|det| at Xs: (passed, same side). ``sign_prev`` 0: nothing to compare with."""
+    sign and log|det| at Xs: (passed, on the same side, det J steady). ``sign_prev`` 0:
+    nothing to compare with."""
     with np.errstate(all="ignore"):
         F = block.residual(Xprev, Pk, phi)  # the old pose under the new inputs
         try:
@@ -268,7 +269,7 @@ def _check(block: Block, Xprev: np.ndarray, Xs: np.ndarray, J: np.ndarray, Pk: n
         smooth = dev <= PREDICT_RATIO * _measure(e, size) + 1e-9
         same = ((sign == sign_prev) | (sign_prev == 0)) & (sign != 0)
         steady = ~(np.abs(ld - ld_prev) > MAX_LOGDET_CHANGE)
-    return same & smooth & steady, same
+    return same & smooth & steady, same, steady
 
 
 def _slogdet(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -368,7 +369,7 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                                   axis=1).reshape(D * K, m)
             sprev = np.concatenate([sign1[:, None], sign.reshape(D, K)[:, :-1]], 1).reshape(-1)
             lprev = np.concatenate([ld1[:, None], ld.reshape(D, K)[:, :-1]], 1).reshape(-1)
-            passed, same = _check(block, prev, Xs, J, Pk, phi, sign, ld, sprev, lprev)
+            passed, same, _ = _check(block, prev, Xs, J, Pk, phi, sign, ld, sprev, lprev)
             # after a sample that was not solved there is no path to follow: only the sign
             gap = np.repeat(~had, K)
             passed = np.where(gap, same, passed) & ok
@@ -380,6 +381,12 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                 Xr, okr, sr, lr, stuck = _substeps(block, redo, X1, P, Phi, s, sign1, ld1,
                                                    tol, series)
                 plain = ok[redo]
+                # no convergence at s, yet nearly a solution: a singular pose at the sample
+                # itself (where Newton converges slowly), not the end of the reach
+                with np.errstate(all="ignore"):
+                    near = np.abs(block.take(redo).residual(Xs[redo], Pk[..., redo],
+                                                            phi[redo])).max(axis=1)
+                plain |= near < 1e-6 * size[redo]
                 Xs[redo] = np.where(okr[:, None], Xr, Xs[redo])
                 sign[redo], ld[redo] = np.where(okr, sr, sign[redo]), np.where(okr, lr, ld[redo])
                 ok[redo] = okr
@@ -444,7 +451,9 @@ def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, P: np.ndarray, Phi
         part = sub.take(todo)
         x, sg, ld = X1[rows][todo].copy(), sign1[rows][todo].copy(), ld1[rows][todo].copy()
         good = np.ones(todo.size, dtype=bool)  # every sub-step passed the check
-        follow = np.ones(todo.size, dtype=bool)  # every sub-step converged on the same side
+        # every sub-step converged on the same side, det J changing slowly (at the finest
+        # sub-steps a det changing fast means it vanishes within one of them)
+        follow = np.ones(todo.size, dtype=bool)
         for j in range(1, n + 1):
             f = j / n
             Pk = (1 - f) * Pa[..., todo] + f * Pb[..., todo]
@@ -453,8 +462,8 @@ def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, P: np.ndarray, Phi
             xs, okj, J = newton(part, x.copy(), Pk, phi, tol[rows][todo])
             xs[:, 2::3] -= 2 * np.pi * np.round((xs[:, 2::3] - x[:, 2::3]) / (2 * np.pi))
             sgj, ldj = _slogdet(J)
-            passed, same = _check(part, x, xs, J, Pk, phi, sgj, ldj, sg, ld)
-            follow &= okj & same
+            passed, same, steady = _check(part, x, xs, J, Pk, phi, sgj, ldj, sg, ld)
+            follow &= okj & same & steady
             good &= passed & follow
             if not follow.any():
                 break
@@ -462,6 +471,7 @@ def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, P: np.ndarray, Phi
             sg, ld = np.where(follow, sgj, sg), np.where(follow, ldj, ld)
         last_round = n * 4 > MAX_SUBSTEPS
         # at the finest sub-steps a solution that stays on its side all the way is accepted
+        # even if it does not agree with the tangent prediction (a sharp turn)
         keep = follow if last_round else good
         idx = todo[keep]
         out_X[idx], out_ok[idx], out_s[idx], out_l[idx] = x[keep], True, sg[keep], ld[keep]
