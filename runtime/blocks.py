@@ -376,25 +376,25 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
             if K > 1 and not passed.all():
                 chunk = 1  # solve this stretch sample by sample
                 continue
-            redo = np.flatnonzero(~passed & had & ~lost)  # K is 1 here: rows are designs
-            if redo.size:
-                Xr, okr, sr, lr, stuck = _substeps(block, redo, X1, P, Phi, s, sign1, ld1,
-                                                   tol, series)
-                plain = ok[redo]
-                # no convergence at s, yet nearly a solution: a singular pose at the sample
-                # itself (where Newton converges slowly), not the end of the reach
-                with np.errstate(all="ignore"):
-                    near = np.abs(block.take(redo).residual(Xs[redo], Pk[..., redo],
-                                                            phi[redo])).max(axis=1)
-                plain |= near < 1e-6 * size[redo]
-                Xs[redo] = np.where(okr[:, None], Xr, Xs[redo])
-                sign[redo], ld[redo] = np.where(okr, sr, sign[redo]), np.where(okr, lr, ld[redo])
-                ok[redo] = okr
-                # an assembly exists at s, but not one reached from s - 1 by moving
-                for d in redo[stuck & plain]:
-                    causes.setdefault(int(d), (s, BRANCH))
-                lost[redo[stuck & plain]] = True
-            if K == 1:
+            if K == 1:  # rows are designs
+                redo = np.flatnonzero(~passed & had & ~lost)
+                if redo.size:
+                    Xr, okr, sr, lr, stuck = _substeps(block, redo, X1, P, Phi, s, sign1, ld1,
+                                                       tol, series)
+                    plain = ok[redo]
+                    # no convergence at s, yet nearly a solution: a singular pose at the sample
+                    # itself (where Newton converges slowly), not the end of the reach
+                    with np.errstate(all="ignore"):
+                        near = np.abs(block.take(redo).residual(Xs[redo], Pk[..., redo],
+                                                                phi[redo])).max(axis=1)
+                    plain |= near < 1e-6 * size[redo]
+                    Xs[redo] = np.where(okr[:, None], Xr, Xs[redo])
+                    sign[redo], ld[redo] = np.where(okr, sr, sign[redo]), np.where(okr, lr, ld[redo])
+                    ok[redo] = okr
+                    # an assembly exists at s, but not one reached from s - 1 by moving
+                    for d in redo[stuck & plain]:
+                        causes.setdefault(int(d), (s, BRANCH))
+                    lost[redo[stuck & plain]] = True
                 flipped = gap & ok & ~same  # back after a gap, but in the other assembly
                 for d in np.flatnonzero(flipped & ~lost):
                     causes.setdefault(int(d), (s, BRANCH))
@@ -431,53 +431,44 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
 def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, P: np.ndarray, Phi: np.ndarray,
               s: int, sign1: np.ndarray, ld1: np.ndarray, tol: np.ndarray,
               series: dict[int, np.ndarray]):
-    """Reach sample s from sample s − 1 for the designs ``rows`` in 4, 16, … sub-steps, the
-    inputs (known points, drive values, known bodies' angles) interpolated linearly between
-    the two samples, each sub-step checked as a sample is. Returns (poses, reached, sign,
-    log|det|, stuck): stuck where even the finest sub-steps could not follow the assembly
-    (it does not converge on the same side of a singular Jacobian)."""
+    """Reach sample s from sample s − 1 for the designs ``rows`` in sub-steps: the inputs (known
+    points, drive values, known bodies' angles) interpolated linearly between the two samples,
+    each sub-step checked as a sample is, a quarter of the way to begin with, halved when it
+    fails, doubled when it passes, down to 1/``MAX_SUBSTEPS``. Returns (poses, reached, sign,
+    log|det|, stuck): stuck where even the finest sub-step cannot follow the assembly (it does
+    not converge on the same side of a singular Jacobian, or det J changes fast within it)."""
     sub = block.take(rows)
     Pa, Pb = P[:, :, rows, s - 1], P[:, :, rows, s]
     fa, fb = Phi[rows, :, s - 1], Phi[rows, :, s]
     tha = {b: v[rows, s - 1] for b, v in series.items()}
     thb = {b: v[rows, s] for b, v in series.items()}
     R = rows.size
-    out_X, out_ok = X1[rows].copy(), np.zeros(R, dtype=bool)
-    out_s, out_l = sign1[rows].copy(), ld1[rows].copy()
+    x, sg, ld, tl = X1[rows].copy(), sign1[rows].copy(), ld1[rows].copy(), tol[rows]
+    f = np.zeros(R)  # how far each design has come, as a fraction of the sample interval
+    h = np.full(R, 0.25)
+    hmin = 1.0 / MAX_SUBSTEPS
     stuck = np.zeros(R, dtype=bool)
-    todo = np.arange(R)
-    n = 4
-    while todo.size:
-        part = sub.take(todo)
-        x, sg, ld = X1[rows][todo].copy(), sign1[rows][todo].copy(), ld1[rows][todo].copy()
-        good = np.ones(todo.size, dtype=bool)  # every sub-step passed the check
-        # every sub-step converged on the same side, det J changing slowly (at the finest
-        # sub-steps a det changing fast means it vanishes within one of them)
-        follow = np.ones(todo.size, dtype=bool)
-        for j in range(1, n + 1):
-            f = j / n
-            Pk = (1 - f) * Pa[..., todo] + f * Pb[..., todo]
-            phi = (1 - f) * fa[todo] + f * fb[todo]
-            part.th_now = {b: (1 - f) * tha[b][todo] + f * thb[b][todo] for b in tha}
-            xs, okj, J = newton(part, x.copy(), Pk, phi, tol[rows][todo])
-            xs[:, 2::3] -= 2 * np.pi * np.round((xs[:, 2::3] - x[:, 2::3]) / (2 * np.pi))
-            sgj, ldj = _slogdet(J)
-            passed, same, steady = _check(part, x, xs, J, Pk, phi, sgj, ldj, sg, ld)
-            follow &= okj & same & steady
-            good &= passed & follow
-            if not follow.any():
-                break
-            x = np.where(follow[:, None], xs, x)
-            sg, ld = np.where(follow, sgj, sg), np.where(follow, ldj, ld)
-        last_round = n * 4 > MAX_SUBSTEPS
-        # at the finest sub-steps a solution that stays on its side all the way is accepted
-        # even if it does not agree with the tangent prediction (a sharp turn)
-        keep = follow if last_round else good
-        idx = todo[keep]
-        out_X[idx], out_ok[idx], out_s[idx], out_l[idx] = x[keep], True, sg[keep], ld[keep]
-        if last_round:
-            stuck[todo[~keep]] = True
-            break
-        todo = todo[~keep]
-        n *= 4
-    return out_X, out_ok, out_s, out_l, stuck
+    active = np.ones(R, dtype=bool)
+    while active.any():
+        a = np.flatnonzero(active)
+        g = np.minimum(f[a] + h[a], 1.0)
+        part = sub.take(a)
+        Pk = Pa[..., a] + g * (Pb[..., a] - Pa[..., a])
+        phi = fa[a] + g[:, None] * (fb[a] - fa[a])
+        part.th_now = {b: tha[b][a] + g * (thb[b][a] - tha[b][a]) for b in tha}
+        xa = x[a]
+        xs, okj, J = newton(part, xa.copy(), Pk, phi, tl[a])
+        xs[:, 2::3] -= 2 * np.pi * np.round((xs[:, 2::3] - xa[:, 2::3]) / (2 * np.pi))
+        sgj, ldj = _slogdet(J)
+        passed, same, steady = _check(part, xa, xs, J, Pk, phi, sgj, ldj, sg[a], ld[a])
+        finest = h[a] <= hmin
+        # at the finest sub-step a solution on the same side, det J steady, is accepted even
+        # if it does not agree with the tangent prediction (a sharp turn)
+        take = okj & ((passed & same) | (finest & same & steady))
+        t_, n_ = a[take], a[~take]
+        x[t_], sg[t_], ld[t_], f[t_] = xs[take], sgj[take], ldj[take], g[take]
+        h[t_] = np.minimum(h[t_] * 2, 0.25)
+        stuck[a[~take & finest]] = True
+        h[n_] /= 2
+        active = ~stuck & (f < 1.0)
+    return x, ~stuck, sg, ld, stuck
