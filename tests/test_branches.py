@@ -145,3 +145,41 @@ def test_a_block_double_precision_cannot_resolve_is_refused():
         mech.simulate(steps=10)
     r = mech.simulate(steps=10, allow_partial=True)
     assert not r.valid.any()
+
+
+FOURBAR_45 = """
+mechanism f {{
+    ground O2 = (0, 0); ground O4 = ({60}, 0)
+    joint A = polar({45}, 90 deg)
+    joint B = intersect(circle(A, {70}), circle(O4, {50}), left)
+    link crank = [O2, A]; link coupler = [A, B]; link rocker = [O4, B]
+    drive d rotary at O2 from ground to A {{ speed 60 rpm }}
+}}"""
+SLIDER_HIGH_RAIL = """
+mechanism s {{
+    ground O = (0, 0); ground R1 = ({40}, {60}); ground R2 = ({140}, {60})
+    joint A = polar({25}, 90 deg)
+    joint C = intersect(circle(A, {50}), line(R1, R2), near ({100}, {60}))
+    link crank = [O, A]; link rod = [A, C]
+    slot rail on ground from R1 to R2 carries C
+    drive d rotary at O from ground to A {{ speed 60 rpm }}
+}}"""
+
+
+@pytest.mark.parametrize("text, a, b, length, k", [(FOURBAR_45, "A", "B", 70, 1e-11),
+                                                   (SLIDER_HIGH_RAIL, "A", "C", 50, 1e-8)])
+def test_closed_forms_refuse_the_same_samples_at_any_size(text, a, b, length, k):
+    """A four-bar that is not Grashof and a slider whose rail is out of the rod's reach for part
+    of the turn: drawn 10⁻¹¹ (10⁻⁸) of the unit across, the circle–circle and circle–line
+    kernels' tolerances were absolute and accepted every sample (the coupler 25 % off). (Smaller
+    still, the compile-time checks of "same point" decide; they are not the runtime's.)"""
+    def fill(k: float) -> str:
+        out = re.sub(r"\{(\d+)\}", lambda m: repr(float(m.group(1)) * k), text)
+        return out.replace("{{", "{").replace("}}", "}")
+
+    ref = mechc.loads(fill(1.0)).simulate(steps=36, allow_partial=True)
+    assert 0 < ref.valid.sum() < 36
+    r = mechc.loads(fill(k)).simulate(steps=36, allow_partial=True)
+    assert (r.valid == ref.valid).all()
+    d = np.hypot(*(r.point(b) - r.point(a))[r.valid].T)
+    assert np.abs(d / k - length).max() < 1e-9 * length
