@@ -410,6 +410,27 @@ A drive's schedule has no value at some sample: a function in it left its domain
 nothing can be placed there. `mechc check` and `mechc run` name the drive and the first time;
 with `--allow-partial` those samples are written as not valid. Keep the schedule defined over
 the whole duration, for example with `clamp(x, -1, 1)` inside `asin`."""),
+    "M0607": (None, """
+A group of bodies that mechc solves together (a numeric block) reaches a singular position
+during the schedule: its links line up, and there the assembly it has followed from the sketch
+meets another one (a change point, as a parallelogram's, where it can go on as a parallelogram
+or fold into an antiparallelogram), or it cannot move on at all (a dead point). mechc follows a
+block's assembly from sample to sample and checks every sample (the sign and the size of the
+Jacobian's determinant, and the agreement with the motion predicted from the sample before);
+where a sample fails that check, it is reached again in finer steps, down to a thousandth of a
+sample. When even those cannot pass without crossing the singular position, which assembly the
+mechanism takes after it cannot be decided, and mechc stops there rather than switch: the
+message names the time, the bodies and the drive values. Change a dimension so that the links do
+not line up (make a parallelogram's opposite sides unequal), or keep the drive short of that
+position. With `--allow-partial` the samples from there on are written as not valid."""),
+    "M0608": (None, """
+A numeric block cannot be solved in double precision: positions are numbers of about 16
+significant digits, so a mechanism a few micrometres across drawn a kilometre from the origin
+(in mm) cannot be placed to better than a small fraction of its own size, and one smaller than
+10⁻¹⁵⁰ or larger than 10¹⁵⁰ of its unit has squares that underflow or overflow. Every tolerance
+of the runtime is relative to the mechanism's size, so any sketch between those bounds, and
+within 10⁸ of its size from the origin, is solved alike. Draw the sketch in a length unit near
+its size and near the origin. In a batch of designs the message names the design."""),
     "M0605": (None, """
 A rolling relation is followed on unwrapped angles, so a wheel must not turn by half a revolution
 or more between two samples: such a turn cannot be told from its opposite. mechc stops when a

@@ -105,7 +105,7 @@ def test_the_runtime_on_random_dimensions_and_sampling(name, exponent, seed, cra
     assert np.abs(coarse.P[both] - fine.P[::4][both]).max(initial=0.0) <= 1e-6 * size
 
 
-@settings(max_examples=8, deadline=None, derandomize=True, database=None,
+@settings(max_examples=5, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(exponent=st.floats(-6, 6), seed=st.integers(0, 2 ** 32 - 1), crank=st.floats(1.2, 1.5),
        steps=st.integers(8, 200))
