@@ -389,7 +389,8 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                                                                 phi[redo])).max(axis=1)
                     plain |= near < 1e-6 * size[redo]
                     Xs[redo] = np.where(okr[:, None], Xr, Xs[redo])
-                    sign[redo], ld[redo] = np.where(okr, sr, sign[redo]), np.where(okr, lr, ld[redo])
+                    sign[redo] = np.where(okr, sr, sign[redo])
+                    ld[redo] = np.where(okr, lr, ld[redo])
                     ok[redo] = okr
                     # an assembly exists at s, but not one reached from s - 1 by moving
                     for d in redo[stuck & plain]:

@@ -27,7 +27,7 @@ TRIAD14 = TRIAD.replace("polar(10, 90 deg)", "polar(14, 90 deg)")
 
 
 def triad(law: str = "speed 60 rpm", text: str = TRIAD14) -> mechc.Mechanism:
-    return mechc.loads(text.replace("{ speed 60 rpm }", "{ %s }" % law))
+    return mechc.loads(text.replace("{ speed 60 rpm }", "{ " + law + " }"))
 
 
 def against_reference(mech, result, every: int = 1, tol: float = 1e-7) -> None:
@@ -112,12 +112,14 @@ def test_a_change_point_in_one_design_of_a_batch():
     text = PARALLELOGRAM.replace("mechanism para {", "param turn = 360 deg\nmechanism para {") \
         .replace("{ speed 60 rpm }", "{ angle = initial + turn * t / 1 s }")
     mech = mechc.loads(text)
-    with pytest.raises(mechc.SimulationError, match="M0607.*in design 1, at t = 0.25 s"):
-        mech.simulate(params={"turn": np.radians([60.0, 360.0])}, steps=72, duration=1)
-    rs = mech.simulate(params={"turn": np.radians([60.0, 360.0])}, steps=72, duration=1, allow_partial=True)
+    turns = {"turn": np.radians([60.0, 360.0])}
+    with pytest.raises(mechc.SimulationError, match=r"M0607.*in design 1, at t = 0\.25 s"):
+        mech.simulate(params=turns, steps=72, duration=1)
+    rs = mech.simulate(params=turns, steps=72, duration=1, allow_partial=True)
     assert rs.valid[0].all()
     assert rs.valid[1, :18].all() and not rs.valid[1, 18:].any()
-    ref = solve_reference(mechc.loads(text.replace("= 360 deg", "= 60 deg")).model, rs.design(0).times)
+    one = mechc.loads(text.replace("= 360 deg", "= 60 deg"))
+    ref = solve_reference(one.model, rs.design(0).times)
     assert np.abs(ref["P"] - rs.P[0]).max() < 1e-7 * 80
 
 
