@@ -170,8 +170,8 @@ def _too_small(model: Model, plan: Plan, step, P, design: int, of_many: bool, bo
                       ("positions are numbers with about 16 significant digits: a numeric block "
                        "needs its size to be more than 10⁻⁸ of its distance from the origin, "
                        "and between 10⁻¹⁵⁰ and 10¹⁵⁰ of the length unit",),
-                      "draw the sketch in a length unit near its size (`units um` for a "
-                      "mechanism a few micrometres across) and near the origin")
+                      "draw the sketch near the origin (measure from one of its own points) "
+                      "in a length unit near its size (`units mm`, `units cm` or `units m`)")
 
 
 def _coarse_wheels(model: Model, wheel_angles, steps: int, Phi=None) -> list[Diagnostic]:

@@ -138,10 +138,15 @@ def test_a_tiny_or_huge_sketch_is_solved_as_exactly(scale):
 
 
 def test_a_block_double_precision_cannot_resolve_is_refused():
-    """A triad a micrometre across (in mm) placed a kilometre from the origin: rounding alone is
-    3·10⁻⁷ of its size; it is M0608, not a wrong answer or "no solution"."""
-    text = re.sub(r"\((\d+), (\d+)\)", lambda m: f"(1e6 + {m.group(1)}e-6, {m.group(2)}e-6)",
+    """A triad a thousandth of a millimetre across placed a kilometre from the origin: the
+    check lets it through, but rounding alone is 10⁻⁷ of the block's size; it is M0608, not a
+    wrong answer or "no solution". Ten times smaller, the check itself refuses it (M0528)."""
+    tiny = re.sub(r"\((\d+), (\d+)\)", lambda m: f"(1e6 + {m.group(1)}e-6, {m.group(2)}e-6)",
                   TRIAD).replace("polar(10, 90 deg)", "(1e6 + 0, 10e-6)")
+    with pytest.raises(mechc.MechcError, match="M0528"):  # so small the check refuses it
+        mechc.loads(tiny)
+    text = re.sub(r"\((\d+), (\d+)\)", lambda m: f"(1e6 + {m.group(1)}e-5, {m.group(2)}e-5)",
+                  TRIAD).replace("polar(10, 90 deg)", "(1e6 + 0, 10e-5)")
     mech = mechc.loads(text)
     with pytest.raises(mechc.SimulationError, match="M0608"):
         mech.simulate(steps=10)
