@@ -181,7 +181,7 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
     if out.failures and not allow_partial:
         first = min(out.failures, key=lambda f: (f.sample, f.step))
         diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step,
-                               first.sample)
+                               first.sample, cause=first.cause)
         raise SimulationError(result, [diag])
     res = _result(model, out, times, 0, warnings)
     coarse = coarse_wheels(model, res.wheel_angles, steps, out.Phi[0])
@@ -444,7 +444,7 @@ def _raise_failure(mech, plan, out, times, values, skip, models=None) -> None:
         return
     model = models[first.design] if models else _design_model(mech, values, first.design)
     diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step, first.sample,
-                           first.design, of_many=True)
+                           first.design, of_many=True, cause=first.cause)
     raise SimulationError(mech.result, [diag])
 
 
