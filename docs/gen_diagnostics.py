@@ -506,15 +506,10 @@ ffmpeg`, or a build from ffmpeg.org), or write one of the formats that need noth
 (`-o NAME.gif`) or a self-contained HTML page with play/pause and a scrubber
 (`-o NAME.html`)."""),
     "M0702": (None, """
-The output could not be written where it was asked for, and the reason is the place, not the
-mechanism: there is no such folder, the path names a folder, the folder may not be written or is
-on a read-only disk, or the disk filled up while writing. Every command that writes (`mechc run`
-with its `.npz` and `.csv`, `mechc animate` in every format, `mechc graph`, `mechc fmt`) says
-which path and why, and exits 1. The problems that can be seen at once are found before
-anything is simulated. Nothing is left behind: a file already there keeps its old contents, and
-no temporary file remains. From Python, `Result.save`, `save_csv`, `DesignResults.save` and
-`animate(path)` raise `OutputError`, an `OSError` with the same words. Create the folder, free
-some space, or write elsewhere with `-o`."""),
+The output cannot be written where it was asked for: no such folder, `-o` names a folder, the
+folder may not be written or is read-only, or the disk filled up. Every command that writes says
+which path and why, exits 1, keeps a file already there and leaves no temporary; from Python it is
+`OutputError`, an `OSError` with the same words. Create the folder, free space, or use `-o`."""),
 }
 
 
