@@ -506,9 +506,8 @@ ffmpeg`, or a build from ffmpeg.org), or write one of the formats that need noth
 (`-o NAME.gif`) or a self-contained HTML page with play/pause and a scrubber
 (`-o NAME.html`)."""),
     "M0702": (None, """
-The output cannot be written where it was asked for: no such folder, `-o` names a folder, the
-folder may not be written or is read-only, or the disk filled up. Every command that writes says
-which path and why, exits 1, keeps a file already there and leaves no temporary; from Python it is
+The output cannot be written there (no such folder, `-o` names a folder, no permission, a read-only
+or full disk): the path and why, exit 1, the old file kept, no temporary left; in Python
 `OutputError`, an `OSError` with the same words. Create the folder, free space, or use `-o`."""),
 }
 
