@@ -507,8 +507,7 @@ ffmpeg`, or a build from ffmpeg.org), or write one of the formats that need noth
 (`-o NAME.html`)."""),
     "M0702": (None, """
 The output cannot be written there (no such folder, `-o` names a folder, no permission, a read-only
-or full disk): the path and why, exit 1, the old file kept, no temporary left; in Python
-`OutputError`, an `OSError` with the same words. Create the folder, free space, or use `-o`."""),
+or full disk): exit 1, the old file kept, no temporary; in Python `OutputError`, an `OSError`."""),
 }
 
 
