@@ -255,4 +255,5 @@ CODES: dict[str, CodeInfo] = _codes(
                                  "precision"),
     ("M0610", "RunTooLarge", "a run whose arrays would not fit in the memory available"),
     ("M0701", "NoVideoEncoder", "an MP4 needs ffmpeg, which is missing or failed"),
+    ("M0702", "CannotWriteOutput", "the output file cannot be written where it was asked for"),
 )

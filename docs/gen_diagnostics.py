@@ -505,6 +505,9 @@ so nothing is drawn and nothing is written. Install ffmpeg (`apt install ffmpeg`
 ffmpeg`, or a build from ffmpeg.org), or write one of the formats that need nothing else: a GIF
 (`-o NAME.gif`) or a self-contained HTML page with play/pause and a scrubber
 (`-o NAME.html`)."""),
+    "M0702": (None, """
+The output cannot be written there (no such folder, `-o` names a folder, no permission, a read-only
+or full disk): exit 1, the old file kept, no temporary; in Python `OutputError`, an `OSError`."""),
 }
 
 
@@ -614,7 +617,7 @@ error[M0201]: unknown point `BB`
 there is any error (0 with warnings only). `--format json` gives the same diagnostics as JSON.
 The codes are grouped by the stage that finds them: M00xx files, M01xx syntax, M02xx names and
 imports, M03xx rigidity, M04xx expressions and units, M05xx the mechanism model, M06xx
-simulation, M07xx animation.
+simulation, M07xx animation and output.
 """
 
 

@@ -12,6 +12,8 @@ The HTML player uses the same quantizer for its PNG frames.
 from __future__ import annotations
 
 import itertools
+import math
+from contextlib import closing
 from pathlib import Path
 
 import numpy as np
@@ -31,9 +33,18 @@ class Quantizer:
     the lines' cores) exactly, the rest by median cut (the anti-aliased edges)."""
 
     UNSEEN = 255
+    #: the palette is taken from at most this many pixels of the sample frames (evenly
+    #: strided beyond that: a 8192x8192 picture would otherwise spend a minute and gigabytes
+    #: on it; colours met later find their nearest entry as always)
+    PALETTE_PIXELS = 2_000_000
 
     def __init__(self, samples: list[np.ndarray]):
         from PIL import Image
+
+        total = sum(f.shape[0] * f.shape[1] for f in samples)
+        if total > self.PALETTE_PIXELS:
+            step = math.ceil(math.sqrt(total / self.PALETTE_PIXELS))
+            samples = [np.ascontiguousarray(f[::step, ::step]) for f in samples]
 
         strip = np.ascontiguousarray(np.concatenate([f[:, :, :3] for f in samples], axis=0))
         keys = self._keys(np.concatenate(list(samples), axis=0))
@@ -113,7 +124,8 @@ def write_gif(scene: Scene, indices: Indices, path: Path, fps: float, loop: int,
     from PIL import GifImagePlugin
 
     probe = sorted({0, len(indices) // 2, len(indices) - 1})
-    quantize = Quantizer([f.copy() for f in scene.frames([indices[k] for k in probe])])
+    with closing(scene.frames([indices[k] for k in probe])) as sample:
+        quantize = Quantizer([f.copy() for f in sample])
     delays = _gif_delays(len(indices), fps)
     info = {"optimize": False, "duration": delays[0] * 10}
     if loop == 0:
@@ -125,23 +137,25 @@ def write_gif(scene: Scene, indices: Indices, path: Path, fps: float, loop: int,
     def write(f) -> None:
         before = None
         report = (lambda x: progress(0.98 * x)) if progress else None
-        for k, rgba in enumerate(scene.frames(indices, report)):
-            im = quantize(rgba)
-            now = np.asarray(im)
-            if before is None:
-                header, _ = GifImagePlugin.getheader(im, None, dict(info))
-                f.write(b"".join(header))
-                box = (0, 0, W, H)
-            else:
-                diff = now != before
-                rows, cols = np.flatnonzero(diff.any(axis=1)), np.flatnonzero(diff.any(axis=0))
-                box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1) \
-                    if rows.size else (0, 0, 1, 1)  # the same picture: one pixel, kept
-            part = im if box == (0, 0, W, H) else im.crop(box)
-            for chunk in GifImagePlugin.getdata(part, box[:2], duration=delays[k] * 10,
-                                                disposal=1):
-                f.write(chunk)
-            before = now
+        with closing(scene.frames(indices, report)) as frames:  # (closed here, not by the GC)
+            for k, rgba in enumerate(frames):
+                im = quantize(rgba)
+                now = np.asarray(im)
+                if before is None:
+                    header, _ = GifImagePlugin.getheader(im, None, dict(info))
+                    f.write(b"".join(header))
+                    box = (0, 0, W, H)
+                else:
+                    diff = now != before
+                    rows = np.flatnonzero(diff.any(axis=1))
+                    cols = np.flatnonzero(diff.any(axis=0))
+                    box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1) \
+                        if rows.size else (0, 0, 1, 1)  # the same picture: one pixel, kept
+                part = im if box == (0, 0, W, H) else im.crop(box)
+                for chunk in GifImagePlugin.getdata(part, box[:2], duration=delays[k] * 10,
+                                                    disposal=1):
+                    f.write(chunk)
+                before = now
         f.write(b";")
 
     atomic_write(path, write)
