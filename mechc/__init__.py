@@ -23,13 +23,14 @@ from ._version import __version__
 #: public name -> the module that defines it (loaded on first use, so that importing
 #: ``mechc.runtime`` does not load the parser)
 _EXPORTS = {"Mechanism": "api", "MechcError": "errors", "SimulationError": "errors",
-            "RunTooLarge": "errors",
+            "RunTooLarge": "errors", "OutputError": "errors",
             "load": "api", "loads": "api", "PlanError": "api", "CompileResult": "compiler",
             "Model": "compiler", "compile_file": "compiler", "compile_text": "compiler"}
 
 #: ``__version__`` and the names of ``_EXPORTS`` (written out: linters cannot read a computed one)
-__all__ = ["CompileResult", "Mechanism", "MechcError", "Model", "PlanError", "RunTooLarge",
-           "SimulationError", "__version__", "compile_file", "compile_text", "load", "loads"]
+__all__ = ["CompileResult", "Mechanism", "MechcError", "Model", "OutputError", "PlanError",
+           "RunTooLarge", "SimulationError", "__version__", "compile_file", "compile_text",
+           "load", "loads"]
 
 
 def __getattr__(name: str):

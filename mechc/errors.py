@@ -1,6 +1,7 @@
 """The errors of the Python API: `MechcError` (a file with errors, its diagnostics rendered),
 `SimulationError` (a sample that cannot be assembled) and `RunTooLarge` (a run that would not
-fit in memory, M0610). They live apart from ``api.py`` so
+fit in memory, M0610); `OutputError` (a file that cannot be written there, M0702) is the
+runtime's, re-exported here. They live apart from ``api.py`` so
 that ``simulate.py``, which raises them, and ``api.py``, which calls the simulation, each
 import them from here and never each other; this module owns nothing else.
 """
@@ -12,7 +13,9 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from .compiler import CompileResult, Diagnostic
 
-__all__ = ["MechcError", "RunTooLarge", "SimulationError"]
+from .runtime.files import OutputError
+
+__all__ = ["MechcError", "OutputError", "RunTooLarge", "SimulationError"]
 
 
 class MechcError(Exception):
