@@ -176,7 +176,7 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
     RunTooLarge (before running) when the run would not fit in memory."""
     check_size(model, plan, result, steps)
     times = sample_times(steps, duration)
-    out = run_plan(plan, times, progress=progress)
+    out = run_plan(plan, times, progress=progress, stop_on_failure=not allow_partial)
     warnings = slot_overruns(model, out.P[0], times, out.valid[0])
     if out.failures and not allow_partial:
         first = min(out.failures, key=lambda f: (f.sample, f.step))

@@ -56,10 +56,12 @@ class RunOutput:
 def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
              laws: Sequence[Sequence[DriveLaw]] | None = None,
              progress: Callable[[float], None] | None = None,
-             phi: np.ndarray | None = None) -> RunOutput:
+             phi: np.ndarray | None = None, stop_on_failure: bool = False) -> RunOutput:
     """Solve every sample. ``constants`` is (D, n_consts) for D designs (default: the plan's
     own sketch); ``laws`` per design (a list of D tuples of DriveLaw; default: the plan's).
-    ``progress(fraction)`` is called as the steps (and a numeric block's samples) are done."""
+    ``progress(fraction)`` is called as the steps (and a numeric block's samples) are done.
+    ``stop_on_failure``: the caller stops at the first failure, so a numeric block need not
+    follow a design past its first unsolved sample (its later samples are left unsolved)."""
     times = np.asarray(times, dtype=float)
     C = np.asarray(plan.constants if constants is None else constants, dtype=float)
     if C.ndim == 1:
@@ -110,7 +112,8 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
                 None if progress is None else
                 (lambda f, b=done_before: progress(b + f / total)))
             ok, causes = solve_block(step, X, C, Phi, ground, plan.body_points,
-                                     _known_angles(step, plan, X, C, TH), block_progress, TH)
+                                     _known_angles(step, plan, X, C, TH), block_progress, TH,
+                                     stop_on_failure)
         elif step.kind in (StepKind.ROLL, StepKind.EPICYCLIC) or (
                 step.kind is StepKind.PLACE and step.points[1] < 0):
             assert TH is not None  # allocated above for every plan with rolling steps

@@ -190,3 +190,26 @@ def test_closed_forms_refuse_the_same_samples_at_any_size(text, a, b, length, k)
     assert (r.valid == ref.valid).all()
     d = np.hypot(*(r.point(b) - r.point(a))[r.valid].T)
     assert np.abs(d / k - length).max() < 1e-9 * length
+
+
+def test_a_run_that_stops_at_its_first_failure_does_not_solve_past_it():
+    """Without allow_partial a run stops at its first unsolved sample, so the numeric block
+    stops there too (it used to try every later sample, 40 Newton iterations each: a check of
+    a triad that cannot close took 10 s); with allow_partial every sample is still tried."""
+    from mechc.compiler import compile_file
+    from mechc.compiler.plan import compile_plan
+    from mechc.runtime.execute import run_plan
+    from mechc.simulate import sample_times
+
+    path = Path(__file__).parent / "diagnostics" / "simulation" / "m0602_triad_cannot_close.mech"
+    model = compile_file(path).models[0]
+    plan = compile_plan(model)
+    times = sample_times(48, 1.0)
+    every = run_plan(plan, times)
+    first = min(f.sample for f in every.failures)
+    stopped = run_plan(plan, times, stop_on_failure=True)
+    assert min(f.sample for f in stopped.failures) == first
+    assert np.array_equal(stopped.valid[:, :first], every.valid[:, :first])
+    assert not stopped.valid[:, first:].any()
+    assert every.valid[:, first:].any()  # it comes back later, which allow_partial keeps
+    assert np.array_equal(stopped.P[:, :first], every.P[:, :first], equal_nan=True)
