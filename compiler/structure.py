@@ -20,7 +20,8 @@ def structure_matrices(model: Model) -> dict:
     for b, body in enumerate(model.bodies):
         B[b, list(body.points)] = 1
     xy = np.array([(p.x, p.y) for p in model.points], dtype=float).reshape(n, 2)
-    D = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=-1))
+    with np.errstate(over="ignore", invalid="ignore"):  # beyond 1e154 apart: inf, not a warning
+        D = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=-1))
     S = np.array([[s.start, s.carried, s.end, -1 if s.block is None else s.block]
                   for s in model.slots], dtype=np.int64).reshape(len(model.slots), 4)
     rows = []

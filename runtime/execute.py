@@ -61,7 +61,19 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
     own sketch); ``laws`` per design (a list of D tuples of DriveLaw; default: the plan's).
     ``progress(fraction)`` is called as the steps (and a numeric block's samples) are done.
     ``stop_on_failure``: the caller stops at the first failure, so a numeric block need not
-    follow a design past its first unsolved sample (its later samples are left unsolved)."""
+    follow a design past its first unsolved sample (its later samples are left unsolved).
+
+    numpy's floating-point warnings are off inside: a sample that cannot be placed (a schedule
+    that overflows, circles that do not meet) becomes NaN and not valid, with its reason in
+    ``failures``, so a warning would only show users a path inside mechc."""
+    with np.errstate(all="ignore"):
+        return _run_plan(plan, times, constants, laws, progress, phi, stop_on_failure)
+
+
+def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
+              laws: Sequence[Sequence[DriveLaw]] | None,
+              progress: Callable[[float], None] | None,
+              phi: np.ndarray | None, stop_on_failure: bool) -> RunOutput:
     times = np.asarray(times, dtype=float)
     C = np.asarray(plan.constants if constants is None else constants, dtype=float)
     if C.ndim == 1:

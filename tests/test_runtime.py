@@ -450,3 +450,26 @@ mechanism crank {
     batch = mech.simulate(params={"r": [15, 25]}, steps=8)
     assert batch[1].warnings == []
     assert mech.simulate(steps=8).warnings == []
+
+
+def test_an_overflowing_schedule_gives_a_reason_and_no_numpy_warning():
+    """A schedule that overflows is not a number at those samples: the run says so (M0606)
+    and numpy's RuntimeWarning, which names a file inside mechc, never reaches the user."""
+    import warnings
+
+    import mechc
+
+    mech = mechc.loads("""\
+mechanism crank {
+    ground O = (0, 0)
+    joint  A = polar(20, 0 deg)
+    link arm = [O, A]
+    drive d rotary at O from ground to A { angle = initial + 1 deg * exp(1000 / 1 s * t) }
+}
+""")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = mech.simulate(steps=50, allow_partial=True)
+        with pytest.raises(mechc.SimulationError, match="M0606"):
+            mech.simulate(steps=50)
+    assert res.valid[:3].all() and not res.valid[-1]
