@@ -421,7 +421,7 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     ds = evaluate_designs(mech.model, unit, ast_mech, values, times)
     C = plan_constants(plan, mech.model, Geometry(ds.xy, ds.radii, ds.initials))
     out = run_plan(plan, times, C, phi=ds.phi)
-    reasons: dict[int, Diagnostic] = {}
+    reasons = {}  # design -> the diagnostic that rejects it
     for d in np.flatnonzero(~ds.valid).tolist():
         why = ds.why[d]
         reasons[d] = Diagnostic(
