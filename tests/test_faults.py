@@ -537,3 +537,15 @@ def test_an_output_error_is_also_the_oserror_of_its_errno(fourbar, tmp_path):
     again = pickle.loads(pickle.dumps(exc.value))
     assert type(again) is type(exc.value) and str(again) == str(exc.value)
     assert isinstance(again, OutputError)
+
+
+def test_a_folder_that_takes_no_new_files_is_not_told_to_be_created(capsys):
+    """/proc exists but refuses new files (ENOENT): the help must not say `mkdir -p /proc`."""
+    from mechc.cli import main
+
+    if not Path("/proc").is_dir():
+        pytest.skip("no /proc here")
+    code = main(["run", str(EXAMPLES / "fourbar.mech"), "-o", "/proc/mechc-probe.npz", "-q"])
+    err = capsys.readouterr().err
+    assert code == 1 and "M0702" in err
+    assert "mkdir" not in err and "takes no new files" in err

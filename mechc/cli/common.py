@@ -324,8 +324,10 @@ def report_output_error(exc: OSError, color: bool, out: Path | None = None) -> i
                      f"permission on {where}",
         errno.EISDIR: f"name a file with `-o`, in that folder (`-o {Path(name) / 'NAME'}"
                       f"{Path(name).suffix}`) or elsewhere",
-        errno.ENOENT: f"create the folder first (`mkdir -p {folder}`), or write elsewhere "
-                      "with `-o`",
+        errno.ENOENT: (f"create the folder first (`mkdir -p {folder}`), or write elsewhere "
+                       "with `-o`") if not folder.is_dir() else
+                      f"{where} exists but takes no new files (a system folder, as /proc): write "
+                      "elsewhere with `-o`",
         errno.ENOTDIR: "name a file in an existing folder with `-o`",
     }
     sources = SourceMap()
