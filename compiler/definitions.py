@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import contextlib
 import math
-import sys
-from collections.abc import Iterator
 from typing import Any
 
 from . import ast
 from .diagnostics import Diagnostics, Label
 from .evaluate import Evaluator
+from .law import recursion_room
 from .names import KIND_WORDS, VALUE_KINDS, Def, Given, Names, Scope, with_article
 from .source import SourceMap, Span
 from .units import ANGLE, ANGULAR_SPEED, LENGTH_UNITS, LINEAR_SPEED, TIME, Dim
@@ -28,17 +27,11 @@ __all__ = ["MAX_DEFINITION_DEPTH", "Definitions", "deep_enough"]
 MAX_DEFINITION_DEPTH = 1000
 
 
-@contextlib.contextmanager
-def deep_enough() -> Iterator[None]:
+def deep_enough() -> contextlib.AbstractContextManager[None]:
     """Room for definitions that refer to later ones (up to MAX_DEFINITION_DEPTH of them,
-    each a few Python frames deep); Python 3.11 frames do not use the C stack. Every walk that
-    follows definitions into each other (resolving, the designs' evaluator) runs inside it."""
-    old = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(old, 12 * MAX_DEFINITION_DEPTH + 2000))
-    try:
-        yield
-    finally:
-        sys.setrecursionlimit(old)
+    each a few Python frames deep). Every walk that follows definitions into each other
+    (resolving, the designs' evaluator) runs inside it."""
+    return recursion_room(12 * MAX_DEFINITION_DEPTH + 2000)
 
 #: the unit to suggest for a bare number given where a quantity of this kind is expected
 _UNIT_OF = {ANGLE: "deg", TIME: "s", ANGULAR_SPEED: "rpm", LINEAR_SPEED: "mm/s"}

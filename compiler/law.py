@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 __all__ = ["FUNCTIONS", "MAX_LAW_DEPTH", "DriveLaw", "evaluate_law", "json_room", "law_depth",
-           "law_from_json", "law_to_json"]
+           "law_from_json", "law_to_json", "recursion_room"]
 
 #: The deepest law a drive may have (``M0413``): two chains of the parser's 2 000 terms, one
 #: inside the other's brackets. Walks over laws keep their own stacks; only the JSON of a plan
@@ -157,14 +157,20 @@ def law_depth(expr: tuple) -> int:
 
 
 @contextlib.contextmanager
-def json_room() -> Iterator[None]:
-    """Room for :mod:`json` to write or read laws up to MAX_LAW_DEPTH deep (it recurses)."""
+def recursion_room(frames: int) -> Iterator[None]:
+    """Raise Python's recursion limit to at least ``frames`` for the block, then restore it
+    (Python 3.11 frames do not use the C stack): the one place mechc widens it."""
     old = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(old, 3 * MAX_LAW_DEPTH + 1000))
+    sys.setrecursionlimit(max(old, frames))
     try:
         yield
     finally:
         sys.setrecursionlimit(old)
+
+
+def json_room() -> contextlib.AbstractContextManager[None]:
+    """Room for :mod:`json` to write or read laws up to MAX_LAW_DEPTH deep (it recurses)."""
+    return recursion_room(3 * MAX_LAW_DEPTH + 1000)
 
 
 def law_to_json(expr: tuple) -> list:
