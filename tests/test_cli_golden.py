@@ -34,6 +34,7 @@ SPEC = REPO.parent / "shared" / "spec" / "examples"
 
 SETS = {
     "examples": REPO / "examples",
+    "examples-bad": REPO / "examples" / "bad",
     "spec": SPEC,
     "spec-bad": SPEC / "bad",
 }
