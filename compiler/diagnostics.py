@@ -201,6 +201,10 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0305", "FloatingPart", "a part not connected to ground"),
     ("M0306", "ImmobilePart", "a part (or the whole) that cannot move at all"),
     ("M0307", "DriveOnRigidPair", "a drive between two bodies already held rigid together"),
+    ("M0308", "BuildingBlock", "a mechanism with no ground point: a building block, judged "
+                               "where it is used (a note)"),
+    ("M0309", "BlockCannotRun", "a building block (no ground point) run, planned or animated "
+                                "alone"),
     ("M0401", "DimensionMismatch", "quantities of different kinds combined"),
     ("M0402", "MissingUnit", "a bare number where an angle, time or speed is expected"),
     ("M0403", "WrongQuantity", "a value of the wrong kind (an angle where a length is expected)"),

@@ -170,7 +170,7 @@ class Session:
             if used_by:
                 found = Diagnostics()
                 mobility = analyze_rigidity(model, graph, found)
-                self.diagnostics.extend(d for d in found if d.code != "M0301")
+                self.diagnostics.extend(d for d in found if d.code not in ("M0301", "M0308"))
             else:
                 mobility = analyze_rigidity(model, graph, self.diagnostics)
             self._about_parts(model, first)

@@ -10,22 +10,28 @@ reports, on the declarations involved:
 - M0302 a redundant link, and which declarations already hold its points rigid;
 - M0303 a drive on a structure that cannot move;
 - M0304 more drives than degrees of freedom;
-- M0305 a part not connected to ground;
+- M0305 a part not connected to ground (naming the `use` that left it floating, and its
+  ports that are bound to nothing held);
 - M0306 a part that cannot move at all (a warning) while bodies there were declared to move;
-- M0307 a drive on a pair of bodies that is already rigid.
+- M0307 a drive on a pair of bodies that is already rigid;
+- M0308 (a note) a building block: a mechanism with no ground point of its own, which floats
+  as a whole and is judged where a mechanism uses it; ``cannot_run`` is M0309, what `run`,
+  `plan`, `animate` and the API say when asked to move one alone.
 """
 
 from __future__ import annotations
 
 import copy
+import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 
-from .diagnostics import Diagnostics, Label
+from .diagnostics import Diagnostic, Diagnostics, Label, Severity
 from .lower import ConstraintGraph, EdgeKind, VertexKind
-from .model import GROUND, BodyKind, DriveKind, Model
+from .model import GROUND, BodyKind, DriveKind, Model, PartUse, PointKind
 from .pebble import PebbleGame
 
-__all__ = ["Mobility", "analyze_rigidity", "grubler"]
+__all__ = ["Mobility", "analyze_rigidity", "cannot_run", "grubler"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,9 +44,15 @@ class Mobility:
     moving: tuple[int, ...]  # point indices still free after the drives
     floating: tuple[tuple[int, ...], ...]  # point sets not connected to ground
     grubler_note: str | None = None  # why Grübler–Kutzbach's count differs, when it does
+    #: no ground point at all: a building block, judged where a mechanism uses it (M0308)
+    block: bool = False
+    ports: tuple[str, ...] = ()  # a block's suggested ports: the points a user would bind
+    held_dof: int = 0  # a block's degrees of freedom with its ``ports`` held
 
     @property
     def verdict(self) -> str:
+        if self.block:
+            return "building block (no ground point), judged where it is used"
         if self.floating:
             return "a part floats free of ground"
         if self.redundant:
@@ -51,7 +63,16 @@ class Mobility:
             return "rigid structure"
         return "well constrained"
 
+    def block_text(self) -> str:
+        """A building block's figures: `4 DOF as a whole, 0 with `A` and `C` held`."""
+        held = (f", {self.held_dof} with {_names([f'`{p}`' for p in self.ports])} held"
+                if self.ports else "")
+        return f"DOF {self.dof_free} as a whole{held}"
+
     def summary(self) -> str:
+        if self.block:
+            return f"building block (no ground point): {self.block_text()}; judged where " \
+                   "it is used"
         d = "drive" if self.drives == 1 else "drives"
         figure = f"DOF {self.dof_free}"
         if self.grubler != self.dof_free:
@@ -68,6 +89,18 @@ def grubler(model: Model) -> int:
     rolling = len(model.pairs)
     centers = sum(1 for p in model.pairs if not _carrier(model, p.first, p.second))
     return 3 * (n - 1) - 2 * (revolute + prismatic) - (pins + rolling + centers)
+
+
+def cannot_run(model: Model, mobility: Mobility) -> Diagnostic:
+    """M0309: what `run`, `plan`, `animate` and the API say about a building block alone."""
+    args = ", ".join(f"{p} = ..." for p in mobility.ports)
+    return Diagnostic(
+        "M0309", f"`{model.name}` is a building block with no ground point: it cannot run "
+                 "alone", model.origin, "nothing to move against",
+        notes=(f"{mobility.block_text()}: its points move only against each other, and a "
+               "mechanism that uses it gives it its frame",),
+        help=f"run a mechanism that uses it (`use NAME = {model.name}({args})`), or add "
+             "`ground` points to it")
 
 
 def _carrier(model: Model, w1: int, w2: int) -> bool:
@@ -158,7 +191,14 @@ class _Analysis:
         trivial = 3 if g.ground else 0
         dof_free = sgame.free - trivial
         gr = grubler(self.m)
+        # no ground point at all: a building block (M0308), whose users give it a frame
+        block = not g.ground and any(v.kind is VertexKind.POINT for v in g.vertices)
         floating = self.floating()
+        ports: list[int] = []
+        held = 0
+        if block:
+            ports, held = self.ports_of(range(len(self.m.points)))
+            self.block_note(dof_free, ports, held, len(floating))
         for eid, rigid in sredundant.items():
             self.redundant_static(eid, rigid)
         fgame = copy.deepcopy(sgame)
@@ -186,7 +226,8 @@ class _Analysis:
         if gr != dof_free and not floating:
             note = self.why_grubler_differs(gr, dof_free, sredundant)
         return Mobility(dof_free, gr, dof, len(self.m.drives),
-                        tuple(sorted(sredundant) + sorted(fredundant)), moving, floating, note)
+                        tuple(sorted(sredundant) + sorted(fredundant)), moving, floating, note,
+                        block, tuple(self.m.points[p].name for p in ports), held)
 
     def rigid_structure(self, gr: int) -> None:
         self.d.warning("M0306", f"`{self.m.name}` cannot move: it is a rigid structure",
@@ -212,7 +253,13 @@ class _Analysis:
             if v.kind is VertexKind.POINT and v.point is not None and find(v.id) not in roots:
                 parts.setdefault(find(v.id), []).append(v.point)
         out = tuple(tuple(p) for p in parts.values())
+        if not g.ground and out:
+            return out  # a building block as a whole: a note (block_note), not an error
         for part in out:
+            use = self.use_of(part)
+            if use is not None:
+                self.floating_use(part, use)
+                continue
             names = [f"`{self.m.points[p].name}`" for p in part]
             bodies = [f"`{b.name}`" for b in self.m.bodies[1:]
                       if any(p in b.points for p in part)]
@@ -230,6 +277,113 @@ class _Analysis:
                                     if any(p in self.m.bodies[b].points for p in part)][:3],
                          help=hint)
         return out
+
+    # -- building blocks and the uses that leave them floating
+
+    def ports_of(self, points: Iterable[int], prefix: str = "",
+                 drives: bool = False) -> tuple[list[int], int]:
+        """Ports to hold among ``points`` (declaration indices) and the degrees of freedom
+        left, before drives, once they are held (pinned, with every ground point, to a frame).
+
+        Greedy, in the order a user would bind them: points on one body (a dyad's ends) before
+        points shared by two, joints before tracers, then declaration order; a point is a port
+        when pinning it takes a degree of freedom away."""
+        g, m = self.g, self.m
+        n = len(g.vertices)
+        game = PebbleGame(n + 2)
+        a, b = n, n + 1
+        game.add_edge(a, b)
+        for e in g.edges:
+            if drives or e.kind is not EdgeKind.DYNAMIC:
+                game.add_edge(e.u, e.v)
+        for v in g.ground:
+            game.add_edge(v, a)
+            game.add_edge(v, b)
+        vertex = {v.point: v.id for v in g.vertices if v.kind is VertexKind.POINT}
+        on: dict[int, int] = {}
+        for body in m.bodies:
+            for p in body.points:
+                on[p] = on.get(p, 0) + 1
+        order = sorted((p for p in points if p in vertex and m.points[p].name.startswith(prefix)),
+                       key=lambda p: (on.get(p, 0), m.points[p].kind is PointKind.TRACER, p))
+        ports = []
+        for p in order:
+            first = game.add_edge(vertex[p], a).independent
+            if game.add_edge(vertex[p], b).independent or first:
+                ports.append(p)
+        return sorted(ports), game.free - 3
+
+    def block_note(self, dof_free: int, ports: list[int], held: int, pieces: int) -> None:
+        m = self.m
+        names = [f"`{m.points[p].name}`" for p in ports]
+        own = dof_free - 3 * pieces
+        dof = f"{dof_free} degree{'s' if dof_free != 1 else ''} of freedom"
+        whole = (f"as a whole it has {dof}: 3 move it about the plane (drift and turn)"
+                 if pieces == 1 else
+                 f"its {pieces} separate pieces have {dof}: 3 each move them about the plane")
+        whole += f", {own} {'moves' if own == 1 else 'move'} its links against each other" \
+            if own > 0 else ""
+        args = ", ".join(f"{m.points[p].name} = ..." for p in ports)
+        after = "it is rigid" if held == 0 else \
+            f"{held} degree{'s' if held != 1 else ''} of freedom remain{'s' if held == 1 else ''}" \
+            " for the user's drives"
+        self.d.add(Diagnostic(
+            "M0308", f"`{m.name}` has no ground point: it is a building block, judged where a "
+                     "mechanism uses it", m.origin, "no ground point of its own",
+            Severity.NOTE,
+            (whole, f"its ports are the points a user binds, e.g. {_names(names)}: held "
+                    f"there, {after}"),
+            f"use it from a mechanism that has ground points (`use NAME = {m.name}({args})`) "
+            "and check them together; to run it alone, give it `ground` points"))
+
+    def use_of(self, part: tuple[int, ...]) -> PartUse | None:
+        """The outermost `use` that brought in points of the floating group ``part``."""
+        hits = [pu for pu in self.m.parts
+                if any(self.m.points[p].name.startswith(pu.prefix) for p in part)]
+        return min(hits, key=lambda pu: len(pu.prefix)) if hits else None
+
+    def floating_use(self, part: tuple[int, ...], pu: PartUse) -> None:
+        """M0305 on a `use` whose part is left floating: which of its ports nothing binds."""
+        m = self.m
+        name = pu.prefix[:-1]
+        found = re.match(r"`[^`]*` uses `([^`]*)`", pu.label)
+        part_name = found.group(1) if found else name
+        ports, _ = self.ports_of(part, pu.prefix, drives=True)
+        unbound = [m.points[p].name[len(pu.prefix):] for p in ports]
+        bodies = [f"`{b.name}`" for b in m.bodies[1:] if any(p in b.points for p in part)]
+        group = _names(bodies) or _names([f"`{m.points[p].name}`" for p in part])
+        args = ", ".join(f"{u} = ..." for u in unbound)
+        word = "port" if len(unbound) == 1 else "ports"
+        self.d.error(
+            "M0305", f"`{name}` (a use of `{part_name}`) is not connected to ground: "
+                     f"nothing holds its {word} {_names([f'`{u}`' for u in unbound])}",
+            pu.use, "floats free of ground",
+            notes=[f"the group {group} can drift and turn as a whole", pu.note],
+            help=f"bind {'it' if len(unbound) == 1 else 'them'} to points of `{m.name}` that "
+                 f"are held: `use {name} = {part_name}({args})`")
+
+    def loose_use(self, moving) -> tuple[str, str] | None:
+        """A `use` of a part without ground whose ports the still-moving points include: the
+        note and the help (bind them) for M0301."""
+        m = self.m
+        uses = [pu for pu in m.parts if pu.prefix.count(".") == 1
+                and any(m.points[p].name.startswith(pu.prefix) for p in moving)
+                and not any(m.points[p].name.startswith(pu.prefix)
+                            for p in m.bodies[GROUND].points)]
+        for pu in uses:
+            ports, _ = self.ports_of(moving, pu.prefix, drives=True)
+            if not ports:
+                continue
+            name = pu.prefix[:-1]
+            found = re.match(r"`[^`]*` uses `([^`]*)`", pu.label)
+            part_name = found.group(1) if found else name
+            unbound = [m.points[p].name[len(pu.prefix):] for p in ports]
+            word = "port" if len(unbound) == 1 else "ports"
+            return (f"`{name}` (a use of `{part_name}`) binds nothing to its {word} "
+                    f"{_names([f'`{u}`' for u in unbound])}",
+                    f"bind {'it to a held point' if len(unbound) == 1 else 'them to held points'}: "
+                    f"`use {name} = {part_name}(..., {', '.join(u + ' = ...' for u in unbound)})`")
+        return None
 
     def redundant_static(self, eid: int, rigid: frozenset[int]) -> None:
         e = self.g.edges[eid]
@@ -325,6 +479,9 @@ class _Analysis:
         word = "links" if kinds == {BodyKind.LINK} else \
             "wheels" if kinds == {BodyKind.WHEEL} else "bodies"
         notes = [f"it moves {_names(pts)}" + (f" ({word} {_names(bnames)})" if bnames else "")]
+        loose = self.loose_use(moving)
+        if loose is not None:
+            notes.append(loose[0])
         if not m.drives:
             notes.append(f"a part that other mechanisms `use` needs no drive of its own: check "
                          f"`{m.name}` together with a file that uses it (`mechc check DIR`)")
@@ -332,6 +489,8 @@ class _Analysis:
                     "add a drive at a joint of the moving part, or a link that braces it")
         if dof > 1 and suggestion:
             helptext = f"add {dof} drives; one could be `{suggestion}`"
+        if loose is not None:
+            helptext = f"{loose[1]}; or {helptext}"
         self.d.error("M0301", msg, span, label, notes=notes, help=helptext,
                      secondary=[Label(m.bodies[b].origin, "can still move") for b in bodies][:3])
 

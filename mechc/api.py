@@ -89,8 +89,17 @@ class Mechanism:
     @property
     def plan(self) -> Plan:
         if self._plan is None:
+            self._refuse_block()
             self._plan = compile_plan(self.model)
         return self._plan
+
+    def _refuse_block(self) -> None:
+        """A building block (no ground point) cannot be planned or run alone (M0309)."""
+        from .compiler.rigidity import cannot_run
+
+        a = next((a for a in self.result.analyses if a.model is self.model), None)
+        if a is not None and a.mobility.block:
+            raise MechcError(self.result, [cannot_run(self.model, a.mobility)])
 
     def simulate(self, steps: int | None = None, duration: float | None = None, *,
                  params: dict | None = None, allow_partial: bool = False,

@@ -101,7 +101,7 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
     skipped: dict[str, set[str]] = {}
     for fr in result.files:
         for a in fr.analyses:
-            if not a.ok or a.is_part:
+            if not a.ok or a.is_part or a.mobility.block:  # (a block has no ground: M0309)
                 continue
             if a.model.steps > CHECK_RUN_LIMIT:
                 skipped.setdefault(fr.path, set()).add(a.model.name)
@@ -127,7 +127,12 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
 def _summary(path: str, a: Analysis, failed_run: bool = False,
              not_run: bool = False) -> dict[str, Any]:
     m, mob = a.model, a.mobility
-    if a.is_part:
+    if mob.block:  # no ground point: judged where it is used
+        parts = m.summary().replace(" + ground", "").replace("moving bod", "bod")
+        where = f"used by {a.users_text()}, judged there" if a.is_part else \
+            "judged where it is used"
+        text = f"building block (no ground point): {mob.block_text()}; {where} — {parts}"
+    elif a.is_part:
         users = a.users_text()
         dof = "1 degree" if mob.dof_free == 1 else f"{mob.dof_free} degrees"
         text = f"part used by {users}: {dof} of freedom, driven by its user — {m.summary()}"

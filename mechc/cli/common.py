@@ -187,6 +187,12 @@ def compile_one(args: argparse.Namespace,
               f"of its own, so it cannot run alone; run {users} (--mechanism), or give "
               f"`{chosen.model.name}` a drive", file=sys.stderr)
         return result, None
+    if need_ok and chosen is not None and chosen.mobility.block:  # M0309: no ground
+        from ..compiler.rigidity import cannot_run
+        diag = result.diagnostics.add(cannot_run(chosen.model, chosen.mobility))
+        print_diagnostics([diag], result.sources, sys.stderr,
+                          color=use_color(args.color, sys.stderr))
+        return result, None
     return result, chosen
 
 
