@@ -195,10 +195,10 @@ class _Analysis:
         block = not g.ground and any(v.kind is VertexKind.POINT for v in g.vertices)
         floating = self.floating()
         ports: list[int] = []
-        held = 0
+        held_dof = 0
         if block:
-            ports, held = self.ports_of(range(len(self.m.points)))
-            self.block_note(dof_free, ports, held, len(floating))
+            ports, held_dof = self.ports_of(range(len(self.m.points)))
+            self.block_note(dof_free, ports, held_dof, len(floating))
         for eid, rigid in sredundant.items():
             self.redundant_static(eid, rigid)
         fgame = copy.deepcopy(sgame)
@@ -227,7 +227,7 @@ class _Analysis:
             note = self.why_grubler_differs(gr, dof_free, sredundant)
         return Mobility(dof_free, gr, dof, len(self.m.drives),
                         tuple(sorted(sredundant) + sorted(fredundant)), moving, floating, note,
-                        block, tuple(self.m.points[p].name for p in ports), held)
+                        block, tuple(self.m.points[p].name for p in ports), held_dof)
 
     def rigid_structure(self, gr: int) -> None:
         self.d.warning("M0306", f"`{self.m.name}` cannot move: it is a rigid structure",
