@@ -282,8 +282,9 @@ class _Analysis:
 
     def ports_of(self, points: Iterable[int], prefix: str = "",
                  drives: bool = False) -> tuple[list[int], int]:
-        """Ports to hold among ``points`` (declaration indices) and the degrees of freedom
-        left, before drives, once they are held (pinned, with every ground point, to a frame).
+        """Ports to hold among the ``points`` (declaration indices) named ``prefix``... and the
+        degrees of freedom left (before drives, unless ``drives``) once they are held: pinned to
+        a frame, with every ground point and the other ``points``.
 
         Greedy, in the order a user would bind them: points on one body (a dyad's ends) before
         points shared by two, joints before tracers, then declaration order; a point is a port
@@ -304,7 +305,12 @@ class _Analysis:
         for body in m.bodies:
             for p in body.points:
                 on[p] = on.get(p, 0) + 1
-        order = sorted((p for p in points if p in vertex and m.points[p].name.startswith(prefix)),
+        points = [p for p in points if p in vertex]
+        for p in points:  # the others are the user's to hold (bound, or the user's own)
+            if not m.points[p].name.startswith(prefix):
+                game.add_edge(vertex[p], a)
+                game.add_edge(vertex[p], b)
+        order = sorted((p for p in points if m.points[p].name.startswith(prefix)),
                        key=lambda p: (on.get(p, 0), m.points[p].kind is PointKind.TRACER, p))
         ports = []
         for p in order:

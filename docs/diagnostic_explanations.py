@@ -208,7 +208,9 @@ and turn as a whole. The caret marks the group's first point, the `-` labels the
 float, and the note names the group. Usually a joint name is misspelt, or a copy of a joint was
 declared where the joint itself was meant, so that two links that should share a pin do not.
 Join the group to the rest with a shared joint, or pivot it on a `ground` point. A mechanism
-with no `ground` point at all floats as a whole, and the help says to declare one."""),
+with no `ground` point at all is a building block instead (M0308). When the floating group
+came in with a `use` (a groundless dyad used without binding its ends), the error is on the
+use: the message names the ports that nothing holds, and the help shows them bound."""),
     "M0306": (None, """
 A warning: a part of the mechanism, or the whole of it, cannot move at all. A mechanism without
 drives and without any free motion is a structure ("`bracket` cannot move: it is a rigid
@@ -223,6 +225,21 @@ mechanism can move: there is nothing for this drive to turn. The message names t
 and the note what holds them rigid; the bodies usually get the warning M0306 as well. Move the
 drive to a joint between bodies that can move relative to each other, or free a joint of the
 rigid part."""),
+    "M0308": (None, """
+A note, not a problem: the mechanism has no ground point of its own, so it is a building
+block, such as a dyad whose two ends are bound by the mechanism that uses it. As a whole it
+floats: the first note gives its degrees of freedom, 3 of which move it about the plane; the
+second names a set of ports, points a user would bind (`use d = dyad(A = A, C = O4)`), and
+what is left once they are held. The block is judged where it is used: there, the merged
+mechanism gets the usual checks, and a use that leaves it floating is M0305 on the use. The
+exit status stays 0, and a library of building blocks checks clean. The note is not shown
+when a mechanism checked with it uses it (the summary line says "used by")."""),
+    "M0309": ("rigidity/m0309_run_building_block", """
+`mechc run`, `plan` or `animate` (or the API's `Mechanism.simulate` and `plan`) was asked to
+move a building block on its own: a mechanism with no ground point (M0308), which has nothing
+to move against. Nothing is written. Run a mechanism that uses it, binding its ports
+(`--mechanism` chooses it when the file has several), or add `ground` points to it if it
+is meant to run alone."""),
     # ---- M04xx expressions and units
     "M0401": ("units/m0401_length_plus_angle", """
 Quantities of different kinds combined where they must be alike: in a sum or difference, in

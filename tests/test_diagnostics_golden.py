@@ -56,7 +56,7 @@ from mechc.compiler.diagnostics import CODES
 ROOT = Path(__file__).resolve().parent / "diagnostics"
 UPDATE = os.environ.get("MECHC_UPDATE_GOLDEN", "") not in ("", "0")
 EXIT_LINE = re.compile(r"# exit: (\d+)\n")
-HEAD = re.compile(r"^(error|warning)\[(M\d{4})\]", re.MULTILINE)
+HEAD = re.compile(r"^(error|warning|note)\[(M\d{4})\]", re.MULTILINE)
 
 #: Codes in CODES that `mechc check` does not report yet, and why.
 PENDING: dict[str, str] = {}
