@@ -91,16 +91,18 @@ def grubler(model: Model) -> int:
     return 3 * (n - 1) - 2 * (revolute + prismatic) - (pins + rolling + centers)
 
 
-def cannot_run(model: Model, mobility: Mobility) -> Diagnostic:
-    """M0309: what `run`, `plan`, `animate` and the API say about a building block alone."""
+def cannot_run(model: Model, mobility: Mobility, users: str = "") -> Diagnostic:
+    """M0309: what `run`, `plan`, `animate` and the API say about a building block alone
+    (``users``: the mechanisms that use it, as `Analysis.users_text` writes them)."""
     args = ", ".join(f"{p} = ..." for p in mobility.ports)
+    run = f"run {users}, which {'uses' if ',' not in users else 'use'} it" if users else \
+        f"run a mechanism that uses it (`use NAME = {model.name}({args})`)"
     return Diagnostic(
         "M0309", f"`{model.name}` is a building block with no ground point: it cannot run "
                  "alone", model.origin, "nothing to move against",
         notes=(f"{mobility.block_text()}: its points move only against each other, and a "
                "mechanism that uses it gives it its frame",),
-        help=f"run a mechanism that uses it (`use NAME = {model.name}({args})`), or add "
-             "`ground` points to it")
+        help=f"{run}, or add `ground` points to it")
 
 
 def _carrier(model: Model, w1: int, w2: int) -> bool:
@@ -256,7 +258,7 @@ class _Analysis:
         if not g.ground and out:
             return out  # a building block as a whole: a note (block_note), not an error
         for part in out:
-            use = self.use_of(part)
+            use = self.unbound_use(part)
             if use is not None:
                 self.floating_use(part, use)
                 continue
@@ -342,20 +344,30 @@ class _Analysis:
             f"use it from a mechanism that has ground points (`use NAME = {m.name}({args})`) "
             "and check them together; to run it alone, give it `ground` points"))
 
-    def use_of(self, part: tuple[int, ...]) -> PartUse | None:
-        """The outermost `use` that brought in points of the floating group ``part``."""
-        hits = [pu for pu in self.m.parts
-                if any(self.m.points[p].name.startswith(pu.prefix) for p in part)]
-        return min(hits, key=lambda pu: len(pu.prefix)) if hits else None
+    def unbound_use(self, points) -> tuple[PartUse, str, str, list[str]] | None:
+        """The innermost `use` without ground points of its own that brought in some of
+        ``points`` and leaves ports among them unbound: (the use, its name, its part's name,
+        the unbound ports in the part's names), or None."""
+        m = self.m
+        ground = [m.points[p].name for p in m.bodies[GROUND].points]
+        uses = sorted((pu for pu in m.parts
+                       if any(m.points[p].name.startswith(pu.prefix) for p in points)
+                       and not any(n.startswith(pu.prefix) for n in ground)),
+                      key=lambda pu: -len(pu.prefix))
+        for pu in uses:
+            ports, _ = self.ports_of(points, pu.prefix, drives=True)
+            if ports:
+                found = re.match(r"`[^`]*` uses `([^`]*)`", pu.label)
+                name = pu.prefix[:-1]
+                return (pu, name, found.group(1) if found else name,
+                        [m.points[p].name[len(pu.prefix):] for p in ports])
+        return None
 
-    def floating_use(self, part: tuple[int, ...], pu: PartUse) -> None:
+    def floating_use(self, part: tuple[int, ...],
+                     use: tuple[PartUse, str, str, list[str]]) -> None:
         """M0305 on a `use` whose part is left floating: which of its ports nothing binds."""
         m = self.m
-        name = pu.prefix[:-1]
-        found = re.match(r"`[^`]*` uses `([^`]*)`", pu.label)
-        part_name = found.group(1) if found else name
-        ports, _ = self.ports_of(part, pu.prefix, drives=True)
-        unbound = [m.points[p].name[len(pu.prefix):] for p in ports]
+        pu, name, part_name, unbound = use
         bodies = [f"`{b.name}`" for b in m.bodies[1:] if any(p in b.points for p in part)]
         group = _names(bodies) or _names([f"`{m.points[p].name}`" for p in part])
         args = ", ".join(f"{u} = ..." for u in unbound)
@@ -366,30 +378,21 @@ class _Analysis:
             pu.use, "floats free of ground",
             notes=[f"the group {group} can drift and turn as a whole", pu.note],
             help=f"bind {'it' if len(unbound) == 1 else 'them'} to points of `{m.name}` that "
-                 f"are held: `use {name} = {part_name}({args})`")
+                 f"are held: `use {name.rsplit('.', 1)[-1]} = {part_name}({args})`")
 
     def loose_use(self, moving) -> tuple[str, str] | None:
         """A `use` of a part without ground whose ports the still-moving points include: the
         note and the help (bind them) for M0301."""
-        m = self.m
-        uses = [pu for pu in m.parts if pu.prefix.count(".") == 1
-                and any(m.points[p].name.startswith(pu.prefix) for p in moving)
-                and not any(m.points[p].name.startswith(pu.prefix)
-                            for p in m.bodies[GROUND].points)]
-        for pu in uses:
-            ports, _ = self.ports_of(moving, pu.prefix, drives=True)
-            if not ports:
-                continue
-            name = pu.prefix[:-1]
-            found = re.match(r"`[^`]*` uses `([^`]*)`", pu.label)
-            part_name = found.group(1) if found else name
-            unbound = [m.points[p].name[len(pu.prefix):] for p in ports]
-            word = "port" if len(unbound) == 1 else "ports"
-            return (f"`{name}` (a use of `{part_name}`) binds nothing to its {word} "
-                    f"{_names([f'`{u}`' for u in unbound])}",
-                    f"bind {'it to a held point' if len(unbound) == 1 else 'them to held points'}: "
-                    f"`use {name} = {part_name}(..., {', '.join(u + ' = ...' for u in unbound)})`")
-        return None
+        use = self.unbound_use(moving)
+        if use is None:
+            return None
+        _, name, part_name, unbound = use
+        word = "port" if len(unbound) == 1 else "ports"
+        args = ", ".join(u + " = ..." for u in unbound)
+        return (f"`{name}` (a use of `{part_name}`) binds nothing to its {word} "
+                f"{_names([f'`{u}`' for u in unbound])}",
+                f"bind {'it to a held point' if len(unbound) == 1 else 'them to held points'}: "
+                f"`use {name.rsplit('.', 1)[-1]} = {part_name}(..., {args})`")
 
     def redundant_static(self, eid: int, rigid: frozenset[int]) -> None:
         e = self.g.edges[eid]

@@ -99,7 +99,8 @@ class Mechanism:
 
         a = next((a for a in self.result.analyses if a.model is self.model), None)
         if a is not None and a.mobility.block:
-            raise MechcError(self.result, [cannot_run(self.model, a.mobility)])
+            raise MechcError(self.result, [cannot_run(self.model, a.mobility,
+                                                         a.users_text())])
 
     def simulate(self, steps: int | None = None, duration: float | None = None, *,
                  params: dict | None = None, allow_partial: bool = False,
@@ -139,6 +140,8 @@ def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:
         if m.name == mechanism:
             return Mechanism(m, result)
     for a in result.analyses:  # the words of the CLI's --mechanism for a part
+        if a.model.name == mechanism and a.ok and a.mobility.block:
+            return Mechanism(a.model, result)  # a building block: simulate says M0309
         if a.model.name == mechanism and a.is_part:
             users = a.users_text()
             raise KeyError(f"`{mechanism}` is a part used by {users} and has no drive of its "

@@ -289,3 +289,41 @@ def test_the_api_runs_the_user_of_a_block(tmp_path):
     m = mechc.load(write(tmp_path, FOURBAR.replace("BIND", "A = A, C = O4")))
     assert m.name == "fourbar"
     assert m.simulate(steps=8).valid.all()
+
+
+def test_a_used_block_named_for_a_run_is_m0309_naming_its_user(tmp_path, capsys):
+    path = write(tmp_path, FOURBAR.replace("BIND", "A = A, C = O4"))
+    rc = main(["run", "--color", "never", str(path), "--mechanism", "dyad", "-o",
+               str(tmp_path / "out.npz")])
+    err = capsys.readouterr().err
+    assert rc == 1 and "error[M0309]" in err
+    assert "help: run `fourbar`, which uses it, or add `ground` points to it" in err
+    assert "give `dyad` a drive" not in err  # a drive would not give it ground
+    assert not (tmp_path / "out.npz").exists()
+    m = mechc.load(path, mechanism="dyad")
+    with pytest.raises(mechc.MechcError, match="run `fourbar`, which uses it"):
+        m.simulate()
+
+
+def test_a_nested_block_left_floating_names_the_outer_use():
+    r = compile_text(DYAD + """
+mechanism pair {
+    joint P = (0, 20)
+    joint Q = (60, 0)
+    use d = dyad(A = P, C = Q)
+    link ext = [d.B, Q]
+}
+mechanism user {
+    ground O2 = (0, 0)
+    ground O4 = (60, 0)
+    joint  A  = polar(20, 90 deg)
+    link crank = [O2, A]
+    use p = pair()
+    drive motor rotary at O2 from ground to A { speed 60 rpm }
+}
+""")
+    [e] = [d for d in r.diagnostics if d.is_error]
+    assert e.code == "M0305"
+    assert e.message == "`p` (a use of `pair`) is not connected to ground: nothing holds its " \
+                        "ports `P` and `Q`"
+    assert e.help.endswith("`use p = pair(P = ..., Q = ...)`")

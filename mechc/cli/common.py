@@ -181,17 +181,18 @@ def compile_one(args: argparse.Namespace,
     if need_ok and result.diagnostics.has_errors:
         return result, None
     chosen = choose(result.analyses, args.mechanism, args.file)
+    if need_ok and chosen is not None and chosen.mobility.block:  # M0309: no ground
+        from ..compiler.rigidity import cannot_run
+        diag = result.diagnostics.add(cannot_run(chosen.model, chosen.mobility,
+                                                    chosen.users_text()))
+        print_diagnostics([diag], result.sources, sys.stderr,
+                          color=use_color(args.color, sys.stderr))
+        return result, None
     if need_ok and chosen is not None and chosen.is_part:
         users = chosen.users_text()
         print(f"mechc: error: `{chosen.model.name}` is a part used by {users} and has no drive "
               f"of its own, so it cannot run alone; run {users} (--mechanism), or give "
               f"`{chosen.model.name}` a drive", file=sys.stderr)
-        return result, None
-    if need_ok and chosen is not None and chosen.mobility.block:  # M0309: no ground
-        from ..compiler.rigidity import cannot_run
-        diag = result.diagnostics.add(cannot_run(chosen.model, chosen.mobility))
-        print_diagnostics([diag], result.sources, sys.stderr,
-                          color=use_color(args.color, sys.stderr))
         return result, None
     return result, chosen
 
