@@ -13,7 +13,8 @@ Format of a ``.err`` file::
       --> $FILE:10:25
     ...
 
-- the first line is the exit status of ``mechc check`` (1 with errors, 0 with only warnings);
+- the first line is the exit status of ``mechc check`` (1 with errors, 0 with only warnings
+  or notes);
 - the rest is stderr, verbatim, except for paths: the checked file is ``$FILE`` and every other
   file or folder below the case's folder is written relative to it (``_imports/bad_dims.mech``,
   ``.``).
