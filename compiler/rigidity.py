@@ -94,7 +94,7 @@ def grubler(model: Model) -> int:
 def cannot_run(model: Model, mobility: Mobility, users: str = "") -> Diagnostic:
     """M0309: what `run`, `plan`, `animate` and the API say about a building block alone
     (``users``: the mechanisms that use it, as `Analysis.users_text` writes them)."""
-    args = ", ".join(f"{p} = ..." for p in mobility.ports)
+    args = _bindings(mobility.ports)
     run = f"run {users}, which {'uses' if ',' not in users else 'use'} it" if users else \
         f"run a mechanism that uses it (`use NAME = {model.name}({args})`)"
     return Diagnostic(
@@ -103,6 +103,12 @@ def cannot_run(model: Model, mobility: Mobility, users: str = "") -> Diagnostic:
         notes=(f"{mobility.block_text()}: its points move only against each other, and a "
                "mechanism that uses it gives it its frame",),
         help=f"{run}, or add `ground` points to it")
+
+
+def _bindings(ports) -> str:
+    """`A = ..., C = ...`: the arguments of a `use` binding ``ports`` (the first six)."""
+    ports = list(ports)
+    return ", ".join([f"{p} = ..." for p in ports[:6]] + (["..."] if len(ports) > 6 else []))
 
 
 def _carrier(model: Model, w1: int, w2: int) -> bool:
@@ -141,7 +147,7 @@ _GENERIC = ("this is a count of constraints: a special shape (equal or parallel 
 def _names(items) -> str:
     items = list(dict.fromkeys(items))
     if len(items) > 8:
-        items = items[:7] + [f"and {len(items) - 7} more"]
+        items = items[:7] + [f"{len(items) - 7} more"]
     if len(items) <= 1:
         return "".join(items)
     return ", ".join(items[:-1]) + " and " + items[-1]
@@ -331,7 +337,7 @@ class _Analysis:
                  f"its {pieces} separate pieces have {dof}: 3 each move them about the plane")
         whole += f", {own} {'moves' if own == 1 else 'move'} its links against each other" \
             if own > 0 else ""
-        args = ", ".join(f"{m.points[p].name} = ..." for p in ports)
+        args = _bindings([m.points[p].name for p in ports])
         after = "it is rigid" if held == 0 else \
             f"{held} degree{'s' if held != 1 else ''} of freedom remain{'s' if held == 1 else ''}" \
             " for the user's drives"
@@ -370,7 +376,7 @@ class _Analysis:
         pu, name, part_name, unbound = use
         bodies = [f"`{b.name}`" for b in m.bodies[1:] if any(p in b.points for p in part)]
         group = _names(bodies) or _names([f"`{m.points[p].name}`" for p in part])
-        args = ", ".join(f"{u} = ..." for u in unbound)
+        args = _bindings(unbound)
         word = "port" if len(unbound) == 1 else "ports"
         self.d.error(
             "M0305", f"`{name}` (a use of `{part_name}`) is not connected to ground: "
@@ -388,7 +394,7 @@ class _Analysis:
             return None
         _, name, part_name, unbound = use
         word = "port" if len(unbound) == 1 else "ports"
-        args = ", ".join(u + " = ..." for u in unbound)
+        args = _bindings(unbound)
         return (f"`{name}` (a use of `{part_name}`) binds nothing to its {word} "
                 f"{_names([f'`{u}`' for u in unbound])}",
                 f"bind {'it to a held point' if len(unbound) == 1 else 'them to held points'}: "

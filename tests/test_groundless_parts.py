@@ -327,3 +327,14 @@ mechanism user {
     assert e.message == "`p` (a use of `pair`) is not connected to ground: nothing holds its " \
                         "ports `P` and `Q`"
     assert e.help.endswith("`use p = pair(P = ..., Q = ...)`")
+
+
+def test_a_large_block_names_a_few_ports():
+    n = 40
+    pts = "\n".join(f"    joint P{i} = ({i * 10}, {(i % 2) * 5})" for i in range(n))
+    links = "\n".join(f"    link l{i} = [P{i}, P{i + 1}]" for i in range(n - 1))
+    r = compile_text(f"mechanism big {{\n{pts}\n{links}\n}}\n")
+    [d] = r.diagnostics
+    assert "e.g. `P0`, `P1`, `P2`, `P3`, `P4`, `P5`, `P6` and 32 more: held there" in d.notes[1]
+    assert "`use NAME = big(P0 = ..., P1 = ..., P2 = ..., P3 = ..., P4 = ..., P5 = ..., ...)`" \
+        in d.help
