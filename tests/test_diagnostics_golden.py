@@ -13,7 +13,8 @@ Format of a ``.err`` file::
       --> $FILE:10:25
     ...
 
-- the first line is the exit status of ``mechc check`` (1 with errors, 0 with only warnings);
+- the first line is the exit status of ``mechc check`` (1 with errors, 0 with only warnings
+  or notes);
 - the rest is stderr, verbatim, except for paths: the checked file is ``$FILE`` and every other
   file or folder below the case's folder is written relative to it (``_imports/bad_dims.mech``,
   ``.``).
@@ -56,7 +57,7 @@ from mechc.compiler.diagnostics import CODES
 ROOT = Path(__file__).resolve().parent / "diagnostics"
 UPDATE = os.environ.get("MECHC_UPDATE_GOLDEN", "") not in ("", "0")
 EXIT_LINE = re.compile(r"# exit: (\d+)\n")
-HEAD = re.compile(r"^(error|warning)\[(M\d{4})\]", re.MULTILINE)
+HEAD = re.compile(r"^(error|warning|note)\[(M\d{4})\]", re.MULTILINE)
 
 #: Codes in CODES that `mechc check` does not report yet, and why.
 PENDING: dict[str, str] = {}
