@@ -12,6 +12,7 @@ resolves the designs one at a time instead.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import TypeVar
@@ -22,7 +23,8 @@ from . import ast
 from .checks import SKETCH_RANGE
 from .definitions import deep_enough
 from .model import DriveKind, Model
-from .units import unit_factor
+from .units import LENGTH_UNITS, unit_factor
+from .values import dotted_name
 
 __all__ = ["DesignSet", "NotVectorizable", "evaluate_designs"]
 
@@ -77,14 +79,15 @@ class _Designs:
                 self.local[name.name] = s
         self.memo: dict[tuple, object] = {}
         self.active: set[tuple] = set()
-        if any(isinstance(st, ast.UseDecl) for st in mech.body):
-            # the parts' sketches are placed by the resolver: designs go one by one
-            raise NotVectorizable("a mechanism with parts (`use`)")
+        _setup_parts(self, model.unit, mech, {p.name: p for p in model.part_params})
 
     # -- values
 
     def decl(self, name: str, kind: type[_Decl]) -> _Decl:
-        """The mechanism's own declaration of ``name``, which must be a ``kind``."""
+        """The mechanism's own declaration of ``name``, which must be a ``kind`` (a part's
+        wheel, `front.gear`: its declaration with sizes evaluated in the part)."""
+        if kind is ast.WheelDecl and "." in name and name not in self.local:
+            return _part_wheel(self, name)  # type: ignore[return-value]  # a WheelDecl copy
         node = self.local.get(name)
         if not isinstance(node, kind):
             raise NotVectorizable(f"`{name}` is not declared in the mechanism itself")
@@ -93,6 +96,8 @@ class _Designs:
     def lookup(self, name: str, scope, col: bool):
         if name == "pi":
             return math.pi
+        if scope is None and name not in self.local and name.split(".", 1)[0] in self.uses:
+            return self._memo(("u", name), lambda: _part_point(self, name), col)
         if scope is None and name in self.local:
             node = self.local[name]
             key = ("m", name)
@@ -145,7 +150,7 @@ class _Designs:
         if isinstance(e, ast.Number):
             if e.unit is None:
                 return e.value
-            return e.value * unit_factor(e.unit, self.m.unit)[1]
+            return e.value * unit_factor(e.unit, self.unit)[1]
         if isinstance(e, ast.Name):
             if e.name == "t":
                 if not col:
@@ -157,6 +162,10 @@ class _Designs:
                 return initial
             return self.lookup(e.name, scope, col)
         if isinstance(e, ast.Attr):
+            if scope is None and e.attr.name not in ("x", "y") and self.uses:
+                dotted = dotted_name(e)  # a part's point: `four.B`
+                if dotted is not None and dotted.split(".", 1)[0] in self.uses:
+                    return self.lookup(dotted, None, col)
             v = self.eval(e.base, scope, col, initial)
             return v.x if e.attr.name == "x" else v.y
         if isinstance(e, ast.Unary):
@@ -178,6 +187,8 @@ class _Designs:
             return self.call(e, scope, col, initial)
         if isinstance(e, ast.Intersect):
             return self.intersect(e, scope)
+        if isinstance(e, _InPart):
+            return e.part.eval(e.expr, None) * e.scale
         raise NotVectorizable(type(e).__name__)
 
     def call(self, e: ast.Call, scope, col, initial):
@@ -319,6 +330,8 @@ class _Designs:
 
         for name, v in self.over.items():
             reject(~np.isfinite(v), f"param `{name}` is not a finite number", "M0404")
+        for mask, reason, code in _part_rejections(self):
+            reject(mask, reason, code)
         for k, dr in enumerate(m.drives):
             reject(~np.isfinite(phi[:, k]).all(axis=1),
                    f"the value of drive `{dr.name}` is not a finite number", "M0404")
@@ -442,3 +455,176 @@ def _initial(d, xy: np.ndarray) -> np.ndarray:
         return (c * e).sum(axis=1) / np.hypot(e[:, 0], e[:, 1])
     v = xy[:, j] - xy[:, i]
     return np.hypot(v[:, 0], v[:, 1])
+
+
+# ---- parts (`use`): each part's sketch evaluated in its own frame and unit, then placed -------
+# As the resolver does (instance.py): a use's param arguments are evaluated in the outer
+# mechanism and converted to the part's unit, its point arguments (ports) are the outer points
+# taken into the part's frame, the part's sketch is evaluated there, and its points are placed
+# back (mirror, scale, rotate, move). A design's value for a part's param (`front.a`, in the
+# outer mechanism's units) replaces the use's argument.
+
+
+@dataclass(frozen=True)
+class _InPart:
+    """An expression of a used part (a wheel's size), evaluated in the part and scaled."""
+
+    part: _Designs
+    expr: object
+    scale: float
+
+
+def _setup_parts(ev: _Designs, unit: str, mech: ast.Mechanism, params: dict,
+                 outer: _Designs | None = None) -> None:
+    """The part bookkeeping of one evaluator (the designed mechanism's, or a part's)."""
+    ev.unit = unit
+    ev.uses = {s.name.name: s for s in mech.body if isinstance(s, ast.UseDecl)}
+    ev.parts = {}
+    ev.params = params  # the parts' params (dotted, relative to ev) -> the Model's ParamValue
+    ev.ports = {}  # a point of this part bound to an outer point -> that point's value
+    ev.placement = (0.0, 0.0, 0.0, False, 1.0)  # dx, dy, angle, mirror, scale
+    if outer is None:  # the designed mechanism
+        own = {n for n, s in ev.local.items() if isinstance(s, ast.Param)}
+        ev.top = (ev.file_scope, own, {k: v for k, v in ev.over.items() if "." not in k})
+        ev.rejections = []
+        ev.to_top = 1.0  # a length in this evaluator's unit, in the designed mechanism's
+    else:
+        ev.top, ev.rejections = outer.top, outer.rejections
+
+
+def _part(ev: _Designs, name: str) -> _Designs:
+    child = ev.parts.get(name)
+    if child is None:
+        child = ev.parts[name] = _instance(ev, ev.uses[name])
+    return child
+
+
+def _unit_of(part: ast.Mechanism) -> str:
+    for s in part.body:
+        if isinstance(s, ast.Units) and s.unit.name in LENGTH_UNITS:
+            return s.unit.name
+    return "mm"
+
+
+def _trig(angle):
+    if isinstance(angle, float):  # as the resolver's Placement computes it for one design
+        return math.cos(angle), math.sin(angle)
+    return np.cos(angle), np.sin(angle)
+
+
+def _instance(ev: _Designs, u: ast.UseDecl) -> _Designs:
+    """The evaluator of the part that ``u`` uses, with its arguments and placement."""
+    d = ev.file_scope.find(u.part.name)
+    if d is None or d.kind != "mechanism" or not isinstance(d.node, ast.Mechanism):
+        raise NotVectorizable(f"the part of `use {u.name.name}`")
+    part: ast.Mechanism = d.node
+    pre = u.name.name + "."
+    child = object.__new__(_Designs)
+    child.m, child.D, child.t, child.file_scope = ev.m, ev.D, ev.t, d.scope
+    child.local = {}
+    for s in part.body:
+        name = getattr(s, "name", None)
+        if isinstance(name, ast.Ident) and name.name not in child.local:
+            child.local[name.name] = s
+    child.memo, child.active = {}, set()
+    child.over = {}
+    _setup_parts(child, _unit_of(part), part,
+                 {k[len(pre):]: v for k, v in ev.params.items() if k.startswith(pre)}, ev)
+    scale = LENGTH_UNITS[child.unit] / LENGTH_UNITS[ev.unit]
+    child.to_top = ev.to_top * scale
+    dx = dy = angle = 0.0
+    if u.at is not None:
+        at = ev.eval(u.at, None)
+        if not isinstance(at, _Vec):
+            raise NotVectorizable(f"`use {u.name.name}` placed at something not a vector")
+        dx, dy = at.x, at.y
+    if u.rotate is not None:
+        angle = ev.eval(u.rotate, None)
+    child.placement = (dx, dy, angle, u.mirror, scale)
+    given: dict[str, object] = {}  # values in ev's units
+    from_args = set()
+    for arg in u.args:
+        n = arg.name.name
+        target = child.local.get(n)
+        if isinstance(target, ast.Param):
+            given[n] = ev.eval(arg.value, None)
+            from_args.add(n)
+        elif isinstance(target, ast.PointDecl):
+            outer_name = dotted_name(arg.value)
+            if outer_name is None:
+                raise NotVectorizable(f"a point of `use {u.name.name}` bound to an expression")
+            pv = ev._vec(ev.lookup(outer_name, None, False))
+            child.ports[n] = pv
+            X, Y = pv.x - dx, pv.y - dy
+            c, s = _trig(angle)
+            x, y = (c * X + s * Y) / scale, (-s * X + c * Y) / scale
+            child.memo[("m", n)] = _Vec(-x if u.mirror else x, y)
+        else:
+            raise NotVectorizable(f"`{n}` of `use {u.name.name}`")
+    for k, v in ev.over.items():  # the design's own values for this part's params
+        if k.startswith(pre):
+            given[k[len(pre):]] = v
+            from_args.discard(k[len(pre):])
+    for n, v in given.items():
+        if isinstance(v, _Vec):
+            raise NotVectorizable(f"a vector param `{pre}{n}`")
+        pv = child.params.get(n)
+        e = pv.dimension.length if pv is not None and pv.dimension is not None else None
+        if scale != 1.0 and (e is None or (e == 0 and pv.dimension.is_none)):
+            raise NotVectorizable(f"`{pre}{n}`, a plain number, in a part of another length "
+                                  "unit")
+        value = child._full(v) / scale ** (e or 0)
+        child.over[n] = value
+        if n in from_args and pv is not None and pv.low is not None and np.ndim(v):
+            k_top = ev.to_top ** (e or 0)  # the range is in the designed mechanism's units
+            lo, hi = pv.low / k_top, pv.high / k_top
+            v_outer = child._full(v)
+            out = (v_outer < lo - 1e-12 * abs(lo)) | (v_outer > hi + 1e-12 * abs(hi))
+            ev.rejections.append((out, f"`{pre}{n}`, set by `use {u.name.name}`, lies "
+                                       f"outside its range {pv.low:g} .. {pv.high:g}", "M0406"))
+    file_scope, own, file_over = ev.top
+    if child.file_scope is file_scope:  # the designed file's params reach its parts too
+        for k, v in file_over.items():
+            if k not in own and k not in child.local and k not in child.over:
+                if child.to_top != 1.0:
+                    raise NotVectorizable(f"file param `{k}` read by a part of another unit")
+                child.over[k] = v
+    return child
+
+
+def _part_point(ev: _Designs, name: str) -> _Vec:
+    """The placed position of a part's point (`front.T`, `leg.knee.B`) in ev's frame."""
+    head, rest = name.split(".", 1)
+    child = _part(ev, head)
+    if rest in child.ports:
+        return child.ports[rest]
+    v = child._vec(child.lookup(rest, None, False))
+    dx, dy, angle, mirror, scale = child.placement
+    x = -v.x if mirror else v.x
+    x, y = x * scale, v.y * scale
+    c, s = _trig(angle)
+    return _Vec(dx + c * x - s * y, dy + s * x + c * y)
+
+
+def _part_wheel(ev: _Designs, name: str) -> ast.WheelDecl:
+    """A part's wheel declaration whose sizes evaluate in the part, in ev's unit."""
+    head, rest = name.split(".", 1)
+    if head not in ev.uses:
+        raise NotVectorizable(f"`{name}` is not declared in the mechanism itself")
+    child = _part(ev, head)
+    node = child.decl(rest, ast.WheelDecl)
+    k = child.placement[4]
+    return dataclasses.replace(
+        node, radius=None if node.radius is None else _InPart(child, node.radius, k),
+        module=None if node.module is None else _InPart(child, node.module, k),
+        teeth=None if node.teeth is None else _InPart(child, node.teeth, 1.0))
+
+
+def _part_rejections(ev: _Designs) -> list:
+    """The designs that set a part's param outside its range (through a use's argument that
+    depends on a design's param): (mask, reason, code), every part evaluated first."""
+    stack = [ev]
+    while stack:
+        e = stack.pop()
+        stack.extend(_part(e, n) for n in e.uses)
+    return ev.rejections

@@ -7,6 +7,7 @@ passes are here; the others are in ``instance.py`` and ``merge.py`` (parts), ``b
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -63,7 +64,7 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
         return Model(self.name, self.unit, tuple(self.points), bodies, tuple(self.wheels),
                      tuple(self.slots), tuple(pairs), tuple(drives), tuple(traced),
                      tuple(params), duration, steps, self.file.sf.path, self.mech.span,
-                     self._part_uses(instances))
+                     self._part_uses(instances), _part_params(instances))
 
     def _units(self, stmts: list[ast.Units]) -> None:
         if not stmts:
@@ -103,7 +104,8 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
             if isinstance(v, Scalar):
                 assert v.value is not None  # a param is evaluated without `t`
                 lo, hi = self.res.ranges.get((id(p), self.unit), (None, None))
-                out.append(ParamValue(p.name.name, v.value, v.dim.describe(), lo, hi, p.span))
+                out.append(ParamValue(p.name.name, v.value, v.dim.describe(), lo, hi, p.span,
+                                      v.dim))
         # the file-level params it can see (its own shadow them), in this mechanism's unit:
         # they are design parameters too
         for name, d in self.file.scope.names.items():
@@ -116,7 +118,8 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
             if isinstance(v, Scalar):
                 assert v.value is not None  # a param is evaluated without `t`
                 lo, hi = self.res.ranges.get((id(d.node), self.unit), (None, None))
-                out.append(ParamValue(name, v.value, v.dim.describe(), lo, hi, d.node.span))
+                out.append(ParamValue(name, v.value, v.dim.describe(), lo, hi, d.node.span,
+                                      v.dim))
         return out
 
     def _points(self, stmts: list[ast.PointDecl]) -> None:
@@ -145,3 +148,20 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
         self._merge_wheels(instances)  # then the parts' wheels, part by part
         self.wheel_index = {w.name: i for i, w in enumerate(self.wheels)}
         self._fold_bodies(instances)
+
+
+def _part_params(instances) -> tuple[ParamValue, ...]:
+    """The used parts' own params (not their files' params), and their parts' in turn, named
+    under the use and converted to the outer mechanism's units (lengths by the unit's scale)."""
+    out = []
+    for inst in instances:
+        m = inst.model
+        own = [p for p in m.params if p.origin.file == m.origin.file
+               and m.origin.start <= p.origin.start <= m.origin.end]
+        for p in (*own, *m.part_params):
+            k = inst.placement.scale ** (p.dimension.length if p.dimension else 0)
+            out.append(dataclasses.replace(
+                p, name=inst.prefix + p.name, value=p.value * k,
+                low=None if p.low is None else p.low * k,
+                high=None if p.high is None else p.high * k))
+    return tuple(out)

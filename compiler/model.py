@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from .law import DriveLaw
 from .source import Span
+from .units import Dim
 
 __all__ = [
     "GROUND",
@@ -161,6 +162,8 @@ class ParamValue:
     low: float | None
     high: float | None
     origin: Span
+    #: the quantity as exponents (length, angle, time); None where it was not recorded
+    dimension: Dim | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -193,6 +196,10 @@ class Model:
     path: str
     origin: Span
     parts: tuple[PartUse, ...] = ()
+    #: the params of the parts it uses, named under the use (`front.a`, nested `leg.knee.r`),
+    #: their values and ranges in this mechanism's units (for the API's Mechanism.params and
+    #: batches that set a part's param)
+    part_params: tuple[ParamValue, ...] = ()
 
     def point_index(self, name: str) -> int:
         for i, p in enumerate(self.points):

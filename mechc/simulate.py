@@ -30,7 +30,8 @@ from .errors import RunTooLarge, SimulationError
 from .runtime.execute import run_plan, unwrap_angles
 from .runtime.result import DesignResults, Result
 
-__all__ = ["MAX_STEPS", "SKETCH_CHECKED_PARTS", "available_memory", "check_size",
+__all__ = ["MAX_STEPS", "SKETCH_CHECKED_PARTS", "SlowBatchWarning", "available_memory",
+           "check_size",
            "design_values", "estimate_bytes", "sample_times", "simulate_designs",
            "simulate_model"]
 
@@ -266,13 +267,15 @@ def design_values(mech, params, check_ranges: bool = True) -> dict[str, np.ndarr
         raise ValueError("every param needs the same number of designs")
     if sizes == {0}:
         raise ValueError("params give no designs: every sequence of values is empty")
-    known = {p.name for p in mech.model.params}
+    known = {p.name for p in mech.model.params} | {p.name for p in mech.model.part_params}
     unit, _ = mech.result.session.source_of(mech.model)
     known |= {n for n, d in unit.scope.names.items() if d.kind == "param"}
     unknown = sorted(set(values) - known)
     if unknown:
-        raise ValueError(f"`{mech.name}` has no param " + ", ".join(f"`{n}`" for n in unknown))
-    for p in mech.model.params if check_ranges else ():  # the designer's range of validity
+        raise ValueError(f"`{mech.name}` has no param " + ", ".join(f"`{n}`" for n in unknown)
+                         + _param_hint(mech, unknown[0]))
+    for p in (*mech.model.params, *mech.model.part_params) if check_ranges else ():
+        # the designer's range of validity
         if p.name in values and p.low is not None:
             v = values[p.name]
             outside = np.flatnonzero((v < p.low) | (v > p.high))
@@ -282,6 +285,24 @@ def design_values(mech, params, check_ranges: bool = True) -> dict[str, np.ndarr
                                  f"{p.low:g} .. {p.high:g} (pass check_ranges=False to "
                                  "simulate outside the file's ranges)")
     return values
+
+
+def _param_hint(mech, name: str) -> str:
+    """"; did you mean `front.a`?" for a misspelt param, else the params there are."""
+    from .compiler.suggest import closest
+
+    names = [p.name for p in (*mech.model.params, *mech.model.part_params)]
+    guess = closest(name, names)
+    if guess:
+        return f"; did you mean `{guess}`?"
+    return ("; its params are " + ", ".join(f"`{n}`" for n in names[:12])
+            + (", …" if len(names) > 12 else "")) if names else ""
+
+
+class SlowBatchWarning(UserWarning):
+    """A batch of designs took the one-by-one path (the compiler per design, in a Python loop)
+    because the vectorised evaluator does not handle something in the mechanism; the message
+    says what. The results are the same, only slower (DesignResults.path is "one-by-one")."""
 
 
 def simulate_designs(mech, params: dict, steps: int, duration: float,
@@ -301,9 +322,24 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
         with np.errstate(all="ignore"):  # a design without a sketch is reported, not warned
             return _designs_at_once(mech, values, steps, duration, allow_partial, unit,
                                     ast_mech)
-    except NotVectorizable:
-        with np.errstate(all="ignore"):
-            return _designs_one_by_one(mech, values, steps, duration, allow_partial)
+    except NotVectorizable as exc:
+        reason = str(exc) or type(exc).__name__
+    dotted = sorted(k for k in values if "." in k)
+    if dotted:
+        raise ValueError(f"{', '.join(f'`{k}`' for k in dotted)}: a part's params can be set "
+                         f"by a batch only where mechc evaluates the designs at once, and "
+                         f"`{mech.name}` has {reason}, which it evaluates one design at a time; "
+                         "set the value in the `use` (a param of the mechanism passed as the "
+                         "part's argument) instead")
+    import warnings
+
+    warnings.warn(f"`{mech.name}`: {D:,} designs are resolved one by one (about 1 ms each), "
+                  f"not at once: the batch evaluator does not handle {reason}",
+                  SlowBatchWarning, stacklevel=3)
+    with np.errstate(all="ignore"):
+        res = _designs_one_by_one(mech, values, steps, duration, allow_partial)
+    res.path, res.metadata["path_reason"] = "one-by-one", reason
+    return res
 
 
 def _with_params(values: dict, d: int) -> str:
@@ -429,6 +465,12 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
             "no sketch for these dimensions")
     for k, diag in _model_checks(mech, values, ds).items():
         reasons.setdefault(k, diag)
+    # a design that fails where the plan cannot take a constant from its sketch (a single
+    # run's PlanError: the crank of walker.mech with its three pins at the axle)
+    failed = {f.design for f in out.failures}
+    for d in np.flatnonzero(ds.valid & ~np.isfinite(C).all(axis=1)).tolist():
+        if d in failed:
+            reasons.setdefault(d, _another_plan(mech))
     out.valid &= ds.valid[:, None]
     rejected = _settle(mech, out, values, reasons, allow_partial)
     if out.failures and not allow_partial:
@@ -468,6 +510,15 @@ def _batch(model: Model, out, times, values: dict, sketches: np.ndarray,
                          tuple(w.name for w in model.wheels), values, structure, meta)
 
 
+def _another_plan(mech) -> Diagnostic:
+    """The reason of a design whose dimensions make the file's plan degenerate (its constant
+    table cannot be computed: a body placed from two points at one place)."""
+    return Diagnostic("M0601", "these dimensions need another solving plan than the file's "
+                               "(two points that coincide, say)", mech.model.origin,
+                      "another plan for these dimensions",
+                      help="simulate this design on its own (load a file with these values)")
+
+
 def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignResults:
     """The slow path: resolve each design with the compiler (its model checks included), then
     run them as one batch; a design the compiler rejects, or that needs another plan, is
@@ -490,11 +541,7 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignR
             model = mech.model
             consts.append(np.full(len(plan.constants), np.nan))
         except PlanError:  # degenerate for the file's plan: two points at one place, say
-            reasons[d] = Diagnostic(
-                "M0601", "these dimensions need another solving plan than the file's (two "
-                         "points that coincide, say)", mech.model.origin,
-                "another plan for these dimensions",
-                help="simulate this design on its own (load a file with these values)")
+            reasons[d] = _another_plan(mech)
             model = mech.model
             consts.append(np.full(len(plan.constants), np.nan))
         models.append(model)

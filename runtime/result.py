@@ -150,6 +150,9 @@ class DesignResults:
     params: dict
     structure: dict = field(default_factory=dict)  # B, S, I, W (shared) and D per design
     metadata: dict = field(default_factory=dict)
+    #: how the designs were computed: "vectorised" (every sketch at once, with numpy) or
+    #: "one-by-one" (the compiler per design; ``metadata["path_reason"]`` says why)
+    path: str = "vectorised"
 
     def __len__(self) -> int:
         return self.P.shape[0]
