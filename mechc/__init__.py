@@ -25,12 +25,16 @@ from ._version import __version__
 _EXPORTS = {"Mechanism": "api", "MechcError": "errors", "SimulationError": "errors",
             "RunTooLarge": "errors", "OutputError": "errors",
             "load": "api", "loads": "api", "PlanError": "api", "CompileResult": "compiler",
-            "Model": "compiler", "compile_file": "compiler", "compile_text": "compiler"}
+            "Model": "compiler", "compile_file": "compiler", "compile_text": "compiler",
+            "Param": "api", "load_result": "api", "Result": "runtime.result",
+            "DesignResults": "runtime.result", "ResultFileError": "runtime.result",
+            "SlowBatchWarning": "simulate"}
 
 #: ``__version__`` and the names of ``_EXPORTS`` (written out: linters cannot read a computed one)
-__all__ = ["CompileResult", "Mechanism", "MechcError", "Model", "OutputError", "PlanError",
-           "RunTooLarge", "SimulationError", "__version__", "compile_file", "compile_text",
-           "load", "loads"]
+__all__ = ["CompileResult", "DesignResults", "Mechanism", "MechcError", "Model", "OutputError",
+           "Param", "PlanError", "Result", "ResultFileError", "RunTooLarge", "SimulationError",
+           "SlowBatchWarning", "__version__", "compile_file", "compile_text", "load",
+           "load_result", "loads"]
 
 
 def __getattr__(name: str):

@@ -20,8 +20,11 @@ from __future__ import annotations
 import math
 import numbers
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
+from typing import NamedTuple
 
 from .compiler import CompileResult, Diagnostic, Model, Session
 from .compiler.driver import Roots
@@ -29,8 +32,8 @@ from .compiler.plan import compile_plan
 from .compiler.steps import Plan, PlanError
 from .errors import MechcError, RunTooLarge, SimulationError
 
-__all__ = ["Mechanism", "MechcError", "PlanError", "RunTooLarge", "SimulationError", "load",
-           "loads"]
+__all__ = ["Mechanism", "MechcError", "Param", "PlanError", "RunTooLarge", "SimulationError",
+           "load", "load_result", "loads"]
 
 
 def _steps(steps) -> int:
@@ -69,7 +72,30 @@ def _flag(name: str, value) -> bool:
     return bool(value)
 
 
-@dataclass
+class Param(NamedTuple):
+    """A design parameter: its value in the mechanism's units (``unit``: its length unit, rad,
+    s, or "" for a plain number), its `in LO .. HI` range (or None) and what kind of quantity
+    it is (``doc``, e.g. "a length")."""
+
+    name: str
+    value: float
+    unit: str
+    range: tuple[float, float] | None
+    doc: str
+
+
+def _unit_words(dim, length_unit: str) -> str:
+    """The unit a value of dimension ``dim`` is held in: "mm", "rad", "mm/s", "rad/s", ""."""
+    if dim is None:
+        return ""
+    num, den = [], []
+    for name, e in ((length_unit, dim.length), ("rad", dim.angle), ("s", dim.time)):
+        (num if e > 0 else den).extend([name if abs(e) == 1 else f"{name}^{abs(e)}"] if e else [])
+    text = "·".join(num) or ("1" if den else "")
+    return text + ("/" + "·".join(den) if den else "")
+
+
+@dataclass(repr=False)
 class Mechanism:
     """One compiled, valid mechanism."""
 
@@ -80,6 +106,26 @@ class Mechanism:
     @property
     def name(self) -> str:
         return self.model.name
+
+    @property
+    def params(self) -> Mapping[str, Param]:
+        """Every design parameter, read-only: name → :class:`Param`, in the file's order: the
+        mechanism's own params, then its file's, then those of the parts it uses under the
+        use's name (`front.a`, in this mechanism's units). Each name is a key that
+        ``simulate(params=...)`` takes, in the same units."""
+        out = {}
+        for p in (*self.model.params, *self.model.part_params):
+            rng = None if p.low is None or p.high is None else (p.low, p.high)
+            out[p.name] = Param(p.name, p.value, _unit_words(p.dimension, self.model.unit),
+                                rng, p.dim)
+        return MappingProxyType(out)
+
+    def __repr__(self) -> str:
+        m = self.model
+        return (f"<mechc.Mechanism `{m.name}` from {m.path}: {len(m.points)} points, "
+                f"{len(m.bodies) - 1} bodies, {len(m.drives)} drive"
+                f"{'s' * (len(m.drives) != 1)}, {len(self.params)} params, unit {m.unit}, "
+                f"{m.steps} steps over {m.duration:g} s>")
 
     def check(self) -> list[Diagnostic]:
         """The diagnostics (warnings included) of compiling the file this mechanism came from;
@@ -175,3 +221,14 @@ def loads(text: str, mechanism: str | None = None, name: str = "<string>", *,
     s = Session(root)
     s.add_text(text, name)
     return _pick(s.result(), mechanism)
+
+
+
+def load_result(path: str | Path):
+    """Read a result file (`.npz`, written by ``mechc run``, ``Result.save`` or
+    ``DesignResults.save``) back: a Result, or a DesignResults for a batch's file. A missing
+    file, a file that is not an `.npz`, one that mechc did not write or that a newer mechc
+    wrote raises :class:`mechc.ResultFileError` (a ValueError) naming the path and the reason."""
+    from .runtime.result import read_result
+
+    return read_result(path)

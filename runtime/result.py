@@ -16,7 +16,7 @@ import numpy as np
 
 from .files import atomic_write, check_writable, output_error
 
-__all__ = ["DesignResults", "Result"]
+__all__ = ["RESULT_FORMAT", "DesignResults", "Result", "ResultFileError", "read_result"]
 
 
 def _target(path, what: str, suffix: str) -> Path:
@@ -80,6 +80,29 @@ class Result:
     @property
     def times(self) -> np.ndarray:
         return self.Phi[0]
+
+    @classmethod
+    def load(cls, path: str | Path) -> Result:
+        """Read a result file written by ``mechc run`` or :meth:`save` (ResultFileError, a
+        ValueError naming the path and the reason, for anything else; a batch's file is
+        read by ``DesignResults.load`` or ``mechc.load_result``)."""
+        r = read_result(path)
+        if not isinstance(r, cls):
+            raise ResultFileError(path, "it holds a batch of designs (DesignResults.save): "
+                                        "read it with DesignResults.load or mechc.load_result")
+        return r
+
+    def __repr__(self) -> str:
+        return "\n".join(_summary(self))
+
+    def _repr_html_(self) -> str:
+        return _html(self)
+
+    def to_xarray(self):
+        """The arrays as an ``xarray.Dataset``: ``P`` (time, point, xy), ``valid`` (time),
+        ``Phi`` (drive, time: the drive values without the times row), ``wheel_angles``
+        (time, wheel), named coordinates, and units and the mechc version in ``attrs``."""
+        return _dataset(self)
 
     def point(self, name: str) -> np.ndarray:
         """The path of one point: (samples, 2)."""
@@ -157,6 +180,26 @@ class DesignResults:
     def __len__(self) -> int:
         return self.P.shape[0]
 
+    @classmethod
+    def load(cls, path: str | Path) -> DesignResults:
+        """Read a file written by :meth:`save` (ResultFileError otherwise)."""
+        r = read_result(path)
+        if not isinstance(r, cls):
+            raise ResultFileError(path, "it holds one design (Result.save, mechc run): read "
+                                        "it with Result.load or mechc.load_result")
+        return r
+
+    def __repr__(self) -> str:
+        return "\n".join(_summary(self))
+
+    def _repr_html_(self) -> str:
+        return _html(self)
+
+    def to_xarray(self):
+        """As :meth:`Result.to_xarray`, with a leading ``design`` dimension and each design
+        param as a coordinate along it."""
+        return _dataset(self)
+
     def point(self, name: str) -> np.ndarray:
         """The paths of one point in every design: (designs, samples, 2)."""
         return self.P[:, :, _index(self.point_names, name)]
@@ -206,3 +249,154 @@ class DesignResults:
                   "metadata": np.array(json.dumps(self.metadata))}
         atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
         return path
+
+
+# ---- reading a result file back, summaries, xarray -------------------------------------------
+
+#: the result file's format: files without ``format_version`` in their metadata are format 1;
+#: a file of a later format is refused (a newer mechc wrote it)
+RESULT_FORMAT = 1
+
+_NAMES = ("point_names", "drive_names", "wheel_names")
+_REQUIRED = ("P", "Phi", "valid", "wheel_angles", "metadata", *_NAMES)
+
+
+class ResultFileError(ValueError):
+    """A file that cannot be read as a mechc result file: ``path`` and ``reason``."""
+
+    def __init__(self, path, reason: str):
+        self.path, self.reason = path, reason
+        super().__init__(f"cannot read `{path}` as a mechc result: {reason}")
+
+
+def read_result(path: str | Path) -> Result | DesignResults:
+    """A result file (`.npz`) read back as the Result (or, for a batch, the DesignResults)
+    that was saved: arrays, names, metadata and structure matrices."""
+    import zipfile
+
+    if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"a result file is named by a path (a str or a Path), not "
+                        f"{type(path).__name__}")
+    p = Path(path)
+    if p.is_dir():
+        raise ResultFileError(path, "it is a folder")
+    if not p.exists():
+        raise ResultFileError(path, "no such file")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:
+        why = "it is not an .npz file" if not isinstance(exc, PermissionError) else str(exc)
+        raise ResultFileError(path, why) from None
+    missing = [k for k in _REQUIRED if k not in arrays]
+    if missing:
+        raise ResultFileError(path, "mechc did not write it (no " + ", ".join(
+            f"`{k}`" for k in missing) + " array)")
+    try:
+        meta = json.loads(str(arrays["metadata"][()]))
+        if not isinstance(meta, dict) or "mechc_version" not in meta:
+            raise ValueError
+    except (ValueError, TypeError, IndexError):
+        raise ResultFileError(path, "mechc did not write it (its `metadata` is not mechc's)") \
+            from None
+    version = meta.get("format_version", 1)
+    if not isinstance(version, int) or version > RESULT_FORMAT:
+        raise ResultFileError(path, f"it is in result format {version}, written by mechc "
+                                    f"{meta.get('mechc_version')}; this mechc reads format "
+                                    f"{RESULT_FORMAT} and older: upgrade mechc")
+    names = {k: tuple(str(x) for x in arrays[k].tolist()) for k in _NAMES}
+    structure = {k: arrays[k] for k in ("B", "D", "S", "I", "W") if k in arrays}
+    P = arrays["P"]
+    batch = "param_names" in arrays
+    if P.ndim != (4 if batch else 3) or P.shape[-2] != len(names["point_names"]):
+        raise ResultFileError(path, f"its `P` has shape {P.shape}, not (samples, "
+                                    f"{len(names['point_names'])} points, 2)"
+                              + (" with a leading design axis" if batch else ""))
+    common = (P, arrays["Phi"], arrays["valid"], names["point_names"], names["drive_names"],
+              arrays["wheel_angles"], names["wheel_names"])
+    if not batch:
+        return Result(*common, structure, meta)
+    pnames = [str(x) for x in arrays["param_names"].tolist()]
+    table = arrays.get("params", np.zeros((P.shape[0], 0)))
+    params = {n: table[:, i] for i, n in enumerate(pnames)}
+    return DesignResults(*common, params, structure, meta,
+                         path="one-by-one" if "path_reason" in meta else "vectorised")
+
+
+def _names(names, most: int = 8) -> str:
+    shown = ", ".join(names[:most])
+    return shown + (f", … ({len(names)} in all)" if len(names) > most else "")
+
+
+def _rows(r) -> list[tuple[str, str]]:
+    """The summary of a Result or DesignResults as (what, value) rows."""
+    meta = r.metadata
+    batch = isinstance(r, DesignResults)
+    times = r.Phi[0, 0] if batch else r.Phi[0]
+    unit = meta.get("length_unit", "?")
+    span = f"t = {times[0]:g} .. {times[-1]:g} s" if times.size else "no samples"
+    rows = [("mechanism", f"`{meta.get('mechanism', '?')}` ({meta.get('source', '?')})")]
+    if batch:
+        bad = len(meta.get("invalid_designs", []))
+        rows.append(("designs", f"{len(r)} ({r.path}" + (f", {bad} rejected" if bad else "")
+                     + ")"))
+        rows.append(("params", ", ".join(
+            f"{k} {np.min(v):g} .. {np.max(v):g}" if len(v) and np.ptp(v) else
+            f"{k} {v[0]:g}" if len(v) else k for k, v in r.params.items()) or "none"))
+    n_valid, n_all = int(r.valid.sum()), int(r.valid.size)
+    frac = f"{100 * n_valid / n_all:.4g} %" if n_all else "-"
+    rows.append(("samples", f"{times.shape[0]}{' each' if batch else ''}, {span}"))
+    rows.append(("valid", f"{n_valid}/{n_all} samples ({frac})"))
+    rows.append(("points", f"{len(r.point_names)} in {unit}: {_names(r.point_names)}"))
+    if r.drive_names:
+        rows.append(("drives", f"{len(r.drive_names)} (rad, or {unit} for a linear one): "
+                               f"{_names(r.drive_names)}"))
+    if r.wheel_names:
+        rows.append(("wheels", f"{len(r.wheel_names)} (angles in rad): "
+                               f"{_names(r.wheel_names)}"))
+    return rows
+
+
+def _summary(r) -> list[str]:
+    rows = _rows(r)
+    return [f"mechc.{type(r).__name__}"] + [f"  {k}: {v}" for k, v in rows]
+
+
+def _html(r) -> str:
+    import html
+
+    body = "".join(f"<tr><th style=\"text-align:left\">{html.escape(k)}</th>"
+                   f"<td style=\"text-align:left\">{html.escape(v)}</td></tr>" for k, v in _rows(r))
+    return (f"<table><caption style=\"text-align:left\"><b>mechc."
+            f"{html.escape(type(r).__name__)}</b></caption>{body}</table>")
+
+
+def _dataset(r):
+    try:
+        import xarray as xr
+    except ImportError:
+        raise ImportError("to_xarray needs xarray, which is not installed: "
+                          "pip install 'mechc[xarray]' (or pip install xarray)") from None
+    meta = r.metadata
+    unit = meta.get("length_unit", "")
+    batch = isinstance(r, DesignResults)
+    lead = ("design",) if batch else ()
+    times = r.Phi[0, 0] if batch else r.Phi[0]
+    phi = r.Phi[:, 1:] if batch else r.Phi[1:]
+    coords: dict[str, Any] = {"time": ("time", times, {"units": "s"}),
+                              "point": np.array(r.point_names, dtype=str), "xy": ["x", "y"],
+                              "drive": np.array(r.drive_names, dtype=str),
+                              "wheel": np.array(r.wheel_names, dtype=str)}
+    if batch:
+        coords["design"] = np.arange(len(r))
+        for k, v in r.params.items():
+            coords[k] = ("design", np.asarray(v))
+    data = {"P": (lead + ("time", "point", "xy"), r.P, {"units": unit}),
+            "valid": (lead + ("time",), r.valid),
+            "Phi": (lead + ("drive", "time"), phi,
+                    {"units": f"rad (rotary drives) or {unit} (linear drives)"}),
+            "wheel_angles": (lead + ("time", "wheel"), r.wheel_angles, {"units": "rad"})}
+    attrs = {k: meta[k] for k in ("mechanism", "source", "length_unit", "steps")
+             if isinstance(meta.get(k), (str, int, float))}
+    attrs["mechc_version"] = str(meta.get("mechc_version", "unknown"))
+    return xr.Dataset(data, coords=coords, attrs=attrs)
