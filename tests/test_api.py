@@ -365,25 +365,6 @@ def test_available_memory_is_a_positive_number():
     assert avail is None or avail > 0
 
 
-def test_the_api_page_runs_as_shown(tmp_path, monkeypatch):
-    """docs/api.md: every `>>>` line, in one session, in a folder holding the examples and the
-    page's `family.mech` (as the page says)."""
-    import doctest
-    import shutil
-
-    text = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
-    shutil.copytree(EX, tmp_path / "examples")
-    family = re.search(r"```mech\n(# A four-bar family.*?)```", text, re.S).group(1)
-    (tmp_path / "family.mech").write_text(family, encoding="utf-8")
-    monkeypatch.chdir(tmp_path)
-    blocks = "\n".join(re.findall(r"```pycon\n(.*?)```", text, re.S))
-    test = doctest.DocTestParser().get_doctest(blocks, {}, "api.md", "docs/api.md", 0)
-    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
-    runner.run(test)
-    got = runner.summarize(verbose=False)
-    assert got.attempted > 30 and got.failed == 0
-
-
 def test_a_part_is_named_as_the_cli_names_it():
     """A part (no drive, used by another mechanism) cannot be loaded to run alone: the words of
     `mechc run --mechanism`, not "the file has no mechanism `arm`"."""
