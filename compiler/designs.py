@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -66,6 +66,17 @@ def evaluate_designs(model: Model, unit, mech: ast.Mechanism, overrides: dict,
 
 
 class _Designs:
+    # the part bookkeeping (set by _setup_parts, below)
+    unit: str
+    uses: dict[str, ast.UseDecl]
+    parts: dict[str, _Designs]
+    params: dict
+    ports: dict[str, _Vec]
+    placement: tuple
+    top: tuple
+    rejections: list
+    to_top: float
+
     def __init__(self, model: Model, unit, mech: ast.Mechanism, overrides: dict, times):
         self.m = model
         self.file_scope = unit.scope
@@ -553,27 +564,29 @@ def _instance(ev: _Designs, u: ast.UseDecl) -> _Designs:
             outer_name = dotted_name(arg.value)
             if outer_name is None:
                 raise NotVectorizable(f"a point of `use {u.name.name}` bound to an expression")
-            pv = ev._vec(ev.lookup(outer_name, None, False))
-            child.ports[n] = pv
-            X, Y = pv.x - dx, pv.y - dy
+            pt = ev._vec(ev.lookup(outer_name, None, False))
+            child.ports[n] = pt
+            X, Y = pt.x - dx, pt.y - dy
             c, s = _trig(angle)
             x, y = (c * X + s * Y) / scale, (-s * X + c * Y) / scale
             child.memo[("m", n)] = _Vec(-x if u.mirror else x, y)
         else:
             raise NotVectorizable(f"`{n}` of `use {u.name.name}`")
-    for k, v in ev.over.items():  # the design's own values for this part's params
+    for k, design_v in ev.over.items():  # the design's own values for this part's params
         if k.startswith(pre):
-            given[k[len(pre):]] = v
+            given[k[len(pre):]] = design_v
             from_args.discard(k[len(pre):])
-    for n, v in given.items():
-        if isinstance(v, _Vec):
+    for n, given_v in given.items():
+        if isinstance(given_v, _Vec):
             raise NotVectorizable(f"a vector param `{pre}{n}`")
+        v: Any = given_v
         pv = child.params.get(n)
-        e = pv.dimension.length if pv is not None and pv.dimension is not None else None
-        if scale != 1.0 and (e is None or (e == 0 and pv.dimension.is_none)):
+        dim = pv.dimension if pv is not None else None
+        e = dim.length if dim is not None else None
+        if scale != 1.0 and (dim is None or dim.is_none):
             raise NotVectorizable(f"`{pre}{n}`, a plain number, in a part of another length "
                                   "unit")
-        value = child._full(v) / scale ** (e or 0)
+        value: Any = child._full(v) / scale ** (e or 0)
         child.over[n] = value
         if n in from_args and pv is not None and pv.low is not None and np.ndim(v):
             k_top = ev.to_top ** (e or 0)  # the range is in the designed mechanism's units
@@ -614,10 +627,11 @@ def _part_wheel(ev: _Designs, name: str) -> ast.WheelDecl:
     child = _part(ev, head)
     node = child.decl(rest, ast.WheelDecl)
     k = child.placement[4]
-    return dataclasses.replace(
-        node, radius=None if node.radius is None else _InPart(child, node.radius, k),
-        module=None if node.module is None else _InPart(child, node.module, k),
-        teeth=None if node.teeth is None else _InPart(child, node.teeth, 1.0))
+    sizes: dict[str, Any] = {  # expressions _Designs.eval reads (not AST nodes)
+        "radius": None if node.radius is None else _InPart(child, node.radius, k),
+        "module": None if node.module is None else _InPart(child, node.module, k),
+        "teeth": None if node.teeth is None else _InPart(child, node.teeth, 1.0)}
+    return dataclasses.replace(node, **sizes)
 
 
 def _part_rejections(ev: _Designs) -> list:

@@ -88,7 +88,8 @@ def _unit_words(dim, length_unit: str) -> str:
     """The unit a value of dimension ``dim`` is held in: "mm", "rad", "mm/s", "rad/s", ""."""
     if dim is None:
         return ""
-    num, den = [], []
+    num: list[str] = []
+    den: list[str] = []
     for name, e in ((length_unit, dim.length), ("rad", dim.angle), ("s", dim.time)):
         (num if e > 0 else den).extend([name if abs(e) == 1 else f"{name}^{abs(e)}"] if e else [])
     text = "·".join(num) or ("1" if den else "")

@@ -383,7 +383,7 @@ def _dataset(r):
     lead = ("design",) if batch else ()
     times = r.Phi[0, 0] if batch else r.Phi[0]
     phi = r.Phi[:, 1:] if batch else r.Phi[1:]
-    coords: dict[str, Any] = {"time": ("time", times, {"units": "s"}),
+    coords = {"time": ("time", times, {"units": "s"}),
                               "point": np.array(r.point_names, dtype=str), "xy": ["x", "y"],
                               "drive": np.array(r.drive_names, dtype=str),
                               "wheel": np.array(r.wheel_names, dtype=str)}
