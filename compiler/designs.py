@@ -76,6 +76,7 @@ class _Designs:
     top: tuple
     rejections: list
     to_top: float
+    prefix: str
 
     def __init__(self, model: Model, unit, mech: ast.Mechanism, overrides: dict, times):
         self.m = model
@@ -499,6 +500,7 @@ def _setup_parts(ev: _Designs, unit: str, mech: ast.Mechanism, params: dict,
         ev.top = (ev.file_scope, own, {k: v for k, v in ev.over.items() if "." not in k})
         ev.rejections = []
         ev.to_top = 1.0  # a length in this evaluator's unit, in the designed mechanism's
+        ev.prefix = ""  # the names of this part's things in the designed mechanism
     else:
         ev.top, ev.rejections = outer.top, outer.rejections
 
@@ -543,6 +545,7 @@ def _instance(ev: _Designs, u: ast.UseDecl) -> _Designs:
                  {k[len(pre):]: v for k, v in ev.params.items() if k.startswith(pre)}, ev)
     scale = LENGTH_UNITS[child.unit] / LENGTH_UNITS[ev.unit]
     child.to_top = ev.to_top * scale
+    child.prefix = ev.prefix + pre
     dx = dy = angle = 0.0
     if u.at is not None:
         at = ev.eval(u.at, None)
@@ -577,8 +580,12 @@ def _instance(ev: _Designs, u: ast.UseDecl) -> _Designs:
             given[k[len(pre):]] = design_v
             from_args.discard(k[len(pre):])
     for n, given_v in given.items():
-        if isinstance(given_v, _Vec):
-            raise NotVectorizable(f"a vector param `{pre}{n}`")
+        if isinstance(given_v, _Vec):  # a vector param (no ParamValue: its kind is not known)
+            if scale != 1.0:
+                raise NotVectorizable(f"a vector param `{pre}{n}` of a part in another "
+                                      "length unit")
+            child.over[n] = child._vec(given_v)
+            continue
         v: Any = given_v
         pv = child.params.get(n)
         dim = pv.dimension if pv is not None else None
@@ -593,7 +600,8 @@ def _instance(ev: _Designs, u: ast.UseDecl) -> _Designs:
             lo, hi = pv.low / k_top, pv.high / k_top
             v_outer = child._full(v)
             out = (v_outer < lo - 1e-12 * abs(lo)) | (v_outer > hi + 1e-12 * abs(hi))
-            ev.rejections.append((out, f"`{pre}{n}`, set by `use {u.name.name}`, lies "
+            ev.rejections.append((out, f"`{child.prefix}{n}`, set by `use "
+                                       f"{ev.prefix}{u.name.name}`, lies "
                                        f"outside its range {pv.low:g} .. {pv.high:g}", "M0406"))
     file_scope, own, file_over = ev.top
     if child.file_scope is file_scope:  # the designed file's params reach its parts too

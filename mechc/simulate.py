@@ -474,17 +474,24 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     out.valid &= ds.valid[:, None]
     rejected = _settle(mech, out, values, reasons, allow_partial)
     if out.failures and not allow_partial:
-        _raise_failure(mech, plan, out, times, values, set(reasons))
+        _raise_failure(mech, plan, out, times, values, set(reasons), ds=ds)
     return _batch(mech.model, out, times, values, ds.xy, ds.radii, rejected)
 
 
-def _raise_failure(mech, plan, out, times, values, skip, models=None) -> None:
-    """SimulationError for the earliest failing sample of a design not rejected already."""
+def _raise_failure(mech, plan, out, times, values, skip, models=None, ds=None) -> None:
+    """SimulationError for the earliest failing sample of a design not rejected already
+    (``ds``: the designs' sketches, for a batch that sets a part's param, which the compiler
+    does not resolve per design)."""
     first = min((f for f in out.failures if f.design not in skip),
                 key=lambda f: (f.sample, f.step), default=None)
     if first is None:
         return
-    model = models[first.design] if models else _design_model(mech, values, first.design)
+    if models:
+        model = models[first.design]
+    elif ds is not None and any("." in k for k in values):
+        model = _design_model(mech, values, first.design, ds.xy, ds.radii)
+    else:
+        model = _design_model(mech, values, first.design)
     diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step, first.sample,
                            first.design, of_many=True, cause=first.cause)
     raise SimulationError(mech.result, [diag])

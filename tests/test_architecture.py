@@ -241,7 +241,13 @@ def test_every_third_party_import_of_the_package_is_declared():
 
     third_party = {m for m in _top_level_imports()
                    if m not in sys.stdlib_module_names and m != "mechc" and m != "__future__"}
-    undeclared = third_party - set(_declared())
+    # an optional feature's import (Result.to_xarray) is declared by an extra of its own (not
+    # `test` or `bench`, which only the tests and benchmarks use) and fails with a message
+    # saying how to install it
+    extras = {re.split(r"[<>=!~\[; ]", r, maxsplit=1)[0].lower()
+              for name, reqs in _config()["project"]["optional-dependencies"].items()
+              if name not in ("test", "bench") for r in reqs}
+    undeclared = third_party - set(_declared()) - extras
     assert not undeclared, f"imported but not declared in pyproject.toml: {sorted(undeclared)}"
 
 
