@@ -283,11 +283,19 @@ def read_result(path: str | Path) -> Result | DesignResults:
     if not p.exists():
         raise ResultFileError(path, "no such file")
     try:
-        with np.load(p, allow_pickle=False) as z:
+        z = np.load(p, allow_pickle=False)
+    except PermissionError as exc:
+        raise ResultFileError(path, exc.strerror or str(exc)) from None
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError):
+        raise ResultFileError(path, "it is not an .npz file") from None
+    if not isinstance(z, np.lib.npyio.NpzFile):  # a single array (.npy)
+        raise ResultFileError(path, "it is a single array (.npy), not an .npz file")
+    try:
+        with z:
             arrays = {k: z[k] for k in z.files}
     except (zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:
-        why = "it is not an .npz file" if not isinstance(exc, PermissionError) else str(exc)
-        raise ResultFileError(path, why) from None
+        raise ResultFileError(path, f"mechc did not write it (an array in it cannot be "
+                                    f"read: {exc})") from None
     missing = [k for k in _REQUIRED if k not in arrays]
     if missing:
         raise ResultFileError(path, "mechc did not write it (no " + ", ".join(

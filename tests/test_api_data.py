@@ -132,6 +132,68 @@ def test_a_part_in_another_unit_rotated_mirrored_and_given_a_param():
                                    rtol=0, atol=1e-12)
 
 
+def test_a_designs_value_replaces_the_uses_argument():
+    """`a.L` is set by `use a = arm(L = k * 1 m)`: a design's `a.L` wins over the argument."""
+    m = mechc.loads(TWO_UNITS)
+    batch = m.simulate(steps=5, params={"a.L": [0.025, 0.035]})
+    assert batch.path == "vectorised"
+    for d, L in enumerate((2.5, 3.5)):
+        text = TWO_UNITS.replace("L = k * 1 m", f"L = {L} cm")
+        np.testing.assert_allclose(batch.P[d], mechc.loads(text).simulate(steps=5).P,
+                                   rtol=0, atol=1e-12)
+
+
+NESTED = """
+mechanism inner {
+    param L = 10 mm in 5 mm .. 20 mm
+    param off = (1 mm, 2 mm)
+    ground P = (0, 0)
+    joint  Q = polar(L, 30 deg) + off
+    joint  R = Q + (5 mm, 0 mm)
+    link l = [P, Q, R]
+}
+mechanism middle {
+    param s = 12 mm
+    ground G = (0, 0)
+    ground G2 = (25, 0)
+    use k = inner(P = G, L = s, off = (2 mm, 1 mm)) rotate 15 deg
+    joint  T = k.R + (3, 4)
+    link tt = [k.R, T]
+    link uu = [T, G2]
+}
+mechanism top {
+    param span = 40
+    ground O = (0, 0)
+    ground O2 = (span, 0)
+    ground H1 = O + (25, 0)
+    ground H2 = O2 + (-25, 0)
+    use m1 = middle(G = O, G2 = H1)
+    use m2 = middle(G = O2, G2 = H2, s = span / 4) mirror at (span, 0)
+    drive a rotary at O from ground to m1.k.Q { angle = initial + 5 deg * sin(360 deg/s * t) }
+    drive b rotary at O2 from ground to m2.k.Q { angle = initial + 5 deg * sin(360 deg/s * t) }
+}
+"""
+
+
+def test_a_part_inside_a_part():
+    m = mechc.loads(NESTED)
+    assert {"m1.s", "m1.k.L", "m2.s", "m2.k.L"} <= set(m.params)
+    assert m.params["m2.k.L"].value == 10.0  # span / 4, through m2's `s`
+    batch = m.simulate(steps=6, params={"m2.k.L": [9.0, 10.0], "m1.s": [12.0, 14.0]})
+    assert batch.path == "vectorised"
+    one = mechc.loads(NESTED.replace("use m1 = middle(G = O, G2 = H1)",
+                                     "use m1 = middle(G = O, G2 = H1, s = 14 mm)"))
+    np.testing.assert_allclose(batch.P[1], one.simulate(steps=6).P, rtol=0, atol=1e-12)
+    m1 = [i for i, n in enumerate(batch.point_names) if n.startswith("m1.")]
+    m2 = [i for i, n in enumerate(batch.point_names) if n.startswith("m2.")]
+    base = m.simulate(steps=6)
+    assert np.abs(batch.P[0][:, m1] - base.P[:, m1]).max() == 0  # m1.s = 12 as in the file
+    assert np.abs(batch.P[0][:, m2] - base.P[:, m2]).max() > 0.1  # m2.k.L = 9, not 10
+    with pytest.raises(mechc.SimulationError, match=r"`m2.k.L`, set by `use m2.k`, lies "
+                                                    r"outside its range 5 .. 20"):
+        m.simulate(steps=4, params={"span": [40, 400]})
+
+
 def test_a_use_argument_outside_the_parts_range_rejects_the_design():
     m = mechc.loads(TWO_UNITS)
     with pytest.raises(mechc.SimulationError, match=r"design 1 \(`k` = 0.05\).*`a.L`"):
@@ -221,6 +283,10 @@ def test_files_that_are_not_results_are_refused_with_the_path_and_the_reason(tmp
     arrays["metadata"] = np.array("[1, 2]")
     np.savez(tmp_path / "badmeta.npz", **arrays)
     cases["badmeta.npz"] = "its `metadata` is not mechc's"
+    np.savez(tmp_path / "objects.npz", P=np.array([{"a": 1}], dtype=object))
+    cases["objects.npz"] = "an array in it cannot be read"
+    np.save(tmp_path / "single.npy", np.zeros(3))
+    cases["single.npy"] = r"a single array \(.npy\)"
     (tmp_path / "folder.npz").mkdir()
     cases["folder.npz"] = "it is a folder"
     for name, why in cases.items():
