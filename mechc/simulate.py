@@ -311,7 +311,12 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
     (values in the mechanism's units), one design per index. Every design gets the model
     checks of a single run (``check_model``); a design that fails them, or whose sketch has no
     solution, raises SimulationError naming it, or with ``allow_partial`` is kept with
-    ``valid`` false everywhere and its reason in ``metadata["invalid_designs"]``."""
+    ``valid`` false everywhere and its reason in ``metadata["invalid_designs"]``.
+
+    The sketches are evaluated at once (compiler/designs.py, parts included; a part's param is
+    named `use.param`); what that evaluator refuses is resolved one design at a time, with a
+    SlowBatchWarning saying why and ``path`` "one-by-one" on the result (a part's param cannot
+    be set there: ValueError)."""
     from .compiler.designs import NotVectorizable
 
     values = design_values(mech, params, check_ranges)

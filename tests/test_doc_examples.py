@@ -78,6 +78,8 @@ def test_every_example_on_the_page_runs_as_shown(page, tmp_path, monkeypatch):
     test = doctest.DocTestParser().get_doctest(text, {"__name__": "__doc__"}, page.name, rel, 0)
     if not test.examples:
         pytest.skip(f"{rel} has no >>> examples")
+    if any("to_xarray(" in e.source for e in test.examples):
+        pytest.importorskip("xarray", reason=f"{rel} shows to_xarray (the `xarray` extra)")
     _stage(tmp_path, files)
     monkeypatch.chdir(tmp_path)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
