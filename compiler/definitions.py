@@ -57,6 +57,8 @@ class Definitions(Names):
         self.overrides: dict[str, float] = {}
         # with overrides: (the designed mechanism's file scope, the names of its own params)
         self.override_scope: tuple[Scope, set[str]] | None = None
+        # the designed mechanism's length unit (a part's param, `front.a`, is given in it)
+        self.override_unit = "mm"
 
     def lookup(self, scope: Scope, name: str, span: Span, unit: str, mech: str | None) -> Value:
         d = scope.find(name)
@@ -133,13 +135,17 @@ class Definitions(Names):
             ev = self.evaluator(d.scope, unit, d.scope.mechanism,
                                 where=f"in the definition of `{d.ident.name}`")
             given = d.scope.overrides.get(d.ident.name)
-            if d.kind == "param" and given is not None:  # set by a use of this part
+            if d.kind == "param" and d.scope.part and \
+                    d.scope.prefix + d.ident.name in self.overrides:  # a design's `front.a`
+                v = self._part_design(ev, d, unit)
+            elif d.kind == "param" and given is not None:  # set by a use of this part
                 v = self._given_param(d, self._declared_for_use(d, unit), given, unit)
             elif d.kind == "param":
                 v = self._param_value(ev, d.node, unit)
                 if d.ident.name in self.overrides and isinstance(v, Scalar) and \
                         self._designed(d):
-                    v = Scalar(float(self.overrides[d.ident.name]), v.dim)
+                    # a plain number stays plain (a bare `param span = 40` read as a length)
+                    v = Scalar(float(self.overrides[d.ident.name]), v.dim, None, v.bare)
                     if not math.isfinite(v.number):  # a design's value: check it as written
                         raise ev.fail("M0404", f"the design gives `{d.ident.name}` the value "
                                                f"{fmt(v.number)}, not a finite number",
@@ -195,6 +201,21 @@ class Definitions(Names):
             if top is not d:
                 with contextlib.suppress(EvalFail):
                     self.value_of(top, unit, top.scope.mechanism)
+
+    def _part_design(self, ev: Evaluator, d: Def, unit: str) -> Value:
+        """A design's value for a part's param (`front.a`, in the designed mechanism's units,
+        ``override_unit``), in the part's unit; it replaces the use's argument."""
+        declared = self._param_value(ev, d.node, unit)  # its kind of quantity (and range)
+        value = float(self.overrides[d.scope.prefix + d.ident.name])
+        if not isinstance(declared, Scalar):
+            raise ev.fail("M0408", f"`{d.scope.prefix}{d.ident.name}` is not a number",
+                          d.ident.span, "set by the design", help="design a number param")
+        k = (LENGTH_UNITS[self.override_unit] / LENGTH_UNITS[unit]) ** declared.dim.length
+        if not math.isfinite(value):
+            raise ev.fail("M0404", f"the design gives `{d.scope.prefix}{d.ident.name}` the "
+                                   f"value {fmt(value)}, not a finite number", d.ident.span,
+                          "set by the design", help="give every design a finite value")
+        return Scalar(value * k, declared.dim, None, declared.bare)
 
     def _designed(self, d: Def) -> bool:
         """Whether a design's value for a param of this name is meant for ``d``: a param of the

@@ -231,7 +231,7 @@ class Session:
                      if u.sf is not None and u.sf.path == model.path), None)
         if unit is None or model.name not in unit.mechanisms:
             raise ValueError(f"`{model.name}` is not from this session")
-        known = {p.name for p in model.params} | {
+        known = {p.name for p in (*model.params, *model.part_params)} | {
             n for n, d in unit.scope.names.items() if d.kind == "param"}
         unknown = sorted(set(overrides) - known)
         if unknown:
@@ -239,8 +239,10 @@ class Session:
                                                                         for n in unknown))
         res = self.resolver
         mech = unit.mechanisms[model.name]
-        saved = res.diags, res.memo, res.ranges, res.overrides, res.override_scope
+        saved = (res.diags, res.memo, res.ranges, res.overrides, res.override_scope,
+                 res.override_unit)
         res.diags, res.memo, res.ranges, res.overrides = Diagnostics(), {}, {}, dict(overrides)
+        res.override_unit = model.unit
         res.override_scope = (unit.scope, {s.name.name for s in mech.body
                                            if isinstance(s, ast.Param)})
         try:
@@ -256,7 +258,8 @@ class Session:
                 raise exc
             return design
         finally:
-            res.diags, res.memo, res.ranges, res.overrides, res.override_scope = saved
+            (res.diags, res.memo, res.ranges, res.overrides, res.override_scope,
+             res.override_unit) = saved
 
 
 def _root_list(root: Roots) -> list[str | os.PathLike[str]]:

@@ -193,8 +193,10 @@ class Instancing(ModelBuilder):
         outer_diags, found = res.diags, Diagnostics()
         res.diags = found
         try:
-            model = type(self)(res, part_file, part, overrides=overrides,
-                               users=(*self.users, self.mech)).run()
+            builder = type(self)(res, part_file, part, overrides=overrides,
+                                 users=(*self.users, self.mech))
+            builder.scope.prefix = self.scope.prefix + u.name.name + "."
+            model = builder.run()
         finally:
             res.diags = outer_diags
         pu = self._part_use(u, part)

@@ -81,6 +81,9 @@ class Scope:
         self.failed_uses: set[str] = set()
         #: the scope of a mechanism resolved as a part of another (designs do not reach in)
         self.part = False
+        #: a part's names in the mechanism being resolved (`front.`, `leg.knee.`): a design's
+        #: value for `front.a` is meant for the param `a` of the scope whose prefix is `front.`
+        self.prefix = ""
 
     def failed(self, name: str) -> bool:
         head = name.split(".", 1)[0]

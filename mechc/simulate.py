@@ -315,8 +315,7 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
 
     The sketches are evaluated at once (compiler/designs.py, parts included; a part's param is
     named `use.param`); what that evaluator refuses is resolved one design at a time, with a
-    SlowBatchWarning saying why and ``path`` "one-by-one" on the result (a part's param cannot
-    be set there: ValueError)."""
+    SlowBatchWarning saying why and ``path`` "one-by-one" on the result."""
     from .compiler.designs import NotVectorizable
 
     values = design_values(mech, params, check_ranges)
@@ -329,13 +328,6 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
                                     ast_mech)
     except NotVectorizable as exc:
         reason = str(exc) or type(exc).__name__
-    dotted = sorted(k for k in values if "." in k)
-    if dotted:
-        raise ValueError(f"{', '.join(f'`{k}`' for k in dotted)}: a part's params can be set "
-                         f"by a batch only where mechc evaluates the designs at once, and "
-                         f"`{mech.name}` has {reason}, which it evaluates one design at a time; "
-                         "set the value in the `use` (a param of the mechanism passed as the "
-                         "part's argument) instead")
     import warnings
 
     warnings.warn(f"`{mech.name}`: {D:,} designs are resolved one by one (about 1 ms each), "

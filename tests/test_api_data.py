@@ -222,6 +222,44 @@ def test_the_one_by_one_path_says_so():
     assert b.path == "one-by-one" and "initial" in b.metadata["path_reason"]
 
 
+def test_a_parts_param_on_the_one_by_one_path():
+    """An `interp` table that differs between designs sends the batch one by one (with a
+    warning); a part's param is set there too, by the compiler, with the same values."""
+    slow = TWO_UNITS.replace("    param k = 0.02\n", "    param k = 0.02\n    param q = "
+                             "interp(k, [0, 1], [0, k])\n    ground Y = (q, 0)\n")
+    params = {"k": [0.021, 0.03], "a.L": [0.025, 0.035], "b.ang": [0.1, 0.2]}
+    with pytest.warns(mechc.SlowBatchWarning, match="interp"):
+        batch = mechc.loads(slow).simulate(steps=5, params=params)
+    assert batch.path == "one-by-one"
+    for d, (k, L, ang) in enumerate([(0.021, 2.5, 0.1), (0.03, 3.5, 0.2)]):
+        text = slow.replace("param k = 0.02", f"param k = {k}").replace(
+            "L = k * 1 m", f"L = {L} cm").replace("use b = arm(ang = 10 deg)",
+                                                  f"use b = arm(ang = {ang} rad)")
+        np.testing.assert_allclose(batch.P[d], mechc.loads(text).simulate(steps=5).P,
+                                   rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("source, params", [
+    ("walker", {"front.a": [37.8, 38.2], "back.m": [15.0, 14.95]}),
+    ("nested", {"m2.k.L": [9.0, 11.0], "m1.s": [12.0, 13.0], "span": [40, 41]}),
+])
+def test_both_paths_agree_on_parts_params(source, params, monkeypatch):
+    import mechc.compiler.designs as designs
+
+    m = mechc.load(EX / "walker.mech") if source == "walker" else mechc.loads(NESTED)
+    fast = m.simulate(steps=8, params=params)
+
+    def refuse(*args, **kwargs):
+        raise designs.NotVectorizable("(refused by the test)")
+
+    monkeypatch.setattr(designs, "evaluate_designs", refuse)
+    with pytest.warns(mechc.SlowBatchWarning):
+        slow = m.simulate(steps=8, params=params)
+    assert (fast.path, slow.path) == ("vectorised", "one-by-one")
+    np.testing.assert_allclose(fast.P, slow.P, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(fast.valid, slow.valid)
+
+
 # ---- load_result -------------------------------------------------------------------------------
 
 def _same(a, b):
