@@ -30,7 +30,8 @@ from .errors import RunTooLarge, SimulationError
 from .runtime.execute import run_plan, unwrap_angles
 from .runtime.result import DesignResults, Result
 
-__all__ = ["MAX_STEPS", "SKETCH_CHECKED_PARTS", "available_memory", "check_size",
+__all__ = ["MAX_STEPS", "SKETCH_CHECKED_PARTS", "SlowBatchWarning", "available_memory",
+           "check_size",
            "design_values", "estimate_bytes", "sample_times", "simulate_designs",
            "simulate_model"]
 
@@ -266,13 +267,15 @@ def design_values(mech, params, check_ranges: bool = True) -> dict[str, np.ndarr
         raise ValueError("every param needs the same number of designs")
     if sizes == {0}:
         raise ValueError("params give no designs: every sequence of values is empty")
-    known = {p.name for p in mech.model.params}
+    known = {p.name for p in mech.model.params} | {p.name for p in mech.model.part_params}
     unit, _ = mech.result.session.source_of(mech.model)
     known |= {n for n, d in unit.scope.names.items() if d.kind == "param"}
     unknown = sorted(set(values) - known)
     if unknown:
-        raise ValueError(f"`{mech.name}` has no param " + ", ".join(f"`{n}`" for n in unknown))
-    for p in mech.model.params if check_ranges else ():  # the designer's range of validity
+        raise ValueError(f"`{mech.name}` has no param " + ", ".join(f"`{n}`" for n in unknown)
+                         + _param_hint(mech, unknown[0]))
+    for p in (*mech.model.params, *mech.model.part_params) if check_ranges else ():
+        # the designer's range of validity
         if p.name in values and p.low is not None:
             v = values[p.name]
             outside = np.flatnonzero((v < p.low) | (v > p.high))
@@ -284,13 +287,35 @@ def design_values(mech, params, check_ranges: bool = True) -> dict[str, np.ndarr
     return values
 
 
+def _param_hint(mech, name: str) -> str:
+    """"; did you mean `front.a`?" for a misspelt param, else the params there are."""
+    from .compiler.suggest import closest
+
+    names = [p.name for p in (*mech.model.params, *mech.model.part_params)]
+    guess = closest(name, names)
+    if guess:
+        return f"; did you mean `{guess}`?"
+    return ("; its params are " + ", ".join(f"`{n}`" for n in names[:12])
+            + (", …" if len(names) > 12 else "")) if names else ""
+
+
+class SlowBatchWarning(UserWarning):
+    """A batch of designs took the one-by-one path (the compiler per design, in a Python loop)
+    because the vectorised evaluator does not handle something in the mechanism; the message
+    says what. The results are the same, only slower (DesignResults.path is "one-by-one")."""
+
+
 def simulate_designs(mech, params: dict, steps: int, duration: float,
                      allow_partial: bool = False, check_ranges: bool = True) -> DesignResults:
     """Run many designs of one topology through one plan: the params override the file's
     (values in the mechanism's units), one design per index. Every design gets the model
     checks of a single run (``check_model``); a design that fails them, or whose sketch has no
     solution, raises SimulationError naming it, or with ``allow_partial`` is kept with
-    ``valid`` false everywhere and its reason in ``metadata["invalid_designs"]``."""
+    ``valid`` false everywhere and its reason in ``metadata["invalid_designs"]``.
+
+    The sketches are evaluated at once (compiler/designs.py, parts included; a part's param is
+    named `use.param`); what that evaluator refuses is resolved one design at a time, with a
+    SlowBatchWarning saying why and ``path`` "one-by-one" on the result."""
     from .compiler.designs import NotVectorizable
 
     values = design_values(mech, params, check_ranges)
@@ -301,9 +326,17 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
         with np.errstate(all="ignore"):  # a design without a sketch is reported, not warned
             return _designs_at_once(mech, values, steps, duration, allow_partial, unit,
                                     ast_mech)
-    except NotVectorizable:
-        with np.errstate(all="ignore"):
-            return _designs_one_by_one(mech, values, steps, duration, allow_partial)
+    except NotVectorizable as exc:
+        reason = str(exc) or type(exc).__name__
+    import warnings
+
+    warnings.warn(f"`{mech.name}`: {D:,} designs are resolved one by one (about 1 ms each), "
+                  f"not at once: the batch evaluator does not handle {reason}",
+                  SlowBatchWarning, stacklevel=3)
+    with np.errstate(all="ignore"):
+        res = _designs_one_by_one(mech, values, steps, duration, allow_partial)
+    res.path, res.metadata["path_reason"] = "one-by-one", reason
+    return res
 
 
 def _with_params(values: dict, d: int) -> str:
@@ -429,20 +462,33 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
             "no sketch for these dimensions")
     for k, diag in _model_checks(mech, values, ds).items():
         reasons.setdefault(k, diag)
+    # a design that fails where the plan cannot take a constant from its sketch (a single
+    # run's PlanError: the crank of walker.mech with its three pins at the axle)
+    failed = {f.design for f in out.failures}
+    for d in np.flatnonzero(ds.valid & ~np.isfinite(C).all(axis=1)).tolist():
+        if d in failed:
+            reasons.setdefault(d, _another_plan(mech))
     out.valid &= ds.valid[:, None]
     rejected = _settle(mech, out, values, reasons, allow_partial)
     if out.failures and not allow_partial:
-        _raise_failure(mech, plan, out, times, values, set(reasons))
+        _raise_failure(mech, plan, out, times, values, set(reasons), ds=ds)
     return _batch(mech.model, out, times, values, ds.xy, ds.radii, rejected)
 
 
-def _raise_failure(mech, plan, out, times, values, skip, models=None) -> None:
-    """SimulationError for the earliest failing sample of a design not rejected already."""
+def _raise_failure(mech, plan, out, times, values, skip, models=None, ds=None) -> None:
+    """SimulationError for the earliest failing sample of a design not rejected already
+    (``ds``: the designs' sketches, for a batch that sets a part's param, which the compiler
+    does not resolve per design)."""
     first = min((f for f in out.failures if f.design not in skip),
                 key=lambda f: (f.sample, f.step), default=None)
     if first is None:
         return
-    model = models[first.design] if models else _design_model(mech, values, first.design)
+    if models:
+        model = models[first.design]
+    elif ds is not None and any("." in k for k in values):
+        model = _design_model(mech, values, first.design, ds.xy, ds.radii)
+    else:
+        model = _design_model(mech, values, first.design)
     diag = explain_failure(model, plan, out.P_raw, out.Phi, times, first.step, first.sample,
                            first.design, of_many=True, cause=first.cause)
     raise SimulationError(mech.result, [diag])
@@ -468,6 +514,15 @@ def _batch(model: Model, out, times, values: dict, sketches: np.ndarray,
                          tuple(w.name for w in model.wheels), values, structure, meta)
 
 
+def _another_plan(mech) -> Diagnostic:
+    """The reason of a design whose dimensions make the file's plan degenerate (its constant
+    table cannot be computed: a body placed from two points at one place)."""
+    return Diagnostic("M0601", "these dimensions need another solving plan than the file's "
+                               "(two points that coincide, say)", mech.model.origin,
+                      "another plan for these dimensions",
+                      help="simulate this design on its own (load a file with these values)")
+
+
 def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignResults:
     """The slow path: resolve each design with the compiler (its model checks included), then
     run them as one batch; a design the compiler rejects, or that needs another plan, is
@@ -490,11 +545,7 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignR
             model = mech.model
             consts.append(np.full(len(plan.constants), np.nan))
         except PlanError:  # degenerate for the file's plan: two points at one place, say
-            reasons[d] = Diagnostic(
-                "M0601", "these dimensions need another solving plan than the file's (two "
-                         "points that coincide, say)", mech.model.origin,
-                "another plan for these dimensions",
-                help="simulate this design on its own (load a file with these values)")
+            reasons[d] = _another_plan(mech)
             model = mech.model
             consts.append(np.full(len(plan.constants), np.nan))
         models.append(model)
