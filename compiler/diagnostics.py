@@ -179,7 +179,7 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0104", "UnknownUnit", "a number is followed by a word that is not a unit"),
     ("M0201", "UnknownName", "a name that is not defined"),
     ("M0202", "DuplicateName", "a name defined twice in one scope"),
-    ("M0203", "ReservedName", "a keyword or built-in used as a name"),
+    ("M0203", "ReservedName", "a reserved word or predefined value used as a name"),
     ("M0204", "WrongKindOfName", "a name of the wrong kind (a link where a point is expected)"),
     ("M0205", "ImportNotFound", "an imported file does not exist"),
     ("M0206", "ImportCycle", "files import each other in a cycle"),

@@ -33,14 +33,16 @@ exactly where its author put it. The rules (documented for users in ``docs/workf
   starts with a closing bracket goes back to the indentation of the bracket's line.
 * LF line ends, no byte-order mark, exactly one line break at the end of the file.
 
-Why tokens from the project's own Lark grammar and not a hand-written tokenizer: the grammar
-in ``grammar/mech.lark`` is the one definition of NUMBER (with its unit suffixes), NAME, STRING
-and the keywords. A basic (non-contextual) Lark lexer built from that file gives the same
-token boundaries as the parser's contextual lexer, because every terminal is a plain regular
-expression and keywords are folded into NAME by Lark in both; it also keeps the keywords in
-step with the grammar when statements are added. The grammar ignores comments and folds line
-breaks and `;` into one separator, so the formatter rescans the text *between* tokens (which
-can only hold spaces, line breaks, `;` and comments) itself.
+Why the parser's own tokens and not a hand-written tokenizer: the grammar in
+``grammar/mech.lark`` is the one definition of NUMBER (with its unit suffixes), NAME, STRING
+and the keywords, and only the parser knows which words are keywords where: every word but the
+reserved ones (those that begin a statement) is a soft keyword, a keyword only where the
+grammar expects it and a name elsewhere (`link left = [A, P]`, `use x = open(...)`,
+`duration steps  steps 240` with a param named `steps`). So the formatter lays out the tokens
+the parser read (:func:`.parse.parse_source` hands them over), typed as the parser took them.
+The grammar ignores comments and folds line breaks and `;` into one separator, so the formatter
+rescans the text *between* tokens (which can only hold spaces, line breaks, `;` and comments)
+itself.
 
 A file that does not parse is never formatted: :func:`format_sourcefile` reports the parser's
 own diagnostics. And every result is checked before it is returned: the formatted text must
@@ -53,8 +55,6 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from functools import lru_cache
-from importlib import resources
 
 from .diagnostics import Diagnostics, InternalError
 from .parse import parse_source
@@ -115,9 +115,10 @@ def format_source(text: str, name: str = "<input>") -> str:
 
 def format_sourcefile(sf: SourceFile, diags: Diagnostics) -> str | None:
     """The canonical layout of a loaded file, or None (with the syntax errors in ``diags``)."""
-    if parse_source(sf, diags) is None:
+    tokens: list = []
+    if parse_source(sf, diags, tokens) is None:
         return None
-    items = _items(sf.text)
+    items = _items(sf.text, tokens)
     out = _layout(items)
     _verify(items, out)
     return out
@@ -138,29 +139,21 @@ class _Tok:
 _NL, _SEMI = "nl", "semi"
 
 
-@lru_cache(maxsize=1)
-def _lexer():
-    from lark import Lark
-
-    grammar = resources.files("mechc.grammar").joinpath("mech.lark").read_text("utf-8")
-    try:
-        return Lark(grammar, parser="lalr", lexer="basic", cache=True)
-    except OSError:  # an unwritable cache directory
-        return Lark(grammar, parser="lalr", lexer="basic")
-
-
-def _items(text: str) -> list:
-    """The significant tokens of ``text`` interleaved with what lies between them: ``"nl"``,
-    ``"semi"`` and comment strings (``"#..."``)."""
-    from lark.exceptions import LarkError
-
+def _items(text: str, tokens: list | None = None) -> list:
+    """The significant tokens of ``text`` (``tokens``, as the parser read them; parsed here when
+    not given) interleaved with what lies between them: ``"nl"``, ``"semi"`` and comment strings
+    (``"#..."``)."""
+    if tokens is None:
+        tokens = []
+        diags = Diagnostics()
+        sf = source_from_bytes("<text>", text.encode("utf-8", errors="surrogatepass"),
+                               SourceMap(), diags)
+        if sf is None or parse_source(sf, diags, tokens) is None:
+            raise InternalError("mechc fmt was given a text that does not parse")
+        text = sf.text
     items: list = []
     pos = 0
-    try:
-        toks = [t for t in _lexer().lex(text) if t.type != "_SEP"]
-    except LarkError as exc:  # the parser accepted the text, so this is a bug
-        raise InternalError(f"mechc fmt cannot lex a file that parses: {exc}") from exc
-    for t in toks:
+    for t in (t for t in tokens if t.type != "_SEP"):
         _gap(text, pos, t.start_pos, items)
         items.append(_token(t))
         pos = t.end_pos
@@ -171,8 +164,8 @@ def _items(text: str) -> list:
 
 def _token(t) -> _Tok:
     kind, value = t.type, str(t)
-    if kind == "DOTTED_NAME":  # `leg.B`: a name like any other (the basic lexer makes it one
-        return _Tok("NAME", value, word=True, keyword=False)  # token in expressions too)
+    if kind == "DOTTED_NAME":  # `leg.B` in a list of points: a name like any other (in an
+        return _Tok("NAME", value, word=True, keyword=False)  # expression it is `leg` `.` `B`)
     if kind == "NUMBER":
         m = _NUMBER.fullmatch(value)
         if m is not None:
@@ -571,7 +564,8 @@ def _verify(items: list, out: str) -> None:
     diags = Diagnostics()
     sf = source_from_bytes("<formatted>", out.encode("utf-8", errors="surrogatepass"),
                            SourceMap(), diags)
-    ok = sf is not None and parse_source(sf, diags) is not None
-    if not ok or _stream(items) != _stream(_items(out)):
+    tokens: list = []
+    ok = sf is not None and parse_source(sf, diags, tokens) is not None
+    if not ok or _stream(items) != _stream(_items(out, tokens)):
         raise InternalError("mechc fmt would change what the file means; nothing was written "
                             "(this is a bug in mechc, please report it with the file)")

@@ -1,15 +1,19 @@
 """The Lark parser of ``grammar/mech.lark``, its post-lexer, and the language's word lists.
 
-This module owns ``KEYWORDS`` (the reserved words), ``STATEMENT_KEYWORDS`` (the words that open a
-statement), ``UNIT_NAMES`` (the unit suffixes a number may carry), :class:`PostLexer` (line
-breaks inside brackets and after a trailing operator do not end a statement; bracket depth is
-guarded, ``M0005``; it remembers the tokens and open brackets that syntax errors name) and
+This module owns the language's words: ``RESERVED`` (the words that begin a statement, which
+cannot be names), ``SOFT_KEYWORDS`` (every other word of the grammar: a keyword only where the
+grammar expects it, a name everywhere else), ``KEYWORDS`` (both), ``STATEMENT_KEYWORDS`` (the
+words that open a statement inside a mechanism) and ``UNIT_NAMES`` (the unit suffixes a number
+may carry). It also owns :class:`PostLexer` (line breaks inside brackets and after a trailing
+operator do not end a statement; bracket depth is guarded, ``M0005``; `intersect` not followed
+by `(` is a name; it remembers the tokens and open brackets that syntax errors name) and
 ``parser()``, the LALR parser built once from the grammar. It reports nothing itself: the words
 of a syntax error are :mod:`.syntax_errors`', the loop that parses is :mod:`.parse`'s.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from functools import lru_cache
 from importlib import resources
@@ -18,20 +22,29 @@ from lark import Lark, Token
 
 from .source import Span
 
-__all__ = ["KEYWORDS", "MAX_NESTING", "OPENERS", "STATEMENT_KEYWORDS", "UNIT_NAMES",
-           "NestingTooDeep", "PostLexer", "end_of", "parser", "start_of", "token_span"]
+__all__ = ["KEYWORDS", "MAX_NESTING", "OPENERS", "RESERVED", "SOFT_KEYWORDS", "STATEMENT_KEYWORDS",
+           "UNIT_NAMES", "NestingTooDeep", "PostLexer", "end_of", "parser", "start_of", "token_span"]
 
 #: The deepest nesting of brackets or of operators in one expression (M0005).
 MAX_NESTING = 100
 
-#: The reserved words: a name cannot be one of them.
-KEYWORDS = frozenset({
-    "import", "param", "in", "mechanism", "units", "ground", "joint", "point", "link", "wheel",
-    "center", "radius", "teeth", "module", "on", "carries", "slot", "from", "to", "prismatic",
-    "at", "mesh", "with", "external", "internal", "belt", "open", "crossed", "drive", "rotary",
-    "linear", "between", "and", "speed", "angle", "offset", "length", "trace", "simulate",
-    "duration", "steps", "intersect", "left", "right", "near", "use", "rotate", "mirror",
+#: The reserved words: the words that begin a statement. A name cannot be one of them.
+RESERVED = frozenset({
+    "import", "mechanism", "units", "param", "ground", "joint", "point", "link", "wheel", "slot",
+    "prismatic", "mesh", "belt", "drive", "trace", "simulate", "use",
 })
+
+#: The soft keywords: every other word of the grammar. Each is a keyword only where the grammar
+#: expects it (the contextual lexer offers it only there) and a free name everywhere else.
+SOFT_KEYWORDS = frozenset({
+    "in", "center", "radius", "teeth", "module", "on", "carries", "from", "to", "at", "with",
+    "external", "internal", "open", "crossed", "rotary", "linear", "between", "and", "speed",
+    "angle", "offset", "length", "duration", "steps", "intersect", "left", "right", "near",
+    "rotate", "mirror",
+})
+
+#: Every word of the grammar, reserved or soft.
+KEYWORDS = RESERVED | SOFT_KEYWORDS
 
 #: The unit suffixes a number may carry (their sizes are :mod:`.units`').
 UNIT_NAMES = ("mm", "cm", "m", "inch", "deg", "rad", "rev", "s", "ms", "rpm", "deg/s", "rad/s",
@@ -47,6 +60,10 @@ _CONTINUES = frozenset({"PLUS", "MINUS", "STAR", "SLASH", "CARET", "_COMMA", "_E
 #: Each opening bracket's closer (the brackets inside which line breaks are dropped).
 OPENERS = {"_LPAR": "_RPAR", "_LSQB": "_RSQB"}
 _CLOSERS = {"_RPAR": "_LPAR", "_RSQB": "_LSQB"}
+# What may stand between `intersect` and its `(`: spaces, and inside brackets (where line
+# breaks are dropped) line breaks and comments too.
+_GAP = re.compile(r"[ \t\f\r]*")
+_GAP_IN_BRACKETS = re.compile(r"(?:[ \t\f\r\n]+|#[^\n]*)*")
 
 
 class NestingTooDeep(Exception):
@@ -57,15 +74,25 @@ class NestingTooDeep(Exception):
 
 
 class PostLexer:
-    """Drop line breaks inside brackets and after a trailing operator; guard bracket depth.
+    """Drop line breaks inside brackets and after a trailing operator; guard bracket depth;
+    make `intersect` a name unless a `(` follows it.
 
-    Remembers, for error reporting, the last token it let through and the open brackets.
+    Remembers, for error reporting, the last token it let through and the open brackets, and
+    every token it let through (``tokens``: the formatter and the highlighter read which words
+    the parser took for keywords).
+
+    `intersect` is the one soft keyword that the contextual lexer offers in a state where a
+    name is acceptable too (where an expression starts): the lexer makes it the keyword there,
+    and this post-lexer looks one character past it (in ``text``, set by the caller before
+    each parse) to tell the construction `intersect(...)` from a name `intersect`.
     """
 
     # NAME is always lexable so that a word is one token: `joints` is not `joint` + `s`
     always_accept = ("_SEP", "NAME")
 
     def __init__(self) -> None:
+        #: the text being parsed (None: `intersect` is always the keyword)
+        self.text: str | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -80,11 +107,22 @@ class PostLexer:
         self.block_starts: list[Token | None] = []
         self.braces: list[Token] = []
         self._at_start = True
+        self.tokens: list[Token] = []
+
+    def _call_follows(self, tok: Token) -> bool:
+        if self.text is None:
+            return True
+        gap = _GAP_IN_BRACKETS if self.open else _GAP
+        m = gap.match(self.text, end_of(tok))
+        return m is not None and self.text.startswith("(", m.end())
 
     def process(self, stream: Iterator[Token]) -> Iterator[Token]:
         self.reset()
         for tok in stream:
             kind = tok.type
+            if kind == "INTERSECT" and not self._call_follows(tok):
+                tok = Token.new_borrow_pos("NAME", tok.value, tok)
+                kind = "NAME"
             if kind == "_SEP" and ";" not in tok.value and (
                     self.open or (self.prev is not None and self.prev.type in _CONTINUES)):
                 self.pending_break = True
@@ -113,6 +151,7 @@ class PostLexer:
             elif kind in _CLOSERS and self.open and self.open[-1].type == _CLOSERS[kind]:
                 self.open.pop()
             self.before_prev, self.prev = self.prev, tok
+            self.tokens.append(tok)
             yield tok
 
 

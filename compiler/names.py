@@ -1,6 +1,7 @@
 """Names and scopes: :class:`Def` (a named declaration), :class:`Scope` (a table of names with
 its parent) and :class:`Names`, which defines names in a scope and reports what goes wrong with
-them: a name defined twice, a keyword or built-in used as a name, an unknown name (with "did you
+them: a name defined twice, a reserved word (one that begins a statement) or a predefined
+value (`t`, `pi`, `initial`) used as a name, an unknown name (with "did you
 mean" and the hint that a failed import may have defined it) and a name of the wrong kind. It
 owns the words each kind of declaration is called by in messages. It does not evaluate anything
 (``definitions.py``) nor load files (``imports.py``).
@@ -13,14 +14,20 @@ from typing import Any
 
 from . import ast
 from .diagnostics import Diagnostics, Label
-from .functions import BUILTIN_NAMES
-from .lexer import KEYWORDS, UNIT_NAMES
+from .functions import ARITY, BUILTIN_NAMES, SIGNATURES
+from .lexer import RESERVED, UNIT_NAMES
 from .source import Span
 from .suggest import closest
 from .values import EvalFail, Value
 
-__all__ = ["DECL_KINDS", "KIND_WORDS", "NAMED_STMTS", "POINT_KINDS", "VALUE_KINDS", "Def",
+__all__ = ["DECL_KINDS", "KIND_WORDS", "NAMED_STMTS", "POINT_KINDS", "PREDEFINED", "VALUE_KINDS", "Def",
            "Given", "Names", "Scope", "with_article"]
+
+#: the predefined values, which cannot be declared (function names can: `param max = 5`, then
+#: `max(max, 2)` calls the function with the param)
+PREDEFINED = {"pi": "the number pi", "t": "the time of a drive schedule",
+              "initial": "a drive's value in the sketch"}
+assert set(PREDEFINED) == BUILTIN_NAMES - set(ARITY)
 
 #: a value a `use` gives a part's param or point: (the value, where it is written, the unit of
 #: the mechanism that gives it)
@@ -145,15 +152,20 @@ class Names:
     def _check_reserved(self, ident: ast.Ident, kind: str) -> None:
         name = ident.name
         what = with_article(KIND_WORDS[kind])
-        if name in KEYWORDS:
-            self.diags.error("M0203", f"`{name}` is a keyword and cannot name {what}",
-                             ident.span, "a keyword", help=f"rename it, e.g. `{name}_1` or "
-                                                           f"a more specific name")
-        elif name in BUILTIN_NAMES:
-            word = {"pi": "the built-in constant", "t": "the time variable",
-                    "initial": "a drive's sketched value"}.get(name, "a built-in function")
-            self.diags.error("M0203", f"`{name}` is {word} and cannot name {what}",
-                             ident.span, "built in", help="rename it")
+        if name in RESERVED:
+            self.diags.error("M0203", f"`{name}` begins a statement, so it is reserved and "
+                                      f"cannot name {what}",
+                             ident.span, "a reserved word",
+                             notes=["only the words that begin a statement are reserved; every "
+                                    "other word of the language (`left`, `open`, `length` ...) "
+                                    "may be a name"],
+                             help=f"rename it, e.g. `{name}_1` or a more specific name")
+        elif name in PREDEFINED:
+            self.diags.error("M0203", f"`{name}` is a predefined value ({PREDEFINED[name]}) "
+                                      f"and cannot name {what}",
+                             ident.span, "a predefined value",
+                             help=f"rename it, e.g. `{name}_1`; `t`, `pi` and `initial` are "
+                                  "predefined")
 
     def unknown(self, scope: Scope, ident: ast.Ident | ast.Name, what: str,
                  kinds: tuple[str, ...] | None, mech: str | None) -> EvalFail:
@@ -177,13 +189,16 @@ class Names:
                              notes=[f"`{failed[0]}` could not be imported, and `{name}` may come "
                                     "from it"], help="fix the import first (see above)")
             return EvalFail()
-        if name in KEYWORDS and not guess:
+        if name in RESERVED and not guess:
             thing = "a name" if what == "name" else f"the name of {with_article(what)}"
-            self.diags.error("M0203", f"`{name}` is a keyword, not {thing}",
-                             ident.span, "a keyword",
-                             help="keywords cannot be names; name things like `A`, `O2` or "
-                                  "`crank`")
+            self.diags.error("M0203", f"`{name}` begins a statement, so it is reserved and is "
+                                      f"not {thing}",
+                             ident.span, "a reserved word",
+                             help="the words that begin a statement cannot be names; name "
+                                  "things like `A`, `O2` or `crank`")
             return EvalFail()
+        if name in ARITY and name not in ("circle", "line") and not guess and what == "name":
+            helptext = f"`{name}` is a function: call it, as in {SIGNATURES.get(name, name)}"
         if helptext is None and "." in name:
             head = name.rsplit(".", 1)[0]
             inside = sorted(n for n in pool if n.startswith(head + ".")

@@ -10,7 +10,7 @@ through :mod:`.syntax_errors` and recovers (the line of an error is blanked, up 
 
 from __future__ import annotations
 
-from lark import Tree
+from lark import Token, Tree
 from lark.exceptions import UnexpectedInput
 
 from . import ast
@@ -28,8 +28,12 @@ MAX_CHAIN = 2000
 MAX_SYNTAX_ERRORS = 20
 
 
-def parse_source(sf: SourceFile, diags: Diagnostics) -> ast.Module | None:
-    """Parse one file. Returns None when the file has syntax errors (all are reported)."""
+def parse_source(sf: SourceFile, diags: Diagnostics,
+                 tokens: list[Token] | None = None) -> ast.Module | None:
+    """Parse one file. Returns None when the file has syntax errors (all are reported).
+
+    When the file parses and ``tokens`` is given, the tokens the parser read are appended to it,
+    typed as the parser took them (a soft keyword standing as a name is a ``NAME``)."""
     lark, post = parser()
     text = sf.text
     if not _has_content(text):
@@ -42,6 +46,7 @@ def parse_source(sf: SourceFile, diags: Diagnostics) -> ast.Module | None:
     seen_positions: set[int] = set()
     while True:
         try:
+            post.text = text
             tree = lark.parse(text)
         except NestingTooDeep as exc:
             tok = exc.token
@@ -71,6 +76,8 @@ def parse_source(sf: SourceFile, diags: Diagnostics) -> ast.Module | None:
             diags.error("M0005", f"expression {what}", meta_span(sf.id, deep.meta), "too deep here",
                         help="split the expression into several `param`s")
             return None
+        if tokens is not None:
+            tokens.extend(post.tokens)
         return ToAst(sf.id).transform(tree)
 
 

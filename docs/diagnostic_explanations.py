@@ -94,10 +94,13 @@ slots, drives and params share one set of names; at the top of a file, `param`s,
 everything imported share another. The usual cause is a line copied and not renamed. The
 message points at the second declaration and marks the first; rename one of them."""),
     "M0203": ("names/m0203_keyword_as_name", """
-A keyword (such as `slot`, `length`, `center`, `angle` or `speed`) or a built-in name (a
-function such as `dist` or `sin`, the constant `pi`, the time `t`, or `initial`) is used as the
-name of a declaration. These names are reserved so that every statement and expression reads
-one way only. Rename the declaration, for example `guide_slot` or `frame_dist`."""),
+A reserved word or a predefined value is used as a name. The reserved words are the words that
+begin a statement (`mechanism`, `param`, `ground`, `joint`, `point`, `link`, `wheel`, `slot`,
+`prismatic`, `mesh`, `belt`, `drive`, `trace`, `simulate`, `units`, `use`, `import`); the
+predefined values are `pi`, the time `t` and `initial`. Every other word of the language
+(`left`, `open`, `length`, `center`, `speed` ...) and every function name (`dist`, `max` ...)
+may be a name: it is a keyword only where the grammar expects one. Rename the declaration, for
+example `guide_slot`."""),
     "M0204": ("names/m0204_link_as_point", """
 The name exists, but it names the wrong kind of thing for its place: a link where a point is
 expected (in a link's list, a drive, a slot or `trace`), a drive or a link used as a value in

@@ -313,11 +313,15 @@ def test_compound_unit_is_one_token():
     assert (p.value.value, p.value.unit) == (360.0, "deg/s")
 
 
-def test_keywords_as_names_are_reported_as_keywords():
+def test_soft_keywords_are_names_and_reserved_words_are_reported():
+    # `length` is a keyword only inside a drive's schedule (tests/test_soft_keywords.py has the
+    # whole list); `link` begins a statement, so it is reserved
     r = compile_text("mechanism m {\n  param length = 3\n}")
+    assert not [d for d in r.diagnostics if d.is_error]
+    r = compile_text("mechanism m {\n  param link = 3\n}")
     (d,) = [d for d in r.diagnostics if d.is_error]
     assert d.code == "M0203"
-    assert "keyword" in d.message and "`length`" in d.message
+    assert "begins a statement" in d.message and "`link`" in d.message
 
 
 # ---- the spec examples -------------------------------------------------------------------------
