@@ -199,6 +199,10 @@ class Names:
             return EvalFail()
         if name in ARITY and name not in ("circle", "line") and not guess and what == "name":
             helptext = f"`{name}` is a function: call it, as in {SIGNATURES.get(name, name)}"
+        elif name in ("intersect", "circle", "line") and not guess and what == "name":
+            helptext = (f"`{name}` is a word of the construction "
+                        "`intersect(circle(A, 30), circle(B, 40), left)`; as a name it must be "
+                        "declared")
         if helptext is None and "." in name:
             head = name.rsplit(".", 1)[0]
             inside = sorted(n for n in pool if n.startswith(head + ".")

@@ -16,7 +16,9 @@ from lark import Token
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from .diagnostics import Diagnostics, Label
-from .lexer import KEYWORDS, OPENERS, STATEMENT_KEYWORDS, UNIT_NAMES, PostLexer, end_of, token_span
+from .functions import ARITY
+from .lexer import (KEYWORDS, OPENERS, RESERVED, STATEMENT_KEYWORDS, UNIT_NAMES, PostLexer,
+                    end_of, token_span)
 from .source import SourceFile, Span
 from .suggest import closest
 
@@ -34,6 +36,10 @@ _WORDS = {
     "_SEP": "the end of the statement", "$END": "the end of the file", "GROUND": "`ground`",
 }
 
+
+
+#: The words that are called with `(`: the functions and the construction `intersect`.
+_CALLED = frozenset(ARITY) | {"intersect"}
 
 
 def _describe(expected: set[str]) -> str:
@@ -69,13 +75,15 @@ def _word_order(name: str) -> tuple[int, str]:
     return (first.index(name) if name in first else len(first), name)
 
 
-def _token_text(tok: Token) -> str:
+def _token_text(tok: Token, read: bool = False) -> str:
+    """How a token is named in a message; ``read``: the parser has read it (a soft keyword it
+    read as a ``NAME`` is a name; one it could not read is most likely the keyword)."""
     if tok.type == "_SEP":
         return "`;`" if tok.value.startswith(";") else "the end of the line"
     if tok.type == "$END":
         return "the end of the file"
     value = str(tok.value)
-    if tok.type == "NAME" and value in KEYWORDS:
+    if tok.type == "NAME" and value in (RESERVED if read else KEYWORDS):
         return f"the keyword `{value}`"
     if tok.type in ("NAME", "DOTTED_NAME"):
         return f"the name `{value}`"
@@ -142,6 +150,11 @@ def report_syntax_error(exc: UnexpectedInput, sf: SourceFile, text: str, post: P
         if closer in expected:
             name_list = closer == "_RSQB" and not ((expected - {"_DOT"}) & _OPERATORS)
             expected = {closer} | (expected & {"_COMMA"})
+    # `intersect circle(...)`, `sin 30 deg`: a word that is called, and its `(` is missing (a
+    # soft word not followed by `(` is a name, so the parser would list all that may follow one)
+    if (prev is not None and prev.type == "NAME" and str(prev.value) in _CALLED
+            and "_LPAR" in expected and tok.type in ("NAME", "NUMBER", "_LSQB")):
+        expected = {"_LPAR"}
     what = _describe(expected)
     secondary: list[Label] = []
     if post.open:
@@ -166,14 +179,14 @@ def report_syntax_error(exc: UnexpectedInput, sf: SourceFile, text: str, post: P
     if prev is not None and (tok.start_pos in post.dropped_newline_before or
                              (post.pending_break and prev is post.prev)):
         at = end_of(prev)
-        diags.error("M0101", f"expected {what} after {_token_text(prev)}", Span(fid, at, at + 1),
+        diags.error("M0101", f"expected {what} after {_token_text(prev, True)}", Span(fid, at, at + 1),
                     f"expected {what} here", secondary=secondary,
                     help=_closing_help(post) or "finish the expression on this line")
         return at
 
     after = ""
     if prev is not None and prev.type != "_SEP":
-        after = f" after {_token_text(prev)}"
+        after = f" after {_token_text(prev, True)}"
         if name_list and prev.type in ("NAME", "DOTTED_NAME"):
             after = f" after the point name `{prev.value}`"
     helptext = _keyword_help(tok, expected)
