@@ -22,8 +22,9 @@ from lark import Lark, Token
 
 from .source import Span
 
-__all__ = ["KEYWORDS", "MAX_NESTING", "OPENERS", "RESERVED", "SOFT_KEYWORDS", "STATEMENT_KEYWORDS",
-           "UNIT_NAMES", "NestingTooDeep", "PostLexer", "end_of", "parser", "start_of", "token_span"]
+__all__ = ["KEYWORDS", "MAX_NESTING", "OPENERS", "RESERVED", "SOFT_KEYWORDS",
+           "STATEMENT_KEYWORDS", "UNIT_NAMES", "NestingTooDeep", "PostLexer", "end_of", "parser",
+           "start_of", "token_span"]
 
 #: The deepest nesting of brackets or of operators in one expression (M0005).
 MAX_NESTING = 100

@@ -20,8 +20,8 @@ from .source import Span
 from .suggest import closest
 from .values import EvalFail, Value
 
-__all__ = ["DECL_KINDS", "KIND_WORDS", "NAMED_STMTS", "POINT_KINDS", "PREDEFINED", "VALUE_KINDS", "Def",
-           "Given", "Names", "Scope", "with_article"]
+__all__ = ["DECL_KINDS", "KIND_WORDS", "NAMED_STMTS", "POINT_KINDS", "PREDEFINED", "VALUE_KINDS",
+           "Def", "Given", "Names", "Scope", "with_article"]
 
 #: the predefined values, which cannot be declared (function names can: `param max = 5`, then
 #: `max(max, 2)` calls the function with the param)

@@ -4,14 +4,15 @@ The grammar lives in ``grammar/mech.lark``. This module owns ``parse_source``: t
 parses one file through the parser and post-lexer of :mod:`.lexer`, reports each Lark exception
 through :mod:`.syntax_errors` and recovers (the line of an error is blanked, up to
 ``MAX_SYNTAX_ERRORS``) to find further errors, guards how deep and long an expression may be
-(``M0005``), and hands a tree that parsed to :mod:`.tree_to_ast`. Reading files is
+(``M0005``), and hands a tree that parsed to :mod:`.tree_to_ast`; ``read_tokens`` gives the
+tokens as the parser typed them (for highlighting). Reading files is
 :mod:`.reading`'s, and the word lists (``KEYWORDS``, ``UNIT_NAMES``) are :mod:`.lexer`'s.
 """
 
 from __future__ import annotations
 
 from lark import Token, Tree
-from lark.exceptions import UnexpectedInput
+from lark.exceptions import UnexpectedInput, UnexpectedToken
 
 from . import ast
 from .diagnostics import Diagnostic, Diagnostics
@@ -20,7 +21,7 @@ from .source import SourceFile, Span
 from .syntax_errors import report_syntax_error
 from .tree_to_ast import ToAst, meta_span
 
-__all__ = ["MAX_CHAIN", "MAX_SYNTAX_ERRORS", "parse_source"]
+__all__ = ["MAX_CHAIN", "MAX_SYNTAX_ERRORS", "parse_source", "read_tokens"]
 
 #: The most operands one sum or product may chain (M0005); evaluation recurses along chains.
 MAX_CHAIN = 2000
@@ -79,6 +80,21 @@ def parse_source(sf: SourceFile, diags: Diagnostics,
         if tokens is not None:
             tokens.extend(post.tokens)
         return ToAst(sf.id).transform(tree)
+
+
+def read_tokens(text: str) -> tuple[list[Token], bool]:
+    """The tokens of ``text`` as the parser reads them, each soft keyword typed by its place (a
+    ``NAME`` where it stands as a name), and whether the whole text parsed; when it did not, the
+    tokens end at the error. Reports nothing (a highlighter's view of a file)."""
+    lark, post = parser()
+    post.text = text
+    try:
+        lark.parse(text)
+    except UnexpectedToken:  # the last token is the one the parser refused
+        return list(post.tokens[:-1]), False
+    except (UnexpectedInput, NestingTooDeep):
+        return list(post.tokens), False
+    return list(post.tokens), True
 
 
 def _has_content(text: str) -> bool:

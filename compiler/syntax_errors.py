@@ -17,8 +17,16 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 
 from .diagnostics import Diagnostics, Label
 from .functions import ARITY
-from .lexer import (KEYWORDS, OPENERS, RESERVED, STATEMENT_KEYWORDS, UNIT_NAMES, PostLexer,
-                    end_of, token_span)
+from .lexer import (
+    KEYWORDS,
+    OPENERS,
+    RESERVED,
+    STATEMENT_KEYWORDS,
+    UNIT_NAMES,
+    PostLexer,
+    end_of,
+    token_span,
+)
 from .source import SourceFile, Span
 from .suggest import closest
 
@@ -179,8 +187,8 @@ def report_syntax_error(exc: UnexpectedInput, sf: SourceFile, text: str, post: P
     if prev is not None and (tok.start_pos in post.dropped_newline_before or
                              (post.pending_break and prev is post.prev)):
         at = end_of(prev)
-        diags.error("M0101", f"expected {what} after {_token_text(prev, True)}", Span(fid, at, at + 1),
-                    f"expected {what} here", secondary=secondary,
+        diags.error("M0101", f"expected {what} after {_token_text(prev, True)}",
+                    Span(fid, at, at + 1), f"expected {what} here", secondary=secondary,
                     help=_closing_help(post) or "finish the expression on this line")
         return at
 

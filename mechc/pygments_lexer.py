@@ -8,10 +8,18 @@ installed ``pygments.lexers.get_lexer_by_name("mech")`` finds it, and with it Sp
 The keyword list follows ``grammar/mech.lark`` (and ``compiler/lexer.py``), and the built-in
 names follow ``compiler/functions.py``; a test checks both, so a new keyword cannot be
 forgotten here.
+
+Only the words that begin a statement are reserved; every other word of the language is a
+keyword only where the grammar expects it (`link left = [A, P]` names a link `left`). The
+regular expressions below cannot see that, so :meth:`MechLexer.get_tokens_unprocessed` asks
+mechc's own parser how it read each soft word (``compiler.parse.read_tokens``) and shows one it
+read as a name as a name. Past a syntax error (a file being edited) a soft word is a name right
+after a statement's keyword (the declared name) and a keyword elsewhere.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any, ClassVar
 
 from pygments.lexer import RegexLexer, bygroups, words
@@ -28,6 +36,8 @@ OTHER_KEYWORDS = ("in", "center", "radius", "teeth", "module", "on", "carries", 
                   "between", "and", "speed", "angle", "offset", "length", "duration", "steps",
                   "intersect", "left", "right", "near", "rotate", "mirror")
 KEYWORDS = frozenset(("import",) + DECLARATIONS + OTHER_KEYWORDS)
+#: The words that may stand as names: the soft keywords and the function names.
+_SOFT = frozenset(OTHER_KEYWORDS)
 
 #: Functions built into expressions (``intersect`` and ``rotate`` are keywords as well).
 BUILTIN_FUNCTIONS = ("sin", "cos", "tan", "asin", "acos", "atan2", "atan", "sqrt", "abs", "min",
@@ -85,3 +95,24 @@ class MechLexer(RegexLexer):
             (r"[()\[\]{},;.]", Punctuation),
         ],
     }
+
+    def get_tokens_unprocessed(self, text: str, stack: Any = ("root",)) -> Iterator[Any]:
+        """The regular expressions' tokens, with each soft keyword that the parser read as a
+        name (or, past a syntax error, that follows a statement's keyword) made a name."""
+        from .compiler.parse import read_tokens
+
+        try:
+            toks, whole = read_tokens(text)
+        except Exception:  # highlighting never fails for want of a parse
+            toks, whole = [], False
+        names = {t.start_pos for t in toks if t.type == "NAME"}
+        read_to = toks[-1].end_pos if toks and not whole else (len(text) + 1 if whole else 0)
+        after_declaration = False
+        for index, token, value in super().get_tokens_unprocessed(text, stack):
+            if value in _SOFT and token in Keyword:
+                named = index in names if index < read_to else after_declaration
+                if named:
+                    token = Name
+            if token is not Whitespace and token not in Comment:
+                after_declaration = token is Keyword.Declaration
+            yield index, token, value

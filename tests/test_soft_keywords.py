@@ -359,8 +359,8 @@ mechanism open {
     link crank_r = [OR, C]
     link left    = [A, P]
     link right   = [C, P]
-    drive swing_l rotary at OL from ground to A { angle = initial + 30 deg * sin(180 deg * t / 1 s) }
-    drive swing_r rotary at OR from ground to C { angle = initial - 20 deg * sin(360 deg * t / 1 s) }
+    drive swing_l rotary at OL from ground to A { angle = initial + 30 deg * sin(180 deg*t / 1 s) }
+    drive swing_r rotary at OR from ground to C { angle = initial - 20 deg * sin(360 deg*t / 1 s) }
     simulate { duration 2 s  steps 24 }
 }
 """
@@ -460,8 +460,8 @@ def test_pygments_highlights_a_soft_word_as_a_keyword_only_in_keyword_position()
     lefts = [t for t, v in toks if v == "left"]
     # the joint's name and its uses are names; the pick after the circles is the keyword
     assert lefts.count(Keyword) == 1 and all(t in Name for t in lefts if t is not Keyword)
-    kinds = dict((v, t) for t, v in MechLexer().get_tokens("mechanism open {\n    link right = "
-                                                              "[A, B]\n}\n"))
+    kinds = {v: t for t, v in MechLexer().get_tokens("mechanism open {\n    link right = "
+                                                              "[A, B]\n}\n")}
     assert kinds["open"] in Name and kinds["right"] in Name and kinds["link"] in Keyword
     # a file that does not parse is still highlighted, by the words' places
     broken = "mechanism m {\n    link left = [A, B\n    wheel w center C radius 5 on left\n}\n"
