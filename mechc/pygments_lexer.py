@@ -19,6 +19,7 @@ after a statement's keyword (the declared name) and a keyword elsewhere.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from typing import Any, ClassVar
 
@@ -98,21 +99,47 @@ class MechLexer(RegexLexer):
 
     def get_tokens_unprocessed(self, text: str, stack: Any = ("root",)) -> Iterator[Any]:
         """The regular expressions' tokens, with each soft keyword that the parser read as a
-        name (or, past a syntax error, that follows a statement's keyword) made a name."""
+        name (past a syntax error: that stands where a name is likely) made a name."""
         from .compiler.parse import read_tokens
 
         try:
             toks, whole = read_tokens(text)
         except Exception:  # highlighting never fails for want of a parse
             toks, whole = [], False
-        names = {t.start_pos for t in toks if t.type == "NAME"}
+        names = {t.start_pos for t in toks if t.type in ("NAME", "DOTTED_NAME")}
         read_to = toks[-1].end_pos if toks and not whole else (len(text) + 1 if whole else 0)
-        after_declaration = False
+        prev: tuple[Any, str] = (Punctuation, "{")
         for index, token, value in super().get_tokens_unprocessed(text, stack):
             if value in _SOFT and token in Keyword:
-                named = index in names if index < read_to else after_declaration
+                if index < read_to:
+                    named = index in names
+                else:
+                    named = _likely_name(prev, text[index + len(value):].lstrip(" \t"), value)
                 if named:
                     token = Name
             if token is not Whitespace and token not in Comment:
-                after_declaration = token is Keyword.Declaration
+                prev = (token, value)
             yield index, token, value
+
+
+#: The keywords followed by a name or a value (not by another keyword, as `rotary at` is).
+_TAKES_VALUE = frozenset({"at", "from", "to", "on", "with", "and", "center", "radius", "teeth",
+                          "module", "carries", "speed", "duration", "steps", "in", "near",
+                          "rotate", "between"})
+_STARTS_VALUE = re.compile(r"[A-Za-z0-9_(\[+-]")
+
+
+def _likely_name(prev: tuple[Any, str], rest: str, word: str) -> bool:
+    """Past a syntax error: whether a soft word is more likely a name, from the token before it
+    and the text after it (the parser's reading is exact up to the error)."""
+    kind, before = prev
+    if kind is Keyword.Declaration:  # the declared name: `link left = ...`
+        return True
+    if word in ("left", "right") and rest.startswith(")"):  # the pick of an `intersect`
+        return False
+    if word == "near" and _STARTS_VALUE.match(rest):
+        return False
+    if kind in Keyword and before in _TAKES_VALUE:  # `at to`, `speed steps`, `near near`
+        return True
+    # after an opening bracket, a comma, `=` or an operator a name (or a value) is expected
+    return before in ("(", "[", ",", "=", "+", "-", "*", "/", "^")
