@@ -133,8 +133,8 @@ def _likely_name(prev: tuple[Any, str], rest: str, word: str) -> bool:
     """Past a syntax error: whether a soft word is more likely a name, from the token before it
     and the text after it (the parser's reading is exact up to the error)."""
     kind, before = prev
-    if kind is Keyword.Declaration:  # the declared name: `link left = ...`
-        return True
+    if kind is Keyword.Declaration and (before != "ground" or rest.startswith("=")):
+        return True  # the declared name: `link left = ...` (not `from ground to`)
     if word in ("left", "right") and rest.startswith(")"):  # the pick of an `intersect`
         return False
     if word == "near" and _STARTS_VALUE.match(rest):
