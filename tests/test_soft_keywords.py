@@ -468,3 +468,33 @@ def test_pygments_highlights_a_soft_word_as_a_keyword_only_in_keyword_position()
     by_word = [(v, t) for t, v in MechLexer().get_tokens(broken) if v.strip()]
     assert ("left", Name) in by_word[:8] or any(v == "left" and t in Name for v, t in by_word[:8])
     assert ("on", Keyword) in by_word
+
+
+@pytest.mark.parametrize("word", ["left", "near", "on", "speed", "steps", "intersect", "rotate",
+                                  "open", "max", "circle", "at", "in"])
+@pytest.mark.parametrize("case", TEMPLATES, ids=[name for name, _, _ in TEMPLATES])
+def test_pygments_shows_a_soft_word_used_as_a_name_as_zz_name_is_shown(word, case):
+    pytest.importorskip("pygments")
+    from mechc.pygments_lexer import MechLexer
+
+    _, _, template = case
+    got = [(t, v) for t, v in MechLexer().get_tokens(_text(template, word)) if v.strip()]
+    ref = [(t, v) for t, v in MechLexer().get_tokens(_text(template, "zz_name")) if v.strip()]
+    assert len(got) == len(ref)
+    for (t, v), (rt, rv) in zip(got, ref):
+        if rv == "zz_name":
+            assert (t, v) == (rt, word)
+        elif rv.startswith("zz_name"):  # `zz_name_pivot`
+            assert v == word + rv[len("zz_name"):]
+        else:
+            assert (t, v) == (rt, rv)
+
+
+def test_fmt_lays_out_a_soft_word_used_as_a_name_as_a_name():
+    text = ("param steps = 12\nmechanism open {\n    ground O = (0, 0)\n}\n"
+            "mechanism m {\n  use rotate = open ( ) rotate 10 deg\n"
+            "  simulate { duration steps*0.1 s steps steps }\n}\n")
+    out = format_source(text)
+    assert "    use rotate = open() rotate 10 deg\n" in out  # a call is tight
+    assert "    simulate { duration steps * 0.1 s  steps steps }\n" in out  # items 2 apart
+    assert format_source(out) == out
