@@ -16,7 +16,7 @@ from lark import Token
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from .diagnostics import Diagnostics, Label
-from .functions import ARITY
+from .functions import ARITY, SIGNATURES
 from .lexer import (
     KEYWORDS,
     OPENERS,
@@ -160,9 +160,11 @@ def report_syntax_error(exc: UnexpectedInput, sf: SourceFile, text: str, post: P
             expected = {closer} | (expected & {"_COMMA"})
     # `intersect circle(...)`, `sin 30 deg`: a word that is called, and its `(` is missing (a
     # soft word not followed by `(` is a name, so the parser would list all that may follow one)
+    called = None
     if (prev is not None and prev.type == "NAME" and str(prev.value) in _CALLED
             and "_LPAR" in expected and tok.type in ("NAME", "NUMBER", "_LSQB")):
         expected = {"_LPAR"}
+        called = str(prev.value)
     what = _describe(expected)
     secondary: list[Label] = []
     if post.open:
@@ -197,7 +199,12 @@ def report_syntax_error(exc: UnexpectedInput, sf: SourceFile, text: str, post: P
         after = f" after {_token_text(prev, True)}"
         if name_list and prev.type in ("NAME", "DOTTED_NAME"):
             after = f" after the point name `{prev.value}`"
+        if called is not None:
+            after = f" after `{called}`"
     helptext = _keyword_help(tok, expected)
+    if called is not None:
+        helptext = "write " + SIGNATURES.get(
+            called, "`intersect(circle(A, 30), circle(B, 40), left)`")
     if (helptext is None and tok.type == "NUMBER" and prev is not None and
             prev.type == "_COMMA" and post.open and post.open[-1].type == "_LPAR"
             and expected == {"_RPAR"}):
