@@ -124,6 +124,18 @@ mechanism top {
               rocker="    link rocker = [O4, B]\n    trace WORD")),
     ("link", "m", _fourbar(coupler="    link WORD = [A, B, P]")),
     ("drive", "m", _fourbar(motor="    drive WORD rotary at O2 from ground to A { speed 60 rpm }")),
+    ("the `from` point of a relative drive, and the joint it turns at", "m", """
+mechanism m {
+    ground WORD = (0, 0)
+    joint  A = (0, 30)
+    joint  B = (30, 30)
+    link upper_arm = [WORD, A]
+    link forearm   = [A, B]
+    drive shoulder rotary at WORD from ground to A { speed 10 rpm }
+    drive elbow rotary at A from WORD to B { angle = initial + 45 deg/s * t }
+    simulate { duration 1 s  steps 12 }
+}
+"""),
     ("link a slot runs on", "m", """
 mechanism m {
     ground O2 = (0, 0)
