@@ -765,6 +765,12 @@ def test_the_lexer_knows_every_keyword_and_builtin():
     literals = set(re.findall(r'"([a-z]+)"', rules))
     assert KEYWORDS <= LEXER_KEYWORDS
     assert literals <= LEXER_KEYWORDS
+    # the reserved words are the declarations (and `import`); the rest are soft, and the lexer
+    # shows those as keywords only where the parser read them as keywords
+    from mechc.compiler.lexer import RESERVED, SOFT_KEYWORDS
+    from mechc.pygments_lexer import DECLARATIONS, OTHER_KEYWORDS
+    assert set(DECLARATIONS) | {"import"} == RESERVED
+    assert set(OTHER_KEYWORDS) == SOFT_KEYWORDS
     assert set(BUILTIN_NAMES) <= set(BUILTIN_FUNCTIONS) | set(BUILTIN_CONSTANTS)
     assert set(UNIT_NAMES) == set(UNITS)
 
