@@ -25,9 +25,10 @@ __all__ = ["DECL_KINDS", "KIND_WORDS", "NAMED_STMTS", "POINT_KINDS", "PREDEFINED
 
 #: the predefined values, which cannot be declared (function names can: `param max = 5`, then
 #: `max(max, 2)` calls the function with the param)
-PREDEFINED = {"pi": "the number pi", "t": "the time of a drive schedule",
-              "initial": "a drive's value in the sketch"}
-assert set(PREDEFINED) == BUILTIN_NAMES - set(ARITY)
+#: (every built-in name that is not a function: what each one is)
+PREDEFINED = {name: {"pi": "the number pi", "t": "the time of a drive schedule",
+                     "initial": "a drive's value in the sketch"}.get(name, "built in")
+              for name in sorted(BUILTIN_NAMES - set(ARITY))}
 
 #: a value a `use` gives a part's param or point: (the value, where it is written, the unit of
 #: the mechanism that gives it)

@@ -29,7 +29,7 @@ from mechc.compiler.source import SourceMap
 
 #: every word that may be a name: the soft keywords and the function and construction names
 FREE_WORDS = sorted(SOFT_KEYWORDS | set(ARITY))
-PREDEFINED = ("t", "pi", "initial")
+PREDEFINED_WORDS = ("t", "pi", "initial")
 
 _FOURBAR_BODY = """
     ground O2 = (0, 0)
@@ -431,7 +431,7 @@ def test_a_reserved_word_as_a_name_says_it_begins_a_statement(word, kind):
     assert "begins a statement" in errors[0].message and f"`{word}`" in errors[0].message
 
 
-@pytest.mark.parametrize("word", PREDEFINED)
+@pytest.mark.parametrize("word", PREDEFINED_WORDS)
 @pytest.mark.parametrize("kind", ["param", "joint", "link", "mechanism"])
 def test_a_predefined_value_as_a_name_says_so(word, kind):
     if kind == "mechanism":
@@ -510,3 +510,10 @@ def test_fmt_lays_out_a_soft_word_used_as_a_name_as_a_name():
     assert "    use rotate = open() rotate 10 deg\n" in out  # a call is tight
     assert "    simulate { duration steps * 0.1 s  steps steps }\n" in out  # items 2 apart
     assert format_source(out) == out
+
+
+def test_the_predefined_values_are_the_built_in_names_that_are_not_functions():
+    from mechc.compiler.functions import BUILTIN_NAMES
+    from mechc.compiler.names import PREDEFINED
+
+    assert set(PREDEFINED) == set(PREDEFINED_WORDS) == BUILTIN_NAMES - set(ARITY)
