@@ -326,6 +326,15 @@ def test_each_soft_keyword_as_a_point_and_a_param(word):
         _same_as_reference(name, mech, template, word)
 
 
+@pytest.mark.parametrize("k", range(len(TEMPLATES)), ids=[name for name, _, _ in TEMPLATES])
+def test_each_kind_of_name_with_three_soft_keywords(k):
+    # every template at least three times, with words spread over the whole list
+    name, mech, template = TEMPLATES[k]
+    soft = sorted(SOFT_KEYWORDS)
+    for j in range(3):
+        _same_as_reference(name, mech, template, soft[(7 * k + 11 * j) % len(soft)])
+
+
 def test_the_word_lists_cover_the_grammar():
     from importlib import resources
 
