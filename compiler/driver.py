@@ -21,6 +21,7 @@ from .imports import FileUnit
 from .instance import annotate_parts
 from .lower import ConstraintGraph, lower
 from .model import Model
+from .overrides import Setting, apply_settings
 from .resolve import Resolver
 from .rigidity import Mobility, analyze_rigidity
 from .source import SourceMap, Span
@@ -64,6 +65,9 @@ class FileResult:
     analyses: list[Analysis] = field(default_factory=list)
     mechanisms: list[str] = field(default_factory=list)
     errors: int = 0
+    #: the params set from outside the file (``--param``) and the mechanism they went to
+    settings: tuple[Setting, ...] = ()
+    settings_target: str | None = None
 
 
 @dataclass
@@ -116,11 +120,15 @@ class Session:
         if not self._fixed_roots:
             self.resolver.add_root(folder)
 
-    def add_file(self, path: str | Path, display: str | None = None) -> FileResult:
+    def add_file(self, path: str | Path, display: str | None = None, *,
+                 params: Sequence[Setting] = (), mechanism: str | None = None) -> FileResult:
+        """Compile one file. ``params``: values set from outside the file for the mechanism
+        ``mechanism`` (default: the last one no other mechanism of the file uses), from
+        ``overrides.parse_settings``."""
         self._default_root(Path(path).absolute().parent)
         with _deep_enough():
             unit = self.resolver.load(path, display)
-            return self._finish(unit, display or str(path))
+            return self._finish(unit, display or str(path), params, mechanism)
 
     def add_files(self, paths: Iterable[str | Path]) -> list[FileResult]:
         """Check many files as one library: all are read first, so that a part (a mechanism
@@ -133,15 +141,24 @@ class Session:
             units = [(self.resolver.load(p, str(p)), str(p)) for p in paths]
             return [self._finish(u, name) for u, name in units]
 
-    def add_text(self, text: str, name: str = "<input>") -> FileResult:
+    def add_text(self, text: str, name: str = "<input>", *, params: Sequence[Setting] = (),
+                 mechanism: str | None = None) -> FileResult:
+        """Compile source text (``params`` and ``mechanism`` as for ``add_file``)."""
         self._default_root(Path.cwd())
         with _deep_enough():
-            return self._finish(self.resolver.load_text(text, name), name)
+            return self._finish(self.resolver.load_text(text, name), name, params, mechanism)
 
-    def _finish(self, unit: FileUnit, name: str) -> FileResult:
+    def _finish(self, unit: FileUnit, name: str, params: Sequence[Setting] = (),
+                mechanism: str | None = None) -> FileResult:
         before = self.diagnostics.error_count
         result = FileResult(unit.sf.path if unit.sf is not None else name)
         self.files.append(result)
+        if params and unit.module is not None:
+            result.settings = tuple(params)
+            result.settings_target = apply_settings(unit, params, mechanism, self.resolver)
+            if self.diagnostics.error_count > before:  # a setting went nowhere: stop here
+                result.errors = self.diagnostics.error_count - before
+                return result
         if unit.module is None:
             result.errors = self.diagnostics.error_count - before + (1 if unit.failed else 0)
             return result

@@ -168,6 +168,25 @@ part is computed from there, so its params no longer describe it (a crank-rocker
 `crank_length` says 18 mm but whose crank pin is bound 25 mm from the pivot). Set the params
 to fit the points, or bind points that fit the part. Points that only turn the part (a leg
 hung on another pin of the same crank) keep every length and draw no warning."""),
+    "M0220": ("names/m0220_unknown_param_setting", """
+`--param NAME=VALUE` (on `check`, `run`, `plan`, `animate` or `graph`) names a param that the
+mechanism does not have. NAME is a `param` of the mechanism being run (the one `--mechanism`
+names, else the last one of the file that no other mechanism uses), a file-level `param` of its
+file, or `USE.NAME`, a param of the part a `use` statement brings in. The note lists the params
+there are, and the help suggests the closest name. Nothing is compiled with a setting that went
+nowhere: fix the name (it is spelt as in the file), or declare the param in the mechanism.
+Params of an imported file are set in that file."""),
+    "M0221": ("names/m0221_param_setting_with_range", """
+The value of a `--param NAME=VALUE` is not one value: it holds a range (`in 10 mm .. 40 mm`:
+the range is the file's and stays as it is, and the new value is checked against it), or more
+than one statement. VALUE is one expression of the language, with its unit (`25mm`,
+`"25 mm"`, `30deg`, `2*3`, `sqrt(2) * 10 mm`); quote it when it holds spaces. A value that does
+not parse is reported with the syntax codes of a file (M01xx), pointing into the command
+line."""),
+    "M0222": ("names/m0222_param_set_twice", """
+A warning: the same param is set twice on one command line (`--param crank=20mm --param
+crank=25mm`). The last one counts, as with most command-line options (a script may add its own
+settings after a default), and the warning shows both. Give each param once to silence it."""),
     # ---- M03xx rigidity
     "M0301": ("rigidity/m0301_no_drive", """
 The mechanism can still move once its drives are applied: it has more degrees of freedom than

@@ -90,10 +90,11 @@ def test_check_also_runs_the_schedule(tmp_path, capsys):
 
 
 def test_csv_is_tidy(tmp_path):
-    out = tmp_path / "r.npz"
+    out = tmp_path / "r.csv"
     assert main(["run", str(EXAMPLES / "fourbar.mech"), "-o", str(out), "--steps", "4",
                  "--format", "csv", "-q"]) == 0
-    rows = list(csv.reader((tmp_path / "r.csv").open()))
+    assert [p.name for p in tmp_path.iterdir()] == ["r.csv"]  # instead of the .npz
+    rows = list(csv.reader(out.open()))
     assert rows[0] == ["time", "point", "x", "y"]
     assert len(rows) == 1 + 4 * 5
     assert rows[1][:2] == ["0", "O2"]

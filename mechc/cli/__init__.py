@@ -24,13 +24,16 @@ __all__ = ["build_parser", "main"]
 
 _EPILOG = """\
 examples:
-  mechc check examples/fourbar.mech        check one file
-  mechc check examples/                    check every .mech file below a folder
-  mechc check --format json a.mech b.mech  diagnostics as JSON, for editors and CI
-  mechc check --emit graph a.mech          print the constraint graph as text
-  mechc graph a.mech -o a-graph.png        draw the constraint graph
-  mechc animate a.mech -o a.gif            animate the motion (.gif, .mp4, .html)
-  mechc fmt --check lib/                   which files are not in the canonical layout
+  mechc check examples/fourbar.mech          check one file
+  mechc check examples/                      check every .mech file below a folder
+  mechc check --format json examples/fourbar.mech examples/walker.mech
+                                             diagnostics as JSON, for editors and CI
+  mechc check --emit graph examples/fourbar.mech   print the constraint graph as text
+  mechc check - < examples/fourbar.mech      the file from standard input (`<stdin>`)
+  mechc run examples/slider_crank.mech --param r=30mm -o slider.npz   one param set
+  mechc graph examples/fourbar.mech -o fourbar-graph.png   draw the constraint graph
+  mechc animate examples/fourbar.mech -o fourbar.gif       animate the motion (.gif, .mp4, .html)
+  mechc fmt --check examples/ stdlib/        which files are not in the canonical layout
 
 exit status: 0 no errors, 1 errors reported, 2 bad usage
 """

@@ -20,10 +20,13 @@ from .common import (
     EXIT_ERRORS,
     EXIT_OK,
     LazyProgress,
+    Number,
     add_color_option,
     add_mechanism_option,
+    add_param_option,
     add_root_option,
     add_sampling_options,
+    numbers_usage,
     report_output_error,
     run_setup,
     sampling_usage,
@@ -55,6 +58,7 @@ examples:
   mechc animate examples/planetary.mech -o p.mp4 --fps 60 an MP4 (needs ffmpeg)
   mechc animate examples/fourbar.mech --frames 90 --size 480x360 --labels -o small.gif
   mechc animate examples/fourbar.mech --frame t=0.25 -o pose.png   one still
+  mechc animate - -o out.gif < examples/fourbar.mech      from standard input (-o needed)
 
 defaults: every sample is a frame (at most 720, evenly spaced), 30 frames per second,
 640x480 pixels at 100 dpi, looping for ever; the traced points are the file's `point`s and its
@@ -69,21 +73,23 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                     "(.gif), a video (.mp4, needs ffmpeg) or a self-contained HTML page with "
                     "play/pause and a scrubber (.html); with --frame, one still (.png, .svg).",
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("file", metavar="FILE", help="a `.mech` file")
+    p.add_argument("file", metavar="FILE",
+                   help="a `.mech` file (`-`: standard input, called `<stdin>`; then -o is "
+                        "needed)")
     p.add_argument("-o", "--output", metavar="OUT",
                    help="the file to write: .gif, .mp4 or .html; with --frame, .png or .svg "
                         "(default: the file's name with .gif, or .png with --frame, here)")
-    p.add_argument("--fps", type=float, default=DEFAULT_FPS, metavar="N",
+    p.add_argument("--fps", default=DEFAULT_FPS, metavar="N",
                    help="frames per second when played (default: %(default)g)")
-    p.add_argument("--frames", type=int, metavar="N",
+    p.add_argument("--frames", metavar="N",
                    help="draw N frames, evenly spaced over the samples (default: one per "
                         f"sample, at most {MAX_DEFAULT_FRAMES})")
     p.add_argument("--size", default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}", metavar="WxH",
                    help="the picture's size in pixels (default: %(default)s)")
-    p.add_argument("--dpi", type=float, default=DEFAULT_DPI, metavar="N",
+    p.add_argument("--dpi", default=DEFAULT_DPI, metavar="N",
                    help="dots per inch: how large lines and text are against the pixels "
                         "(default: %(default)g)")
-    p.add_argument("--loop", type=int, default=0, metavar="N",
+    p.add_argument("--loop", default=0, metavar="N",
                    help="play N times, 0 for ever (default: 0; a GIF and the HTML page; an "
                         "MP4 plays once)")
     which = p.add_mutually_exclusive_group()
@@ -100,10 +106,21 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                    help="draw samples that cannot be assembled as gaps (the time readout says "
                         "so), instead of stopping")
     add_mechanism_option(p)
+    add_param_option(p)
     add_color_option(p)
     add_root_option(p)
     p.add_argument("-q", "--quiet", action="store_true", help="print only diagnostics")
     return p
+
+
+#: the numeric options and their bounds (--steps and --duration are `common.sampling_usage`'s)
+NUMBERS = (
+    Number("--fps", False, 0, 1000, above=True),
+    Number("--frames", True, 1, 50_000_000),
+    Number("--dpi", False, 0, 2400, above=True),
+    # (a GIF stores its loop count in 16 bits)
+    Number("--loop", True, 0, 65535, rule="0 (for ever) or a number of plays, at most 65,535"),
+)
 
 
 def _drawing() -> ModuleType:
@@ -131,26 +148,23 @@ def parse_time(text: str) -> float | None:
 def run(args: argparse.Namespace) -> int:
     # ---- the options, before anything is compiled
     bad = sampling_usage(args)
+    if bad is None:
+        bad = numbers_usage(args, *NUMBERS)
     if bad is not None:
         return bad
-    if not args.fps > 0 or args.fps > 1000:
-        return usage(f"--fps must be more than 0 and at most 1000, not {args.fps:g}")
-    if args.frames is not None and args.frames < 1:
-        return usage("--frames must be at least 1")
     size = parse_size(args.size)
     if size is None:
         return usage(f"--size `{args.size}` is not WIDTHxHEIGHT in pixels, e.g. 640x480")
     if not (16 <= size[0] <= 8192 and 16 <= size[1] <= 8192):
         return usage(f"--size {size[0]}x{size[1]}: each side must be 16 to 8192 pixels")
-    if not args.dpi > 0 or args.dpi > 2400:
-        return usage(f"--dpi must be more than 0 and at most 2400, not {args.dpi:g}")
-    if args.loop < 0:
-        return usage("--loop must be 0 (for ever) or a number of plays")
     t_still = None
     if args.frame is not None:
         t_still = parse_time(args.frame)
         if t_still is None:
             return usage(f"--frame `{args.frame}` is not a time: write e.g. `t=0.25` (s)")
+    if args.output is None and args.file == "-":
+        return usage("`mechc animate -` reads the file from standard input and needs -o OUT "
+                     "to name the animation (.gif, .mp4 or .html; with --frame, .png or .svg)")
     out = Path(args.output) if args.output else \
         Path(Path(args.file).stem + (".png" if t_still is not None else ".gif"))
     suffix = out.suffix.lower()

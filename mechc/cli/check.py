@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from .common import (
@@ -15,15 +16,20 @@ from .common import (
     EXIT_OK,
     EXIT_USAGE,
     add_color_option,
+    add_format_option,
+    add_param_option,
     add_root_option,
+    add_stdin,
     collect,
     import_roots,
+    read_stdin,
     usage,
     use_color,
 )
 
 if TYPE_CHECKING:
     from ..compiler import Analysis, CompileResult
+    from ..compiler.overrides import Setting
 
 __all__ = ["CHECK_RUN_LIMIT", "add_parser", "run"]
 
@@ -36,14 +42,23 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "check", help="report every problem and summarise each mechanism",
         description="Check `.mech` files: every error and warning, and a one-line summary of "
                     "each valid mechanism.",
-        epilog="examples:\n  mechc check examples/fourbar.mech\n  mechc check examples/\n"
-               "  mechc check --format json broken.mech\n",
+        epilog="examples:\n"
+               "  mechc check examples/fourbar.mech\n"
+               "  mechc check examples/\n"
+               "  mechc check --format json examples/slider_crank.mech\n"
+               "  mechc check examples/slider_crank.mech --param r=30mm\n"
+               "  mechc check - < examples/fourbar.mech     the file from standard input\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    check.add_argument("paths", nargs="+", metavar="FILE", help="`.mech` files or folders")
+    check.add_argument("paths", nargs="+", metavar="FILE",
+                       help="`.mech` files or folders; `-` reads one file from standard input "
+                            "(called `<stdin>`, its imports relative to the current folder)")
     check.add_argument("--emit", choices=("graph",), default=None,
                        help="also print an intermediate form: `graph` is the constraint graph")
-    check.add_argument("--format", choices=("text", "json"), default="text",
-                       help="how to print diagnostics (default: %(default)s)")
+    add_format_option(check, "the diagnostics and the summaries")
+    add_param_option(check)
+    check.add_argument("--mechanism", metavar="NAME",
+                       help="the mechanism whose params --param sets (default: the last one "
+                            "of the file that no other uses)")
     add_color_option(check, "colour diagnostics (default: %(default)s: only on a terminal)")
     add_root_option(check)
     check.add_argument("-q", "--quiet", action="store_true", help="print only diagnostics")
@@ -52,20 +67,51 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from ..compiler import Session
+    from ..compiler.overrides import parse_settings
     from ..compiler.render import print_diagnostics, render_json
 
-    files, problems = collect(args.paths)
+    named = [p for p in args.paths if p != "-"]
+    stdin = len(named) < len(args.paths)
+    if len(args.paths) - len(named) > 1:
+        return usage("`-` (standard input) can be named once")
+    files, problems = collect(named)
     if problems:
         for msg in problems:
             usage(msg)
         return EXIT_USAGE
-    session = Session(import_roots(args, args.paths))
-    session.add_files(files)
+    if args.param and (len(args.paths) != 1 or (not stdin and not files[0].is_file())):
+        return usage("--param sets the params of one file's mechanism: name one FILE")
+    data = None
+    if stdin:
+        data = read_stdin(args)
+        if data is None:
+            return EXIT_ERRORS
+    session = Session(import_roots(args, named + (["."] if stdin else [])))
+    settings = parse_settings(args.param, session.sources, session.diagnostics) \
+        if args.param else []
+    if not session.diagnostics.has_errors:
+        if settings:
+            if stdin:
+                assert data is not None
+                add_stdin(session, data, settings, args.mechanism)
+            else:
+                session.add_file(files[0], str(files[0]), params=settings,
+                                 mechanism=args.mechanism)
+        else:
+            session.add_files(files)
+            if data is not None:
+                add_stdin(session, data)
     result = session.result()
+    if settings and result.files and result.files[0].settings_target is None and \
+            not result.diagnostics.has_errors:
+        return usage(f"--param: no mechanism `{args.mechanism}` in `{args.paths[0]}`"
+                     if args.mechanism else f"--param: `{args.paths[0]}` has no mechanism")
+    files_count = len(files) + (1 if stdin else 0)
     failed, not_run = _run_schedules(result)
     diags = result.diagnostics.sorted()
     summaries = [_summary(fr.path, a, a.model.name in failed.get(fr.path, ()),
-                          a.model.name in not_run.get(fr.path, ()))
+                          a.model.name in not_run.get(fr.path, ()),
+                          fr.settings if a.model.name == fr.settings_target else ())
                  for fr in result.files for a in fr.analyses]
     ok = sum(1 for s in summaries if s["ok"])
     errors, warnings = result.diagnostics.error_count, result.diagnostics.warning_count
@@ -81,7 +127,10 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{s['file']}: `{s['mechanism']}`: {s['summary']}")
                 if s["grubler_note"]:
                     print(f"  note: {s['grubler_note']}")
-            print(_tally(len(files), errors, warnings, ok))
+                for p in s.get("params_set", ()):
+                    print(f"  --param {p['name']} = {p['value']}" + (
+                        f" ({p['shown']})" if p["shown"] != p["value"] else ""))
+            print(_tally(files_count, errors, warnings, ok))
         if args.emit == "graph":
             for a in result.analyses:
                 print(a.graph.dump())
@@ -125,7 +174,7 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
 
 
 def _summary(path: str, a: Analysis, failed_run: bool = False,
-             not_run: bool = False) -> dict[str, Any]:
+             not_run: bool = False, settings: Sequence[Setting] = ()) -> dict[str, Any]:
     m, mob = a.model, a.mobility
     if a.is_part:
         users = a.users_text()
@@ -142,7 +191,32 @@ def _summary(path: str, a: Analysis, failed_run: bool = False,
             "dof_after_drives": mob.dof, "grubler": mob.grubler, "drives": len(m.drives),
             "verdict": mob.verdict, "moving_bodies": m.moving_bodies,
             "joints": m.revolute_joints() + len(m.slots) + len(m.pairs),
-            "part_used_by": [n for n, _ in a.used_by], "summary": text}
+            "part_used_by": [n for n, _ in a.used_by], "summary": text,
+            **({"params_set": _settings(a, settings)} if settings else {})}
+
+
+def _settings(a: Analysis, settings: Sequence[Setting]) -> list[dict[str, Any]]:
+    """The --param settings of a mechanism as its summary shows them: the name, the value as
+    typed and, for its own params, the value the compiler took (``shown``, ``number``)."""
+    import math
+
+    from ..compiler.values import fmt
+
+    params = {p.name: p for p in a.model.params}
+    out: list[dict[str, Any]] = []
+    for s in {s.path: s for s in settings}.values():  # (the last of one name counts)
+        p = params.get(s.name)
+        entry: dict[str, Any] = {"name": s.name, "value": s.text, "shown": s.text}
+        if p is not None:
+            if p.dim == "a length":
+                shown = f"{fmt(p.value)} {a.model.unit}"
+            elif p.dim == "an angle":
+                shown = f"{fmt(math.degrees(p.value))} deg"
+            else:
+                shown = f"{fmt(p.value)}, {p.dim}"
+            entry.update(shown=shown, number=p.value, quantity=p.dim)
+        out.append(entry)
+    return out
 
 
 def _tally(files: int, errors: int, warnings: int, ok: int) -> str:

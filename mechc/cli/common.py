@@ -24,16 +24,21 @@ if TYPE_CHECKING:
     from ..compiler import Analysis, CompileResult, Model, Plan
     from ..runtime.result import Result
 
-__all__ = ["EXIT_ERRORS", "EXIT_INTERNAL", "EXIT_OK", "EXIT_USAGE", "PATH_VARIABLE",
-           "LazyProgress", "Parser", "RunSetup", "add_color_option", "add_mechanism_option",
-           "add_root_option", "add_sampling_options", "choose", "collect", "compile_one",
-           "import_roots", "output_problem", "plan_or_report", "planned", "report_output_error",
-           "run_setup", "sampling_usage", "simulate_or_report", "usage", "use_color"]
+__all__ = ["EXIT_ERRORS", "EXIT_INTERNAL", "EXIT_OK", "EXIT_USAGE", "PATH_VARIABLE", "STDIN",
+           "LazyProgress", "Number", "Parser", "RunSetup", "add_color_option",
+           "add_format_option", "add_mechanism_option", "add_param_option", "add_root_option",
+           "add_sampling_options", "add_stdin", "choose", "collect", "compile_one",
+           "import_roots", "numbers_usage", "output_problem", "plan_or_report", "planned",
+           "read_stdin", "report_output_error", "run_setup", "sampling_usage",
+           "simulate_or_report", "stdin_too_large", "usage", "use_color"]
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 70
 
 #: the environment variable of further folders imports may read (like --root), `:`-separated
 PATH_VARIABLE = "MECHC_PATH"
+
+#: what diagnostics call the text read from standard input (FILE given as `-`)
+STDIN = "<stdin>"
 
 #: what `run_setup` hands to `run` and `animate`: (result, model, plan, steps, duration)
 RunSetup = tuple["CompileResult", "Model", "Plan", int, float]
@@ -54,6 +59,12 @@ def add_color_option(p: argparse.ArgumentParser,
                      help: str = "colour diagnostics (default: %(default)s)") -> None:
     """--color auto|always|never (read by `use_color`)."""
     p.add_argument("--color", choices=("auto", "always", "never"), default="auto", help=help)
+
+
+def add_format_option(p: argparse.ArgumentParser, what: str) -> None:
+    """--format text|json: how a command prints ``what`` (the one spelling of machine output)."""
+    p.add_argument("--format", choices=("text", "json"), default="text",
+                   help=f"print {what} as text or as JSON (default: %(default)s)")
 
 
 def add_mechanism_option(p: argparse.ArgumentParser) -> None:
@@ -80,23 +91,115 @@ def add_root_option(p: argparse.ArgumentParser) -> None:
 
 def add_sampling_options(p: argparse.ArgumentParser) -> None:
     """--steps and --duration, which `run` and `animate` share (checked by `sampling_usage`)."""
-    p.add_argument("--steps", type=int, metavar="N", help="samples (overrides the file)")
-    p.add_argument("--duration", type=float, metavar="T",
+    p.add_argument("--steps", metavar="N", help="samples (overrides the file)")
+    p.add_argument("--duration", metavar="T",
                    help="simulated time in seconds (overrides the file)")
+
+
+def add_param_option(p: argparse.ArgumentParser) -> None:
+    """--param NAME=VALUE, repeatable (read by `compile_one`)."""
+    p.add_argument("--param", action="append", type=_setting, default=[],
+                   metavar="NAME=VALUE",
+                   help="set a param of the mechanism for this run, e.g. `--param crank=25mm` "
+                        "or `--param \"angle0=30 deg\"` (a value of the language, with its "
+                        "unit, checked against the param's range as the file's own; USE.NAME "
+                        "sets a param of a part; repeatable)")
+
+
+def _setting(text: str) -> str:
+    from ..compiler.overrides import split_setting
+
+    got = split_setting(text)
+    if isinstance(got, str):
+        raise argparse.ArgumentTypeError(got)
+    return text
+
+
+# ---- numbers on the command line: one validator for every command ---------------------------
+
+
+class Number:
+    """What a numeric option takes: a whole number (``integer``) or a finite real, from
+    ``low`` (excluded when ``above``) to ``high``; ``unit`` is said after the bounds and
+    ``rule`` replaces the wording of the bounds."""
+
+    def __init__(self, option: str, integer: bool, low: float, high: float | None = None, *,
+                 above: bool = False, unit: str = "", rule: str | None = None):
+        self.option, self.integer, self.low, self.high = option, integer, low, high
+        self.above, self.unit, self.rule = above, unit, rule
+
+    @property
+    def dest(self) -> str:
+        return self.option.lstrip("-").replace("-", "_")
+
+    def bounds(self) -> str:
+        if self.rule is not None:
+            return self.rule
+        u = f" {self.unit}" if self.unit else ""
+        text = (f"more than {_num(self.low)}" if self.above
+                else f"at least {_num(self.low)}") + u
+        if self.high is not None:
+            text += f" and at most {_num(self.high)}{u}"
+        return text
+
+    def check(self, value: object) -> int | float | str:
+        """The value (from the parser's string, or a default already a number), or the
+        message of its usage error (a str)."""
+        import math
+
+        raw = value if isinstance(value, str) else repr(value)
+        kind = "a whole number" if self.integer else "a number"
+        if isinstance(value, str):
+            text = value.strip().replace("_", "")
+            try:
+                number: float = int(text) if self.integer else float(text)
+            except ValueError:
+                try:
+                    number = float(text)
+                except ValueError:
+                    return f"{self.option} `{value}` is not {kind}: it must be {self.bounds()}"
+        else:
+            number = float(value) if not isinstance(value, int) else value  # type: ignore[arg-type]
+        if not math.isfinite(number):
+            return f"{self.option} must be a finite number, {self.bounds()}, not {raw}"
+        if self.integer and number != int(number):
+            return f"{self.option} must be a whole number, {self.bounds()}, not {raw}"
+        if self.integer:
+            number = int(number)
+        if number < self.low or (self.above and number == self.low) or (
+                self.high is not None and number > self.high):
+            return f"{self.option} must be {self.bounds()}, not {raw}"
+        return number
+
+
+def _num(x: float) -> str:
+    return f"{int(x):,}" if float(x).is_integer() else f"{x:g}"
+
+
+def numbers_usage(args: argparse.Namespace, *numbers: Number) -> int | None:
+    """Check (and convert, in ``args``) each numeric option given: the usage error of the
+    first that is not a number in its bounds, or None. Every command's numbers pass here."""
+    for n in numbers:
+        value = getattr(args, n.dest, None)
+        if value is None:
+            continue
+        got = n.check(value)
+        if isinstance(got, str):
+            return usage(got)
+        setattr(args, n.dest, got)
+    return None
 
 
 def sampling_usage(args: argparse.Namespace) -> int | None:
     """The usage error of --steps / --duration, or None when they are fine (or not given)."""
     from ..compiler.drives import MAX_STEPS
 
-    if args.steps is not None and args.steps < 1:
-        return usage("--steps must be at least 1")
-    if args.steps is not None and args.steps > MAX_STEPS:
-        return usage(f"--steps {args.steps:,} is more than mechc runs at once ({MAX_STEPS:,}): "
-                     "run in several shorter durations")
-    if args.duration is not None and not 0 < args.duration < float("inf"):
-        return usage("--duration must be positive and finite")
-    return None
+    return numbers_usage(
+        args,
+        Number("--steps", True, 1, MAX_STEPS,
+               rule=f"at least 1 and at most {MAX_STEPS:,} (mechc's most samples in one run; "
+                    "run in several shorter durations for more)"),
+        Number("--duration", False, 0, above=True, unit="s"))
 
 
 def use_color(choice: str, stream: TextIO) -> bool:
@@ -168,19 +271,38 @@ def collect(paths: Sequence[str]) -> tuple[list[Path], list[str]]:
 
 def compile_one(args: argparse.Namespace,
                 need_ok: bool = True) -> tuple[CompileResult, Analysis | None]:
-    """Compile FILE; print its diagnostics; return (result, the chosen Analysis, or None when
-    there are errors and ``need_ok``)."""
+    """Compile FILE (`-`: standard input, called `<stdin>`, its imports relative to the current
+    folder) with the --param settings; print its diagnostics; return (result, the chosen
+    Analysis, or None when there are errors and ``need_ok``)."""
     from ..compiler import Session
+    from ..compiler.overrides import parse_settings
     from ..compiler.render import print_diagnostics
 
-    session = Session(import_roots(args, [args.file]))
-    session.add_file(args.file, args.file)
+    stdin = args.file == "-"
+    session = Session(import_roots(args, ["." if stdin else args.file]))
+    params = getattr(args, "param", None) or []
+    settings = parse_settings(params, session.sources, session.diagnostics) if params else []
+    if not session.diagnostics.has_errors:
+        if stdin:
+            data = read_stdin(args)
+            if data is None:
+                return session.result(), None
+            add_stdin(session, data, settings, args.mechanism)
+        else:
+            session.add_file(args.file, args.file, params=settings, mechanism=args.mechanism)
     result = session.result()
     print_diagnostics(result.diagnostics.sorted(), result.sources, sys.stderr,
                       color=use_color(args.color, sys.stderr))
-    if need_ok and result.diagnostics.has_errors:
+    if (need_ok and result.diagnostics.has_errors) or not result.files:
         return result, None
-    chosen = choose(result.analyses, args.mechanism, args.file)
+    name = STDIN if stdin else args.file
+    chosen = choose(result.analyses, args.mechanism, name)
+    target = result.files[0].settings_target
+    if settings and chosen is not None and target is not None and chosen.model.name != target:
+        print(f"mechc: error: the --param settings went to `{target}`, not to "
+              f"`{chosen.model.name}`, which runs: name the mechanism with --mechanism",
+              file=sys.stderr)
+        return result, None
     if need_ok and chosen is not None and chosen.is_part:
         users = chosen.users_text()
         print(f"mechc: error: `{chosen.model.name}` is a part used by {users} and has no drive "
@@ -188,6 +310,75 @@ def compile_one(args: argparse.Namespace,
               f"`{chosen.model.name}` a drive", file=sys.stderr)
         return result, None
     return result, chosen
+
+
+def read_stdin(args: argparse.Namespace) -> bytes | None:
+    """Standard input's bytes, read as a file is: at most one byte over ``MAX_FILE_BYTES``
+    (enough for M0003). None after M0004 when it cannot be read (closed, a folder)."""
+    import errno
+
+    from ..compiler.reading import MAX_FILE_BYTES
+
+    stream = getattr(sys.stdin, "buffer", None)
+    try:
+        if stream is None:
+            raise OSError(errno.EBADF, "standard input is closed")
+        if stream.isatty():
+            print("mechc: reading the file from standard input (end it with Ctrl-D)",
+                  file=sys.stderr)
+        data: bytes = stream.read(MAX_FILE_BYTES + 1)
+        return data
+    except (OSError, ValueError) as exc:  # (ValueError: a closed file object)
+        from ..compiler.diagnostics import Diagnostic
+        from ..compiler.render import print_diagnostics
+        from ..compiler.source import SourceMap, Span
+
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else \
+            "standard input is closed"
+        sources = SourceMap()
+        sf = sources.add(STDIN, "")
+        print_diagnostics([Diagnostic("M0004", f"cannot read `{STDIN}`: {reason}",
+                                      Span(sf.id, 0, 0), snippet=False,
+                                      help="pipe the file in (`mechc check - < FILE`), or "
+                                           "name the file instead of `-`")],
+                          sources, sys.stderr, color=use_color(args.color, sys.stderr))
+        return None
+
+
+def add_stdin(session: Any, data: bytes, settings: Sequence[Any] = (),
+              mechanism: str | None = None) -> None:
+    """Compile ``data`` (standard input's bytes) in ``session`` as the file `<stdin>`: bytes
+    that are not a `.mech` file's (too large M0003, not UTF-8 or binary M0001) are reported as
+    a file's are; text goes to the compiler's entry for source text."""
+    from ..compiler.diagnostics import Diagnostics
+    from ..compiler.reading import source_from_bytes
+    from ..compiler.source import SourceMap
+
+    if stdin_too_large(data, session.sources, session.diagnostics):
+        return
+    sf = source_from_bytes(STDIN, data, SourceMap(), Diagnostics())  # (a trial: the BOM off)
+    if sf is None:  # reported in the session itself, so that every output format has it
+        source_from_bytes(STDIN, data, session.sources, session.diagnostics)
+        return
+    session.add_text(sf.text, STDIN, params=settings, mechanism=mechanism)
+
+
+def stdin_too_large(data: bytes, sources: Any, diags: Any) -> bool:
+    """Report M0003 when ``data`` (from ``read_stdin``, one byte over the limit at most) is
+    more than a file may hold, as for a file whose size is not known beforehand."""
+    from ..compiler.diagnostics import Diagnostic
+    from ..compiler.reading import MAX_FILE_BYTES
+    from ..compiler.source import Span
+
+    if len(data) <= MAX_FILE_BYTES:
+        return False
+    sf = sources.add(STDIN, "")
+    diags.add(Diagnostic("M0003", f"file is too large to be a mechanism (more than "
+                                  f"{MAX_FILE_BYTES:,} bytes)", Span(sf.id, 0, 0),
+                         notes=(f"mechc reads files of up to {MAX_FILE_BYTES:,} bytes, from "
+                                "standard input too",),
+                         help="check that this is the file you meant", snippet=False))
+    return True
 
 
 def choose(analyses: Sequence[Analysis], name: str | None, path: str) -> Analysis | None:
@@ -223,8 +414,8 @@ def plan_or_report(result: CompileResult, analysis: Analysis,
 def planned(args: argparse.Namespace) -> tuple[CompileResult, Analysis, Plan] | int:
     """Compile FILE and plan its chosen mechanism: (result, analysis, plan), or an exit code
     after the diagnostics have been printed."""
-    if not Path(args.file).exists():  # (a folder, a pipe or a device: M0008 when it is read)
-        return usage(f"no such file: `{args.file}`")
+    if args.file != "-" and not Path(args.file).exists():  # (a folder, a pipe or a device:
+        return usage(f"no such file: `{args.file}`")            # M0008 when it is read)
     result, analysis = compile_one(args)
     if analysis is None:
         return EXIT_ERRORS if result.diagnostics.has_errors else EXIT_USAGE

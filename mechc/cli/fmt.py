@@ -17,9 +17,12 @@ from .common import (
     EXIT_ERRORS,
     EXIT_OK,
     EXIT_USAGE,
+    STDIN,
     add_color_option,
     collect,
+    read_stdin,
     report_output_error,
+    stdin_too_large,
     usage,
     use_color,
 )
@@ -28,10 +31,11 @@ __all__ = ["add_parser", "run"]
 
 _EPILOG = """\
 examples:
-  mechc fmt examples/                  rewrite every .mech file below a folder
-  mechc fmt --check examples/ lib.mech exit 1 and list the files that are not formatted
-  mechc fmt --diff walker.mech         show what would change, write nothing
-  mechc fmt < in.mech > out.mech       format standard input (also `mechc fmt -`)
+  mechc fmt examples/                       rewrite every .mech file below a folder
+  mechc fmt --check examples/ stdlib/       exit 1 and list the files that are not formatted
+  mechc fmt --diff examples/walker.mech     show what would change, write nothing
+  mechc fmt - < examples/fourbar.mech > out.mech   standard input to standard output
+  mechc fmt --check - < examples/fourbar.mech      exit 1 if it would change
 
 exit status: 0 done (or, with --check, nothing to change), 1 a file would change (--check) or
 does not parse, 2 bad usage
@@ -138,13 +142,16 @@ def _one(path: Path, args: argparse.Namespace, color: bool) -> str:
 def _stdin(args: argparse.Namespace, color: bool) -> int:
     from ..compiler.diagnostics import Diagnostics
     from ..compiler.fmt import format_sourcefile
-    from ..compiler.reading import MAX_FILE_BYTES, source_from_bytes
+    from ..compiler.reading import source_from_bytes
     from ..compiler.render import print_diagnostics
     from ..compiler.source import SourceMap
 
-    data = sys.stdin.buffer.read(MAX_FILE_BYTES + 1)  # one byte over is enough for M0003
+    data = read_stdin(args)  # bounded as a file is (one byte over is enough for M0003)
+    if data is None:
+        return EXIT_ERRORS
     sources, diags = SourceMap(), Diagnostics()
-    sf = source_from_bytes("<stdin>", data, sources, diags)
+    sf = None if stdin_too_large(data, sources, diags) else \
+        source_from_bytes(STDIN, data, sources, diags)
     out = format_sourcefile(sf, diags) if sf is not None else None
     if sf is None or out is None:  # (no source file, no layout)
         print_diagnostics(diags.sorted(), sources, sys.stderr, color=color)
@@ -152,7 +159,7 @@ def _stdin(args: argparse.Namespace, color: bool) -> int:
     changed = out.encode("utf-8") != data
     if args.diff:
         if changed:
-            _print_diff(sf.text, out, "<stdin>")
+            _print_diff(sf.text, out, STDIN)
     elif not args.check:
         sys.stdout.write(out)
         sys.stdout.flush()

@@ -1,4 +1,5 @@
-"""`mechc graph`: draw one mechanism's constraint graph as a .png or .svg. It owns the command's
+"""`mechc graph`: draw one mechanism's constraint graph as a .png or .svg (default
+`NAME-graph.png` in the current folder, NAME the file's). It owns the command's
 options and checks; the drawing itself is ``mechc/graphplot.py`` (the one module that draws a
 graph, usable from Python as well), loaded only when a picture is written.
 """
@@ -16,8 +17,8 @@ from .common import (
     EXIT_USAGE,
     add_color_option,
     add_mechanism_option,
+    add_param_option,
     add_root_option,
-    choose,
     compile_one,
     output_problem,
     report_output_error,
@@ -33,30 +34,39 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "graph", help="draw a mechanism's constraint graph",
         description="Draw the constraint graph (points, links, drives and the conceptual "
                     "joints of slots and rolling pairs) in the style of the paper's figures.",
-        epilog="examples:\n  mechc graph examples/fourbar.mech -o fourbar-graph.png\n"
-               "  mechc graph examples/planetary.mech -o planetary.svg\n",
+        epilog="examples:\n"
+               "  mechc graph examples/fourbar.mech               fourbar-graph.png, here\n"
+               "  mechc graph examples/planetary.mech -o planetary.svg\n"
+               "  mechc graph - -o g.png < examples/fourbar.mech   from standard input\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    graph.add_argument("file", metavar="FILE", help="a `.mech` file")
-    graph.add_argument("-o", "--output", required=True, metavar="OUT",
-                       help="the picture to write: .png or .svg")
+    graph.add_argument("file", metavar="FILE",
+                       help="a `.mech` file (`-`: standard input, called `<stdin>`; then -o is "
+                            "needed)")
+    graph.add_argument("-o", "--output", metavar="OUT",
+                       help="the picture to write: .png or .svg (default: the file's name "
+                            "with -graph.png, here)")
     add_mechanism_option(graph)
+    add_param_option(graph)
     add_color_option(graph)
     add_root_option(graph)
     return graph
 
 
 def run(args: argparse.Namespace) -> int:
-    out = Path(args.output)
+    if args.output is None and args.file == "-":
+        return usage("`mechc graph -` reads the file from standard input and needs -o OUT "
+                     "(.png or .svg) to name the picture")
+    out = Path(args.output) if args.output is not None else \
+        Path(Path(args.file).stem + "-graph.png")
     if out.suffix not in (".png", ".svg"):
-        return usage(f"`{args.output}` must end in .png or .svg")
-    if not Path(args.file).exists():
+        return usage(f"`{out}` must end in .png or .svg")
+    if args.file != "-" and not Path(args.file).exists():
         return usage(f"no such file: `{args.file}`")
     bad = output_problem(args, out)
     if bad is not None:
         return bad
     # a graph is drawn even when the rigidity analysis found problems: it shows them
-    result, _ = compile_one(args, need_ok=False)
-    chosen = choose(result.analyses, args.mechanism, args.file)
+    result, chosen = compile_one(args, need_ok=False)
     if chosen is None:
         return EXIT_ERRORS if result.diagnostics.has_errors else EXIT_USAGE
     from ..graphplot import draw_graph

@@ -1,6 +1,7 @@
-"""`mechc run`: simulate a mechanism's schedule and write the result file (.npz, and with
---format csv a tidy CSV beside it), then print a short table of what was run. It owns the
-command's options, its output checks and the table; compiling, planning and simulating are
+"""`mechc run`: simulate a mechanism's schedule and write the result file (.npz, or with
+--format csv, or `-o` ending in .csv, the tidy CSV instead), then print a short table of what
+was run. It owns the command's options, its output checks (the format and the output's name
+agree) and the table; compiling, planning and simulating are
 ``common.run_setup`` and ``common.simulate_or_report``, shared with `mechc animate`, and the file
 is written by the runtime's ``Result``.
 """
@@ -17,6 +18,7 @@ from .common import (
     EXIT_OK,
     add_color_option,
     add_mechanism_option,
+    add_param_option,
     add_root_option,
     add_sampling_options,
     report_output_error,
@@ -41,18 +43,27 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                     "Phi, valid, the structure matrices; see docs/results.md).",
         epilog="examples:\n  mechc run examples/fourbar.mech -o fourbar.npz\n"
                "  mechc run examples/jansen_leg.mech --steps 3600 --duration 2 -o leg.npz\n"
-               "  mechc run bad/lockup.mech --allow-partial -o partial.npz\n",
+               "  mechc run examples/fourbar.mech --format csv        fourbar.csv, here\n"
+               "  mechc run examples/slider_crank.mech --param l=23mm --allow-partial "
+               "-o partial.npz\n"
+               "  mechc run - -o out.npz < examples/fourbar.mech       from standard input\n"
+               "\nexit status: 0 written, 1 errors reported (nothing written), 2 bad usage\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("file", metavar="FILE", help="a `.mech` file")
-    p.add_argument("-o", "--output", metavar="OUT.npz",
-                   help="the result file (default: the file's name with .npz, here)")
+    p.add_argument("file", metavar="FILE",
+                   help="a `.mech` file (`-`: standard input, called `<stdin>`; then -o is "
+                        "needed)")
+    p.add_argument("-o", "--output", metavar="OUT",
+                   help="the result file, .npz or .csv (default: the file's name with the "
+                        "format's suffix, here)")
     add_sampling_options(p)
     p.add_argument("--allow-partial", action="store_true",
                    help="write samples that cannot be assembled as NaN with valid false, "
                         "instead of stopping")
     add_mechanism_option(p)
-    p.add_argument("--format", choices=("npz", "csv"), default="npz",
-                   help="csv also writes a tidy CSV (time, point, x, y) beside the .npz")
+    add_param_option(p)
+    p.add_argument("--format", choices=("npz", "csv"), default=None,
+                   help="npz: every array (docs/results.md); csv: a tidy CSV (time, point, x, "
+                        "y) instead (default: from the suffix of -o, else npz)")
     add_color_option(p)
     add_root_option(p)
     p.add_argument("-q", "--quiet", action="store_true", help="print only diagnostics")
@@ -65,9 +76,10 @@ def run(args: argparse.Namespace) -> int:
     bad = sampling_usage(args)
     if bad is not None:
         return bad
-    out = Path(args.output) if args.output else Path(Path(args.file).stem + ".npz")
-    if out.suffix != ".npz":
-        return usage(f"`{out}` must end in .npz")
+    got_out = _output(args)
+    if isinstance(got_out, int):
+        return got_out
+    out, form = got_out
     got = run_setup(args, out)
     if isinstance(got, int):
         return got
@@ -78,22 +90,40 @@ def run(args: argparse.Namespace) -> int:
     if res is None:
         return EXIT_ERRORS
     elapsed = _time.perf_counter() - t0
-    from ..runtime.files import OutputError, check_writable
+    from ..runtime.files import OutputError
 
     written = [str(out)]
     try:
-        if args.format == "csv":  # (the CSV's name could be a folder: say so before writing)
-            problem = check_writable(out.with_suffix(".csv"))
-            if problem is not None:
-                raise problem
-        res.save(out)
-        if args.format == "csv":
-            written.append(str(res.save_csv(out.with_suffix(".csv"))))
+        if form == "csv":
+            res.save_csv(out)
+        else:
+            res.save(out)
     except OutputError as exc:
         return report_output_error(exc, use_color(args.color, sys.stderr))
     if not args.quiet:
         _run_table(model, plan, res, elapsed, written)
     return EXIT_OK
+
+
+def _output(args: argparse.Namespace) -> tuple[Path, str] | int:
+    """The file to write and its format ("npz" or "csv"): --format, else -o's suffix; the
+    default name is the file's with the format's suffix, in the current folder. A usage error
+    (its exit code) when they disagree, or when there is no name to take (standard input)."""
+    suffixes = {".npz": "npz", ".csv": "csv"}
+    if args.output is None:
+        if args.file == "-":
+            return usage("`mechc run -` reads the file from standard input and needs -o OUT "
+                         "(.npz or .csv) to name the result file")
+        form = args.format or "npz"
+        return Path(Path(args.file).stem + "." + form), form
+    out = Path(args.output)
+    implied = suffixes.get(out.suffix.lower())
+    if implied is None:
+        return usage(f"`{out}` must end in .npz or .csv")
+    if args.format is not None and args.format != implied:
+        return usage(f"--format {args.format} does not write `{out}`, a .{implied} name: "
+                     f"name a .{args.format} file, or leave --format out")
+    return out, implied
 
 
 def _run_table(model: Model, plan: Plan, res: Result, elapsed: float,
