@@ -2,7 +2,7 @@
 
 For each example (the project's `examples/`, the spec's examples and its `bad/` ones when
 `../shared` is there) this runs `check` (plain, `--format json`, `--emit graph`),
-`fmt --check`, `plan`, `plan --json` and `run` in-process from the example's own folder, so
+`fmt --check`, `plan`, `plan --format json` and `run` in-process from the example's own folder, so
 that paths print as the bare file name. It compares what they print (and, for `run`, a
 digest of every array written) with `tests/golden/cli/<set>/<name>.txt`. The one line that
 differs from run to run, `run`'s elapsed time, is masked.
@@ -44,7 +44,7 @@ COMMANDS = (
     ("check --emit graph", ["check", "--emit", "graph", "{file}"]),
     ("fmt --check", ["fmt", "--check", "{file}"]),
     ("plan", ["plan", "{file}"]),
-    ("plan --json", ["plan", "--json", "{file}"]),
+    ("plan --format json", ["plan", "--format", "json", "{file}"]),
     ("run", ["run", "{file}", "-o", "{out}"]),
 )
 

@@ -105,7 +105,8 @@ def normalise(text: str, path: Path) -> str:
 
 def check_in_process(path: Path, capsys) -> tuple[int, str]:
     """`mechc check` on the case; a case whose first line is `# mechc: run` is run instead
-    (its output file goes to a temporary folder), and one whose first line is
+    (its output file goes to a temporary folder), one whose first line is `# mechc: check
+    OPTIONS` is checked with those options (shell-quoted), and one whose first line is
     `# mechc: animate -o NAME.EXT ...` is animated with those arguments (the output in a
     temporary folder, written `$OUT` in the golden output, and with ffmpeg hidden, so that the
     output is the same on every machine). A run sees a machine with 8 GiB available, for the
@@ -135,6 +136,11 @@ def check_in_process(path: Path, capsys) -> tuple[int, str]:
             rc = main(["animate", "--color", "never", "-q", str(path), *args])
             # the output's folder is written `$OUT` (M07xx name it)
             return rc, capsys.readouterr().err.replace(tmp, "$OUT")
+    elif first.startswith(b"# mechc: check "):  # options of check (`--param ...`), shell-quoted
+        import shlex
+
+        args = shlex.split(first.decode("utf-8").split("check", 1)[1])
+        rc = main(["check", "--color", "never", "-q", *args, str(path)])
     else:
         rc = main(["check", "--color", "never", "-q", str(path)])
     return rc, capsys.readouterr().err
