@@ -55,10 +55,10 @@ _EPILOG = """\
 examples:
   mechc animate examples/fourbar.mech                     fourbar.gif, here
   mechc animate examples/jansen_leg.mech -o leg.html      a page with play/pause and a scrubber
-  mechc animate examples/planetary.mech -o p.mp4 --fps 60 an MP4 (needs ffmpeg)
+  mechc animate examples/planetary.mech -o p.mp4 --fps 60  an MP4 (needs ffmpeg)
   mechc animate examples/fourbar.mech --frames 90 --size 480x360 --labels -o small.gif
   mechc animate examples/fourbar.mech --frame t=0.25 -o pose.png   one still
-  mechc animate - -o out.gif < examples/fourbar.mech      from standard input (-o needed)
+  mechc animate - -o out.gif --frames 60 < examples/fourbar.mech   from standard input
 
 defaults: every sample is a frame (at most 720, evenly spaced), 30 frames per second,
 640x480 pixels at 100 dpi, looping for ever; the traced points are the file's `point`s and its

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .common import (
@@ -79,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         for msg in problems:
             usage(msg)
         return EXIT_USAGE
-    if args.param and (len(args.paths) != 1 or (not stdin and not files[0].is_file())):
+    if args.param and (len(args.paths) != 1 or (not stdin and Path(named[0]).is_dir())):
         return usage("--param sets the params of one file's mechanism: name one FILE")
     data = None
     if stdin:
