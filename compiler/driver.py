@@ -7,6 +7,7 @@ current folder for text).
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -173,30 +174,35 @@ class Session:
             if unit.mechanisms.get(mech.name.name) is not mech:
                 continue  # a second mechanism of the same name: reported as M0202
             result.mechanisms.append(mech.name.name)
-            mark = self.diagnostics.errors_seen
-            model = self.resolver.mechanism(unit, mech)
-            if model is None:
-                continue
-            first = len(self.diagnostics.items)
-            check_model(model, self.diagnostics)
-            if self.diagnostics.errors_seen > mark:
+            start = len(self.diagnostics.items)
+            try:
+                mark = self.diagnostics.errors_seen
+                model = self.resolver.mechanism(unit, mech)
+                if model is None:
+                    continue
+                first = len(self.diagnostics.items)
+                check_model(model, self.diagnostics)
+                if self.diagnostics.errors_seen > mark:
+                    self._about_parts(model, first)
+                    continue
+                graph = lower(model)
+                used_by = users.get(id(mech), ()) if not model.drives else ()
+                if used_by:
+                    found = Diagnostics()
+                    mobility = analyze_rigidity(model, graph, found)
+                    self.diagnostics.extend(d for d in found if d.code != "M0301")
+                else:
+                    mobility = analyze_rigidity(model, graph, self.diagnostics)
                 self._about_parts(model, first)
-                continue
-            graph = lower(model)
-            used_by = users.get(id(mech), ()) if not model.drives else ()
-            if used_by:
-                found = Diagnostics()
-                mobility = analyze_rigidity(model, graph, found)
-                self.diagnostics.extend(d for d in found if d.code != "M0301")
-            else:
-                mobility = analyze_rigidity(model, graph, self.diagnostics)
-            self._about_parts(model, first)
-            # a mechanism is ok only if its file is: an import that failed (or a file-level
-            # param in error) is an error of every mechanism in the file
-            ok = self.diagnostics.errors_seen == mark and not unit.failed
-            result.analyses.append(Analysis(model, graph, mobility, ok, used_by))
-            if ok and not used_by:
-                result.models.append(model)
+                # a mechanism is ok only if its file is: an import that failed (or a file-level
+                # param in error) is an error of every mechanism in the file
+                ok = self.diagnostics.errors_seen == mark and not unit.failed
+                result.analyses.append(Analysis(model, graph, mobility, ok, used_by))
+                if ok and not used_by:
+                    result.models.append(model)
+            finally:  # (a `continue` above passes here too)
+                if result.settings and mech.name.name == result.settings_target:
+                    self._about_settings(result.settings, start)
         result.errors = self.diagnostics.error_count - before
         return result
 
@@ -223,6 +229,17 @@ class Session:
         found = {k: tuple(v) for k, v in users.items()}
         self._users = (len(self.resolver.files), found)
         return found
+
+    def _about_settings(self, settings: Sequence[Setting], first: int) -> None:
+        """Say on the errors from ``first`` on (a mechanism's) which params the command line
+        set: an error where the file uses a param may come from the value given there."""
+        given = ", ".join(f"`--param {s.name}={s.text}`" for s in settings)
+        note = f"compiled with {given} from the command line"
+        items = self.diagnostics.items
+        for i in range(first, len(items)):
+            d = items[i]
+            if d.is_error and note not in d.notes and d.span.file != settings[0].span.file:
+                items[i] = dataclasses.replace(d, notes=d.notes + (note,))
 
     def _about_parts(self, model: Model, first: int) -> None:
         """Point the diagnostics from ``first`` on that concern a used part to the use too."""

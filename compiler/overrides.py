@@ -9,7 +9,8 @@ target mechanism's param NAME (its range, `in LO .. HI`, stays and is checked as
 file-level param of its file, or, for ``USE.NAME``, sets the argument NAME of the `use` USE
 (checked as a use's argument is). A name that matches nothing is ``M0220`` (with the params
 there are and a "did you mean"), a value that is not one expression ``M0221``, a param set
-twice ``M0222`` (a warning: the last counts). It evaluates nothing itself and does not know
+twice ``M0222`` (a warning: the last counts). A value may name the mechanism's other params,
+never the one it replaces (``M0221``). It evaluates nothing itself and does not know
 the command line; the CLI hands it the strings.
 """
 
@@ -152,6 +153,13 @@ def apply_settings(unit: FileUnit, settings: Sequence[Setting], target: str | No
     file_params = {p.name.name: i for i, p in enumerate(unit.module.params)}
     new_file_params = list(unit.module.params)
     for path, s in last.items():
+        if len(path) == 1 and path[0] in set(own) | set(file_params) and any(
+                isinstance(e, ast.Name) and e.name == path[0] for e in ast.iter_exprs(s.value)):
+            diags.error("M0221", f"the value of `--param {s.name}` names `{s.name}` itself",
+                        s.span, "refers to itself",
+                        help=f"write the new value itself (the file's is replaced, not "
+                             f"reachable), e.g. `--param {s.name}=25mm`")
+            continue
         if len(path) == 1 and path[0] in own:
             param = body[own[path[0]]]
             assert isinstance(param, ast.Param)
