@@ -82,26 +82,23 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     if args.param and (len(args.paths) != 1 or (not stdin and Path(named[0]).is_dir())):
         return usage("--param sets the params of one file's mechanism: name one FILE")
-    data = None
-    if stdin:
-        data = read_stdin(args)
-        if data is None:
-            return EXIT_ERRORS
+    if args.mechanism is not None and not args.param:
+        return usage("check --mechanism NAME chooses the mechanism --param sets; without "
+                     "--param it has nothing to choose (check reports every mechanism)")
     session = Session(import_roots(args, named + (["."] if stdin else [])))
+    data = read_stdin(args, session.sources, session.diagnostics) if stdin else None
     settings = parse_settings(args.param, session.sources, session.diagnostics) \
         if args.param else []
-    if not session.diagnostics.has_errors:
-        if settings:
-            if stdin:
-                assert data is not None
-                add_stdin(session, data, settings, args.mechanism)
-            else:
-                session.add_file(files[0], str(files[0]), params=settings,
-                                 mechanism=args.mechanism)
-        else:
-            session.add_files(files)
-            if data is not None:
-                add_stdin(session, data)
+    if not args.param:
+        session.add_files(files)
+        if data is not None:
+            add_stdin(session, data)
+    elif not session.diagnostics.has_errors:  # (settings that do not parse: nothing compiled)
+        if data is not None:
+            add_stdin(session, data, settings, args.mechanism)
+        elif files:
+            session.add_file(files[0], str(files[0]), params=settings,
+                             mechanism=args.mechanism)
     result = session.result()
     if settings and result.files and result.files[0].settings_target is None and \
             not result.diagnostics.has_errors:

@@ -312,12 +312,17 @@ def compile_one(args: argparse.Namespace,
     return result, chosen
 
 
-def read_stdin(args: argparse.Namespace) -> bytes | None:
+def read_stdin(args: argparse.Namespace, sources: Any = None,
+               diags: Any = None) -> bytes | None:
     """Standard input's bytes, read as a file is: at most one byte over ``MAX_FILE_BYTES``
-    (enough for M0003). None after M0004 when it cannot be read (closed, a folder)."""
+    (enough for M0003). None after M0004 when it cannot be read (closed, a folder): added to
+    ``sources`` and ``diags`` when given (a session's, so that every output format has it),
+    else printed."""
     import errno
 
+    from ..compiler.diagnostics import Diagnostic, Diagnostics
     from ..compiler.reading import MAX_FILE_BYTES
+    from ..compiler.source import SourceMap, Span
 
     stream = getattr(sys.stdin, "buffer", None)
     try:
@@ -329,19 +334,20 @@ def read_stdin(args: argparse.Namespace) -> bytes | None:
         data: bytes = stream.read(MAX_FILE_BYTES + 1)
         return data
     except (OSError, ValueError) as exc:  # (ValueError: a closed file object)
-        from ..compiler.diagnostics import Diagnostic
-        from ..compiler.render import print_diagnostics
-        from ..compiler.source import SourceMap, Span
-
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else \
             "standard input is closed"
-        sources = SourceMap()
+        shown = sources is None
+        if shown:
+            sources, diags = SourceMap(), Diagnostics()
         sf = sources.add(STDIN, "")
-        print_diagnostics([Diagnostic("M0004", f"cannot read `{STDIN}`: {reason}",
-                                      Span(sf.id, 0, 0), snippet=False,
-                                      help="pipe the file in (`mechc check - < FILE`), or "
-                                           "name the file instead of `-`")],
-                          sources, sys.stderr, color=use_color(args.color, sys.stderr))
+        diags.add(Diagnostic("M0004", f"cannot read `{STDIN}`: {reason}", Span(sf.id, 0, 0),
+                             snippet=False, help="pipe the file in (`mechc check - < FILE`), "
+                                                 "or name the file instead of `-`"))
+        if shown:
+            from ..compiler.render import print_diagnostics
+
+            print_diagnostics(diags.sorted(), sources, sys.stderr,
+                              color=use_color(args.color, sys.stderr))
         return None
 
 
