@@ -10,7 +10,9 @@ file-level param of its file, or, for ``USE.NAME``, sets the argument NAME of th
 (checked as a use's argument is). A name that matches nothing is ``M0220`` (with the params
 there are and a "did you mean"), a value that is not one expression ``M0221``, a param set
 twice ``M0222`` (a warning: the last counts). A value may name the mechanism's other params,
-never the one it replaces (``M0221``). It evaluates nothing itself and does not know
+never the one it replaces (``M0221``). A constant of another kind than the file's constant
+value (an angle for a length) is ``M0403`` (``M0408`` for a vector, ``M0402`` for a plain
+number where the file has an angle, a time or a speed) at the command line. It does not know
 the command line; the CLI hands it the strings.
 """
 
@@ -24,10 +26,13 @@ from typing import TYPE_CHECKING
 
 from . import ast
 from .diagnostics import Diagnostic, Diagnostics, Label, Severity
+from .evaluate import Evaluator
 from .imports import FileUnit
 from .parse import parse_source
 from .source import SourceFile, SourceMap, Span
 from .suggest import closest
+from .units import LENGTH, NONE
+from .values import EvalFail, Value, Vec
 
 if TYPE_CHECKING:
     from .resolve import Resolver
@@ -163,10 +168,12 @@ def apply_settings(unit: FileUnit, settings: Sequence[Setting], target: str | No
         if len(path) == 1 and path[0] in own:
             param = body[own[path[0]]]
             assert isinstance(param, ast.Param)
-            body[own[path[0]]] = dataclasses.replace(param, value=s.value)
+            if _same_kind(param, s, resolver):
+                body[own[path[0]]] = dataclasses.replace(param, value=s.value)
         elif len(path) == 1 and path[0] in file_params:
             i = file_params[path[0]]
-            new_file_params[i] = dataclasses.replace(new_file_params[i], value=s.value)
+            if _same_kind(new_file_params[i], s, resolver):
+                new_file_params[i] = dataclasses.replace(new_file_params[i], value=s.value)
         elif len(path) == 2 and path[0] in uses:
             use = body[uses[path[0]]]
             assert isinstance(use, ast.UseDecl)
@@ -205,6 +212,49 @@ def apply_settings(unit: FileUnit, settings: Sequence[Setting], target: str | No
         if diags.error_count > before:
             unit.failed = True
     return name
+
+
+def _kind(expr: ast.Expr, resolver: Resolver) -> Value | None:
+    """The value of ``expr`` when it names nothing (a number with its unit, arithmetic,
+    functions), else None; nothing is reported."""
+    def no_names(name: str, span: Span) -> Value:
+        raise EvalFail()
+
+    try:
+        return Evaluator("mm", no_names, Diagnostics(), resolver.sources).eval(expr)
+    except (EvalFail, RecursionError):
+        return None
+
+
+def _same_kind(param: ast.Param, s: Setting, resolver: Resolver) -> bool:
+    """Whether the value set is the same kind of quantity as the file's (when both are
+    constants that name nothing, and neither is a plain number, which takes the unit of where
+    it is used); M0403 when not. A param with a range is checked against its range instead."""
+    if param.low is not None:
+        return True
+    old, new = _kind(param.value, resolver), _kind(s.value, resolver)
+    if old is None or new is None:
+        return True
+    if isinstance(old, Vec) != isinstance(new, Vec):
+        was, given = ("a vector", "a number") if isinstance(old, Vec) else ("a number",
+                                                                           "a vector")
+        code = "M0408"
+    elif old.dim == new.dim or (old.dim in (NONE, LENGTH) and new.dim in (NONE, LENGTH)):
+        return True  # (a plain number is a length in the mechanism's unit, as in the file)
+    elif new.dim == NONE:
+        was = old.dim.describe()
+        resolver.diags.error("M0402", f"`--param {s.name}` needs a unit: `{s.name}` is {was}",
+                             s.value.span, "a plain number",
+                             secondary=[Label(param.value.span, f"{was} in the file")],
+                             help=f"write `{s.name}` with its unit, as the file does")
+        return False
+    else:
+        was, given, code = old.dim.describe(), new.dim.describe(), "M0403"
+    resolver.diags.error(code, f"`--param {s.name}` gives {given}, but `{s.name}` is {was}",
+                         s.value.span, given,
+                         secondary=[Label(param.value.span, f"{was} in the file")],
+                         help=f"give `{s.name}` {was}, with its unit")
+    return False
 
 
 def _part_params(unit: FileUnit, use: ast.UseDecl) -> list[str] | None:

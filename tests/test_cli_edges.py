@@ -354,6 +354,8 @@ BAD_NUMBERS = [
     ("run", "--duration", "0"), ("run", "--duration", "1e-400"), ("run", "--duration", "abc"),
     ("run", "--steps", "1e30"), ("run", "--steps", "2.5"), ("run", "--steps", "0"),
     ("run", "--steps", "-3"), ("run", "--steps", "nan"), ("run", "--steps", "50000001"),
+    ("run", "--steps", "1" + "0" * 400), ("run", "--steps", "9" * 5000),
+    ("run", "--duration", "1" + "0" * 400),
     ("animate", "--steps", "inf"), ("animate", "--duration", "-inf"),
     ("animate", "--fps", "0"), ("animate", "--fps", "inf"), ("animate", "--fps", "nan"),
     ("animate", "--fps", "1001"), ("animate", "--frames", "0"), ("animate", "--frames", "2.5"),

@@ -140,7 +140,7 @@ class Number:
                 else f"at least {_num(self.low)}") + u
         if self.high is not None:
             text += f" and at most {_num(self.high)}{u}"
-        return text
+        return text + ("" if self.integer or self.high is not None else ", finite")
 
     def check(self, value: object) -> int | float | str:
         """The value (from the parser's string, or a default already a number), or the
@@ -148,6 +148,8 @@ class Number:
         import math
 
         raw = value if isinstance(value, str) else repr(value)
+        if len(raw) > 40:  # (a pasted wall of digits is not repeated whole)
+            raw = raw[:20] + "…" + raw[-8:]
         kind = "a whole number" if self.integer else "a number"
         if isinstance(value, str):
             text = value.strip().replace("_", "")
@@ -157,11 +159,11 @@ class Number:
                 try:
                     number = float(text)
                 except ValueError:
-                    return f"{self.option} `{value}` is not {kind}: it must be {self.bounds()}"
+                    return f"{self.option} `{raw}` is not {kind}: it must be {self.bounds()}"
         else:
             number = float(value) if not isinstance(value, int) else value  # type: ignore[arg-type]
-        if not math.isfinite(number):
-            return f"{self.option} must be a finite number, {self.bounds()}, not {raw}"
+        if isinstance(number, float) and not math.isfinite(number):  # (an int is finite)
+            return f"{self.option} must be {self.bounds()}, not {raw}"
         if self.integer and number != int(number):
             return f"{self.option} must be a whole number, {self.bounds()}, not {raw}"
         if self.integer:
@@ -197,9 +199,9 @@ def sampling_usage(args: argparse.Namespace) -> int | None:
     return numbers_usage(
         args,
         Number("--steps", True, 1, MAX_STEPS,
-               rule=f"at least 1 and at most {MAX_STEPS:,} (mechc's most samples in one run; "
-                    "run in several shorter durations for more)"),
-        Number("--duration", False, 0, above=True, unit="s"))
+               rule=f"at least 1 and not more than mechc runs at once ({MAX_STEPS:,}): run "
+                    "in several shorter durations for more"),
+        Number("--duration", False, 0, above=True, rule="positive and finite (in seconds)"))
 
 
 def use_color(choice: str, stream: TextIO) -> bool:
