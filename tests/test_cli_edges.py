@@ -288,11 +288,21 @@ def test_check_shows_the_value_set():
     (["--param", "r=3 +"], "M0103", "<command line>:1:14"),
     (["--param", "r=3 mmm"], "M0104", "<command line>:1:13"),
     (["--param", "r=t"], "M0208", "<command line>"),
+    (["--param", "r=30deg"], "M0403", "`--param r` gives an angle, but `r` is a length"),
+    (["--param", "r=(1, 2)"], "M0408", "gives a vector"),
+    (["--param", "r=r*2"], "M0221", "names `r` itself"),
+    (["--param", "r=l/100 * 1 deg"], "M0403", "compiled with `--param r=l/100 * 1 deg`"),
 ])
 def test_bad_settings_are_diagnostics(args, code, needle):
     rc, _, err = invoke(["check", "--color", "never", str(SLIDER), *args])
     assert rc == 1 and f"[{code}]" in err and needle in err, err
     assert "Traceback" not in err
+
+
+def test_a_bare_number_for_an_angle_needs_a_unit():
+    rc, _, err = invoke(["check", "--color", "never", str(EXAMPLES / "hydraulic_boom.mech"),
+                         "--param", "boom_angle=0.5"])
+    assert rc == 1 and "[M0402]" in err and "<command line>:1:20" in err
 
 
 def test_a_setting_outside_the_range_has_the_files_code(tmp_path):
