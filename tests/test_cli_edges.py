@@ -373,6 +373,8 @@ BAD_NUMBERS = [
     ("animate", "--dpi", "-5"), ("animate", "--loop", "-1"), ("animate", "--loop", "1.5"),
     ("animate", "--loop", "70000"), ("animate", "--size", "0x0"),
     ("animate", "--size", "99999999999999999999x480"), ("animate", "--size", "nanxnan"),
+    ("animate", "--size", "9" * 5000 + "x480"), ("animate", "--size", "640x" + "9" * 5000),
+    ("animate", "--frame", "t=" + "9" * 5000), ("animate", "--steps", "9" * 5000),
     ("animate", "--frame", "t=nan"), ("animate", "--frame", "t=1e400"),
 ]
 

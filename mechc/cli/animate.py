@@ -135,9 +135,21 @@ _SIZE = re.compile(r"^\s*(\d+)\s*[x×X*]\s*(\d+)\s*$")
 _TIME = re.compile(r"^\s*(?:t\s*=\s*)?([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(?:s)?\s*$")
 
 
-def parse_size(text: str) -> tuple[int, int] | None:
+#: each side of --size, in pixels
+SIDE = Number("--size", True, 16, 8192, rule="16 to 8192 pixels")
+
+
+def parse_size(text: str) -> tuple[int, int] | str | None:
+    """(width, height) of `WxH`; None when it is not of that form, the usage error's message
+    when a side is out of bounds (checked by the validator every number goes through)."""
     m = _SIZE.match(text)
-    return (int(m.group(1)), int(m.group(2))) if m else None
+    if m is None:
+        return None
+    w, h = SIDE.check(m.group(1)), SIDE.check(m.group(2))
+    if isinstance(w, (str, float)) or isinstance(h, (str, float)):
+        shown = text.strip() if len(text.strip()) <= 40 else text.strip()[:20] + "…"
+        return f"--size {shown}: each side must be {SIDE.bounds()}"
+    return w, h
 
 
 def parse_time(text: str) -> float | None:
@@ -155,8 +167,8 @@ def run(args: argparse.Namespace) -> int:
     size = parse_size(args.size)
     if size is None:
         return usage(f"--size `{args.size}` is not WIDTHxHEIGHT in pixels, e.g. 640x480")
-    if not (16 <= size[0] <= 8192 and 16 <= size[1] <= 8192):
-        return usage(f"--size {size[0]}x{size[1]}: each side must be 16 to 8192 pixels")
+    if isinstance(size, str):
+        return usage(size)
     t_still = None
     if args.frame is not None:
         t_still = parse_time(args.frame)
