@@ -41,7 +41,7 @@ QUICK = ["--steps", "12", "--color", "never", "-q"]
 #: (the command's arguments before -o, the output's suffix, further arguments)
 WRITERS = {
     "run-npz": (["run", str(FOURBAR), *QUICK], ".npz", []),
-    "run-csv": (["run", str(FOURBAR), *QUICK, "--format", "csv"], ".npz", []),
+    "run-csv": (["run", str(FOURBAR), *QUICK, "--format", "csv"], ".csv", []),
     "animate-gif": (["animate", str(FOURBAR), *QUICK, "--size", "40x30"], ".gif", []),
     "animate-html": (["animate", str(FOURBAR), *QUICK, "--size", "40x30"], ".html", []),
     "animate-png": (["animate", str(FOURBAR), *QUICK, "--size", "40x30", "--frame", "0"],
@@ -89,11 +89,11 @@ def test_an_output_that_is_a_folder_is_m0702(writer, tmp_path, capsys):
     assert (out / "keep").read_text() == "mine"
 
 
-def test_a_csv_name_that_is_a_folder_stops_before_the_npz(tmp_path, capsys):
-    (tmp_path / "x.csv").mkdir()
+def test_csv_and_an_npz_name_is_a_usage_error_before_anything_is_written(tmp_path, capsys):
+    # (--format csv writes the CSV instead of the .npz: there is no second file to refuse)
     rc, err = _run(capsys, [*WRITERS["run-csv"][0], "-o", str(tmp_path / "x.npz")])
-    _is_m0702(rc, err, tmp_path / "x.csv", "it is a folder")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.csv"]
+    assert rc == 2 and "--format csv does not write" in err
+    assert list(tmp_path.iterdir()) == []
 
 
 class _FillsUp:
