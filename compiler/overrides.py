@@ -120,13 +120,17 @@ def parse_settings(raws: Sequence[str], sources: SourceMap,
 
 def default_target(unit: FileUnit) -> str | None:
     """The mechanism `mechc` runs when no --mechanism is given, read off the syntax: the last
-    one of the file that no other mechanism of it uses as a part (else the last one)."""
+    one of the file that is not a part (one without a drive that another of the file uses),
+    else the last one. (``mechc.cli.common.choose`` decides on the compiled Analyses; the CLI
+    says so, should the two ever differ.)"""
     if unit.module is None or not unit.module.mechanisms:
         return None
     mechs = unit.module.mechanisms
     used = {st.part.name for m in mechs for st in m.body
             if isinstance(st, ast.UseDecl) and st.part.name != m.name.name}
-    free = [m for m in mechs if m.name.name not in used]
+    # (a mechanism with a drive of its own is no part, even when another uses it)
+    free = [m for m in mechs if m.name.name not in used
+            or any(isinstance(st, ast.DriveDecl) for st in m.body)]
     return (free or list(mechs))[-1].name.name
 
 

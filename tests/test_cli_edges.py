@@ -460,3 +460,38 @@ def test_each_help_example_runs(command, line, example_folder, tmp_path):
         assert "M0701" in r.stderr
     assert r.returncode == expected, f"`{line}`: exit {r.returncode}\n{r.stderr}"
     assert "Traceback" not in r.stderr
+
+
+PART_LAST = """\
+mechanism machine {
+    param arm = 20 mm
+    ground O = (0, 0)
+    use c = crank(O = O, len = arm)
+    drive m rotary at O from ground to c.A { speed 60 rpm }
+}
+
+mechanism crank {
+    param len = 10 mm
+    ground O = (0, 0)
+    joint  A = (0, len)
+    link bar = [O, A]
+}
+"""
+
+
+def test_param_goes_to_the_mechanism_that_runs_not_to_a_part_after_it(tmp_path):
+    f = tmp_path / "m.mech"
+    f.write_text(PART_LAST)
+    code, out, err = invoke(["check", str(f), "--param", "arm=25mm"])
+    assert code == 0 and "--param arm = 25mm (25 mm)" in out, err
+    rc, _, err = invoke(["check", str(f), "--param", "len=25mm"])
+    assert rc == 1 and "`machine` has no param `len`" in err
+    P, names, _ = _run_positions(tmp_path, f, "--steps", "4", "--param", "arm=25mm")
+    assert np.allclose(np.hypot(*P[:, names.index("c.A")].T), 25.0)
+
+
+def test_a_part_param_replaces_what_the_use_gives(tmp_path):
+    f = tmp_path / "m.mech"
+    f.write_text(PART_LAST)
+    P, names, _ = _run_positions(tmp_path, f, "--steps", "4", "--param", "c.len=30mm")
+    assert np.allclose(np.hypot(*P[:, names.index("c.A")].T), 30.0)
