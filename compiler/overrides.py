@@ -95,7 +95,15 @@ def parse_settings(raws: Sequence[str], sources: SourceMap,
         eq = len(_PREFIX) + raw.index("=")
         # the same line with `--param NAME` turned into `param ppp…`: the value keeps its
         # offset, so every span of it points into what was typed
-        text = " " * start + "param " + "p" * (eq - len("param ")) + "=" + line[eq + 1:]
+        shown = line[eq + 1:]
+        inner = shown.strip()
+        if len(inner) >= 2 and inner[0] == inner[-1] and inner[0] in "\"'":
+            # quotes that reached mechc (no shell took them off): `r="25 mm"` is `r=25 mm`,
+            # as a string is never a param's value; blanked, so that offsets stay
+            at = shown.index(inner[0])
+            shown = shown[:at] + " " + inner[1:-1] + " " + shown[at + len(inner):]
+            value = inner[1:-1]
+        text = " " * start + "param " + "p" * (eq - len("param ")) + "=" + shown
         found = Diagnostics()
         module = parse_source(SourceFile(sf.id, sf.path, text), found)
         name_at = start + len(_PREFIX) + raw.index(name)

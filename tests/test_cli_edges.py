@@ -238,6 +238,7 @@ def _run_positions(tmp_path: Path, file: Path, *args: str) -> tuple[np.ndarray, 
 
 
 @pytest.mark.parametrize("value, r", [("30mm", 30.0), ("30 mm", 30.0), ("3 cm", 30.0),
+                                      ('"30 mm"', 30.0), ("'3 cm'", 30.0),
                                       ("2*3", 6.0), ("(10 + 5) * 2 mm", 30.0)])
 def test_a_param_set_on_the_command_line_moves_the_mechanism(value, r, tmp_path):
     P, names, Phi = _run_positions(tmp_path, SLIDER, "--steps", "12", "--param", f"r={value}")
