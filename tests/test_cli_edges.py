@@ -496,3 +496,62 @@ def test_a_part_param_replaces_what_the_use_gives(tmp_path):
     f.write_text(PART_LAST)
     P, names, _ = _run_positions(tmp_path, f, "--steps", "4", "--param", "c.len=30mm")
     assert np.allclose(np.hypot(*P[:, names.index("c.A")].T), 30.0)
+
+
+# ---- golden output of the edges ----------------------------------------------------------------
+# What these print is pinned in tests/golden/cli/edges/NAME.txt; accept a deliberate change with
+# `MECHC_UPDATE_GOLDEN=1 python3 -m pytest tests/test_cli_edges.py -k golden` and review the diff.
+
+GOLDEN = REPO / "tests" / "golden" / "cli" / "edges"
+UPDATE = os.environ.get("MECHC_UPDATE_GOLDEN", "") not in ("", "0")
+BROKEN = b"mechanism m {\n    ground O = (0, 0)\n    joint  A = (0, 1O)\n}\n"
+
+GOLDEN_CASES = {
+    "check_stdin": (["check", "-"], FOURBAR),
+    "check_stdin_error": (["check", "-"], BROKEN),
+    "check_stdin_json_error": (["check", "--format", "json", "-"], BROKEN),
+    "check_stdin_empty": (["check", "-"], b""),
+    "check_stdin_binary": (["check", "-"], b"mechanism m {\x00}\n"),
+    "fmt_check_stdin": (["fmt", "--check", "-"], FOURBAR.replace(b"    units mm", b"units mm")),
+    "plan_json_alias": (["plan", "--json", "examples/fourbar.mech"], None),
+    "run_stdin_without_o": (["run", "-"], FOURBAR),
+    "run_format_mismatch": (["run", "examples/fourbar.mech", "--format", "npz", "-o", "x.csv"],
+                            None),
+    "param_summary": (["check", "examples/uses_std.mech", "--param", "extension=2",
+                       "--param", "four.crank_length=21mm"], None),
+    "param_summary_json": (["check", "--format", "json", "examples/slider_crank.mech",
+                            "--param", "r=3 cm"], None),
+    "param_unknown": (["check", "examples/slider_crank.mech", "--param", "rr=30mm"], None),
+    "param_unknown_part_param": (["check", "examples/uses_std.mech", "--param",
+                                  "four.crank_lengt=21mm"], None),
+    "param_wrong_kind": (["check", "examples/slider_crank.mech", "--param", "r=30deg"], None),
+    "param_out_of_range": (["check", "examples/uses_std.mech", "--param",
+                            "four.crank_length=30mm"], None),
+    "param_syntax": (["check", "examples/slider_crank.mech", "--param", "r=(10 + 5) mm"], None),
+    "param_not_name_value": (["check", "examples/slider_crank.mech", "--param", "r"], None),
+    "steps_fraction": (["run", "examples/fourbar.mech", "--steps", "2.5"], None),
+    "steps_huge": (["run", "examples/fourbar.mech", "--steps", "1e30"], None),
+    "duration_nan": (["run", "examples/fourbar.mech", "--duration", "nan"], None),
+    "fps_inf": (["animate", "examples/fourbar.mech", "--fps", "inf"], None),
+}
+
+
+@pytest.mark.parametrize("name", sorted(GOLDEN_CASES))
+def test_golden_output(name, monkeypatch):
+    argv, stdin = GOLDEN_CASES[name]
+    monkeypatch.chdir(REPO)
+    monkeypatch.setenv("COLUMNS", "100")
+    monkeypatch.setenv("NO_COLOR", "1")
+    code, out, err = invoke(argv, stdin)
+    text = f"$ mechc {shlex.join(argv)}{' < (stdin)' if stdin is not None else ''}\n" \
+           f"# exit: {code}\n--- stdout\n{out}--- stderr\n{err}"
+    golden = GOLDEN / f"{name}.txt"
+    if UPDATE:
+        golden.parent.mkdir(parents=True, exist_ok=True)
+        golden.write_text(text, encoding="utf-8")
+    assert golden.exists(), f"no {golden.relative_to(REPO)}: run with MECHC_UPDATE_GOLDEN=1"
+    assert text == golden.read_text(encoding="utf-8")
+
+
+def test_no_stray_golden_files():
+    assert sorted(p.stem for p in GOLDEN.glob("*.txt")) == sorted(GOLDEN_CASES)

@@ -120,13 +120,15 @@ def _setting(text: str) -> str:
 
 class Number:
     """What a numeric option takes: a whole number (``integer``) or a finite real, from
-    ``low`` (excluded when ``above``) to ``high``; ``unit`` is said after the bounds and
-    ``rule`` replaces the wording of the bounds."""
+    ``low`` (excluded when ``above``) to ``high``; ``unit`` is said after the bounds,
+    ``rule`` replaces the wording of the bounds, and ``too_high`` is said after the message
+    of a value above ``high``."""
 
     def __init__(self, option: str, integer: bool, low: float, high: float | None = None, *,
-                 above: bool = False, unit: str = "", rule: str | None = None):
+                 above: bool = False, unit: str = "", rule: str | None = None,
+                 too_high: str | None = None):
         self.option, self.integer, self.low, self.high = option, integer, low, high
-        self.above, self.unit, self.rule = above, unit, rule
+        self.above, self.unit, self.rule, self.too_high = above, unit, rule, too_high
 
     @property
     def dest(self) -> str:
@@ -168,8 +170,10 @@ class Number:
             return f"{self.option} must be a whole number, {self.bounds()}, not {raw}"
         if self.integer:
             number = int(number)
-        if number < self.low or (self.above and number == self.low) or (
-                self.high is not None and number > self.high):
+        if self.high is not None and number > self.high:
+            return f"{self.option} must be {self.bounds()}, not {raw}" + (
+                f": {self.too_high}" if self.too_high else "")
+        if number < self.low or (self.above and number == self.low):
             return f"{self.option} must be {self.bounds()}, not {raw}"
         return number
 
@@ -199,8 +203,8 @@ def sampling_usage(args: argparse.Namespace) -> int | None:
     return numbers_usage(
         args,
         Number("--steps", True, 1, MAX_STEPS,
-               rule=f"at least 1 and not more than mechc runs at once ({MAX_STEPS:,}): run "
-                    "in several shorter durations for more"),
+               too_high=f"that is more than mechc runs at once ({MAX_STEPS:,}); run in "
+                        "several shorter durations"),
         Number("--duration", False, 0, above=True, rule="positive and finite (in seconds)"))
 
 
