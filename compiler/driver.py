@@ -7,6 +7,7 @@ current folder for text).
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -21,6 +22,7 @@ from .imports import FileUnit
 from .instance import annotate_parts
 from .lower import ConstraintGraph, lower
 from .model import Model
+from .overrides import Setting, apply_settings
 from .resolve import Resolver
 from .rigidity import Mobility, analyze_rigidity
 from .source import SourceMap, Span
@@ -64,6 +66,9 @@ class FileResult:
     analyses: list[Analysis] = field(default_factory=list)
     mechanisms: list[str] = field(default_factory=list)
     errors: int = 0
+    #: the params set from outside the file (``--param``) and the mechanism they went to
+    settings: tuple[Setting, ...] = ()
+    settings_target: str | None = None
 
 
 @dataclass
@@ -116,11 +121,15 @@ class Session:
         if not self._fixed_roots:
             self.resolver.add_root(folder)
 
-    def add_file(self, path: str | Path, display: str | None = None) -> FileResult:
+    def add_file(self, path: str | Path, display: str | None = None, *,
+                 params: Sequence[Setting] = (), mechanism: str | None = None) -> FileResult:
+        """Compile one file. ``params``: values set from outside the file for the mechanism
+        ``mechanism`` (default: the last one no other mechanism of the file uses), from
+        ``overrides.parse_settings``."""
         self._default_root(Path(path).absolute().parent)
         with _deep_enough():
             unit = self.resolver.load(path, display)
-            return self._finish(unit, display or str(path))
+            return self._finish(unit, display or str(path), params, mechanism)
 
     def add_files(self, paths: Iterable[str | Path]) -> list[FileResult]:
         """Check many files as one library: all are read first, so that a part (a mechanism
@@ -133,15 +142,24 @@ class Session:
             units = [(self.resolver.load(p, str(p)), str(p)) for p in paths]
             return [self._finish(u, name) for u, name in units]
 
-    def add_text(self, text: str, name: str = "<input>") -> FileResult:
+    def add_text(self, text: str, name: str = "<input>", *, params: Sequence[Setting] = (),
+                 mechanism: str | None = None) -> FileResult:
+        """Compile source text (``params`` and ``mechanism`` as for ``add_file``)."""
         self._default_root(Path.cwd())
         with _deep_enough():
-            return self._finish(self.resolver.load_text(text, name), name)
+            return self._finish(self.resolver.load_text(text, name), name, params, mechanism)
 
-    def _finish(self, unit: FileUnit, name: str) -> FileResult:
+    def _finish(self, unit: FileUnit, name: str, params: Sequence[Setting] = (),
+                mechanism: str | None = None) -> FileResult:
         before = self.diagnostics.error_count
         result = FileResult(unit.sf.path if unit.sf is not None else name)
         self.files.append(result)
+        if params and unit.module is not None:
+            result.settings = tuple(params)
+            result.settings_target = apply_settings(unit, params, mechanism, self.resolver)
+            if self.diagnostics.error_count > before:  # a setting went nowhere: stop here
+                result.errors = self.diagnostics.error_count - before
+                return result
         if unit.module is None:
             result.errors = self.diagnostics.error_count - before + (1 if unit.failed else 0)
             return result
@@ -156,30 +174,35 @@ class Session:
             if unit.mechanisms.get(mech.name.name) is not mech:
                 continue  # a second mechanism of the same name: reported as M0202
             result.mechanisms.append(mech.name.name)
-            mark = self.diagnostics.errors_seen
-            model = self.resolver.mechanism(unit, mech)
-            if model is None:
-                continue
-            first = len(self.diagnostics.items)
-            check_model(model, self.diagnostics)
-            if self.diagnostics.errors_seen > mark:
+            start = len(self.diagnostics.items)
+            try:
+                mark = self.diagnostics.errors_seen
+                model = self.resolver.mechanism(unit, mech)
+                if model is None:
+                    continue
+                first = len(self.diagnostics.items)
+                check_model(model, self.diagnostics)
+                if self.diagnostics.errors_seen > mark:
+                    self._about_parts(model, first)
+                    continue
+                graph = lower(model)
+                used_by = users.get(id(mech), ()) if not model.drives else ()
+                if used_by:
+                    found = Diagnostics()
+                    mobility = analyze_rigidity(model, graph, found)
+                    self.diagnostics.extend(d for d in found if d.code not in ("M0301", "M0308"))
+                else:
+                    mobility = analyze_rigidity(model, graph, self.diagnostics)
                 self._about_parts(model, first)
-                continue
-            graph = lower(model)
-            used_by = users.get(id(mech), ()) if not model.drives else ()
-            if used_by:
-                found = Diagnostics()
-                mobility = analyze_rigidity(model, graph, found)
-                self.diagnostics.extend(d for d in found if d.code not in ("M0301", "M0308"))
-            else:
-                mobility = analyze_rigidity(model, graph, self.diagnostics)
-            self._about_parts(model, first)
-            # a mechanism is ok only if its file is: an import that failed (or a file-level
-            # param in error) is an error of every mechanism in the file
-            ok = self.diagnostics.errors_seen == mark and not unit.failed
-            result.analyses.append(Analysis(model, graph, mobility, ok, used_by))
-            if ok and not used_by:
-                result.models.append(model)
+                # a mechanism is ok only if its file is: an import that failed (or a file-level
+                # param in error) is an error of every mechanism in the file
+                ok = self.diagnostics.errors_seen == mark and not unit.failed
+                result.analyses.append(Analysis(model, graph, mobility, ok, used_by))
+                if ok and not used_by:
+                    result.models.append(model)
+            finally:  # (a `continue` above passes here too)
+                if result.settings and mech.name.name == result.settings_target:
+                    self._about_settings(result.settings, start)
         result.errors = self.diagnostics.error_count - before
         return result
 
@@ -206,6 +229,17 @@ class Session:
         found = {k: tuple(v) for k, v in users.items()}
         self._users = (len(self.resolver.files), found)
         return found
+
+    def _about_settings(self, settings: Sequence[Setting], first: int) -> None:
+        """Say on the errors from ``first`` on (a mechanism's) which params the command line
+        set: an error where the file uses a param may come from the value given there."""
+        given = ", ".join(f"`--param {s.name}={s.text}`" for s in settings)
+        note = f"compiled with {given} from the command line"
+        items = self.diagnostics.items
+        for i in range(first, len(items)):
+            d = items[i]
+            if d.is_error and note not in d.notes and d.span.file != settings[0].span.file:
+                items[i] = dataclasses.replace(d, notes=d.notes + (note,))
 
     def _about_parts(self, model: Model, first: int) -> None:
         """Point the diagnostics from ``first`` on that concern a used part to the use too."""
