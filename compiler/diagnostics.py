@@ -216,6 +216,8 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0413", "LawTooDeep", "a drive schedule nested deeper than the runtime evaluates"),
     ("M0414", "IllConditionedIntersection",
      "an intersection double precision cannot place (centers too close for the radii)"),
+    ("M0415", "RadiansFromBareNumber",
+     "a bare number given to `sin`, `cos` or `tan` is read as radians (a warning)"),
     ("M0501", "PointOnNoBody", "a point that belongs to no body"),
     ("M0502", "TracerOnSeveralBodies", "a tracer `point` on more than one body"),
     ("M0503", "LinkTooFewPoints", "a link with fewer than two points"),

@@ -22,7 +22,7 @@ from .constructions import Constructions
 from .diagnostics import Diagnostics, Label
 from .functions import FunctionCalls
 from .source import SourceMap, Span
-from .units import NONE, TIME, Dim, unit_factor
+from .units import ANGLE, LENGTH, NONE, TIME, Dim, unit_factor
 from .units import UNITS as UNIT_TABLE
 from .values import Scalar, Value, Vec, dotted_name, fmt
 
@@ -52,10 +52,12 @@ class Evaluator(FunctionCalls, Constructions):
         self.time = time
         self.initial = initial
         self.where = where
+        self.nodes: dict[tuple[int, int, int], ast.Expr] = {}
 
     def eval(self, e: ast.Expr) -> Value:
         """The value of ``e``; a value that is not finite (an overflow, a vector's too) is an
         error here, at the expression that made it, never a NaN passed on to the sketch."""
+        self.nodes[(e.span.file, e.span.start, e.span.end)] = e
         v = self._eval(e)
         if isinstance(v, Vec):
             if not (math.isfinite(v.x) and math.isfinite(v.y)):
@@ -94,18 +96,20 @@ class Evaluator(FunctionCalls, Constructions):
                     if not (comp.dim.is_none or comp.dim.is_pure_length):
                         raise self.fail("M0403", f"the {axis} of a vector must be a length, "
                                                  f"found {comp.dim.describe()}", span,
-                                        comp.dim.describe(),
-                                        help="positions are lengths; for a point at an angle "
-                                             "write `polar(r, angle)`")
+                                        comp.dim.describe(), help=self._vector_help(e, xs, ys,
+                                                                                    span, comp))
                 if not (xs.const and ys.const):
                     span = e.x.span if not xs.const else e.y.span
                     raise self.fail("M0409", "a vector cannot depend on the time `t`", span,
-                                    "depends on `t`", help="drive laws are single numbers")
+                                    "depends on `t`",
+                                    help=f"`{self.src(span)}` changes with `t`, but points are "
+                                         "the sketch: only a drive's law may use `t`")
                 xs, ys = self.unify(xs, ys, e.span, e.x.span, e.y.span, "the x and y of a vector")
                 return Vec(xs.number, ys.number, xs.dim, xs.bare and ys.bare)
             case ast.ListExpr():
                 raise self.fail("M0408", "a list can only be an `interp` table", e.span,
-                                "a list", help="write `interp(t, [t0, t1], [v0, v1])`")
+                                "a list", help=f"write `interp(t, {self.src(e.span)}, "
+                                               "[v0, v1, ...])`")
             case ast.Call():
                 return self.call(e)
             case ast.Intersect():
@@ -152,8 +156,9 @@ class Evaluator(FunctionCalls, Constructions):
         if not isinstance(base, Vec):
             raise self.fail("M0408", f"`.{e.attr.name}` needs a point or vector, not a number",
                             e.base.span, "a single number",
-                            help=f"write a point's name before `.{e.attr.name}`, as in "
-                                 f"`A.{e.attr.name}`")
+                            help=f"`{self.src(e.base.span)}` is a number already: drop the "
+                                 f"`.{e.attr.name}` after it, or write a point's name before "
+                                 f"`.{e.attr.name}`")
         return Scalar(base.x if e.attr.name == "x" else base.y, base.dim, None, base.bare)
 
     def binary(self, e: ast.Binary) -> Value:
@@ -166,6 +171,7 @@ class Evaluator(FunctionCalls, Constructions):
         self._check_compound(base)
         a = self.eval(base.left)
         for node in reversed(spine):
+            self.nodes[(node.span.file, node.span.start, node.span.end)] = node
             if node is not base:
                 self._check_compound(node)
             a = self._combine(node, a, self.eval(node.right))
@@ -185,7 +191,7 @@ class Evaluator(FunctionCalls, Constructions):
                                              "number and a vector", e.op_span, "",
                                     secondary=[Label(e.left.span, _kind(a)),
                                                Label(e.right.span, _kind(b))],
-                                    help="add vectors to vectors, e.g. `A + (10, 0)`")
+                                    help=self._vector_sum_help(e, isinstance(a, Vec)))
                 ax, _ = self.unify(Scalar(a.x, a.dim, None, a.bare),
                                    Scalar(b.x, b.dim, None, b.bare),
                                    e.op_span, e.left.span, e.right.span, "a sum")
@@ -203,14 +209,17 @@ class Evaluator(FunctionCalls, Constructions):
                 v, s, s_span = b, a, e.left.span
             else:
                 raise self.fail("M0408", "cannot multiply two vectors", e.op_span, "",
-                                help="use `dist(P, Q)` for a distance or `.x`/`.y` for a "
-                                     "component")
+                                help=f"for a distance write `dist({self.src(e.left.span)}, "
+                                     f"{self.src(e.right.span)})`; for a product of components "
+                                     "use `.x` and `.y`")
             k = self.const(s, s_span, "a vector's scale")
             return Vec(v.x * k, v.y * k, v.dim * s.dim, v.bare and s.bare)
         if op == "/":
             if isinstance(b, Vec):
                 raise self.fail("M0408", "cannot divide by a vector", e.right.span, "a vector",
-                                help="divide by a number, or by a length such as `dist(P, Q)`")
+                                help=f"`{self.src(e.right.span)}` is a vector: divide by a "
+                                     "number, or by a length such as "
+                                     f"`dist(O, {self._operand(e.right.span)})`")
             if b.const and b.value == 0:
                 raise self.fail("M0404", "division by zero", e.right.span, "this is zero",
                                 help="divide by a value that is not zero")
@@ -220,12 +229,14 @@ class Evaluator(FunctionCalls, Constructions):
             return self._arith("div", a, b, a.dim / b.dim, e)
         if op == "^":
             if isinstance(a, Vec) or isinstance(b, Vec):
+                vec = e.left if isinstance(a, Vec) else e.right
                 raise self.fail("M0408", "`^` takes numbers, not vectors", e.op_span, "",
-                                help="for a vector's length write `dist(P, Q)`")
+                                help=f"`{self.src(vec.span)}` is a vector: take a component "
+                                     "(`.x`, `.y`) or a length (`dist(P, Q)`)")
             if not b.dim.is_none:
                 raise self.fail("M0403", f"an exponent must be a plain number, found "
                                          f"{b.dim.describe()}", e.right.span, b.dim.describe(),
-                                help="write the exponent without a unit, e.g. `r^2`")
+                                help=self._exponent_help(e, b))
             if a.dim.is_none:
                 return self._arith("pow", a, b, NONE, e)
             n = self.const(b, e.right.span, "the exponent of a quantity with a unit")
@@ -234,9 +245,11 @@ class Evaluator(FunctionCalls, Constructions):
                 if n * 2 == int(n * 2) and root is not None:
                     dim = root ** int(n * 2)
                 else:
+                    _, base = self.cancel(e.left.span, a.dim)
                     raise self.fail("M0403", f"{a.dim.describe()} raised to {fmt(n)} has no "
                                              "unit", e.right.span, "not a whole number",
-                                    help="raise only plain numbers to fractional powers")
+                                    help="raise only plain numbers to fractional powers: "
+                                         f"`({base})^{self.src(e.right.span)}`")
             else:
                 dim = a.dim ** int(n)
             return self._arith("pow", a, b, dim, e)
@@ -290,6 +303,32 @@ class Evaluator(FunctionCalls, Constructions):
             return Scalar(self.checked(float(r), e.span), dim, None, bare)
         return Scalar(None, dim, (op, a.law, b.law), bare)
 
+
+
+    def _vector_help(self, e: ast.Vector, xs: Scalar, ys: Scalar, span: Span,
+                     comp: Scalar) -> str:
+        """A vector with a component that is not a length: `(10, 90 deg)` meant `polar`."""
+        other = xs if comp is ys else ys
+        if comp.dim == ANGLE and (other.dim.is_none or other.dim.is_pure_length):
+            r, a = (e.x, e.y) if comp is ys else (e.y, e.x)
+            return f"for a point at an angle write `polar({self.src(r.span)}, " \
+                   f"{self.src(a.span)})`"
+        words, text = self.convert(span, comp.dim, LENGTH)
+        return f"positions are lengths; {words}: `{self.rewrite(e.span, {span: text})}`"
+
+    def _vector_sum_help(self, e: ast.Binary, left_is_vec: bool) -> str:
+        num = e.right if left_is_vec else e.left
+        text = self.rewrite(e.span, {num.span: f"({self.src(num.span)}, 0)"})
+        return f"`{self.src(num.span)}` is a number: add vectors to vectors, e.g. `{text}`"
+
+    def _exponent_help(self, e: ast.Binary, b: Scalar) -> str:
+        n = self.node(e.right.span)
+        if isinstance(n, ast.Number) and n.unit is not None:
+            return f"write the exponent without a unit: " \
+                   f"`{self.rewrite(e.span, {n.span: fmt(n.value)})}`"
+        words, text = self.cancel(e.right.span, b.dim)
+        return f"the exponent must be a plain number; {words}: " \
+               f"`{self.rewrite(e.span, {e.right.span: '(' + text + ')'})}`"
 
 
 def _kind(v: Value) -> str:
