@@ -48,7 +48,9 @@ class Constructions(DimensionRules):
         if not (isinstance(e, ast.Call) and e.func.name in ("circle", "line")):
             raise self.fail("M0411", "`intersect` takes `circle(C, r)` and `line(P, Q)` shapes",
                             e.span, "not a circle or line",
-                            help="write `intersect(circle(A, 30), circle(B, 40), left)`")
+                            help=f"for a circle around `{self.src(e.span)}` write "
+                                 f"`circle({self.src(e.span)}, r)`; for a line through it, "
+                                 f"`line({self.src(e.span)}, Q)`")
         if len(e.args) != 2:
             raise self.fail("M0212", f"`{e.func.name}` takes 2 arguments, found {len(e.args)}",
                             e.span, f"{len(e.args)} given",
@@ -61,14 +63,19 @@ class Constructions(DimensionRules):
             if r <= 0:
                 raise self.fail("M0404", f"a circle's radius must be positive, found "
                                          f"{fmt_len(r, self.unit)}", e.args[1].span,
-                                "not positive", help="give the circle a positive radius")
+                                "not positive",
+                                help="give the circle a positive radius"
+                                     + (f": `{self.rewrite(e.span, {e.args[1].span: fmt(-r)})}`"
+                                        if r < 0 else ""))
             return _Circle(c, r, e)
         p = self.expect_vec(a, e.args[0].span, "the first point of a line")
         q = self.expect_vec(b, e.args[1].span, "the second point of a line")
         if math.hypot(q.x - p.x, q.y - p.y) == 0:
             raise self.fail("M0412", "a line through two points at the same place", e.span,
                             "both points are at "
-                            f"({fmt(p.x)}, {fmt(p.y)})", help="give the line two distinct points")
+                            f"({fmt(p.x)}, {fmt(p.y)})",
+                            help=f"`{self.src(e.args[0].span)}` and `{self.src(e.args[1].span)}` "
+                                 "are the same place: give the line two distinct points")
         return _Line(p, q, e)
 
     def intersect(self, e: ast.Intersect) -> Vec:
@@ -161,14 +168,25 @@ class Constructions(DimensionRules):
                             notes=[f"`left` of the line from the first center to the second is "
                                    f"({fmt(left.x)}, {fmt(left.y)}); `right` is "
                                    f"({fmt(right.x)}, {fmt(right.y)})"],
-                            help="add `, left`, `, right` or `, near (x, y)` before the closing "
-                                 "`)`")
+                            help=f"add `, left`, `, right` or `, near (x, y)` before the closing "
+                                 f"`)`: `{self._with_pick(e, 'left')}`")
         if pick.kind == "left":
             return left
         if pick.kind == "right":
             return right
         assert near is not None  # the pick is `near`: its point was evaluated
         return _nearest(near, left, right)
+
+    def _with_pick(self, e: ast.Intersect, pick: str) -> str:
+        """The intersection as written, with ``pick`` added before its closing bracket."""
+        text = self.src(e.span)
+        return f"{text[:-1].rstrip()}, {pick})" if text.endswith(")") else text
+
+    def _with_pick_near(self, e: ast.Intersect, b: Vec) -> str:
+        near = f"near ({fmt(b.x)}, {fmt(b.y)})"
+        if e.pick is not None:
+            return self.rewrite(e.span, {e.pick.span: near})
+        return self._with_pick(e, near)
 
     def _circle_line(self, e: ast.Intersect, circle: _Circle, line: _Line,
                      near: Vec | None) -> Vec:
@@ -205,7 +223,8 @@ class Constructions(DimensionRules):
                             "which solution?",
                             notes=[f"the solutions are ({fmt(a.x)}, {fmt(a.y)}) and "
                                    f"({fmt(b.x)}, {fmt(b.y)})"],
-                            help=f"write `near ({fmt(b.x)}, {fmt(b.y)})` for the second one")
+                            help=f"write `near ({fmt(b.x)}, {fmt(b.y)})` for the second one: "
+                                 f"`{self._with_pick_near(e, b)}`")
         assert near is not None  # the pick is `near`: its point was evaluated
         return _nearest(near, a, b)
 

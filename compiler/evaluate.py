@@ -63,7 +63,7 @@ class Evaluator(FunctionCalls, Constructions):
             if not (math.isfinite(v.x) and math.isfinite(v.y)):
                 raise self.fail("M0404", "the result is not a finite number", e.span,
                                 f"overflows: ({fmt(v.x)}, {fmt(v.y)})",
-                                help="check the magnitudes in this expression")
+                                help=f"check the magnitudes in `{self.src(e.span)}`")
         elif v.value is not None:
             self.checked(v.value, e.span)
         return v
@@ -222,7 +222,8 @@ class Evaluator(FunctionCalls, Constructions):
                                      f"`dist(O, {self._operand(e.right.span)})`")
             if b.const and b.value == 0:
                 raise self.fail("M0404", "division by zero", e.right.span, "this is zero",
-                                help="divide by a value that is not zero")
+                                help=f"`{self.src(e.right.span)}` is zero: divide by a value "
+                                     "that is not zero")
             if isinstance(a, Vec):
                 k = self.const(b, e.right.span, "a vector's divisor")
                 return Vec(a.x / k, a.y / k, a.dim / b.dim, a.bare and b.bare)
@@ -292,14 +293,17 @@ class Evaluator(FunctionCalls, Constructions):
                         raise self.fail("M0404", f"a negative number ({fmt(x)}) raised to a "
                                                  f"fractional power ({fmt(y)})", e.span,
                                         "no real result",
-                                        help="raise only positive numbers to fractional powers")
+                                        help=f"`{self.src(e.left.span)}` is negative: raise "
+                                             "only positive numbers to fractional powers")
                     if x == 0 and y < 0:
                         raise self.fail("M0404", "zero raised to a negative power", e.span,
-                                        "division by zero", help="check the base and exponent")
+                                        "division by zero",
+                                        help=f"`{self.src(e.left.span)}` is zero: check the base "
+                                             "and the exponent")
                     r = x ** y
             except OverflowError:
                 raise self.fail("M0404", "the result is too large", e.span, "overflows",
-                                help="check the magnitudes in this expression") from None
+                                help=f"check the magnitudes in `{self.src(e.span)}`") from None
             return Scalar(self.checked(float(r), e.span), dim, None, bare)
         return Scalar(None, dim, (op, a.law, b.law), bare)
 

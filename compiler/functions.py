@@ -124,7 +124,8 @@ class FunctionCalls(DimensionRules):
         if kind == "shape":
             raise self.fail("M0411", f"`{name}(...)` only describes a shape inside `intersect`",
                             e.span, "a shape, not a value",
-                            help="write `intersect(circle(A, 30), circle(B, 40), left)`")
+                            help=f"use it inside an intersection: `intersect({self.src(e.span)}, "
+                                 "circle(B, 40), left)`")
         if kind == "table":
             return self.interp(e)
         args = [self.eval(a) for a in e.args]
@@ -259,22 +260,28 @@ class FunctionCalls(DimensionRules):
             if name == "sqrt" and x < 0:
                 raise self.fail("M0404", f"the square root of a negative number ({fmt(x)})",
                                 e.args[0].span, "negative",
-                                help="check the signs of the terms under the root")
+                                help=f"`{self.src(e.args[0].span)}` is {fmt(x)}: check the "
+                                     "signs of the terms under the root")
             if name == "log" and x <= 0:
                 raise self.fail("M0404", f"the logarithm of {fmt(x)}", e.args[0].span,
-                                "not positive", help="`log` takes a positive number")
+                                "not positive",
+                                help=f"`{self.src(e.args[0].span)}` is {fmt(x)}: `log` takes a "
+                                     "positive number")
             if name in ("asin", "acos") and abs(x) > 1:
                 if abs(x) > 1 + 1e-12:
                     raise self.fail("M0404", f"`{name}` of {fmt(x)}, outside -1 .. 1",
                                     e.args[0].span, "out of range",
-                                    help=f"`{name}` takes a ratio between -1 and 1")
+                                    help=f"`{self.src(e.args[0].span)}` is {fmt(x)}: `{name}` "
+                                         "takes a ratio between -1 and 1")
                 x = max(-1.0, min(1.0, x))
             fn = _NOT_IN_MATH.get(name) or getattr(math, name)
             try:
                 r = fn(x, xs[1]) if name == "atan2" else fn(x)
             except (OverflowError, ValueError):
                 raise self.fail("M0404", f"`{name}` of {fmt(x)} has no finite result", e.span,
-                                "no result", help="check the magnitude of the argument") from None
+                                "no result",
+                                help=f"check the magnitude of `{self.src(e.args[0].span)}`"
+                                ) from None
             return Scalar(self.checked(float(r), e.span), dim)
         assert name in FUNCTIONS
         return Scalar(None, dim, ("fn", name, *(a.law for a in args)))

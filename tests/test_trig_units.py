@@ -381,3 +381,18 @@ def test_ill_typed_expressions_get_a_unit_error_whose_help_quotes_the_source(dat
         return {text[i:i + k] for i in range(len(text) - k + 1)}
     shown = [" ".join(o.split()) for o in operands]
     assert any(p in d.help for o in shown for p in pieces(o)), (expr, d.help)
+
+
+def test_designs_evaluate_sin_of_a_plain_param_in_radians():
+    """Many designs at once (the vectorised evaluator of compiler/designs.py): the drive of
+    each design follows its own closed form, with the swept plain number read as radians."""
+    import mechc
+
+    src = one_link("drive d rotary at O from ground to A { angle = initial + 30 deg * "
+                   "sin(w * t / 1 s) }", extra="    param w = 2 in 1 .. 7\n")
+    mech = mechc.loads(src)
+    res = mech.simulate(steps=50, duration=1.0, params={"w": [1.0, math.pi, 6.5]})
+    t = sample_times(50, 1.0)
+    for d, w in enumerate((1.0, math.pi, 6.5)):
+        closed = math.radians(90) + math.radians(30) * np.sin(w * t)
+        assert np.abs(res.Phi[d, 1] - closed).max() < 1e-12
