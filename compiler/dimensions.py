@@ -226,27 +226,30 @@ class DimensionRules:
 
     # ---- conversions -----------------------------------------------------------------------
 
-    def _factors(self, ratio: Dim) -> list[tuple[str, str, str]]:
-        """``(op, unit, quantity)`` factors that multiply a value by ``ratio``'s dimension."""
+    def _factors(self, ratio: Dim) -> list[tuple[str, str, Dim]]:
+        """``(op, unit, quantity)`` factors that multiply a value by ``ratio``'s dimension:
+        ``("/", "1 s", TIME)``, ``("/", "(1 mm)^2", area)``."""
         out = []
-        for e, one, word in ((ratio.length, f"1 {self.unit}", "a length"),
-                             (ratio.angle, "1 rad", "an angle"), (ratio.time, "1 s", "a time")):
-            for _ in range(abs(e)):
-                out.append(("*" if e > 0 else "/", one, word))
+        for e, one, base in ((ratio.length, f"1 {self.unit}", LENGTH), (ratio.angle, "1 rad",
+                                                                         ANGLE),
+                             (ratio.time, "1 s", TIME)):
+            if e:
+                out.append(("*" if e > 0 else "/", one if abs(e) == 1 else f"({one})^{abs(e)}",
+                            base ** abs(e)))
         return out
 
     def cancel(self, span: Span, have: Dim, want: Dim = NONE) -> tuple[str, str]:
         """How to turn the value at ``span`` (of ``have``) into ``want`` by dividing or
         multiplying by units: (`divide by a time`, `2 * t / 1 s`)."""
-        ratio = want / have
-        factors = self._factors(ratio)
+        factors = self._factors(want / have)
         text = self._operand(span) if factors else self.src(span)
-        words = []
-        for op, one, word in factors:
+        by: dict[str, list[str]] = {"*": [], "/": []}
+        for op, one, dim in factors:
             text += f" {op} {one}"
-            words.append(("multiply by " if op == "*" else "divide by ") + word)
-        said = " and ".join(dict.fromkeys(words)) or "keep it"
-        return said, text
+            by[op].append(dim.describe())
+        words = [f"{verb} {' and '.join(by[op])}" for op, verb in
+                 (("*", "multiply by"), ("/", "divide by")) if by[op]]
+        return " and ".join(words) or "keep it", text
 
     def convert(self, span: Span, have: Dim, want: Dim) -> tuple[str, str]:
         """How to make the value at ``span`` (of ``have``) a ``want``: give a literal the right
@@ -319,9 +322,16 @@ class DimensionRules:
             shown = value.value if value.const else None
             raise self.fail("M0402", f"{what} needs a unit: {dim.describe()} is expected here",
                             span, "a plain number", help=self.missing_unit_help(span, shown, dim))
+        helptext = self.wrong_kind_help(span, value.dim, dim)
+        if not value.const and value.dim == dim * TIME and dim in (ANGULAR_SPEED, LINEAR_SPEED):
+            # `speed 60 rpm * t`: the value of the drive itself, written as its law
+            law = "angle" if dim == ANGULAR_SPEED else "offset` or `length"
+            helptext = (f"`{self.src(span)}` is {value.dim.describe()} that changes with `t`: "
+                        f"write the drive's value as a law, `{law} = initial + "
+                        f"{self.src(span)}`")
         raise self.fail("M0403", f"{what} must be {dim.describe()}, found "
                                  f"{value.dim.describe()}", span, value.dim.describe(),
-                        help=self.wrong_kind_help(span, value.dim, dim))
+                        help=helptext)
 
     def _component_help(self, span: Span) -> str:
         v = self._operand(span)

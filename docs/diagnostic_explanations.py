@@ -228,17 +228,27 @@ rigid part."""),
 Quantities of different kinds combined where they must be alike: in a sum or difference, in
 `min`, `max`, `clamp` or `atan2`, or in a table of `interp`. The `-` labels give the kind of
 each side (a length, an angle, a time). Check the formula; a time becomes an angle through a
-speed (`360 deg/s * t`), and a plain number next to an angle needs a unit."""),
+speed (`360 deg/s * t`), and a plain number next to an angle needs a unit. The help names
+both operands as you wrote them and rewrites the combination so that they agree: a literal
+given the other side's unit (`20 mm + 90 mm`, or `20 deg + 90 deg`), a time or a speed brought
+to the other's kind (`initial + 360 deg/s * t`, `initial + 60 rpm * t`)."""),
     "M0402": ("units/m0402_bare_angle", """
 A number without a unit where an angle, a time or a speed is expected. Only lengths may be
 written bare (they are in the mechanism's `units`); everything else says its unit, because a
 bare `90` could be degrees or radians. The help shows the value in both units: a whole number
 (or one beyond a full turn) is read as degrees and a fraction within a turn as radians, so both
-`90` and `pi/2` get "write `90 deg` or `1.5708 rad`"."""),
+`90` and `pi/2` get "write `90 deg` or `1.5708 rad`". A speed is shown as the same speed in two
+units (`speed 60`: "write `60 rpm` or `360 deg/s`"). When the plain number is an expression,
+the help rewrites it with the unit on the literal that scales it: `initial + 40 * sin(x)` gets
+"write `40 deg * sin(x)`"; with no such literal the unit is a factor (`pi/2 * 1 rad`)."""),
     "M0403": ("units/m0403_angle_as_radius", """
 A value whose unit is of the wrong kind for its place: an angle as a circle's radius, a length
 given to `sin`, a speed where an angle is expected, an exponent with a unit. The label gives
-the kind that was found, the message the kind that is needed."""),
+the kind that was found, the message the kind that is needed, and the help rewrites your
+expression into the needed kind: a literal with the right unit (`70 deg` → `70 mm`), a time
+divided out (`sin(2 * t)` → `sin(2 * t / 1 s)`), `sqrt(side)` of a length as
+`sqrt(side * 1 mm)` or `sqrt(side / 1 mm)`. `sin`, `cos` and `tan` take a plain number too
+(radians, see M0415)."""),
     "M0404": ("units/m0404_sqrt_of_negative", """
 An operation with no real, finite result: a division by zero, the square root of a negative
 number, the logarithm of a number that is not positive, `asin` or `acos` outside -1 .. 1, or a
@@ -292,8 +302,8 @@ number does not keep. (Exactly the same circle twice is `M0412`.) Usually a cent
 is wrong by orders of magnitude; move the centers apart or give the circles sizes closer to the
 distance between their centers."""),
     "M0415": ("units/m0415_sin_of_bare_number", """
-A warning: `sin`, `cos` or `tan` of a bare number, such as `sin(30)`. Like every SI tool, mechc
-reads a plain number given to them as radians (that is what makes `sin(2 * pi * t / 2 s)` the
+A warning: `sin`, `cos` or `tan` of a bare number, such as `sin(30)`. As SI and every math library,
+mechc reads a plain number given to them as radians (that is what makes `sin(2 * pi * t / 2 s)` the
 usual oscillation), so `sin(30)` is the sine of 30 radians, about 1719 degrees, not of 30
 degrees. A literal written without a unit is nearly always meant in degrees, so mechc says how
 it read it. Write `sin(30 deg)` for degrees, or `sin(30 rad)` to say radians and silence the

@@ -226,6 +226,13 @@ def test_sin_of_a_time_divides_by_a_time():
     ("drive d rotary at O from ground to A { angle = initial * t }", "M0403",
      "`initial * t / 1 s`"),
     ("drive d rotary at O from ground to A { speed 2 * k }", "M0402", "`2 rpm * k`"),
+    ("drive d rotary at O from ground to A { speed 60 rpm * t }", "M0403",
+     "`angle = initial + 60 rpm * t`"),
+    ("param z = exp(1 mm * 1 mm)", "M0403", "`exp(1 mm * 1 mm / (1 mm)^2)`"),
+    ("param z = cos(2 s * 3 mm)", "M0403", "divide by a length and a time"),
+    ("param z = 1 / (k - 2)", "M0404", "`k - 2` is zero"),
+    ("joint B = intersect(circle(A, 70), circle(O, 50))", "M0411",
+     "`intersect(circle(A, 70), circle(O, 50), left)`"),
     ("drive d rotary at O from ground to A { angle = (initial + 1 deg) * 2 + 5 }", "M0402",
      "`5 deg`"),
 ])
