@@ -302,13 +302,13 @@ number does not keep. (Exactly the same circle twice is `M0412`.) Usually a cent
 is wrong by orders of magnitude; move the centers apart or give the circles sizes closer to the
 distance between their centers."""),
     "M0415": ("units/m0415_sin_of_bare_number", """
-A warning: `sin`, `cos` or `tan` of a bare number, such as `sin(30)`. As SI and every math library,
-mechc reads a plain number given to them as radians (that is what makes `sin(2 * pi * t / 2 s)` the
-usual oscillation), so `sin(30)` is the sine of 30 radians, about 1719 degrees, not of 30
-degrees. A literal written without a unit is nearly always meant in degrees, so mechc says how
-it read it. Write `sin(30 deg)` for degrees, or `sin(30 rad)` to say radians and silence the
-warning. A plain number computed from names (`sin(2 * pi * t / 2 s)`, `sin(x)` with a plain
-`param x`) is read as radians without a warning, and so is `sin(0)`."""),
+A warning: `sin`, `cos` or `tan` of a bare number, such as `sin(30)`. As in SI and every math
+library, mechc reads a plain number given to them as radians (that is what makes
+`sin(2 * pi * t / 2 s)` the usual oscillation), so `sin(30)` is the sine of 30 radians, about
+1719 degrees, not of 30 degrees. A literal written without a unit is nearly always meant in
+degrees, so mechc says how it read it. Write `sin(30 deg)` for degrees, or `sin(30 rad)` to say
+radians and silence the warning. A plain number computed from names (`sin(2 * pi * t / 2 s)`,
+`sin(x)` with a plain `param x`) is read as radians without a warning, and so is `sin(0)`."""),
     # ---- M05xx the model
     "M0501": (None, """
 A declared point that belongs to no body: no link lists it, no wheel carries it, and it is not
