@@ -59,6 +59,21 @@ def test_speed_60_rpm_is_initial_plus_two_pi_t():
     np.testing.assert_allclose(law(T), initial + 2 * np.pi * T, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("schedule", [
+    "angle = initial + 30 deg * sin(2 * pi * t / 2 s)",
+    "angle = initial + 30 deg * sin(pi * t * 1 rad / 1 s)",
+    "angle = initial + 30 deg * sin(180 deg/s * t)",
+])
+def test_an_oscillation_in_radians_or_in_degrees_is_the_same_law(schedule):
+    """`sin` of a plain number of `t` is in radians: the three spellings of a 2 s period are
+    one law, ±30 deg about the sketch (A at 90 deg), through the plan's JSON as well."""
+    law = law_of(crank(schedule))
+    closed = math.pi / 2 + math.radians(30) * np.sin(np.pi * T)
+    np.testing.assert_allclose(law(T), closed, rtol=0, atol=1e-12)
+    again = DriveLaw.from_json(json.loads(json.dumps(law.to_json())))
+    np.testing.assert_allclose(again(T), closed, rtol=0, atol=1e-12)
+
+
 def test_angle_equals_initial_plus_360_deg_per_s_times_t():
     law = law_of(crank("angle = initial + 360 deg/s * t", (0.0, 20.0)))
     np.testing.assert_allclose(law(T), np.pi / 2 + 2 * np.pi * T, rtol=1e-12, atol=1e-12)
