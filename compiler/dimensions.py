@@ -295,7 +295,10 @@ class DimensionRules:
                 fixes.append(f"`{self.rewrite(whole, {xs: text})}`")
         if fixes:
             return f"{said}: write " + ", or ".join(fixes)
-        return f"{said}: both sides must be the same kind of quantity"
+        # nothing to go by: scale the right operand into the left one's kind
+        _, text = self.cancel(b_span, b.dim, a.dim)
+        return f"{said}: both sides must be the same kind of quantity, e.g. " \
+               f"`{self.rewrite(whole, {b_span: text})}`"
 
     # ---- the checks ----------------------------------------------------------------------------
 
