@@ -235,10 +235,11 @@ to the other's kind (`initial + 360 deg/s * t`, `initial + 60 rpm * t`)."""),
     "M0402": ("units/m0402_bare_angle", """
 A number without a unit where an angle, a time or a speed is expected. Only lengths may be
 written bare (they are in the mechanism's `units`); everything else says its unit, because a
-bare `90` could be degrees or radians. The help shows the value in both units: a whole number
-(or one beyond a full turn) is read as degrees and a fraction within a turn as radians, so both
-`90` and `pi/2` get "write `90 deg` or `1.5708 rad`". A speed is shown as the same speed in two
-units (`speed 60`: "write `60 rpm` or `360 deg/s`"). When the plain number is an expression,
+bare `90` could be degrees or radians. The help shows a number in both units: a whole number
+(or one beyond a full turn) is read as degrees and a fraction within a turn as radians, so `90`
+gets "write `90 deg` or `1.5708 rad`" and `0.5` "write `28.6479 deg` or `0.5 rad`". A speed is
+shown as the same speed in two units (`speed 60`: "write `60 rpm` or `360 deg/s`"). When the
+plain number is an expression,
 the help rewrites it with the unit on the literal that scales it: `initial + 40 * sin(x)` gets
 "write `40 deg * sin(x)`"; with no such literal the unit is a factor (`pi/2 * 1 rad`)."""),
     "M0403": ("units/m0403_angle_as_radius", """
