@@ -104,15 +104,19 @@ class DimensionRules:
         if sf is None:
             return span
         text, start, end = sf.text, span.start, span.end
-        inner = text[start:end]
-        depth = inner.count("(") - inner.count(")")
-        while depth < 0:
+        depth = low = 0  # the brackets closed before they open (`2) * (2`) and left open
+        for c in text[start:end]:
+            depth += (c == "(") - (c == ")")
+            low = min(low, depth)
+        opened = 0
+        while opened < -low:
             j = start - 1
             while j >= 0 and text[j] in " \t":
                 j -= 1
             if j < 0 or text[j] != "(":
                 break
-            start, depth = j, depth + 1
+            start, opened = j, opened + 1
+        depth += opened
         while depth > 0:
             j = end
             while j < len(text) and text[j] in " \t":

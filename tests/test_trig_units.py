@@ -231,6 +231,8 @@ def test_sin_of_a_time_divides_by_a_time():
     ("param z = exp(1 mm * 1 mm)", "M0403", "`exp(1 mm * 1 mm / (1 mm)^2)`"),
     ("param z = cos(2 s * 3 mm)", "M0403", "divide by a length and a time"),
     ("param z = 1 / (k - 2)", "M0404", "`k - 2` is zero"),
+    ("param z = 30 deg + (2) * (3)", "M0402", "`(2 deg) * (3)`"),
+    ("param z = 30 deg + (k + 1) * (3)", "M0402", "`(k + 1) * (3 deg)`"),
     ("joint B = intersect(circle(A, 70), circle(O, 50))", "M0411",
      "`intersect(circle(A, 70), circle(O, 50), left)`"),
     ("drive d rotary at O from ground to A { angle = (initial + 1 deg) * 2 + 5 }", "M0402",
@@ -384,8 +386,9 @@ def test_ill_typed_expressions_get_a_unit_error_whose_help_quotes_the_source(dat
     # the help shows what the user wrote: a piece of one of the operands' own text (a long
     # one is shown with its middle left out)
     def pieces(text: str) -> set[str]:
-        k = min(8, len(text))
-        return {text[i:i + k] for i in range(len(text) - k + 1)}
+        k = min(5, len(text))
+        return {text[i:i + k] for i in range(len(text) - k + 1)
+                if any(c.isalnum() for c in text[i:i + k])}
     shown = [" ".join(o.split()) for o in operands]
     assert any(p in d.help for o in shown for p in pieces(o)), (expr, d.help)
 
