@@ -391,6 +391,11 @@ def test_ill_typed_expressions_get_a_unit_error_whose_help_quotes_the_source(dat
                 if any(c.isalnum() for c in text[i:i + k])}
     shown = [" ".join(o.split()) for o in operands]
     assert any(p in d.help for o in shown for p in pieces(o)), (expr, d.help)
+    # and the whole compiler says so too, inside a drive's law (no traceback, an M04xx error)
+    r = compile_text(one_link("drive d rotary at O from ground to A { angle = initial + "
+                              f"0 deg * ({expr}) }}", extra="    param L = 7 mm\n"
+                              "    param G = 20 deg\n    param T = 1.5 s\n    param N = 0.3\n"))
+    assert any(e.is_error and e.code.startswith("M04") for e in r.diagnostics), expr
 
 
 def test_designs_evaluate_sin_of_a_plain_param_in_radians():
