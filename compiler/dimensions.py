@@ -19,6 +19,7 @@ and evaluates no expression: ``eval`` is the evaluator's.
 from __future__ import annotations
 
 import math
+import re
 
 from . import ast
 from .diagnostics import Diagnostics, Label
@@ -27,6 +28,10 @@ from .units import ANGLE, ANGULAR_SPEED, LENGTH, LINEAR_SPEED, NONE, TIME, Dim
 from .values import EvalFail, Scalar, Value, Vec, fmt
 
 __all__ = ["DimensionRules", "literal_only"]
+
+#: A comment, to the end of its line; white space just inside brackets (left by line breaks).
+_COMMENT = re.compile(r"#[^\n]*")
+_INNER_SPACE = re.compile(r"\(\s+|\s+\)")
 
 #: The longest rewritten expression a help shows whole; a longer one keeps its two ends.
 _MAX_SHOWN = 90
@@ -145,7 +150,9 @@ class DimensionRules:
             out.append(new)
             pos = sub.end
         out.append(sf.text[pos:whole.end])
-        shown = " ".join("".join(out).split())
+        # on one line: comments dropped (an expression may run over lines inside brackets)
+        shown = " ".join(_COMMENT.sub("", "".join(out)).split())
+        shown = _INNER_SPACE.sub(lambda m: m.group(0).strip(), shown)
         if len(shown) > _MAX_SHOWN:
             half = _MAX_SHOWN // 2 - 1
             shown = shown[:half].rstrip() + " … " + shown[-half:].lstrip()

@@ -411,3 +411,10 @@ def test_designs_evaluate_sin_of_a_plain_param_in_radians():
     for d, w in enumerate((1.0, math.pi, 6.5)):
         closed = math.radians(90) + math.radians(30) * np.sin(w * t)
         assert np.abs(res.Phi[d, 1] - closed).max() < 1e-12
+
+
+def test_a_fix_of_an_expression_over_several_lines_drops_its_comments():
+    _, warns = diags_of(one_link("param y = sin(30   # the swing\n        )"), "M0415")
+    assert len(warns) == 1 and "`sin(30 deg)`" in warns[0].help and "#" not in warns[0].help
+    d = the_error(one_link("param z = (20 mm +   # the crank\n        90 deg)"))
+    assert "`20 mm + 90 mm`" in d.help and "#" not in d.help
