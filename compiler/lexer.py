@@ -135,14 +135,10 @@ def token_span(file_id: int, tok: Token) -> Span:
 
 @lru_cache(maxsize=1)
 def parser() -> tuple[Lark, PostLexer]:
-    """The LALR parser of the grammar and its post-lexer, built once (Lark caches it on disk)."""
+    """The LALR parser of the grammar and its post-lexer, built once (cached on disk)."""
     grammar = resources.files("mechc.grammar").joinpath("mech.lark").read_text("utf-8")
     post = PostLexer()
-    try:
-        lark = Lark(grammar, parser="lalr", propagate_positions=True, postlex=post,
-                    maybe_placeholders=True, cache=True)
-    except OSError:  # an unwritable cache directory must not stop the compiler
-        lark = Lark(grammar, parser="lalr", propagate_positions=True, postlex=post,
-                    maybe_placeholders=True)
+    from .parser_cache import cached_lark  # (on disk, keyed by the grammar and Lark's version)
+    lark = cached_lark(grammar, propagate_positions=True, postlex=post, maybe_placeholders=True)
     return lark, post
 

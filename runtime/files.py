@@ -28,7 +28,6 @@ import contextlib
 import errno
 import os
 import re
-import secrets
 import threading
 from collections.abc import Callable
 from pathlib import Path
@@ -181,8 +180,8 @@ def _open_temporary(path: Path, suffix: str, mode: int | None) -> tuple[int, Pat
     if path.is_dir():
         raise output_error(path, "it is a folder", errno.EISDIR)
     remove_stale_temporaries(path)
-    while True:
-        name = (f".{path.name}.{os.getpid()}-{threading.get_ident()}-{secrets.token_hex(4)}"
+    while True:  # (os.urandom, not secrets: importing secrets costs a cold start 5 ms)
+        name = (f".{path.name}.{os.getpid()}-{threading.get_ident()}-{os.urandom(4).hex()}"
                 f".part{suffix}")
         tmp = folder / name
         try:

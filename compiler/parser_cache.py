@@ -1,0 +1,99 @@
+"""The on-disk cache of the LALR parser, so that a cold start does not rebuild it.
+
+Building the parser of ``grammar/mech.lark`` (the grammar's analysis and the LALR tables) takes
+a few hundred milliseconds; loading it back from Lark's serialized form takes a few. The
+serialized parser is kept in the user's cache folder, ``$XDG_CACHE_HOME/mechc`` or
+``~/.cache/mechc``, in a file whose name is a digest of everything the parser depends on: the
+grammar's text, the options it is built with, Lark's version and Python's (major, minor). A
+changed grammar or an upgraded Lark therefore finds no file and builds (and writes) a new one;
+old files are left alone (each is about 60 KB).
+
+The file is written atomically (a temporary file beside it, renamed into place), so a reader
+sees no file or a whole one, and two processes filling the cache at once are harmless. A cache
+that cannot be used, for whatever reason (no home folder, a folder that may not be written, a
+read-only file system, a damaged or foreign file), is skipped: the parser is built in memory
+and mechc goes on. ``MECHC_NO_CACHE=1`` turns the cache off.
+
+This module knows nothing of mechc's grammar: :func:`cached_lark` takes the grammar's text and
+the options, and ``lexer.parser()`` calls it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import pickle
+import sys
+from pathlib import Path
+from typing import Any
+
+import lark
+from lark import Lark
+
+__all__ = ["cache_folder", "cache_path", "cached_lark"]
+
+#: The options that are objects, not data: passed to the loaded parser, never part of the key.
+_LIVE_OPTIONS = ("postlex", "transformer", "lexer_callbacks")
+
+
+def cache_folder() -> Path | None:
+    """Where mechc keeps its cache: ``$XDG_CACHE_HOME/mechc``, else ``~/.cache/mechc``; None
+    when there is no such place (no home folder) or ``MECHC_NO_CACHE`` is set."""
+    if os.environ.get("MECHC_NO_CACHE"):
+        return None
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    if not os.path.isabs(base):  # (the XDG spec: a relative value is to be ignored)
+        try:
+            base = str(Path.home() / ".cache")
+        except (RuntimeError, KeyError, OSError):
+            return None
+    return Path(base) / "mechc"
+
+
+def cache_path(grammar: str, options: dict[str, Any]) -> Path | None:
+    """The cache file of the parser of ``grammar`` built with ``options`` (or None: no cache)."""
+    folder = cache_folder()
+    if folder is None:
+        return None
+    data = {k: v for k, v in options.items() if k not in _LIVE_OPTIONS}
+    key = "\0".join((lark.__version__, "%d.%d" % sys.version_info[:2],
+                     repr(sorted(data.items())), grammar))
+    digest = hashlib.sha256(key.encode("utf-8")).hexdigest()[:32]
+    return folder / f"parser-{digest}.lark"
+
+
+def cached_lark(grammar: str, **options: Any) -> Lark:
+    """``Lark(grammar, parser="lalr", **options)``, loaded from the cache when it is there and
+    written into it when it is not; never fails because of the cache."""
+    path = cache_path(grammar, options)
+    live = {k: v for k, v in options.items() if k in _LIVE_OPTIONS}
+    if path is not None:
+        loaded = _load(path, live, options.get("propagate_positions", False))
+        if loaded is not None:
+            return loaded
+    parser = Lark(grammar, parser="lalr", **options)
+    if path is not None:
+        _store(path, parser)
+    return parser
+
+
+def _load(path: Path, live: dict[str, Any], positions: Any) -> Lark | None:
+    try:
+        with open(path, "rb") as f:
+            data = pickle.load(f)
+        return Lark.__new__(Lark)._load(data, propagate_positions=positions, **live)
+    except Exception:  # a missing, unreadable, damaged or foreign file: build it instead
+        return None
+
+
+def _store(path: Path, parser: Lark) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}-{os.urandom(4).hex()}.part")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "xb") as f:
+            parser.save(f, exclude_options=_LIVE_OPTIONS)
+        os.replace(tmp, path)
+    except Exception:  # (an unwritable cache is no error: the parser is in memory)
+        with contextlib.suppress(OSError):
+            tmp.unlink()
