@@ -57,7 +57,7 @@ def cache_path(grammar: str, options: dict[str, Any]) -> Path | None:
     if folder is None:
         return None
     data = {k: v for k, v in options.items() if k not in _LIVE_OPTIONS}
-    key = "\0".join((lark.__version__, "%d.%d" % sys.version_info[:2],
+    key = "\0".join((lark.__version__, f"{sys.version_info[0]}.{sys.version_info[1]}",
                      repr(sorted(data.items())), grammar))
     digest = hashlib.sha256(key.encode("utf-8")).hexdigest()[:32]
     return folder / f"parser-{digest}.lark"

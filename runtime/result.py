@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .files import atomic_write, check_writable, output_error
+from .npz import Progress, write_npz
 
 __all__ = ["DesignResults", "Result"]
 
@@ -36,6 +37,56 @@ def _target(path, what: str, suffix: str) -> Path:
     if problem is not None:
         raise problem
     return path
+
+
+def _save_npz(path: Path, arrays: dict[str, Any], compress: bool,
+              progress: Progress | None) -> None:
+    if not isinstance(compress, bool):
+        raise TypeError(f"compress is True or False, not {compress!r}")
+    atomic_write(path, lambda f: write_npz(f, arrays, compress=compress, progress=progress))
+
+
+#: Samples per block of the CSV writer (each block is one string of about 8 MB).
+_CSV_BLOCK = 50_000
+
+
+def _write_csv(f, times: np.ndarray, P: np.ndarray, names: tuple[str, ...],
+               progress: Progress | None) -> None:
+    """The tidy CSV (time, point, x, y; CRLF line ends, as the csv module writes them): a
+    block of samples at a time through one `%` format of the whole block, which formats the
+    same digits as ``f"{t:.9g}"`` and ``f"{x:.12g}"`` but without a Python call per row."""
+    f.write(b"time,point,x,y\r\n")
+    samples, points = P.shape[:2]
+    if any(_needs_quoting(n) for n in names):  # (never a mechc name: kept for safety)
+        _write_csv_rows(f, times, P, names)
+        return
+    row = "".join(f"%s,{n.replace('%', '%%')},%.12g,%.12g\r\n" for n in names)
+    for start in range(0, samples, _CSV_BLOCK):
+        n = min(samples, start + _CSV_BLOCK) - start
+        stamps = ("%.9g\n" * n % tuple(times[start:start + n].tolist())).split("\n")
+        values = np.empty((n, points, 3), dtype=object)
+        values[:, :, 0] = np.array(stamps[:n], dtype=object)[:, None]
+        values[:, :, 1:] = P[start:start + n]
+        f.write(((row * n) % tuple(values.reshape(-1).tolist())).encode("utf-8"))
+        if progress is not None:
+            progress(start + n, samples)
+
+
+def _needs_quoting(name: str) -> bool:
+    return any(c in name for c in ',"\r\n')
+
+
+def _write_csv_rows(f, times: np.ndarray, P: np.ndarray, names: tuple[str, ...]) -> None:
+    import io
+
+    text = io.TextIOWrapper(f, encoding="utf-8", newline="")
+    w = csv.writer(text)
+    for s, t in enumerate(times):
+        for i, name in enumerate(names):
+            x, y = P[s, i]
+            w.writerow([f"{t:.9g}", name, f"{x:.12g}", f"{y:.12g}"])
+    text.flush()
+    text.detach()
 
 
 def _time(t):
@@ -92,29 +143,21 @@ class Result:
                 "wheel_names": np.array(self.wheel_names, dtype=str), **self.structure,
                 "valid": self.valid, "metadata": np.array(json.dumps(self.metadata))}
 
-    def save(self, path: str | Path) -> Path:
-        """Write the `.npz` result file (atomically)."""
+    def save(self, path: str | Path, compress: bool = False, *,
+             progress: Progress | None = None) -> Path:
+        """Write the `.npz` result file (atomically). It is not compressed unless
+        ``compress`` (deflate halves a result's size and takes 30 times longer);
+        ``progress(done, total)`` is called with the bytes of array data written so far."""
         path = _target(path, "save", ".npz")
-        arrays: dict[str, Any] = self.arrays()  # (not a keyword of savez_compressed)
-        atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+        _save_npz(path, self.arrays(), compress, progress)
         return path
 
-    def save_csv(self, path: str | Path) -> Path:
-        """Write a tidy CSV: one row per (time, point) with x and y."""
+    def save_csv(self, path: str | Path, *, progress: Progress | None = None) -> Path:
+        """Write a tidy CSV: one row per (time, point) with x and y; ``progress(done,
+        total)`` is called with the samples written so far."""
         path = _target(path, "save_csv", ".csv")
-
-        def write(f):
-            import io
-            text = io.TextIOWrapper(f, encoding="utf-8", newline="")
-            w = csv.writer(text)
-            w.writerow(["time", "point", "x", "y"])
-            for s, t in enumerate(self.times):
-                for i, name in enumerate(self.point_names):
-                    x, y = self.P[s, i]
-                    w.writerow([f"{t:.9g}", name, f"{x:.12g}", f"{y:.12g}"])
-            text.flush()
-            text.detach()
-        atomic_write(path, write)
+        atomic_write(path, lambda f: _write_csv(f, self.times, self.P, self.point_names,
+                                                progress))
         return path
 
     def animate(self, path: str | Path | None = None, **opts):
@@ -189,8 +232,10 @@ class DesignResults:
         """A still of one design (``design=d``); see :meth:`Result.plot`."""
         return self._one(design).plot(t, **opts)
 
-    def save(self, path: str | Path) -> Path:
-        """Write one `.npz` with a leading design axis, plus a `param_names`/`params` table."""
+    def save(self, path: str | Path, compress: bool = False, *,
+             progress: Progress | None = None) -> Path:
+        """Write one `.npz` with a leading design axis, plus a `param_names`/`params` table
+        (``compress`` and ``progress`` as in :meth:`Result.save`)."""
         path = _target(path, "save", ".npz")
         names = sorted(self.params)
         arrays = {"P": self.P, "point_names": np.array(self.point_names, dtype=str),
@@ -201,5 +246,5 @@ class DesignResults:
                   "params": np.stack([self.params[n] for n in names], axis=1)
                   if names else np.zeros((len(self), 0)),
                   "metadata": np.array(json.dumps(self.metadata))}
-        atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+        _save_npz(path, arrays, compress, progress)
         return path

@@ -4,8 +4,8 @@ For each example (the project's `examples/`, the spec's examples and its `bad/` 
 `../shared` is there) this runs `check` (plain, `--format json`, `--emit graph`),
 `fmt --check`, `plan`, `plan --json` and `run` in-process from the example's own folder, so
 that paths print as the bare file name. It compares what they print (and, for `run`, a
-digest of every array written) with `tests/golden/cli/<set>/<name>.txt`. The one line that
-differs from run to run, `run`'s elapsed time, is masked.
+digest of every array written) with `tests/golden/cli/<set>/<name>.txt`. The lines that
+differ from run to run, `run`'s elapsed and write times, are masked.
 
 These files pin the CLI's behaviour across refactors: a change in output is either a bug or
 a deliberate change, whose golden files are regenerated with
@@ -48,7 +48,7 @@ COMMANDS = (
     ("run", ["run", "{file}", "-o", "{out}"]),
 )
 
-_TIME = re.compile(r"^(\s*time\s+).*$", re.MULTILINE)
+_TIME = re.compile(r"^(\s*(?:time|write)\s+).*$", re.MULTILINE)
 
 
 def _digest(path: Path) -> str:

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from .common import (
     EXIT_ERRORS,
     EXIT_OK,
+    LazyProgress,
     add_color_option,
     add_mechanism_option,
     add_root_option,
@@ -53,6 +54,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     add_mechanism_option(p)
     p.add_argument("--format", choices=("npz", "csv"), default="npz",
                    help="csv also writes a tidy CSV (time, point, x, y) beside the .npz")
+    p.add_argument("--compress", action="store_true",
+                   help="deflate the .npz (about half the size, many times slower to write)")
     add_color_option(p)
     add_root_option(p)
     p.add_argument("-q", "--quiet", action="store_true", help="print only diagnostics")
@@ -80,24 +83,53 @@ def run(args: argparse.Namespace) -> int:
     elapsed = _time.perf_counter() - t0
     from ..runtime.files import OutputError, check_writable
 
-    written = [str(out)]
     try:
         if args.format == "csv":  # (the CSV's name could be a folder: say so before writing)
             problem = check_writable(out.with_suffix(".csv"))
             if problem is not None:
                 raise problem
-        res.save(out)
+        writes = [(out, _save(args, out, lambda p: res.save(out, args.compress, progress=p)))]
         if args.format == "csv":
-            written.append(str(res.save_csv(out.with_suffix(".csv"))))
+            csv = out.with_suffix(".csv")
+            writes.append((csv, _save(args, csv, lambda p: res.save_csv(csv, progress=p))))
     except OutputError as exc:
         return report_output_error(exc, use_color(args.color, sys.stderr))
     if not args.quiet:
-        _run_table(model, plan, res, elapsed, written)
+        _run_table(model, plan, res, elapsed, writes)
     return EXIT_OK
 
 
+def _save(args: argparse.Namespace, path: Path, save: Any) -> float:
+    """Run ``save(progress)``, with a progress bar on stderr (a terminal, not -q) if it takes
+    more than a second; return the seconds it took."""
+    import time as _time
+
+    bar = LazyProgress(f"writing `{path}`", enabled=sys.stderr.isatty() and not args.quiet)
+    t0 = _time.perf_counter()
+    try:
+        save(lambda done, total: bar.update(done / total if total else 1.0))
+    finally:  # (an interrupt or an error takes the bar away too)
+        bar.close()
+    return _time.perf_counter() - t0
+
+
+def _size(path: Path) -> str:
+    try:
+        size = path.stat().st_size
+    except OSError:
+        return "?"
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if size >= scale:
+            return f"{size / scale:.1f} {unit}"
+    return f"{size} B"
+
+
+def _seconds(s: float) -> str:
+    return f"{s * 1e3:.0f} ms" if s < 1 else f"{s:.1f} s"
+
+
 def _run_table(model: Model, plan: Plan, res: Result, elapsed: float,
-               written: list[str]) -> None:
+               writes: list[tuple[Path, float]]) -> None:
     from rich.console import Console
     from rich.table import Table
 
@@ -115,6 +147,9 @@ def _run_table(model: Model, plan: Plan, res: Result, elapsed: float,
     table.add_row("plan", f"{len(plan.steps)} steps, {len(plan.steps) - len(numeric)} closed "
                   f"form" + (f", {len(numeric)} numeric" if numeric else ""))
     rate = s / elapsed if elapsed > 0 else float("inf")
+    wrote = sum(seconds for _, seconds in writes)
+    sizes = " + ".join(_size(path) for path, _ in writes)
     table.add_row("time", f"{elapsed * 1e3:.1f} ms ({rate:,.0f} samples/s)")
-    table.add_row("written", ", ".join(written))
+    table.add_row("write", f"{_seconds(wrote)} ({sizes})")
+    table.add_row("written", ", ".join(str(path) for path, _ in writes))
     Console(highlight=False).print(table)
