@@ -82,11 +82,11 @@ def _write_array(out, array: np.ndarray, wrote: Callable[[int], None]) -> None:
         data = (array if array.flags.c_contiguous else array.T).reshape(-1).view(np.uint8)
         for start in range(0, data.size, CHUNK):
             piece = data[start:start + CHUNK]
-            out.write(memoryview(piece))
+            out.write(piece.data)
             wrote(piece.size)
         return
     rows = max(1, CHUNK // max(1, array[0].nbytes))  # a view in neither order: chunks of rows
     for start in range(0, array.shape[0], rows):
         piece = np.ascontiguousarray(array[start:start + rows])
-        out.write(memoryview(piece.reshape(-1).view(np.uint8)))
+        out.write(piece.reshape(-1).view(np.uint8).data)
         wrote(piece.nbytes)
