@@ -8,6 +8,7 @@ simulated path mapped to pixels by the scene's own transform).
 from __future__ import annotations
 
 import base64
+import contextlib
 import io
 import itertools
 import json
@@ -155,7 +156,8 @@ def test_samples_that_do_not_assemble_are_drawn_as_gaps(tmp_path, capsys):
 
 def test_the_four_bar_at_360_frames(tmp_path, capsys):
     out = tmp_path / "fourbar.gif"
-    assert main(["animate", str(EXAMPLES / "fourbar.mech"), "-o", str(out)]) == 0
+    assert main(["animate", str(EXAMPLES / "fourbar.mech"), "--frames", "360", "-o",
+                 str(out)]) == 0
     said = capsys.readouterr().out
     assert "360 frames" in said and "640x480" in said
     with Image.open(out) as im:
@@ -166,6 +168,65 @@ def test_the_four_bar_at_360_frames(tmp_path, capsys):
             im.seek(k)
             delays.append(im.info["duration"])
     assert sum(delays) == 12_000  # 360 frames at 30 fps: 12 s, in 10 ms steps
+
+
+def test_default_frames_play_the_simulated_time_at_the_fps():
+    one_s = np.arange(360) / 360.0  # 1 s in 360 samples: at least 2 s of play
+    assert anim.default_frames(one_s, 30.0) == 60
+    assert anim.default_frames(np.arange(720) / 360.0, 30.0) == 60  # 2 s: real time
+    assert anim.default_frames(np.arange(720) / 360.0, 50.0) == 100
+    assert anim.default_frames(np.arange(3000) / 100.0, 30.0) == 300  # 30 s: 10 s of play
+    assert anim.default_frames(np.arange(100_000) / 1000.0, 1000.0) == anim.MAX_DEFAULT_FRAMES
+    assert anim.default_frames(np.arange(20) / 20.0, 30.0) == 20  # never more than the samples
+    assert anim.default_frames(np.zeros(1), 30.0) == 1
+    assert anim.default_frames(np.array([0.0, np.nan]), 30.0) == 2
+
+
+def test_the_default_gif_is_small_smooth_and_says_how_to_get_more(tmp_path, capsys):
+    """The planetary example (720 samples over 2 s) was 720 frames and 21 MB by default."""
+    out = tmp_path / "planetary.gif"
+    assert main(["animate", str(EXAMPLES / "planetary.mech"), "-o", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert "60 frames" in said and "2 s at 30 fps" in said
+    assert "--frames N for more, up to 720" in said
+    assert out.stat().st_size < 1_000_000
+    frames = gif_frames(out)
+    assert len(frames) == 60 and frames[0].shape == (480, 640, 3)
+    moved = [not np.array_equal(a, b) for a, b in itertools.pairwise(frames)]
+    assert all(moved)  # every frame moves the gears on
+    assert not np.array_equal(frames[0], frames[30])
+
+
+def test_chosen_frames_print_no_hint(tmp_path, capsys):
+    out = tmp_path / "f.gif"
+    assert main(["animate", str(EXAMPLES / "fourbar.mech"), "--frames", "12", "--size",
+                 "80x60", "-o", str(out)]) == 0
+    assert "--frames N" not in capsys.readouterr().out
+
+
+def test_transparent_unchanged_pixels_decode_to_the_quantized_frames(tmp_path):
+    """Each frame is drawn over the one before with its unchanged pixels transparent: what a
+    decoder shows is exactly each frame through the palette, drawn again here directly."""
+    res = mechc.load(EXAMPLES / "planetary.mech").simulate()
+    out = tmp_path / "p.gif"
+    res.animate(out, frames=24, size=(160, 120))
+    scene = anim.Scene(res, size=(160, 120))
+    idx = anim.frame_indices(res.P.shape[0], 24)
+    scene.time_decimals(scene.times[idx[1]] - scene.times[idx[0]])
+    with contextlib.closing(scene.frames(idx)) as fr:
+        rgba = [f.copy() for f in fr]
+    probe = sorted({0, len(idx) // 2, len(idx) - 1})
+    quantize = gif_writer.Quantizer([rgba[k] for k in probe])
+    want = [quantize.colors[np.asarray(quantize(f))].astype(np.uint8) for f in rgba]
+    got = gif_frames(out)
+    assert len(got) == 24
+    for k, (g, w) in enumerate(zip(got, want, strict=True)):
+        assert np.array_equal(g, w), k
+    # the graphic control extensions: frames after the first mark index 255 transparent
+    controls = re.findall(rb"\x21\xf9\x04(.)..(.)\x00", out.read_bytes(), re.S)
+    assert len(controls) == 24
+    transparent = [c for c in controls[1:] if c[0][0] & 1 and c[1][0] == 255]
+    assert len(transparent) >= 20
 
 
 def test_gif_loop_and_fps(fourbar, tmp_path):
@@ -396,6 +457,8 @@ def test_the_cli_defaults_are_the_runtimes():
     assert animatecmd.DEFAULT_SIZE == anim.DEFAULT_SIZE
     assert animatecmd.DEFAULT_DPI == anim.DEFAULT_DPI
     assert animatecmd.MAX_DEFAULT_FRAMES == anim.MAX_DEFAULT_FRAMES
+    assert animatecmd.MIN_PLAY_SECONDS == anim.MIN_PLAY_SECONDS
+    assert animatecmd.MAX_PLAY_SECONDS == anim.MAX_PLAY_SECONDS
     assert animatecmd.ANIMATIONS == anim.ANIMATION_FORMATS
     assert animatecmd.STILLS == anim.STILL_FORMATS
 

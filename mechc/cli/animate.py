@@ -44,7 +44,9 @@ __all__ = ["add_parser", "run"]
 DEFAULT_FPS = 30.0
 DEFAULT_SIZE = (640, 480)
 DEFAULT_DPI = 100.0
-MAX_DEFAULT_FRAMES = 720
+MIN_PLAY_SECONDS = 2.0
+MAX_PLAY_SECONDS = 10.0
+MAX_DEFAULT_FRAMES = 600
 ANIMATIONS = (".gif", ".mp4", ".html")
 STILLS = (".png", ".svg")
 
@@ -56,9 +58,11 @@ examples:
   mechc animate examples/fourbar.mech --frames 90 --size 480x360 --labels -o small.gif
   mechc animate examples/fourbar.mech --frame t=0.25 -o pose.png   one still
 
-defaults: every sample is a frame (at most 720, evenly spaced), 30 frames per second,
-640x480 pixels at 100 dpi, looping for ever; the traced points are the file's `point`s and its
-`trace` list. See docs/animation.md.
+defaults: 30 frames per second, and as many frames (evenly spaced over the samples) as play
+the simulated time at that rate, but for at least 2 s and at most 10 s (so a 1 s turn gets 60
+frames, a 2 s run 60 in real time); 640x480 pixels at 100 dpi, looping for ever; the traced
+points are the file's `point`s and its `trace` list. More frames: --frames N (up to the
+samples, --steps); smoother and longer: --fps 50 or --frames 240. See docs/animation.md.
 """
 
 
@@ -76,8 +80,10 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, default=DEFAULT_FPS, metavar="N",
                    help="frames per second when played (default: %(default)g)")
     p.add_argument("--frames", type=int, metavar="N",
-                   help="draw N frames, evenly spaced over the samples (default: one per "
-                        f"sample, at most {MAX_DEFAULT_FRAMES})")
+                   help="draw N frames, evenly spaced over the samples (default: enough to "
+                        f"play the simulated time at --fps, for {MIN_PLAY_SECONDS:g} to "
+                        f"{MAX_PLAY_SECONDS:g} s; at most {MAX_DEFAULT_FRAMES} and one per "
+                        "sample)")
     p.add_argument("--size", default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}", metavar="WxH",
                    help="the picture's size in pixels (default: %(default)s)")
     p.add_argument("--dpi", type=float, default=DEFAULT_DPI, metavar="N",
@@ -229,8 +235,10 @@ def run(args: argparse.Namespace) -> int:
                   f"{info['sample']}; {W}x{H} pixels)")
         else:
             n = info["frames"]
+            more = (f"; --frames N for more, up to {steps}" if args.frames is None
+                    and n < steps else "")
             print(f"wrote {out} (`{model.name}`: {n} frame{'' if n == 1 else 's'}, {W}x{H} pixels, "
-                  f"{info['seconds']:.3g} s at {args.fps:g} fps)")
+                  f"{info['seconds']:.3g} s at {args.fps:g} fps{more})")
     return EXIT_OK
 
 

@@ -2,8 +2,9 @@
 
 This module owns what an animation is as a whole: the formats (`ANIMATION_FORMATS`), the
 checks of the options before anything is drawn (the suffix, ``fps``, ``loop``, and ffmpeg for
-an MP4, so that a missing encoder costs nothing), the choice of frames and the readout's
-decimals for their spacing, the hand-off to the writer of the format (``gif.py``, ``mp4.py``,
+an MP4, so that a missing encoder costs nothing), the choice of frames (by default the
+simulated time played at the fps: ``scene.default_frames``) and the readout's decimals for
+their spacing, the hand-off to the writer of the format (``gif.py``, ``mp4.py``,
 ``player.py``) and the matplotlib ``FuncAnimation`` that `animate` returns (``MechcAnimation``:
 a notebook shows it as the HTML player, and its ``write`` uses mechc's fast writers). Stills are
 in ``still.py``.
@@ -18,7 +19,15 @@ from .figure import Scene
 from .gif import write_gif
 from .mp4 import EncoderMissing, find_ffmpeg, write_mp4
 from .player import render_html, write_html
-from .scene import DEFAULT_DPI, DEFAULT_FPS, DEFAULT_SIZE, Progress, ResultLike, frame_indices
+from .scene import (
+    DEFAULT_DPI,
+    DEFAULT_FPS,
+    DEFAULT_SIZE,
+    Progress,
+    ResultLike,
+    default_frames,
+    frame_indices,
+)
 
 __all__ = ["ANIMATION_FORMATS", "animate", "write_animation"]
 
@@ -40,7 +49,7 @@ def write_animation(result: ResultLike, path: str | Path, *, fps: float = DEFAUL
     _check_timing(fps, loop)
     if suffix == ".mp4" and find_ffmpeg() is None:
         raise EncoderMissing("an MP4 needs ffmpeg, which is not installed")
-    indices = frame_indices(result.P.shape[0], frames)
+    indices = _indices(result, frames, fps)
     if scene is None:
         scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels)
     if len(indices) > 1:
@@ -53,6 +62,14 @@ def write_animation(result: ResultLike, path: str | Path, *, fps: float = DEFAUL
         write_html(scene, indices, path, fps, loop, progress)
     return {"path": path, "frames": len(indices), "size": scene.size, "fps": fps,
             "seconds": len(indices) / fps}
+
+
+def _indices(result: ResultLike, frames: int | None, fps: float):
+    """The samples drawn: ``frames`` of them evenly spaced, or by default enough to play the
+    simulated time at ``fps`` (``scene.default_frames``)."""
+    if frames is None:
+        frames = default_frames(result.Phi[0], fps)
+    return frame_indices(result.P.shape[0], frames)
 
 
 def _check_timing(fps: float, loop: int) -> None:
@@ -89,7 +106,7 @@ def _animation_class() -> type:
             def to_mechc_html(self) -> str:
                 """The player, as an HTML fragment."""
                 o = self.mechc_options
-                indices = frame_indices(self.scene.result.P.shape[0], o["frames"])
+                indices = _indices(self.scene.result, o["frames"], o["fps"])
                 return render_html(self.scene, indices, o["fps"], o["loop"], None, page=False)
 
             def _repr_html_(self):
@@ -110,7 +127,7 @@ def animate(result: ResultLike, path: str | Path | None = None, *, fps: float = 
     """The animation of ``result`` as a matplotlib ``FuncAnimation`` (a notebook shows it as a
     player); with ``path`` (.gif, .mp4 or .html) the file is written too."""
     _check_timing(fps, loop)
-    indices = frame_indices(result.P.shape[0], frames)
+    indices = _indices(result, frames, fps)
     scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels)
     if len(indices) > 1:
         scene.time_decimals(scene.times[indices[1]] - scene.times[indices[0]])

@@ -4,8 +4,12 @@ This module owns the writing of an animation as a GIF: one global palette for ev
 (:class:`Quantizer`: the most frequent colours of a few frames exactly, the anti-aliased rest
 by median cut, and a lookup table over all 2^24 colours filled as colours are met), each frame
 cut to the box where it differs from the one before, the frame delays in GIF's hundredths of a
-second averaging exactly 1/fps, and the loop count. It streams the frames of a
-:class:`~mechc.runtime.draw.figure.Scene` to Pillow's GIF encoder through ``atomic_write``.
+second averaging exactly 1/fps, and the loop count. Inside that box, the pixels that did not
+change are the transparent index (255, which the palette of 255 colours leaves free), so that
+the frame is drawn over the one before (disposal 1) and the encoder sees long runs of one
+index: the planetary example's GIF is 4.5 times smaller for it, with the same pixels. It
+streams the frames of a :class:`~mechc.runtime.draw.figure.Scene` to Pillow's GIF encoder
+through ``atomic_write``.
 The HTML player uses the same quantizer for its PNG frames.
 """
 
@@ -108,6 +112,15 @@ class Quantizer:
         return image
 
 
+def _indexed(index: np.ndarray, palette: list[int]):
+    """Palette indices as a "P" image with ``palette``."""
+    from PIL import Image
+
+    image = Image.fromarray(np.ascontiguousarray(index, np.uint8), "L")
+    image.putpalette(palette)
+    return image
+
+
 def _gif_delays(frames: int, fps: float) -> list[int]:
     """Each frame's delay in hundredths of a second (GIF's unit), so that the average is
     exactly 1/fps: 30 fps is 3, 3, 4, 3, 3, 4, ... At least 2, since browsers show shorter
@@ -120,7 +133,7 @@ def write_gif(scene: Scene, indices: Indices, path: Path, fps: float, loop: int,
               progress: Progress | None) -> None:
     """Stream the GIF frame by frame: one global palette (from the first, middle and last
     frames: the colours are few and flat), each frame cut to the box where it differs from the
-    one before."""
+    one before, the unchanged pixels in the box transparent."""
     from PIL import GifImagePlugin
 
     probe = sorted({0, len(indices) // 2, len(indices) - 1})
@@ -151,9 +164,20 @@ def write_gif(scene: Scene, indices: Indices, path: Path, fps: float, loop: int,
                     cols = np.flatnonzero(diff.any(axis=0))
                     box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1) \
                         if rows.size else (0, 0, 1, 1)  # the same picture: one pixel, kept
-                part = im if box == (0, 0, W, H) else im.crop(box)
+                extra = {}
+                if before is None:
+                    part = im
+                else:  # inside the box, what did not change is transparent: long runs
+                    x0, y0, x1, y1 = box
+                    same = ~diff[y0:y1, x0:x1]
+                    if same.any():
+                        part = _indexed(np.where(same, Quantizer.UNSEEN, now[y0:y1, x0:x1]),
+                                        quantize.palette)
+                        extra = {"transparency": Quantizer.UNSEEN}
+                    else:
+                        part = im.crop(box)
                 for chunk in GifImagePlugin.getdata(part, box[:2], duration=delays[k] * 10,
-                                                    disposal=1):
+                                                    disposal=1, **extra):
                     f.write(chunk)
                 before = now
         f.write(b";")

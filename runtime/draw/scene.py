@@ -6,8 +6,9 @@ traced points, each body's points, the wheels and the rolling pairs, from the me
 (`Layout`: the fixed limits at equal scale, sizes in points as data units, data to pixels, the
 body colours, the drives' directions, the readout's decimals), the shapes that do not depend on
 matplotlib (convex hulls, arrows, gear outlines, gear phases that interlock) and which samples
-become frames (`frame_indices`, `sample_at`). It imports no matplotlib and no other mechc
-module: the Result is taken duck-typed (`ResultLike`). The artists are made in ``figure.py``.
+become frames (`default_frames`, `frame_indices`, `sample_at`). It imports no matplotlib and
+no other mechc module: the Result is taken duck-typed (`ResultLike`). The artists are made in
+``figure.py``.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ __all__ = [
     "DEFAULT_FPS",
     "DEFAULT_SIZE",
     "MAX_DEFAULT_FRAMES",
+    "MAX_PLAY_SECONDS",
+    "MIN_PLAY_SECONDS",
     "Add",
     "Indices",
     "Layout",
@@ -36,6 +39,7 @@ __all__ = [
     "Wheel",
     "arrow",
     "convex_hull",
+    "default_frames",
     "frame_indices",
     "gear_outline",
     "gear_phases",
@@ -47,8 +51,14 @@ __all__ = [
 DEFAULT_SIZE = (640, 480)
 DEFAULT_DPI = 100.0
 DEFAULT_FPS = 30.0
-#: Without ``frames``, one frame per sample, but at most this many (evenly spaced).
-MAX_DEFAULT_FRAMES = 720
+#: Without ``frames``, an animation plays the simulated time at its fps, but for at least
+#: MIN_PLAY_SECONDS (a motion of one second gets 60 frames at 30 fps, half speed) and at most
+#: MAX_PLAY_SECONDS, with at most MAX_DEFAULT_FRAMES frames and never more than the samples
+#: (`default_frames`). Every sample a frame made the planetary example's GIF 720 frames (24 s
+#: of play for 2 s of motion) and 21 MB; docs/animation.md has the measurements.
+MIN_PLAY_SECONDS = 2.0
+MAX_PLAY_SECONDS = 10.0
+MAX_DEFAULT_FRAMES = 600
 
 #: how an element module hands an artist to the figure: ``add(artist)`` for the background,
 #: ``add(artist, update)`` for a moving one (``update(sample)`` moves it)
@@ -78,6 +88,18 @@ def frame_indices(samples: int, frames: int | None = None) -> np.ndarray:
         raise ValueError(f"{frames} frames are more than the {samples} samples simulated: "
                          "simulate more steps")
     return (np.arange(frames, dtype=np.int64) * samples) // frames
+
+
+def default_frames(times: np.ndarray, fps: float) -> int:
+    """How many frames an animation of samples at ``times`` (s, evenly spaced) gets without
+    ``frames``: the simulated time played at ``fps``, clamped to MIN_PLAY_SECONDS ..
+    MAX_PLAY_SECONDS, at most MAX_DEFAULT_FRAMES and at most one frame per sample."""
+    samples = int(np.size(times))
+    if samples < 2:
+        return max(samples, 1)
+    span = float(times[-1] - times[0]) * samples / (samples - 1)  # (the last step's time too)
+    seconds = min(max(span if math.isfinite(span) else 0.0, MIN_PLAY_SECONDS), MAX_PLAY_SECONDS)
+    return max(1, min(samples, MAX_DEFAULT_FRAMES, round(seconds * fps)))
 
 
 def sample_at(result: ResultLike, t: float) -> int:
