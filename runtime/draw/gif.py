@@ -164,7 +164,7 @@ def write_gif(scene: Scene, indices: Indices, path: Path, fps: float, loop: int,
                     cols = np.flatnonzero(diff.any(axis=0))
                     box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1) \
                         if rows.size else (0, 0, 1, 1)  # the same picture: one pixel, kept
-                extra = {}
+                extra: dict[str, int] = {}
                 if before is None:
                     part = im
                 else:  # inside the box, what did not change is transparent: long runs
