@@ -1,0 +1,314 @@
+"""Writing results fast (issue 13): the `.npz` writer, compression as an option, the CSV's fast
+path, `mechc run`'s write time and progress, and the parser's cache on disk.
+
+Every file is checked by reading it back with numpy's own ``np.load`` (or, for the CSV, against
+the csv module's rows written here); no timing is asserted (bench/write.py and
+bench/coldstart.py measure).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mechc
+from mechc.cli import main
+from mechc.compiler import parser_cache
+from mechc.runtime import npz
+from mechc.runtime import result as result_module
+
+ROOT = Path(__file__).resolve().parents[1]
+FOURBAR = ROOT / "examples" / "fourbar.mech"
+
+
+@pytest.fixture(scope="module")
+def fourbar():
+    return mechc.load(FOURBAR).simulate(steps=997)
+
+
+def _loaded(path) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.dtype == b.dtype and a.shape == b.shape and np.array_equal(
+        a, b, equal_nan=a.dtype.kind in "fc")
+
+
+# ---- the .npz writer --------------------------------------------------------------------------
+
+def _arrays(big: int) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(1)
+    base = rng.standard_normal((5, 2, big))
+    return {
+        "c_order": rng.standard_normal((big, 3)),
+        "f_order": np.asfortranarray(rng.standard_normal((big, 3))),
+        "transposed": base.transpose(2, 0, 1),  # how a Result's P is laid out
+        "strided": rng.standard_normal(2 * big)[::2],
+        "big_endian": rng.standard_normal(big).astype(">f8"),
+        "flags": rng.random(big) < 0.5,
+        "scalar": np.array(3.5),
+        "empty": np.zeros((big, 0)),
+        "names": np.array(["O", "A", "B"], dtype=str),
+        "text": np.array('{"a": 1}'),
+        "ints": np.arange(big, dtype=np.int8).reshape(-1, 1),
+    }
+
+
+@pytest.mark.parametrize("compress", [False, True])
+def test_write_npz_reads_back_with_numpy(tmp_path, monkeypatch, compress):
+    monkeypatch.setattr(npz, "CHUNK", 1000)  # so that every array but the small is chunked
+    arrays = _arrays(4099)
+    path = tmp_path / "a.npz"
+    with open(path, "wb") as f:
+        npz.write_npz(f, arrays, compress=compress)
+    back = _loaded(path)
+    assert list(back) == list(arrays)
+    for name, a in arrays.items():
+        assert _same(back[name], a), name
+    assert back["f_order"].flags.f_contiguous and not back["f_order"].flags.c_contiguous
+    with zipfile.ZipFile(path) as z:
+        kinds = {i.compress_type for i in z.infolist()}
+    assert kinds == {zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED}
+
+
+def test_the_uncompressed_file_holds_what_numpy_savez_holds(tmp_path, fourbar):
+    mine, ref = tmp_path / "mine.npz", tmp_path / "ref.npz"
+    fourbar.save(mine)
+    np.savez(ref, **fourbar.arrays())
+    a, b = _loaded(mine), _loaded(ref)
+    assert list(a) == list(b)
+    for name in a:
+        assert _same(a[name], b[name]), name
+    # the same size as numpy's: the same entries, headers and data, none compressed
+    assert abs(mine.stat().st_size - ref.stat().st_size) < 64 * len(a)
+
+
+def test_progress_counts_every_byte_once(monkeypatch):
+    monkeypatch.setattr(npz, "CHUNK", 512)
+    arrays = _arrays(1000)
+    seen: list[tuple[int, int]] = []
+    npz.write_npz(io.BytesIO(), arrays, progress=lambda done, total: seen.append((done, total)))
+    total = npz.data_bytes(arrays)
+    assert seen and all(t == total for _, t in seen)
+    done = [d for d, _ in seen]
+    assert done == sorted(done) and done[-1] == total
+    assert len(seen) > 20  # reported as the big arrays are written, not only at the end
+
+
+def test_objects_are_refused(tmp_path):
+    with pytest.raises(ValueError, match="Python objects"):
+        npz.write_npz(io.BytesIO(), {"x": np.array([{}, 1], dtype=object)})
+
+
+def test_save_compressed_is_smaller_and_the_same(tmp_path, fourbar):
+    plain, packed = tmp_path / "plain.npz", tmp_path / "packed.npz"
+    assert fourbar.save(plain) == plain
+    assert fourbar.save(packed, compress=True) == packed
+    assert packed.stat().st_size < plain.stat().st_size
+    a, b = _loaded(plain), _loaded(packed)
+    assert all(_same(a[k], b[k]) for k in a)
+    with zipfile.ZipFile(plain) as z:
+        assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_STORED}
+
+
+@pytest.mark.parametrize("bad", ["yes", 1, None])
+def test_compress_is_a_bool(tmp_path, fourbar, bad):
+    with pytest.raises(TypeError, match="compress"):
+        fourbar.save(tmp_path / "x.npz", bad)
+    assert not (tmp_path / "x.npz").exists()
+
+
+def test_design_results_save_both_ways(tmp_path):
+    belt = mechc.load(ROOT / "examples" / "belt_drive.mech")
+    batch = belt.simulate(steps=40, params={"r1": [14.0, 15.0, 16.0]})
+    plain, packed = tmp_path / "d.npz", tmp_path / "dc.npz"
+    batch.save(plain)
+    batch.save(packed, compress=True)
+    a, b = _loaded(plain), _loaded(packed)
+    assert a["P"].shape[:2] == (3, 40) and all(_same(a[k], b[k]) for k in a)
+    assert list(a["param_names"]) == ["r1"] and a["params"][:, 0].tolist() == [14, 15, 16]
+
+
+def test_an_interrupted_save_leaves_the_old_file_and_no_temporary(tmp_path, fourbar,
+                                                                  monkeypatch):
+    path = tmp_path / "r.npz"
+    path.write_bytes(b"old")
+    monkeypatch.setattr(npz, "CHUNK", 256)
+    calls = []
+
+    def interrupt(done, total):
+        calls.append(done)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        fourbar.save(path, progress=interrupt)
+    assert path.read_bytes() == b"old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.npz"]
+
+
+# ---- the CSV ------------------------------------------------------------------------------------
+
+def _csv_module_rows(res) -> bytes:
+    """The tidy CSV as the csv module writes it, one writerow per (time, point)."""
+    text = io.StringIO(newline="")
+    w = csv.writer(text)
+    w.writerow(["time", "point", "x", "y"])
+    for s, t in enumerate(res.times):
+        for i, name in enumerate(res.point_names):
+            x, y = res.P[s, i]
+            w.writerow([f"{t:.9g}", name, f"{x:.12g}", f"{y:.12g}"])
+    return text.getvalue().encode("utf-8")
+
+
+@pytest.mark.parametrize("block", [7, 50_000])
+def test_the_csv_is_the_csv_modules_bytes(tmp_path, fourbar, monkeypatch, block):
+    monkeypatch.setattr(result_module, "_CSV_BLOCK", block)
+    odd = type(fourbar)(fourbar.P.copy(), fourbar.Phi, fourbar.valid, fourbar.point_names,
+                        fourbar.drive_names, fourbar.wheel_angles, fourbar.wheel_names,
+                        fourbar.structure, fourbar.metadata)
+    odd.P[3, 1] = np.nan, np.inf  # a sample that did not assemble, and worse
+    odd.P[4, 2] = -0.0, 1e-300
+    path = tmp_path / "r.csv"
+    seen = []
+    odd.save_csv(path, progress=lambda done, total: seen.append((done, total)))
+    assert path.read_bytes() == _csv_module_rows(odd)
+    assert seen[-1] == (997, 997)
+
+
+def test_the_csv_of_no_samples_and_no_points(tmp_path):
+    names: tuple[str, ...] = ()
+    f = io.BytesIO()
+    result_module._write_csv(f, np.zeros(3), np.zeros((3, 0, 2)), names, None)
+    assert f.getvalue() == b"time,point,x,y\r\n"
+
+
+def test_a_name_that_needs_quoting_goes_through_the_csv_module():
+    f = io.BytesIO()
+    result_module._write_csv(f, np.array([0.0]), np.zeros((1, 1, 2)), ('a,"b"',), None)
+    assert f.getvalue() == b'time,point,x,y\r\n0,"a,""b""",0,0\r\n'
+
+
+# ---- mechc run --------------------------------------------------------------------------------
+
+def test_run_writes_uncompressed_and_reports_the_write(tmp_path, capsys):
+    out = tmp_path / "r.npz"
+    assert main(["run", str(FOURBAR), "-o", str(out), "--format", "csv"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""  # no progress bar: stderr is not a terminal
+    row = [line for line in captured.out.splitlines() if line.strip().startswith("write ")]
+    assert len(row) == 1 and " ms (" in row[0] and "kB + " in row[0]
+    with zipfile.ZipFile(out) as z:
+        assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_STORED}
+    assert (tmp_path / "r.csv").exists()
+
+
+def test_run_compress(tmp_path, capsys):
+    out = tmp_path / "r.npz"
+    assert main(["run", str(FOURBAR), "-o", str(out), "--compress", "-q"]) == 0
+    assert capsys.readouterr() == ("", "")
+    with zipfile.ZipFile(out) as z:
+        assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_DEFLATED}
+    assert _loaded(out)["P"].shape == (360, 5, 2)
+
+
+# ---- the parser's cache -----------------------------------------------------------------------
+
+GRAMMAR = 'start: WORD+\n%import common.WORD\n%import common.WS\n%ignore WS\n'
+
+
+@pytest.fixture
+def cache_home(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.delenv("MECHC_NO_CACHE", raising=False)
+    return tmp_path / "cache" / "mechc"
+
+
+def test_the_parser_is_cached_in_the_user_cache_folder(cache_home):
+    first = parser_cache.cached_lark(GRAMMAR, maybe_placeholders=True)
+    files = list(cache_home.iterdir())
+    assert [f.suffix for f in files] == [".lark"]
+    assert files[0] == parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True})
+    again = parser_cache.cached_lark(GRAMMAR, maybe_placeholders=True)
+    assert again.source_path == "<deserialized>"  # loaded, not built
+    assert again.parse("a b c") == first.parse("a b c")
+    assert list(cache_home.iterdir()) == files  # nothing more written, no temporary left
+
+
+def test_the_key_is_the_grammar_the_options_and_the_versions(cache_home, monkeypatch):
+    key = parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True})
+    assert parser_cache.cache_path(GRAMMAR + "\n", {"maybe_placeholders": True}) != key
+    assert parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": False}) != key
+    # the post-lexer is an object, not data: not part of the key
+    assert parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True,
+                                             "postlex": object()}) == key
+    monkeypatch.setattr(parser_cache.lark, "__version__", "0.0.1")
+    assert parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True}) != key
+
+
+def test_a_damaged_cache_file_is_rebuilt(cache_home):
+    path = parser_cache.cache_path(GRAMMAR, {})
+    assert path is not None
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"not a pickle")
+    got = parser_cache.cached_lark(GRAMMAR)
+    assert got.parse("x y").children
+    assert path.read_bytes() != b"not a pickle"  # replaced by a good one
+    assert parser_cache.cached_lark(GRAMMAR).source_path == "<deserialized>"
+
+
+def test_an_unusable_cache_folder_is_skipped(tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where the cache folder would go")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
+    assert parser_cache.cached_lark(GRAMMAR).parse("x").children
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes in a read-only folder")
+def test_a_read_only_cache_folder_is_skipped(tmp_path, monkeypatch):
+    folder = tmp_path / "cache" / "mechc"
+    folder.mkdir(parents=True)
+    folder.chmod(0o500)
+    try:
+        monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+        assert parser_cache.cached_lark(GRAMMAR).parse("x").children
+        assert list(folder.iterdir()) == []
+    finally:
+        folder.chmod(0o700)
+
+
+def test_no_cache_when_asked_or_without_a_home(tmp_path, monkeypatch):
+    monkeypatch.setenv("MECHC_NO_CACHE", "1")
+    assert parser_cache.cache_folder() is None
+    assert parser_cache.cached_lark(GRAMMAR).parse("x").children
+    monkeypatch.delenv("MECHC_NO_CACHE")
+    monkeypatch.setenv("XDG_CACHE_HOME", "relative/path")  # (ignored, as the XDG spec says)
+    monkeypatch.setenv("HOME", str(tmp_path))
+    assert parser_cache.cache_folder() == tmp_path / ".cache" / "mechc"
+
+
+def test_mechc_check_fills_and_then_uses_the_cache(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MECHC_NO_CACHE")}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    code = ("import sys\nfrom mechc.cli import main\nfrom mechc.compiler.lexer import parser\n"
+            "r = main(['check', sys.argv[1]])\nprint(parser()[0].source_path)\nsys.exit(r)\n")
+    runs = [subprocess.run([sys.executable, "-c", code, str(FOURBAR)], capture_output=True,
+                           text=True, env=env, cwd=tmp_path, timeout=120) for _ in range(2)]
+    for r in runs:
+        assert r.returncode == 0, r.stderr
+        assert r.stderr == ""
+    assert runs[0].stdout.splitlines()[-1] != "<deserialized>"  # built, then written
+    assert runs[1].stdout.splitlines()[-1] == "<deserialized>"  # read back
+    assert runs[0].stdout.splitlines()[:-1] == runs[1].stdout.splitlines()[:-1]
+    assert len(list((tmp_path / "cache" / "mechc").glob("parser-*.lark"))) == 1
