@@ -199,3 +199,86 @@ print("ok")
     r = subprocess.run([_sys.executable, "-c", code], capture_output=True, text=True,
                        cwd=tmp_path)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+
+
+# ---- cold start: the caches of generated code (mechc/_dataclass_cache.py) -------------------
+
+_DIGEST = """
+import dataclasses, hashlib, inspect, json
+import mechc
+import mechc.compiler.ast, mechc.compiler.model, mechc.compiler.steps, mechc.runtime.result
+from mechc import _dataclass_cache
+h, n = hashlib.sha256(), 0
+for mod in (mechc.compiler.ast, mechc.compiler.model, mechc.compiler.steps,
+            mechc.runtime.result):
+    for name, cls in sorted(vars(mod).items()):
+        if not (isinstance(cls, type) and dataclasses.is_dataclass(cls)
+                and cls.__module__ == mod.__name__):
+            continue
+        for m in ("__init__", "__repr__", "__eq__", "__hash__", "__setattr__", "__delattr__"):
+            f = cls.__dict__.get(m)
+            c = getattr(f, "__code__", None)
+            h.update(repr((name, m, c and (c.co_code, c.co_consts, c.co_names, c.co_varnames,
+                           c.co_freevars, c.co_filename, c.co_flags), f and (
+                           getattr(f, "__qualname__", None), getattr(f, "__annotations__", None),
+                           str(inspect.signature(f)) if c else None))).encode())
+            n += c is not None
+        h.update(repr((name, cls.__doc__, getattr(cls, "__match_args__", None))).encode())
+
+@dataclasses.dataclass(frozen=True)
+class Mine:  # a class of the user's: the builtin exec, untouched
+    x: int
+mine = Mine.__init__.__annotations__
+print(json.dumps({"n": n, "digest": h.hexdigest(), "table": len(_dataclass_cache._table or {}),
+                  "mine": repr(mine), "exec": dataclasses.exec is _dataclass_cache._exec}))
+"""
+
+
+def _digest(tmp_path: Path, **env_extra: str) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MECHC_NO_CACHE")}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    env.update(env_extra)
+    proc = subprocess.run([sys.executable, "-c", _DIGEST], capture_output=True, text=True,
+                          cwd=tmp_path, env=env, timeout=120)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    return json.loads(proc.stdout)
+
+
+def test_cached_dataclass_code_makes_the_same_classes(tmp_path):
+    filled = _digest(tmp_path)
+    tables = list((tmp_path / "cache" / "mechc").glob("dataclasses-*.marshal"))
+    assert len(tables) == 1
+    used = _digest(tmp_path)
+    off = _digest(tmp_path, MECHC_NO_CACHE="1")
+    assert filled["n"] > 100 and filled["exec"]
+    assert filled["digest"] == used["digest"] == off["digest"]
+    assert used["mine"] == off["mine"] == "{'x': <class 'int'>, 'return': None}"
+    assert list((tmp_path / "cache" / "mechc").glob("dataclasses-*.marshal")) == tables
+
+
+@pytest.mark.parametrize("content", [b"", b"garbage", None])
+def test_a_damaged_dataclass_table_is_rebuilt(tmp_path, content):
+    good = _digest(tmp_path)
+    (table,) = (tmp_path / "cache" / "mechc").glob("dataclasses-*.marshal")
+    if content is None:  # a well-formed table whose entries are not code
+        import marshal
+
+        data = marshal.loads(table.read_bytes())
+        content = marshal.dumps(dict.fromkeys(data, 5))
+    table.write_bytes(content)
+    again = _digest(tmp_path)
+    assert again["digest"] == good["digest"]
+    assert table.stat().st_size > 1000  # written back whole
+
+
+def test_an_unwritable_cache_folder_costs_nothing_but_time(tmp_path):
+    (tmp_path / "cache").write_text("a file where the cache folder would go")
+    good = _digest(tmp_path)
+    assert good["n"] > 100
+    assert (tmp_path / "cache").read_text().startswith("a file")
+
+
+def test_the_parser_cache_is_loaded_only_to_parse(tmp_path):
+    modules = fresh_modules("import mechc.compiler.lexer", tmp_path)
+    assert "mechc.compiler.parser_cache" not in modules
+    assert "secrets" not in modules  # (files.py names temporaries without it)
