@@ -2,6 +2,7 @@
 
     python3 bench/coldstart.py            # 21 pairs
     python3 bench/coldstart.py 41         # more pairs on a noisy machine
+    python3 bench/coldstart.py parts 9    # where the time goes: the minimum of 9 runs
 
 Each pair runs the two commands as fresh subprocesses, one right after the other, in
 alternating order (A B, B A, A B, ...), so that a burst of load from elsewhere hits both sides
@@ -13,6 +14,12 @@ dropped: an installed package has its .pyc files); the first run of each is a wa
 writes the bytecode and mechc's parser cache, and fills the file cache) and is not counted.
 
 The target (issue 13) is a median ratio of at most 1.6.
+
+``parts`` times the pieces inside one process instead (numpy's import, ``regex`` and lark's,
+the CLI's modules, then `check` itself, and within it the creation of dataclasses and the
+loading of the parser), and prints the minimum over the runs of each piece. To compare two
+checkouts, run it from each (``PYTHONPATH=/path/to/other python3 bench/coldstart.py parts``
+times the other one with the same interpreter).
 """
 
 from __future__ import annotations
@@ -71,6 +78,59 @@ def pairs(n: int, a: list[str] = MECHC, b: list[str] = NUMPY) -> list[tuple[floa
     return out
 
 
+_PARTS = r"""
+import contextlib, functools, io, json, time
+T = time.perf_counter
+r = {}
+t = T(); import numpy; r["numpy"] = T() - t
+try:
+    t = T(); import regex; r["regex"] = T() - t
+except ImportError:
+    r["regex"] = 0.0
+t = T(); import lark; r["lark"] = T() - t
+import dataclasses
+made = [0.0]
+process = dataclasses._process_class
+def timed(*a, **k):
+    s = T(); x = process(*a, **k); made[0] += T() - s; return x
+dataclasses._process_class = timed
+t = T(); import mechc.cli; r["cli modules"] = T() - t
+import mechc.compiler.lexer as lexer, mechc.compiler.parse as parse
+build = lexer.parser.__wrapped__
+def parser():
+    s = T(); x = build(); r["of which: loading the parser"] = T() - s; return x
+lexer.parser = parse.parser = functools.lru_cache(maxsize=1)(parser)
+t = T()
+with contextlib.redirect_stdout(io.StringIO()):
+    mechc.cli.main(["check", "examples/fourbar.mech"])
+r["check itself"] = T() - t
+r["of which: dataclasses"] = made[0]
+print(json.dumps(r))
+"""
+
+
+def parts(n: int) -> int:
+    """The minimum over ``n`` runs of each piece of a cold `mechc check`, in ms."""
+    import json
+
+    with tempfile.TemporaryDirectory(prefix="mechc-bench-pyc-") as pycache:
+        env = _env(pycache)
+        runs = []
+        for _ in range(n + 1):  # (the first fills the bytecode and the caches)
+            proc = subprocess.run([sys.executable, "-c", _PARTS], cwd=ROOT, env=env,
+                                  capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise SystemExit(proc.stderr)
+            runs.append(json.loads(proc.stdout))
+    runs = runs[1:]
+    print(f"cold start by piece, minimum of {n} runs (ms)")
+    order = ["numpy", "regex", "lark", "cli modules", "check itself", "of which: dataclasses",
+             "of which: loading the parser"]
+    for key in order:
+        print(f"  {key:<32} {min(r[key] for r in runs) * 1e3:7.1f}")
+    return 0
+
+
 def quartiles(xs: list[float]) -> tuple[float, float, float]:
     q = statistics.quantiles(xs, n=4) if len(xs) > 1 else [xs[0]] * 3
     return q[0], statistics.median(xs), q[2]
@@ -78,6 +138,8 @@ def quartiles(xs: list[float]) -> tuple[float, float, float]:
 
 def main(argv: list[str]) -> int:
     global ENV
+    if argv and argv[0] == "parts":
+        return parts(int(argv[1]) if len(argv) > 1 else 9)
     n = int(argv[0]) if argv else 21
     with tempfile.TemporaryDirectory(prefix="mechc-bench-pyc-") as pycache:
         ENV = _env(pycache)

@@ -105,7 +105,7 @@ def main(argv: list[str]) -> int:
                             "-o", str(out)], check=True, cwd=tmp)
 
         lines.append(_row("run end to end", _pairs(run, reference, n)))
-        lines.append(_row("save", _pairs(lambda: res.save(out), reference, n)))
+        lines.append(_row("save, write only", _pairs(lambda: res.save(out), reference, n)))
         plain = out.stat().st_size
         packed = Path(tmp) / "packed.npz"
         got = _pairs(lambda: res.save(packed, compress=True), reference, 1)
