@@ -12,7 +12,7 @@ the same load on both sides.
 Rows:
   run end to end   `mechc run examples/fourbar.mech --steps N -q` as a subprocess (Python's
                    start, compiling, simulating and writing) against the reference's write
-  save             ``Result.save`` (the whole result file: P, Phi, valid, the structure
+  save, write only ``Result.save`` (the whole result file: P, Phi, valid, the structure
                    matrices, the names, the metadata; atomic and fsynced) against the reference
   save compressed  ``Result.save(compress=True)`` (one pair: deflate is slow) and the size
                    against the uncompressed file
