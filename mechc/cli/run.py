@@ -107,7 +107,8 @@ def _save(args: argparse.Namespace, path: Path, save: Any) -> float:
     bar = LazyProgress(f"writing `{path}`", enabled=sys.stderr.isatty() and not args.quiet)
     t0 = _time.perf_counter()
     try:
-        save(lambda done, total: bar.update(done / total if total else 1.0))
+        # (the data's bytes fill 95 %: flushing to the disk, fsync, comes after them)
+        save(lambda done, total: bar.update(0.95 * done / total if total else 0.95))
     finally:  # (an interrupt or an error takes the bar away too)
         bar.close()
     return _time.perf_counter() - t0
