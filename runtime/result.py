@@ -46,8 +46,9 @@ def _save_npz(path: Path, arrays: dict[str, Any], compress: bool,
     atomic_write(path, lambda f: write_npz(f, arrays, compress=compress, progress=progress))
 
 
-#: Samples per block of the CSV writer (each block is one string of about 8 MB).
-_CSV_BLOCK = 50_000
+#: Rows per block of the CSV writer (a block is one string of about 10 MB, and three Python
+#: objects per row while it is formatted).
+_CSV_BLOCK = 250_000
 
 
 def _write_csv(f, times: np.ndarray, P: np.ndarray, names: tuple[str, ...],
@@ -61,8 +62,9 @@ def _write_csv(f, times: np.ndarray, P: np.ndarray, names: tuple[str, ...],
         _write_csv_rows(f, times, P, names)
         return
     row = "".join(f"%s,{n.replace('%', '%%')},%.12g,%.12g\r\n" for n in names)
-    for start in range(0, samples, _CSV_BLOCK):
-        n = min(samples, start + _CSV_BLOCK) - start
+    block = max(1, _CSV_BLOCK // max(1, points))  # (samples)
+    for start in range(0, samples, block):
+        n = min(samples, start + block) - start
         stamps = ("%.9g\n" * n % tuple(times[start:start + n].tolist())).split("\n")
         values = np.empty((n, points, 3), dtype=object)
         values[:, :, 0] = np.array(stamps[:n], dtype=object)[:, None]

@@ -171,7 +171,7 @@ def _csv_module_rows(res) -> bytes:
     return text.getvalue().encode("utf-8")
 
 
-@pytest.mark.parametrize("block", [7, 50_000])
+@pytest.mark.parametrize("block", [7, 12, 250_000])
 def test_the_csv_is_the_csv_modules_bytes(tmp_path, fourbar, monkeypatch, block):
     monkeypatch.setattr(result_module, "_CSV_BLOCK", block)
     odd = type(fourbar)(fourbar.P.copy(), fourbar.Phi, fourbar.valid, fourbar.point_names,
