@@ -52,15 +52,29 @@ def cache_folder() -> Path | None:
 
 
 def cache_path(grammar: str, options: dict[str, Any]) -> Path | None:
-    """The cache file of the parser of ``grammar`` built with ``options`` (or None: no cache)."""
+    """The cache file of the parser of ``grammar`` built with ``options`` (or None: no cache,
+    or an option that is not plain data, such as an ``edit_terminals`` function)."""
     folder = cache_folder()
     if folder is None:
         return None
     data = {k: v for k, v in options.items() if k not in _LIVE_OPTIONS}
+    if not all(_plain(v) for v in data.values()):  # (a callable's repr changes every run)
+        return None
     key = "\0".join((lark.__version__, f"{sys.version_info[0]}.{sys.version_info[1]}",
                      repr(sorted(data.items())), grammar))
     digest = hashlib.sha256(key.encode("utf-8")).hexdigest()[:32]
     return folder / f"parser-{digest}.lark"
+
+
+def _plain(value: Any) -> bool:
+    """Whether ``value`` is data whose ``repr`` is the same in every process."""
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return True
+    if isinstance(value, (list, tuple, frozenset, set)):
+        return all(_plain(v) for v in value)
+    if isinstance(value, dict):
+        return all(_plain(k) and _plain(v) for k, v in value.items())
+    return False
 
 
 def cached_lark(grammar: str, **options: Any) -> Lark:

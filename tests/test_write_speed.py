@@ -252,6 +252,8 @@ def test_the_key_is_the_grammar_the_options_and_the_versions(cache_home, monkeyp
     # the post-lexer is an object, not data: not part of the key
     assert parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True,
                                              "postlex": object()}) == key
+    # an option that is code has no stable key: no cache rather than a new file every run
+    assert parser_cache.cache_path(GRAMMAR, {"edit_terminals": lambda t: t}) is None
     monkeypatch.setattr(parser_cache.lark, "__version__", "0.0.1")
     assert parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True}) != key
 
