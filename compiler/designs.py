@@ -82,7 +82,7 @@ class _Designs:
         self.m = model
         self.file_scope = unit.scope
         self.D = len(next(iter(overrides.values())))
-        self.over = {k: np.asarray(v, dtype=float) for k, v in overrides.items()}
+        self.over: dict[str, Any] = {k: np.asarray(v, dtype=float) for k, v in overrides.items()}
         self.t = np.asarray(times, dtype=float)
         self.local: dict[str, ast.Stmt] = {}
         for s in mech.body:

@@ -1,9 +1,9 @@
 """The README tells the truth: every ``$ mechc ...`` session in it is run and its output compared.
 
 Each fenced block whose first line starts with ``$ `` is a shell session: the command after the
-``$`` runs (as ``python -m mechc``) in a scratch folder that sees the repository's `examples/`,
-and what it prints must be the rest of the block, up to the parts that change from run to run
-(times and rates, normalised on both sides). A ``python`` block whose ``print(...)`` line ends in
+``$`` runs (as ``python -m mechc``) in a scratch folder that sees the repository's
+`examples/`, `stdlib/` and `tests/`, and what it prints must be the rest of the block, up to
+the parts that change from run to run (times and rates, normalised on both sides). A ``python`` block whose ``print(...)`` line ends in
 a comment is run in the same folder after the sessions before it, and must print that comment.
 The paths the README names are inside the repository, so a fresh clone can follow it.
 """
@@ -54,7 +54,8 @@ def _normalise(text: str) -> str:
 @pytest.fixture(scope="module")
 def scratch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("readme")
-    (folder / "examples").symlink_to(REPO / "examples")
+    for name in ("examples", "stdlib", "tests"):
+        (folder / name).symlink_to(REPO / name)
     (folder / "docs" / "img").mkdir(parents=True)
     return folder
 
