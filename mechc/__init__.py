@@ -18,10 +18,7 @@ command line.
 
 import importlib
 
-from . import _dataclass_cache
 from ._version import __version__
-
-_dataclass_cache.install()  # (before any mechc module defines its dataclasses)
 
 #: public name -> the module that defines it (loaded on first use, so that importing
 #: ``mechc.runtime`` does not load the parser)

@@ -1,3 +1,5 @@
-from .cli import main
+"""``python -m mechc``: the same as the ``mechc`` command."""
+
+from ._entry import main
 
 raise SystemExit(main())

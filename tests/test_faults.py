@@ -549,3 +549,29 @@ def test_a_folder_that_takes_no_new_files_is_not_told_to_be_created(capsys):
     err = capsys.readouterr().err
     assert code == 1 and "M0702" in err
     assert "mkdir" not in err and "takes no new files" in err
+
+
+# ---- an interrupt while the command line is still being imported ------------------------------
+
+@pytest.mark.parametrize("raised, code, line", [
+    (KeyboardInterrupt, 130, "mechc: interrupted"),
+    ("terminated", 143, "mechc: terminated"),
+])
+def test_an_interrupt_while_the_cli_is_imported_is_the_cli_s_answer(raised, code, line,
+                                                                     monkeypatch, capsys):
+    import builtins
+
+    from mechc import _entry
+
+    exc = _entry._Terminated if raised == "terminated" else raised
+    real = builtins.__import__
+
+    def importing(name, globals=None, locals=None, fromlist=(), level=0):
+        if level == 1 and name == "cli" and (globals or {}).get("__name__") == "mechc._entry":
+            raise exc
+        return real(name, globals, locals, fromlist, level)
+
+    monkeypatch.setattr(builtins, "__import__", importing)
+    assert _entry.main() == code
+    assert capsys.readouterr().err == line + "\n"
+    assert signal.getsignal(signal.SIGTERM) is not _entry._on_term  # put back

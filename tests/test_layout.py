@@ -206,8 +206,9 @@ print("ok")
 _DIGEST = """
 import dataclasses, hashlib, inspect, json
 import mechc
-import mechc.compiler.ast, mechc.compiler.model, mechc.compiler.steps, mechc.runtime.result
 from mechc import _dataclass_cache
+_dataclass_cache.install()  # (what mechc.cli does first)
+import mechc.compiler.ast, mechc.compiler.model, mechc.compiler.steps, mechc.runtime.result
 h, n = hashlib.sha256(), 0
 for mod in (mechc.compiler.ast, mechc.compiler.model, mechc.compiler.steps,
             mechc.runtime.result):
@@ -254,6 +255,16 @@ def test_cached_dataclass_code_makes_the_same_classes(tmp_path):
     assert filled["digest"] == used["digest"] == off["digest"]
     assert used["mine"] == off["mine"] == "{'x': <class 'int'>, 'return': None}"
     assert list((tmp_path / "cache" / "mechc").glob("dataclasses-*.marshal")) == tables
+
+
+def test_a_library_import_leaves_the_dataclasses_module_alone(tmp_path):
+    code = ("import dataclasses, mechc, mechc.api, mechc.compiler.ast; "
+            "print('exec' in vars(dataclasses))")
+    env = {k: v for k, v in os.environ.items() if k != "MECHC_NO_CACHE"}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=tmp_path, env=env, timeout=120)
+    assert proc.stdout.strip() == "False", proc.stderr
 
 
 @pytest.mark.parametrize("content", [b"", b"garbage", None])

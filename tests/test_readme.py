@@ -3,8 +3,9 @@
 Each fenced block whose first line starts with ``$ `` is a shell session: the command after the
 ``$`` runs (as ``python -m mechc``) in a scratch folder that sees the repository's
 `examples/`, `stdlib/` and `tests/`, and what it prints must be the rest of the block, up to
-the parts that change from run to run (times and rates, normalised on both sides). A ``python`` block whose ``print(...)`` line ends in
-a comment is run in the same folder after the sessions before it, and must print that comment.
+the parts that change from run to run (times and rates, normalised on both sides). A
+``python`` block whose ``print(...)`` line ends in a comment is run in the same folder after
+the sessions before it, and must print that comment.
 The paths the README names are inside the repository, so a fresh clone can follow it.
 """
 

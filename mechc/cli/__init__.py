@@ -17,8 +17,15 @@ import threading
 import warnings
 from collections.abc import Sequence
 
-from . import animate, check, fmt, graph, plan, run
-from .common import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, report_output_error
+from .. import _dataclass_cache
+
+# The command line's process is mechc's own: there, and only there, the dataclasses' generated
+# code comes from the cache (a library user's `import mechc` leaves the dataclasses module as
+# it is). Before the commands are imported, which define the compiler's classes.
+_dataclass_cache.install()
+
+from . import animate, check, fmt, graph, plan, run  # noqa: E402  (after the install above)
+from .common import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, report_output_error  # noqa: E402
 
 __all__ = ["build_parser", "main"]
 
