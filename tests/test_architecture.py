@@ -151,7 +151,8 @@ def _layer(module: str) -> str:
     for layer in ("grammar", "compiler", "runtime", "stdlib"):
         if module == f"mechc.{layer}" or module.startswith(f"mechc.{layer}."):
             return layer
-    if module == "mechc.cli" or module.startswith("mechc.cli.") or module == "mechc.__main__":
+    if (module == "mechc.cli" or module.startswith("mechc.cli.")
+            or module in ("mechc.__main__", "mechc._entry")):  # (the entry points: above the CLI)
         return "cli"
     return "api"  # mechc's own modules between the runtime and the CLI
 
