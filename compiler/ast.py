@@ -73,6 +73,8 @@ class Number:
 
 @dataclass(frozen=True, slots=True)
 class Name:
+    """A name read as a value: a param, a point, `t`, `pi`, `initial`."""
+
     name: str
     span: Span
 
@@ -88,6 +90,8 @@ class Attr:
 
 @dataclass(frozen=True, slots=True)
 class Unary:
+    """`-x` or `+x`."""
+
     op: str  # "-" or "+"
     operand: Expr
     span: Span
@@ -95,6 +99,8 @@ class Unary:
 
 @dataclass(frozen=True, slots=True)
 class Binary:
+    """`a op b` for one of `+ - * / ^`."""
+
     op: str  # one of + - * / ^
     left: Expr
     right: Expr
@@ -104,6 +110,8 @@ class Binary:
 
 @dataclass(frozen=True, slots=True)
 class Vector:
+    """`(x, y)`."""
+
     x: Expr
     y: Expr
     span: Span
@@ -111,12 +119,16 @@ class Vector:
 
 @dataclass(frozen=True, slots=True)
 class ListExpr:
+    """`[a, b, ...]`, the tables of `interp`."""
+
     items: tuple[Expr, ...]
     span: Span
 
 
 @dataclass(frozen=True, slots=True)
 class Call:
+    """A call of a built-in function: `sqrt(x)`, `polar(r, a)`, `circle(C, r)`."""
+
     func: Ident
     args: tuple[Expr, ...]
     span: Span
@@ -133,6 +145,8 @@ class Pick:
 
 @dataclass(frozen=True, slots=True)
 class Intersect:
+    """`intersect(first, second[, pick])`."""
+
     first: Expr
     second: Expr
     pick: Pick | None
@@ -146,6 +160,8 @@ Expr = Number | Name | Attr | Unary | Binary | Vector | ListExpr | Call | Inters
 
 @dataclass(frozen=True, slots=True)
 class Import:
+    """`import "path"`."""
+
     path: str
     path_span: Span
     span: Span
@@ -153,6 +169,8 @@ class Import:
 
 @dataclass(frozen=True, slots=True)
 class Param:
+    """`param NAME = VALUE [in LOW .. HIGH]`."""
+
     name: Ident
     value: Expr
     low: Expr | None
@@ -162,12 +180,16 @@ class Param:
 
 @dataclass(frozen=True, slots=True)
 class Units:
+    """`units mm` (the mechanism's length unit)."""
+
     unit: Ident
     span: Span
 
 
 @dataclass(frozen=True, slots=True)
 class PointDecl:
+    """`ground|joint|point NAME = VEC`."""
+
     kind: str  # "ground", "joint" or "point"
     name: Ident
     value: Expr
@@ -176,6 +198,8 @@ class PointDecl:
 
 @dataclass(frozen=True, slots=True)
 class LinkDecl:
+    """`link NAME = [P1, P2, ...]`."""
+
     name: Ident
     points: tuple[Ident, ...]
     list_span: Span
@@ -184,6 +208,8 @@ class LinkDecl:
 
 @dataclass(frozen=True, slots=True)
 class WheelDecl:
+    """`wheel NAME center C (radius R | teeth Z module M) [on BODY] [carries [...]]`."""
+
     name: Ident
     center: Ident
     radius: Expr | None
@@ -196,6 +222,8 @@ class WheelDecl:
 
 @dataclass(frozen=True, slots=True)
 class SlotDecl:
+    """`slot NAME on BODY from P to Q carries S`."""
+
     name: Ident
     body: Ident
     start: Ident
@@ -206,6 +234,8 @@ class SlotDecl:
 
 @dataclass(frozen=True, slots=True)
 class PrismaticDecl:
+    """`prismatic NAME on BODY from P to Q carries BLOCK at S`."""
+
     name: Ident
     guide: Ident
     start: Ident
@@ -228,6 +258,8 @@ class PairDecl:
 
 @dataclass(frozen=True, slots=True)
 class RotaryForm:
+    """The `rotary at J from I to K` form of a drive."""
+
     at: Ident
     reference: Ident  # the name `ground` when written `from ground`
     to: Ident
@@ -236,12 +268,16 @@ class RotaryForm:
 
 @dataclass(frozen=True, slots=True)
 class LinearOnForm:
+    """The `linear on SLOT` form of a drive."""
+
     slot: Ident
     span: Span
 
 
 @dataclass(frozen=True, slots=True)
 class LinearBetweenForm:
+    """The `linear between P and Q` form of a drive."""
+
     first: Ident
     second: Ident
     span: Span
@@ -249,6 +285,8 @@ class LinearBetweenForm:
 
 @dataclass(frozen=True, slots=True)
 class Schedule:
+    """A drive's schedule: `speed EXPR` or `angle|offset|length = EXPR`."""
+
     kind: str  # "speed", "angle", "offset" or "length"
     value: Expr
     span: Span
@@ -256,6 +294,8 @@ class Schedule:
 
 @dataclass(frozen=True, slots=True)
 class DriveDecl:
+    """`drive NAME FORM { SCHEDULE }`."""
+
     name: Ident
     form: RotaryForm | LinearOnForm | LinearBetweenForm
     schedule: Schedule
@@ -264,12 +304,16 @@ class DriveDecl:
 
 @dataclass(frozen=True, slots=True)
 class TraceDecl:
+    """`trace P, Q, ...`."""
+
     points: tuple[Ident, ...]
     span: Span
 
 
 @dataclass(frozen=True, slots=True)
 class SimItem:
+    """One item of `simulate { ... }`: `duration EXPR` or `steps EXPR`."""
+
     key: str  # "duration" or "steps"
     value: Expr
     span: Span
@@ -277,6 +321,8 @@ class SimItem:
 
 @dataclass(frozen=True, slots=True)
 class SimulateDecl:
+    """`simulate { duration EXPR  steps EXPR }`."""
+
     items: tuple[SimItem, ...]
     span: Span
 
@@ -312,6 +358,8 @@ Stmt = (Param | Units | PointDecl | LinkDecl | WheelDecl | SlotDecl | PrismaticD
 
 @dataclass(frozen=True, slots=True)
 class Mechanism:
+    """`mechanism NAME { STATEMENTS }`."""
+
     name: Ident
     body: tuple[Stmt, ...]
     span: Span
