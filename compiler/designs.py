@@ -21,10 +21,11 @@ import numpy as np
 from . import ast
 from .checks import SKETCH_RANGE
 from .definitions import deep_enough
+from .diagnostics import Diagnostic
 from .model import DriveKind, Model
 from .units import unit_factor
 
-__all__ = ["DesignSet", "NotVectorizable", "evaluate_designs"]
+__all__ = ["DesignSet", "NotVectorizable", "check_designs", "evaluate_designs"]
 
 _Decl = TypeVar("_Decl", ast.WheelDecl, ast.DriveDecl)
 
@@ -42,6 +43,9 @@ class DesignSet:
     valid: np.ndarray  # (D,) False where the sketch is not a valid mechanism
     why: tuple[str, ...] = ()  # per design: why it is not valid ("" when it is)
     codes: tuple[str, ...] = ()  # per design: the code of that reason (a single run's code)
+    #: (D, wheels) each gear's tooth count and module per design (NaN: not a gear)
+    teeth: np.ndarray | None = None
+    modules: np.ndarray | None = None
 
 
 class _Vec:
@@ -331,54 +335,86 @@ class _Designs:
                 why_p = f"the position of `{p.name}` is not a finite number"
                 code_p = "M0404"
             reject(~np.isfinite(xy[:, i]).all(axis=1), why_p, code_p)
-        reject(~(np.isfinite(radii).all(axis=1) & (radii > 0).all(axis=1)),
-               "a wheel's size is not positive", "M0518")
-        # the model checks that depend on dimensions, per design (see checks.py)
         # the mechanism's size per design, as sketch_scale (checks.py) takes it for one
         with np.errstate(invalid="ignore"):
             sizes = np.concatenate([np.abs(xy).reshape(D, -1), np.abs(radii)], axis=1)
             scale = np.nanmax(np.where(np.isfinite(sizes), sizes, np.nan), axis=1,
                               initial=0.0) if sizes.size else np.zeros(D)
         scale = np.where(scale > 0, scale, 1.0)
-        tol = 1e-7 * scale
+        teeth, modules = self._gears(reject)  # resolve's check comes before check_model's
         lo, hi = SKETCH_RANGE
         extent = np.ptp(xy, axis=1).max(axis=1) if len(m.points) else np.zeros(D)
         reject((extent > 0) & ((extent < lo) | (scale > hi) | (extent < 1e-9 * scale)),
                "the sketch cannot be resolved in double precision (too small, too large or "
                "too far from the origin for its size)", "M0528")
-        for w in m.wheels:
-            node = self.decl(w.name, ast.WheelDecl)
-            if node.teeth is not None:
-                z = self._full(self.eval(node.teeth, None))
-                reject(z != np.round(z), f"wheel `{w.name}` has a tooth count that is not "
-                                         "a whole number", "M0407")
-        modules = {}
+        # every other check that reads a dimension (wheel sizes, meshes, belts, slots) is
+        # check_model's own, run per design by check_designs: one set of checks, one order
+        valid = np.array([not w for w in why], dtype=bool)
+        return DesignSet(xy, radii, initials, phi, valid, tuple(why), tuple(codes), teeth,
+                         modules)
+
+    def _gears(self, reject) -> tuple[np.ndarray, np.ndarray]:
+        """Each gear's tooth count and module per design (NaN for a wheel given by its
+        radius); a tooth count that is not whole is rejected as resolve rejects it (M0407)."""
+        m = self.m
+        teeth = np.full((self.D, len(m.wheels)), np.nan)
+        modules = np.full((self.D, len(m.wheels)), np.nan)
         for k, w in enumerate(m.wheels):
             node = self.decl(w.name, ast.WheelDecl)
-            if node.radius is None and node.module is not None:
-                modules[k] = self._full(self.eval(node.module, None))
-        for pair in m.pairs:
-            a, b = m.wheels[pair.first], m.wheels[pair.second]
-            if pair.kind.is_mesh and pair.first in modules and pair.second in modules:
-                ma, mb = modules[pair.first], modules[pair.second]
-                reject(np.abs(ma - mb) > 1e-9 * np.maximum(np.abs(ma), np.abs(mb)),
-                       f"gears `{a.name}` and `{b.name}` have different modules", "M0526")
-            dv = xy[:, b.center] - xy[:, a.center]
-            dist = np.hypot(dv[:, 0], dv[:, 1])
-            ra, rb = radii[:, pair.first], radii[:, pair.second]
-            if pair.kind.is_mesh:
-                need = ra + rb if pair.kind.value == 0 else np.abs(ra - rb)
-                reject(np.abs(dist - need) > tol, f"wheels `{a.name}` and `{b.name}` do not "
-                                                  "touch", "M0515")
-            else:
-                need = ra + rb if pair.kind.value == 3 else np.abs(ra - rb)
-                reject(dist <= need + tol, f"pulleys `{a.name}` and `{b.name}` are too close "
-                                           "for their belt", "M0520")
-        for s in m.slots:
-            dv = xy[:, s.end] - xy[:, s.start]
-            reject(np.hypot(dv[:, 0], dv[:, 1]) <= tol, f"the ends of `{s.name}` coincide", "M0506")
-        valid = np.array([not w for w in why], dtype=bool)
-        return DesignSet(xy, radii, initials, phi, valid, tuple(why), tuple(codes))
+            if node.radius is not None or node.teeth is None or node.module is None:
+                continue
+            z = self._full(self.eval(node.teeth, None))
+            with np.errstate(invalid="ignore"):
+                reject(np.isfinite(z) & (z != np.round(z)), f"wheel `{w.name}` has a tooth "
+                       "count that is not a whole number", "M0407")
+            teeth[:, k] = z
+            modules[:, k] = self._full(self.eval(node.module, None))
+        return teeth, modules
+
+
+
+def check_designs(model: Model, ds: DesignSet) -> dict[int, Diagnostic]:
+    """``check_model``'s first error for each design of ``ds`` that has one and was not
+    rejected already: each design's Model is the file's with that design's sketch, wheel sizes,
+    tooth counts and modules, so a batch gets the very checks (and diagnostics) of a single run
+    -- gears that cannot mesh (M0526), an internal pair of equal wheels (M0519), centers that
+    do not fit the wheels (M0515), slots whose ends coincide (M0506) … Designs with the same
+    dimensions are checked once."""
+    import dataclasses
+
+    from .checks import check_model
+    from .diagnostics import Diagnostics
+    from .model import Point, Wheel
+
+    D = ds.xy.shape[0]
+    W = len(model.wheels)
+    teeth = ds.teeth if ds.teeth is not None else np.full((D, W), np.nan)
+    modules = ds.modules if ds.modules is not None else np.full((D, W), np.nan)
+    key = np.concatenate([ds.xy.reshape(D, -1), ds.radii.reshape(D, -1), teeth, modules],
+                         axis=1)
+    key = np.where(np.isnan(key), np.inf, key)  # np.unique sees each NaN as its own value
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    fields = {f.name: getattr(model, f.name) for f in dataclasses.fields(model)
+              if f.init and f.name not in ("points", "wheels")}
+    by_sketch: dict[int, Diagnostic] = {}
+    for u, d in enumerate(first.tolist()):
+        if not ds.valid[d]:
+            continue
+        at, r = ds.xy[d].tolist(), ds.radii[d].tolist()
+        points = tuple(Point(p.name, p.kind, x, y, p.origin)
+                       for p, (x, y) in zip(model.points, at))
+        wheels = tuple(
+            Wheel(w.name, w.center, rk, w.body, w.own_body,
+                  int(z) if math.isfinite(z) else w.teeth,
+                  float(mod) if math.isfinite(mod) else w.module, w.origin)
+            for w, rk, z, mod in zip(model.wheels, r, teeth[d].tolist(), modules[d].tolist()))
+        diags = Diagnostics()
+        check_model(Model(**fields, points=points, wheels=wheels), diags)
+        errors = [x for x in diags if x.is_error]
+        if errors:
+            by_sketch[u] = errors[0]
+    return {d: by_sketch[u] for d, u in enumerate(inverse.tolist()) if u in by_sketch}
 
 
 def _col(v):

@@ -346,31 +346,14 @@ SKETCH_CHECKED_PARTS = ("slots", "wheels", "pairs")
 
 
 def _model_checks(mech, values, ds) -> dict[int, Diagnostic]:
-    """The first error of ``check_model`` for each design whose sketch has one (designs with
-    the same sketch are checked once; none when no check reads a dimension of this Model)."""
-    import dataclasses
-
-    from .compiler.checks import check_model
-    from .compiler.diagnostics import Diagnostics
+    """The first error of ``check_model`` for each design whose sketch has one (none when no
+    check reads a dimension of this Model): compiler/designs.py's ``check_designs``, which
+    gives each design's Model its own wheel sizes, tooth counts and modules."""
+    from .compiler.designs import check_designs
 
     if not any(getattr(mech.model, part) for part in SKETCH_CHECKED_PARTS):
         return {}
-    D = ds.xy.shape[0]
-    key = np.concatenate([ds.xy.reshape(D, -1), ds.radii.reshape(D, -1)], axis=1)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    fields = {f.name: getattr(mech.model, f.name) for f in dataclasses.fields(mech.model)
-              if f.init and f.name not in ("points", "wheels")}
-    by_sketch: dict[int, Diagnostic] = {}
-    for u, d in enumerate(first.tolist()):
-        if not ds.valid[d]:
-            continue
-        diags = Diagnostics()
-        check_model(_design_model(mech, values, d, ds.xy, ds.radii, fields), diags)
-        errors = [x for x in diags if x.is_error]
-        if errors:
-            by_sketch[u] = errors[0]
-    return {d: by_sketch[u] for d, u in enumerate(inverse.tolist()) if u in by_sketch}
+    return check_designs(mech.model, ds)
 
 
 def _not_placed(mech, out, d: int) -> Diagnostic:

@@ -239,7 +239,7 @@ def test_a_batch_design_with_different_modules_is_not_valid():
     m = mechc.loads(_GEARS.format(m2=3, kind="external"))
     res = m.simulate(steps=4, params={"m2": [3.0, 2.0]}, allow_partial=True)
     assert [bool(res[d].valid.all()) for d in range(2)] == [True, False]
-    with pytest.raises(SimulationError, match="different modules"):
+    with pytest.raises(SimulationError, match="cannot mesh: their modules differ"):
         m.simulate(steps=4, params={"m2": [3.0, 2.0]})
 
 
