@@ -129,25 +129,119 @@ def _explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
     if cause == "precision":
         return _too_small(model, plan, step, P, design, of_many, bodies, origin)
     if cause == "branch":
-        before = float(times[sample - 1]) if sample > 0 else 0.0
-        msg = (f"{when} {bodies} pass a singular position: the assembly they followed meets "
-               f"another there, and which one they take after it cannot be decided")
-        notes.insert(0, f"between t = {fmt(before)} s and t = {fmt(t)} s the block's equations "
-                        "are singular (its links line up: a change point or a dead point); "
-                        "mechc followed the assembly up to there in finer steps and stops "
-                        "rather than switch to another one")
-        return Diagnostic("M0607", msg, origin, "these bodies reach a singular position",
-                          Severity.ERROR, tuple(notes),
-                          "change a dimension of these bodies so that their links do not line "
-                          "up (a parallelogram or a kite has change points; make its opposite "
-                          "sides unequal), or keep the drive short of this position",
-                          (Label(drive_span, "drives it there"),))
+        return _singular(model, plan, step, P, Phi, times, sample, design, when, notes,
+                         drive_span, bodies, origin)
     what = "numeric block" if step.kind is StepKind.NUMERIC else step.kind.value
     msg = f"{when} {solves} cannot be assembled ({bodies}: the {what} found no solution)"
     return Diagnostic("M0602", msg, origin, "no position satisfies every constraint here",
                       Severity.ERROR, tuple(notes),
                       "a link is too short or a slot too short for this drive position; check "
                       "the dimensions, or keep the drive within the range the mechanism reaches",
+                      (Label(drive_span, "drives it there"),))
+
+
+def _lined_up(model: Model, plan: Plan, step, P, design: int, sample: int):
+    """Where the numeric block ``step`` was stuck (the runtime leaves that pose, the nearest
+    to the singular one, in the failing sample's raw positions): the two bodies whose links
+    are nearest to one line at a joint they share, as (|sin| of their angle, first body,
+    second body, outer point of the first, joint, outer point of the second), or None."""
+    import numpy as np
+
+    at = P[design, sample]
+    mine = set(step.bodies)
+    best = None
+    for j in range(len(model.points)):
+        holders = [b for b, body in enumerate(model.bodies) if j in body.points and b != 0]
+        if len(holders) < 2 or not (set(holders) & mine):
+            continue
+        for n, b1 in enumerate(holders):
+            for b2 in holders[n + 1:]:
+                for p in plan.body_points[b1]:
+                    for q in plan.body_points[b2]:
+                        if j in (p, q) or p == q:
+                            continue
+                        u, v = at[p] - at[j], at[q] - at[j]
+                        nu, nv = float(np.hypot(*u)), float(np.hypot(*v))
+                        if not (nu > 0 and nv > 0 and math.isfinite(nu * nv)):
+                            continue
+                        sin = abs(float(u[0] * v[1] - u[1] * v[0])) / (nu * nv)
+                        if best is None or sin < best[0]:
+                            best = (sin, b1, b2, p, j, q)
+    return best
+
+
+def _drive_near(model: Model, P, Phi, sample: int, design: int) -> str:
+    """The value of a rotary drive at the block's stuck pose (read from its points), when it
+    lies between its values at the sample before (the sketch before sample 0) and this one:
+    where the singular position is, e.g. "`d` = 180 deg"; else empty."""
+    import numpy as np
+
+    at = P[design, sample]
+    for k, d in enumerate(model.drives):
+        if d.kind is not DriveKind.ROTARY:
+            continue
+        i, j, q = d.points
+        if not np.isfinite(at[[j, q] + ([i] if i >= 0 else [])]).all():
+            continue
+        v = at[q] - at[j]
+        a = math.atan2(float(v[1]), float(v[0]))
+        if i >= 0:
+            u = at[i] - at[j]
+            a -= math.atan2(float(u[1]), float(u[0]))
+        lo = float(Phi[design, k, sample - 1]) if sample > 0 else d.law.initial
+        hi = float(Phi[design, k, sample])
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            continue
+        a += 2 * math.pi * round((lo - a) / (2 * math.pi))  # the turn nearest the start
+        while a < min(lo, hi) - 1e-9:
+            a += 2 * math.pi
+        if min(lo, hi) - 1e-6 <= a <= max(lo, hi) + 1e-6:
+            return f"`{d.name}` = {_drive_value(model, k, a)}"
+    return ""
+
+
+def _singular(model: Model, plan: Plan, step, P, Phi, times, sample: int, design: int,
+              when: str, notes: list, drive_span, bodies: str, origin) -> Diagnostic:
+    """M0607: a numeric block that cannot follow its assembly past a singular pose; names the
+    links that line up there (the runtime's stuck pose), the interval and what to change."""
+    t = float(times[sample])
+    names = plan.point_names
+    if sample > 0:
+        start = f"between t = {fmt(float(times[sample - 1]))} s and t = {fmt(t)} s"
+    else:
+        sketched = ", ".join(f"`{d.name}` = {_drive_value(model, k, d.law.initial)}"
+                             for k, d in enumerate(model.drives))
+        start = (f"on the way from the sketch ({sketched}) to the first sample "
+                 f"(t = {fmt(t)} s)")
+    lined = _lined_up(model, plan, step, P, design, sample)
+    if lined is not None and lined[0] < 0.1:
+        _, b1, b2, p, j, q = lined
+        n1, n2 = plan.body_names[b1], plan.body_names[b2]
+        what = (f"`{n1}` and `{n2}` line up at `{names[j]}` (`{names[p]}`, `{names[j]}` and "
+                f"`{names[q]}` in one line)")
+        fix = (f"change the length of `{n1}` or `{n2}` (or of the links that hold them) so "
+               "that they do not come into line (a parallelogram or a kite has change "
+               "points: make its opposite sides unequal), or keep the drive short of this "
+               "position")
+    else:
+        what = ("the block's links reach a singular position (for a triad: the lines of its "
+                "three links meet in one point)")
+        fix = ("change a dimension of these bodies so that their links do not line up (a "
+               "parallelogram or a kite has change points; make its opposite sides unequal), "
+               "or keep the drive short of this position")
+    near = _drive_near(model, P, Phi, sample, design)
+    if near:
+        what += f" near {near}"
+    msg = (f"{when} {bodies} pass a singular position: {what}, where the assembly they "
+           "followed meets another, and which one they take after it cannot be decided")
+    notes.insert(0, f"{start} the block's equations become singular; mechc followed the "
+                    "assembly up to there in finer steps and stops rather than switch to "
+                    "another one")
+    if sample == 0:
+        notes.insert(1, "the drive's law at t = 0 is far from the sketch: the mechanism is "
+                        "moved there from the sketch, as from one sample to the next")
+    return Diagnostic("M0607", msg, origin, "these bodies reach a singular position",
+                      Severity.ERROR, tuple(notes), fix,
                       (Label(drive_span, "drives it there"),))
 
 

@@ -111,6 +111,24 @@ class NumericBlocks(PlannerState):
                     out.append((EqKind.DISTANCE, refs, cb, n, ()))
         return out
 
+    def _sketch_inputs(self, equations, angle_refs) -> list[int]:
+        """The block's inputs in the sketch, where its bodies' poses are 0: each known point it
+        reads (sorted) at its sketched place, then each drive it reads (sorted) at its sketched
+        value. The runtime moves the block from there to sample 0 in checked sub-steps, as from
+        one sample to the next (the law at t = 0 can be far from the sketch). A plan without
+        them (an older JSON plan) jumps to sample 0 unchecked."""
+        known = sorted({p for e in equations for b, p in e.refs if b < 0}
+                       | {x for _, p, q in angle_refs for x in (p, q) if x >= 0})
+        out = []
+        for p in known:
+            x, y = self.xy(p)
+            out += [self.c.add(x, f"{self.name(p)}.sketch.x"),
+                    self.c.add(y, f"{self.name(p)}.sketch.y")]
+        for k in sorted({e.drive for e in equations
+                         if e.kind in (EqKind.ROTARY, EqKind.ALONG, EqKind.LENGTH)}):
+            out.append(self.c.add(self.initial(k), f"{self.m.drives[k].name}.sketch"))
+        return out
+
     def _body_known(self, b: int) -> bool:
         return all(p in self.known for p in self.m.bodies[b].points) and (
             len(self.m.bodies[b].points) >= 2 or b == GROUND)
@@ -187,6 +205,7 @@ class NumericBlocks(PlannerState):
                            self.c.add(_angle(c2x - c1x, c2y - c1y),
                                       f"{w1.name}-{w2.name}.phi0")]
                 self.done_pairs.add(e.drive)
+        consts += self._sketch_inputs(equations, angle_refs)
         self.add(Step(StepKind.NUMERIC, solves, pts_all + tuple(extra), tuple(consts),
                       bodies=combo, equations=equations,
                       note="together (no closed form applies)"))

@@ -95,6 +95,22 @@ class Block:
             elif e.kind is EqKind.DISTANCE:
                 self.pair_consts[n] = (C[:, step.consts[k]],)
                 k += 1
+        # the block's inputs in the sketch (numeric_blocks._sketch_inputs; absent from a plan
+        # written before them): known points' places and the drives' sketched values
+        self.sketch_points: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.sketch_drives: dict[int, np.ndarray] = {}
+        self.has_sketch = k < len(step.consts)
+        if self.has_sketch:
+            known = sorted({p for e in step.equations for b, p in e.refs if b < 0}
+                           | {x for u, v, _ in self.angle_refs.values() for x in (u, v)
+                              if x >= 0})
+            for pt in known:
+                self.sketch_points[pt] = (C[:, step.consts[k]], C[:, step.consts[k + 1]])
+                k += 2
+            for drive in sorted({e.drive for e in step.equations if e.kind in
+                                 (EqKind.ROTARY, EqKind.ALONG, EqKind.LENGTH)}):
+                self.sketch_drives[drive] = C[:, step.consts[k]]
+                k += 1
         self.index = {b: n for n, b in enumerate(step.bodies)}
         # set by the caller for each sample: known bodies' unwrapped angles, and each rolling
         # pair's center direction at the sample before (to keep φ continuous)
@@ -114,6 +130,8 @@ class Block:
         out.angle_refs = {k: (p, q, a0[rows]) for k, (p, q, a0) in self.angle_refs.items()}
         out.initials = {k: v[rows] for k, v in self.initials.items()}
         out.pair_consts = {k: tuple(c[rows] for c in v) for k, v in self.pair_consts.items()}
+        out.sketch_points = {k: (a[rows], b[rows]) for k, (a, b) in self.sketch_points.items()}
+        out.sketch_drives = {k: v[rows] for k, v in self.sketch_drives.items()}
         out.th_now = {k: v[rows] for k, v in self.th_now.items()}
         out.phi_ref = {k: v[rows] for k, v in self.phi_ref.items()}
         return out
@@ -334,6 +352,24 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
     sign1 = np.zeros(D)  # det J's sign at the last solution (0: none yet)
     ld1 = np.full(D, np.nan)
     had = np.zeros(D, dtype=bool)  # the sample before was solved
+    sketch = None
+    if one.has_sketch:  # sample 0 is reached from the sketch, checked as any other sample
+        sketch = _sketch_inputs(one, P, Phi, series)
+        at_sketch = block_for(1)  # weighed by each design's size, as every sample is
+        at_sketch.th_now = sketch[2]
+        at_sketch.phi_ref = {n: v.copy() for n, v in phi_last.items()}
+        with np.errstate(all="ignore"):
+            sign1, ld1 = _slogdet(at_sketch.jacobian(X1, sketch[0], sketch[1]))
+        had = resolvable.copy()
+
+    def inputs(k: int):
+        """The block's inputs at sample k (the sketch's at k = -1): every point's place
+        (n, 2, D), the drive values (D, drives), the known bodies' angles."""
+        if k < 0:
+            assert sketch is not None
+            return sketch
+        return P[:, :, :, k], Phi[:, :, k], {b: v[:, k] for b, v in series.items()}
+
     s, chunk = 0, 1
     while s < S:
         K = min(chunk, S - s)
@@ -367,7 +403,8 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
             J = np.where(ok[:, None, None], J, J_again)
             ok = ok | ok_again
         sign, ld = _slogdet(J)
-        if s > 0:
+        singular = np.zeros(0, dtype=int)  # designs stuck at a singular pose at this sample
+        if s > 0 or sketch is not None:
             prev = np.concatenate([X1[:, None, :], Xs.reshape(D, K, m)[:, :-1]],
                                   axis=1).reshape(D * K, m)
             sprev = np.concatenate([sign1[:, None], sign.reshape(D, K)[:, :-1]], 1).reshape(-1)
@@ -382,8 +419,8 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
             if K == 1:  # rows are designs
                 redo = np.flatnonzero(~passed & had & ~lost)
                 if redo.size:
-                    Xr, okr, sr, lr, stuck = _substeps(block, redo, X1, P, Phi, s, sign1, ld1,
-                                                       tol, series)
+                    Xr, okr, sr, lr, stuck = _substeps(block, redo, X1, inputs(s - 1),
+                                                       inputs(s), sign1, ld1, tol)
                     plain = ok[redo]
                     # no convergence at s, yet nearly a solution: a singular pose at the sample
                     # itself (where Newton converges slowly), not the end of the reach
@@ -399,6 +436,8 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                     for d in redo[stuck & plain]:
                         causes.setdefault(int(d), (s, BRANCH))
                     lost[redo[stuck & plain]] = True
+                    singular = redo[stuck & plain]
+                    at_singular = Xr[stuck & plain]
                 flipped = gap & ok & ~same  # back after a gap, but in the other assembly
                 for d in np.flatnonzero(flipped & ~lost):
                     causes.setdefault(int(d), (s, BRANCH))
@@ -419,6 +458,12 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
             x, y = block.pos(Xs, Pk, b, p)
             P[p, 0, :, s:s + K] = np.where(ok, x, np.nan).reshape(D, K)
             P[p, 1, :, s:s + K] = np.where(ok, y, np.nan).reshape(D, K)
+        if singular.size:  # the sample is not valid: its raw positions show the pose where
+            # the block was stuck, the nearest to the singular one (for explaining M0607)
+            part = block.take(singular)
+            for p, b in owner.items():
+                x, y = part.pos(at_singular, Pk[..., singular], b, p)
+                P[p, 0, singular, s], P[p, 1, singular, s] = x, y
         last = ok2[:, -1]
         sign1 = np.where(last, sign.reshape(D, K)[:, -1], sign1)
         ld1 = np.where(last, ld.reshape(D, K)[:, -1], ld1)
@@ -441,20 +486,35 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
     return ok_all, causes
 
 
-def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, P: np.ndarray, Phi: np.ndarray,
-              s: int, sign1: np.ndarray, ld1: np.ndarray, tol: np.ndarray,
-              series: dict[int, np.ndarray]):
-    """Reach sample s from sample s − 1 for the designs ``rows`` in sub-steps: the inputs (known
+def _sketch_inputs(block: Block, P: np.ndarray, Phi: np.ndarray,
+                   series: dict[int, np.ndarray]):
+    """The block's inputs in the sketch, shaped as one sample's (see ``inputs`` in
+    solve_block): points it does not read are NaN; the known bodies' angles are 0 there."""
+    n, D = P.shape[0], P.shape[2]
+    Pk = np.full((n, 2, D), np.nan)
+    for p, (x, y) in block.sketch_points.items():
+        Pk[p, 0], Pk[p, 1] = x, y
+    phi = np.full((D, Phi.shape[1]), np.nan)
+    for k, v in block.sketch_drives.items():
+        phi[:, k] = v
+    return Pk, phi, {b: np.zeros(D) for b in series}
+
+
+def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, before, after,
+              sign1: np.ndarray, ld1: np.ndarray, tol: np.ndarray):
+    """Reach a sample from the one before (``before``, ``after``: the inputs at both, as
+    solve_block's ``inputs`` gives them; before sample 0 comes the sketch) for the designs
+    ``rows`` in sub-steps: the inputs (known
     points, drive values, known bodies' angles) interpolated linearly between the two samples,
     each sub-step checked as a sample is, a quarter of the way to begin with, halved when it
     fails, doubled when it passes, down to 1/``MAX_SUBSTEPS``. Returns (poses, reached, sign,
     log|det|, stuck): stuck where even the finest sub-step cannot follow the assembly (it does
     not converge on the same side of a singular Jacobian, or det J changes fast within it)."""
     sub = block.take(rows)
-    Pa, Pb = P[:, :, rows, s - 1], P[:, :, rows, s]
-    fa, fb = Phi[rows, :, s - 1], Phi[rows, :, s]
-    tha = {b: v[rows, s - 1] for b, v in series.items()}
-    thb = {b: v[rows, s] for b, v in series.items()}
+    Pa, Pb = before[0][:, :, rows], after[0][:, :, rows]
+    fa, fb = before[1][rows], after[1][rows]
+    tha = {b: v[rows] for b, v in before[2].items()}
+    thb = {b: v[rows] for b, v in after[2].items()}
     R = rows.size
     x, sg, ld, tl = X1[rows].copy(), sign1[rows].copy(), ld1[rows].copy(), tol[rows]
     f = np.zeros(R)  # how far each design has come, as a fraction of the sample interval

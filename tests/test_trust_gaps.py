@@ -11,6 +11,7 @@ import itertools
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import mechc
@@ -108,3 +109,64 @@ def test_batch_module_mismatch_raises_the_full_diagnostic(tmp_path):
     assert "2 mm and 3 mm" in d.message and len(d.secondary) == 2
     ok = m.simulate(steps=4, params={"m2": [2.0, 2.0], "m1": [2.0, 2.0]})
     assert ok.valid.all()
+
+
+# -- 4. the move from the sketch to sample 0 is checked as any other -------------------------
+
+from reference_solver import solve_reference  # noqa: E402  (tests/ is on the path)
+from test_branches import PARALLELOGRAM, TRIAD14, triad  # noqa: E402
+
+
+@pytest.mark.parametrize("law", ["angle = 200 deg", "angle = -20 deg",
+                                 "angle = initial + 170 deg + 10 deg/s * t"])
+def test_a_first_sample_past_a_change_point_from_the_sketch_is_m0607(law):
+    """The parallelogram sketched at 90° with its law at t = 0 beyond 180° (or below 0°): its
+    links line up on the way from the sketch, where it can go on as a parallelogram or an
+    antiparallelogram. Sample 0 used to be solved by one unchecked Newton jump, silently in
+    one of them."""
+    mech = mechc.loads(PARALLELOGRAM.replace("{ speed 60 rpm }", "{ " + law + " }"))
+    with pytest.raises(mechc.SimulationError) as err:
+        mech.simulate(steps=3, duration=1)
+    d = err.value.diagnostics[0]
+    assert d.code == "M0607" and "sample 0" in d.message
+    assert "from the sketch" in " ".join(d.notes)
+    # item 5: the links that line up, where, and what to change
+    assert re.search(r"`(crank|coupler|rocker)` and `(coupler|rocker)` line up at `[AB]`",
+                     d.message)
+    near = float(re.search(r"near `d` = (-?[0-9.]+) deg", d.message).group(1))
+    assert min(abs(near - 180), abs(near)) < 0.5, d.message  # to the finest sub-step
+    assert "change the length of" in d.help
+
+
+@pytest.mark.parametrize("law", ["angle = 200 deg", "angle = initial + 170 deg",
+                                 "angle = initial - 150 deg + 90 deg/s * t"])
+def test_a_first_sample_far_from_the_sketch_keeps_the_triads_assembly(law):
+    """The triad (crank 14) with its first sample far from the sketch: every sample agrees
+    with the reference solver's continuation in fine steps from the sketch."""
+    mech = triad(law, TRIAD14)
+    r = mech.simulate(steps=4, duration=1)
+    assert r.valid.all()
+    # the reference reaches t = 0 from the sketch by continuation in 3° sub-steps
+    ref = solve_reference(mech.model, r.times)
+    assert ref["valid"].all()
+    assert np.abs(ref["P"] - r.P).max() < 1e-7 * np.abs(ref["P"]).max()
+
+
+def test_a_plan_without_sketch_inputs_still_runs():
+    """A plan written before the blocks recorded their sketched inputs (older JSON) runs as
+    before: sample 0 from the sketch pose, unchecked."""
+    import dataclasses
+
+    from mechc.runtime.execute import run_plan
+
+    mech = mechc.loads(TRIAD14)
+    plan = mech.plan
+    step = next(s for s in plan.steps if s.kind.value == "numeric")
+    names = plan.const_names
+    keep = tuple(c for c in step.consts if ".sketch" not in names[c])
+    assert len(keep) < len(step.consts)
+    old = dataclasses.replace(plan, steps=tuple(dataclasses.replace(s, consts=keep)
+                                                if s is step else s for s in plan.steps))
+    times = np.linspace(0, 1, 8)
+    a, b = run_plan(old, times), run_plan(plan, times)
+    assert a.valid.all() and np.abs(a.P - b.P).max() < 1e-9
