@@ -12,7 +12,7 @@ from .diagnostics import Diagnostics, Label
 from .model import GROUND, BodyKind, DriveKind, Model, PairKind, PointKind, Wheel
 from .values import fmt
 
-__all__ = ["SKETCH_RANGE", "check_model", "sketch_scale", "sketch_tolerance"]
+__all__ = ["SKETCH_RANGE", "check_model", "sketch_extent", "sketch_scale", "sketch_tolerance"]
 
 #: The sizes of sketch double precision resolves (length unit): the solvers square lengths, so
 #: a sketch must stay well inside the square root of the floating-point range (M0528).
@@ -21,6 +21,7 @@ SKETCH_RANGE = (1e-100, 1e100)
 #: The fewest significant digits a sketch must keep between its size and its distance from
 #: the origin (M0528): 10⁻⁹ of the coordinates is the finest difference the checks resolve.
 _DIGITS = 1e-9
+_EPS = 2.0 ** -52
 
 
 def sketch_scale(model: Model) -> float:
@@ -33,9 +34,24 @@ def sketch_scale(model: Model) -> float:
     return big if big > 0 else 1.0
 
 
+def sketch_extent(model: Model) -> float:
+    """The mechanism's extent (length unit): its bounding box's larger side, or its largest
+    wheel radius; 0 for a sketch all at one place."""
+    xs = [p.x for p in model.points if math.isfinite(p.x)]
+    ys = [p.y for p in model.points if math.isfinite(p.y)]
+    box = max(max(xs) - min(xs), max(ys) - min(ys)) if xs and ys else 0.0
+    return max([box] + [w.radius for w in model.wheels if math.isfinite(w.radius)])
+
+
 def sketch_tolerance(model: Model) -> float:
-    """How far apart two sketched places may be and still count as the same (length unit)."""
-    return 1e-7 * sketch_scale(model)
+    """How far apart two sketched places may be and still count as the same (length unit):
+    10⁻⁷ of the mechanism's extent, but never below the rounding of its coordinates (a
+    mechanism 1 cm across 1 km from the origin is judged by its centimetre, not by the
+    kilometre, and not finer than its coordinates' last digits)."""
+    far, extent = sketch_scale(model), sketch_extent(model)
+    if not extent > 0:
+        return 1e-7 * far
+    return max(1e-7 * extent, 64 * _EPS * far)
 
 
 def check_model(model: Model, diags: Diagnostics) -> None:

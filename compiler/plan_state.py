@@ -18,7 +18,7 @@ from typing import TypeAlias
 
 import numpy as np
 
-from .checks import sketch_scale
+from .checks import sketch_extent, sketch_scale
 from .model import GROUND, Model
 from .steps import Step
 
@@ -71,8 +71,11 @@ class PlannerState:
         self.geo = geometry
         self.c = _Consts()
         #: below this distance two sketched points are one place: 10⁻⁹ of the mechanism's
-        #: size (not of the length unit: a sketch 10⁻¹¹ units across plans as one of 1)
-        self.same_place = 1e-9 * sketch_scale(model)
+        #: extent (not of the length unit: a sketch 10⁻¹¹ units across plans as one of 1;
+        #: nor of its distance from the origin), never below the rounding of its coordinates
+        extent, far = sketch_extent(model), sketch_scale(model)
+        self.same_place = max(1e-9 * extent, 16 * 2.0 ** -52 * far) if extent > 0 \
+            else 1e-9 * far
         self.steps: list[Step] = []
         self.known: set[int] = set(model.bodies[GROUND].points)
         self.frame: dict[int, tuple[int, int, int]] = {}  # body -> (anchor, dir from, dir to)

@@ -136,6 +136,16 @@ class Block:
         out.phi_ref = {k: v[rows] for k, v in self.phi_ref.items()}
         return out
 
+    def shifted(self, cx: np.ndarray, cy: np.ndarray) -> Block:
+        """The same block with every sketched place moved by (−cx, −cy) per row: solved about
+        its own center, a body's turn and its shift are told apart as well 1 km from the
+        origin as at it (about the origin they differ in the last digits there)."""
+        out = Block.__new__(Block)
+        out.__dict__ = dict(self.__dict__)
+        out.local = {k: (a - cx, b - cy) for k, (a, b) in self.local.items()}
+        out.sketch_points = {k: (a - cx, b - cy) for k, (a, b) in self.sketch_points.items()}
+        return out
+
     def phi(self, X: np.ndarray, Pk: np.ndarray, e: int) -> np.ndarray:
         """The direction from the pair's first center to its second, continuous from the
         sample before (an arctangent of the turn since then: complex-step friendly)."""
@@ -328,11 +338,20 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
     m = 3 * len(step.bodies)
     one = Block(step, body_points, C, np.ones(D))
     size, tol, resolvable = _sizes(one, ground)
+    # the block is solved about its own sketched center (each design's): known points are
+    # read, and its points written, relative to it
+    with np.errstate(all="ignore"):
+        cx = np.mean(np.stack([a for a, _ in one.local.values()], axis=1), axis=1)
+        cy = np.mean(np.stack([b for _, b in one.local.values()], axis=1), axis=1)
+    cx, cy = np.where(np.isfinite(cx), cx, 0.0), np.where(np.isfinite(cy), cy, 0.0)
+    center = np.stack([cx, cy])[None, :, :]  # (1, 2, D): subtracted from (n, 2, D) places
+    one = one.shifted(cx, cy)
     blocks: dict[int, Block] = {}
 
     def block_for(K: int) -> Block:
         if K not in blocks:
-            blocks[K] = Block(step, body_points, np.repeat(C, K, axis=0), np.repeat(size, K))
+            blocks[K] = Block(step, body_points, np.repeat(C, K, axis=0),
+                              np.repeat(size, K)).shifted(np.repeat(cx, K), np.repeat(cy, K))
         return blocks[K]
 
     rolling = one.rolling
@@ -368,7 +387,7 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
         if k < 0:
             assert sketch is not None
             return sketch
-        return P[:, :, :, k], Phi[:, :, k], {b: v[:, k] for b, v in series.items()}
+        return P[:, :, :, k] - center, Phi[:, :, k], {b: v[:, k] for b, v in series.items()}
 
     s, chunk = 0, 1
     while s < S:
@@ -389,7 +408,7 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
         else:
             guess = X1[:, None, :] + ks[None, :, None] * (X1 - X0)[:, None, :]
         guess = guess.reshape(D * K, m)
-        Pk = P[:, :, :, s:s + K].reshape(P.shape[0], 2, D * K)
+        Pk = (P[:, :, :, s:s + K] - center[..., None]).reshape(P.shape[0], 2, D * K)
         phi = Phi[:, :, s:s + K].transpose(0, 2, 1).reshape(D * K, -1)
         Xs, ok, J = newton(block, guess, Pk, phi, np.repeat(tol, K))
         # a body's angle is only known up to whole turns: keep each next to its prediction
@@ -456,14 +475,15 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
         ok_all[:, s:s + K] = ok2
         for p, b in owner.items():
             x, y = block.pos(Xs, Pk, b, p)
-            P[p, 0, :, s:s + K] = np.where(ok, x, np.nan).reshape(D, K)
-            P[p, 1, :, s:s + K] = np.where(ok, y, np.nan).reshape(D, K)
+            P[p, 0, :, s:s + K] = np.where(ok, x, np.nan).reshape(D, K) + cx[:, None]
+            P[p, 1, :, s:s + K] = np.where(ok, y, np.nan).reshape(D, K) + cy[:, None]
         if singular.size:  # the sample is not valid: its raw positions show the pose where
             # the block was stuck, the nearest to the singular one (for explaining M0607)
             part = block.take(singular)
             for p, b in owner.items():
                 x, y = part.pos(at_singular, Pk[..., singular], b, p)
-                P[p, 0, singular, s], P[p, 1, singular, s] = x, y
+                P[p, 0, singular, s] = x + cx[singular]
+                P[p, 1, singular, s] = y + cy[singular]
         last = ok2[:, -1]
         sign1 = np.where(last, sign.reshape(D, K)[:, -1], sign1)
         ld1 = np.where(last, ld.reshape(D, K)[:, -1], ld1)

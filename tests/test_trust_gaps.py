@@ -170,3 +170,48 @@ def test_a_plan_without_sketch_inputs_still_runs():
     times = np.linspace(0, 1, 8)
     a, b = run_plan(old, times), run_plan(plan, times)
     assert a.valid.all() and np.abs(a.P - b.P).max() < 1e-9
+
+
+# -- 2. at the precision edge the refusal is for precision, and what can be solved is -------
+
+
+def _scaled(path: Path, k: float, off: float) -> str:
+    """The example with every point placed explicitly at ``off + k·(x, y)`` of its sketch."""
+    src = path.read_text(encoding="utf-8")
+    pos = {p.name: (p.x, p.y) for p in mechc.load(path).model.points}
+
+    def place(mt):
+        x, y = pos[mt.group(2)]
+        return f"    {mt.group(1)} {mt.group(2)} = ({off + k * x!r}, {off + k * y!r})"
+
+    src = re.sub(r"^\s*(ground|joint|point)\s+(\w+)\s*=.*$", place, src, flags=re.M)
+    return re.sub(r"^\s*(simulate|param).*$", "", src, flags=re.M)
+
+
+@pytest.mark.parametrize("example", ["class3_triad", "offset_slider_crank", "quick_return",
+                                     "inverted_slider_crank", "scotch_yoke", "fourbar"])
+@pytest.mark.parametrize("k,off", [(1e-4, 1e6), (1e-9, 1.0)])
+def test_a_mechanism_near_the_precision_edge_is_solved_to_its_precision(example, k, off):
+    """10⁻⁸ of its distance from the origin across (the triad: 1.6 cm at 1 km; 1.6·10⁻⁷ at 1
+    unit) is still resolvable: the triad's block used to fail there (M0602, its bodies turned
+    about the origin, 10⁸ of their size away), the slots' ends were "at the same place"
+    (M0506, a tolerance of 10⁻⁷ of the distance from the origin, not of the size). Each result
+    agrees with the unscaled run to the rounding of its coordinates."""
+    base = mechc.load(EX / f"{example}.mech").simulate(steps=60, duration=1)
+    r = mechc.loads(_scaled(EX / f"{example}.mech", k, off)).simulate(steps=60, duration=1)
+    assert r.valid.all() and base.valid.all()
+    size = np.ptp(base.P.reshape(-1, 2), axis=0).max()
+    err = np.abs((r.P - off) / k - base.P).max() / size
+    # the coordinates' rounding is 2⁻⁵² of `off`, 10⁻⁸ of the size here: a few 10⁻⁶ at most
+    assert err < 1e-5
+
+
+def test_a_triad_too_far_out_for_double_precision_is_m0608_not_m0602():
+    """The brief's case: the triad about 5·10⁻³ mm across, 1 km (10⁶ mm) from the origin."""
+    k = 5e-3 / 130
+    with pytest.raises(mechc.SimulationError) as err:
+        mechc.loads(_scaled(EX / "class3_triad.mech", k, 1e6)).simulate(steps=20)
+    assert err.value.diagnostics[0].code == "M0608"
+    with pytest.raises(mechc.MechcError) as err2:  # 10 times smaller: the sketch itself
+        mechc.loads(_scaled(EX / "class3_triad.mech", k / 10, 1e6))
+    assert err2.value.diagnostics[0].code == "M0528"
