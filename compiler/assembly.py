@@ -23,6 +23,41 @@ __all__ = ["coarse_wheels", "explain_failure", "slot_overruns"]
 MAX_WHEEL_STEP = math.pi / 2
 
 
+_OPS = {"add": "a sum", "sub": "a difference", "mul": "a product", "div": "a quotient",
+        "pow": "a power", "neg": "a negation"}
+
+
+def _overflow(expr: tuple, t: float) -> str | None:
+    """Where the law ``expr`` overflows at time t: the first part (innermost) whose value is
+    infinite although its operands are finite, in words (e.g. "`exp` of 800"); None when
+    nothing overflows (the schedule left a function's domain instead)."""
+    import numpy as np
+
+    from .law import _apply, _children
+
+    done: dict[int, object] = {}
+    stack: list[tuple[tuple, bool]] = [(expr, False)]
+    with np.errstate(all="ignore"):
+        while stack:
+            node, ready = stack.pop()
+            if id(node) in done:
+                continue
+            kids = _children(node)
+            if not ready and kids:
+                stack.append((node, True))
+                stack.extend((k, False) for k in kids if id(k) not in done)
+                continue
+            args = [done[id(k)] for k in kids]
+            value = float(np.asarray(_apply(np, node, args, np.asarray(t, float))).ravel()[0])
+            finite_in = all(np.isfinite(np.asarray(a, float)).all() for a in args)
+            if math.isinf(value) and finite_in and node[0] != "const":
+                if node[0] == "fn":
+                    return f"`{node[1]}` of {fmt(float(np.asarray(args[0]).ravel()[0]))}"
+                return _OPS.get(node[0], f"`{node[0]}`") + " in the schedule"
+            done[id(node)] = value
+    return None
+
+
 def _holder(model: Model, a: int, b: int) -> str | None:
     for body in model.bodies:
         if a in body.points and b in body.points:
@@ -53,6 +88,18 @@ def _explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
         bad = [k for k in range(len(model.drives)) if not math.isfinite(Phi[design, k, sample])]
         d = model.drives[bad[0]]
         where = f"in design {design}, " if of_many else ""
+        over = _overflow(d.law.expr, t)
+        if over is not None:
+            return Diagnostic("M0606", f"{where}drive `{d.name}` has no value at t = {fmt(t)} s "
+                                       f"(sample {sample}): its schedule overflows there",
+                              d.origin, "overflows here", Severity.ERROR,
+                              (f"{over} is beyond the largest number a double holds (about "
+                               "1.8e308): a floating-point overflow, not a schedule outside "
+                               "its domain",),
+                              "keep every part of the schedule below about 1e308 over the "
+                              "whole duration: smaller factors or exponents (`exp(x)` needs x "
+                              "below 709), a `clamp` or `min` around the growing part, or a "
+                              "shorter duration")
         return Diagnostic("M0606", f"{where}drive `{d.name}` has no value at t = {fmt(t)} s "
                                    f"(sample {sample}): its schedule is not a number there",
                           d.origin, "undefined here", Severity.ERROR,

@@ -323,9 +323,9 @@ class _Designs:
 
         for name, v in self.over.items():
             reject(~np.isfinite(v), f"param `{name}` is not a finite number", "M0404")
-        for k, dr in enumerate(m.drives):
-            reject(~np.isfinite(phi[:, k]).all(axis=1),
-                   f"the value of drive `{dr.name}` is not a finite number", "M0404")
+        # a drive value that is not finite at some sample is the runtime's to report, as in a
+        # single run: M0606 at that sample (overflow or a function outside its domain), the
+        # samples before it valid with allow_partial
         for i, p in enumerate(m.points):
             decl = self.local.get(p.name)
             if isinstance(decl, ast.PointDecl) and isinstance(decl.value, ast.Intersect):

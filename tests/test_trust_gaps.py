@@ -215,3 +215,54 @@ def test_a_triad_too_far_out_for_double_precision_is_m0608_not_m0602():
     with pytest.raises(mechc.MechcError) as err2:  # 10 times smaller: the sketch itself
         mechc.loads(_scaled(EX / "class3_triad.mech", k / 10, 1e6))
     assert err2.value.diagnostics[0].code == "M0528"
+
+
+# -- 3. M0606 says overflow where it is one ---------------------------------------------------
+
+_SWING = """mechanism swing {{
+    ground O = (0, 0)
+    joint  A = (0, 20)
+    link crank = [O, A]
+    drive motor rotary at O from ground to A {{ angle = {law} }}
+}}
+"""
+
+
+@pytest.mark.parametrize("law,part", [
+    ("90 deg + 1 deg * exp(1000 * t / 1 s)", "`exp` of"),
+    ("90 deg + 1 deg * (exp(1000 * t / 1 s) - exp(1000 * t / 1 s))", "`exp` of"),
+    ("90 deg + 1e300 deg * (1e300 * t / 1 s)", "a product"),
+    ("90 deg + 1 deg * (10 ^ (400 * t / 1 s))", "a power")])
+def test_an_overflowing_schedule_is_called_an_overflow(law, part):
+    mech = mechc.loads(_SWING.format(law=law))
+    with pytest.raises(mechc.SimulationError) as err:
+        mech.simulate(steps=10, duration=1)
+    d = err.value.diagnostics[0]
+    assert d.code == "M0606" and "overflows" in d.message
+    assert part in d.notes[0] and "left its domain" not in d.notes[0]
+    assert "1e308" in d.help
+
+
+def test_a_schedule_outside_its_domain_still_says_so():
+    mech = mechc.loads(_SWING.format(law="90 deg + asin(2 * t / 1 s - 0.5)"))
+    with pytest.raises(mechc.SimulationError) as err:
+        mech.simulate(steps=10, duration=1)
+    d = err.value.diagnostics[0]
+    assert d.code == "M0606" and "left its domain" in d.notes[0]
+
+
+def test_a_batch_design_whose_schedule_overflows_gets_the_single_runs_m0606():
+    """It used to be rejected whole before running ("the value of drive `motor` is not a
+    finite number", M0404), where a single run says M0606 at the sample, and keeps the samples
+    before it with allow_partial."""
+    src = "param g = 1\n" + _SWING.format(law="90 deg + 1 deg * exp(g * t / 1 s)")
+    mech = mechc.loads(src)
+    with pytest.raises(mechc.SimulationError) as err:
+        mech.simulate(steps=10, duration=1, params={"g": [1.0, 1000.0]})
+    d = err.value.diagnostics[0]
+    assert d.code == "M0606" and "in design 1" in d.message and "overflows" in d.message
+    r = mech.simulate(steps=10, duration=1, params={"g": [1.0, 1000.0]}, allow_partial=True)
+    one = mechc.loads(src.replace("g = 1\n", "g = 1000\n")).simulate(
+        steps=10, duration=1, allow_partial=True)
+    assert (r.valid[1] == one.valid).all() and r.valid[0].all()
+    assert np.allclose(r.P[1][one.valid], one.P[one.valid])
