@@ -67,13 +67,16 @@ class Loader(Definitions):
         if real not in self.roots:
             self.roots.append(real)
 
-    def load(self, path: str | Path, display: str | None = None) -> FileUnit:
-        """Read, parse and scope one file (and, recursively, what it imports)."""
+    def load(self, path: str | Path, display: str | None = None,
+             root: Path | None = None) -> FileUnit:
+        """Read, parse and scope one file (and, recursively, what it imports); an import
+        (``root``: the folder its check found it in) is opened from that folder following no
+        link, so that what was checked is what is read."""
         path = Path(path)
         key = str(path.resolve())
         if key in self.files:
             return self.files[key]
-        sf = read_source(path, self.sources, self.diags, display or str(path))
+        sf = read_source(path, self.sources, self.diags, display or str(path), root)
         return self._load_source(key, sf, path)
 
     def load_text(self, text: str, name: str = "<input>") -> FileUnit:
@@ -133,7 +136,9 @@ class Loader(Definitions):
                              help="move what both files need into a third file that each of "
                                   "them imports")
             return
-        other = self.load(target, shown)
+        root = max((f for f in self._allowed(imp) if _inside(target, [f])),
+                   key=lambda f: len(f.parts), default=None)
+        other = self.load(target, shown, root)
         if other.failed:
             self.diags.error("M0207", f"`{imp.path}` has errors", imp.path_span,
                              "imported here", help="fix the errors reported in that file")
@@ -143,6 +148,10 @@ class Loader(Definitions):
             if d.kind in ("param", "mechanism") and d.ident.span.file == other.sf.id:
                 self.define(unit.scope, d.kind, d.ident, d.node, scope=d.scope,
                              via=imp)
+
+    def _allowed(self, imp: ast.Import) -> list[Path]:
+        """The folders (links resolved) an import may read from."""
+        return [stdlib_folder()] if imp.path.startswith("std/") else self.roots
 
     def _import_path(self, unit: FileUnit, imp: ast.Import) -> tuple[Path | None, str]:
         """The file an import names, links resolved, or None after its diagnostic. Whether it

@@ -17,8 +17,8 @@ from pathlib import Path
 from .diagnostics import Diagnostic, Diagnostics
 from .source import SourceFile, SourceMap, Span
 
-__all__ = ["MAX_FILE_BYTES", "NotAFile", "TooLarge", "file_kind", "read_bytes", "read_source",
-           "source_from_bytes"]
+__all__ = ["MAX_FILE_BYTES", "NO_FOLLOW_OPEN", "LinkRefused", "NotAFile", "TooLarge",
+           "file_kind", "open_below", "read_bytes", "read_source", "source_from_bytes"]
 
 #: Files larger than this are refused (M0003): a mechanism is never this big, a mistake often is.
 MAX_FILE_BYTES = 8 * 1024 * 1024
@@ -32,6 +32,50 @@ class NotAFile(OSError):
     def __init__(self, path: str, kind: str):
         super().__init__(errno.EINVAL, f"is {kind}, not a file", path)
         self.kind = kind
+
+
+class LinkRefused(OSError):
+    """Opening a file below a root met a symbolic link (one that appeared after the import's
+    path was checked): the file is not read."""
+
+    def __init__(self, path: str):
+        super().__init__(errno.ELOOP, "a symbolic link appeared on its path", path)
+
+
+#: Whether this platform opens a path component by component without following links
+#: (``dir_fd`` and ``O_NOFOLLOW``: Linux, macOS, the BSDs). Where it does not (Windows), an
+#: import's path is checked with its links resolved and then opened by that path: a link
+#: swapped in between the two is followed (see docs/language.md, "Imports").
+NO_FOLLOW_OPEN = hasattr(os, "O_NOFOLLOW") and os.open in os.supports_dir_fd
+
+
+def open_below(root: str | Path, path: str | Path, flags: int) -> int:
+    """Open ``path`` (links resolved, below the folder ``root``) one component at a time from
+    ``root``, following no link: each folder with ``O_DIRECTORY | O_NOFOLLOW`` relative to the
+    one before (``dir_fd``), the file with ``O_NOFOLLOW``. What was checked is what is opened:
+    a folder or the file replaced by a link after the check raises :class:`LinkRefused`. The
+    root's own path is trusted (it is the folder the user named)."""
+    rel = Path(path).relative_to(root).parts
+    if not rel:
+        raise NotAFile(str(path), "a folder")
+    if not NO_FOLLOW_OPEN:
+        return os.open(path, flags)
+    folder = os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | os.O_NOFOLLOW
+    fd = os.open(root, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    try:
+        for part in rel[:-1]:
+            inner = os.open(part, folder, dir_fd=fd)
+            os.close(fd)
+            fd = inner
+        return os.open(rel[-1], flags | os.O_NOFOLLOW, dir_fd=fd)
+    except OSError as exc:
+        # ELOOP (Linux, macOS), EMLINK (FreeBSD): a link where none was; ENOTDIR: a folder
+        # replaced by a link to a file (or by a file)
+        if exc.errno in (errno.ELOOP, errno.EMLINK, errno.ENOTDIR):
+            raise LinkRefused(str(path)) from exc
+        raise
+    finally:
+        os.close(fd)
 
 
 class TooLarge(OSError):
@@ -59,8 +103,10 @@ def file_kind(mode: int) -> str | None:
     return "not a regular file"
 
 
-def read_bytes(path: str | Path, limit: int | None = None) -> bytes:
-    """The bytes of the regular file ``path`` (links followed), at most ``limit`` of them
+def read_bytes(path: str | Path, limit: int | None = None,
+               root: str | Path | None = None) -> bytes:
+    """The bytes of the regular file ``path`` (links followed; with ``root``, a path below
+    that folder opened by :func:`open_below`, following none), at most ``limit`` of them
     (default ``MAX_FILE_BYTES``).
 
     Raises :class:`NotAFile` at once for a folder, a pipe, a socket or a device (nothing is
@@ -77,7 +123,7 @@ def read_bytes(path: str | Path, limit: int | None = None) -> bytes:
     # not wait for a writer; the fstat below then refuses it.
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) \
         | getattr(os, "O_BINARY", 0)
-    fd = os.open(path, flags)
+    fd = os.open(path, flags) if root is None else open_below(root, path, flags)
     try:
         st = os.fstat(fd)
         kind = file_kind(st.st_mode)
@@ -101,8 +147,10 @@ def read_bytes(path: str | Path, limit: int | None = None) -> bytes:
 
 
 def read_source(path: str | Path, sources: SourceMap, diags: Diagnostics,
-                display: str | None = None) -> SourceFile | None:
-    """Read ``path`` as UTF-8 text and register it in ``sources``.
+                display: str | None = None,
+                root: str | Path | None = None) -> SourceFile | None:
+    """Read ``path`` as UTF-8 text and register it in ``sources`` (with ``root``: opened
+    below that folder without following links, see :func:`open_below`).
 
     Returns None (with a diagnostic) for a file that cannot be read, is too large, is not a
     regular file or is not text.
@@ -112,7 +160,18 @@ def read_source(path: str | Path, sources: SourceMap, diags: Diagnostics,
     if existing is not None:
         return existing
     try:
-        data = read_bytes(path)
+        data = read_bytes(path, root=root)
+    except LinkRefused:
+        sf = sources.add(name, "")
+        diags.add(Diagnostic("M0007", f"import `{name}` is refused: a symbolic link appeared "
+                                      "on its path after it was checked", Span(sf.id, 0, 0),
+                             notes=("mechc opens an import one folder at a time from its root, "
+                                    "following no link, so that a link swapped in cannot lead "
+                                    "it outside the folders imports may read; nothing of the "
+                                    "file was read",),
+                             help="check who changes this folder while mechc runs; import "
+                                  "the file by a path without links", snippet=False))
+        return None
     except NotAFile as exc:
         sf = sources.add(name, "")
         diags.add(Diagnostic("M0008", f"`{name}` is {exc.kind}, not a file", Span(sf.id, 0, 0),

@@ -363,3 +363,86 @@ def test_api_root_argument(app, tmp_path, monkeypatch):
 def test_api_root_is_checked(bad, error, app):
     with pytest.raises(error, match="root"):
         mechc.load(app, root=bad)
+
+
+# ---- the check and the open are one: a link swapped in after the check is not followed -----
+
+
+def _swap_after_check(monkeypatch, swap):
+    """Run ``swap()`` between an import's path check and its open (the race window)."""
+    from mechc.compiler.imports import Loader
+
+    checked = Loader._import_path
+
+    def racing(self, unit, imp):
+        out = checked(self, unit, imp)
+        swap()
+        return out
+
+    monkeypatch.setattr(Loader, "_import_path", racing)
+
+
+@pytest.mark.skipif(not reading.NO_FOLLOW_OPEN, reason="no dir_fd/O_NOFOLLOW open here")
+@pytest.mark.parametrize("what", ["file", "folder"])
+def test_a_link_swapped_in_after_the_check_is_refused(tmp_path, monkeypatch, what):
+    """The import's file (or a folder on its path) is replaced by a link to a file outside the
+    root after the path check passed: opened one component at a time without following links,
+    it is refused (M0007) and nothing of the outside file is read or shown."""
+    outside = write(tmp_path / "elsewhere" / "parts.mech", f"{SECRET} = 1\n")
+    project = tmp_path / "project"
+    write(project / "lib" / "parts.mech", PARAMS)
+    main_file = write(project / "main.mech", importing("lib/parts.mech"))
+
+    def swap():
+        if what == "file":
+            (project / "lib" / "parts.mech").unlink()
+            (project / "lib" / "parts.mech").symlink_to(outside)
+        else:
+            (project / "lib" / "parts.mech").unlink()
+            (project / "lib").rmdir()
+            (project / "lib").symlink_to(outside.parent, target_is_directory=True)
+
+    _swap_after_check(monkeypatch, swap)
+    r = compile_file(main_file, root=project)
+    assert "M0007" in codes(r)
+    assert any("symbolic link appeared" in d.message for d in r.diagnostics)
+    assert SECRET not in shown(r)
+
+
+def test_an_import_without_a_race_is_read_through_the_no_follow_open(tmp_path, monkeypatch):
+    """The normal paths: nested folders, `..` inside the root, the standard library."""
+    opened = []
+    real_open_below = reading.open_below
+
+    def spy(root, path, flags):
+        opened.append((Path(root), Path(path)))
+        return real_open_below(root, path, flags)
+
+    monkeypatch.setattr(reading, "open_below", spy)
+    write(tmp_path / "a" / "b" / "deep.mech", "param deep = 1\n")
+    write(tmp_path / "c" / "up.mech", 'import "../a/b/deep.mech"\nparam arm = 10\n')
+    body = MECH.replace("(0, 10)", "(0, arm)")
+    main_file = write(tmp_path / "main.mech", 'import "c/up.mech"\nimport "std/fourbar.mech"\n'
+                      + body)
+    r = compile_file(main_file)
+    assert codes(r) == []
+    assert (tmp_path.resolve(), (tmp_path / "a" / "b" / "deep.mech").resolve()) in opened
+    assert any(root.name == "stdlib" or "stdlib" in root.parts for root, _ in opened)
+
+
+@pytest.mark.skipif(not reading.NO_FOLLOW_OPEN, reason="no dir_fd/O_NOFOLLOW open here")
+def test_open_below_refuses_a_link_on_any_component(tmp_path):
+    write(tmp_path / "out" / "x.mech", SECRET)
+    root = tmp_path / "root"
+    (root / "sub").mkdir(parents=True)
+    (root / "sub" / "x.mech").symlink_to(tmp_path / "out" / "x.mech")
+    (root / "dir").symlink_to(tmp_path / "out", target_is_directory=True)
+    for rel in ("sub/x.mech", "dir/x.mech"):
+        with pytest.raises(reading.LinkRefused):
+            reading.open_below(root, root / rel, os.O_RDONLY)
+    write(root / "sub" / "ok.mech", "ok")
+    fd = reading.open_below(root, root / "sub" / "ok.mech", os.O_RDONLY)
+    try:
+        assert os.read(fd, 10) == b"ok"
+    finally:
+        os.close(fd)
