@@ -86,8 +86,23 @@ def _explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
     if step_index < 0:  # a drive's schedule has no value here
         t = float(times[sample])
         bad = [k for k in range(len(model.drives)) if not math.isfinite(Phi[design, k, sample])]
-        d = model.drives[bad[0]]
         where = f"in design {design}, " if of_many else ""
+        if not bad:  # finite, but a rotary drive's angle too large to place (the runtime's
+            # MAX_DRIVE_ANGLE): the largest one
+            k = max((k for k, d in enumerate(model.drives) if d.kind is DriveKind.ROTARY),
+                    key=lambda k: abs(float(Phi[design, k, sample])))
+            d, a = model.drives[k], float(Phi[design, k, sample])
+            return Diagnostic("M0609", f"{where}drive `{d.name}` reaches {fmt(a)} rad at "
+                                       f"t = {fmt(t)} s (sample {sample}): too large an angle "
+                                       "for double precision to place it", d.origin,
+                              "too large an angle here", Severity.ERROR,
+                              (f"at {fmt(a)} rad the nearest doubles are "
+                               f"{fmt(math.ulp(a))} rad apart: the drive's direction is known no "
+                               "better than that, and mechc places a mechanism to 10⁻⁶ rad or "
+                               "better (2^32 rad at most)",),
+                              "keep the drive's angle below about 4e9 rad (2^32): a slower "
+                              "speed, a shorter duration, or a periodic schedule")
+        d = model.drives[bad[0]]
         over = _overflow(d.law.expr, t)
         if over is not None:
             return Diagnostic("M0606", f"{where}drive `{d.name}` has no value at t = {fmt(t)} s "

@@ -253,6 +253,8 @@ CODES: dict[str, CodeInfo] = _codes(
                                   "position"),
     ("M0608", "BeyondPrecision", "a numeric block too small (or too far out) for double "
                                  "precision"),
+    ("M0609", "DriveAngleUnresolvable", "a rotary drive's angle too large for double precision "
+                                        "to place it"),
     ("M0610", "RunTooLarge", "a run whose arrays would not fit in the memory available"),
     ("M0701", "NoVideoEncoder", "an MP4 needs ffmpeg, which is missing or failed"),
     ("M0702", "CannotWriteOutput", "the output file cannot be written where it was asked for"),

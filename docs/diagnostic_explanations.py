@@ -455,6 +455,14 @@ or more between two samples: such a turn cannot be told from its opposite. mechc
 wheel turns more than a quarter of a revolution between samples, says which wheel and by how
 much, and suggests a number of samples that keeps every step below an eighth of a turn. Raise
 `steps` in the file's `simulate { ... }` or pass `--steps`."""),
+    "M0609": (None, """
+A rotary drive's schedule reaches an angle so large that a double cannot place the drive: an
+angle is a number of about 16 significant digits, so at 10¹⁰ rad (over a billion turns) the
+nearest representable angles are about 2·10⁻⁶ rad apart, and at 10²⁰ rad they are thousands of
+turns apart; where the crank points is then rounding, not the schedule. mechc refuses the
+samples beyond 2³² rad (where that spacing passes 10⁻⁶ rad) instead of drawing the mechanism at
+a meaningless angle, and names the drive, the time and the angle. Keep the angle small: a
+slower speed, a shorter duration, or a periodic schedule (`initial + 30 deg * sin(...)`)."""),
     "M0610": (None, """
 A run holds every sample in memory: each point's position, each drive's value and each wheel's
 angle at every sample (and, for a batch of designs, at every sample of every design), plus the

@@ -25,7 +25,12 @@ from ..compiler.law import DriveLaw, evaluate_law
 from ..compiler.steps import EqKind, Plan, Step, StepKind
 from .blocks import solve_block
 
-__all__ = ["Failure", "RunOutput", "run_plan", "unwrap_angles"]
+__all__ = ["MAX_DRIVE_ANGLE", "Failure", "RunOutput", "run_plan", "unwrap_angles"]
+
+#: A rotary drive's angle beyond this (rad) is refused at its sample (M0609): past 2³² the
+#: spacing of doubles passes 10⁻⁶ rad, and the drive's direction becomes rounding noise.
+#: compiler/assembly.py explains it (a finite value in a sample refused before any step).
+MAX_DRIVE_ANGLE = 2.0 ** 32
 
 #: what a kernel returns: a (D, S) mask of the samples it solved, or True when it cannot fail
 Solved: TypeAlias = np.ndarray | bool
@@ -96,8 +101,12 @@ def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
                                                     plan.ground_consts[1::2])):
         X[g, 0] = C[:, cx, None]
         X[g, 1] = C[:, cy, None]
-    # a drive whose schedule has no value (NaN, inf) at a sample: nothing can be placed there
+    # a drive whose schedule has no value (NaN, inf) at a sample: nothing can be placed there;
+    # nor where a rotary drive's angle is too large for a double to say where it points
     valid = np.isfinite(Phi).all(axis=1) if Phi.shape[1] else np.ones((D, S), dtype=bool)
+    for k, law in enumerate(plan.laws):
+        if law.quantity == "angle":
+            valid &= ~(np.abs(Phi[:, k]) > MAX_DRIVE_ANGLE)
     failures: list[Failure] = []
     if not valid.all():
         where = np.argwhere(~valid)

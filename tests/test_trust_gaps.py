@@ -229,10 +229,10 @@ _SWING = """mechanism swing {{
 
 
 @pytest.mark.parametrize("law,part", [
-    ("90 deg + 1 deg * exp(1000 * t / 1 s)", "`exp` of"),
+    # (an angle that grows smoothly is refused earlier, M0609: these overflow at once)
     ("90 deg + 1 deg * (exp(1000 * t / 1 s) - exp(1000 * t / 1 s))", "`exp` of"),
     ("90 deg + 1e300 deg * (1e300 * t / 1 s)", "a product"),
-    ("90 deg + 1 deg * (10 ^ (400 * t / 1 s))", "a power")])
+    ("90 deg + 0 deg * (10 ^ (400 * t / 1 s))", "a power")])
 def test_an_overflowing_schedule_is_called_an_overflow(law, part):
     mech = mechc.loads(_SWING.format(law=law))
     with pytest.raises(mechc.SimulationError) as err:
@@ -255,7 +255,8 @@ def test_a_batch_design_whose_schedule_overflows_gets_the_single_runs_m0606():
     """It used to be rejected whole before running ("the value of drive `motor` is not a
     finite number", M0404), where a single run says M0606 at the sample, and keeps the samples
     before it with allow_partial."""
-    src = "param g = 1\n" + _SWING.format(law="90 deg + 1 deg * exp(g * t / 1 s)")
+    src = "param g = 1\n" + _SWING.format(
+        law="90 deg + 1 deg * (exp(g * t / 1 s) - exp(g * t / 1 s))")
     mech = mechc.loads(src)
     with pytest.raises(mechc.SimulationError) as err:
         mech.simulate(steps=10, duration=1, params={"g": [1.0, 1000.0]})
@@ -266,3 +267,22 @@ def test_a_batch_design_whose_schedule_overflows_gets_the_single_runs_m0606():
         steps=10, duration=1, allow_partial=True)
     assert (r.valid[1] == one.valid).all() and r.valid[0].all()
     assert np.allclose(r.P[1][one.valid], one.P[one.valid])
+
+
+# -- 7. found by trying to break it ------------------------------------------------------------
+
+
+@pytest.mark.parametrize("law", ["angle = initial + 1e300 deg * t / 1 s", "speed 1e12 rpm"])
+def test_a_drive_angle_too_large_to_place_is_m0609_not_valid_noise(law):
+    """`initial + 1e300 deg * t` gave every sample valid, at angles whose direction is
+    rounding (doubles 10²⁸¹ rad apart there)."""
+    mech = mechc.loads(_SWING.format(law="0 deg").replace("{ angle = 0 deg }", "{ " + law + " }"))
+    with pytest.raises(mechc.SimulationError) as err:
+        mech.simulate(steps=5, duration=1)
+    d = err.value.diagnostics[0]
+    assert d.code == "M0609" and "sample 1" in d.message
+    r = mech.simulate(steps=5, duration=1, allow_partial=True)
+    assert r.valid[0] and not r.valid[1:].any() and np.isnan(r.P[1:]).all()
+    fine = mechc.loads(_SWING.format(law="0 deg").replace("{ angle = 0 deg }",
+                                                          "{ speed 1e6 rpm }"))
+    assert fine.simulate(steps=5, duration=1).valid.all()  # 2·10⁴ rad: fine
