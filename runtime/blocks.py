@@ -50,6 +50,14 @@ PREDICT_RATIO = 0.25
 MAX_LOGDET_CHANGE = math.log(4.0)
 #: The most sub-steps taken between two samples (4, 16, 64, 256, 1024).
 MAX_SUBSTEPS = 1024
+#: The largest change of a block's inputs taken in one step: a drive's angle (or a known
+#: body's) by 5°, a known point or a drive's length by 5 % of the block's size. A sample
+#: farther from the one before (or sample 0 far from the sketch) is reached in sub-steps that
+#: small at most, whatever the branch check says of the whole step (a large step can pass it
+#: and land on the other assembly).
+MAX_ANGLE_STEP = math.radians(5.0)
+MAX_MOVE_STEP = 0.05
+
 #: A block is resolvable when its size is at least this fraction of its distance from the
 #: origin (the rounding of a coordinate is then at most ~3·10⁻⁸ of the size) and its squares
 #: neither underflow nor overflow.
@@ -100,11 +108,16 @@ class Block:
         self.sketch_points: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.sketch_drives: dict[int, np.ndarray] = {}
         self.has_sketch = k < len(step.consts)
+        #: what the block reads: known points, drives turning it, drives moving it by a length
+        self.read_points = sorted({p for e in step.equations for b, p in e.refs if b < 0}
+                                  | {x for u, v, _ in self.angle_refs.values() for x in (u, v)
+                                     if x >= 0})
+        self.angle_drives = sorted({e.drive for e in step.equations
+                                    if e.kind is EqKind.ROTARY})
+        self.length_drives = sorted({e.drive for e in step.equations
+                                     if e.kind in (EqKind.ALONG, EqKind.LENGTH)})
         if self.has_sketch:
-            known = sorted({p for e in step.equations for b, p in e.refs if b < 0}
-                           | {x for u, v, _ in self.angle_refs.values() for x in (u, v)
-                              if x >= 0})
-            for pt in known:
+            for pt in self.read_points:
                 self.sketch_points[pt] = (C[:, step.consts[k]], C[:, step.consts[k + 1]])
                 k += 2
             for drive in sorted({e.drive for e in step.equations if e.kind in
@@ -436,10 +449,16 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                 chunk = 1  # solve this stretch sample by sample
                 continue
             if K == 1:  # rows are designs
-                redo = np.flatnonzero(~passed & had & ~lost)
+                # a step longer than the largest input step is taken in sub-steps even when
+                # the whole step passes the check
+                far = _input_steps(block, inputs(s - 1), inputs(s), size) > 1.0
+                redo = np.flatnonzero((~passed | far) & had & ~lost)
                 if redo.size:
-                    Xr, okr, sr, lr, stuck = _substeps(block, redo, X1, inputs(s - 1),
-                                                       inputs(s), sign1, ld1, tol)
+                    Xr, okr, sr, lr, stuck, ref = _substeps(block, redo, X1, inputs(s - 1),
+                                                            inputs(s), sign1, ld1, tol)
+                    for e, v in ref.items():  # the directions where the sub-steps ended
+                        block.phi_ref[e] = block.phi_ref[e].copy()
+                        block.phi_ref[e][redo] = np.where(okr, v, block.phi_ref[e][redo])
                     plain = ok[redo]
                     # no convergence at s, yet nearly a solution: a singular pose at the sample
                     # itself (where Newton converges slowly), not the end of the reach
@@ -464,14 +483,15 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
         ok = ok & np.repeat(~lost, K)
         Xs3 = Xs.reshape(D, K, m)
         ok2 = ok.reshape(D, K)
-        if rolling:  # keep each pair's direction continuous, and record the block's angles
+        if rolling:  # keep each pair's direction continuous
             for n in list(phi_last):
                 got = np.where(ok, block.phi(Xs, Pk, n), block.phi_ref[n]).reshape(D, K)
                 phi_before[n] = got[:, -2] if K > 1 else phi_last[n]
                 phi_last[n] = got[:, -1]
-            if TH is not None:
-                for k_b, b in enumerate(step.bodies):
-                    TH[b][:, s:s + K] = np.where(ok2, Xs3[:, :, 3 * k_b + 2], np.nan)
+        if TH is not None:  # the block's angles, followed from the sketch (whole turns too):
+            # a rolling step after the block reads them, not the nearest turn of a direction
+            for k_b, b in enumerate(step.bodies):
+                TH[b][:, s:s + K] = np.where(ok2, Xs3[:, :, 3 * k_b + 2], np.nan)
         ok_all[:, s:s + K] = ok2
         for p, b in owner.items():
             x, y = block.pos(Xs, Pk, b, p)
@@ -499,7 +519,7 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
         if lost.all() and s < S:  # nothing left to follow: the rest is not solved
             for p in owner:
                 P[p, :, :, s:] = np.nan
-            if rolling and TH is not None:
+            if TH is not None:
                 for b in step.bodies:
                     TH[b][:, s:] = np.nan
             break
@@ -520,6 +540,25 @@ def _sketch_inputs(block: Block, P: np.ndarray, Phi: np.ndarray,
     return Pk, phi, {b: np.zeros(D) for b in series}
 
 
+def _input_steps(block: Block, before, after, size: np.ndarray) -> np.ndarray:
+    """Per row, how many of the largest steps (MAX_ANGLE_STEP, MAX_MOVE_STEP) the block's
+    inputs take from ``before`` to ``after`` (inputs as solve_block's ``inputs`` gives them;
+    ``size`` per row)."""
+    (Pa, fa, tha), (Pb, fb, thb) = before, after
+    out = np.zeros(size.shape[0])
+    with np.errstate(all="ignore"):
+        for k in block.angle_drives:
+            out = np.fmax(out, np.abs(fb[:, k] - fa[:, k]) / MAX_ANGLE_STEP)
+        for k in block.length_drives:
+            out = np.fmax(out, np.abs(fb[:, k] - fa[:, k]) / (MAX_MOVE_STEP * size))
+        for b in tha:
+            out = np.fmax(out, np.abs(thb[b] - tha[b]) / MAX_ANGLE_STEP)
+        for p in block.read_points:
+            move = np.hypot(Pb[p, 0] - Pa[p, 0], Pb[p, 1] - Pa[p, 1])
+            out = np.fmax(out, move / (MAX_MOVE_STEP * size))
+    return out
+
+
 def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, before, after,
               sign1: np.ndarray, ld1: np.ndarray, tol: np.ndarray):
     """Reach a sample from the one before (``before``, ``after``: the inputs at both, as
@@ -528,8 +567,9 @@ def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, before, after,
     points, drive values, known bodies' angles) interpolated linearly between the two samples,
     each sub-step checked as a sample is, a quarter of the way to begin with, halved when it
     fails, doubled when it passes, down to 1/``MAX_SUBSTEPS``. Returns (poses, reached, sign,
-    log|det|, stuck): stuck where even the finest sub-step cannot follow the assembly (it does
-    not converge on the same side of a singular Jacobian, or det J changes fast within it)."""
+    log|det|, stuck, each rolling pair's direction there): stuck where even the finest
+    sub-step cannot follow the assembly (it does not converge on the same side of a singular
+    Jacobian, or det J changes fast within it)."""
     sub = block.take(rows)
     Pa, Pb = before[0][:, :, rows], after[0][:, :, rows]
     fa, fb = before[1][rows], after[1][rows]
@@ -538,8 +578,11 @@ def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, before, after,
     R = rows.size
     x, sg, ld, tl = X1[rows].copy(), sign1[rows].copy(), ld1[rows].copy(), tol[rows]
     f = np.zeros(R)  # how far each design has come, as a fraction of the sample interval
-    h = np.full(R, 0.25)
     hmin = 1.0 / MAX_SUBSTEPS
+    # no sub-step longer than the largest input step (nor than a quarter of the way)
+    hmax = np.clip(1.0 / np.maximum(_input_steps(sub, (Pa, fa, tha), (Pb, fb, thb),
+                                                 sub.size), 1e-300), hmin, 0.25)
+    h = hmax.copy()
     stuck = np.zeros(R, dtype=bool)
     active = np.ones(R, dtype=bool)
     while active.any():
@@ -560,8 +603,10 @@ def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, before, after,
         take = okj & ((passed & same) | (finest & same & steady))
         t_, n_ = a[take], a[~take]
         x[t_], sg[t_], ld[t_], f[t_] = xs[take], sgj[take], ldj[take], g[take]
-        h[t_] = np.minimum(h[t_] * 2, 0.25)
+        for e in sub.phi_ref:  # each rolling pair's direction, continuous sub-step by sub-step
+            sub.phi_ref[e][t_] = part.phi(xs, Pk, e)[take]
+        h[t_] = np.minimum(h[t_] * 2, hmax[t_])
         stuck[a[~take & finest]] = True
         h[n_] /= 2
         active = ~stuck & (f < 1.0)
-    return x, ~stuck, sg, ld, stuck
+    return x, ~stuck, sg, ld, stuck, sub.phi_ref

@@ -464,9 +464,11 @@ mechanism crank {
     ground O = (0, 0)
     joint  A = polar(20, 0 deg)
     link arm = [O, A]
-    drive d rotary at O from ground to A { angle = initial + 1 deg * exp(1000 / 1 s * t) }
+    drive d rotary at O from ground to A {
+        angle = initial + 1 deg * (exp(1000 / 1 s * t) - exp(1000 / 1 s * t))
+    }
 }
-""")
+""")  # (the two exponentials cancel until they overflow: a smooth growth is M0609 earlier)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         res = mech.simulate(steps=50, allow_partial=True)

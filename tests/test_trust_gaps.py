@@ -286,3 +286,19 @@ def test_a_drive_angle_too_large_to_place_is_m0609_not_valid_noise(law):
     fine = mechc.loads(_SWING.format(law="0 deg").replace("{ angle = 0 deg }",
                                                           "{ speed 1e6 rpm }"))
     assert fine.simulate(steps=5, duration=1).valid.all()  # 2·10⁴ rad: fine
+
+
+@pytest.mark.parametrize("law", ["angle = initial - 170 deg + 45 deg/s * t",
+                                 "angle = initial + 120 deg + 45 deg/s * t"])
+def test_wheels_after_a_block_keep_their_turns_from_the_sketch(law):
+    """wheel_linkage_1 with its twist starting far from the sketch: the block turns `w3` by
+    200°, and the gear train after it (w3 → w2 → w1) read w3's angle from its points, taking
+    the turn nearest the sketch: `M1` on w1 was placed a quarter turn off (16 mm), all samples
+    valid. The block now records the angles it followed."""
+    mech = mechc.loads((EX / "wheel_linkage_1.mech").read_text(encoding="utf-8")
+                       .replace("{ speed 45 deg/s }", "{ " + law + " }"))
+    r = mech.simulate(steps=12, duration=1)
+    ref = solve_reference(mech.model, r.times, wheel_angles=True)
+    assert ref["valid"].all() and r.valid.all()
+    assert np.abs(r.P - ref["P"]).max() < 1e-7 * 100
+    assert np.abs(r.wheel_angles - ref["wheel_angles"]).max() < 1e-7
