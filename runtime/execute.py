@@ -83,7 +83,7 @@ def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
     C = np.asarray(plan.constants if constants is None else constants, dtype=float)
     if C.ndim == 1:
         C = C[None, :]
-    D, S, n = C.shape[0], times.shape[0], plan.n_points
+    D, S = C.shape[0], times.shape[0]
     if phi is not None:  # the drive values of every design, already evaluated
         Phi = np.asarray(phi, dtype=float)
     else:
@@ -93,6 +93,76 @@ def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
             for k, law in enumerate(design_laws[d]):
                 Phi[d, k] = np.broadcast_to(np.asarray(evaluate_law(law.expr, times), float),
                                             (S,))
+    lead = _lead_in(plan, C, laws, Phi)
+    L = lead.shape[2]
+    if L:  # run from the sketch: the lead-in samples first, dropped from the output below
+        out = _solve(plan, C, np.concatenate([lead, Phi], axis=2), progress, stop_on_failure,
+                     skip=L)
+        return _without_lead_in(out, L)
+    return _solve(plan, C, Phi, progress, stop_on_failure)
+
+
+#: Rotary drives whose value at sample 0 is more than this from the sketch get lead-in samples
+#: (at most this far apart) from the sketch to sample 0: bodies' and wheels' angles are then
+#: unwrapped from the sketch, whole turns included (a crank started one turn on turns the
+#: gears it drives one turn on), and numeric blocks follow their assembly there.
+LEAD_IN_STEP = np.radians(5.0)
+#: the most lead-in samples (beyond, they are spaced wider: up to 2 000 turns stay < ½ turn)
+MAX_LEAD_IN = 4096
+
+
+def _lead_in(plan: Plan, C: np.ndarray, laws, Phi: np.ndarray) -> np.ndarray:
+    """(D, drives, L) drive values from the sketch (excluded) to sample 0 (excluded), evenly
+    spaced so that no rotary drive moves more than LEAD_IN_STEP between two of them; L = 0
+    when sample 0 is near the sketch. The sketch's angle of a rotary drive is its plan
+    constant `NAME.initial` (per design), else its law's ``initial``."""
+    D, A = Phi.shape[0], Phi.shape[1]
+    if not A or Phi.shape[2] == 0:
+        return np.zeros((D, A, 0))
+    start = np.empty((D, A))
+    names = list(plan.const_names)
+    for k, name in enumerate(plan.drive_names):
+        key = f"{name}.initial"
+        if key in names:
+            start[:, k] = C[:, names.index(key)]
+        else:
+            start[:, k] = [(laws[d][k] if laws is not None else plan.laws[k]).initial
+                           for d in range(D)]
+    first = Phi[:, :, 0]
+    with np.errstate(all="ignore"):
+        turn = np.zeros(D)
+        for k, law in enumerate(plan.laws):
+            if law.quantity == "angle":
+                gap = np.abs(first[:, k] - start[:, k])
+                turn = np.fmax(turn, np.where(np.isfinite(gap), gap, 0.0))
+        need = float(np.max(turn, initial=0.0)) / LEAD_IN_STEP
+    if not need > 1.0:
+        return np.zeros((D, A, 0))
+    L = min(int(np.ceil(need)) - 1, MAX_LEAD_IN)
+    if L < 1:
+        return np.zeros((D, A, 0))
+    f = np.arange(1, L + 1) / (L + 1)
+    with np.errstate(all="ignore"):
+        return start[:, :, None] + (first - start)[:, :, None] * f[None, None, :]
+
+
+def _without_lead_in(out: RunOutput, L: int) -> RunOutput:
+    """The run's output with its first L (lead-in) samples dropped (its failures are already
+    counted from sample L: see ``_solve``'s ``skip``)."""
+    P_raw = out.P_raw[:, L:]
+    P = out.P[:, L:]
+    TH = out.TH[:, :, L:] if out.TH is not None else None
+    return RunOutput(P, out.Phi[:, :, L:], out.valid[:, L:], out.failures, P_raw, TH)
+
+
+def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
+           progress: Callable[[float], None] | None, stop_on_failure: bool,
+           skip: int = 0) -> RunOutput:
+    """Every step of ``plan`` over the (D, drives, S) drive values ``Phi``; the first ``skip``
+    samples are a lead-in: failures are looked for after them (and counted from there), a
+    numeric block's stop in them (a branch it cannot follow) is its failure at the first
+    sample after."""
+    D, S, n = C.shape[0], Phi.shape[2], plan.n_points
     # Internally each coordinate of each point is one contiguous (D, S) array: X[i, 0], X[i, 1].
     # Every point is written by the ground or by a step (the planner solves them all), so the
     # array need not be filled first.
@@ -108,8 +178,8 @@ def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
         if law.quantity == "angle":
             valid &= ~(np.abs(Phi[:, k]) > MAX_DRIVE_ANGLE)
     failures: list[Failure] = []
-    if not valid.all():
-        where = np.argwhere(~valid)
+    if not valid[:, skip:].all():
+        where = np.argwhere(~valid[:, skip:])
         d, s = where[np.argsort(where[:, 1], kind="stable")][0]
         failures.append(Failure(-1, int(d), int(s)))
     ground = np.stack([X[g, :, :, 0].T for g in plan.ground_points], axis=1) \
@@ -150,12 +220,18 @@ def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
             ok = _KERNELS[step.kind](step, X, C, Phi)
         if ok is True:
             continue
-        bad = ~ok & valid
+        bad = (~ok & valid)[:, skip:]
         if bad.any():
             where = np.argwhere(bad)
             d, s = where[np.argsort(where[:, 1], kind="stable")][0]
             at, cause = causes.get(int(d), (-1, ""))
-            failures.append(Failure(index, int(d), int(s), cause if at == s else ""))
+            # a block's stop in the lead-in is its failure at sample 0 (where it leads); its
+            # raw positions there show the pose where it stopped (for explaining M0607)
+            early = 0 <= at < skip and s == 0
+            if early:
+                X[:, :, int(d), skip] = X[:, :, int(d), at]
+            failures.append(Failure(index, int(d), int(s),
+                                    cause if at == s + skip or early else ""))
         valid &= ok
     P = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view
     raw = P  # the positions as far as each step got (X is not touched again)
@@ -245,9 +321,11 @@ def _roll(step: Step, X: np.ndarray, C: np.ndarray, TH: np.ndarray) -> Solved:
     r1, r2, sign, phi0, a0 = (_col(C, k) for k in step.consts)
     if p < 0 or np.isfinite(TH[b1]).any():
         th1 = TH[b1]  # the angle state: exact (set by a drive, a rolling step or a block)
-    else:
+    else:  # read from its points, unwrapped from the sketch (the run's lead-in): kept as its
+        # angle state, so that the result's wheel angles count its whole turns too
         raw = np.arctan2(X[q, 1] - X[p, 1], X[q, 0] - X[p, 0]) - a0
         th1 = unwrap_angles(raw, 0.0)
+        TH[b1] = th1
     if carrier >= 0 and np.isfinite(TH[carrier]).any():
         phi = phi0 + TH[carrier]  # the line of centers turns with the body that holds both
     else:
@@ -264,7 +342,8 @@ def _known_angle(TH: np.ndarray, X: np.ndarray, b: int, p: int, q: int,
     from its known direction p -> q (sketched at a0), unwrapped."""
     if p < 0 or np.isfinite(TH[b]).any():
         return TH[b]
-    return unwrap_angles(np.arctan2(X[q, 1] - X[p, 1], X[q, 0] - X[p, 0]) - a0, 0.0)
+    TH[b] = unwrap_angles(np.arctan2(X[q, 1] - X[p, 1], X[q, 0] - X[p, 0]) - a0, 0.0)
+    return TH[b]
 
 
 def _epicyclic(step: Step, X: np.ndarray, C: np.ndarray, TH: np.ndarray) -> Solved:

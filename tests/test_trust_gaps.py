@@ -302,3 +302,29 @@ def test_wheels_after_a_block_keep_their_turns_from_the_sketch(law):
     assert ref["valid"].all() and r.valid.all()
     assert np.abs(r.P - ref["P"]).max() < 1e-7 * 100
     assert np.abs(r.wheel_angles - ref["wheel_angles"]).max() < 1e-7
+
+
+_GEARED_DRAG = (EX / "drag_link.mech").read_text(encoding="utf-8").replace(
+    "link output_crank = [O4, B]", """link output_crank = [O4, B]
+    ground O5 = (frame_len + 3 cm, 0)
+    joint  M = O5 + (0, 1 cm)
+    wheel g1 center O4 radius 1 cm on output_crank
+    wheel g2 center O5 radius 2 cm carries [M]
+    mesh g1 with g2""")
+
+
+@pytest.mark.parametrize("law", ["angle = initial + 360 deg + 180 deg/s * t",
+                                 "angle = initial - 540 deg + 180 deg/s * t",
+                                 "angle = initial + 200 deg + 180 deg/s * t"])
+def test_a_run_that_starts_turns_from_the_sketch_turns_its_gears_as_far(law):
+    """A drag link (both cranks turn fully) with a gear on its output crank meshing a gear of
+    twice its size: the crank's law starts one turn (or one and a half) past the sketch. The
+    output crank turned with it, so the big gear turned half a turn: `M` on it was placed 2 cm
+    off (the output crank's angle was read from its points, the turn nearest the sketch),
+    every sample valid. The run now leads in from the sketch."""
+    mech = mechc.loads(_GEARED_DRAG.replace("{ speed 30 rpm }", "{ " + law + " }"))
+    r = mech.simulate(steps=40, duration=1)
+    ref = solve_reference(mech.model, r.times, wheel_angles=True)
+    assert ref["valid"].all() and r.valid.all()
+    assert np.abs(r.P - ref["P"]).max() < 1e-9
+    assert np.abs(r.wheel_angles - ref["wheel_angles"]).max() < 1e-9
