@@ -83,6 +83,22 @@ def _explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
     small or too far out for double precision (M0608).
     """
     u = model.unit
+    if step_index == -2:  # the runtime's TOO_FAR: sample 0 too far from the sketch
+        where = f"in design {design}, " if of_many else ""
+        k = max((k for k, d in enumerate(model.drives) if d.kind is DriveKind.ROTARY),
+                key=lambda k: abs(float(Phi[design, k, 0]) - model.drives[k].law.initial))
+        d = model.drives[k]
+        turns = abs(float(Phi[design, k, 0]) - d.law.initial) / (2 * math.pi)
+        return Diagnostic("M0611", f"{where}drive `{d.name}` starts {fmt(turns)} turns from "
+                                   "its sketch: too far for mechc to follow from the sketch to "
+                                   "the first sample", d.origin, "starts too far from the sketch",
+                          Severity.ERROR,
+                          ("a run moves the mechanism from its sketch to the first sample in "
+                           "steps of at most 5 deg, as many as the run has samples (at least "
+                           "72, at most 4 096), so that whole turns of bodies and gears are "
+                           "counted; these would be more than a quarter turn each",),
+                          "start the schedule near the sketch (`initial + ...`), or take more "
+                          "samples")
     if step_index < 0:  # a drive's schedule has no value here
         t = float(times[sample])
         bad = [k for k in range(len(model.drives)) if not math.isfinite(Phi[design, k, sample])]

@@ -256,6 +256,7 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0609", "DriveAngleUnresolvable", "a rotary drive's angle too large for double precision "
                                         "to place it"),
     ("M0610", "RunTooLarge", "a run whose arrays would not fit in the memory available"),
+    ("M0611", "StartTooFar", "a drive whose first sample is too many turns from its sketch"),
     ("M0701", "NoVideoEncoder", "an MP4 needs ffmpeg, which is missing or failed"),
     ("M0702", "CannotWriteOutput", "the output file cannot be written where it was asked for"),
 )

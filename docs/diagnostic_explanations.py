@@ -474,6 +474,14 @@ every sample. Use fewer `steps` (the help says about how many fit), split the du
 several runs, or simulate fewer designs at once; the coming `mechc sample` dataset command
 streams samples to disk instead of holding them. The Python API raises `RunTooLarge` (a
 `MechcError` and a `MemoryError`) with the same diagnostic."""),
+    "M0611": (None, """
+A run begins where the drives' schedules are at t = 0, which need not be the sketch: mechc
+moves the mechanism there from the sketch first, in steps of at most 5° of each rotary drive
+(as many steps as the run has samples, at most), so that the bodies and gears that turn with
+the drive are counted with their whole turns and numeric blocks keep their assembly. A
+schedule that starts so many turns from the sketch that those steps would be more than a
+quarter turn each cannot be followed; mechc refuses it rather than guess the turns. Start the
+schedule near the sketch (`angle = initial + ...`), or take more samples."""),
     # ---- M07xx animation
     "M0701": (None, """
 `mechc animate` was asked for an MP4 video (`-o NAME.mp4`), and MP4s are encoded by the ffmpeg

@@ -25,7 +25,7 @@ from ..compiler.law import DriveLaw, evaluate_law
 from ..compiler.steps import EqKind, Plan, Step, StepKind
 from .blocks import solve_block
 
-__all__ = ["MAX_DRIVE_ANGLE", "Failure", "RunOutput", "run_plan", "unwrap_angles"]
+__all__ = ["MAX_DRIVE_ANGLE", "TOO_FAR", "Failure", "RunOutput", "run_plan", "unwrap_angles"]
 
 #: A rotary drive's angle beyond this (rad) is refused at its sample (M0609): past 2³² the
 #: spacing of doubles passes 10⁻⁶ rad, and the drive's direction becomes rounding noise.
@@ -93,13 +93,26 @@ def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
             for k, law in enumerate(design_laws[d]):
                 Phi[d, k] = np.broadcast_to(np.asarray(evaluate_law(law.expr, times), float),
                                             (S,))
-    lead = _lead_in(plan, C, laws, Phi)
+    lead, too_far = _lead_in(plan, C, laws, Phi)
     L = lead.shape[2]
     if L:  # run from the sketch: the lead-in samples first, dropped from the output below
         out = _solve(plan, C, np.concatenate([lead, Phi], axis=2), progress, stop_on_failure,
                      skip=L)
-        return _without_lead_in(out, L)
-    return _solve(plan, C, Phi, progress, stop_on_failure)
+        out = _without_lead_in(out, L)
+    else:
+        out = _solve(plan, C, Phi, progress, stop_on_failure)
+    if too_far.any():  # whole turns from the sketch to sample 0 cannot be counted
+        if out.P is out.P_raw:
+            out.P = out.P.copy()
+        out.valid[too_far] = False
+        out.P[too_far] = np.nan
+        out.failures.insert(0, Failure(TOO_FAR, int(np.flatnonzero(too_far)[0]), 0))
+    return out
+
+
+#: the ``step`` of a Failure for a drive whose sample 0 is too far from the sketch to lead in
+#: (M0611: its whole turns from the sketch cannot be counted)
+TOO_FAR = -2
 
 
 #: Rotary drives whose value at sample 0 is more than this from the sketch get lead-in samples
@@ -111,14 +124,19 @@ LEAD_IN_STEP = np.radians(5.0)
 MAX_LEAD_IN = 4096
 
 
-def _lead_in(plan: Plan, C: np.ndarray, laws, Phi: np.ndarray) -> np.ndarray:
+def _lead_in(plan: Plan, C: np.ndarray, laws, Phi: np.ndarray) -> tuple[np.ndarray,
+                                                                          np.ndarray]:
     """(D, drives, L) drive values from the sketch (excluded) to sample 0 (excluded), evenly
     spaced so that no rotary drive moves more than LEAD_IN_STEP between two of them; L = 0
     when sample 0 is near the sketch. The sketch's angle of a rotary drive is its plan
-    constant `NAME.initial` (per design), else its law's ``initial``."""
+    constant `NAME.initial` (per design), else its law's ``initial``. At most as many lead-in
+    samples as the run has samples (and MAX_LEAD_IN), so the run's memory at most doubles;
+    the (D,) mask of designs that would then step more than a quarter turn is returned too
+    (they are not run: M0611)."""
     D, A = Phi.shape[0], Phi.shape[1]
-    if not A or Phi.shape[2] == 0:
-        return np.zeros((D, A, 0))
+    none = np.zeros(D, dtype=bool)
+    if not A or Phi.shape[2] == 0 or not _path_dependent(plan):
+        return np.zeros((D, A, 0)), none
     start = np.empty((D, A))
     names = list(plan.const_names)
     for k, name in enumerate(plan.drive_names):
@@ -137,13 +155,40 @@ def _lead_in(plan: Plan, C: np.ndarray, laws, Phi: np.ndarray) -> np.ndarray:
                 turn = np.fmax(turn, np.where(np.isfinite(gap), gap, 0.0))
         need = float(np.max(turn, initial=0.0)) / LEAD_IN_STEP
     if not need > 1.0:
-        return np.zeros((D, A, 0))
-    L = min(int(np.ceil(need)) - 1, MAX_LEAD_IN)
+        return np.zeros((D, A, 0)), none
+    L = min(int(np.ceil(need)) - 1, MAX_LEAD_IN, max(Phi.shape[2], 72))
+    too_far = turn / (L + 1) > np.pi / 2
     if L < 1:
-        return np.zeros((D, A, 0))
+        return np.zeros((D, A, 0)), too_far
     f = np.arange(1, L + 1) / (L + 1)
     with np.errstate(all="ignore"):
-        return start[:, :, None] + (first - start)[:, :, None] * f[None, None, :]
+        return start[:, :, None] + (first - start)[:, :, None] * f[None, None, :], too_far
+
+
+def _path_dependent(plan: Plan) -> bool:
+    """Whether the plan's results depend on the way from the sketch to sample 0: a numeric
+    block (it follows its assembly), or a rolling step that reads an angle from points (the
+    turn nearest the sketch); closed forms take their branch from the sketch, and angles that
+    come from an angle state (a drive turning a body against the ground) are exact."""
+    state = {0}
+    for st in plan.steps:
+        if st.kind is StepKind.NUMERIC:
+            return True
+        if st.kind is StepKind.POLAR and len(st.bodies) == 2 and st.bodies[1] == 0:
+            state.add(st.bodies[0])
+        elif st.kind is StepKind.ROLL:
+            _, _, p, _ = st.points
+            carrier = st.bodies[2] if len(st.bodies) > 2 else -1
+            if (p >= 0 and st.bodies[0] not in state) or carrier not in state:
+                return True
+            state.add(st.bodies[1])
+        elif st.kind is StepKind.EPICYCLIC:
+            _, _, p1, _, p2, _ = st.points
+            b1, b2, carrier, planet = st.bodies
+            if (p1 >= 0 and b1 not in state) or (p2 >= 0 and b2 not in state):
+                return True
+            state.update((carrier, planet))
+    return False
 
 
 def _without_lead_in(out: RunOutput, L: int) -> RunOutput:

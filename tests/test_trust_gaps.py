@@ -328,3 +328,19 @@ def test_a_run_that_starts_turns_from_the_sketch_turns_its_gears_as_far(law):
     assert ref["valid"].all() and r.valid.all()
     assert np.abs(r.P - ref["P"]).max() < 1e-9
     assert np.abs(r.wheel_angles - ref["wheel_angles"]).max() < 1e-9
+
+
+def test_a_start_too_many_turns_from_the_sketch_is_m0611_where_turns_matter():
+    """Where whole turns matter (a gear train read from a crank's points), a start 10 000
+    turns out is refused; where they do not (a four-bar, or gears turned by the drive itself)
+    it runs."""
+    far = "angle = initial + 3600000 deg + 180 deg/s * t"
+    mech = mechc.loads(_GEARED_DRAG.replace("{ speed 30 rpm }", "{ " + far + " }"))
+    with pytest.raises(mechc.SimulationError) as err:
+        mech.simulate(steps=20, duration=1)
+    assert err.value.diagnostics[0].code == "M0611"
+    r = mech.simulate(steps=20, duration=1, allow_partial=True)
+    assert not r.valid.any() and np.isnan(r.P).all()
+    for name, drive in (("fourbar", "{ speed 60 rpm }"), ("gear_pair", "{ speed 120 rpm }")):
+        src = (EX / f"{name}.mech").read_text(encoding="utf-8").replace(drive, "{ " + far + " }")
+        assert mechc.loads(src).simulate(steps=20, duration=1).valid.all()
