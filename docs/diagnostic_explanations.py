@@ -424,10 +424,13 @@ is then, and the note at how many samples it is past an end. If the real part is
 move the end point; otherwise shorten the stroke. The exit status stays 0."""),
     "M0606": (None, """
 A drive's schedule has no value at some sample: a function in it left its domain (`asin` or
-`acos` of a number beyond ±1, `sqrt` or `log` of a negative number, a division by zero), so
-nothing can be placed there. `mechc check` and `mechc run` name the drive and the first time;
-with `--allow-partial` those samples are written as not valid. Keep the schedule defined over
-the whole duration, for example with `clamp(x, -1, 1)` inside `asin`."""),
+`acos` of a number beyond ±1, `sqrt` or `log` of a negative number, a division by zero), or a
+part of it overflowed (went past the largest double, about 1.8·10³⁰⁸: `exp` of more than 709,
+a power or a product of huge numbers; the message then says "overflows" and names the part),
+so nothing can be placed there. `mechc check` and `mechc run` name the drive and the first
+time; with `--allow-partial` those samples are written as not valid, and in a batch of designs
+the message names the design. Keep the schedule defined and in range over the whole duration,
+for example with `clamp(x, -1, 1)` inside `asin`, or smaller factors inside `exp`."""),
     "M0607": (None, """
 A group of bodies that mechc solves together (a numeric block) reaches a singular position
 during the schedule: its links line up, and there the assembly it has followed from the sketch
@@ -438,9 +441,12 @@ Jacobian's determinant, and the agreement with the motion predicted from the sam
 where a sample fails that check, it is reached again in finer steps, down to a thousandth of a
 sample. When even those cannot pass without crossing the singular position, which assembly the
 mechanism takes after it cannot be decided, and mechc stops there rather than switch: the
-message names the time, the bodies and the drive values. Change a dimension so that the links do
-not line up (make a parallelogram's opposite sides unequal), or keep the drive short of that
-position. With `--allow-partial` the samples from there on are written as not valid."""),
+message names the time, the bodies, the two links that line up and the joint where they do, and
+the drive's value there. The way from the sketch to the first sample is followed the same way
+(a schedule may start far from the sketch), and a singular position on it is reported at
+sample 0, "on the way from the sketch". Change a dimension so that the links do not line up
+(make a parallelogram's opposite sides unequal), or keep the drive short of that position.
+With `--allow-partial` the samples from there on are written as not valid."""),
     "M0608": (None, """
 A numeric block cannot be solved in double precision: positions are numbers of about 16
 significant digits, so a mechanism a few micrometres across drawn a kilometre from the origin
