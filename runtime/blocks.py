@@ -340,11 +340,15 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                 series: dict[int, np.ndarray],
                 progress: Callable[[float], None] | None = None,
                 TH: np.ndarray | None = None,
-                stop_on_failure: bool = False) -> tuple[np.ndarray, dict[int, tuple[int, str]]]:
+                stop_on_failure: bool = False,
+                lead_in: int = 0) -> tuple[np.ndarray, dict[int, tuple[int, str]]]:
     """Solve one block at every sample. ``P`` is the (n, 2, D, S) position array (the block's
     points are written into it), ``ground`` the (D, g, 2) ground points, ``series`` the known
     bodies' unwrapped angles a rolling block needs. Returns the (D, S) mask of solved samples
     and, per design that stopped for a cause other than "no solution", (sample, cause).
+    The first ``lead_in`` samples lead from the sketch to the run's first: one unsolved there
+    does not stop a design, even with ``stop_on_failure`` (sample 0 is then reached after a
+    gap, on the same side, as any sample after unsolved ones).
     With ``stop_on_failure`` (a run that stops at its first failure anyway) a design is not
     followed past its first unsolved sample, and the block ends when no design is followed."""
     D, S = P.shape[2], P.shape[3]
@@ -514,8 +518,8 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
         chunk = min(MAX_CHUNK, chunk * 2) if ok.all() else 1
         if progress is not None:
             progress(s / S)
-        if stop_on_failure:
-            lost |= ~ok2.all(axis=1)
+        if stop_on_failure and s + K > lead_in:
+            lost |= ~ok2[:, max(0, lead_in - s):].all(axis=1)
         if lost.all() and s < S:  # nothing left to follow: the rest is not solved
             for p in owner:
                 P[p, :, :, s:] = np.nan

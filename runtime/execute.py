@@ -249,7 +249,7 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
                 (lambda f, b=done_before: progress(b + f / total)))
             ok, causes = solve_block(step, X, C, Phi, ground, plan.body_points,
                                      _known_angles(step, plan, X, C, TH), block_progress, TH,
-                                     stop_on_failure)
+                                     stop_on_failure, skip)
         elif step.kind in (StepKind.ROLL, StepKind.EPICYCLIC) or (
                 step.kind is StepKind.PLACE and step.points[1] < 0):
             assert TH is not None  # allocated above for every plan with rolling steps

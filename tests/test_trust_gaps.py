@@ -344,3 +344,16 @@ def test_a_start_too_many_turns_from_the_sketch_is_m0611_where_turns_matter():
     for name, drive in (("fourbar", "{ speed 60 rpm }"), ("gear_pair", "{ speed 120 rpm }")):
         src = (EX / f"{name}.mech").read_text(encoding="utf-8").replace(drive, "{ " + far + " }")
         assert mechc.loads(src).simulate(steps=20, duration=1).valid.all()
+
+
+def test_a_gap_on_the_way_from_the_sketch_does_not_stop_a_strict_run():
+    """The triad with a crank of 16 cannot assemble between about 150° and 210°; started at
+    240° it is reached after that gap on the way from the sketch, as after a gap between
+    samples: a run without allow_partial said M0602 at sample 0, one with it said valid."""
+    mech = triad("angle = initial + 150 deg + 60 deg/s * t",
+                 TRIAD14.replace("polar(14, 90 deg)", "polar(16, 90 deg)"))
+    a = mech.simulate(steps=10, duration=1)
+    b = mech.simulate(steps=10, duration=1, allow_partial=True)
+    assert a.valid.all() and b.valid.all()
+    ref = solve_reference(mech.model, a.times)
+    assert np.abs(ref["P"] - a.P).max() < 1e-9 * 130
