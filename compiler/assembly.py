@@ -23,6 +23,41 @@ __all__ = ["coarse_wheels", "explain_failure", "slot_overruns"]
 MAX_WHEEL_STEP = math.pi / 2
 
 
+_OPS = {"add": "a sum", "sub": "a difference", "mul": "a product", "div": "a quotient",
+        "pow": "a power", "neg": "a negation"}
+
+
+def _overflow(expr: tuple, t: float) -> str | None:
+    """Where the law ``expr`` overflows at time t: the first part (innermost) whose value is
+    infinite although its operands are finite, in words (e.g. "`exp` of 800"); None when
+    nothing overflows (the schedule left a function's domain instead)."""
+    import numpy as np
+
+    from .law import _apply, _children
+
+    done: dict[int, object] = {}
+    stack: list[tuple[tuple, bool]] = [(expr, False)]
+    with np.errstate(all="ignore"):
+        while stack:
+            node, ready = stack.pop()
+            if id(node) in done:
+                continue
+            kids = _children(node)
+            if not ready and kids:
+                stack.append((node, True))
+                stack.extend((k, False) for k in kids if id(k) not in done)
+                continue
+            args = [done[id(k)] for k in kids]
+            value = float(np.asarray(_apply(np, node, args, np.asarray(t, float))).ravel()[0])
+            finite_in = all(np.isfinite(np.asarray(a, float)).all() for a in args)
+            if math.isinf(value) and finite_in and node[0] != "const":
+                if node[0] == "fn":
+                    return f"`{node[1]}` of {fmt(float(np.asarray(args[0]).ravel()[0]))}"
+                return _OPS.get(node[0], f"`{node[0]}`") + " in the schedule"
+            done[id(node)] = value
+    return None
+
+
 def _holder(model: Model, a: int, b: int) -> str | None:
     for body in model.bodies:
         if a in body.points and b in body.points:
@@ -48,11 +83,54 @@ def _explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
     small or too far out for double precision (M0608).
     """
     u = model.unit
+    if step_index == -2:  # the runtime's TOO_FAR: sample 0 too far from the sketch
+        where = f"in design {design}, " if of_many else ""
+        k = max((k for k, d in enumerate(model.drives) if d.kind is DriveKind.ROTARY),
+                key=lambda k: abs(float(Phi[design, k, 0]) - model.drives[k].law.initial))
+        d = model.drives[k]
+        turns = abs(float(Phi[design, k, 0]) - d.law.initial) / (2 * math.pi)
+        return Diagnostic("M0611", f"{where}drive `{d.name}` starts {fmt(turns)} turns from "
+                                   "its sketch: too far for mechc to follow from the sketch to "
+                                   "the first sample", d.origin, "starts too far from the sketch",
+                          Severity.ERROR,
+                          ("a run moves the mechanism from its sketch to the first sample in "
+                           "steps of at most 5 deg, as many as the run has samples (at least "
+                           "72, at most 4 096), so that whole turns of bodies and gears are "
+                           "counted; these would be more than a quarter turn each",),
+                          "start the schedule near the sketch (`initial + ...`), or take more "
+                          "samples")
     if step_index < 0:  # a drive's schedule has no value here
         t = float(times[sample])
         bad = [k for k in range(len(model.drives)) if not math.isfinite(Phi[design, k, sample])]
-        d = model.drives[bad[0]]
         where = f"in design {design}, " if of_many else ""
+        if not bad:  # finite, but a rotary drive's angle too large to place (the runtime's
+            # MAX_DRIVE_ANGLE): the largest one
+            k = max((k for k, d in enumerate(model.drives) if d.kind is DriveKind.ROTARY),
+                    key=lambda k: abs(float(Phi[design, k, sample])))
+            d, a = model.drives[k], float(Phi[design, k, sample])
+            return Diagnostic("M0609", f"{where}drive `{d.name}` reaches {fmt(a)} rad at "
+                                       f"t = {fmt(t)} s (sample {sample}): too large an angle "
+                                       "for double precision to place it", d.origin,
+                              "too large an angle here", Severity.ERROR,
+                              (f"at {fmt(a)} rad the nearest doubles are "
+                               f"{fmt(math.ulp(a))} rad apart: the drive's direction is known no "
+                               "better than that, and mechc places a mechanism to 10⁻⁶ rad or "
+                               "better (2^32 rad at most)",),
+                              "keep the drive's angle below about 4e9 rad (2^32): a slower "
+                              "speed, a shorter duration, or a periodic schedule")
+        d = model.drives[bad[0]]
+        over = _overflow(d.law.expr, t)
+        if over is not None:
+            return Diagnostic("M0606", f"{where}drive `{d.name}` has no value at t = {fmt(t)} s "
+                                       f"(sample {sample}): its schedule overflows there",
+                              d.origin, "overflows here", Severity.ERROR,
+                              (f"{over} is beyond the largest number a double holds (about "
+                               "1.8e308): a floating-point overflow, not a schedule outside "
+                               "its domain",),
+                              "keep every part of the schedule below about 1e308 over the "
+                              "whole duration: smaller factors or exponents (`exp(x)` needs x "
+                              "below 709), a `clamp` or `min` around the growing part, or a "
+                              "shorter duration")
         return Diagnostic("M0606", f"{where}drive `{d.name}` has no value at t = {fmt(t)} s "
                                    f"(sample {sample}): its schedule is not a number there",
                           d.origin, "undefined here", Severity.ERROR,
@@ -129,25 +207,119 @@ def _explain_failure(model: Model, plan: Plan, P, Phi, times, step_index: int,
     if cause == "precision":
         return _too_small(model, plan, step, P, design, of_many, bodies, origin)
     if cause == "branch":
-        before = float(times[sample - 1]) if sample > 0 else 0.0
-        msg = (f"{when} {bodies} pass a singular position: the assembly they followed meets "
-               f"another there, and which one they take after it cannot be decided")
-        notes.insert(0, f"between t = {fmt(before)} s and t = {fmt(t)} s the block's equations "
-                        "are singular (its links line up: a change point or a dead point); "
-                        "mechc followed the assembly up to there in finer steps and stops "
-                        "rather than switch to another one")
-        return Diagnostic("M0607", msg, origin, "these bodies reach a singular position",
-                          Severity.ERROR, tuple(notes),
-                          "change a dimension of these bodies so that their links do not line "
-                          "up (a parallelogram or a kite has change points; make its opposite "
-                          "sides unequal), or keep the drive short of this position",
-                          (Label(drive_span, "drives it there"),))
+        return _singular(model, plan, step, P, Phi, times, sample, design, when, notes,
+                         drive_span, bodies, origin)
     what = "numeric block" if step.kind is StepKind.NUMERIC else step.kind.value
     msg = f"{when} {solves} cannot be assembled ({bodies}: the {what} found no solution)"
     return Diagnostic("M0602", msg, origin, "no position satisfies every constraint here",
                       Severity.ERROR, tuple(notes),
                       "a link is too short or a slot too short for this drive position; check "
                       "the dimensions, or keep the drive within the range the mechanism reaches",
+                      (Label(drive_span, "drives it there"),))
+
+
+def _lined_up(model: Model, plan: Plan, step, P, design: int, sample: int):
+    """Where the numeric block ``step`` was stuck (the runtime leaves that pose, the nearest
+    to the singular one, in the failing sample's raw positions): the two bodies whose links
+    are nearest to one line at a joint they share, as (|sin| of their angle, first body,
+    second body, outer point of the first, joint, outer point of the second), or None."""
+    import numpy as np
+
+    at = P[design, sample]
+    mine = set(step.bodies)
+    best = None
+    for j in range(len(model.points)):
+        holders = [b for b, body in enumerate(model.bodies) if j in body.points and b != 0]
+        if len(holders) < 2 or not (set(holders) & mine):
+            continue
+        for n, b1 in enumerate(holders):
+            for b2 in holders[n + 1:]:
+                for p in plan.body_points[b1]:
+                    for q in plan.body_points[b2]:
+                        if j in (p, q) or p == q:
+                            continue
+                        u, v = at[p] - at[j], at[q] - at[j]
+                        nu, nv = float(np.hypot(*u)), float(np.hypot(*v))
+                        if not (nu > 0 and nv > 0 and math.isfinite(nu * nv)):
+                            continue
+                        sin = abs(float(u[0] * v[1] - u[1] * v[0])) / (nu * nv)
+                        if best is None or sin < best[0]:
+                            best = (sin, b1, b2, p, j, q)
+    return best
+
+
+def _drive_near(model: Model, P, Phi, sample: int, design: int) -> str:
+    """The value of a rotary drive at the block's stuck pose (read from its points), when it
+    lies between its values at the sample before (the sketch before sample 0) and this one:
+    where the singular position is, e.g. "`d` = 180 deg"; else empty."""
+    import numpy as np
+
+    at = P[design, sample]
+    for k, d in enumerate(model.drives):
+        if d.kind is not DriveKind.ROTARY:
+            continue
+        i, j, q = d.points
+        if not np.isfinite(at[[j, q] + ([i] if i >= 0 else [])]).all():
+            continue
+        v = at[q] - at[j]
+        a = math.atan2(float(v[1]), float(v[0]))
+        if i >= 0:
+            u = at[i] - at[j]
+            a -= math.atan2(float(u[1]), float(u[0]))
+        lo = float(Phi[design, k, sample - 1]) if sample > 0 else d.law.initial
+        hi = float(Phi[design, k, sample])
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            continue
+        a += 2 * math.pi * round((lo - a) / (2 * math.pi))  # the turn nearest the start
+        while a < min(lo, hi) - 1e-9:
+            a += 2 * math.pi
+        if min(lo, hi) - 1e-6 <= a <= max(lo, hi) + 1e-6:
+            return f"`{d.name}` = {_drive_value(model, k, a)}"
+    return ""
+
+
+def _singular(model: Model, plan: Plan, step, P, Phi, times, sample: int, design: int,
+              when: str, notes: list, drive_span, bodies: str, origin) -> Diagnostic:
+    """M0607: a numeric block that cannot follow its assembly past a singular pose; names the
+    links that line up there (the runtime's stuck pose), the interval and what to change."""
+    t = float(times[sample])
+    names = plan.point_names
+    if sample > 0:
+        start = f"between t = {fmt(float(times[sample - 1]))} s and t = {fmt(t)} s"
+    else:
+        sketched = ", ".join(f"`{d.name}` = {_drive_value(model, k, d.law.initial)}"
+                             for k, d in enumerate(model.drives))
+        start = (f"on the way from the sketch ({sketched}) to the first sample "
+                 f"(t = {fmt(t)} s)")
+    lined = _lined_up(model, plan, step, P, design, sample)
+    if lined is not None and lined[0] < 0.1:
+        _, b1, b2, p, j, q = lined
+        n1, n2 = plan.body_names[b1], plan.body_names[b2]
+        what = (f"`{n1}` and `{n2}` line up at `{names[j]}` (`{names[p]}`, `{names[j]}` and "
+                f"`{names[q]}` in one line)")
+        fix = (f"change the length of `{n1}` or `{n2}` (or of the links that hold them) so "
+               "that they do not come into line (a parallelogram or a kite has change "
+               "points: make its opposite sides unequal), or keep the drive short of this "
+               "position")
+    else:
+        what = ("the block's links reach a singular position (for a triad: the lines of its "
+                "three links meet in one point)")
+        fix = ("change a dimension of these bodies so that their links do not line up (a "
+               "parallelogram or a kite has change points; make its opposite sides unequal), "
+               "or keep the drive short of this position")
+    near = _drive_near(model, P, Phi, sample, design)
+    if near:
+        what += f" near {near}"
+    msg = (f"{when} {bodies} pass a singular position: {what}, where the assembly they "
+           "followed meets another, and which one they take after it cannot be decided")
+    notes.insert(0, f"{start} the block's equations become singular; mechc followed the "
+                    "assembly up to there in finer steps and stops rather than switch to "
+                    "another one")
+    if sample == 0:
+        notes.insert(1, "the drive's law at t = 0 is far from the sketch: the mechanism is "
+                        "moved there from the sketch, as from one sample to the next")
+    return Diagnostic("M0607", msg, origin, "these bodies reach a singular position",
+                      Severity.ERROR, tuple(notes), fix,
                       (Label(drive_span, "drives it there"),))
 
 

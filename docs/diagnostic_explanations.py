@@ -482,10 +482,13 @@ is then, and the note at how many samples it is past an end. If the real part is
 move the end point; otherwise shorten the stroke. The exit status stays 0."""),
     "M0606": (None, """
 A drive's schedule has no value at some sample: a function in it left its domain (`asin` or
-`acos` of a number beyond ±1, `sqrt` or `log` of a negative number, a division by zero), so
-nothing can be placed there. `mechc check` and `mechc run` name the drive and the first time;
-with `--allow-partial` those samples are written as not valid. Keep the schedule defined over
-the whole duration, for example with `clamp(x, -1, 1)` inside `asin`."""),
+`acos` of a number beyond ±1, `sqrt` or `log` of a negative number, a division by zero), or a
+part of it overflowed (went past the largest double, about 1.8·10³⁰⁸: `exp` of more than 709,
+a power or a product of huge numbers; the message then says "overflows" and names the part),
+so nothing can be placed there. `mechc check` and `mechc run` name the drive and the first
+time; with `--allow-partial` those samples are written as not valid, and in a batch of designs
+the message names the design. Keep the schedule defined and in range over the whole duration,
+for example with `clamp(x, -1, 1)` inside `asin`, or smaller factors inside `exp`."""),
     "M0607": (None, """
 A group of bodies that mechc solves together (a numeric block) reaches a singular position
 during the schedule: its links line up, and there the assembly it has followed from the sketch
@@ -496,9 +499,12 @@ Jacobian's determinant, and the agreement with the motion predicted from the sam
 where a sample fails that check, it is reached again in finer steps, down to a thousandth of a
 sample. When even those cannot pass without crossing the singular position, which assembly the
 mechanism takes after it cannot be decided, and mechc stops there rather than switch: the
-message names the time, the bodies and the drive values. Change a dimension so that the links do
-not line up (make a parallelogram's opposite sides unequal), or keep the drive short of that
-position. With `--allow-partial` the samples from there on are written as not valid."""),
+message names the time, the bodies, the two links that line up and the joint where they do, and
+the drive's value there. The way from the sketch to the first sample is followed the same way
+(a schedule may start far from the sketch), and a singular position on it is reported at
+sample 0, "on the way from the sketch". Change a dimension so that the links do not line up
+(make a parallelogram's opposite sides unequal), or keep the drive short of that position.
+With `--allow-partial` the samples from there on are written as not valid."""),
     "M0608": (None, """
 A numeric block cannot be solved in double precision: positions are numbers of about 16
 significant digits, so a mechanism a few micrometres across drawn a kilometre from the origin
@@ -513,6 +519,14 @@ or more between two samples: such a turn cannot be told from its opposite. mechc
 wheel turns more than a quarter of a revolution between samples, says which wheel and by how
 much, and suggests a number of samples that keeps every step below an eighth of a turn. Raise
 `steps` in the file's `simulate { ... }` or pass `--steps`."""),
+    "M0609": (None, """
+A rotary drive's schedule reaches an angle so large that a double cannot place the drive: an
+angle is a number of about 16 significant digits, so at 10¹⁰ rad (over a billion turns) the
+nearest representable angles are about 2·10⁻⁶ rad apart, and at 10²⁰ rad they are thousands of
+turns apart; where the crank points is then rounding, not the schedule. mechc refuses the
+samples beyond 2³² rad (where that spacing passes 10⁻⁶ rad) instead of drawing the mechanism at
+a meaningless angle, and names the drive, the time and the angle. Keep the angle small: a
+slower speed, a shorter duration, or a periodic schedule (`initial + 30 deg * sin(...)`)."""),
     "M0610": (None, """
 A run holds every sample in memory: each point's position, each drive's value and each wheel's
 angle at every sample (and, for a batch of designs, at every sample of every design), plus the
@@ -524,6 +538,14 @@ every sample. Use fewer `steps` (the help says about how many fit), split the du
 several runs, or simulate fewer designs at once; the coming `mechc sample` dataset command
 streams samples to disk instead of holding them. The Python API raises `RunTooLarge` (a
 `MechcError` and a `MemoryError`) with the same diagnostic."""),
+    "M0611": (None, """
+A run begins where the drives' schedules are at t = 0, which need not be the sketch: mechc
+moves the mechanism there from the sketch first, in steps of at most 5° of each rotary drive
+(as many steps as the run has samples, at most), so that the bodies and gears that turn with
+the drive are counted with their whole turns and numeric blocks keep their assembly. A
+schedule that starts so many turns from the sketch that those steps would be more than a
+quarter turn each cannot be followed; mechc refuses it rather than guess the turns. Start the
+schedule near the sketch (`angle = initial + ...`), or take more samples."""),
     # ---- M07xx animation
     "M0701": (None, """
 `mechc animate` was asked for an MP4 video (`-o NAME.mp4`), and MP4s are encoded by the ffmpeg

@@ -50,6 +50,14 @@ PREDICT_RATIO = 0.25
 MAX_LOGDET_CHANGE = math.log(4.0)
 #: The most sub-steps taken between two samples (4, 16, 64, 256, 1024).
 MAX_SUBSTEPS = 1024
+#: The largest change of a block's inputs taken in one step: a drive's angle (or a known
+#: body's) by 5°, a known point or a drive's length by 5 % of the block's size. A sample
+#: farther from the one before (or sample 0 far from the sketch) is reached in sub-steps that
+#: small at most, whatever the branch check says of the whole step (a large step can pass it
+#: and land on the other assembly).
+MAX_ANGLE_STEP = math.radians(5.0)
+MAX_MOVE_STEP = 0.05
+
 #: A block is resolvable when its size is at least this fraction of its distance from the
 #: origin (the rounding of a coordinate is then at most ~3·10⁻⁸ of the size) and its squares
 #: neither underflow nor overflow.
@@ -95,6 +103,27 @@ class Block:
             elif e.kind is EqKind.DISTANCE:
                 self.pair_consts[n] = (C[:, step.consts[k]],)
                 k += 1
+        # the block's inputs in the sketch (numeric_blocks._sketch_inputs; absent from a plan
+        # written before them): known points' places and the drives' sketched values
+        self.sketch_points: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.sketch_drives: dict[int, np.ndarray] = {}
+        self.has_sketch = k < len(step.consts)
+        #: what the block reads: known points, drives turning it, drives moving it by a length
+        self.read_points = sorted({p for e in step.equations for b, p in e.refs if b < 0}
+                                  | {x for u, v, _ in self.angle_refs.values() for x in (u, v)
+                                     if x >= 0})
+        self.angle_drives = sorted({e.drive for e in step.equations
+                                    if e.kind is EqKind.ROTARY})
+        self.length_drives = sorted({e.drive for e in step.equations
+                                     if e.kind in (EqKind.ALONG, EqKind.LENGTH)})
+        if self.has_sketch:
+            for pt in self.read_points:
+                self.sketch_points[pt] = (C[:, step.consts[k]], C[:, step.consts[k + 1]])
+                k += 2
+            for drive in sorted({e.drive for e in step.equations if e.kind in
+                                 (EqKind.ROTARY, EqKind.ALONG, EqKind.LENGTH)}):
+                self.sketch_drives[drive] = C[:, step.consts[k]]
+                k += 1
         self.index = {b: n for n, b in enumerate(step.bodies)}
         # set by the caller for each sample: known bodies' unwrapped angles, and each rolling
         # pair's center direction at the sample before (to keep φ continuous)
@@ -114,8 +143,20 @@ class Block:
         out.angle_refs = {k: (p, q, a0[rows]) for k, (p, q, a0) in self.angle_refs.items()}
         out.initials = {k: v[rows] for k, v in self.initials.items()}
         out.pair_consts = {k: tuple(c[rows] for c in v) for k, v in self.pair_consts.items()}
+        out.sketch_points = {k: (a[rows], b[rows]) for k, (a, b) in self.sketch_points.items()}
+        out.sketch_drives = {k: v[rows] for k, v in self.sketch_drives.items()}
         out.th_now = {k: v[rows] for k, v in self.th_now.items()}
         out.phi_ref = {k: v[rows] for k, v in self.phi_ref.items()}
+        return out
+
+    def shifted(self, cx: np.ndarray, cy: np.ndarray) -> Block:
+        """The same block with every sketched place moved by (−cx, −cy) per row: solved about
+        its own center, a body's turn and its shift are told apart as well 1 km from the
+        origin as at it (about the origin they differ in the last digits there)."""
+        out = Block.__new__(Block)
+        out.__dict__ = dict(self.__dict__)
+        out.local = {k: (a - cx, b - cy) for k, (a, b) in self.local.items()}
+        out.sketch_points = {k: (a - cx, b - cy) for k, (a, b) in self.sketch_points.items()}
         return out
 
     def phi(self, X: np.ndarray, Pk: np.ndarray, e: int) -> np.ndarray:
@@ -299,22 +340,35 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                 series: dict[int, np.ndarray],
                 progress: Callable[[float], None] | None = None,
                 TH: np.ndarray | None = None,
-                stop_on_failure: bool = False) -> tuple[np.ndarray, dict[int, tuple[int, str]]]:
+                stop_on_failure: bool = False,
+                lead_in: int = 0) -> tuple[np.ndarray, dict[int, tuple[int, str]]]:
     """Solve one block at every sample. ``P`` is the (n, 2, D, S) position array (the block's
     points are written into it), ``ground`` the (D, g, 2) ground points, ``series`` the known
     bodies' unwrapped angles a rolling block needs. Returns the (D, S) mask of solved samples
     and, per design that stopped for a cause other than "no solution", (sample, cause).
+    The first ``lead_in`` samples lead from the sketch to the run's first: one unsolved there
+    does not stop a design, even with ``stop_on_failure`` (sample 0 is then reached after a
+    gap, on the same side, as any sample after unsolved ones).
     With ``stop_on_failure`` (a run that stops at its first failure anyway) a design is not
     followed past its first unsolved sample, and the block ends when no design is followed."""
     D, S = P.shape[2], P.shape[3]
     m = 3 * len(step.bodies)
     one = Block(step, body_points, C, np.ones(D))
     size, tol, resolvable = _sizes(one, ground)
+    # the block is solved about its own sketched center (each design's): known points are
+    # read, and its points written, relative to it
+    with np.errstate(all="ignore"):
+        cx = np.mean(np.stack([a for a, _ in one.local.values()], axis=1), axis=1)
+        cy = np.mean(np.stack([b for _, b in one.local.values()], axis=1), axis=1)
+    cx, cy = np.where(np.isfinite(cx), cx, 0.0), np.where(np.isfinite(cy), cy, 0.0)
+    center = np.stack([cx, cy])[None, :, :]  # (1, 2, D): subtracted from (n, 2, D) places
+    one = one.shifted(cx, cy)
     blocks: dict[int, Block] = {}
 
     def block_for(K: int) -> Block:
         if K not in blocks:
-            blocks[K] = Block(step, body_points, np.repeat(C, K, axis=0), np.repeat(size, K))
+            blocks[K] = Block(step, body_points, np.repeat(C, K, axis=0),
+                              np.repeat(size, K)).shifted(np.repeat(cx, K), np.repeat(cy, K))
         return blocks[K]
 
     rolling = one.rolling
@@ -334,6 +388,24 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
     sign1 = np.zeros(D)  # det J's sign at the last solution (0: none yet)
     ld1 = np.full(D, np.nan)
     had = np.zeros(D, dtype=bool)  # the sample before was solved
+    sketch = None
+    if one.has_sketch:  # sample 0 is reached from the sketch, checked as any other sample
+        sketch = _sketch_inputs(one, P, Phi, series)
+        at_sketch = block_for(1)  # weighed by each design's size, as every sample is
+        at_sketch.th_now = sketch[2]
+        at_sketch.phi_ref = {n: v.copy() for n, v in phi_last.items()}
+        with np.errstate(all="ignore"):
+            sign1, ld1 = _slogdet(at_sketch.jacobian(X1, sketch[0], sketch[1]))
+        had = resolvable.copy()
+
+    def inputs(k: int):
+        """The block's inputs at sample k (the sketch's at k = -1): every point's place
+        (n, 2, D), the drive values (D, drives), the known bodies' angles."""
+        if k < 0:
+            assert sketch is not None
+            return sketch
+        return P[:, :, :, k] - center, Phi[:, :, k], {b: v[:, k] for b, v in series.items()}
+
     s, chunk = 0, 1
     while s < S:
         K = min(chunk, S - s)
@@ -353,7 +425,7 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
         else:
             guess = X1[:, None, :] + ks[None, :, None] * (X1 - X0)[:, None, :]
         guess = guess.reshape(D * K, m)
-        Pk = P[:, :, :, s:s + K].reshape(P.shape[0], 2, D * K)
+        Pk = (P[:, :, :, s:s + K] - center[..., None]).reshape(P.shape[0], 2, D * K)
         phi = Phi[:, :, s:s + K].transpose(0, 2, 1).reshape(D * K, -1)
         Xs, ok, J = newton(block, guess, Pk, phi, np.repeat(tol, K))
         # a body's angle is only known up to whole turns: keep each next to its prediction
@@ -367,7 +439,8 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
             J = np.where(ok[:, None, None], J, J_again)
             ok = ok | ok_again
         sign, ld = _slogdet(J)
-        if s > 0:
+        singular = np.zeros(0, dtype=int)  # designs stuck at a singular pose at this sample
+        if s > 0 or sketch is not None:
             prev = np.concatenate([X1[:, None, :], Xs.reshape(D, K, m)[:, :-1]],
                                   axis=1).reshape(D * K, m)
             sprev = np.concatenate([sign1[:, None], sign.reshape(D, K)[:, :-1]], 1).reshape(-1)
@@ -380,10 +453,16 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                 chunk = 1  # solve this stretch sample by sample
                 continue
             if K == 1:  # rows are designs
-                redo = np.flatnonzero(~passed & had & ~lost)
+                # a step longer than the largest input step is taken in sub-steps even when
+                # the whole step passes the check
+                far = _input_steps(block, inputs(s - 1), inputs(s), size) > 1.0
+                redo = np.flatnonzero((~passed | far) & had & ~lost)
                 if redo.size:
-                    Xr, okr, sr, lr, stuck = _substeps(block, redo, X1, P, Phi, s, sign1, ld1,
-                                                       tol, series)
+                    Xr, okr, sr, lr, stuck, ref = _substeps(block, redo, X1, inputs(s - 1),
+                                                            inputs(s), sign1, ld1, tol)
+                    for e, v in ref.items():  # the directions where the sub-steps ended
+                        block.phi_ref[e] = block.phi_ref[e].copy()
+                        block.phi_ref[e][redo] = np.where(okr, v, block.phi_ref[e][redo])
                     plain = ok[redo]
                     # no convergence at s, yet nearly a solution: a singular pose at the sample
                     # itself (where Newton converges slowly), not the end of the reach
@@ -399,6 +478,8 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                     for d in redo[stuck & plain]:
                         causes.setdefault(int(d), (s, BRANCH))
                     lost[redo[stuck & plain]] = True
+                    singular = redo[stuck & plain]
+                    at_singular = Xr[stuck & plain]
                 flipped = gap & ok & ~same  # back after a gap, but in the other assembly
                 for d in np.flatnonzero(flipped & ~lost):
                     causes.setdefault(int(d), (s, BRANCH))
@@ -406,19 +487,27 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
         ok = ok & np.repeat(~lost, K)
         Xs3 = Xs.reshape(D, K, m)
         ok2 = ok.reshape(D, K)
-        if rolling:  # keep each pair's direction continuous, and record the block's angles
+        if rolling:  # keep each pair's direction continuous
             for n in list(phi_last):
                 got = np.where(ok, block.phi(Xs, Pk, n), block.phi_ref[n]).reshape(D, K)
                 phi_before[n] = got[:, -2] if K > 1 else phi_last[n]
                 phi_last[n] = got[:, -1]
-            if TH is not None:
-                for k_b, b in enumerate(step.bodies):
-                    TH[b][:, s:s + K] = np.where(ok2, Xs3[:, :, 3 * k_b + 2], np.nan)
+        if TH is not None:  # the block's angles, followed from the sketch (whole turns too):
+            # a rolling step after the block reads them, not the nearest turn of a direction
+            for k_b, b in enumerate(step.bodies):
+                TH[b][:, s:s + K] = np.where(ok2, Xs3[:, :, 3 * k_b + 2], np.nan)
         ok_all[:, s:s + K] = ok2
         for p, b in owner.items():
             x, y = block.pos(Xs, Pk, b, p)
-            P[p, 0, :, s:s + K] = np.where(ok, x, np.nan).reshape(D, K)
-            P[p, 1, :, s:s + K] = np.where(ok, y, np.nan).reshape(D, K)
+            P[p, 0, :, s:s + K] = np.where(ok, x, np.nan).reshape(D, K) + cx[:, None]
+            P[p, 1, :, s:s + K] = np.where(ok, y, np.nan).reshape(D, K) + cy[:, None]
+        if singular.size:  # the sample is not valid: its raw positions show the pose where
+            # the block was stuck, the nearest to the singular one (for explaining M0607)
+            part = block.take(singular)
+            for p, b in owner.items():
+                x, y = part.pos(at_singular, Pk[..., singular], b, p)
+                P[p, 0, singular, s] = x + cx[singular]
+                P[p, 1, singular, s] = y + cy[singular]
         last = ok2[:, -1]
         sign1 = np.where(last, sign.reshape(D, K)[:, -1], sign1)
         ld1 = np.where(last, ld.reshape(D, K)[:, -1], ld1)
@@ -429,37 +518,75 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
         chunk = min(MAX_CHUNK, chunk * 2) if ok.all() else 1
         if progress is not None:
             progress(s / S)
-        if stop_on_failure:
-            lost |= ~ok2.all(axis=1)
+        if stop_on_failure and s + K > lead_in:
+            lost |= ~ok2[:, max(0, lead_in - s):].all(axis=1)
         if lost.all() and s < S:  # nothing left to follow: the rest is not solved
             for p in owner:
                 P[p, :, :, s:] = np.nan
-            if rolling and TH is not None:
+            if TH is not None:
                 for b in step.bodies:
                     TH[b][:, s:] = np.nan
             break
     return ok_all, causes
 
 
-def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, P: np.ndarray, Phi: np.ndarray,
-              s: int, sign1: np.ndarray, ld1: np.ndarray, tol: np.ndarray,
-              series: dict[int, np.ndarray]):
-    """Reach sample s from sample s − 1 for the designs ``rows`` in sub-steps: the inputs (known
+def _sketch_inputs(block: Block, P: np.ndarray, Phi: np.ndarray,
+                   series: dict[int, np.ndarray]):
+    """The block's inputs in the sketch, shaped as one sample's (see ``inputs`` in
+    solve_block): points it does not read are NaN; the known bodies' angles are 0 there."""
+    n, D = P.shape[0], P.shape[2]
+    Pk = np.full((n, 2, D), np.nan)
+    for p, (x, y) in block.sketch_points.items():
+        Pk[p, 0], Pk[p, 1] = x, y
+    phi = np.full((D, Phi.shape[1]), np.nan)
+    for k, v in block.sketch_drives.items():
+        phi[:, k] = v
+    return Pk, phi, {b: np.zeros(D) for b in series}
+
+
+def _input_steps(block: Block, before, after, size: np.ndarray) -> np.ndarray:
+    """Per row, how many of the largest steps (MAX_ANGLE_STEP, MAX_MOVE_STEP) the block's
+    inputs take from ``before`` to ``after`` (inputs as solve_block's ``inputs`` gives them;
+    ``size`` per row)."""
+    (Pa, fa, tha), (Pb, fb, thb) = before, after
+    out = np.zeros(size.shape[0])
+    with np.errstate(all="ignore"):
+        for k in block.angle_drives:
+            out = np.fmax(out, np.abs(fb[:, k] - fa[:, k]) / MAX_ANGLE_STEP)
+        for k in block.length_drives:
+            out = np.fmax(out, np.abs(fb[:, k] - fa[:, k]) / (MAX_MOVE_STEP * size))
+        for b in tha:
+            out = np.fmax(out, np.abs(thb[b] - tha[b]) / MAX_ANGLE_STEP)
+        for p in block.read_points:
+            move = np.hypot(Pb[p, 0] - Pa[p, 0], Pb[p, 1] - Pa[p, 1])
+            out = np.fmax(out, move / (MAX_MOVE_STEP * size))
+    return out
+
+
+def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, before, after,
+              sign1: np.ndarray, ld1: np.ndarray, tol: np.ndarray):
+    """Reach a sample from the one before (``before``, ``after``: the inputs at both, as
+    solve_block's ``inputs`` gives them; before sample 0 comes the sketch) for the designs
+    ``rows`` in sub-steps: the inputs (known
     points, drive values, known bodies' angles) interpolated linearly between the two samples,
     each sub-step checked as a sample is, a quarter of the way to begin with, halved when it
     fails, doubled when it passes, down to 1/``MAX_SUBSTEPS``. Returns (poses, reached, sign,
-    log|det|, stuck): stuck where even the finest sub-step cannot follow the assembly (it does
-    not converge on the same side of a singular Jacobian, or det J changes fast within it)."""
+    log|det|, stuck, each rolling pair's direction there): stuck where even the finest
+    sub-step cannot follow the assembly (it does not converge on the same side of a singular
+    Jacobian, or det J changes fast within it)."""
     sub = block.take(rows)
-    Pa, Pb = P[:, :, rows, s - 1], P[:, :, rows, s]
-    fa, fb = Phi[rows, :, s - 1], Phi[rows, :, s]
-    tha = {b: v[rows, s - 1] for b, v in series.items()}
-    thb = {b: v[rows, s] for b, v in series.items()}
+    Pa, Pb = before[0][:, :, rows], after[0][:, :, rows]
+    fa, fb = before[1][rows], after[1][rows]
+    tha = {b: v[rows] for b, v in before[2].items()}
+    thb = {b: v[rows] for b, v in after[2].items()}
     R = rows.size
     x, sg, ld, tl = X1[rows].copy(), sign1[rows].copy(), ld1[rows].copy(), tol[rows]
     f = np.zeros(R)  # how far each design has come, as a fraction of the sample interval
-    h = np.full(R, 0.25)
     hmin = 1.0 / MAX_SUBSTEPS
+    # no sub-step longer than the largest input step (nor than a quarter of the way)
+    hmax = np.clip(1.0 / np.maximum(_input_steps(sub, (Pa, fa, tha), (Pb, fb, thb),
+                                                 sub.size), 1e-300), hmin, 0.25)
+    h = hmax.copy()
     stuck = np.zeros(R, dtype=bool)
     active = np.ones(R, dtype=bool)
     while active.any():
@@ -480,8 +607,10 @@ def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, P: np.ndarray, Phi
         take = okj & ((passed & same) | (finest & same & steady))
         t_, n_ = a[take], a[~take]
         x[t_], sg[t_], ld[t_], f[t_] = xs[take], sgj[take], ldj[take], g[take]
-        h[t_] = np.minimum(h[t_] * 2, 0.25)
+        for e in sub.phi_ref:  # each rolling pair's direction, continuous sub-step by sub-step
+            sub.phi_ref[e][t_] = part.phi(xs, Pk, e)[take]
+        h[t_] = np.minimum(h[t_] * 2, hmax[t_])
         stuck[a[~take & finest]] = True
         h[n_] /= 2
         active = ~stuck & (f < 1.0)
-    return x, ~stuck, sg, ld, stuck
+    return x, ~stuck, sg, ld, stuck, sub.phi_ref
