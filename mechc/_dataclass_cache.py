@@ -73,9 +73,8 @@ def _load() -> dict[str, Any]:
     path = _path()
     if path is None:
         return {}
-    try:
-        with open(path, "rb") as f:
-            table = marshal.load(f)
+    try:  # (marshal.loads of the bytes: marshal.load of a file reads it in tiny pieces, 10x slower)
+        table = marshal.loads(path.read_bytes())
     except Exception:  # missing, unreadable or damaged: start again
         return {}
     return table if isinstance(table, dict) else {}

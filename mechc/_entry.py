@@ -22,6 +22,11 @@ def _on_term(signum: int, frame: object) -> None:
 
 
 def main() -> int:
+    # lark imports the third-party `regex` module whenever it is installed (many data-science
+    # environments have it), only to offer it as an option mechc never uses: some 10 ms of a
+    # 200 ms `mechc check`. In the command's own process it is not imported (a library user's
+    # `import mechc` changes nothing).
+    sys.modules.setdefault("regex", None)  # type: ignore[arg-type]
     previous = signal.signal(signal.SIGTERM, _on_term)
     try:
         from .cli import main as cli_main

@@ -293,3 +293,17 @@ def test_the_parser_cache_is_loaded_only_to_parse(tmp_path):
     modules = fresh_modules("import mechc.compiler.lexer", tmp_path)
     assert "mechc.compiler.parser_cache" not in modules
     assert "secrets" not in modules  # (files.py names temporaries without it)
+
+
+def test_the_command_does_not_import_regex():
+    """lark would import `regex` when it is installed; the CLI's process goes without it
+    (mechc/_entry.py), and lark still parses."""
+    proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "mechc", "check",
+                           str(REPO / "examples" / "fourbar.mech")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    cumulative = {line.split("|")[-1].strip(): int(line.split("|")[1])
+                  for line in proc.stderr.splitlines()
+                  if line.startswith("import time:") and line.split("|")[1].strip().isdigit()}
+    # (the refused import of `regex` is still logged, at a few microseconds)
+    assert "lark" in cumulative and cumulative.get("regex", 0) < 500
