@@ -99,6 +99,8 @@ def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
         out = _solve(plan, C, np.concatenate([lead, Phi], axis=2), progress, stop_on_failure,
                      skip=L)
         out = _without_lead_in(out, L)
+    elif D * S > 2 * TILE and _independent_samples(plan):
+        out = _solve_tiled(plan, C, Phi, progress)
     else:
         out = _solve(plan, C, Phi, progress, stop_on_failure)
     if too_far.any():  # whole turns from the sketch to sample 0 cannot be counted
@@ -189,6 +191,54 @@ def _path_dependent(plan: Plan) -> bool:
                 return True
             state.update((carrier, planet))
     return False
+
+
+#: Plans whose samples are independent are solved at most this many (design, sample) pairs at
+#: a time: each step's temporaries then stay in the processor's caches instead of streaming
+#: through memory (a four-bar's 3 M samples: 0.7 s whole, 0.25 s in tiles; bench/write.py),
+#: and every number is the same to the bit (the same operations on the same values).
+TILE = 32768
+
+
+def _independent_samples(plan: Plan) -> bool:
+    """Whether each (design, sample) is solved from its own drive values alone: no numeric
+    block (it continues from the sample before) and no rolling step (bodies' angles are
+    unwrapped over the samples)."""
+    return not any(st.kind in (StepKind.NUMERIC, StepKind.ROLL, StepKind.EPICYCLIC)
+                   or any(e.kind is EqKind.ROLLING for e in st.equations)
+                   for st in plan.steps)
+
+
+def _solve_tiled(plan: Plan, C: np.ndarray, Phi: np.ndarray,
+                 progress: Callable[[float], None] | None) -> RunOutput:
+    """``_solve`` over tiles of designs × samples of about TILE pairs, stitched together: the
+    same positions, validity and first failure of each step as one ``_solve`` of the whole."""
+    D, S, n = C.shape[0], Phi.shape[2], plan.n_points
+    ds = min(S, TILE)  # samples per tile: whole runs of samples where they fit
+    dd = max(1, TILE // ds)  # designs per tile
+    # (D, S, n, 2), contiguous: the tile's numbers are copied in while they are still in the
+    # caches, and the result file then writes P as it lies, without a copy of its own
+    raw = np.empty((D, S, n, 2))
+    valid = np.empty((D, S), dtype=bool)
+    first: dict[int, Failure] = {}  # step -> its first failure (by sample, then design)
+    tiles = [(a, b) for a in range(0, D, dd) for b in range(0, S, ds)]
+    for k, (a, b) in enumerate(tiles):
+        tile_progress = (None if progress is None else
+                         (lambda f, k=k: progress((k + f) / len(tiles))))
+        out = _solve(plan, C[a:a + dd], Phi[a:a + dd, :, b:b + ds], tile_progress, False)
+        raw[a:a + dd, b:b + ds] = out.P_raw
+        valid[a:a + dd, b:b + ds] = out.valid
+        for f in out.failures:
+            f = Failure(f.step, f.design + a, f.sample + b, f.cause)
+            old = first.get(f.step)
+            if old is None or (f.sample, f.design) < (old.sample, old.design):
+                first[f.step] = f
+    failures = [first[k] for k in sorted(first, key=lambda step: (step != -1, step))]
+    P = raw
+    if failures:
+        P = raw.copy()
+        P[~valid] = np.nan
+    return RunOutput(P, Phi, valid, failures, raw)
 
 
 def _without_lead_in(out: RunOutput, L: int) -> RunOutput:
