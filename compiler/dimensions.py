@@ -138,11 +138,13 @@ class DimensionRules:
         if sf is None:
             return "?"
         out, pos = [], whole.start
-        for sub in sorted(repl or {}, key=lambda s: s.start):
+        # a replacement's text is of its balanced span (`2 * (3 + 4)`, whose node ends at `4`)
+        subs = {self._balanced(sub): new for sub, new in (repl or {}).items()}
+        for sub in sorted(subs, key=lambda s: s.start):
             if sub.file != whole.file or sub.start < pos or sub.end > whole.end:
                 continue
             out.append(sf.text[pos:sub.start])
-            new = (repl or {})[sub]
+            new = subs[sub]
             # `45 deg` in place of `45` in `45/2`: a space keeps the unit apart from the `/`
             if sub.end < len(sf.text) and sf.text[sub.end] in "/*^" and new != sf.text[
                     sub.start:sub.end]:
