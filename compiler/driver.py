@@ -45,15 +45,19 @@ class Analysis:
     #: for a mechanism without drives that others `use`: their (name, file) (a part is
     #: driven by the mechanism using it, so "no drive" is not an error for it)
     used_by: tuple[tuple[str, str], ...] = ()
+    #: the mechanisms that can run it: its users, or for a user that is itself a part used by
+    #: others (a block in a block), the users of that one, and so on up
+    runners: tuple[tuple[str, str], ...] = ()
 
     @property
     def is_part(self) -> bool:
         return bool(self.used_by)
 
-    def users_text(self) -> str:
-        """`machine`, or `machine` (other.mech) for a user in another file."""
+    def users_text(self, run: bool = False) -> str:
+        """`machine`, or `machine` (other.mech) for a user in another file (``run``: the
+        mechanisms that can run it, which a help tells the user to run)."""
         return ", ".join(f"`{n}`" if f == self.model.path else f"`{n}` ({f})"
-                         for n, f in self.used_by)
+                         for n, f in (self.runners or self.used_by if run else self.used_by))
 
 
 @dataclass
@@ -105,6 +109,7 @@ class Session:
         self.resolver = Resolver(self.sources, self.diagnostics)
         self.files: list[FileResult] = []
         self._users: tuple[int, dict] | None = None  # (files read, _part_users() then)
+        self._nodes: dict[tuple[str, str], ast.Mechanism] = {}  # (name, file) -> its AST
         self._fixed_roots = root is not None
         if root is not None:
             for folder in _root_list(root):
@@ -197,7 +202,8 @@ class Session:
                 # a mechanism is ok only if its file is: an import that failed (or a file-level
                 # param in error) is an error of every mechanism in the file
                 ok = self.diagnostics.errors_seen == mark and not unit.failed
-                result.analyses.append(Analysis(model, graph, mobility, ok, used_by))
+                result.analyses.append(Analysis(model, graph, mobility, ok, used_by,
+                                                self._runners(id(mech)) if used_by else ()))
                 if ok and not used_by:
                     result.models.append(model)
             finally:  # (a `continue` above passes here too)
@@ -212,10 +218,12 @@ class Session:
         if self._users is not None and self._users[0] == len(self.resolver.files):
             return self._users[1]
         users: dict[int, list[tuple[str, str]]] = {}
+        self._nodes = {}
         for u in self.resolver.files.values():
             if u.module is None or u.sf is None:  # (a parsed file was read)
                 continue
             for m in u.module.mechanisms:
+                self._nodes.setdefault((m.name.name, u.sf.path), m)
                 for st in m.body:
                     if not isinstance(st, ast.UseDecl):
                         continue
@@ -229,6 +237,21 @@ class Session:
         found = {k: tuple(v) for k, v in users.items()}
         self._users = (len(self.resolver.files), found)
         return found
+
+    def _runners(self, key: int) -> tuple[tuple[str, str], ...]:
+        """The users of the mechanism whose AST has id ``key`` that are not parts without a
+        drive themselves (for those, their users, and so on up)."""
+        users, out, seen, todo = self._part_users(), [], {key}, list(self._part_users()[key])
+        while todo:
+            who = todo.pop(0)
+            node = self._nodes.get(who)
+            if node is not None and id(node) in users and id(node) not in seen and not any(
+                    isinstance(st, ast.DriveDecl) for st in node.body):
+                seen.add(id(node))
+                todo.extend(users[id(node)])
+            elif who not in out and (node is None or id(node) not in seen):
+                out.append(who)
+        return tuple(out)
 
     def _about_settings(self, settings: Sequence[Setting], first: int) -> None:
         """Say on the errors from ``first`` on (a mechanism's) which params the command line

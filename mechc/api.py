@@ -147,7 +147,7 @@ class Mechanism:
         a = next((a for a in self.result.analyses if a.model is self.model), None)
         if a is not None and a.mobility.block:
             raise MechcError(self.result, [cannot_run(self.model, a.mobility,
-                                                         a.users_text())])
+                                                         a.users_text(run=True))])
 
     def simulate(self, steps: int | None = None, duration: float | None = None, *,
                  params: dict | None = None, allow_partial: bool = False,
@@ -192,7 +192,8 @@ def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:
         if a.model.name == mechanism and a.is_part:
             users = a.users_text()
             raise KeyError(f"`{mechanism}` is a part used by {users} and has no drive of its "
-                           f"own, so it cannot run alone; load {users} (mechanism=), or give "
+                           f"own, so it cannot run alone; load {a.users_text(run=True)} "
+                           "(mechanism=), or give "
                            f"`{mechanism}` a drive")
     raise KeyError(f"no mechanism `{mechanism}`; the file has "
                    + ", ".join(f"`{m.name}`" for m in models))

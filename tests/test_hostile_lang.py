@@ -35,3 +35,46 @@ def test_a_quoted_fix_substituted_back_checks_clean(expr, code):
         again = compile_text(one_link(f"param z = {fix}"))
         assert again.ok and not again.diagnostics, (fix, render_text(again.diagnostics,
                                                                      again.sources))
+
+
+# ---- building blocks without ground ----------------------------------------------------------
+
+NESTED_BLOCKS = """mechanism dyad {
+    joint A = (0, 20)
+    joint C = (60, 0)
+    joint B = intersect(circle(A, 70), circle(C, 50), left)
+    link first  = [A, B]
+    link second = [C, B]
+}
+
+mechanism pair {
+    joint P = (0, 20)
+    joint Q = (60, 0)
+    use d = dyad(A = P, C = Q)
+}
+
+mechanism top {
+    ground O2 = (0, 0)
+    ground O4 = (60, 0)
+    joint  A  = polar(20, 90 deg)
+    link crank = [O2, A]
+    use p = pair(P = A, Q = O4)
+    drive motor rotary at O2 from ground to A { speed 60 rpm }
+}
+"""
+
+
+def test_a_block_used_by_a_block_says_to_run_the_mechanism_at_the_top(tmp_path, capsys):
+    """M0309's help names a mechanism that can run: `pair` is itself a block (M0309 again)."""
+    import mechc
+    from mechc.cli import main
+
+    path = tmp_path / "nested.mech"
+    path.write_text(NESTED_BLOCKS, "utf-8")
+    for name in ("dyad", "pair"):
+        rc = main(["run", str(path), "--mechanism", name, "-o", str(tmp_path / "x.npz")])
+        err = capsys.readouterr().err
+        assert rc == 1 and "M0309" in err and "run `top`" in err, err
+        with pytest.raises(mechc.MechcError) as info:
+            mechc.loads(NESTED_BLOCKS, mechanism=name).simulate(steps=4)
+        assert "run `top`" in str(info.value.diagnostics[0].help)

@@ -312,14 +312,15 @@ def compile_one(args: argparse.Namespace,
     if need_ok and chosen is not None and chosen.mobility.block:  # M0309: no ground
         from ..compiler.rigidity import cannot_run
         diag = result.diagnostics.add(cannot_run(chosen.model, chosen.mobility,
-                                                    chosen.users_text()))
+                                                    chosen.users_text(run=True)))
         print_diagnostics([diag], result.sources, sys.stderr,
                           color=use_color(args.color, sys.stderr))
         return result, None
     if need_ok and chosen is not None and chosen.is_part:
         users = chosen.users_text()
         print(f"mechc: error: `{chosen.model.name}` is a part used by {users} and has no drive "
-              f"of its own, so it cannot run alone; run {users} (--mechanism), or give "
+              f"of its own, so it cannot run alone; run {chosen.users_text(run=True)} "
+              "(--mechanism), or give "
               f"`{chosen.model.name}` a drive", file=sys.stderr)
         return result, None
     return result, chosen
