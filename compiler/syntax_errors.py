@@ -202,6 +202,9 @@ def report_syntax_error(exc: UnexpectedInput, sf: SourceFile, text: str, post: P
         if called is not None:
             after = f" after `{called}`"
     helptext = _keyword_help(tok, expected)
+    if helptext is not None and helptext.endswith("cannot stand here") and \
+            post.stmt_start is not None and str(post.stmt_start.value) in STATEMENT_FORMS:
+        helptext += "; " + _statement_help(post)  # the form says what stands there instead
     if called is not None:
         helptext = "write " + SIGNATURES.get(
             called, "`intersect(circle(A, 30), circle(B, 40), left)`")
