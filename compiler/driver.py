@@ -191,7 +191,10 @@ class Session:
                     self._about_parts(model, first)
                     continue
                 graph = lower(model)
-                used_by = users.get(id(mech), ()) if not model.drives else ()
+                # a block (no ground) is judged where it is used even with a drive of its own,
+                # which stays behind in a use as any part's does
+                used_by = users.get(id(mech), ()) if not model.drives or not graph.ground \
+                    else ()
                 if used_by:
                     found = Diagnostics()
                     mobility = analyze_rigidity(model, graph, found)

@@ -78,3 +78,38 @@ def test_a_block_used_by_a_block_says_to_run_the_mechanism_at_the_top(tmp_path, 
         with pytest.raises(mechc.MechcError) as info:
             mechc.loads(NESTED_BLOCKS, mechanism=name).simulate(steps=4)
         assert "run `top`" in str(info.value.diagnostics[0].help)
+
+
+DRIVEN_BLOCK = """mechanism drv {
+    joint A = (0, 0)
+    joint B = (20, 0)
+    joint C = (20, 20)
+    link a = [A, B]
+    link b = [B, C]
+    drive d rotary at B from A to C { speed 60 rpm }
+}
+
+mechanism top {
+    ground O = (0, 0)
+    ground Q = (20, 0)
+    use d = drv(A = O, B = Q)
+    drive motor rotary at Q from ground to d.C { speed 30 rpm }
+}
+"""
+
+
+def test_a_block_with_a_drive_of_its_own_is_judged_where_it_is_used(tmp_path, capsys):
+    """The block's drive stays behind in a use (section 9.9), so like a block without one it
+    is summarised as used by `top`, with no M0308 note telling the user to go and use it."""
+    from mechc.cli import main
+
+    path = tmp_path / "driven_block.mech"
+    path.write_text(DRIVEN_BLOCK, "utf-8")
+    assert main(["check", str(path)]) == 0
+    out = capsys.readouterr()
+    assert "M0308" not in out.out + out.err
+    assert "`drv`: building block (no ground point)" in out.out and "used by `top`" in out.out
+    rc = main(["run", str(path), "--mechanism", "drv", "-o", str(tmp_path / "x.npz")])
+    err = capsys.readouterr().err
+    assert rc == 1 and "M0309" in err and "run `top`" in err, err
+    assert not (tmp_path / "x.npz").exists()
