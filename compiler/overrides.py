@@ -241,10 +241,13 @@ def _kind(expr: ast.Expr, resolver: Resolver) -> Value | None:
 def _same_kind(param: ast.Param, s: Setting, resolver: Resolver) -> bool:
     """Whether the value set is the same kind of quantity as the file's (when both are
     constants that name nothing, and neither is a plain number, which takes the unit of where
-    it is used); M0403 when not. A param with a range is checked against its range instead."""
-    if param.low is not None:
-        return True
-    old, new = _kind(param.value, resolver), _kind(s.value, resolver)
+    it is used); M0403 when not. A param with a range is checked against the first of its
+    value and its ends that has a unit (the error is the command line's, not the range's)."""
+    new = _kind(s.value, resolver)
+    refs = [param.value] + ([param.low, param.high] if param.low is not None else [])
+    kinds = [(k, r) for r in refs if r is not None and (k := _kind(r, resolver)) is not None]
+    old, ref = next(((k, r) for k, r in kinds if isinstance(k, Vec) or k.dim != NONE),
+                    kinds[0] if kinds else (None, param.value))
     if old is None or new is None:
         return True
     if isinstance(old, Vec) != isinstance(new, Vec):
@@ -257,14 +260,14 @@ def _same_kind(param: ast.Param, s: Setting, resolver: Resolver) -> bool:
         was = old.dim.describe()
         resolver.diags.error("M0402", f"`--param {s.name}` needs a unit: `{s.name}` is {was}",
                              s.value.span, "a plain number",
-                             secondary=[Label(param.value.span, f"{was} in the file")],
+                             secondary=[Label(ref.span, f"{was} in the file")],
                              help=f"write `{s.name}` with its unit, as the file does")
         return False
     else:
         was, given, code = old.dim.describe(), new.dim.describe(), "M0403"
     resolver.diags.error(code, f"`--param {s.name}` gives {given}, but `{s.name}` is {was}",
                          s.value.span, given,
-                         secondary=[Label(param.value.span, f"{was} in the file")],
+                         secondary=[Label(ref.span, f"{was} in the file")],
                          help=f"give `{s.name}` {was}, with its unit")
     return False
 

@@ -113,3 +113,37 @@ def test_a_block_with_a_drive_of_its_own_is_judged_where_it_is_used(tmp_path, ca
     err = capsys.readouterr().err
     assert rc == 1 and "M0309" in err and "run `top`" in err, err
     assert not (tmp_path / "x.npz").exists()
+
+
+# ---- --param ---------------------------------------------------------------------------------
+
+RANGED = """mechanism m {
+    param r = 20 in 5 .. 30
+    param q = 20 in 5 .. 30 mm
+    ground O2 = (0, 0)
+    ground O4 = (60, 0)
+    joint  A  = polar(r, 90 deg)
+    joint  B  = intersect(circle(A, 70), circle(O4, q + 30), left)
+    link crank = [O2, A]
+    link coupler = [A, B]
+    link rocker = [O4, B]
+    drive motor rotary at O2 from ground to A { speed 60 rpm }
+}
+"""
+
+
+@pytest.mark.parametrize(("setting", "kind"), [("r=25 deg", "a plain number"),
+                                               ("q=25 deg", "a length"),
+                                               ("q=2 s", "a length")])
+def test_a_setting_of_the_wrong_kind_for_a_ranged_param_is_the_command_lines_error(
+        tmp_path, capsys, setting, kind):
+    """Not M0402 on the file's range with a help to give the range's `5` a unit: the value
+    typed is wrong, as for a param without a range."""
+    from mechc.cli import main
+
+    path = tmp_path / "ranged.mech"
+    path.write_text(RANGED, "utf-8")
+    assert main(["check", str(path), "--param", setting]) == 1
+    err = capsys.readouterr().err
+    assert "error[M0403]" in err and f"is {kind}" in err and "<command line>:1:11" in err, err
+    assert "M0402" not in err
