@@ -324,11 +324,13 @@ class Definitions(Names):
         if rng is None or rng[0] - 1e-12 * abs(rng[0]) <= v <= rng[1] + 1e-12 * abs(rng[1]):
             return True
 
+        ev = Evaluator(unit, _no_names, Diagnostics(), self.sources)
+
         def q(x: float) -> str:
-            return Evaluator(unit, _no_names, Diagnostics(), self.sources).quantity(
-                Scalar(x, dim))
+            return ev.quantity(Scalar(x, dim))
         assert p.low is not None and p.high is not None  # it has a range
-        self.diags.error("M0406", f"`{name}` = {q(v)} lies outside its range "
+        shown = ev.beside(Scalar(v, dim), Scalar(rng[0], dim), Scalar(rng[1], dim))
+        self.diags.error("M0406", f"`{name}` = {shown} lies outside its range "
                                   f"{q(rng[0])} .. {q(rng[1])}", span, "outside the range",
                          secondary=[Label(p.low.span.join(p.high.span), "the range")],
                          help="choose a value inside the part's range, or widen the range "
@@ -354,8 +356,8 @@ class Definitions(Names):
                           p.low.span.join(p.high.span), "low end above high end",
                           help="write the smaller value first")
         if not (lo.value <= v.value <= hi.value):
-            raise ev.fail("M0406", f"`{p.name.name}` = {q(v)} lies outside its range "
-                                   f"{q(lo)} .. {q(hi)}", p.value.span,
+            raise ev.fail("M0406", f"`{p.name.name}` = {ev.beside(v, lo, hi)} lies outside "
+                                   f"its range {q(lo)} .. {q(hi)}", p.value.span,
                           "outside the range", secondary=[Label(p.low.span.join(p.high.span),
                                                                 "the range")],
                           help="change the value or widen the range")

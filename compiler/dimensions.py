@@ -315,15 +315,24 @@ class DimensionRules:
 
     # ---- the checks ----------------------------------------------------------------------------
 
-    def quantity(self, v: Scalar) -> str:
+    def quantity(self, v: Scalar, digits: int = 6) -> str:
         """A value with its unit for a message: `60 mm`, `30 deg`, `2 s`."""
         if not v.const:
             return "a value that changes with `t`"
         if v.dim == ANGLE:
-            return f"{fmt(math.degrees(v.number))} deg"
+            return f"{fmt(math.degrees(v.number), digits)} deg"
         unit = {LENGTH: self.unit, TIME: "s", ANGULAR_SPEED: "rad/s",
                 LINEAR_SPEED: f"{self.unit}/s"}.get(v.dim)
-        return f"{fmt(v.number)} {unit}" if unit else fmt(v.number)
+        return f"{fmt(v.number, digits)} {unit}" if unit else fmt(v.number, digits)
+
+    def beside(self, v: Scalar, *ends: Scalar) -> str:
+        """``v`` for a message about ``ends`` (a range): with the digits that tell it from
+        them (`30.0000001 mm`, not `30 mm` outside 5 .. 30 mm)."""
+        for digits in (6, 9, 12, 15, 17):
+            text = self.quantity(v, digits)
+            if all(text != self.quantity(e, digits) for e in ends):
+                return text
+        return text
 
     def expect(self, value: Value, dim: Dim, span: Span, what: str) -> Scalar:
         """Check that ``value`` is a scalar of ``dim`` (a plain number becomes a length)."""

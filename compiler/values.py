@@ -69,16 +69,17 @@ def dotted_name(e: ast.Expr) -> str | None:
     return ".".join(reversed(parts))
 
 
-def fmt(v: float) -> str:
-    """A number for a message: up to 6 significant digits, no trailing zeros (``1.5e+300`` for
-    a huge one, ``∞`` and ``NaN`` for what is not a number: never Python's ``inf``/``nan``)."""
+def fmt(v: float, digits: int = 6) -> str:
+    """A number for a message: up to 6 significant digits (or ``digits``), no trailing zeros
+    (``1.5e+300`` for a huge one, ``∞`` and ``NaN`` for what is not a number: never Python's
+    ``inf``/``nan``)."""
     if v == 0:
         return "0"
     if math.isnan(v):
         return "NaN"
     if math.isinf(v):
         return "∞" if v > 0 else "-∞"
-    text = f"{v:.6g}"
+    text = f"{v:.{digits}g}"
     if "e" not in text and "." in text:
         text = text.rstrip("0").rstrip(".")
     return text

@@ -147,3 +147,23 @@ def test_a_setting_of_the_wrong_kind_for_a_ranged_param_is_the_command_lines_err
     err = capsys.readouterr().err
     assert "error[M0403]" in err and f"is {kind}" in err and "<command line>:1:11" in err, err
     assert "M0402" not in err
+
+
+def test_a_value_just_outside_its_range_is_shown_with_the_digits_that_tell_it_apart(
+        tmp_path, capsys):
+    """`r` = 30 lies outside its range 5 .. 30 said nothing; the value gets more digits."""
+    from mechc.cli import main
+
+    path = tmp_path / "ranged.mech"
+    path.write_text(RANGED, "utf-8")
+    assert main(["check", str(path), "--param", "r=30.0000001"]) == 1
+    assert "`r` = 30.0000001 lies outside its range 5 .. 30" in capsys.readouterr().err
+    part = RANGED.replace("mechanism m {", "mechanism crank {\n    param s = 20 in 5 .. 30",
+                          1).replace("polar(r, 90 deg)", "polar(s, 90 deg)")
+    part = part.replace("drive motor", "#").rstrip() + "\n\nmechanism top {\n" \
+        "    use c = crank(s = 30.0000001)\n" \
+        "    drive motor rotary at c.O2 from ground to c.A { speed 60 rpm }\n}\n"
+    r = compile_text(part)
+    found = [d for d in r.diagnostics if d.code == "M0406"]
+    assert found and "= 30.0000001 lies outside its range 5 .. 30" in found[0].message, \
+        render_text(r.diagnostics, r.sources)
