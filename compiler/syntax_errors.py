@@ -176,6 +176,12 @@ def report_syntax_error(exc: UnexpectedInput, sf: SourceFile, text: str, post: P
     # A number followed by a word: an unknown unit.
     if (tok.type == "NAME" and prev is not None and prev.type == "NUMBER"
             and "\n" not in text[prev.end_pos:tok.start_pos]):
+        if str(tok.value) in UNIT_NAMES:  # a known unit: the number has one already
+            diags.error("M0104", f"a second unit `{tok.value}` after `{prev.value}`",
+                        Span(fid, start, end), "a number takes one unit",
+                        help=f"write `{prev.value}`, or `{prev.value} * {tok.value}` to "
+                             f"multiply by a param `{tok.value}`")
+            return start
         guess = closest(str(tok.value), UNIT_NAMES, cutoff=0.5)
         diags.error("M0104", f"unknown unit `{tok.value}`", Span(fid, start, end),
                     "not a unit", notes=["units: " + " ".join(f"`{u}`" for u in UNIT_NAMES)],
