@@ -300,11 +300,14 @@ class Definitions(Names):
                                  secondary=[Label(p.span, "the param")],
                                  help=f"write its unit, as in `{name} = {example}`")
                 raise EvalFail()
-            else:
+            else:  # the help scales what the use wrote (`sin(30) * 1 rad`, `2 s / 1 s`)
+                words, fix = Evaluator(outer_unit, _no_names, Diagnostics(),
+                                       self.sources).cancel(span, value.dim, ddim)
                 self.diags.error("M0401", f"`{name}` is {ddim.describe()}, but the use gives "
                                           f"{value.dim.describe()}", span, value.dim.describe(),
                                  secondary=[Label(p.span, "the param")],
-                                 help="give it the param's kind of quantity, with its unit")
+                                 help="give it the param's kind of quantity, with its unit; "
+                                      f"{words}: `{name} = {fix}`")
                 raise EvalFail()
         k = factor ** dim.length if dim.length else 1.0
         if isinstance(value, Vec):

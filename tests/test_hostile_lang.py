@@ -167,3 +167,32 @@ def test_a_value_just_outside_its_range_is_shown_with_the_digits_that_tell_it_ap
     found = [d for d in r.diagnostics if d.code == "M0406"]
     assert found and "= 30.0000001 lies outside its range 5 .. 30" in found[0].message, \
         render_text(r.diagnostics, r.sources)
+
+
+USE_KINDS = """mechanism crank {
+    param a = 30 deg
+    param l = 20 mm
+    ground O = (0, 0)
+    joint A = polar(l, a)
+    link c = [O, A]
+}
+mechanism top {
+    use q = crank(USE)
+    drive motor rotary at q.O from ground to q.A { speed 60 rpm }
+}
+"""
+
+
+@pytest.mark.parametrize("args", ["a = sin(30 deg)", "l = 2 s", "a = 2 mm + 3 mm",
+                                  "l = 2 mm * 3 mm"])
+def test_a_use_argument_of_the_wrong_kind_gets_its_own_expression_fixed(args):
+    """M0401 on a use's argument said only "give it the param's kind of quantity"; its help
+    now scales what the use wrote, and that fix, substituted back, checks clean."""
+    r = compile_text(USE_KINDS.replace("USE", args))
+    found = [d for d in r.diagnostics if d.code == "M0401"]
+    assert len(found) == 1, render_text(r.diagnostics, r.sources)
+    fix = _fixes(found[0].help)[-1]
+    assert fix.startswith(args.split("=")[0]), found[0].help
+    again = compile_text(USE_KINDS.replace("USE", fix))
+    assert again.ok and not again.diagnostics, (fix, render_text(again.diagnostics,
+                                                                 again.sources))
