@@ -33,7 +33,8 @@ __all__ = ["DimensionRules", "literal_only"]
 _COMMENT = re.compile(r"#[^\n]*")
 _INNER_SPACE = re.compile(r"\(\s+|\s+\)")
 
-#: The longest rewritten expression a help shows whole; a longer one keeps its two ends.
+#: The longest expression a message's first line quotes whole; a longer one keeps its two
+#: ends there (``quote``). A help's fix is always whole: it must be mechc one can paste.
 _MAX_SHOWN = 90
 
 
@@ -154,15 +155,20 @@ class DimensionRules:
         out.append(sf.text[pos:whole.end])
         # on one line: comments dropped (an expression may run over lines inside brackets)
         shown = " ".join(_COMMENT.sub("", "".join(out)).split())
-        shown = _INNER_SPACE.sub(lambda m: m.group(0).strip(), shown)
-        if len(shown) > _MAX_SHOWN:
-            half = _MAX_SHOWN // 2 - 1
-            shown = shown[:half].rstrip() + " … " + shown[-half:].lstrip()
-        return shown
+        return _INNER_SPACE.sub(lambda m: m.group(0).strip(), shown)
 
     def src(self, span: Span) -> str:
         """What the user wrote at ``span``, on one line."""
         return self.rewrite(span)
+
+    def quote(self, span: Span) -> str:
+        """What the user wrote at ``span`` for a message's first line: a long one keeps its
+        two ends."""
+        shown = self.rewrite(span)
+        if len(shown) > _MAX_SHOWN:
+            half = _MAX_SHOWN // 2 - 1
+            shown = shown[:half].rstrip() + " … " + shown[-half:].lstrip()
+        return shown
 
     def _operand(self, span: Span) -> str:
         """The text at ``span`` as an operand of ``*`` or ``/``: bracketed when it is a sum."""

@@ -220,7 +220,7 @@ class FunctionCalls(DimensionRules):
             if x.const and x.number != 0 and literal_only(e.args[0]):
                 deg = self.rewrite(e.span, {span: self.with_unit(span, "deg")})
                 rad = self.rewrite(e.span, {span: self.with_unit(span, "rad")})
-                self.diags.warning("M0415", f"`{self.src(e.span)}` reads {self.src(span)} as "
+                self.diags.warning("M0415", f"`{self.quote(e.span)}` reads {self.quote(span)} as "
                                             "radians", span,
                                    f"{fmt(x.number)} rad = {fmt(math.degrees(x.number))} deg",
                                    help=f"write `{deg}` for degrees, or `{rad}` to say radians")

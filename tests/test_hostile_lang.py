@@ -22,17 +22,28 @@ def _fixes(help_text: str) -> list[str]:
     return re.findall(r"`([^`]*)`", help_text or "")
 
 
-@pytest.mark.parametrize(("expr", "code"), [
-    ("sin(2 * (3 + 4))", "M0415"),
-    ("cos((1 + 2) * (3 + 4))", "M0415"),
-    ("sin(-(2 * (3 + 4)))", "M0415"),
+_LONG = " + ".join(str(i) for i in range(1, 30))
+_LONG_ANGLES = " + ".join(f"k * {i} deg" for i in range(1, 12))
+
+
+@pytest.mark.parametrize(("expr", "code", "part"), [
+    ("sin(2 * (3 + 4))", "M0415", None),
+    ("cos((1 + 2) * (3 + 4))", "M0415", None),
+    ("sin(-(2 * (3 + 4)))", "M0415", None),
+    # a long expression: the fix is whole (it was cut in the middle with `…`)
+    (f"sin({_LONG})", "M0415", None),
+    (f"40 * sin({_LONG_ANGLES}) + 3 deg", "M0402", f"40 * sin({_LONG_ANGLES})"),
+    (f"sqrt(20 mm * ({_LONG}))", "M0403", None),
 ])
-def test_a_quoted_fix_substituted_back_checks_clean(expr, code):
+def test_a_quoted_fix_substituted_back_checks_clean(expr, code, part):
     r = compile_text(one_link(f"param z = {expr}"))
     found = [d for d in r.diagnostics if d.code == code]
     assert found, render_text(r.diagnostics, r.sources)
     for fix in _fixes(found[0].help):
-        again = compile_text(one_link(f"param z = {fix}"))
+        if fix.endswith(" ..."):  # (a form, not a fix)
+            continue
+        assert "…" not in fix, fix
+        again = compile_text(one_link(f"param z = {expr.replace(part or expr, fix)}"))
         assert again.ok and not again.diagnostics, (fix, render_text(again.diagnostics,
                                                                      again.sources))
 
