@@ -103,6 +103,7 @@ class PostLexer:
         self.dropped_newline_before: set[int] = set()
         # a line break was just dropped and no token has come after it yet
         self.pending_break = False
+        self._held: Token | None = None  # the line break dropped outside brackets
         # the first token of the statement being read, and of the enclosing block
         self.stmt_start: Token | None = None
         self.block_starts: list[Token | None] = []
@@ -127,7 +128,17 @@ class PostLexer:
             if kind == "_SEP" and ";" not in tok.value and (
                     self.open or (self.prev is not None and self.prev.type in _CONTINUES)):
                 self.pending_break = True
+                self._held = None if self.open else tok
                 continue
+            if self.pending_break and self._held is not None and kind != "_SEP" and \
+                    str(tok.value) in RESERVED:
+                # `param a = 3 +` and a statement on the next line: the break ends the
+                # statement above (an error there), not the statement word's (an operand)
+                sep, self._held, self.pending_break = self._held, None, False
+                self._at_start = True
+                self.before_prev, self.prev = self.prev, sep
+                self.tokens.append(sep)
+                yield sep
             if self.pending_break:
                 self.dropped_newline_before.add(start_of(tok))
                 self.pending_break = False
