@@ -378,12 +378,19 @@ class _Analysis:
         group = _names(bodies) or _names([f"`{m.points[p].name}`" for p in part])
         args = _bindings(unbound)
         word = "port" if len(unbound) == 1 else "ports"
+        # the mechanism whose `use` this is: a part's, for a use inside a part (`p.d`)
+        where = m.name
+        outer = next((o for o in m.parts if "." in name
+                      and o.prefix == name.rsplit(".", 1)[0] + "."), None)
+        found = re.match(r"`[^`]*` uses `([^`]*)`", outer.label) if outer is not None else None
+        if found:
+            where = found.group(1)
         self.d.error(
             "M0305", f"`{name}` (a use of `{part_name}`) is not connected to ground: "
                      f"nothing holds its {word} {_names([f'`{u}`' for u in unbound])}",
             pu.use, "floats free of ground",
             notes=[f"the group {group} can drift and turn as a whole", pu.note],
-            help=f"bind {'it' if len(unbound) == 1 else 'them'} to points of `{m.name}` that "
+            help=f"bind {'it' if len(unbound) == 1 else 'them'} to points of `{where}` that "
                  f"are held: `use {name.rsplit('.', 1)[-1]} = {part_name}({args})`")
 
     def loose_use(self, moving) -> tuple[str, str] | None:

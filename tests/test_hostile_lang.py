@@ -207,3 +207,51 @@ def test_a_use_argument_of_the_wrong_kind_gets_its_own_expression_fixed(args):
     again = compile_text(USE_KINDS.replace("USE", fix))
     assert again.ok and not again.diagnostics, (fix, render_text(again.diagnostics,
                                                                  again.sources))
+
+
+# ---- syntax errors (here, not as golden files: docs/diagnostics.md lists those) ---------------
+
+def _syntax(body: str) -> list:
+    src = ("mechanism m {\n    ground O = (0, 0)\n    joint  A = (20, 0)\n"
+           f"    point  D = (100, 0)\n    link crank = [O, A]\n{body}}}\n")
+    r = compile_text(src)
+    return [d for d in r.diagnostics if d.is_error]
+
+
+def test_a_keyword_where_another_stands_gets_the_statements_form():
+    errs = _syntax("    slot s on ground between O and D carries A\n")
+    assert len(errs) == 1 and errs[0].code == "M0101"
+    assert "`between` is a keyword and cannot stand here; a `slot` statement reads " \
+           "`slot NAME on BODY from P to Q carries S`" in errs[0].help
+
+
+def test_an_operator_at_a_lines_end_is_one_error_not_one_per_later_line():
+    """`param a = 3 +` took the next line's `param` as its operand (a reserved word is lexed as
+    a name in an expression), so that every later statement was an error of its own."""
+    errs = _syntax("    param a = 3 +\n    param b = 4\n    joint B = (1, 2)\n"
+                   "    link l = [O, B]\n")
+    assert len(errs) == 1, [e.message for e in errs]
+    assert errs[0].message == "expected a value after `+`, found the end of the line"
+    # a line that goes on after an operator still reads as one expression
+    assert not [e for e in _syntax("    param a = 3 +\n        4\n    param b = a *  # c\n"
+                                   "        2\n") if e.code.startswith("M01")]
+
+
+@pytest.mark.parametrize(("expr", "shown"), [("30 deg rad", "30 deg"), ("25mm mm", "25mm"),
+                                             ("2 s s", "2 s")])
+def test_a_second_unit_after_a_number_says_so(expr, shown):
+    errs = _syntax(f"    param z = {expr}\n")
+    assert len(errs) == 1 and errs[0].code == "M0104", [e.message for e in errs]
+    assert errs[0].message.startswith("a second unit") and f"write `{shown}`" in errs[0].help
+    assert "did you mean" not in errs[0].help
+
+
+def test_m0305_on_a_use_inside_a_block_says_whose_points_to_bind():
+    """`use d = dyad()` stands in `pair`: its help said to bind it to points of `top`."""
+    r = compile_text(NESTED_BLOCKS.replace("dyad(A = P, C = Q)", "dyad()"))
+    found = [d for d in r.diagnostics if d.code == "M0305"]
+    assert found and "to points of `pair` that are held: `use d = dyad(" in found[0].help, \
+        render_text(r.diagnostics, r.sources)
+    r = compile_text(NESTED_BLOCKS.replace("pair(P = A, Q = O4)", "pair()"))
+    found = [d for d in r.diagnostics if d.code == "M0305"]
+    assert found and "to points of `top` that are held: `use p = pair(" in found[0].help
