@@ -33,7 +33,8 @@ __all__ = ["DimensionRules", "literal_only"]
 _COMMENT = re.compile(r"#[^\n]*")
 _INNER_SPACE = re.compile(r"\(\s+|\s+\)")
 
-#: The longest rewritten expression a help shows whole; a longer one keeps its two ends.
+#: The longest expression a message's first line quotes whole; a longer one keeps its two
+#: ends there (``quote``). A help's fix is always whole: it must be mechc one can paste.
 _MAX_SHOWN = 90
 
 
@@ -138,11 +139,13 @@ class DimensionRules:
         if sf is None:
             return "?"
         out, pos = [], whole.start
-        for sub in sorted(repl or {}, key=lambda s: s.start):
+        # a replacement's text is of its balanced span (`2 * (3 + 4)`, whose node ends at `4`)
+        subs = {self._balanced(sub): new for sub, new in (repl or {}).items()}
+        for sub in sorted(subs, key=lambda s: s.start):
             if sub.file != whole.file or sub.start < pos or sub.end > whole.end:
                 continue
             out.append(sf.text[pos:sub.start])
-            new = (repl or {})[sub]
+            new = subs[sub]
             # `45 deg` in place of `45` in `45/2`: a space keeps the unit apart from the `/`
             if sub.end < len(sf.text) and sf.text[sub.end] in "/*^" and new != sf.text[
                     sub.start:sub.end]:
@@ -152,15 +155,20 @@ class DimensionRules:
         out.append(sf.text[pos:whole.end])
         # on one line: comments dropped (an expression may run over lines inside brackets)
         shown = " ".join(_COMMENT.sub("", "".join(out)).split())
-        shown = _INNER_SPACE.sub(lambda m: m.group(0).strip(), shown)
-        if len(shown) > _MAX_SHOWN:
-            half = _MAX_SHOWN // 2 - 1
-            shown = shown[:half].rstrip() + " … " + shown[-half:].lstrip()
-        return shown
+        return _INNER_SPACE.sub(lambda m: m.group(0).strip(), shown)
 
     def src(self, span: Span) -> str:
         """What the user wrote at ``span``, on one line."""
         return self.rewrite(span)
+
+    def quote(self, span: Span) -> str:
+        """What the user wrote at ``span`` for a message's first line: a long one keeps its
+        two ends."""
+        shown = self.rewrite(span)
+        if len(shown) > _MAX_SHOWN:
+            half = _MAX_SHOWN // 2 - 1
+            shown = shown[:half].rstrip() + " … " + shown[-half:].lstrip()
+        return shown
 
     def _operand(self, span: Span) -> str:
         """The text at ``span`` as an operand of ``*`` or ``/``: bracketed when it is a sum."""
@@ -313,15 +321,24 @@ class DimensionRules:
 
     # ---- the checks ----------------------------------------------------------------------------
 
-    def quantity(self, v: Scalar) -> str:
+    def quantity(self, v: Scalar, digits: int = 6) -> str:
         """A value with its unit for a message: `60 mm`, `30 deg`, `2 s`."""
         if not v.const:
             return "a value that changes with `t`"
         if v.dim == ANGLE:
-            return f"{fmt(math.degrees(v.number))} deg"
+            return f"{fmt(math.degrees(v.number), digits)} deg"
         unit = {LENGTH: self.unit, TIME: "s", ANGULAR_SPEED: "rad/s",
                 LINEAR_SPEED: f"{self.unit}/s"}.get(v.dim)
-        return f"{fmt(v.number)} {unit}" if unit else fmt(v.number)
+        return f"{fmt(v.number, digits)} {unit}" if unit else fmt(v.number, digits)
+
+    def beside(self, v: Scalar, *ends: Scalar) -> str:
+        """``v`` for a message about ``ends`` (a range): with the digits that tell it from
+        them (`30.0000001 mm`, not `30 mm` outside 5 .. 30 mm)."""
+        for digits in (6, 9, 12, 15, 17):
+            text = self.quantity(v, digits)
+            if all(text != self.quantity(e, digits) for e in ends):
+                return text
+        return text
 
     def expect(self, value: Value, dim: Dim, span: Span, what: str) -> Scalar:
         """Check that ``value`` is a scalar of ``dim`` (a plain number becomes a length)."""
