@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import io
 import os
 import pickle
 import sys
@@ -35,6 +36,10 @@ __all__ = ["cache_folder", "cache_path", "cached_lark"]
 
 #: The options that are objects, not data: passed to the loaded parser, never part of the key.
 _LIVE_OPTIONS = ("postlex", "transformer", "lexer_callbacks")
+
+#: The file is the SHA-256 of the serialized parser, then the serialized parser: a file whose
+#: digest does not match is damaged and is not used.
+_DIGEST = 32
 
 
 def cache_folder() -> Path | None:
@@ -95,7 +100,11 @@ def cached_lark(grammar: str, **options: Any) -> Lark:
 def _load(path: Path, live: dict[str, Any], positions: Any) -> Lark | None:
     try:
         with open(path, "rb") as f:
-            data = pickle.load(f)
+            content = f.read()
+        digest, payload = content[:_DIGEST], content[_DIGEST:]
+        if len(content) <= _DIGEST or hashlib.sha256(payload).digest() != digest:
+            return None  # (damaged: a flipped bit may still unpickle, into another parser)
+        data = pickle.loads(payload)
         return Lark.__new__(Lark)._load(data, propagate_positions=positions, **live)
     except Exception:  # a missing, unreadable, damaged or foreign file: build it instead
         return None
@@ -105,8 +114,11 @@ def _store(path: Path, parser: Lark) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}-{os.urandom(4).hex()}.part")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+        buffer = io.BytesIO()
+        parser.save(buffer, exclude_options=_LIVE_OPTIONS)
+        payload = buffer.getvalue()
         with open(tmp, "xb") as f:
-            parser.save(f, exclude_options=_LIVE_OPTIONS)
+            f.write(hashlib.sha256(payload).digest() + payload)
         os.replace(tmp, path)
     except Exception:  # (an unwritable cache is no error: the parser is in memory)
         with contextlib.suppress(OSError):

@@ -17,8 +17,9 @@ what ``exec`` of the text gives in the dataclasses module (it has no ``__future_
 so the classes are the same. The table is read, at the first mechc dataclass, from
 ``dataclasses-<python>-<magic>.marshal`` in the parser cache's folder (``$XDG_CACHE_HOME/mechc``
 or ``~/.cache/mechc``; the name carries Python's bytecode magic number, so another Python never
-reads it), and written back atomically at exit when something was added. A missing,
-unreadable or damaged table is an empty one (an entry that is not code is compiled again); an
+reads it), and written back atomically at exit when something was added; the file is the
+CRC-32 of the marshalled table, then the table. A missing, unreadable or damaged table (its
+CRC-32 does not match: a flipped bit may still unmarshal, into other code) is an empty one (an entry that is not code is compiled again); an
 unwritable folder keeps the table in memory; ``MECHC_NO_CACHE=1`` turns it off. Like a
 ``.pyc``, the table is trusted as the user's own file: it lives in the user's own cache folder,
 never in a shared one.
@@ -73,9 +74,15 @@ def _load() -> dict[str, Any]:
     path = _path()
     if path is None:
         return {}
+    import zlib
+
     try:
         with open(path, "rb") as f:
-            table = marshal.load(f)
+            content = f.read()
+        payload = content[4:]
+        if len(content) <= 4 or zlib.crc32(payload).to_bytes(4, "big") != content[:4]:
+            return {}  # (a flipped bit may still unmarshal, into other code)
+        table = marshal.loads(payload)
     except Exception:  # missing, unreadable or damaged: start again
         return {}
     return table if isinstance(table, dict) else {}
@@ -83,6 +90,7 @@ def _load() -> dict[str, Any]:
 
 def _store() -> None:
     import marshal
+    import zlib
 
     path = _path()
     if path is None or not _added or _table is None:
@@ -91,8 +99,9 @@ def _store() -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}-{os.urandom(4).hex()}.part")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+        payload = marshal.dumps(table)
         with open(tmp, "xb") as f:
-            marshal.dump(table, f)
+            f.write(zlib.crc32(payload).to_bytes(4, "big") + payload)
         os.replace(tmp, path)
     except Exception:  # (an unwritable cache is no error)
         with contextlib.suppress(OSError):

@@ -273,9 +273,11 @@ def test_a_damaged_dataclass_table_is_rebuilt(tmp_path, content):
     (table,) = (tmp_path / "cache" / "mechc").glob("dataclasses-*.marshal")
     if content is None:  # a well-formed table whose entries are not code
         import marshal
+        import zlib
 
-        data = marshal.loads(table.read_bytes())
-        content = marshal.dumps(dict.fromkeys(data, 5))
+        data = marshal.loads(table.read_bytes()[4:])  # (after the CRC-32 of the rest)
+        payload = marshal.dumps(dict.fromkeys(data, 5))
+        content = zlib.crc32(payload).to_bytes(4, "big") + payload
     table.write_bytes(content)
     again = _digest(tmp_path)
     assert again["digest"] == good["digest"]
