@@ -19,9 +19,9 @@ so the classes are the same. The table is read, at the first mechc dataclass, fr
 or ``~/.cache/mechc``; the name carries Python's bytecode magic number, so another Python never
 reads it), and written back atomically at exit when something was added; the file is the
 CRC-32 of the marshalled table, then the table. A missing, unreadable or damaged table (its
-CRC-32 does not match: a flipped bit may still unmarshal, into other code) is an empty one (an entry that is not code is compiled again); an
-unwritable folder keeps the table in memory; ``MECHC_NO_CACHE=1`` turns it off. Like a
-``.pyc``, the table is trusted as the user's own file: it lives in the user's own cache folder,
+CRC-32 does not match: a flipped bit may still unmarshal, into other code) is an empty one
+(an entry that is not code is compiled again); an unwritable folder keeps the table in
+memory; ``MECHC_NO_CACHE=1`` turns it off. Like a ``.pyc``, the table is trusted as the user's own file: it lives in the user's own cache folder,
 never in a shared one.
 """
 

@@ -8,6 +8,9 @@ the interpreter's tear-down (:func:`_leave`).
 """
 
 import atexit
+import contextlib
+import errno
+import io
 import os
 import signal
 import sys
@@ -21,7 +24,46 @@ def _on_term(signum: int, frame: object) -> None:
     raise _Terminated
 
 
+class _ClosedOutput(io.TextIOBase):
+    """What ``sys.stdout`` is when the command was started with it closed (``>&-``): writing
+    is the usual error of a closed descriptor, which the CLI reports in one line (exit 1)."""
+
+    def writable(self) -> bool:
+        return True
+
+    refused = False  # (read by the CLI: the error is standard output's)
+
+    def write(self, text: str) -> int:
+        type(self).refused = True
+        raise OSError(errno.EBADF, "it is closed")
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return False
+
+
+def _mind_closed_streams() -> None:
+    """A standard stream that was closed when the process started: its descriptor is given
+    ``/dev/null``, so that no file opened later becomes descriptor 1 or 2 (where a write meant
+    for the terminal would land in a result file); a closed stdout says so when written to, a
+    closed stderr takes what is written (there is nowhere to say anything). A closed stdin is
+    left to the commands (M0004)."""
+    for fd in (0, 1, 2):  # (in order: each os.open takes the lowest free descriptor)
+        try:
+            os.fstat(fd)
+        except OSError:
+            with contextlib.suppress(OSError):
+                os.open(os.devnull, os.O_RDWR)
+    if sys.stdout is None:
+        sys.stdout = _ClosedOutput()
+    if sys.stderr is None:
+        sys.stderr = open(os.devnull, "w")  # noqa: SIM115  (for the life of the process)
+
+
 def main() -> int:
+    _mind_closed_streams()
     previous = signal.signal(signal.SIGTERM, _on_term)
     try:
         from .cli import main as cli_main
@@ -51,7 +93,12 @@ def _leave(code: int) -> None:
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
-        except (OSError, ValueError):  # a closed pipe (`mechc check | head -1`): nothing to add
+        except (OSError, ValueError) as exc:  # a closed pipe (`mechc check | head -1`)
+            if stream is sys.stdout and not isinstance(exc, BrokenPipeError):  # a full disk
+                with contextlib.suppress(OSError):
+                    print(f"mechc: cannot write to standard output: "
+                          f"{getattr(exc, 'strerror', None) or exc}", file=sys.stderr)
+                    sys.stderr.flush()
             if code == 0:
                 code = 1
     os._exit(code)

@@ -79,3 +79,59 @@ def _load_with(path: Path, content: bytes) -> dict:
             del os.environ["XDG_CACHE_HOME"]
         else:
             os.environ["XDG_CACHE_HOME"] = old
+
+
+# ---- a standard output that is full or closed ------------------------------------------------
+
+
+def _env() -> dict[str, str]:
+    return {k: v for k, v in os.environ.items() if k != "MECHC_BACKTRACE"}
+
+
+def _mechc_sh(redirect: str, *args: str) -> subprocess.CompletedProcess:
+    """`mechc ARGS REDIRECT` through the shell (so that a descriptor can be closed)."""
+    words = " ".join(f"'{a}'" for a in args)
+    return subprocess.run(["sh", "-c", f"'{sys.executable}' -m mechc {words} {redirect}"],
+                          capture_output=True, text=True, env=_env(), cwd=ROOT, timeout=120)
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+@pytest.mark.parametrize("args", [("check", str(FOURBAR)),
+                                  ("plan", "--format", "json", str(FOURBAR)),
+                                  ("fmt", str(FOURBAR), "--diff")])
+def test_a_full_standard_output_is_one_line_and_exit_1(args):
+    proc = _mechc_sh(">/dev/full", *args)
+    assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr
+    if args[0] == "fmt" and proc.returncode == 0:  # (nothing to print: nothing lost)
+        return
+    assert proc.returncode == 1, proc.stderr
+    assert proc.stderr.strip().splitlines()[-1] == (
+        "mechc: cannot write to standard output: No space left on device")
+
+
+@pytest.mark.parametrize("args", [("check", str(FOURBAR)),
+                                  ("plan", "--format", "json", str(FOURBAR))])
+def test_a_closed_standard_output_is_one_line_and_exit_1(args):
+    proc = _mechc_sh(">&-", *args)
+    assert "Traceback" not in proc.stderr and "internal error" not in proc.stderr
+    assert proc.returncode == 1, proc.stderr
+    assert proc.stderr.strip() == "mechc: cannot write to standard output: it is closed"
+
+
+def test_a_closed_standard_error_sends_nothing_to_standard_output():
+    ok = _mechc_sh("2>&-", "check", str(FOURBAR))
+    assert ok.returncode == 0 and ok.stdout.startswith(str(FOURBAR)), ok.stdout
+    bad = _mechc_sh("2>&-", "check", str(ROOT / "no-such-file.mech"))
+    assert bad.returncode == 2 and bad.stdout == ""
+
+
+def test_a_closed_standard_output_leaves_the_descriptor_to_no_file(tmp_path):
+    """With descriptor 1 closed, the result file must not be opened as descriptor 1 (where a
+    stray write to standard output would land in it): it is the same file as without."""
+    out = tmp_path / "x.csv"
+    proc = _mechc_sh(">&-", "run", str(FOURBAR), "-q", "-o", str(out))
+    assert "Traceback" not in proc.stderr, proc.stderr
+    ref = tmp_path / "y.csv"
+    subprocess.run([sys.executable, "-m", "mechc", "run", str(FOURBAR), "-q", "-o", str(ref)],
+                   check=True, env=_env(), timeout=120)
+    assert out.read_bytes() == ref.read_bytes()

@@ -25,7 +25,7 @@ from .. import _dataclass_cache
 _dataclass_cache.install()
 
 from . import animate, check, fmt, graph, plan, run  # noqa: E402  (after the install above)
-from .common import EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, report_output_error  # noqa: E402
+from .common import EXIT_ERRORS, EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, report_output_error  # noqa: E402
 
 __all__ = ["build_parser", "main"]
 
@@ -86,6 +86,23 @@ def _interruption(exc: BaseException) -> type[BaseException] | None:
     return None
 
 
+def _stdout_failed(exc: OSError) -> bool:
+    """Whether standard output is what failed: it was closed at the start (``>&-``, see
+    ``mechc._entry``), or it cannot be written (``> /dev/full``). Every file mechc writes
+    reports its own errors (OutputError, M0702) and every file read its own (M0004), so a
+    full disk that reaches here is standard output's."""
+    import errno
+
+    if getattr(sys.stdout, "refused", False) or exc.errno in (
+            errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO):
+        return True
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        return True
+    return False
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -120,6 +137,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"mechc: {'interrupted' if cause is KeyboardInterrupt else 'terminated'}",
                   file=sys.stderr)
             return 130 if cause is KeyboardInterrupt else 128 + signal.SIGTERM
+        if isinstance(exc, OSError) and _stdout_failed(exc):  # (a full disk, `>&-`)
+            print(f"mechc: cannot write to standard output: {exc.strerror or exc}",
+                  file=sys.stderr)
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115  (what is left there is lost)
+            return EXIT_ERRORS
         if isinstance(exc, OutputError):  # (every command reports its own; this is the net)
             return report_output_error(exc, False)
         if os.environ.get("MECHC_BACKTRACE"):
