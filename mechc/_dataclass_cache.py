@@ -13,16 +13,16 @@ Python looks up before the builtin): for a class defined in a ``mechc.`` module,
 text is looked up in a table of code objects (keyed by the text itself) and compiled only when
 it is not there; for every other class, the builtin ``exec`` is called with the very same
 arguments. The code run is ``compile(text, "<string>", "exec", dont_inherit=True)``, which is
-what ``exec`` of the text gives in the dataclasses module (it has no ``__future__`` imports),
-so the classes are the same. The table is read, at the first mechc dataclass, from
+what ``exec`` of the text gives in the dataclasses module (it has no ``__future__`` imports), so
+the classes are the same. The table is read, at the first mechc dataclass, from
 ``dataclasses-<python>-<magic>.marshal`` in the parser cache's folder (``$XDG_CACHE_HOME/mechc``
 or ``~/.cache/mechc``; the name carries Python's bytecode magic number, so another Python never
-reads it), and written back atomically at exit when something was added; the file is the
-CRC-32 of the marshalled table, then the table. A missing, unreadable or damaged table (its
-CRC-32 does not match: a flipped bit may still unmarshal, into other code) is an empty one
-(an entry that is not code is compiled again); an unwritable folder keeps the table in
-memory; ``MECHC_NO_CACHE=1`` turns it off. Like a ``.pyc``, the table is trusted as the user's own file: it lives in the user's own cache folder,
-never in a shared one.
+reads it), and written back atomically at exit when something was added; the file is the CRC-32
+of the marshalled table, then the table. A missing, unreadable or damaged table (its CRC-32 does
+not match: a flipped bit may still unmarshal, into other code) is an empty one (an entry that is
+not code is compiled again); an unwritable folder keeps the table in memory;
+``MECHC_NO_CACHE=1`` turns it off. Like a ``.pyc``, the table is trusted as the user's own file:
+it lives in the user's own cache folder, never in a shared one.
 """
 
 # (No `from __future__ import annotations` here: the builtin exec, called from this module,
