@@ -359,14 +359,22 @@ def read_result(path: str | Path) -> Result | DesignResults:
         raise ResultFileError(path, f"it is in result format {version}, written by mechc "
                                     f"{meta.get('mechc_version')}; this mechc reads format "
                                     f"{RESULT_FORMAT} and older: upgrade mechc")
+    for k in (*_NAMES, *(("param_names",) if "param_names" in arrays else ())):
+        if arrays[k].ndim != 1 or arrays[k].dtype.kind != "U":
+            raise ResultFileError(path, f"mechc did not write it (its `{k}` is not a list of "
+                                        f"names)")
     names = {k: tuple(str(x) for x in arrays[k].tolist()) for k in _NAMES}
     structure = {k: arrays[k] for k in ("B", "D", "S", "I", "W") if k in arrays}
     P = arrays["P"]
     batch = "param_names" in arrays
-    if P.ndim != (4 if batch else 3) or P.shape[-2] != len(names["point_names"]):
+    if P.ndim != (4 if batch else 3) or P.shape[-2:] != (len(names["point_names"]), 2):
         raise ResultFileError(path, f"its `P` has shape {P.shape}, not (samples, "
                                     f"{len(names['point_names'])} points, 2)"
                               + (" with a leading design axis" if batch else ""))
+    misfit = _misfit(arrays, P.shape[:-2], len(names["drive_names"]),
+                     len(names["wheel_names"]), len(names["point_names"]))
+    if misfit:
+        raise ResultFileError(path, f"mechc did not write it (its {misfit})")
     common = (P, arrays["Phi"], arrays["valid"], names["point_names"], names["drive_names"],
               arrays["wheel_angles"], names["wheel_names"])
     if not batch:
@@ -376,6 +384,33 @@ def read_result(path: str | Path) -> Result | DesignResults:
     params = {n: table[:, i] for i, n in enumerate(pnames)}
     return DesignResults(*common, params, structure, meta,
                          path="one-by-one" if "path_reason" in meta else "vectorised")
+
+
+def _misfit(arrays: dict[str, np.ndarray], lead: tuple[int, ...], drives: int, wheels: int,
+            points: int) -> str | None:
+    """What of a result file's arrays does not fit its `P` (``lead``: its shape before the
+    points, (samples,) or (designs, samples)) and its names, or None: a file that mechc did
+    not write whole must not load into a Result that fails later."""
+    designs, samples = lead[:-1], lead[-1]
+    want = {"Phi": ((*designs, drives + 1, samples), "f"), "valid": (lead, "b"),
+            "wheel_angles": ((*lead, wheels), "f")}
+    if "B" in arrays:
+        want["B"] = ((arrays["B"].shape[:1] or (-1,)) + (points,), "iub")
+    if "D" in arrays:
+        want["D"] = ((*designs, points, points), "f")
+    for k in ("S", "I", "W"):
+        if k in arrays:
+            want[k] = (arrays[k].shape if arrays[k].ndim == 2 else (-1, -1), "iufb")
+    if "param_names" in arrays:
+        want["params"] = ((*designs, len(arrays["param_names"])), "f")
+    for k, (shape, kinds) in want.items():
+        a = arrays.get(k)
+        if a is None and k == "params":
+            continue
+        if a is None or a.shape != shape or a.dtype.kind not in kinds:
+            got = "no array" if a is None else f"shape {a.shape}, {a.dtype}"
+            return f"`{k}` has {got}, not shape {shape} as its `P` and names say"
+    return None
 
 
 def _names(names, most: int = 8) -> str:

@@ -135,3 +135,50 @@ def test_a_closed_standard_output_leaves_the_descriptor_to_no_file(tmp_path):
     subprocess.run([sys.executable, "-m", "mechc", "run", str(FOURBAR), "-q", "-o", str(ref)],
                    check=True, env=_env(), timeout=120)
     assert out.read_bytes() == ref.read_bytes()
+
+
+# ---- a result file whose arrays do not fit together -----------------------------------------
+
+
+def _tampered(tmp_path: Path, batch: bool) -> list[tuple[str, str, Path]]:
+    import mechc
+
+    if batch:
+        m = mechc.load(ROOT / "examples" / "belt_drive.mech")
+        r = m.simulate(steps=5, params={"r1": [15, 16]})
+    else:
+        r = mechc.load(FOURBAR).simulate(steps=5)
+    good = tmp_path / "good.npz"
+    r.save(good)
+    import numpy as np
+
+    with np.load(good, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    out = []
+    for key in arrays:
+        if key == "metadata":
+            continue
+        for how, value in [("a scalar", np.array(1.0)), ("text", np.array("x")),
+                           ("a wrong shape", np.zeros((2, 3, 4, 5))),
+                           ("one sample less", arrays[key][..., :-1])]:
+            path = tmp_path / f"{key}-{len(out)}.npz"
+            np.savez(path, **{**arrays, key: value})
+            out.append((key, how, path))
+    return out
+
+
+@pytest.mark.parametrize("batch", [False, True], ids=["result", "batch"])
+def test_a_result_file_whose_arrays_do_not_fit_is_a_result_file_error(tmp_path, batch):
+    import mechc
+
+    for key, how, path in _tampered(tmp_path, batch):
+        try:
+            r = mechc.load_result(path)
+        except mechc.ResultFileError:
+            continue
+        except Exception as exc:
+            pytest.fail(f"`{key}` as {how}: {type(exc).__name__}: {exc}")
+        try:  # what was read must work as a result read back does
+            repr(r), r._repr_html_(), r.to_xarray(), getattr(r, "times", None)
+        except Exception as exc:
+            pytest.fail(f"`{key}` as {how} was read, then: {type(exc).__name__}: {exc}")
