@@ -182,3 +182,28 @@ def test_a_result_file_whose_arrays_do_not_fit_is_a_result_file_error(tmp_path, 
             repr(r), r._repr_html_(), r.to_xarray(), getattr(r, "times", None)
         except Exception as exc:
             pytest.fail(f"`{key}` as {how} was read, then: {type(exc).__name__}: {exc}")
+
+
+# ---- animations at the edges of their options ------------------------------------------------
+
+
+def test_a_gif_slower_than_its_format_holds_is_written_at_its_longest_delay(tmp_path):
+    """A GIF frame's delay is 16 bits of hundredths of a second (655.35 s at most): --fps
+    0.001 was an OverflowError from Pillow, exit 70."""
+    from PIL import Image
+
+    import mechc
+
+    r = mechc.load(FOURBAR).simulate(steps=4)
+    out = tmp_path / "slow.gif"
+    r.animate(out, fps=0.001, frames=2)
+    with Image.open(out) as im:
+        delays = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            delays.append(im.info["duration"])
+    assert delays == [655350, 655350]
+    proc = subprocess.run([sys.executable, "-m", "mechc", "animate", str(FOURBAR), "--fps",
+                           "0.0001", "--frames", "2", "-o", str(tmp_path / "cli.gif")],
+                          capture_output=True, text=True, env=_env(), timeout=120)
+    assert proc.returncode == 0, proc.stderr

@@ -124,9 +124,10 @@ def _indexed(index: np.ndarray, palette: list[int]):
 def _gif_delays(frames: int, fps: float) -> list[int]:
     """Each frame's delay in hundredths of a second (GIF's unit), so that the average is
     exactly 1/fps: 30 fps is 3, 3, 4, 3, 3, 4, ... At least 2, since browsers show shorter
-    delays as 10 (a GIF plays at most 50 frames per second)."""
+    delays as 10 (a GIF plays at most 50 frames per second), and at most 65,535 (655.35 s, the
+    16 bits a GIF has for it: slower than about 0.0015 fps, each frame is shown that long)."""
     edges = [round(k * 100.0 / fps) for k in range(frames + 1)]
-    return [max(2, b - a) for a, b in itertools.pairwise(edges)]
+    return [min(65535, max(2, b - a)) for a, b in itertools.pairwise(edges)]
 
 
 def write_gif(scene: Scene, indices: Indices, path: Path, fps: float, loop: int,
