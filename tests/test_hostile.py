@@ -207,3 +207,28 @@ def test_a_gif_slower_than_its_format_holds_is_written_at_its_longest_delay(tmp_
                            "0.0001", "--frames", "2", "-o", str(tmp_path / "cli.gif")],
                           capture_output=True, text=True, env=_env(), timeout=120)
     assert proc.returncode == 0, proc.stderr
+
+
+# ---- the output must never be the input ------------------------------------------------------
+
+
+@pytest.mark.parametrize("command, name, extra", [
+    ("run", "m.npz", []), ("run", "m.csv", ["--format", "csv"]),
+    ("graph", "m.png", ["-o", "m.png"]), ("animate", "m.gif", ["--frames", "2"]),
+    ("run", "m.npz", ["-o", "m.npz"]), ("run", "link.npz", ["-o", "m.npz"])])
+def test_the_output_is_never_the_input_file(tmp_path, command, name, extra):
+    """A `.mech` file named with an output's suffix (`m.npz`): the default output name, or
+    -o, is the source itself, which was replaced by the result (exit 0)."""
+    source = FOURBAR.read_bytes()
+    (tmp_path / "m.npz" if name == "link.npz" else tmp_path / name).write_bytes(source)
+    if name == "link.npz":
+        (tmp_path / name).symlink_to("m.npz")
+    for real in tmp_path.iterdir():
+        if not real.is_symlink():
+            break
+    proc = subprocess.run([sys.executable, "-m", "mechc", command, name, *extra],
+                          capture_output=True, text=True, env=_env(), cwd=tmp_path,
+                          timeout=120)
+    assert real.read_bytes() == source, "the mechanism's file was overwritten"
+    assert proc.returncode == 2, proc.stderr
+    assert "is the input file" in proc.stderr and "Traceback" not in proc.stderr

@@ -494,9 +494,19 @@ def simulate_or_report(args: argparse.Namespace, result: CompileResult, model: M
 
 def output_problem(args: argparse.Namespace, out: Path) -> int | None:
     """Report (M0702) why ``out`` cannot be written, before any work is done, and return the
-    exit code; None when it looks writable."""
+    exit code; None when it looks writable. An output that is the input file itself (a
+    `.mech` file named `m.npz`, or -o naming it) is a usage error: the source is never
+    replaced by what was made from it."""
     from ..runtime.files import check_writable
 
+    source = getattr(args, "file", "-")
+    try:
+        same = source != "-" and os.path.samefile(source, out)
+    except (OSError, ValueError):  # (no output there yet: nothing to overwrite)
+        same = False
+    if same:
+        return usage(f"`{out}` is the input file: writing the output there would replace "
+                     f"the mechanism's source; name another output with -o")
     problem = check_writable(out)
     if problem is None:
         return None
