@@ -88,7 +88,11 @@ def _leave(code: int) -> None:
     interpreter's tear-down of every module and object, some 20 ms that nobody waits for, is
     skipped. Every file mechc writes is complete and closed before the command returns (the
     atomic writer syncs and renames it), so there is nothing left for the tear-down to do.
-    ``MECHC_FULL_EXIT=1`` keeps the ordinary exit (for profilers and leak checkers)."""
+    ``MECHC_FULL_EXIT=1`` keeps the ordinary exit (for profilers and leak checkers). The
+    command's work and its exit code are settled by now: an interrupt or a SIGTERM during the
+    exit handlers (a cache being written) is ignored, not a traceback from inside one."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
         try:

@@ -232,3 +232,24 @@ def test_the_output_is_never_the_input_file(tmp_path, command, name, extra):
     assert real.read_bytes() == source, "the mechanism's file was overwritten"
     assert proc.returncode == 2, proc.stderr
     assert "is the input file" in proc.stderr and "Traceback" not in proc.stderr
+
+
+# ---- an interrupt while the command ends -----------------------------------------------------
+
+
+def test_an_interrupt_while_the_exit_handlers_run_is_no_traceback():
+    """The caches write themselves in exit handlers, after the command's work: a Ctrl-C
+    there was 'Exception ignored in atexit callback' and a KeyboardInterrupt traceback."""
+    code = ("import atexit, os, signal, time\n"
+            "from mechc import _entry\n"
+            "def late():\n"
+            "    os.kill(os.getpid(), signal.SIGINT)\n"
+            "    time.sleep(0.2)\n"
+            "atexit.register(late)\n"
+            "print('done')\n"
+            "_entry._leave(0)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=_env(), timeout=60)
+    assert proc.stdout == "done\n"
+    assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr, proc.stderr
+    assert proc.returncode == 0
