@@ -253,3 +253,15 @@ def test_an_interrupt_while_the_exit_handlers_run_is_no_traceback():
     assert proc.stdout == "done\n"
     assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr, proc.stderr
     assert proc.returncode == 0
+
+
+def test_plan_json_and_format_text_disagree():
+    """`plan --json --format text` printed JSON, silently taking one of the two."""
+    proc = subprocess.run([sys.executable, "-m", "mechc", "plan", "--json", "--format",
+                           "text", str(FOURBAR)], capture_output=True, text=True, env=_env(),
+                          timeout=60)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert "--json" in proc.stderr and "--format text" in proc.stderr
+    both = subprocess.run([sys.executable, "-m", "mechc", "plan", "--json", "--format", "json",
+                           str(FOURBAR)], capture_output=True, text=True, env=_env(), timeout=60)
+    assert both.returncode == 0 and both.stdout.startswith("{")

@@ -18,9 +18,17 @@ from .common import (
     add_param_option,
     add_root_option,
     planned,
+    usage,
 )
 
 __all__ = ["add_parser", "run"]
+
+
+class _Implicit(str):
+    """--format's default, told from a `--format text` that was given (a plain str)."""
+
+
+_TEXT = _Implicit("text")
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -36,6 +44,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                       help="a `.mech` file (`-`: standard input, called `<stdin>`)")
     add_mechanism_option(plan)
     add_format_option(plan, "the plan")
+    plan.set_defaults(format=_TEXT)  # (so that `--json --format text` is told from `--json`)
     # the older spelling of `--format json`: kept working, hidden from --help
     plan.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     add_param_option(plan)
@@ -46,6 +55,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     if args.json:
+        if args.format == "text" and args.format is not _TEXT:
+            return usage("`--json` and `--format text` disagree: `--json` is the older "
+                         "spelling of `--format json`; give one of them")
         print("mechc: note: `plan --json` is now `plan --format json` (the same spelling as "
               "`check`); --json will be removed", file=sys.stderr)
         args.format = "json"
