@@ -380,7 +380,7 @@ def test_a_render_that_fails_half_way_leaves_no_file(fourbar, tmp_path, monkeypa
     (["--frame", "t=2"], "outside the simulated time, 0 to 1 s"),
     (["--size", "big"], "is not WIDTHxHEIGHT"),
     (["--size", "8x8"], "16 to 8192 pixels"),
-    (["--fps", "0"], "--fps must be more than 0"),
+    (["--fps", "0"], "--fps must be at least 0.001"),
     (["--frames", "0"], "--frames must be at least 1"),
     (["--frames", "400"], "more than the 360 samples simulated: pass --steps 400"),
     (["--trace", "Q"], "--trace: no point `Q` in `fourbar`"),
@@ -458,6 +458,7 @@ def test_the_cli_defaults_are_the_runtimes():
     assert animatecmd.DEFAULT_DPI == anim.DEFAULT_DPI
     assert animatecmd.MAX_DEFAULT_FRAMES == anim.MAX_DEFAULT_FRAMES
     assert animatecmd.MIN_PLAY_SECONDS == anim.MIN_PLAY_SECONDS
+    assert animatecmd.MIN_FPS == anim.MIN_FPS
     assert animatecmd.MAX_PLAY_SECONDS == anim.MAX_PLAY_SECONDS
     assert animatecmd.ANIMATIONS == anim.ANIMATION_FORMATS
     assert animatecmd.STILLS == anim.STILL_FORMATS

@@ -193,7 +193,7 @@ def test_result_methods_check_their_arguments(one, batch, tmp_path):
         one.plot(t="a")
     with pytest.raises(ValueError, match="t must be a finite time"):
         one.plot(t=math.nan)
-    with pytest.raises(ValueError, match="fps must be positive"):
+    with pytest.raises(ValueError, match="fps must be at least"):
         one.animate(fps=-1)
     with pytest.raises(ValueError, match="loop must be 0"):
         one.animate(loop=-2)

@@ -204,7 +204,7 @@ def test_a_gif_slower_than_its_format_holds_is_written_at_its_longest_delay(tmp_
             delays.append(im.info["duration"])
     assert delays == [655350, 655350]
     proc = subprocess.run([sys.executable, "-m", "mechc", "animate", str(FOURBAR), "--fps",
-                           "0.0001", "--frames", "2", "-o", str(tmp_path / "cli.gif")],
+                           "0.001", "--frames", "2", "-o", str(tmp_path / "cli.gif")],
                           capture_output=True, text=True, env=_env(), timeout=120)
     assert proc.returncode == 0, proc.stderr
 
@@ -265,3 +265,20 @@ def test_plan_json_and_format_text_disagree():
     both = subprocess.run([sys.executable, "-m", "mechc", "plan", "--json", "--format", "json",
                            str(FOURBAR)], capture_output=True, text=True, env=_env(), timeout=60)
     assert both.returncode == 0 and both.stdout.startswith("{")
+
+
+@pytest.mark.parametrize("fps", ["1e-320", "1e-300", "0.0009"])
+def test_an_fps_too_small_to_play_is_a_usage_error(tmp_path, fps):
+    """--fps 1e-320 (positive, finite) was an OverflowError from the GIF's delays (exit 70),
+    and an HTML page said it played for `inf s`."""
+    import mechc
+
+    for suffix in ("gif", "html"):
+        proc = subprocess.run([sys.executable, "-m", "mechc", "animate", str(FOURBAR), "--fps",
+                               fps, "--frames", "2", "-o", str(tmp_path / f"a.{suffix}")],
+                              capture_output=True, text=True, env=_env(), timeout=120)
+        assert proc.returncode == 2, proc.stderr
+        assert "--fps must be at least 0.001" in proc.stderr
+    r = mechc.load(FOURBAR).simulate(steps=4)
+    with pytest.raises(ValueError, match="fps"):
+        r.animate(tmp_path / "api.gif", fps=float(fps), frames=2)

@@ -45,6 +45,7 @@ __all__ = ["add_parser", "run"]
 # The defaults of runtime/draw/ (scene.py and the writers), repeated here so that building the
 # parser loads neither numpy nor matplotlib (tests/test_animate.py checks that they agree).
 DEFAULT_FPS = 30.0
+MIN_FPS = 0.001
 DEFAULT_SIZE = (640, 480)
 DEFAULT_DPI = 100.0
 MIN_PLAY_SECONDS = 2.0
@@ -121,7 +122,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 #: the numeric options and their bounds (--steps and --duration are `common.sampling_usage`'s)
 NUMBERS = (
-    Number("--fps", False, 0, 1000, above=True),
+    Number("--fps", False, MIN_FPS, 1000),
     Number("--frames", True, 1, 50_000_000),
     Number("--dpi", False, 0, 2400, above=True),
     # (a GIF stores its loop count in 16 bits)

@@ -23,6 +23,7 @@ from .scene import (
     DEFAULT_DPI,
     DEFAULT_FPS,
     DEFAULT_SIZE,
+    MIN_FPS,
     Progress,
     ResultLike,
     default_frames,
@@ -73,8 +74,9 @@ def _indices(result: ResultLike, frames: int | None, fps: float):
 
 
 def _check_timing(fps: float, loop: int) -> None:
-    if not fps > 0:
-        raise ValueError(f"fps must be positive, not {fps}")
+    if not MIN_FPS <= fps < float("inf"):  # (slower is no animation, and no GIF delay holds)
+        raise ValueError(f"fps must be at least {MIN_FPS:g} (a frame every "
+                         f"{1 / MIN_FPS:g} s) and finite, not {fps}")
     if loop < 0:
         raise ValueError(f"loop must be 0 (for ever) or a number of plays, not {loop}")
 

@@ -28,6 +28,7 @@ __all__ = [
     "DEFAULT_SIZE",
     "MAX_DEFAULT_FRAMES",
     "MAX_PLAY_SECONDS",
+    "MIN_FPS",
     "MIN_PLAY_SECONDS",
     "Add",
     "Indices",
@@ -51,6 +52,8 @@ __all__ = [
 DEFAULT_SIZE = (640, 480)
 DEFAULT_DPI = 100.0
 DEFAULT_FPS = 30.0
+#: The slowest an animation plays: a frame every 1,000 s (a GIF holds a frame 655.35 s at most)
+MIN_FPS = 0.001
 #: Without ``frames``, an animation plays the simulated time at its fps, but for at least
 #: MIN_PLAY_SECONDS (a motion of one second gets 60 frames at 30 fps, half speed) and at most
 #: MAX_PLAY_SECONDS, with at most MAX_DEFAULT_FRAMES frames and never more than the samples
