@@ -35,8 +35,10 @@ def test_a_parser_cache_with_flipped_bits_is_not_used(tmp_path, monkeypatch):
     want = _parser(monkeypatch, tmp_path).parse(text)  # (builds and writes the cache)
     (path,) = (tmp_path / "mechc").glob("parser-*")
     good = path.read_bytes()
-    step = max(1, len(good) // 300)
-    for i in range(16, len(good), step):  # one bit flipped at a time, all through the file
+    # one bit flipped at a time at 24 places through the file (each is a rebuild, ~0.1 s; the
+    # checksum is what is tested, not where the damage lands)
+    step = max(1, len(good) // 24)
+    for i in range(16, len(good), step):
         damaged = bytearray(good)
         damaged[i] ^= 1 << (i % 8)
         path.write_bytes(damaged)
