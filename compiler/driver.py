@@ -12,7 +12,7 @@ import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from . import ast
 from .checks import check_model
@@ -22,10 +22,12 @@ from .imports import FileUnit
 from .instance import annotate_parts
 from .lower import ConstraintGraph, lower
 from .model import Model
-from .overrides import Setting, apply_settings
 from .resolve import Resolver
 from .rigidity import Mobility, analyze_rigidity
 from .source import SourceMap, Span
+
+if TYPE_CHECKING:  # (the settings' module is read only when a run has --param)
+    from .overrides import Setting
 
 __all__ = ["Analysis", "CompileResult", "Roots", "Session", "compile_file", "compile_text",
            "resolve_design"]
@@ -161,6 +163,8 @@ class Session:
         self.files.append(result)
         if params and unit.module is not None:
             result.settings = tuple(params)
+            from .overrides import apply_settings
+
             result.settings_target = apply_settings(unit, params, mechanism, self.resolver)
             if self.diagnostics.error_count > before:  # a setting went nowhere: stop here
                 result.errors = self.diagnostics.error_count - before

@@ -68,7 +68,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from ..compiler import Session
-    from ..compiler.overrides import parse_settings
     from ..compiler.render import print_diagnostics, render_json
 
     named = [p for p in args.paths if p != "-"]
@@ -87,8 +86,11 @@ def run(args: argparse.Namespace) -> int:
                      "--param it has nothing to choose (check reports every mechanism)")
     session = Session(import_roots(args, named + (["."] if stdin else [])))
     data = read_stdin(args, session.sources, session.diagnostics) if stdin else None
-    settings = parse_settings(args.param, session.sources, session.diagnostics) \
-        if args.param else []
+    settings = []
+    if args.param:  # (the settings' module is read only then)
+        from ..compiler.overrides import parse_settings
+
+        settings = parse_settings(args.param, session.sources, session.diagnostics)
     if not args.param:
         session.add_files(files)
         if data is not None:

@@ -281,13 +281,16 @@ def compile_one(args: argparse.Namespace,
     folder) with the --param settings; print its diagnostics; return (result, the chosen
     Analysis, or None when there are errors and ``need_ok``)."""
     from ..compiler import Session
-    from ..compiler.overrides import parse_settings
     from ..compiler.render import print_diagnostics
 
     stdin = args.file == "-"
     session = Session(import_roots(args, ["." if stdin else args.file]))
     params = getattr(args, "param", None) or []
-    settings = parse_settings(params, session.sources, session.diagnostics) if params else []
+    settings = []
+    if params:  # (the settings' module is read only then)
+        from ..compiler.overrides import parse_settings
+
+        settings = parse_settings(params, session.sources, session.diagnostics)
     if not session.diagnostics.has_errors:
         if stdin:
             data = read_stdin(args)
