@@ -555,3 +555,21 @@ def test_golden_output(name, monkeypatch):
 
 def test_no_stray_golden_files():
     assert sorted(p.stem for p in GOLDEN.glob("*.txt")) == sorted(GOLDEN_CASES)
+
+
+# ---- -o that cannot name a file ------------------------------------------------------------
+
+@pytest.mark.parametrize("command, name", [
+    ("run", "x.npz/"), ("run", ".npz"), ("run", ""), ("run", "   "),
+    ("graph", "g.png/"), ("graph", ".svg"),
+    ("animate", "a.gif/"), ("animate", ".gif"),
+])
+def test_an_output_that_names_no_file_is_a_usage_error(command, name, tmp_path, monkeypatch,
+                                                       capsys):
+    """`Path` would drop the `/` of `x.npz/` (writing a file `x.npz`) and read `.npz` as a name
+    without a suffix; -o is judged as the user wrote it."""
+    monkeypatch.chdir(tmp_path)
+    assert main([command, str(EXAMPLES / "fourbar.mech"), "-o", name]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mechc: error: -o") and len(err.splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == []

@@ -27,6 +27,7 @@ from .common import (
     add_root_option,
     add_sampling_options,
     numbers_usage,
+    output_name_usage,
     report_output_error,
     run_setup,
     sampling_usage,
@@ -181,6 +182,9 @@ def run(args: argparse.Namespace) -> int:
         t_still = parse_time(args.frame)
         if t_still is None:
             return usage(f"--frame `{args.frame}` is not a time: write e.g. `t=0.25` (s)")
+    bad_name = output_name_usage(args.output)
+    if bad_name is not None:
+        return bad_name
     if args.output is None and args.file == "-":
         return usage("`mechc animate -` reads the file from standard input and needs -o OUT "
                      "to name the animation (.gif, .mp4 or .html; with --frame, .png or .svg)")

@@ -496,6 +496,23 @@ def simulate_or_report(args: argparse.Namespace, result: CompileResult, model: M
 # ---- the output: its problems are the user's environment, not a bug -------------------------
 
 
+def output_name_usage(text: str | None) -> int | None:
+    """A usage error (its exit code) for an -o that cannot name a file, before it becomes a
+    Path (which drops a trailing `/` and reads `.npz` as a name without a suffix): empty, ending
+    in a separator (a folder), or only a suffix. None when it can (or when there is no -o)."""
+    if text is None:
+        return None
+    if not text.strip():
+        return usage("-o needs a file name")
+    if text.endswith(("/", os.sep)):
+        return usage(f"-o `{text}` ends in `/`, so it names a folder: name a file in it, "
+                     f"e.g. `{text}result` with the suffix you want")
+    name = Path(text).name
+    if name.startswith(".") and Path(name).suffix == "":
+        return usage(f"-o `{text}` is only a suffix: name the file, e.g. `result{name}`")
+    return None
+
+
 def output_problem(args: argparse.Namespace, out: Path) -> int | None:
     """Report (M0702) why ``out`` cannot be written, before any work is done, and return the
     exit code; None when it looks writable. An output that is the input file itself (a

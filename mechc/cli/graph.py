@@ -20,6 +20,7 @@ from .common import (
     add_param_option,
     add_root_option,
     compile_one,
+    output_name_usage,
     output_problem,
     report_output_error,
     usage,
@@ -53,6 +54,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    bad_name = output_name_usage(args.output)
+    if bad_name is not None:
+        return bad_name
     if args.output is None and args.file == "-":
         return usage("`mechc graph -` reads the file from standard input and needs -o OUT "
                      "(.png or .svg) to name the picture")

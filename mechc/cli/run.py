@@ -22,6 +22,7 @@ from .common import (
     add_param_option,
     add_root_option,
     add_sampling_options,
+    output_name_usage,
     report_output_error,
     run_setup,
     sampling_usage,
@@ -116,6 +117,9 @@ def _output(args: argparse.Namespace) -> tuple[Path, str] | int:
     default name is the file's with the format's suffix, in the current folder. A usage error
     (its exit code) when they disagree, or when there is no name to take (standard input)."""
     suffixes = {".npz": "npz", ".csv": "csv"}
+    bad_name = output_name_usage(args.output)
+    if bad_name is not None:
+        return bad_name
     if args.output is None:
         if args.file == "-":
             return usage("`mechc run -` reads the file from standard input and needs -o OUT "
