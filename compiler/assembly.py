@@ -33,28 +33,16 @@ def _overflow(expr: tuple, t: float) -> str | None:
     nothing overflows (the schedule left a function's domain instead)."""
     import numpy as np
 
-    from .law import _apply, _children
+    from .law import walk_law
 
-    done: dict[int, object] = {}
-    stack: list[tuple[tuple, bool]] = [(expr, False)]
     with np.errstate(all="ignore"):
-        while stack:
-            node, ready = stack.pop()
-            if id(node) in done:
-                continue
-            kids = _children(node)
-            if not ready and kids:
-                stack.append((node, True))
-                stack.extend((k, False) for k in kids if id(k) not in done)
-                continue
-            args = [done[id(k)] for k in kids]
-            value = float(np.asarray(_apply(np, node, args, np.asarray(t, float))).ravel()[0])
+        for node, args, got in walk_law(expr, np.asarray(t, float)):
+            value = float(np.asarray(got).ravel()[0])
             finite_in = all(np.isfinite(np.asarray(a, float)).all() for a in args)
             if math.isinf(value) and finite_in and node[0] != "const":
                 if node[0] == "fn":
                     return f"`{node[1]}` of {fmt(float(np.asarray(args[0]).ravel()[0]))}"
                 return _OPS.get(node[0], f"`{node[0]}`") + " in the schedule"
-            done[id(node)] = value
     return None
 
 

@@ -13,6 +13,7 @@ Ops: ``("const", v)``, ``("t",)``, ``("neg", a)``, ``("add"|"sub"|"mul"|"div"|"p
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import sys
 from collections.abc import Iterator
@@ -20,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 __all__ = ["FUNCTIONS", "MAX_LAW_DEPTH", "DriveLaw", "evaluate_law", "json_room", "law_depth",
-           "law_from_json", "law_to_json", "recursion_room"]
+           "law_from_json", "law_to_json", "recursion_room", "walk_law"]
 
 #: The deepest law a drive may have (``M0413``): two chains of the parser's 2 000 terms, one
 #: inside the other's brackets. Walks over laws keep their own stacks; only the JSON of a plan
@@ -68,24 +69,34 @@ class DriveLaw:
 def evaluate_law(expr: tuple, t):
     """Evaluate a law expression with numpy at times ``t`` (an array).
 
-    The walk keeps its own stack, so a law as deep as the parser allows (a chain of 2 000
-    terms folds to a tree 2 000 deep) needs no Python recursion."""
+    The walk (:func:`walk_law`) keeps its own stack, so a law as deep as the parser allows (a
+    chain of 2 000 terms folds to a tree 2 000 deep) needs no Python recursion."""
+    import numpy as np
+
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        (_, _, value), = collections.deque(walk_law(expr, t), maxlen=1)  # (expr's, the last)
+    return value
+
+
+def walk_law(expr: tuple, t) -> Iterator[tuple[tuple, list[Any], Any]]:
+    """Evaluate ``expr`` at times ``t`` bottom up, each node once, yielding (node, its operands'
+    values, its value); the last is ``expr``'s own. numpy's error state is the caller's."""
     import numpy as np
 
     done: dict[int, Any] = {}  # id(node) -> its value, for the nodes evaluated so far
     stack: list[tuple[tuple, bool]] = [(expr, False)]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        while stack:
-            node, ready = stack.pop()
-            if id(node) in done:
-                continue
-            kids = _children(node)
-            if not ready and kids:
-                stack.append((node, True))
-                stack.extend((k, False) for k in kids if id(k) not in done)
-                continue
-            done[id(node)] = _apply(np, node, [done[id(k)] for k in kids], t)
-    return done[id(expr)]
+    while stack:
+        node, ready = stack.pop()
+        if id(node) in done:
+            continue
+        kids = _children(node)
+        if not ready and kids:
+            stack.append((node, True))
+            stack.extend((k, False) for k in kids if id(k) not in done)
+            continue
+        args = [done[id(k)] for k in kids]
+        done[id(node)] = value = _apply(np, node, args, t)
+        yield node, args, value
 
 
 def _children(node: tuple) -> list[tuple]:
