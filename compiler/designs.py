@@ -23,6 +23,7 @@ from . import ast
 from .checks import SKETCH_RANGE
 from .definitions import deep_enough
 from .diagnostics import Diagnostic
+from .instance import part_unit
 from .model import DriveKind, Model
 from .units import LENGTH_UNITS, unit_factor
 from .values import dotted_name
@@ -548,13 +549,6 @@ def _part(ev: _Designs, name: str) -> _Designs:
     return child
 
 
-def _unit_of(part: ast.Mechanism) -> str:
-    for s in part.body:
-        if isinstance(s, ast.Units) and s.unit.name in LENGTH_UNITS:
-            return s.unit.name
-    return "mm"
-
-
 def _trig(angle):
     if isinstance(angle, float):  # as the resolver's Placement computes it for one design
         return math.cos(angle), math.sin(angle)
@@ -577,7 +571,7 @@ def _instance(ev: _Designs, u: ast.UseDecl) -> _Designs:
             child.local[name.name] = s
     child.memo, child.active = {}, set()
     child.over = {}
-    _setup_parts(child, _unit_of(part), part,
+    _setup_parts(child, part_unit(part), part,
                  {k[len(pre):]: v for k, v in ev.params.items() if k.startswith(pre)}, ev)
     scale = LENGTH_UNITS[child.unit] / LENGTH_UNITS[ev.unit]
     child.to_top = ev.to_top * scale

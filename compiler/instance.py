@@ -37,7 +37,7 @@ from .suggest import closest
 from .units import ANGLE, LENGTH, LENGTH_UNITS
 from .values import EvalFail, Vec, dotted_name, fmt
 
-__all__ = ["Instance", "Instancing", "Placement", "annotate_parts"]
+__all__ = ["Instance", "Instancing", "Placement", "annotate_parts", "part_unit"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,7 +89,8 @@ class Instance:
     wheels: dict[int, int] = field(default_factory=dict)  # part wheel -> outer wheel
 
 
-def _part_unit(part: ast.Mechanism) -> str:
+def part_unit(part: ast.Mechanism) -> str:
+    """The length unit a part's own `units` statement sets (default mm)."""
     for s in part.body:
         if isinstance(s, ast.Units) and s.unit.name in LENGTH_UNITS:
             return s.unit.name
@@ -243,7 +244,7 @@ class Instancing(ModelBuilder):
                     break
         if not changed:
             return
-        unit = _part_unit(part)
+        unit = part_unit(part)
         b, n1, n2, d_here, d_own = changed[0]
         more = f" (and {len(changed) - 1} more link{'s' * (len(changed) > 2)})" \
             if len(changed) > 1 else ""
@@ -277,7 +278,7 @@ class Instancing(ModelBuilder):
             return None
         if not all(math.isfinite(x) for x in (dx, dy, angle)):
             return None
-        scale = LENGTH_UNITS[_part_unit(part)] / LENGTH_UNITS[self.unit]
+        scale = LENGTH_UNITS[part_unit(part)] / LENGTH_UNITS[self.unit]
         return Placement(dx, dy, angle, u.mirror, scale)
 
     def _arguments(self, u: ast.UseDecl, part: ast.Mechanism, part_file: FileUnit,
