@@ -27,7 +27,7 @@ from .common import (
     add_root_option,
     add_sampling_options,
     numbers_usage,
-    output_name_usage,
+    output_path,
     report_output_error,
     run_setup,
     sampling_usage,
@@ -182,14 +182,10 @@ def run(args: argparse.Namespace) -> int:
         t_still = parse_time(args.frame)
         if t_still is None:
             return usage(f"--frame `{args.frame}` is not a time: write e.g. `t=0.25` (s)")
-    bad_name = output_name_usage(args.output)
-    if bad_name is not None:
-        return bad_name
-    if args.output is None and args.file == "-":
-        return usage("`mechc animate -` reads the file from standard input and needs -o OUT "
-                     "to name the animation (.gif, .mp4 or .html; with --frame, .png or .svg)")
-    out = Path(args.output) if args.output else \
-        Path(Path(args.file).stem + (".png" if t_still is not None else ".gif"))
+    out = output_path(args, ".png" if t_still is not None else ".gif",
+                      "to name the animation (.gif, .mp4 or .html; with --frame, .png or .svg)")
+    if isinstance(out, int):
+        return out
     suffix = out.suffix.lower()
     if t_still is not None:
         if suffix not in STILLS:

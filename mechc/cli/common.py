@@ -496,6 +496,21 @@ def simulate_or_report(args: argparse.Namespace, result: CompileResult, model: M
 # ---- the output: its problems are the user's environment, not a bug -------------------------
 
 
+def output_path(args: argparse.Namespace, default_suffix: str, names: str) -> Path | int:
+    """The file -o names, or by default FILE's name with ``default_suffix`` in the current
+    folder; a usage error (its exit code) for an -o that names no file, or for standard input
+    without -o (``names``: what -o would name, e.g. "(.png or .svg) to name the picture")."""
+    bad = output_name_usage(args.output)
+    if bad is not None:
+        return bad
+    if args.output is not None:
+        return Path(args.output)
+    if args.file == "-":
+        return usage(f"`mechc {args.command} -` reads the file from standard input and needs "
+                     f"-o OUT {names}")
+    return Path(Path(args.file).stem + default_suffix)
+
+
 def output_name_usage(text: str | None) -> int | None:
     """A usage error (its exit code) for an -o that cannot name a file, before it becomes a
     Path (which drops a trailing `/` and reads `.npz` as a name without a suffix): empty, ending

@@ -20,7 +20,7 @@ from .common import (
     add_param_option,
     add_root_option,
     compile_one,
-    output_name_usage,
+    output_path,
     output_problem,
     report_output_error,
     usage,
@@ -54,14 +54,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    bad_name = output_name_usage(args.output)
-    if bad_name is not None:
-        return bad_name
-    if args.output is None and args.file == "-":
-        return usage("`mechc graph -` reads the file from standard input and needs -o OUT "
-                     "(.png or .svg) to name the picture")
-    out = Path(args.output) if args.output is not None else \
-        Path(Path(args.file).stem + "-graph.png")
+    out = output_path(args, "-graph.png", "(.png or .svg) to name the picture")
+    if isinstance(out, int):
+        return out
     if out.suffix not in (".png", ".svg"):
         return usage(f"`{out}` must end in .png or .svg")
     if args.file != "-" and not Path(args.file).exists():

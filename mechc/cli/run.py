@@ -22,7 +22,7 @@ from .common import (
     add_param_option,
     add_root_option,
     add_sampling_options,
-    output_name_usage,
+    output_path,
     report_output_error,
     run_setup,
     sampling_usage,
@@ -117,16 +117,12 @@ def _output(args: argparse.Namespace) -> tuple[Path, str] | int:
     default name is the file's with the format's suffix, in the current folder. A usage error
     (its exit code) when they disagree, or when there is no name to take (standard input)."""
     suffixes = {".npz": "npz", ".csv": "csv"}
-    bad_name = output_name_usage(args.output)
-    if bad_name is not None:
-        return bad_name
-    if args.output is None:
-        if args.file == "-":
-            return usage("`mechc run -` reads the file from standard input and needs -o OUT "
-                         "(.npz or .csv) to name the result file")
+    if args.output is None and args.file != "-":
         form = args.format or "npz"
         return Path(Path(args.file).stem + "." + form), form
-    out = Path(args.output)
+    out = output_path(args, "", "(.npz or .csv) to name the result file")
+    if isinstance(out, int):
+        return out
     implied = suffixes.get(out.suffix.lower())
     if implied is None:
         return usage(f"`{out}` must end in .npz or .csv")
