@@ -195,8 +195,9 @@ def _path_dependent(plan: Plan) -> bool:
 
 #: Plans whose samples are independent are solved at most this many (design, sample) pairs at
 #: a time: each step's temporaries then stay in the processor's caches instead of streaming
-#: through memory (a four-bar's 3 M samples: 0.7 s whole, 0.25 s in tiles; bench/write.py),
-#: and every number is the same to the bit (the same operations on the same values).
+#: through memory (a four-bar's 3 M samples: 0.7 s whole, 0.35 s in tiles; 10 000 drag-link
+#: designs × 360: 0.6–1.0 s whole, 0.5 s in tiles), and every number is the same to the bit
+#: (the same operations on the same values).
 TILE = 32768
 
 
@@ -211,22 +212,21 @@ def _independent_samples(plan: Plan) -> bool:
 
 def _solve_tiled(plan: Plan, C: np.ndarray, Phi: np.ndarray,
                  progress: Callable[[float], None] | None) -> RunOutput:
-    """``_solve`` over tiles of designs × samples of about TILE pairs, stitched together: the
-    same positions, validity and first failure of each step as one ``_solve`` of the whole."""
+    """``_solve`` over tiles of designs × samples of about TILE pairs, each writing its part of
+    one position array in place: the same positions, validity and first failure of each step
+    as one ``_solve`` of the whole."""
     D, S, n = C.shape[0], Phi.shape[2], plan.n_points
     ds = min(S, TILE)  # samples per tile: whole runs of samples where they fit
     dd = max(1, TILE // ds)  # designs per tile
-    # (D, S, n, 2), contiguous: the tile's numbers are copied in while they are still in the
-    # caches, and the result file then writes P as it lies, without a copy of its own
-    raw = np.empty((D, S, n, 2))
+    X = np.empty((n, 2, D, S))  # each tile's steps write their part of it in place
     valid = np.empty((D, S), dtype=bool)
     first: dict[int, Failure] = {}  # step -> its first failure (by sample, then design)
     tiles = [(a, b) for a in range(0, D, dd) for b in range(0, S, ds)]
     for k, (a, b) in enumerate(tiles):
         tile_progress = (None if progress is None else
                          (lambda f, k=k: progress((k + f) / len(tiles))))
-        out = _solve(plan, C[a:a + dd], Phi[a:a + dd, :, b:b + ds], tile_progress, False)
-        raw[a:a + dd, b:b + ds] = out.P_raw
+        out = _solve(plan, C[a:a + dd], Phi[a:a + dd, :, b:b + ds], tile_progress, False,
+                     X=X[:, :, a:a + dd, b:b + ds])
         valid[a:a + dd, b:b + ds] = out.valid
         for f in out.failures:
             f = Failure(f.step, f.design + a, f.sample + b, f.cause)
@@ -234,6 +234,7 @@ def _solve_tiled(plan: Plan, C: np.ndarray, Phi: np.ndarray,
             if old is None or (f.sample, f.design) < (old.sample, old.design):
                 first[f.step] = f
     failures = [first[k] for k in sorted(first, key=lambda step: (step != -1, step))]
+    raw = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view, as _solve's
     P = raw
     if failures:
         P = raw.copy()
@@ -252,7 +253,7 @@ def _without_lead_in(out: RunOutput, L: int) -> RunOutput:
 
 def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
            progress: Callable[[float], None] | None, stop_on_failure: bool,
-           skip: int = 0) -> RunOutput:
+           skip: int = 0, X: np.ndarray | None = None) -> RunOutput:
     """Every step of ``plan`` over the (D, drives, S) drive values ``Phi``; the first ``skip``
     samples are a lead-in: failures are looked for after them (and counted from there), a
     numeric block's stop in them (a branch it cannot follow) is its failure at the first
@@ -261,7 +262,8 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
     # Internally each coordinate of each point is one contiguous (D, S) array: X[i, 0], X[i, 1].
     # Every point is written by the ground or by a step (the planner solves them all), so the
     # array need not be filled first.
-    X = np.empty((n, 2, D, S))
+    if X is None:  # (else a tile's part of the whole run's, written in place)
+        X = np.empty((n, 2, D, S))
     for g, (cx, cy) in zip(plan.ground_points, zip(plan.ground_consts[::2],
                                                     plan.ground_consts[1::2])):
         X[g, 0] = C[:, cx, None]
