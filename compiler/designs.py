@@ -21,6 +21,7 @@ import numpy as np
 
 from . import ast
 from .checks import SKETCH_RANGE
+from .declared import Declared, read_constructions
 from .definitions import deep_enough
 from .diagnostics import Diagnostic
 from .instance import part_unit
@@ -49,6 +50,11 @@ class DesignSet:
     #: (D, wheels) each gear's tooth count and module per design (NaN: not a gear)
     teeth: np.ndarray | None = None
     modules: np.ndarray | None = None
+    #: (D,) designs rejected only because their sketch does not assemble (an intersection
+    #: without a solution, and what is built on it): the plan may still run them from what
+    #: they declare (compiler/declared.py), at the samples where they assemble
+    unassembled: np.ndarray | None = None
+    declared: Declared | None = None
 
 
 class _Vec:
@@ -336,11 +342,11 @@ class _Designs:
             else:
                 phi[:, k] = np.broadcast_to(self.eval(sch.value, None, col=True, initial=init),
                                             (D, self.t.shape[0]))
-        why = [""] * D
+        why, codes = [""] * D, [""] * D
+        soft, hard = np.zeros(D, dtype=bool), np.zeros(D, dtype=bool)
 
-        codes = [""] * D
-
-        def reject(mask, reason: str, code: str) -> None:
+        def reject(mask, reason: str, code: str, sketch: bool = False) -> None:
+            (soft if sketch else hard)[mask] = True
             for d in np.flatnonzero(mask):
                 if not why[d]:
                     why[d], codes[d] = reason, code
@@ -360,7 +366,7 @@ class _Designs:
             else:
                 why_p = f"the position of `{p.name}` is not a finite number"
                 code_p = "M0404"
-            reject(~np.isfinite(xy[:, i]).all(axis=1), why_p, code_p)
+            reject(~np.isfinite(xy[:, i]).all(axis=1), why_p, code_p, sketch=True)
         # the mechanism's size per design, as sketch_scale (checks.py) takes it for one
         with np.errstate(invalid="ignore"):
             sizes = np.concatenate([np.abs(xy).reshape(D, -1), np.abs(radii)], axis=1)
@@ -376,8 +382,9 @@ class _Designs:
         # every other check that reads a dimension (wheel sizes, meshes, belts, slots) is
         # check_model's own, run per design by check_designs: one set of checks, one order
         valid = np.array([not w for w in why], dtype=bool)
+        unassembled = soft & ~hard
         return DesignSet(xy, radii, initials, phi, valid, tuple(why), tuple(codes), teeth,
-                         modules)
+                         modules, unassembled, read_constructions(self, m, xy))
 
     def _gears(self, reject) -> tuple[np.ndarray, np.ndarray]:
         """Each gear's tooth count and module per design (NaN for a wheel given by its

@@ -42,6 +42,7 @@ import contextlib
 import numpy as np
 
 from .closed_forms import ClosedForms
+from .declared import Declared, fill_declared
 from .model import GROUND, Model
 from .numeric_blocks import NumericBlocks
 from .plan_state import Geometry
@@ -63,10 +64,13 @@ def compile_plan(model: Model) -> Plan:
                 tuple(b.points for b in model.bodies), model.unit)
 
 
-def plan_constants(plan: Plan, model: Model, geometry: Geometry | None = None):
+def plan_constants(plan: Plan, model: Model, geometry: Geometry | None = None,
+                   declared: Declared | None = None):
     """The constant table of ``plan`` for another design (same topology) ``model``, or — with
     ``geometry`` — for many designs at once: a (D, n_consts) array. The plan's topology
-    decisions are taken from ``model``; only the numbers come from ``geometry``."""
+    decisions are taken from ``model``; only the numbers come from ``geometry``, and with
+    ``declared`` (the designs' constructions, compiler/declared.py) the branches their
+    constructions name and the lengths they declare where a design's sketch has none."""
     again = _Planner(model, geometry)
     # designs marked not valid (NaN or huge sketches) give NaN constants here: the runtime
     # skips them, so numpy's warnings about them would only leak internal paths
@@ -81,8 +85,12 @@ def plan_constants(plan: Plan, model: Model, geometry: Geometry | None = None):
     if geometry is None:
         return again.c.values
     D = geometry.xy.shape[0]
-    return np.stack([np.broadcast_to(np.asarray(v, float), (D,)) for v in again.c.values],
-                    axis=1)
+    table = np.empty((D, len(again.c.values)))
+    for k, v in enumerate(again.c.values):
+        table[:, k] = v
+    if declared is not None:
+        fill_declared(plan, table, geometry.xy, declared)
+    return table
 
 
 class _Planner(ClosedForms, NumericBlocks):

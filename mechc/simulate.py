@@ -12,6 +12,7 @@ calls down into this module, not the other way round."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 
@@ -355,8 +356,6 @@ def _rejected(mech, values: dict, d: int, diag: Diagnostic) -> Diagnostic:
 def _design_model(mech, values, d: int, xy=None, radii=None, fields=None) -> Model:
     """Design d's Model: resolved by the compiler, or (``xy``, ``radii``) the file's Model with
     this design's sketch (``fields``: the file's Model's fields, to build it quickly)."""
-    import dataclasses
-
     if xy is None:
         from .compiler.driver import resolve_design
 
@@ -435,15 +434,23 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     plan = mech.plan
     times = sample_times(steps, duration)
     ds = evaluate_designs(mech.model, unit, ast_mech, values, times)
-    C = plan_constants(plan, mech.model, Geometry(ds.xy, ds.radii, ds.initials))
+    C = plan_constants(plan, mech.model, Geometry(ds.xy, ds.radii, ds.initials), ds.declared)
+    # a design whose sketch does not assemble runs from what it declares where the plan's
+    # constants do not need its sketch (compiler/declared.py): solved where it assembles
+    revived = ds.unassembled & np.isfinite(C).all(axis=1) if ds.unassembled is not None \
+        else np.zeros(len(ds.valid), dtype=bool)
+    accepted = ds.valid | revived
     out = run_plan(plan, times, C, phi=ds.phi)
     reasons = {}  # design -> the diagnostic that rejects it
     for d in np.flatnonzero(~ds.valid).tolist():
+        if revived[d] and (out.valid[d].all() or allow_partial and out.valid[d].any()):
+            continue  # kept: every sample, or with allow_partial those where it assembles
         why = ds.why[d]
         reasons[d] = Diagnostic(
             ds.codes[d], f"not a valid mechanism: {why}", mech.model.origin,
             "no sketch for these dimensions")
-    for k, diag in _model_checks(mech, values, ds).items():
+    # (a revived design is checked too, without a pose: its wheels, gears and slots)
+    for k, diag in _model_checks(mech, values, dataclasses.replace(ds, valid=accepted)).items():
         reasons.setdefault(k, diag)
     # a design that fails where the plan cannot take a constant from its sketch (a single
     # run's PlanError: the crank of walker.mech with its three pins at the axle)
@@ -451,7 +458,7 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     for d in np.flatnonzero(ds.valid & ~np.isfinite(C).all(axis=1)).tolist():
         if d in failed:
             reasons.setdefault(d, _another_plan(mech))
-    out.valid &= ds.valid[:, None]
+    out.valid &= accepted[:, None]
     rejected = _settle(mech, out, values, reasons, allow_partial)
     if out.failures and not allow_partial:
         _raise_failure(mech, plan, out, times, values, set(reasons), ds=ds)
