@@ -493,6 +493,10 @@ def _batch(model: Model, out, times, values: dict, sketches: np.ndarray,
         if model.wheels else np.zeros((D, times.shape[0], 0))
     wheels[~out.valid] = np.nan
     structure = structure_matrices(model)
+    unsketched = np.flatnonzero(~np.isfinite(sketches).all(axis=(1, 2)) & out.valid.any(axis=1))
+    if unsketched.size:  # a design kept without a sketch: its first assembled pose instead
+        sketches = sketches.copy()
+        sketches[unsketched] = out.P[unsketched, np.argmax(out.valid[unsketched], axis=1)]
     structure["D"] = np.sqrt(((sketches[:, :, None, :] - sketches[:, None, :, :]) ** 2).sum(-1))
     meta = {"length_unit": model.unit, "source": model.path, "mechanism": model.name,
             "mechc_version": __version__, "steps": int(times.shape[0]), "designs": D,

@@ -1,0 +1,180 @@
+"""Batches keep every state the mechanism has (issue 14): a design whose sketch does not
+assemble is solved wherever it assembles, with the branch its construction names and the
+lengths its file declares, exactly as a numpy closed form with the same branch sign does.
+
+The reference here is written independently of mechc: the crank's angle at each sample, the
+circle–circle intersection about the crank pin and the rocker's pivot, the sign of the branch
+taken from the pick as written.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mechc
+
+FOURBAR = """
+param frame = 60 mm
+param crank = 20 mm
+param coupler = 70 mm
+param rocker = 50 mm
+mechanism f {{
+    ground O2 = (0, 0)
+    ground O4 = (frame, 0)
+    joint A = polar(crank, {start})
+    joint B = intersect(circle({c1}, {r1}), circle({c2}, {r2}), {pick})
+    {extra}
+    link l1 = [O2, A]
+    link l2 = [A, B{on_coupler}]
+    link l3 = [O4, B]
+    drive d rotary at O2 from ground to A {{ {schedule} }}
+}}"""
+
+S = 72
+
+
+def fourbar(start="0 deg", pick="left", order="AB", extra="", on_coupler="",
+            schedule="speed 60 rpm"):
+    c1, r1, c2, r2 = ("A", "coupler", "O4", "rocker") if order == "AB" else \
+        ("O4", "rocker", "A", "coupler")
+    return mechc.loads(FOURBAR.format(start=start, pick=pick, c1=c1, r1=r1, c2=c2, r2=r2,
+                                      extra=extra, on_coupler=on_coupler, schedule=schedule))
+
+
+def designs(n: int, seed: int = 0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return {k: rng.uniform(10, 100, n) for k in ("frame", "crank", "coupler", "rocker")}
+
+
+def reference(p: dict, theta: np.ndarray, side) -> tuple[np.ndarray, np.ndarray]:
+    """B per design and sample: left (side +1) or right (-1) of the directed line A→O4."""
+    f, a, b, c = (p[k][:, None] for k in ("frame", "crank", "coupler", "rocker"))
+    ax, ay = a * np.cos(theta), a * np.sin(theta)
+    dx, dy = f - ax, -ay
+    d2 = dx * dx + dy * dy
+    k = (b * b - c * c + d2) / (2 * d2)
+    with np.errstate(invalid="ignore"):
+        h = np.sqrt(b * b / d2 - k * k) * np.asarray(side, float).reshape(-1, 1)
+    return np.stack([ax + k * dx - h * dy, ay + k * dy + h * dx], axis=-1), \
+        np.stack([ax, ay], axis=-1)
+
+
+def _compare(batch, ref_b, scale=100.0):
+    """The states the reference assembles that mechc keeps (a fraction), after checking that
+    every state mechc keeps is the reference's, to 1e-9 of the size."""
+    ok = np.isfinite(ref_b).all(axis=-1)
+    kept = batch.valid & ok
+    assert np.isfinite(batch.P[batch.valid]).all() and np.isnan(batch.P[~batch.valid]).all()
+    err = np.abs(batch.point("B")[kept] - ref_b[kept]).max(initial=0.0)
+    assert err < 1e-9 * scale
+    # mechc's kernel accepts a tangent pose to 1e-10 of d², the reference's sqrt does not:
+    # a state it keeps that the reference does not is such a pose, and rare
+    assert (batch.valid & ~ok).sum() <= 1e-3 * ok.sum()
+    return kept.sum() / ok.sum()
+
+
+def test_random_fourbars_keep_the_states_the_reference_assembles():
+    """Before: 40 % of them were NaN (the designs whose circles miss at crank angle 0)."""
+    p = designs(300)
+    batch = fourbar().simulate(steps=S, duration=1.0, params=p, allow_partial=True)
+    theta = 2 * np.pi * np.arange(S) / S
+    ref_b, ref_a = reference(p, theta[None, :], 1.0)
+    no_sketch = ~np.isfinite(ref_b[:, 0]).all(axis=1)
+    assert no_sketch.mean() > 0.3  # the case of the issue: many designs without a sketch
+    assert _compare(batch, ref_b) >= 0.99
+    assert batch.valid[no_sketch].any()
+    np.testing.assert_allclose(batch.point("A")[batch.valid], ref_a[batch.valid], atol=1e-9)
+    # the rejected designs are those that assemble at no sample, each with its reason
+    rejected = {r["design"] for r in batch.metadata["invalid_designs"]}
+    assert rejected == set(np.flatnonzero(~batch.valid.any(axis=1)).tolist())
+    assert all(r["code"] == "M0405" for r in batch.metadata["invalid_designs"])
+
+
+@pytest.mark.parametrize("pick, order, side", [("left", "AB", 1.0), ("right", "AB", -1.0),
+                                               ("left", "BA", -1.0), ("right", "BA", 1.0)])
+def test_the_branch_is_the_one_the_construction_names(pick, order, side):
+    """`left` of the first center → the second, as written: the step's own order of the two
+    known points does not matter."""
+    p = designs(120, seed=1)
+    batch = fourbar(pick=pick, order=order).simulate(steps=S, duration=1.0, params=p,
+                                                     allow_partial=True)
+    ref_b, _ = reference(p, 2 * np.pi * np.arange(S)[None, :] / S, side)
+    assert _compare(batch, ref_b) >= 0.99
+
+
+def test_near_picks_the_side_of_the_line_of_centers_its_point_is_on():
+    """`near V` where the circles miss: V's side of A→O4 in the sketch (V is far above the
+    frame: the left of A→O4 where the frame is longer than the crank, else the right)."""
+    p = designs(120, seed=2)
+    left = np.where(p["frame"] > p["crank"], 1.0, -1.0)
+    theta = 2 * np.pi * np.arange(S)[None, :] / S
+    for y, side in ((1000, left), (-1000, -left)):
+        batch = fourbar(pick=f"near (frame / 2, {y})").simulate(steps=S, duration=1.0,
+                                                                params=p, allow_partial=True)
+        ref_b, _ = reference(p, theta, side)
+        assert _compare(batch, ref_b) >= 0.99
+
+
+def test_a_coupler_point_declared_by_two_circles_is_kept():
+    """P = intersect(circle(A, 0.6 coupler), circle(B, 0.7 coupler), left) on the coupler:
+    its place on the link comes from the three lengths, not from a sketch of B."""
+    p = designs(200, seed=3)
+    batch = fourbar(extra="point P = intersect(circle(A, 0.6 * coupler), "
+                          "circle(B, 0.7 * coupler), left)", on_coupler=", P") \
+        .simulate(steps=S, duration=1.0, params=p, allow_partial=True)
+    ref_b, ref_a = reference(p, 2 * np.pi * np.arange(S)[None, :] / S, 1.0)
+    assert _compare(batch, ref_b) >= 0.99
+    b = p["coupler"][:, None]
+    u, v = 0.5 * (0.36 - 0.49 + 1) * b, None
+    v = np.sqrt((0.6 * b) ** 2 - u ** 2)
+    ex, ey = ((ref_b - ref_a) / b[..., None]).transpose(2, 0, 1)
+    ref_p = np.stack([ref_a[..., 0] + u * ex - v * ey, ref_a[..., 1] + u * ey + v * ex], -1)
+    kept = batch.valid
+    assert np.abs(batch.point("P")[kept] - ref_p[kept]).max() < 1e-9 * 100
+
+
+def test_a_point_placed_in_the_sketch_frame_needs_the_sketch():
+    """P = B + (10, 0) says where P is in the sketch's pose, which a design without a sketch
+    does not have: that design is rejected (its reason kept), the others run."""
+    p = {"frame": [60.0, 60.0], "crank": [20.0, 20.0], "coupler": [70.0, 70.0],
+         "rocker": [50.0, 18.0]}
+    mech = fourbar(extra="point P = B + (10, 0)", on_coupler=", P")
+    batch = mech.simulate(steps=S, duration=1.0, params=p, allow_partial=True)
+    assert batch.valid[0].all() and not batch.valid[1].any()
+    (why,) = batch.metadata["invalid_designs"]
+    assert why["design"] == 1 and why["code"] == "M0405"
+    plain = fourbar().simulate(steps=S, duration=1.0, params=p, allow_partial=True)
+    assert plain.valid[1].any() and not plain.valid[1].all()
+
+
+def test_without_allow_partial_a_design_without_a_sketch_is_refused_as_before():
+    """It fails at its sketched angle (sample 0 of a `speed` schedule): the error is its
+    sketch's, naming the design, as before."""
+    p = {"frame": [60.0, 60.0], "crank": [20.0, 20.0], "coupler": [70.0, 70.0],
+         "rocker": [50.0, 18.0]}
+    with pytest.raises(mechc.SimulationError, match=r"design 1 .*has no solution") as e:
+        fourbar().simulate(steps=S, duration=1.0, params=p)
+    assert e.value.diagnostics[0].code == "M0405"
+
+
+def test_a_design_without_a_sketch_that_assembles_at_every_sample_runs():
+    """Sketched at crank angle 0, where its circles miss, but run from 90° to 135°, where
+    they meet: every sample is valid, with or without allow_partial."""
+    p = {"frame": [60.0], "crank": [30.0], "coupler": [80.0], "rocker": [20.0]}
+    mech = fourbar(schedule="angle = 90 deg + 45 deg * t / 1 s")
+    one = FOURBAR.format(start="0 deg", pick="left", c1="A", r1="coupler", c2="O4",
+                         r2="rocker", extra="", on_coupler="", schedule="speed 60 rpm")
+    for k, v in p.items():
+        one = one.replace(f"param {k} = ", f"param {k} = {v[0]} mm #")
+    with pytest.raises(mechc.MechcError, match="M0405"):  # a single run: it has no sketch
+        mechc.loads(one)
+    batch = mech.simulate(steps=S, duration=1.0, params=p)
+    assert batch.valid.all() and not batch.metadata["invalid_designs"]
+    theta = np.radians(90 + 45 * np.arange(S) / S)
+    ref_b, _ = reference({k: np.asarray(v) for k, v in p.items()}, theta[None, :], 1.0)
+    assert np.abs(batch.point("B") - ref_b).max() < 1e-9 * 100
+    one = batch[0]  # its distances: those of its first assembled pose (it has no sketch)
+    D = one.structure["D"]
+    assert np.isfinite(D).all()
+    assert D[2, 3] == pytest.approx(80.0) and D[1, 3] == pytest.approx(20.0)
