@@ -61,24 +61,27 @@ class RunOutput:
 def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
              laws: Sequence[Sequence[DriveLaw]] | None = None,
              progress: Callable[[float], None] | None = None,
-             phi: np.ndarray | None = None, stop_on_failure: bool = False) -> RunOutput:
+             phi: np.ndarray | None = None, stop_on_failure: bool = False,
+             raw: bool = True) -> RunOutput:
     """Solve every sample. ``constants`` is (D, n_consts) for D designs (default: the plan's
     own sketch); ``laws`` per design (a list of D tuples of DriveLaw; default: the plan's).
     ``progress(fraction)`` is called as the steps (and a numeric block's samples) are done.
     ``stop_on_failure``: the caller stops at the first failure, so a numeric block need not
     follow a design past its first unsolved sample (its later samples are left unsolved).
+    ``raw=False``: the caller does not read the positions of the samples that are not valid,
+    so they are made NaN in place (``P`` is ``P_raw``) instead of in a copy of every position.
 
     numpy's floating-point warnings are off inside: a sample that cannot be placed (a schedule
     that overflows, circles that do not meet) becomes NaN and not valid, with its reason in
     ``failures``, so a warning would only show users a path inside mechc."""
     with np.errstate(all="ignore"):
-        return _run_plan(plan, times, constants, laws, progress, phi, stop_on_failure)
+        return _run_plan(plan, times, constants, laws, progress, phi, stop_on_failure, raw)
 
 
 def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
               laws: Sequence[Sequence[DriveLaw]] | None,
               progress: Callable[[float], None] | None,
-              phi: np.ndarray | None, stop_on_failure: bool) -> RunOutput:
+              phi: np.ndarray | None, stop_on_failure: bool, raw: bool = True) -> RunOutput:
     times = np.asarray(times, dtype=float)
     C = np.asarray(plan.constants if constants is None else constants, dtype=float)
     if C.ndim == 1:
@@ -97,14 +100,14 @@ def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
     L = lead.shape[2]
     if L:  # run from the sketch: the lead-in samples first, dropped from the output below
         out = _solve(plan, C, np.concatenate([lead, Phi], axis=2), progress, stop_on_failure,
-                     skip=L)
+                     skip=L, raw=raw)
         out = _without_lead_in(out, L)
     elif D * S > 2 * TILE and _independent_samples(plan):
-        out = _solve_tiled(plan, C, Phi, progress)
+        out = _solve_tiled(plan, C, Phi, progress, raw)
     else:
-        out = _solve(plan, C, Phi, progress, stop_on_failure)
+        out = _solve(plan, C, Phi, progress, stop_on_failure, raw=raw)
     if too_far.any():  # whole turns from the sketch to sample 0 cannot be counted
-        if out.P is out.P_raw:
+        if out.P is out.P_raw and raw:
             out.P = out.P.copy()
         out.valid[too_far] = False
         out.P[too_far] = np.nan
@@ -211,7 +214,7 @@ def _independent_samples(plan: Plan) -> bool:
 
 
 def _solve_tiled(plan: Plan, C: np.ndarray, Phi: np.ndarray,
-                 progress: Callable[[float], None] | None) -> RunOutput:
+                 progress: Callable[[float], None] | None, raw: bool = True) -> RunOutput:
     """``_solve`` over tiles of designs × samples of about TILE pairs, each writing its part of
     one position array in place: the same positions, validity and first failure of each step
     as one ``_solve`` of the whole."""
@@ -234,12 +237,21 @@ def _solve_tiled(plan: Plan, C: np.ndarray, Phi: np.ndarray,
             if old is None or (f.sample, f.design) < (old.sample, old.design):
                 first[f.step] = f
     failures = [first[k] for k in sorted(first, key=lambda step: (step != -1, step))]
-    raw = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view, as _solve's
-    P = raw
+    P = P_raw = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view, as _solve's
     if failures:
-        P = raw.copy()
+        P = _not_valid_nan(X, valid, raw)
+    return RunOutput(P, Phi, valid, failures, P_raw)
+
+
+def _not_valid_nan(X: np.ndarray, valid: np.ndarray, raw: bool) -> np.ndarray:
+    """The (D, S, n, 2) positions of ``X`` (n, 2, D, S), NaN where not ``valid``: a copy
+    (``raw``: X keeps the positions as far as each step got), or X itself, NaN in place."""
+    if raw:
+        P = X.transpose(2, 3, 0, 1).copy()
         P[~valid] = np.nan
-    return RunOutput(P, Phi, valid, failures, raw)
+        return P
+    np.copyto(X, np.nan, where=~valid)  # contiguous (D, S) planes, no copy
+    return X.transpose(2, 3, 0, 1)
 
 
 def _without_lead_in(out: RunOutput, L: int) -> RunOutput:
@@ -253,12 +265,14 @@ def _without_lead_in(out: RunOutput, L: int) -> RunOutput:
 
 def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
            progress: Callable[[float], None] | None, stop_on_failure: bool,
-           skip: int = 0, X: np.ndarray | None = None) -> RunOutput:
+           skip: int = 0, X: np.ndarray | None = None, raw: bool = True) -> RunOutput:
     """Every step of ``plan`` over the (D, drives, S) drive values ``Phi``; the first ``skip``
     samples are a lead-in: failures are looked for after them (and counted from there), a
     numeric block's stop in them (a branch it cannot follow) is its failure at the first
-    sample after."""
+    sample after. With ``X`` given (a tile of a whole run's positions), ``P`` is left as
+    ``P_raw``: the caller makes the whole run's NaN."""
     D, S, n = C.shape[0], Phi.shape[2], plan.n_points
+    tile = X is not None
     # Internally each coordinate of each point is one contiguous (D, S) array: X[i, 0], X[i, 1].
     # Every point is written by the ground or by a step (the planner solves them all), so the
     # array need not be filled first.
@@ -276,8 +290,7 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
             valid &= ~(np.abs(Phi[:, k]) > MAX_DRIVE_ANGLE)
     failures: list[Failure] = []
     if not valid[:, skip:].all():
-        where = np.argwhere(~valid[:, skip:])
-        d, s = where[np.argsort(where[:, 1], kind="stable")][0]
+        d, s = _first(~valid[:, skip:])
         failures.append(Failure(-1, int(d), int(s)))
     ground = np.stack([X[g, :, :, 0].T for g in plan.ground_points], axis=1) \
         if plan.ground_points else np.zeros((D, 0, 2))
@@ -319,8 +332,7 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
             continue
         bad = (~ok & valid)[:, skip:]
         if bad.any():
-            where = np.argwhere(bad)
-            d, s = where[np.argsort(where[:, 1], kind="stable")][0]
+            d, s = _first(bad)
             at, cause = causes.get(int(d), (-1, ""))
             # a block's stop in the lead-in is its failure at sample 0 (where it leads); its
             # raw positions there show the pose where it stopped (for explaining M0607)
@@ -330,12 +342,17 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
             failures.append(Failure(index, int(d), int(s),
                                     cause if at == s + skip or early else ""))
         valid &= ok
-    P = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view
-    raw = P  # the positions as far as each step got (X is not touched again)
-    if failures:
-        P = P.copy()
-        P[~valid] = np.nan
-    return RunOutput(P, Phi, valid, failures, raw, TH)
+    P = P_raw = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view: as far as each step got
+    if failures and not tile:
+        P = _not_valid_nan(X, valid, raw)
+    return RunOutput(P, Phi, valid, failures, P_raw, TH)
+
+
+def _first(bad: np.ndarray) -> tuple[int, int]:
+    """The (design, sample) of the earliest sample of ``bad`` (D, S), then the first design
+    there: two reductions, not a list of every failing pair (half of a random batch's)."""
+    s = int(np.argmax(bad.any(axis=0)))
+    return int(np.argmax(bad[:, s])), s
 
 
 def _known_angles(step: Step, plan: Plan, X: np.ndarray, C: np.ndarray,
@@ -493,6 +510,8 @@ def _polar(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
            TH: np.ndarray | None = None) -> Solved:
     i, j, t = step.points
     phi = Phi[:, step.drive]
+    if phi.shape[0] > 1 and phi.strides[0] == 0:  # the same for every design (a broadcast
+        phi = phi[:1]  # phi from the caller): its trig once, not once per design
     if TH is not None and len(step.bodies) == 2 and step.bodies[1] == 0:
         # turned against the ground: the body's angle from the sketch, exact for any turn
         TH[step.bodies[0]] = phi - _col(C, step.consts[1])
