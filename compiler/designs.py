@@ -43,7 +43,9 @@ class DesignSet:
     xy: np.ndarray  # (D, n, 2)
     radii: np.ndarray  # (D, wheels)
     initials: np.ndarray  # (D, drives)
-    phi: np.ndarray  # (D, drives, S) the drive values at the sample times
+    #: (D, drives, S) the drive values at the sample times: rows 1: of ``phi.base``, a
+    #: (D, 1 + drives, S) array whose row 0 holds the times (a Result's Phi, without a copy)
+    phi: np.ndarray
     valid: np.ndarray  # (D,) False where the sketch is not a valid mechanism
     why: tuple[str, ...] = ()  # per design: why it is not valid ("" when it is)
     codes: tuple[str, ...] = ()  # per design: the code of that reason (a single run's code)
@@ -331,7 +333,9 @@ class _Designs:
             else:  # the checks require a radius, or a module and teeth
                 raise NotVectorizable(f"wheel `{w.name}` has no size")
         initials = np.empty((D, len(m.drives)))
-        phi = np.empty((D, len(m.drives), self.t.shape[0]))
+        whole = np.empty((D, 1 + len(m.drives), self.t.shape[0]))
+        whole[:, 0] = self.t
+        phi = whole[:, 1:]
         for k, dr in enumerate(m.drives):
             initials[:, k] = _initial(dr, xy)
             sch = self.decl(dr.name, ast.DriveDecl).schedule

@@ -410,18 +410,25 @@ def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bo
     make a step of the file's plan degenerate: a body placed from two points at one place) is
     rejected too; rejected designs are marked not valid (NaN everywhere) and, without
     ``allow_partial``, the first raises SimulationError. So NaN appears only where ``valid``
-    is false, always with a reason. Returns the rejected designs' records."""
-    placed = np.isfinite(out.P_raw).all(axis=(2, 3))  # (D, S)
+    is false, always with a reason. Returns the rejected designs' records.
+
+    The runtime's positions are already NaN where its samples are not valid (in place, or in
+    its copy), so only the rejected designs' are written here, and every check reads the
+    positions as the runtime holds them: one (D, S) plane per coordinate."""
+    placed = out.valid.copy()  # (D, S): valid, and every point placed
+    planes = out.P_raw.transpose(2, 3, 0, 1)
+    for i in range(planes.shape[0]):
+        for k in range(planes.shape[1]):
+            placed &= np.isfinite(planes[i, k])
     for bad in np.flatnonzero((out.valid & ~placed).any(axis=1)).tolist():
         reasons.setdefault(bad, _not_placed(mech, out, bad))
-    if out.P is out.P_raw and reasons:
-        out.P = out.P.copy()
-    for d in reasons:
-        out.valid[d] = False
-    out.P[~out.valid] = np.nan
     if reasons and not allow_partial:
         first = min(reasons)
         raise SimulationError(mech.result, [_rejected(mech, values, first, reasons[first])])
+    if reasons:
+        rows = np.array(sorted(reasons))
+        out.valid[rows] = False
+        out.P[rows] = np.nan
     return [{"design": d, "params": {k: float(v[d]) for k, v in values.items()},
              "code": reasons[d].code, "message": reasons[d].message} for d in sorted(reasons)]
 
@@ -440,17 +447,29 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     revived = ds.unassembled & np.isfinite(C).all(axis=1) if ds.unassembled is not None \
         else np.zeros(len(ds.valid), dtype=bool)
     accepted = ds.valid | revived
-    out = run_plan(plan, times, C, phi=ds.phi)
+    # (with allow_partial no failure is explained: the samples that are not valid are made
+    # NaN in place, not in a copy of every position)
+    phi = ds.phi
+    if phi.shape[0] > 1 and phi.size and (phi == phi[:1]).all():
+        phi = np.broadcast_to(phi[:1], phi.shape)  # every design driven alike: its trig once
+    out = run_plan(plan, times, C, phi=phi, raw=not allow_partial)
+    some, every = out.valid.any(axis=1), out.valid.all(axis=1)  # (D,) each, reduced once
     reasons = {}  # design -> the diagnostic that rejects it
     for d in np.flatnonzero(~ds.valid).tolist():
-        if revived[d] and (out.valid[d].all() or allow_partial and out.valid[d].any()):
+        if revived[d] and (every[d] or (allow_partial and some[d])):
             continue  # kept: every sample, or with allow_partial those where it assembles
         why = ds.why[d]
         reasons[d] = Diagnostic(
             ds.codes[d], f"not a valid mechanism: {why}", mech.model.origin,
             "no sketch for these dimensions")
-    # (a revived design is checked too, without a pose: its wheels, gears and slots)
-    for k, diag in _model_checks(mech, values, dataclasses.replace(ds, valid=accepted)).items():
+    # a design kept without a sketch is checked (and its distances D given) at its first
+    # assembled pose: the slots, wheels and pairs of its geometry, as a sketch's
+    xy, posed = ds.xy, np.flatnonzero(revived & some)
+    if posed.size:
+        xy = ds.xy.copy()
+        xy[posed] = out.P_raw[posed, np.argmax(out.valid[posed], axis=1)]
+    checked = dataclasses.replace(ds, xy=xy, valid=ds.valid | revived & some)
+    for k, diag in _model_checks(mech, values, checked).items():
         reasons.setdefault(k, diag)
     # a design that fails where the plan cannot take a constant from its sketch (a single
     # run's PlanError: the crank of walker.mech with its three pins at the axle)
@@ -462,7 +481,8 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     rejected = _settle(mech, out, values, reasons, allow_partial)
     if out.failures and not allow_partial:
         _raise_failure(mech, plan, out, times, values, set(reasons), ds=ds)
-    return _batch(mech.model, out, times, values, ds.xy, ds.radii, rejected)
+    whole = ds.phi.base if out.Phi is phi else None  # the times and the drives, as made
+    return _batch(mech.model, out, times, values, xy, ds.radii, rejected, whole)
 
 
 def _raise_failure(mech, plan, out, times, values, skip, models=None, ds=None) -> None:
@@ -485,18 +505,20 @@ def _raise_failure(mech, plan, out, times, values, skip, models=None, ds=None) -
 
 
 def _batch(model: Model, out, times, values: dict, sketches: np.ndarray,
-           radii: np.ndarray | None = None, rejected: list | None = None) -> DesignResults:
+           radii: np.ndarray | None = None, rejected: list | None = None,
+           whole: np.ndarray | None = None) -> DesignResults:
+    """The DesignResults of a run (``whole``: a (D, 1 + drives, S) array whose rows 1: are
+    ``out.Phi`` and row 0 the times, used as the result's Phi instead of a new one)."""
     D = out.P.shape[0]
-    Phi = np.concatenate([np.broadcast_to(times, (D, 1, times.shape[0])), out.Phi], axis=1)
+    if whole is not None and whole.shape == (D, 1 + out.Phi.shape[1], times.shape[0]):
+        Phi = whole
+    else:
+        Phi = np.concatenate([np.broadcast_to(times, (D, 1, times.shape[0])), out.Phi], axis=1)
     wheels = np.stack([_wheel_angles(model, out.P[d], out.TH[:, d] if out.TH is not None
                                      else None) for d in range(D)]) \
         if model.wheels else np.zeros((D, times.shape[0], 0))
     wheels[~out.valid] = np.nan
     structure = structure_matrices(model)
-    unsketched = np.flatnonzero(~np.isfinite(sketches).all(axis=(1, 2)) & out.valid.any(axis=1))
-    if unsketched.size:  # a design kept without a sketch: its first assembled pose instead
-        sketches = sketches.copy()
-        sketches[unsketched] = out.P[unsketched, np.argmax(out.valid[unsketched], axis=1)]
     structure["D"] = np.sqrt(((sketches[:, :, None, :] - sketches[:, None, :, :]) ** 2).sum(-1))
     meta = {"length_unit": model.unit, "source": model.path, "mechanism": model.name,
             "mechc_version": __version__, "steps": int(times.shape[0]), "designs": D,
