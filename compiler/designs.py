@@ -342,7 +342,8 @@ class _Designs:
             init = initials[:, k][:, None]
             if sch.kind == "speed":
                 rate = self.eval(sch.value, None, col=True, initial=init)
-                phi[:, k] = init + rate * self.t[None, :]
+                np.multiply(rate, self.t[None, :], out=phi[:, k])  # (no (D, S) temporary)
+                phi[:, k] += init
             else:
                 phi[:, k] = np.broadcast_to(self.eval(sch.value, None, col=True, initial=init),
                                             (D, self.t.shape[0]))
