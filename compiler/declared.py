@@ -32,6 +32,7 @@ import numpy as np
 
 from . import ast
 from .steps import Plan, StepKind
+from .values import dotted_name
 
 __all__ = ["Circles", "Declared", "fill_declared", "read_constructions"]
 
@@ -55,36 +56,62 @@ class Declared:
     circles: dict[int, Circles] = field(default_factory=dict)
 
 
-def read_constructions(ev, model, xy: np.ndarray) -> Declared:
-    """The mechanism's own points declared by two circles about two of its points (names, not
-    expressions), read with ``ev`` (a compiler/designs.py evaluator) over its designs."""
+def read_constructions(ev, model, part) -> Declared:
+    """The points declared by two circles about two points (named, not expressions), in the
+    mechanism and in the parts it uses, read with ``ev`` (compiler/designs.py's evaluator of
+    the designed mechanism; ``part(ev, name)`` the evaluator of a use). A part's circles are
+    evaluated in its frame and unit: their radii are scaled to the designed mechanism's unit,
+    and a mirrored use swaps left and right."""
     index = {p.name: i for i, p in enumerate(model.points)}
-    circles = {}
-    for i, p in enumerate(model.points):
-        decl = ev.local.get(p.name)
-        if not (isinstance(decl, ast.PointDecl) and isinstance(decl.value, ast.Intersect)):
-            continue
-        e = decl.value
-        shapes = (e.first, e.second)
-        if not all(isinstance(s, ast.Call) and s.func.name == "circle" and len(s.args) == 2
-                   and isinstance(s.args[0], ast.Name) and s.args[0].name in index
-                   for s in shapes) or e.pick is None:
-            continue
-        c1, c2 = (index[s.args[0].name] for s in shapes)  # type: ignore[union-attr]
-        if c1 == c2 or i in (c1, c2):
-            continue
-        r1, r2 = (np.abs(ev._full(ev.eval(s.args[1], None))) for s in shapes)  # type: ignore
-        if e.pick.kind in ("left", "right"):
-            side = np.full(xy.shape[0], 1.0 if e.pick.kind == "left" else -1.0)
-        elif e.pick.near is not None:
-            v = ev._vec(ev.eval(e.pick.near, None))
-            a, b = xy[:, c1], xy[:, c2]
-            cross = (b[:, 0] - a[:, 0]) * (v.y - a[:, 1]) - (b[:, 1] - a[:, 1]) * (v.x - a[:, 0])
-            side = np.where(cross < 0, -1.0, np.where(cross >= 0, 1.0, np.nan))
-        else:
-            continue
-        circles[i] = Circles(c1, c2, r1, r2, side)
+    circles: dict[int, Circles] = {}
+
+    def walk(e, names, mirrored: bool) -> None:
+        for name, decl in e.local.items():
+            if isinstance(decl, ast.PointDecl) and isinstance(decl.value, ast.Intersect):
+                i = index.get(names(name))
+                if i is not None:
+                    found = _circles(e, decl.value, names, index, mirrored)
+                    if found is not None and i not in (found.c1, found.c2):
+                        circles[i] = found
+        for uname, u in e.uses.items():
+            child = part(e, uname)
+            binds = {a.name.name: dotted_name(a.value) for a in u.args
+                     if isinstance(child.local.get(a.name.name), ast.PointDecl)}
+
+            def child_names(n, binds=binds, uname=uname, names=names):
+                outer = binds.get(n)
+                return names(outer) if outer is not None else names(f"{uname}.{n}")
+            walk(child, child_names, mirrored != bool(u.mirror))
+
+    walk(ev, lambda n: n, False)
     return Declared(circles)
+
+
+def _circles(e, x: ast.Intersect, names, index: dict, mirrored: bool) -> Circles | None:
+    """``x`` as a :class:`Circles` in the designed mechanism's terms, or None."""
+    shapes = (x.first, x.second)
+    if x.pick is None or not all(isinstance(s, ast.Call) and s.func.name == "circle"
+                                 and len(s.args) == 2 for s in shapes):
+        return None
+    local = [dotted_name(s.args[0]) for s in shapes]  # type: ignore[union-attr]
+    if None in local:
+        return None
+    c1, c2 = (index.get(names(n)) for n in local)
+    if c1 is None or c2 is None or c1 == c2:
+        return None
+    r1, r2 = (np.abs(e._full(e.eval(s.args[1], None))) * e.to_top  # type: ignore[union-attr]
+              for s in shapes)
+    if x.pick.kind in ("left", "right"):
+        side = np.full(r1.shape, 1.0 if x.pick.kind == "left" else -1.0)
+    elif x.pick.near is not None:  # the side of c1→c2 that V is on, in the part's own frame
+        v = e._vec(e.eval(x.pick.near, None))
+        a, b = (e._vec(e.lookup(n, None, False)) for n in local)
+        with np.errstate(invalid="ignore"):
+            cross = (b.x - a.x) * (v.y - a.y) - (b.y - a.y) * (v.x - a.x)
+        side = np.where(cross < 0, -1.0, np.where(cross >= 0, 1.0, np.nan))
+    else:
+        return None
+    return Circles(c1, c2, r1, r2, -side if mirrored else side)
 
 
 def _length(xy: np.ndarray, decl: Declared, p: int, q: int) -> np.ndarray:
