@@ -26,6 +26,9 @@ names (the same as its sketch's, but for a sketch at a tangent pose).
 
 from __future__ import annotations
 
+import copy
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,15 +54,23 @@ class Circles:
 
 @dataclass(frozen=True)
 class Declared:
-    """The constructions of a batch's points that determine a constant without a sketch."""
+    """The constructions of a batch's points that determine a constant without a sketch.
+
+    ``local(t, p, q, d)``: point t's coordinates (u, v) per design in the frame from p towards
+    q (|pq| = d per design), when its declaration places it alike wherever p and q are (an
+    expression of p and q only, as `A + (B - A) / 3` or an intersection of circles about
+    them); NaN where it does not; None when it cannot say."""
 
     circles: dict[int, Circles] = field(default_factory=dict)
+    local: Callable[[int, int, int, np.ndarray], tuple[np.ndarray, np.ndarray] | None] | None \
+        = None
 
 
-def read_constructions(ev, model, part) -> Declared:
+def read_constructions(ev, model, part, vec: type, refused: type[Exception]) -> Declared:
     """The points declared by two circles about two points (named, not expressions), in the
     mechanism and in the parts it uses, read with ``ev`` (compiler/designs.py's evaluator of
-    the designed mechanism; ``part(ev, name)`` the evaluator of a use). A part's circles are
+    the designed mechanism; ``part(ev, name)`` the evaluator of a use, ``vec`` its vector type,
+    ``refused`` the exception of what it does not evaluate). A part's circles are
     evaluated in its frame and unit: their radii are scaled to the designed mechanism's unit,
     and a mirrored use swaps left and right."""
     index = {p.name: i for i, p in enumerate(model.points)}
@@ -84,7 +95,48 @@ def read_constructions(ev, model, part) -> Declared:
             walk(child, child_names, mirrored != bool(u.mirror))
 
     walk(ev, lambda n: n, False)
-    return Declared(circles)
+    return Declared(circles, lambda t, p, q, d: _in_frame(ev, model, t, p, q, d, vec, refused))
+
+
+#: the placements of a frame p→q (origin in units of |pq|, direction) in which a point's
+#: declaration is evaluated: a declaration that reads only p and q places it alike in all
+_FRAMES = ((0.0, 0.0, 0.0), (2.0, -3.0, 2.0943951023931957), (-5.0, 1.0, 4.1887902047863905))
+
+
+def _in_frame(ev, model, t: int, p: int, q: int, d: np.ndarray, vec: type,
+              refused: type[Exception]):
+    """``Declared.local`` over the designed mechanism's evaluator ``ev``: t's declaration
+    evaluated with p and q placed in each of ``_FRAMES`` (every other point evaluated again
+    from its own declaration), taken back to the frame; where the placements disagree (the
+    declaration reads where the sketch put something else), NaN."""
+    names = [pt.name for pt in model.points]
+    decl = ev.local.get(names[t])
+    if not isinstance(decl, ast.PointDecl):
+        return None
+    points = set(names)
+    found = []
+    for x0, y0, angle in _FRAMES:
+        c, s = math.cos(angle), math.sin(angle)
+        e = copy.copy(ev)  # the params' values kept, every point's forgotten
+        e.memo = {k: v for k, v in ev.memo.items() if k[0] == "f"
+                  or (k[0] == "m" and k[1] not in points)}
+        e.active, e.parts = set(), {}
+        for i, (fx, fy) in ((p, (0.0, 0.0)), (q, (1.0, 0.0))):
+            key = ("m" if names[i] in ev.local else "u", names[i])
+            e.memo[key] = vec((x0 + c * fx - s * fy) * d, (y0 + s * fx + c * fy) * d)
+        try:
+            with np.errstate(all="ignore"):
+                v = e._vec(e.eval(decl.value, None))
+        except refused:  # (a construct it does not handle: no local place, as no sketch)
+            return None
+        X, Y = v.x - x0 * d, v.y - y0 * d
+        found.append((c * X + s * Y, -s * X + c * Y))
+    (u, w), *others = found
+    with np.errstate(invalid="ignore"):
+        same = np.ones(np.shape(u), dtype=bool)
+        for u2, w2 in others:
+            same &= (np.abs(u2 - u) <= 1e-9 * d) & (np.abs(w2 - w) <= 1e-9 * d)
+    return np.where(same, u, np.nan), np.where(same, w, np.nan)
 
 
 def _circles(e, x: ast.Intersect, names, index: dict, mirrored: bool) -> Circles | None:
@@ -164,8 +216,13 @@ def _place(st, table: np.ndarray, xy: np.ndarray, decl: Declared, rows: np.ndarr
         return
     d = _length(xy, decl, p, q)
     for n, t in enumerate(todo):
+        ku, kv = st.consts[2 * n], st.consts[2 * n + 1]
         dec = decl.circles.get(t)
         if dec is None or {dec.c1, dec.c2} != {p, q}:
+            at = decl.local(t, p, q, d) if decl.local is not None else None
+            if at is not None:
+                table[rows, ku] = _keep(table[rows, ku], at[0][rows])
+                table[rows, kv] = _keep(table[rows, kv], at[1][rows])
             continue
         rp, rq = (dec.r1, dec.r2) if dec.c1 == p else (dec.r2, dec.r1)
         side = dec.side if dec.c1 == p else -dec.side
@@ -174,6 +231,5 @@ def _place(st, table: np.ndarray, xy: np.ndarray, decl: Declared, rows: np.ndarr
             h2 = rp * rp - u * u
             tol = 1e-9 * np.maximum(rp, rq) ** 2  # as designs.py's intersections
             v = side * np.sqrt(np.where(h2 < 0, np.where(h2 > -tol, 0.0, np.nan), h2))
-        ku, kv = st.consts[2 * n], st.consts[2 * n + 1]
         table[rows, ku] = _keep(table[rows, ku], u[rows])
         table[rows, kv] = _keep(table[rows, kv], v[rows])

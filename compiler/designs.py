@@ -389,7 +389,8 @@ class _Designs:
         valid = np.array([not w for w in why], dtype=bool)
         unassembled = soft & ~hard
         return DesignSet(xy, radii, initials, phi, valid, tuple(why), tuple(codes), teeth,
-                         modules, unassembled, read_constructions(self, m, _part))
+                         modules, unassembled,
+                         read_constructions(self, m, _part, _Vec, NotVectorizable))
 
     def _gears(self, reject) -> tuple[np.ndarray, np.ndarray]:
         """Each gear's tooth count and module per design (NaN for a wheel given by its

@@ -178,3 +178,54 @@ def test_a_design_without_a_sketch_that_assembles_at_every_sample_runs():
     D = one.structure["D"]
     assert np.isfinite(D).all()
     assert D[2, 3] == pytest.approx(80.0) and D[1, 3] == pytest.approx(20.0)
+
+
+def test_a_coupler_point_written_from_its_link_s_points_is_kept():
+    """M = A + (B - A) / 3 reads only the points of its link: it is where the three lengths
+    put it in any pose (the same wherever A and B are), so a design without a sketch has it."""
+    p = designs(200, seed=4)
+    batch = fourbar(extra="point M = A + (B - A) / 3 + (B - A) * 0.25", on_coupler=", M") \
+        .simulate(steps=S, duration=1.0, params=p, allow_partial=True)
+    ref_b, ref_a = reference(p, 2 * np.pi * np.arange(S)[None, :] / S, 1.0)
+    assert _compare(batch, ref_b) >= 0.99
+    kept = batch.valid
+    ref_m = ref_a + (ref_b - ref_a) * (1 / 3 + 0.25)
+    assert np.abs(batch.point("M")[kept] - ref_m[kept]).max() < 1e-9 * 100
+
+
+def _cc(p, r1, q, r2, side):
+    """The circle–circle intersection left (side +1) or right (-1) of p→q, NaN where none."""
+    dx, dy = q[..., 0] - p[..., 0], q[..., 1] - p[..., 1]
+    d2 = dx * dx + dy * dy
+    k = (r1 * r1 - r2 * r2 + d2) / (2 * d2)
+    with np.errstate(invalid="ignore"):
+        h = np.sqrt(r1 * r1 / d2 - k * k) * side
+    return np.stack([p[..., 0] + k * dx - h * dy, p[..., 1] + k * dy + h * dx], axis=-1)
+
+
+def test_parts_name_their_branches_as_written():
+    """examples/dyad_part.mech with random arms of its first dyad (a part's params): its
+    points, the ternary rocker's E and the tracer T on the output rocker, where the reference
+    assembles them, though many of the designs have no sketch."""
+    from pathlib import Path
+
+    m = mechc.load(Path(__file__).resolve().parents[1] / "examples" / "dyad_part.mech")
+    rng = np.random.default_rng(5)
+    n = 150
+    l1, l2 = rng.uniform(30, 110, n), rng.uniform(20, 90, n)
+    batch = m.simulate(steps=S, duration=1.0, params={"first.l1": l1, "first.l2": l2},
+                       allow_partial=True)
+    th = np.pi / 2 + 2 * np.pi * np.arange(S)[None, :] / S
+    A = np.stack(np.broadcast_arrays(20 * np.cos(th), 20 * np.sin(th)), axis=-1)
+    A = np.broadcast_to(A, (n, S, 2))
+    O4, O6 = np.array([60.0, 0.0]), np.array([140.0, 30.0])
+    B1 = _cc(A, l1[:, None], O4 + 0 * A, l2[:, None], 1.0)
+    E = _cc(O4 + 0 * A, 40.0, B1, 45.0, -1.0)
+    B2 = _cc(E, 50.0, O6 + 0 * A, 40.0, 1.0)
+    T = O6 + (B2 - O6) * 1.5
+    ok = np.isfinite(T).all(axis=-1)
+    assert (~np.isfinite(B1[:, 0]).all(axis=1)).mean() > 0.05  # designs without a sketch
+    kept = batch.valid & ok
+    assert kept.sum() >= 0.99 * ok.sum()
+    for name, ref in (("first.B", B1), ("E", E), ("second.B", B2), ("T", T)):
+        assert np.abs(batch.point(name)[kept] - ref[kept]).max() < 1e-8 * 100, name
