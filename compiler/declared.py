@@ -53,6 +53,19 @@ class Circles:
 
 
 @dataclass(frozen=True)
+class CircleLine:
+    """A point declared as ``intersect(circle(c, r), line(p, q), near V)``, per design: ``side``
+    +1 for the solution beyond the foot of c on the line in the direction p→q, -1 before it
+    (where V is; the first, -1, when V is at the foot, as the sketch breaks that tie)."""
+
+    c: int
+    p: int
+    q: int
+    r: np.ndarray
+    side: np.ndarray
+
+
+@dataclass(frozen=True)
 class Declared:
     """The constructions of a batch's points that determine a constant without a sketch.
 
@@ -62,6 +75,7 @@ class Declared:
     them); NaN where it does not; None when it cannot say."""
 
     circles: dict[int, Circles] = field(default_factory=dict)
+    lines: dict[int, CircleLine] = field(default_factory=dict)
     local: Callable[[int, int, int, np.ndarray], tuple[np.ndarray, np.ndarray] | None] | None \
         = None
 
@@ -75,6 +89,7 @@ def read_constructions(ev, model, part, vec: type, refused: type[Exception]) -> 
     and a mirrored use swaps left and right."""
     index = {p.name: i for i, p in enumerate(model.points)}
     circles: dict[int, Circles] = {}
+    lines: dict[int, CircleLine] = {}
 
     def walk(e, names, mirrored: bool) -> None:
         for name, decl in e.local.items():
@@ -84,6 +99,9 @@ def read_constructions(ev, model, part, vec: type, refused: type[Exception]) -> 
                     found = _circles(e, decl.value, names, index, mirrored)
                     if found is not None and i not in (found.c1, found.c2):
                         circles[i] = found
+                    on_line = _circle_line(e, decl.value, names, index)
+                    if on_line is not None and i not in (on_line.c, on_line.p, on_line.q):
+                        lines[i] = on_line
         for uname, u in e.uses.items():
             child = part(e, uname)
             binds = {a.name.name: dotted_name(a.value) for a in u.args
@@ -95,7 +113,35 @@ def read_constructions(ev, model, part, vec: type, refused: type[Exception]) -> 
             walk(child, child_names, mirrored != bool(u.mirror))
 
     walk(ev, lambda n: n, False)
-    return Declared(circles, lambda t, p, q, d: _in_frame(ev, model, t, p, q, d, vec, refused))
+    return Declared(circles, lines,
+                    lambda t, p, q, d: _in_frame(ev, model, t, p, q, d, vec, refused))
+
+
+def _circle_line(e, x: ast.Intersect, names, index: dict) -> CircleLine | None:
+    """``x`` as a :class:`CircleLine` in the designed mechanism's terms, or None. The side
+    along the line is the same in any placement of the part (mirrored too)."""
+    shapes = [x.first, x.second]
+    if not all(isinstance(s, ast.Call) and len(s.args) == 2 for s in shapes) or \
+            x.pick is None or x.pick.kind != "near" or x.pick.near is None:
+        return None
+    kinds = [s.func.name for s in shapes]  # type: ignore[union-attr]
+    if sorted(kinds) != ["circle", "line"]:
+        return None
+    circle, line = shapes if kinds[0] == "circle" else shapes[::-1]
+    local = [dotted_name(a) for a in (circle.args[0], *line.args)]  # type: ignore[union-attr]
+    if None in local:
+        return None
+    c, p, q = (index.get(names(n)) for n in local)
+    if c is None or p is None or q is None or p == q:
+        return None
+    r = np.abs(e._full(e.eval(circle.args[1], None))) * e.to_top  # type: ignore[union-attr]
+    v = e._vec(e.eval(x.pick.near, None))
+    a, P, Q = (e._vec(e.lookup(n, None, False)) for n in local)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ux, uy = Q.x - P.x, Q.y - P.y
+        along = (v.x - a.x) * ux + (v.y - a.y) * uy  # V beyond the foot of a, along p→q
+    side = np.where(along > 0, 1.0, np.where(along <= 0, -1.0, np.nan))
+    return CircleLine(c, p, q, r, side)
 
 
 #: the placements of a frame p→q (origin in units of |pq|, direction) in which a point's
@@ -174,6 +220,9 @@ def _length(xy: np.ndarray, decl: Declared, p: int, q: int) -> np.ndarray:
         c = decl.circles.get(b)
         if c is not None and a in (c.c1, c.c2):
             d = np.where(np.isfinite(d), d, c.r1 if a == c.c1 else c.r2)
+        on = decl.lines.get(b)
+        if on is not None and a == on.c:
+            d = np.where(np.isfinite(d), d, on.r)
     return d
 
 
@@ -199,6 +248,15 @@ def fill_declared(plan: Plan, table: np.ndarray, xy: np.ndarray, decl: Declared)
                 if st.drive < 0:
                     table[:, r2] = _keep(table[:, r2], dec.r2 if first else dec.r1)
                 table[:, br] = dec.side if first else -dec.side
+                continue
+        elif st.kind is StepKind.CIRCLE_LINE:
+            a, p, q, x = st.points
+            r, off, br = st.consts
+            on = decl.lines.get(x)
+            if on is not None and on.c == a and {on.p, on.q} == {p, q}:
+                table[:, r] = _keep(table[:, r], on.r)
+                table[:, off] = _keep(table[:, off], 0.0)  # on the line, as declared
+                table[:, br] = on.side if (on.p, on.q) == (p, q) else -on.side
                 continue
         elif st.kind is StepKind.PLACE and st.points[1] >= 0 and unsketched.any():
             _place(st, table, xy, decl, unsketched)

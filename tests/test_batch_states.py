@@ -229,3 +229,32 @@ def test_parts_name_their_branches_as_written():
     assert kept.sum() >= 0.99 * ok.sum()
     for name, ref in (("first.B", B1), ("E", E), ("second.B", B2), ("T", T)):
         assert np.abs(batch.point(name)[kept] - ref[kept]).max() < 1e-8 * 100, name
+
+
+def test_slider_cranks_whose_rod_misses_the_rail_in_the_sketch():
+    """examples/slider_crank.mech with random crank and rod lengths: C = intersect(circle(A,
+    l), line(R1, R2), near (100, 0)) is the solution on V's side of A's foot on the rail, and
+    M = A + (C - A) / 3 rides on the rod; a rod shorter than the crank pin's height in the
+    sketch (60°) has no sketch, and runs where it reaches the rail."""
+    from pathlib import Path
+
+    m = mechc.load(Path(__file__).resolve().parents[1] / "examples" / "slider_crank.mech")
+    rng = np.random.default_rng(6)
+    n = 200
+    r, rod = rng.uniform(10, 60, n), rng.uniform(5, 90, n)
+    batch = m.simulate(steps=S, duration=0.1, params={"r": r, "l": rod}, allow_partial=True,
+                       check_ranges=False)
+    th = np.radians(60) + 2 * np.pi * np.arange(S)[None, :] / S
+    ax, ay = r[:, None] * np.cos(th), r[:, None] * np.sin(th)
+    with np.errstate(invalid="ignore"):
+        cx = ax + np.sqrt(rod[:, None] ** 2 - ay * ay)  # the rail is y = 0; V is ahead
+    A = np.stack([ax, ay], axis=-1)
+    C = np.stack([cx, 0 * cx], axis=-1)
+    M = A + (C - A) / 3
+    ok = np.isfinite(cx)
+    assert (~ok[:, 0]).mean() > 0.1  # designs without a sketch
+    kept = batch.valid & ok
+    assert kept.sum() >= 0.99 * ok.sum()
+    assert (batch.valid & ~ok).sum() <= 1e-3 * ok.sum()
+    for name, ref in (("A", A), ("C", C), ("M", M)):
+        assert np.abs(batch.point(name)[kept] - ref[kept]).max() < 1e-9 * 100, name
