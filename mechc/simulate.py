@@ -459,9 +459,13 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
         if revived[d] and (every[d] or (allow_partial and some[d])):
             continue  # kept: every sample, or with allow_partial those where it assembles
         why = ds.why[d]
+        at = int(out.valid[d].sum()) if revived[d] else 0
         reasons[d] = Diagnostic(
             ds.codes[d], f"not a valid mechanism: {why}", mech.model.origin,
-            "no sketch for these dimensions")
+            "no sketch for these dimensions",
+            notes=(f"it assembles at {at:,} of its {len(times):,} samples (the branches its "
+                   "constructions name, the lengths it declares): allow_partial=True keeps it "
+                   "there",) if at else ())
     # a design kept without a sketch is checked (and its distances D given) at its first
     # assembled pose: the slots, wheels and pairs of its geometry, as a sketch's
     xy, posed = ds.xy, np.flatnonzero(revived & some)
