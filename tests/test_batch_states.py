@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import mechc
 
@@ -53,11 +55,11 @@ def reference(p: dict, theta: np.ndarray, side) -> tuple[np.ndarray, np.ndarray]
     ax, ay = a * np.cos(theta), a * np.sin(theta)
     dx, dy = f - ax, -ay
     d2 = dx * dx + dy * dy
-    k = (b * b - c * c + d2) / (2 * d2)
-    with np.errstate(invalid="ignore"):
+    with np.errstate(all="ignore"):  # NaN where the circles miss (or the centers coincide)
+        k = (b * b - c * c + d2) / (2 * d2)
         h = np.sqrt(b * b / d2 - k * k) * np.asarray(side, float).reshape(-1, 1)
-    return np.stack([ax + k * dx - h * dy, ay + k * dy + h * dx], axis=-1), \
-        np.stack([ax, ay], axis=-1)
+        return np.stack([ax + k * dx - h * dy, ay + k * dy + h * dx], axis=-1), \
+            np.stack([ax, ay], axis=-1)
 
 
 def _compare(batch, ref_b, scale=100.0):
@@ -197,8 +199,8 @@ def _cc(p, r1, q, r2, side):
     """The circle–circle intersection left (side +1) or right (-1) of p→q, NaN where none."""
     dx, dy = q[..., 0] - p[..., 0], q[..., 1] - p[..., 1]
     d2 = dx * dx + dy * dy
-    k = (r1 * r1 - r2 * r2 + d2) / (2 * d2)
-    with np.errstate(invalid="ignore"):
+    with np.errstate(all="ignore"):
+        k = (r1 * r1 - r2 * r2 + d2) / (2 * d2)
         h = np.sqrt(r1 * r1 / d2 - k * k) * side
     return np.stack([p[..., 0] + k * dx - h * dy, p[..., 1] + k * dy + h * dx], axis=-1)
 
@@ -258,3 +260,25 @@ def test_slider_cranks_whose_rod_misses_the_rail_in_the_sketch():
     assert (batch.valid & ~ok).sum() <= 1e-3 * ok.sum()
     for name, ref in (("A", A), ("C", C), ("M", M)):
         assert np.abs(batch.point(name)[kept] - ref[kept]).max() < 1e-9 * 100, name
+
+
+_LEFT, _RIGHT = fourbar(pick="left"), fourbar(pick="right")
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.lists(st.tuples(*[st.floats(10, 100)] * 4), min_size=1, max_size=6),
+       st.booleans())
+def test_every_design_is_solved_where_the_reference_assembles(lengths, left):
+    """Any four lengths, either pick: mechc's states are the reference's (but tangent poses,
+    which its tolerance accepts), at the reference's positions."""
+    p = {k: np.array(v) for k, v in zip(("frame", "crank", "coupler", "rocker"),
+                                          zip(*lengths))}
+    batch = (_LEFT if left else _RIGHT).simulate(steps=24, duration=1.0, params=p,
+                                                 allow_partial=True)
+    ref_b, _ = reference(p, 2 * np.pi * np.arange(24)[None, :] / 24, 1.0 if left else -1.0)
+    ok = np.isfinite(ref_b).all(axis=-1)
+    assert not (ok & ~batch.valid).any()
+    kept = batch.valid & ok
+    assert np.abs(batch.point("B")[kept] - ref_b[kept]).max(initial=0.0) < 1e-9 * 100
+    extra = batch.valid & ~ok  # a tangent pose: the circles miss by rounding only
+    assert np.isfinite(batch.P[extra]).all()
