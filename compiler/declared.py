@@ -226,7 +226,7 @@ def _length(xy: np.ndarray, decl: Declared, p: int, q: int) -> np.ndarray:
     return d
 
 
-def _keep(old: np.ndarray, new: np.ndarray) -> np.ndarray:
+def _keep(old: np.ndarray, new: np.ndarray | float) -> np.ndarray:
     return np.where(np.isfinite(old), old, new)
 
 
