@@ -152,14 +152,16 @@ def _round_down(x: float) -> int:
 
 def _wheel_angles(model: Model, P: np.ndarray, TH: np.ndarray | None = None) -> np.ndarray:
     """Each wheel's orientation, unwrapped, 0 in the sketch: the rolling relation's angle where
-    the plan computed one, else from a point on the wheel (NaN when the wheel has none)."""
-    out = np.full((P.shape[0], len(model.wheels)), np.nan)
+    the plan computed one, else from a point on the wheel (NaN when the wheel has none). ``P``
+    is one design's (S, n, 2) with ``TH`` (bodies, S), or a batch's (D, S, n, 2) with ``TH``
+    (bodies, D, S): each design's angles then come out as one design's would, (D, S, w)."""
+    out = np.full((*P.shape[:-2], len(model.wheels)), np.nan)
     for w_i, w in enumerate(model.wheels):
         if TH is not None and w.body > 0 and np.isfinite(TH[w.body]).any():
-            out[:, w_i] = TH[w.body]
+            out[..., w_i] = TH[w.body]
             continue
         if w.body == 0:
-            out[:, w_i] = 0.0
+            out[..., w_i] = 0.0
             continue
         others = [p for p in model.bodies[w.body].points if p != w.center]
         if not others:
@@ -167,8 +169,10 @@ def _wheel_angles(model: Model, P: np.ndarray, TH: np.ndarray | None = None) -> 
         q = others[0]
         c0, q0 = model.points[w.center], model.points[q]
         a0 = math.atan2(q0.y - c0.y, q0.x - c0.x)
-        v = P[:, q] - P[:, w.center]
-        out[:, w_i] = unwrap_angles((np.arctan2(v[:, 1], v[:, 0]) - a0)[None], 0.0)[0]
+        v = P[..., q, :] - P[..., w.center, :]
+        angle = np.arctan2(v[..., 1], v[..., 0]) - a0
+        out[..., w_i] = unwrap_angles(angle.reshape(-1, angle.shape[-1]), 0.0).reshape(
+            angle.shape)
     return out
 
 
@@ -453,13 +457,14 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     if phi.shape[0] > 1 and phi.size and (phi == phi[:1]).all():
         phi = np.broadcast_to(phi[:1], phi.shape)  # every design driven alike: its trig once
     out = run_plan(plan, times, C, phi=phi, raw=not allow_partial)
-    some, every = out.valid.any(axis=1), out.valid.all(axis=1)  # (D,) each, reduced once
+    counts = out.valid.sum(axis=1)  # (D,) each design's valid samples, reduced once
+    some, every = counts > 0, counts == len(times)
     reasons = {}  # design -> the diagnostic that rejects it
     for d in np.flatnonzero(~ds.valid).tolist():
         if revived[d] and (every[d] or (allow_partial and some[d])):
             continue  # kept: every sample, or with allow_partial those where it assembles
         why = ds.why[d]
-        at = int(out.valid[d].sum()) if revived[d] else 0
+        at = int(counts[d]) if revived[d] else 0
         reasons[d] = Diagnostic(
             ds.codes[d], f"not a valid mechanism: {why}", mech.model.origin,
             "no sketch for these dimensions",
@@ -518,10 +523,10 @@ def _batch(model: Model, out, times, values: dict, sketches: np.ndarray,
         Phi = whole
     else:
         Phi = np.concatenate([np.broadcast_to(times, (D, 1, times.shape[0])), out.Phi], axis=1)
-    wheels = np.stack([_wheel_angles(model, out.P[d], out.TH[:, d] if out.TH is not None
-                                     else None) for d in range(D)]) \
-        if model.wheels else np.zeros((D, times.shape[0], 0))
-    wheels[~out.valid] = np.nan
+    wheels = _wheel_angles(model, out.P, out.TH) if model.wheels \
+        else np.zeros((D, times.shape[0], 0))  # (every design at once, as one design's)
+    if wheels.size:  # (a mask over no wheels still costs a pass: 80 ms at 3.6 M samples)
+        np.copyto(wheels, np.nan, where=~out.valid[:, :, None])
     structure = structure_matrices(model)
     structure["D"] = np.sqrt(((sketches[:, :, None, :] - sketches[:, None, :, :]) ** 2).sum(-1))
     meta = {"length_unit": model.unit, "source": model.path, "mechanism": model.name,
