@@ -433,8 +433,11 @@ def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bo
         rows = np.array(sorted(reasons))
         out.valid[rows] = False
         out.P[rows] = np.nan
-    return [{"design": d, "params": {k: float(v[d]) for k, v in values.items()},
-             "code": reasons[d].code, "message": reasons[d].message} for d in sorted(reasons)]
+    order = sorted(reasons)
+    columns = {k: np.asarray(v, float)[order].tolist() for k, v in values.items()}
+    return [{"design": d, "params": {k: col[n] for k, col in columns.items()},
+             "code": reasons[d].code, "message": reasons[d].message}
+            for n, d in enumerate(order)]
 
 
 def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech):
