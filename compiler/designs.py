@@ -380,7 +380,8 @@ class _Designs:
         scale = np.where(scale > 0, scale, 1.0)
         teeth, modules = self._gears(reject)  # resolve's check comes before check_model's
         lo, hi = SKETCH_RANGE
-        extent = np.ptp(xy, axis=1).max(axis=1) if len(m.points) else np.zeros(D)
+        extent = np.fmax.reduce(np.fmax.reduce(xy, axis=1) - np.fmin.reduce(xy, axis=1),
+                                axis=1) if len(m.points) else np.zeros(D)  # (of what is placed)
         reject((extent > 0) & ((extent < lo) | (scale > hi) | (extent < 1e-9 * scale)),
                "the sketch cannot be resolved in double precision (too small, too large or "
                "too far from the origin for its size)", "M0528")
