@@ -348,13 +348,14 @@ class _Designs:
                 phi[:, k] = np.broadcast_to(self.eval(sch.value, None, col=True, initial=init),
                                             (D, self.t.shape[0]))
         why, codes = [""] * D, [""] * D
-        soft, hard = np.zeros(D, dtype=bool), np.zeros(D, dtype=bool)
+        soft, hard, told = (np.zeros(D, dtype=bool) for _ in range(3))
 
         def reject(mask, reason: str, code: str, sketch: bool = False) -> None:
+            """(a design's first reason, but one that rejects it outright before a sketch's)"""
             (soft if sketch else hard)[mask] = True
             for d in np.flatnonzero(mask):
-                if not why[d]:
-                    why[d], codes[d] = reason, code
+                if not why[d] or (told[d] and not sketch):
+                    why[d], codes[d], told[d] = reason, code, sketch
 
         for name, v in self.over.items():
             reject(~np.isfinite(v), f"param `{name}` is not a finite number", "M0404")

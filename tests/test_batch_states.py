@@ -282,3 +282,57 @@ def test_every_design_is_solved_where_the_reference_assembles(lengths, left):
     assert np.abs(batch.point("B")[kept] - ref_b[kept]).max(initial=0.0) < 1e-9 * 100
     extra = batch.valid & ~ok  # a tangent pose: the circles miss by rounding only
     assert np.isfinite(batch.P[extra]).all()
+
+
+def test_a_batch_holds_little_more_than_its_output_at_its_peak():
+    """The samples that are not valid are made NaN in place, not in copies of the positions:
+    peak memory within 1.2x the arrays returned (it was 2x), half the designs without a
+    sketch."""
+    import tracemalloc
+
+    p = designs(3000, seed=7)
+    mech = fourbar()
+    mech.simulate(steps=120, duration=1.0, params=p, allow_partial=True)  # (warm caches)
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        b = mech.simulate(steps=120, duration=1.0, params=p, allow_partial=True)
+        peak = tracemalloc.get_traced_memory()[1] - before
+    finally:
+        tracemalloc.stop()
+    size = sum(x.nbytes for x in (b.P, b.Phi, b.valid, b.wheel_angles, b.structure["D"]))
+    assert peak <= 1.2 * size, (peak / size)
+
+
+def test_designs_without_a_sketch_get_the_checks_of_a_single_run():
+    """A four-bar driven through a gear pair: a design whose B has no sketch runs where it
+    assembles, checked at its first assembled pose (a tooth count that is not whole is still
+    refused, as in a single run)."""
+    src = """
+param rocker = 50 mm
+mechanism g {
+    param z2  = 40
+    ground O1 = (0, 0)
+    ground O2 = (2 mm * (20 + z2) / 2, 0)
+    ground O4 = (60, 80)
+    point  P1 = O1 + polar(15 mm, 90 deg)
+    joint  A = O2 + polar(20 mm, 90 deg)
+    joint  B = intersect(circle(A, 70 mm), circle(O4, rocker), left)
+    wheel pinion center O1 teeth 20 module 2 mm carries [P1]
+    wheel gear   center O2 teeth z2 module 2 mm carries [A]
+    mesh  pinion with gear external
+    link l2 = [A, B]
+    link l3 = [O4, B]
+    drive motor rotary at O1 from ground to P1 { speed 120 rpm }
+}"""
+    m = mechc.loads(src)
+    b = m.simulate(steps=36, params={"rocker": [50.0, 5.0, 5.0], "z2": [40, 40, 41.5]},
+                   allow_partial=True, check_ranges=False)
+    assert b.valid[0].all() and 0 < b.valid[1].sum() < 36 and not b.valid[2].any()
+    (why,) = b.metadata["invalid_designs"]
+    assert why["design"] == 2 and why["code"] == "M0407"
+    assert np.isfinite(b.wheel_angles[b.valid]).all()
+    # the rocker's length is the declared one wherever design 1 assembles
+    B, O4 = b.point("B")[1][b.valid[1]], np.array([60.0, 80.0])
+    np.testing.assert_allclose(np.linalg.norm(B - O4, axis=1), 5.0, rtol=1e-12)
