@@ -11,12 +11,18 @@ tokens as the parser typed them (for highlighting). Reading files is
 
 from __future__ import annotations
 
-from lark import Token, Tree
-from lark.exceptions import UnexpectedInput, UnexpectedToken
-
 from . import ast
 from .diagnostics import Diagnostic, Diagnostics
-from .lexer import MAX_NESTING, NestingTooDeep, parser, token_span
+from .lexer import (
+    MAX_NESTING,
+    NestingTooDeep,
+    Token,
+    Tree,
+    UnexpectedInput,
+    UnexpectedToken,
+    parser,
+    token_span,
+)
 from .source import SourceFile, Span
 from .syntax_errors import report_syntax_error
 from .tree_to_ast import ToAst, meta_span

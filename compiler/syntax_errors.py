@@ -12,9 +12,6 @@ from __future__ import annotations
 
 import contextlib
 
-from lark import Token
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
-
 from .diagnostics import Diagnostics, Label
 from .functions import ARITY, SIGNATURES
 from .lexer import (
@@ -24,6 +21,11 @@ from .lexer import (
     STATEMENT_KEYWORDS,
     UNIT_NAMES,
     PostLexer,
+    Token,
+    UnexpectedCharacters,
+    UnexpectedEOF,
+    UnexpectedInput,
+    UnexpectedToken,
     end_of,
     token_span,
 )

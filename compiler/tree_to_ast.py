@@ -11,11 +11,8 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from lark import Token, Transformer, v_args
-from lark.tree import Meta
-
 from . import ast
-from .lexer import token_span
+from .lexer import Meta, Token, Transformer, token_span, v_args
 from .source import Span
 
 __all__ = ["ToAst", "meta_span"]

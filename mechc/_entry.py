@@ -63,11 +63,6 @@ def _mind_closed_streams() -> None:
 
 
 def main() -> int:
-    # lark imports the third-party `regex` module whenever it is installed (many data-science
-    # environments have it), only to offer it as an option mechc never uses: some 10 ms of a
-    # 200 ms `mechc check`. In the command's own process it is not imported (a library user's
-    # `import mechc` changes nothing).
-    sys.modules.setdefault("regex", None)  # type: ignore[arg-type]
     _mind_closed_streams()
     previous = signal.signal(signal.SIGTERM, _on_term)
     try:

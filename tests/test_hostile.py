@@ -7,7 +7,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from importlib import resources
 from pathlib import Path
 
 import pytest
@@ -17,36 +16,6 @@ FOURBAR = ROOT / "examples" / "fourbar.mech"
 
 
 # ---- a damaged cache never changes behaviour ------------------------------------------------
-
-
-def _parser(monkeypatch, cache: Path):
-    from mechc.compiler.lexer import PostLexer
-    from mechc.compiler.parser_cache import cached_lark
-
-    monkeypatch.setenv("XDG_CACHE_HOME", str(cache))
-    monkeypatch.delenv("MECHC_NO_CACHE", raising=False)
-    grammar = resources.files("mechc.grammar").joinpath("mech.lark").read_text("utf-8")
-    return cached_lark(grammar, propagate_positions=True, postlex=PostLexer(),
-                       maybe_placeholders=True)
-
-
-def test_a_parser_cache_with_flipped_bits_is_not_used(tmp_path, monkeypatch):
-    text = FOURBAR.read_text("utf-8")
-    want = _parser(monkeypatch, tmp_path).parse(text)  # (builds and writes the cache)
-    (path,) = (tmp_path / "mechc").glob("parser-*")
-    good = path.read_bytes()
-    # one bit flipped at a time at 24 places through the file (each is a rebuild, ~0.1 s; the
-    # checksum is what is tested, not where the damage lands)
-    step = max(1, len(good) // 24)
-    for i in range(16, len(good), step):
-        damaged = bytearray(good)
-        damaged[i] ^= 1 << (i % 8)
-        path.write_bytes(damaged)
-        try:
-            got = _parser(monkeypatch, tmp_path).parse(text)
-        except Exception as exc:  # pragma: no cover - the failure this test is about
-            pytest.fail(f"a bit flipped at byte {i} of the parser cache: {exc!r}")
-        assert got == want, f"a bit flipped at byte {i} changed the parse"
 
 
 def test_a_dataclass_table_with_flipped_bits_is_not_used(tmp_path):

@@ -291,21 +291,24 @@ def test_an_unwritable_cache_folder_costs_nothing_but_time(tmp_path):
     assert (tmp_path / "cache").read_text().startswith("a file")
 
 
-def test_the_parser_cache_is_loaded_only_to_parse(tmp_path):
+def test_the_lexer_names_its_temporaries_without_secrets(tmp_path):
     modules = fresh_modules("import mechc.compiler.lexer", tmp_path)
-    assert "mechc.compiler.parser_cache" not in modules
     assert "secrets" not in modules  # (files.py names temporaries without it)
 
 
-def test_the_command_does_not_import_regex():
-    """lark would import `regex` when it is installed; the CLI's process goes without it
-    (mechc/_entry.py), and lark still parses."""
-    proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "mechc", "check",
-                           str(REPO / "examples" / "fourbar.mech")],
-                          capture_output=True, text=True, timeout=120)
+def test_the_command_imports_neither_lark_nor_regex():
+    """The parser is the generated stand-alone module (compiler/generated_parser.py): `mechc
+    check` imports no Lark, and so no `regex` either (Lark imported it whenever installed)."""
+    code = ("import runpy, sys\n"
+            "sys.argv = ['mechc', 'check', sys.argv[1]]\n"
+            "try:\n"
+            "    runpy.run_module('mechc', run_name='__main__')\n"
+            "except SystemExit as exc:\n"
+            "    assert not exc.code, exc.code\n"
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('lark', 'regex'))\n"
+            "print(bad)\n")
+    env = {**os.environ, "MECHC_FULL_EXIT": "1"}
+    proc = subprocess.run([sys.executable, "-c", code, str(REPO / "examples" / "fourbar.mech")],
+                          capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 0, proc.stderr
-    cumulative = {line.split("|")[-1].strip(): int(line.split("|")[1])
-                  for line in proc.stderr.splitlines()
-                  if line.startswith("import time:") and line.split("|")[1].strip().isdigit()}
-    # (the refused import of `regex` is still logged, at a few microseconds)
-    assert "lark" in cumulative and cumulative.get("regex", 0) < 500
+    assert proc.stdout.splitlines()[-1] == "[]"

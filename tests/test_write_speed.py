@@ -1,5 +1,5 @@
 """Writing results fast (issue 13): the `.npz` writer, compression as an option, the CSV's fast
-path, `mechc run`'s write time and progress, and the parser's cache on disk.
+path, `mechc run`'s write time and progress.
 
 Every file is checked by reading it back with numpy's own ``np.load`` (or, for the CSV, against
 the csv module's rows written here); no timing is asserted (bench/write.py and
@@ -10,9 +10,6 @@ from __future__ import annotations
 
 import csv
 import io
-import os
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -21,7 +18,6 @@ import pytest
 
 import mechc
 from mechc.cli import main
-from mechc.compiler import parser_cache
 from mechc.runtime import npz
 from mechc.runtime import result as result_module
 
@@ -234,97 +230,3 @@ def test_run_compress(tmp_path, capsys):
     with zipfile.ZipFile(out) as z:
         assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_DEFLATED}
     assert _loaded(out)["P"].shape == (360, 5, 2)
-
-
-# ---- the parser's cache -----------------------------------------------------------------------
-
-GRAMMAR = 'start: WORD+\n%import common.WORD\n%import common.WS\n%ignore WS\n'
-
-
-@pytest.fixture
-def cache_home(tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.delenv("MECHC_NO_CACHE", raising=False)
-    return tmp_path / "cache" / "mechc"
-
-
-def test_the_parser_is_cached_in_the_user_cache_folder(cache_home):
-    first = parser_cache.cached_lark(GRAMMAR, maybe_placeholders=True)
-    files = list(cache_home.iterdir())
-    assert [f.suffix for f in files] == [".lark"]
-    assert files[0] == parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True})
-    again = parser_cache.cached_lark(GRAMMAR, maybe_placeholders=True)
-    assert again.source_path == "<deserialized>"  # loaded, not built
-    assert again.parse("a b c") == first.parse("a b c")
-    assert list(cache_home.iterdir()) == files  # nothing more written, no temporary left
-
-
-def test_the_key_is_the_grammar_the_options_and_the_versions(cache_home, monkeypatch):
-    key = parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True})
-    assert parser_cache.cache_path(GRAMMAR + "\n", {"maybe_placeholders": True}) != key
-    assert parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": False}) != key
-    # the post-lexer is an object, not data: not part of the key
-    assert parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True,
-                                             "postlex": object()}) == key
-    # an option that is code has no stable key: no cache rather than a new file every run
-    assert parser_cache.cache_path(GRAMMAR, {"edit_terminals": lambda t: t}) is None
-    monkeypatch.setattr(parser_cache.lark, "__version__", "0.0.1")
-    assert parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True}) != key
-
-
-def test_a_damaged_cache_file_is_rebuilt(cache_home):
-    path = parser_cache.cache_path(GRAMMAR, {})
-    assert path is not None
-    path.parent.mkdir(parents=True)
-    path.write_bytes(b"not a pickle")
-    got = parser_cache.cached_lark(GRAMMAR)
-    assert got.parse("x y").children
-    assert path.read_bytes() != b"not a pickle"  # replaced by a good one
-    assert parser_cache.cached_lark(GRAMMAR).source_path == "<deserialized>"
-
-
-def test_an_unusable_cache_folder_is_skipped(tmp_path, monkeypatch):
-    blocker = tmp_path / "file"
-    blocker.write_text("a file where the cache folder would go")
-    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
-    assert parser_cache.cached_lark(GRAMMAR).parse("x").children
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
-
-
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes in a read-only folder")
-def test_a_read_only_cache_folder_is_skipped(tmp_path, monkeypatch):
-    folder = tmp_path / "cache" / "mechc"
-    folder.mkdir(parents=True)
-    folder.chmod(0o500)
-    try:
-        monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-        assert parser_cache.cached_lark(GRAMMAR).parse("x").children
-        assert list(folder.iterdir()) == []
-    finally:
-        folder.chmod(0o700)
-
-
-def test_no_cache_when_asked_or_without_a_home(tmp_path, monkeypatch):
-    monkeypatch.setenv("MECHC_NO_CACHE", "1")
-    assert parser_cache.cache_folder() is None
-    assert parser_cache.cached_lark(GRAMMAR).parse("x").children
-    monkeypatch.delenv("MECHC_NO_CACHE")
-    monkeypatch.setenv("XDG_CACHE_HOME", "relative/path")  # (ignored, as the XDG spec says)
-    monkeypatch.setenv("HOME", str(tmp_path))
-    assert parser_cache.cache_folder() == tmp_path / ".cache" / "mechc"
-
-
-def test_mechc_check_fills_and_then_uses_the_cache(tmp_path):
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MECHC_NO_CACHE")}
-    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
-    code = ("import sys\nfrom mechc.cli import main\nfrom mechc.compiler.lexer import parser\n"
-            "r = main(['check', sys.argv[1]])\nprint(parser()[0].source_path)\nsys.exit(r)\n")
-    runs = [subprocess.run([sys.executable, "-c", code, str(FOURBAR)], capture_output=True,
-                           text=True, env=env, cwd=tmp_path, timeout=120) for _ in range(2)]
-    for r in runs:
-        assert r.returncode == 0, r.stderr
-        assert r.stderr == ""
-    assert runs[0].stdout.splitlines()[-1] != "<deserialized>"  # built, then written
-    assert runs[1].stdout.splitlines()[-1] == "<deserialized>"  # read back
-    assert runs[0].stdout.splitlines()[:-1] == runs[1].stdout.splitlines()[:-1]
-    assert len(list((tmp_path / "cache" / "mechc").glob("parser-*.lark"))) == 1
