@@ -15,9 +15,10 @@ writes the bytecode and mechc's parser cache, and fills the file cache) and is n
 
 The target (issue 13) is a median ratio of at most 1.6.
 
-``parts`` times the pieces inside one process instead (numpy's import, ``regex`` and lark's,
-the CLI's modules, then `check` itself, and within it the creation of dataclasses and the
-loading of the parser), and prints the minimum over the runs of each piece. To compare two
+``parts`` times the pieces inside one process instead (numpy's import, the generated parser's
+module, the CLI's modules, then `check` itself, and within it the creation of dataclasses, the
+loading of the parser and its first parse, where the lexers' scanners are made), and prints
+the minimum over the runs of each piece. To compare two
 checkouts, run it from each (``PYTHONPATH=/path/to/other python3 bench/coldstart.py parts``
 times the other one with the same interpreter).
 """
@@ -83,11 +84,7 @@ import contextlib, functools, io, json, time
 T = time.perf_counter
 r = {}
 t = T(); import numpy; r["numpy"] = T() - t
-try:
-    t = T(); import regex; r["regex"] = T() - t
-except ImportError:
-    r["regex"] = 0.0
-t = T(); import lark; r["lark"] = T() - t
+t = T(); import mechc.compiler.generated_parser; r["parser module"] = T() - t
 import dataclasses
 made = [0.0]
 process = dataclasses._process_class
@@ -98,7 +95,13 @@ t = T(); import mechc.cli; r["cli modules"] = T() - t
 import mechc.compiler.lexer as lexer, mechc.compiler.parse as parse
 build = lexer.parser.__wrapped__
 def parser():
-    s = T(); x = build(); r["of which: loading the parser"] = T() - s; return x
+    s = T(); x = build(); r["of which: loading the parser"] = T() - s
+    lark = x[0]; first = lark.parse
+    def parse_once(text):
+        s = T(); got = first(text); r["of which: the first parse"] = T() - s
+        lark.parse = first; return got
+    lark.parse = parse_once
+    return x
 lexer.parser = parse.parser = functools.lru_cache(maxsize=1)(parser)
 t = T()
 with contextlib.redirect_stdout(io.StringIO()):
@@ -124,8 +127,8 @@ def parts(n: int) -> int:
             runs.append(json.loads(proc.stdout))
     runs = runs[1:]
     print(f"cold start by piece, minimum of {n} runs (ms)")
-    order = ["numpy", "regex", "lark", "cli modules", "check itself", "of which: dataclasses",
-             "of which: loading the parser"]
+    order = ["numpy", "parser module", "cli modules", "check itself", "of which: dataclasses",
+             "of which: loading the parser", "of which: the first parse"]
     for key in order:
         print(f"  {key:<32} {min(r[key] for r in runs) * 1e3:7.1f}")
     return 0

@@ -85,7 +85,7 @@ def parse_source(sf: SourceFile, diags: Diagnostics,
             return None
         if tokens is not None:
             tokens.extend(post.tokens)
-        return ToAst(sf.id).transform(tree)
+        return ToAst(sf.id, post.tokens).transform(tree)
 
 
 def read_tokens(text: str) -> tuple[list[Token], bool]:

@@ -9,15 +9,33 @@ inside a transformer loses its span: names are resolved and values checked later
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 from . import ast
-from .lexer import Meta, Token, Transformer, token_span, v_args
+from .lexer import Meta, Token, Transformer, end_of, start_of, token_span, v_args
 from .source import Span
 
 __all__ = ["ToAst", "meta_span"]
 
 _NUMBER_RE = re.compile(r"([0-9]+(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?)[ \t]*(.*)")
+_OPENING = frozenset({"_LPAR", "_LSQB"})
+_CLOSING = frozenset({"_RPAR", "_RSQB"})
+
+
+def _unmatched(tokens: Iterable[Token], counted: frozenset[str], nested: frozenset[str]) -> int:
+    """How many of the ``counted`` brackets among ``tokens`` (read in the order given) have no
+    partner among them: ``nested`` brackets open a pair that one of them closes."""
+    depth = unmatched = 0
+    for t in tokens:
+        if t.type in nested:
+            depth += 1
+        elif t.type in counted:
+            if depth:
+                depth -= 1
+            else:
+                unmatched += 1
+    return unmatched
 
 
 def meta_span(file_id: int, meta: Meta) -> Span:
@@ -32,9 +50,14 @@ def meta_span(file_id: int, meta: Meta) -> Span:
 class ToAst(Transformer):
     """Build AST nodes. No semantic checks happen here (they would lose their spans)."""
 
-    def __init__(self, file_id: int):
+    def __init__(self, file_id: int, tokens: Sequence[Token] = ()):
         super().__init__(visit_tokens=False)
         self.fid = file_id
+        #: every token of the file in order, brackets included (the post-lexer's list): the
+        #: brackets around a chain's operands are in no node's meta
+        self.tokens = tokens
+        self._starts: dict[int, int] | None = None
+        self._ends: dict[int, int] = {}
 
     def _span(self, meta: Meta) -> Span:
         return meta_span(self.fid, meta)
@@ -228,12 +251,41 @@ class ToAst(Transformer):
         return ast.Binary(str(op), left, right, self._tok(op), self._span(meta))
 
     def chain(self, meta, ch):
-        # a b c ... with operators between: left-associative, built without recursion
+        # a b c ... with operators between: left-associative, built without recursion; each
+        # partial sum or product spans its operands as written, brackets included
+        extents = self._operand_extents(ch)
+        start = extents[0][0]
         out = ch[0]
-        for op, right in zip(ch[1::2], ch[2::2]):
-            span = Span(self.fid, out.span.start, right.span.end)
+        for k, (op, right) in enumerate(zip(ch[1::2], ch[2::2]), start=1):
+            span = Span(self.fid, start, extents[k][1])
             out = ast.Binary(str(op), out, right, self._tok(op), span)
         return out
+
+    def _operand_extents(self, ch: list[Any]) -> list[tuple[int, int]]:
+        """Where each operand of a chain stands as written, with the brackets around it (an
+        operand's node leaves out the brackets around a name or a number, and an inner
+        chain's its own): the tokens between its operators. Without the tokens, the nodes'
+        own spans."""
+        operands, ops = ch[0::2], ch[1::2]
+        spans = [(o.span.start, o.span.end) for o in operands]
+        if not self.tokens or not ops:
+            return spans
+        if self._starts is None:
+            self._starts = {t.start_pos: i for i, t in enumerate(self.tokens)}
+            self._ends = {t.end_pos: i for i, t in enumerate(self.tokens)}
+        tokens = self.tokens
+        try:
+            at = [self._starts[start_of(op)] for op in ops]
+            first = self._starts[spans[0][0]]
+            last = self._ends[spans[-1][1]]
+        except KeyError:  # (every span starts and ends at a token: not expected)
+            return spans
+        # the first operand's opening brackets are those its own tokens leave unclosed, and the
+        # last one's closing brackets those its tokens leave open
+        first -= _unmatched(tokens[first:at[0]], _CLOSING, _OPENING)
+        last += _unmatched(reversed(tokens[at[-1] + 1:last + 1]), _OPENING, _CLOSING)
+        bounds = [first, *(i + 1 for i in at)], [*(i - 1 for i in at), last]
+        return [(start_of(tokens[a]), end_of(tokens[b])) for a, b in zip(*bounds)]
 
     def vector(self, meta, ch):
         return ast.Vector(ch[0], ch[1], self._span(meta))

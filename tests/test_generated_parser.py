@@ -105,7 +105,7 @@ def test_each_precompiled_pattern_is_the_pattern_re_compiles():
     """Pattern objects compare equal when their flags and compiled code are the same."""
     table = generated_parser.SRE_PATTERNS
     assert len(table) > 20
-    if generated_parser.SRE_FOR != lexer._interpreter():
+    if lexer._interpreter() != generated_parser.SRE_FOR:
         pytest.skip("the table was compiled for another interpreter (it is not used here)")
     sre = lexer.Precompiled(table, generated_parser.SRE_FOR)
     for pattern, flags in table:
@@ -117,7 +117,7 @@ def test_every_scanner_of_the_parser_comes_from_the_table():
     """Each set of terminals a parser state accepts has its scanner in the table (a grammar or
     `PostLexer.always_accept` changed without regenerating would miss some: slower, not
     wrong, and this test says so)."""
-    if generated_parser.SRE_FOR != lexer._interpreter():
+    if lexer._interpreter() != generated_parser.SRE_FOR:
         pytest.skip("the table was compiled for another interpreter")
     sre = lexer.Precompiled(generated_parser.SRE_PATTERNS, generated_parser.SRE_FOR)
     post = lexer.PostLexer()

@@ -6,6 +6,8 @@ import dataclasses
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mechc.compiler import ast, compile_text
 from mechc.compiler.diagnostics import Diagnostics
@@ -486,3 +488,88 @@ def test_syntax_error_messages_are_lowercase_without_final_period():
         assert diags, text
         for d in diags:
             assert d.message[0].islower() and not d.message.endswith("."), d.message
+
+
+# ---- the spans of sums and products with bracketed operands ---------------------------------
+
+def _param_value(text: str):
+    module = parse_ok(f"param a = {text}\nmechanism m {{ ground A = (0, 0) }}\n")
+    return module.params[0].value
+
+
+def _balanced(s: str) -> bool:
+    depth = 0
+    for c in s:
+        depth += c in "(["
+        depth -= c in ")]"
+        if depth < 0:
+            return False
+    return depth == 0
+
+
+@pytest.mark.parametrize("text, whole, left", [
+    ("(1 + 2) * 3", "(1 + 2) * 3", "1 + 2"),
+    ("3 * (1 + 2)", "3 * (1 + 2)", "3"),
+    ("((1)) * 3 + 4", "((1)) * 3 + 4", "((1)) * 3"),
+    ("(x) * (y) * ((z))", "(x) * (y) * ((z))", "(x) * (y)"),
+    ("1 + [2, 3] * (4)", "1 + [2, 3] * (4)", "1"),
+    ("((x + 1) * 2)", "(x + 1) * 2", "x + 1"),
+])
+def test_a_sum_or_product_spans_its_bracketed_operands(text, whole, left):
+    """A chain's node and each partial sum or product in it cover their operands as written,
+    brackets included (they used to start inside a leading bracket and end inside a closing
+    one: `1 + 2) * 3`)."""
+    value = _param_value(text)
+    src = f"param a = {text}"
+    assert src[value.span.start:value.span.end] == whole
+    assert src[value.left.span.start:value.left.span.end] == left
+
+
+_ATOMS = st.sampled_from(["x", "2", "3 mm", "sin(x)", "[1, 2]", "p.x", "(4, 5)"])
+
+
+def _wrap(e: str) -> str:
+    return f"({e})"
+
+
+_EXPRS = st.recursive(
+    _ATOMS,
+    lambda inner: st.one_of(
+        inner.map(_wrap),
+        st.tuples(inner, st.sampled_from([" + ", " - ", " * ", " / ", "*", "+"]), inner)
+        .map("".join),
+        st.tuples(st.sampled_from(["-", "+"]), inner.map(_wrap)).map("".join),
+    ),
+    max_leaves=8,
+)
+
+
+@given(_EXPRS)
+@settings(max_examples=150, deadline=None)
+def test_every_sub_expression_span_is_balanced(text):
+    """Every node of any expression spans balanced brackets, and the whole expression is the
+    text as written (less brackets around all of it)."""
+    value = _param_value(text)
+    src = f"param a = {text}"
+    for node in ast.iter_exprs(value):
+        piece = src[node.span.start:node.span.end]
+        assert piece and piece == piece.strip(), (text, piece)
+        assert _balanced(piece), (text, piece)
+    assert _ungrouped(src[value.span.start:value.span.end]) == _ungrouped(text)
+
+
+def _ungrouped(s: str) -> str:
+    """``s`` without the brackets that group all of it (a vector's are its own)."""
+    while s.startswith("("):
+        depth, commas, closed_at = 0, False, -1
+        for i, c in enumerate(s):
+            depth += c in "(["
+            depth -= c in ")]"
+            commas |= c == "," and depth == 1
+            if depth == 0:
+                closed_at = i
+                break
+        if closed_at != len(s) - 1 or commas:
+            return s
+        s = s[1:-1]
+    return s
