@@ -271,8 +271,8 @@ class ToAst(Transformer):
         if not self.tokens or not ops:
             return spans
         if self._starts is None:
-            self._starts = {t.start_pos: i for i, t in enumerate(self.tokens)}
-            self._ends = {t.end_pos: i for i, t in enumerate(self.tokens)}
+            self._starts = {start_of(t): i for i, t in enumerate(self.tokens)}
+            self._ends = {end_of(t): i for i, t in enumerate(self.tokens)}
         tokens = self.tokens
         try:
             at = [self._starts[start_of(op)] for op in ops]
