@@ -16,7 +16,21 @@ from .model import BodyKind, Pair, PairKind, Slot, Wheel
 from .units import LENGTH, NONE
 from .values import EvalFail, fmt
 
-__all__ = ["BodyPasses"]
+__all__ = ["BodyPasses", "whole_number_help"]
+
+
+def whole_number_help(ev, span, value: float, word: str) -> str:
+    """The help of M0407: the whole numbers either side of ``value`` written after ``word``
+    (`teeth 40` or `teeth 41`), naming what the user wrote when it is not a plain number
+    (`81 / 2` is 40.5)."""
+    low, high = math.floor(value), math.ceil(value)
+    near = [n for n in sorted((low, high), key=lambda n: (abs(n - value), n)) if n >= 1] or [1]
+    fixes = " or ".join(f"`{word} {n}`" for n in near)
+    node = ev.node(span)
+    if isinstance(node, ast.Number) or (isinstance(node, ast.Unary) and
+                                        isinstance(node.operand, ast.Number)):
+        return f"write {fixes}"
+    return f"`{ev.src(span)}` is {fmt(value)}: write {fixes}, or change it to come out whole"
 
 
 class BodyPasses(ModelBuilder):
@@ -67,7 +81,7 @@ class BodyPasses(ModelBuilder):
                 if z != int(z):
                     raise ev.fail("M0407", f"a tooth count must be a whole number, found {fmt(z)}",
                                   s.teeth.span, "not a whole number",
-                                  help=f"write `teeth {max(1, round(z))}`")
+                                  help=whole_number_help(ev, s.teeth.span, z, "teeth"))
                 teeth = int(z)
                 module = ev.const(ev.expect(ev.eval(s.module), LENGTH, s.module.span,
                                             "a gear's module"), s.module.span, "a module")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 from . import ast
+from .bodies import whole_number_help
 from .building import ModelBuilder
 from .diagnostics import Label
 from .law import MAX_LAW_DEPTH, DriveLaw, law_depth
@@ -22,6 +23,34 @@ DEFAULT_DURATION = 1.0
 DEFAULT_STEPS = 360
 #: The most samples one run takes (a guard against a typo such as `steps 1e9`).
 MAX_STEPS = 50_000_000
+
+
+#: the units of one quantity written as the other's (the fix of a schedule of the wrong
+#: quantity; `mm` stands for the mechanism's length unit)
+_SWAPPED = {
+    "length": {"deg": "mm", "rad": "mm", "rev": "mm", "deg/s": "mm/s", "rad/s": "mm/s",
+               "rev/s": "mm/s", "rpm": "mm/s"},
+    "angle": {"mm": "deg", "cm": "deg", "m": "deg", "inch": "deg", "mm/s": "deg/s",
+              "cm/s": "deg/s", "m/s": "deg/s", "inch/s": "deg/s"},
+}
+_KIND_WORDS = {"angle": "a rotary drive", "offset": "a linear drive on a slot",
+               "length": "a linear drive between two points"}
+_A = {"angle": "an angle", "length": "a length"}
+
+
+def _outer_literals(e: ast.Expr) -> list[ast.Number]:
+    """The number literals of ``e`` outside function calls and exponents (the ones that give
+    the whole expression its quantity)."""
+    out, stack = [], [e]
+    while stack:
+        n = stack.pop()
+        if isinstance(n, ast.Number):
+            out.append(n)
+        elif isinstance(n, ast.Unary):
+            stack.append(n.operand)
+        elif isinstance(n, ast.Binary):
+            stack.extend((n.left,) if n.op == "^" else (n.left, n.right))
+    return out
 
 
 class DrivePasses(ModelBuilder):
@@ -167,16 +196,37 @@ class DrivePasses(ModelBuilder):
                               "on the body it turns, three different points")
         return True
 
+    def _schedule_help(self, sch: ast.Schedule, natural: str) -> str:
+        """The help of M0410: the user's schedule under the keyword the drive takes, its
+        literals given that quantity's units (`angle = 30 deg * sin(...)` on a slot:
+        `offset = 30 mm * sin(...)`; what is inside a function call is left alone)."""
+        ev = self.ev(time=True)
+        text = ev.src(sch.value.span)
+        have = "angle" if sch.kind == "angle" else "length"
+        want = "angle" if natural == "angle" else "length"
+        if have != want:
+            units = _SWAPPED[want]
+            repl = {n.span: f"{n.text[:len(n.text) - len(n.unit)].rstrip()} "
+                            f"{units[n.unit].replace('mm', self.unit)}"
+                    for n in _outer_literals(sch.value) if n.unit in units}
+            if not repl:
+                example = ("initial + 360 deg/s * t" if want == "angle" else
+                           f"initial + 10 {self.unit}/s * t")
+                return (f"{_KIND_WORDS[natural]} sets its {natural}, {_A[want]}: write "
+                        f"`{natural} = {example}`, or `speed ...`")
+            text = ev.rewrite(sch.value.span, repl)
+        return f"write `{natural} = {text}`" + (
+            "" if have == want else f" ({_KIND_WORDS[natural]} sets its {natural}, {_A[want]})")
+
     def _law(self, s: ast.DriveDecl, natural: str, initial: float) -> DriveLaw | None:
         sch = s.schedule
         quantity = "angle" if natural == "angle" else "length"
         dim = ANGLE if quantity == "angle" else LENGTH
-        kind_word = {"angle": "a rotary drive", "offset": "a linear drive on a slot",
-                     "length": "a linear drive between two points"}[natural]
+        kind_word = _KIND_WORDS[natural]
         if sch.kind not in ("speed", natural):
             self.diags.error("M0410", f"`{sch.kind} =` does not fit {kind_word}", sch.span,
                              f"{kind_word} sets its {natural}",
-                             help=f"write `{natural} = ...` or `speed ...`")
+                             help=self._schedule_help(sch, natural))
             return None
         if not math.isfinite(initial):
             return None
@@ -244,7 +294,7 @@ class DrivePasses(ModelBuilder):
                     if n != int(n):
                         raise ev.fail("M0407", f"`steps` must be a whole number, found {fmt(n)}",
                                       item.value.span, "not a whole number",
-                                      help=f"write `steps {max(1, round(n))}`")
+                                      help=whole_number_help(ev, item.value.span, n, "steps"))
                     steps = int(n)
                     if steps > MAX_STEPS:
                         self.diags.error("M0521", f"`steps` {steps} is more than mechc runs at "

@@ -253,3 +253,53 @@ def test_an_fps_too_small_to_play_is_a_usage_error(tmp_path, fps):
     r = mechc.load(FOURBAR).simulate(steps=4)
     with pytest.raises(ValueError, match="fps"):
         r.animate(tmp_path / "api.gif", fps=float(fps), frames=2)
+
+
+# ---- issue 13's leftovers ---------------------------------------------------------------------
+
+
+def test_a_folder_as_standard_input_stops_python_before_mechc(tmp_path):
+    """`mechc check - < somedir` dies in Python's own start-up (CPython refuses a folder as
+    stdin in `init_sys_streams`: "<stdin> is a directory, cannot continue"), before any code of
+    mechc runs: every Python program does the same, so there is nothing for mechc to answer.
+    When mechc does get to read a standard input that is a folder, it is M0004."""
+    fd = os.open(tmp_path, os.O_RDONLY)
+    try:
+        plain = subprocess.run([sys.executable, "-c", "pass"], stdin=fd, capture_output=True,
+                               text=True, timeout=60)
+        ours = subprocess.run([sys.executable, "-m", "mechc", "check", "-"], stdin=fd,
+                              capture_output=True, text=True, timeout=60, env=_env())
+    finally:
+        os.close(fd)
+    assert plain.returncode != 0 and "<stdin> is a directory" in plain.stderr
+    assert ours.returncode == plain.returncode and "<stdin> is a directory" in ours.stderr
+
+
+def test_standard_input_that_reads_as_a_folder_is_m0004(monkeypatch, capsys):
+    import errno
+    import io
+
+    from mechc.cli import main
+
+    class Folder(io.RawIOBase):
+        def readable(self) -> bool:
+            return True
+
+        def readinto(self, b):
+            raise IsADirectoryError(errno.EISDIR, "Is a directory")
+
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BufferedReader(Folder())))
+    assert main(["check", "-"]) == 1
+    err = capsys.readouterr().err
+    assert "M0004" in err and "Is a directory" in err and "Traceback" not in err
+
+
+def test_a_tab_in_a_param_value_shows_as_a_space(capsys):
+    """`--param 'r=30<TAB>mm'` printed the raw tab in check's summary line."""
+    from mechc.cli import main
+
+    slider = ROOT / "examples" / "slider_crank.mech"
+    assert main(["check", str(slider), "--param", "r=30\tmm"]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("  --param r"))
+    assert line == "  --param r = 30 mm" and "\t" not in out

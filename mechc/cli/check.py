@@ -128,8 +128,9 @@ def run(args: argparse.Namespace) -> int:
                 if s["grubler_note"]:
                     print(f"  note: {s['grubler_note']}")
                 for p in s.get("params_set", ()):
-                    print(f"  --param {p['name']} = {p['value']}" + (
-                        f" ({p['shown']})" if p["shown"] != p["value"] else ""))
+                    typed = " ".join(p["value"].split())  # (a tab or a line break as typed)
+                    print(f"  --param {p['name']} = {typed}" + (
+                        f" ({p['shown']})" if p["shown"] != typed else ""))
             print(_tally(files_count, errors, warnings, ok))
         if args.emit == "graph":
             for a in result.analyses:
