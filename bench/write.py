@@ -1,29 +1,37 @@
 """Writing results: `mechc run` and `Result.save` against numpy writing the same arrays.
 
-    python3 bench/write.py              # 3 M samples, 5 pairs per figure
-    python3 bench/write.py 1000000 9    # samples, pairs
+    python3 bench/write.py              # 3 M samples, 5 rounds per figure
+    python3 bench/write.py 1000000 9    # samples, rounds
 
-The reference is what a careful engineer writes by hand: ``np.savez(f, P=P, valid=valid,
-Phi=Phi)`` of the result's own arrays, in this process, to a file beside mechc's. Each figure
-is the median of paired ratios (mechc, then the reference, then the other way round, ...), with
-the smallest and largest ratio as the spread: the machine may be shared, and a pair sees about
-the same load on both sides.
+Two references, both in this process, to a file beside mechc's:
 
-Rows:
+- **plain**: ``np.savez(f, P=P, valid=valid, Phi=Phi)`` of the result's own arrays, what one
+  writes by hand;
+- **careful**: the same ``np.savez`` to a temporary file beside the target, flushed, fsynced
+  and renamed into place (and the folder fsynced): what a careful engineer writes so that no
+  crash, of the program or of the machine, leaves a partial file under the name.
+
+Each figure is the median of the per-round ratios, with the smallest and largest ratio as the
+spread: each round runs mechc's side and both references, in an order that rotates from round
+to round, so that a burst of load from elsewhere hits every side about equally.
+
+Rows (each against both references):
   run end to end   `mechc run examples/fourbar.mech --steps N -q` as a subprocess (Python's
-                   start, compiling, simulating and writing) against the reference's write
+                   start, compiling, simulating and writing), its bytecode cached as an
+                   installed package's is (PYTHONPYCACHEPREFIX; one warm-up run first)
   save, write only ``Result.save`` (the whole result file: P, Phi, valid, the structure
-                   matrices, the names, the metadata; atomic and fsynced) against the reference
-  save compressed  ``Result.save(compress=True)`` (one pair: deflate is slow) and the size
+                   matrices, the names, the metadata; atomic, see docs/results.md)
+and, against the plain reference only:
+  save compressed  ``Result.save(compress=True)`` (one round: deflate is slow) and the size
                    against the uncompressed file
-  savez_compressed what mechc used to write, ``np.savez_compressed`` of the whole file (one
-                   pair), against the reference
+  savez_compressed what mechc used to write, ``np.savez_compressed`` of the whole file
   save_csv         ``Result.save_csv`` against the csv-module writer mechc used before, on the
                    first 200 000 samples (the old one takes minutes on 3 M); and the time for all
 """
 
 from __future__ import annotations
 
+import os
 import statistics
 import subprocess
 import sys
@@ -45,17 +53,27 @@ def _timed(fn) -> float:
     return time.perf_counter() - t0
 
 
-def _pairs(a, b, n: int) -> list[tuple[float, float]]:
+def _rounds(fns, n: int) -> list[tuple[float, ...]]:
+    """``n`` rounds of every function in ``fns``, in an order rotated each round: the times,
+    in the order of ``fns``."""
     out = []
     for i in range(n):
-        if i % 2:
-            tb = _timed(b)
-            ta = _timed(a)
-        else:
-            ta = _timed(a)
-            tb = _timed(b)
-        out.append((ta, tb))
+        times = [0.0] * len(fns)
+        for k in range(len(fns)):
+            j = (k + i) % len(fns)
+            times[j] = _timed(fns[j])
+        out.append(tuple(times))
     return out
+
+
+def _pairs(a, b, n: int) -> list[tuple[float, float]]:
+    return [(ta, tb) for ta, tb in _rounds([a, b], n)]
+
+
+def _against(label: str, got: list[tuple[float, ...]], names: list[str]) -> list[str]:
+    """One row per reference: mechc's times (the first of each round) against each."""
+    return [_row(label if k == 0 else "", [(r[0], r[k + 1]) for r in got], f"vs {name}")
+            for k, name in enumerate(names)]
 
 
 def _row(label: str, got: list[tuple[float, float]], note: str = "") -> str:
@@ -65,6 +83,32 @@ def _row(label: str, got: list[tuple[float, float]], note: str = "") -> str:
     spread = f"{min(ratios):.2f} .. {max(ratios):.2f}" if len(ratios) > 1 else "one pair"
     return (f"{label:<18} {ma:8.2f} s {mb:8.2f} s {statistics.median(ratios):7.2f}  "
             f"({spread}) {note}")
+
+
+def _careful_savez(path: Path, **arrays) -> None:
+    """np.savez to a temporary file beside ``path``, fsynced, renamed into place, the folder
+    fsynced: the careful engineer's reference."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as f:
+        np.savez(f, **arrays)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _subprocess_env(pycache: str) -> dict[str, str]:
+    """This environment with bytecode cached in ``pycache``, as an installed package has its
+    .pyc files (with PYTHONDONTWRITEBYTECODE every run would compile mechc from source: 0.3 s
+    of Python's compiler, not mechc's work)."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX")}
+    env["PYTHONPYCACHEPREFIX"] = pycache
+    return env
 
 
 def _old_csv(res, path: Path, samples: int) -> None:
@@ -91,21 +135,31 @@ def main(argv: list[str]) -> int:
     mechc_cmd = ([sys.executable, str(script)] if script.is_file() else
                  [sys.executable, "-m", "mechc"])
     lines = [f"writing {samples:,} four-bar samples ({P.nbytes / 1e6:.0f} MB of P), "
-             f"{n} pairs; median mechc, median reference, median ratio (min .. max)"]
+             f"{n} rounds; median mechc, median reference, median ratio (min .. max)"]
     with tempfile.TemporaryDirectory(prefix="mechc-bench-write-") as tmp:
         ref = Path(tmp) / "reference.npz"
+        careful = Path(tmp) / "careful.npz"
         out = Path(tmp) / "mechc.npz"
+        env = _subprocess_env(str(Path(tmp) / "pycache"))
 
         def reference() -> None:
             with open(ref, "wb") as f:
                 np.savez(f, P=P, valid=valid, Phi=Phi)
 
+        def reference_careful() -> None:
+            _careful_savez(careful, P=P, valid=valid, Phi=Phi)
+
         def run() -> None:
             subprocess.run([*mechc_cmd, "run", str(FOURBAR), "--steps", str(samples), "-q",
-                            "-o", str(out)], check=True, cwd=tmp)
+                            "-o", str(out)], check=True, cwd=tmp, env=env)
 
-        lines.append(_row("run end to end", _pairs(run, reference, n)))
-        lines.append(_row("save, write only", _pairs(lambda: res.save(out), reference, n)))
+        run()  # (the warm-up: bytecode, caches)
+        names = ["plain np.savez", "careful (temp + fsync + rename)"]
+        lines += _against("run end to end", _rounds([run, reference, reference_careful], n),
+                          names)
+        lines += _against("save, write only",
+                          _rounds([lambda: res.save(out), reference, reference_careful], n),
+                          names)
         plain = out.stat().st_size
         packed = Path(tmp) / "packed.npz"
         got = _pairs(lambda: res.save(packed, compress=True), reference, 1)

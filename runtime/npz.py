@@ -4,8 +4,12 @@ A `.npz` is a zip archive of `.npy` files, and ``numpy.load`` reads what this mo
 exactly as it reads ``numpy.savez``'s. Two things differ from ``numpy.savez``:
 
 - The data of a large array goes into the archive straight from the array's memory, in chunks
-  of 16 MiB, rather than through a copy of each chunk (``tobytes``); an array that is not
-  contiguous (the result file's ``P`` is a transposed view) is copied one chunk at a time.
+  of 16 MiB, rather than through a copy of each chunk (``tobytes``). The result file's ``P``
+  is a transposed view of the runtime's positions (each point's x, then its y, over all the
+  samples, in one run of memory each): it is written in Fortran order (the `.npy` header's
+  ``fortran_order``, which ``numpy.load`` reads as any other), one run at a time and without
+  a copy, where C order would gather every value (0.15 s for 3 M four-bar samples). Any
+  other array that is not contiguous is copied one chunk at a time.
   After every chunk a ``progress(done, total)`` callback is told how many bytes of array data
   are written, so that a caller can show a progress bar for a file of hundreds of megabytes.
 - Compression is a choice, off by default: deflate costs about 30 s per GB of the result's
@@ -74,10 +78,18 @@ def _write_array(out, array: np.ndarray, wrote: Callable[[int], None]) -> None:
         wrote(array.nbytes)
         return
     header = fmt.header_data_from_array_1_0(array)
+    runs = _fortran_runs(array)
+    if runs is not None:
+        header["fortran_order"] = True
     try:
         fmt.write_array_header_1_0(out, header)
     except ValueError:  # (a header over 64 KiB: numpy's format 2.0 takes it)
         fmt.write_array_header_2_0(out, header)
+    if runs is not None:
+        for run in runs:
+            out.write(run.view(np.uint8).data)
+            wrote(run.nbytes)
+        return
     if array.flags.c_contiguous or array.flags.f_contiguous:
         data = (array if array.flags.c_contiguous else array.T).reshape(-1).view(np.uint8)
         for start in range(0, data.size, CHUNK):
@@ -90,3 +102,24 @@ def _write_array(out, array: np.ndarray, wrote: Callable[[int], None]) -> None:
         piece = np.ascontiguousarray(array[start:start + rows])
         out.write(piece.reshape(-1).view(np.uint8).data)
         wrote(piece.nbytes)
+
+
+#: The shortest run of memory worth writing on its own (shorter runs are gathered in chunks).
+MIN_RUN = 1 << 20
+
+
+def _fortran_runs(array: np.ndarray) -> list[np.ndarray] | None:
+    """An array that is neither C- nor Fortran-contiguous but whose first axis is (a result's
+    ``P``, a transposed view of the runtime's point-major positions): its data in Fortran order
+    as contiguous runs along that axis, in the order Fortran order visits them, or None when
+    it is not such an array or its runs are short. The entry is then written with
+    ``fortran_order``, straight from memory, where C order would copy all of it."""
+    if (array.ndim < 2 or array.flags.c_contiguous or array.flags.f_contiguous
+            or array.strides[0] != array.itemsize or array.shape[0] * array.itemsize < MIN_RUN):
+        return None
+    rest = array.shape[1:]
+    runs = []
+    for flat in range(int(np.prod(rest))):
+        index = np.unravel_index(flat, rest, order="F")
+        runs.append(array[(slice(None), *index)])
+    return runs
