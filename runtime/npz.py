@@ -24,9 +24,10 @@ atomic.
 
 from __future__ import annotations
 
+import itertools
 import zipfile
 from collections.abc import Callable, Mapping
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -117,9 +118,8 @@ def _fortran_runs(array: np.ndarray) -> list[np.ndarray] | None:
     if (array.ndim < 2 or array.flags.c_contiguous or array.flags.f_contiguous
             or array.strides[0] != array.itemsize or array.shape[0] * array.itemsize < MIN_RUN):
         return None
-    rest = array.shape[1:]
     runs = []
-    for flat in range(int(np.prod(rest))):
-        index = np.unravel_index(flat, rest, order="F")
-        runs.append(array[(slice(None), *index)])
+    for index in itertools.product(*(range(k) for k in reversed(array.shape[1:]))):
+        key: tuple[Any, ...] = (slice(None), *reversed(index))  # (Fortran: the last outermost)
+        runs.append(array[key])
     return runs
