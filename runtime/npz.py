@@ -74,12 +74,12 @@ def _write_array(out, array: np.ndarray, wrote: Callable[[int], None]) -> None:
     """One `.npy` entry: numpy's header, then the data in C order (or Fortran order for an
     array that is Fortran-contiguous only, as numpy writes it)."""
     fmt = np.lib.format
-    if array.nbytes <= CHUNK or array.ndim == 0:
+    runs = _fortran_runs(array)
+    if runs is None and (array.nbytes <= CHUNK or array.ndim == 0):
         fmt.write_array(out, array, allow_pickle=False)
         wrote(array.nbytes)
         return
     header = fmt.header_data_from_array_1_0(array)
-    runs = _fortran_runs(array)
     if runs is not None:
         header["fortran_order"] = True
     try:
@@ -105,18 +105,15 @@ def _write_array(out, array: np.ndarray, wrote: Callable[[int], None]) -> None:
         wrote(piece.nbytes)
 
 
-#: The shortest run of memory worth writing on its own (shorter runs are gathered in chunks).
-MIN_RUN = 1 << 20
-
-
 def _fortran_runs(array: np.ndarray) -> list[np.ndarray] | None:
     """An array that is neither C- nor Fortran-contiguous but whose first axis is (a result's
     ``P``, a transposed view of the runtime's point-major positions): its data in Fortran order
     as contiguous runs along that axis, in the order Fortran order visits them, or None when
-    it is not such an array or its runs are short. The entry is then written with
-    ``fortran_order``, straight from memory, where C order would copy all of it."""
+    it is not such an array. The entry is then written with
+    ``fortran_order``, straight from memory, where C order would copy all of it (at any size,
+    so that a result's ``P`` is in one order whatever its length)."""
     if (array.ndim < 2 or array.flags.c_contiguous or array.flags.f_contiguous
-            or array.strides[0] != array.itemsize or array.shape[0] * array.itemsize < MIN_RUN):
+            or array.strides[0] != array.itemsize or array.size == 0):
         return None
     runs = []
     for index in itertools.product(*(range(k) for k in reversed(array.shape[1:]))):

@@ -89,6 +89,34 @@ def test_the_uncompressed_file_holds_what_numpy_savez_holds(tmp_path, fourbar):
     assert abs(mine.stat().st_size - ref.stat().st_size) < 64 * len(a)
 
 
+@pytest.mark.parametrize("points", [1, 5])
+def test_a_transposed_view_is_written_in_fortran_order_without_a_copy(tmp_path, points):
+    """The result's P is a view of the runtime's (points, 2, designs, samples) positions: its
+    runs along the samples go to the file as they are (fortran_order), read back the same."""
+    X = np.random.default_rng(1).random((points, 2, 3, 4001))
+    P = X.transpose(2, 3, 0, 1)[1]  # (samples, points, 2), as simulate.py's Result has it
+    assert not P.flags.c_contiguous and not P.flags.f_contiguous
+    runs = npz._fortran_runs(P)
+    assert runs is not None and len(runs) == 2 * points
+    assert all(r.base is not None and r.flags.c_contiguous for r in runs)  # views: no copy
+    path = tmp_path / "p.npz"
+    with open(path, "wb") as f:
+        npz.write_npz(f, {"P": P, "D": X.transpose(2, 3, 0, 1)})  # (D: not such a view)
+    back = _loaded(path)
+    assert back["P"].flags.f_contiguous and np.array_equal(back["P"], P)
+    assert np.array_equal(back["D"], X.transpose(2, 3, 0, 1))
+    assert npz._fortran_runs(np.ascontiguousarray(P)) is None
+
+
+def test_a_result_file_reads_back_the_same_with_p_in_fortran_order(tmp_path):
+    res = mechc.load(FOURBAR).simulate(steps=40_000)
+    path = res.save(tmp_path / "r.npz")
+    with np.load(path) as z:
+        assert z["P"].flags.f_contiguous and np.array_equal(z["P"], res.P)
+    back = mechc.load_result(path)
+    assert np.array_equal(back.P, res.P) and np.array_equal(back.point("B"), res.point("B"))
+
+
 def test_progress_counts_every_byte_once(monkeypatch):
     monkeypatch.setattr(npz, "CHUNK", 512)
     arrays = _arrays(1000)
