@@ -3,7 +3,10 @@
 Results (`.npz`, `.csv`), pictures and animations, the constraint-graph drawing and the sources
 that `mechc fmt` rewrites are all written to a temporary file beside the target and renamed
 into place, so a reader sees the old file or the whole new one, and a failing or interrupted
-run (an exception, Ctrl-C, a full disk) leaves no partial file and no temporary behind.
+run (an exception, Ctrl-C, a full disk) leaves no partial file and no temporary behind. The
+file and the rename are also fsynced (durable against a crash of the machine), except where
+the caller asks for ``sync=False``: result files, which their run can write again
+(docs/results.md, "Durability").
 
 The temporary file is created with `O_CREAT | O_EXCL` and mode 0o666, so the kernel applies
 the process's umask exactly as it does for an ordinary new file. Nothing here reads or sets
@@ -212,10 +215,10 @@ def _sync_folder(folder: Path) -> None:
         os.close(fd)
 
 
-def _commit(tmp: Path, path: Path, fill: Callable[[], object]) -> None:
-    """Run ``fill`` (which writes and fsyncs ``tmp``), rename ``tmp`` over ``path`` and make
-    the rename durable; on any failure, or an interruption, remove ``tmp`` and re-raise (an
-    ``OSError`` as :class:`OutputError`)."""
+def _commit(tmp: Path, path: Path, fill: Callable[[], object], sync: bool = True) -> None:
+    """Run ``fill`` (which writes ``tmp``, and fsyncs it when ``sync``), rename ``tmp`` over
+    ``path`` and (``sync``) make the rename durable; on any failure, or an interruption, remove
+    ``tmp`` and re-raise (an ``OSError`` as :class:`OutputError`)."""
     try:
         fill()
         os.replace(tmp, path)
@@ -225,7 +228,8 @@ def _commit(tmp: Path, path: Path, fill: Callable[[], object]) -> None:
     except BaseException:
         _unlink_quietly(tmp)
         raise
-    _sync_folder(path.parent)
+    if sync:
+        _sync_folder(path.parent)
 
 
 def _unlink_quietly(tmp: Path) -> None:
@@ -234,10 +238,16 @@ def _unlink_quietly(tmp: Path) -> None:
 
 
 def atomic_write(path: str | Path, write: Callable[[BinaryIO], object],
-                 mode: int | None = None) -> None:
-    """Call ``write(file)`` on a temporary binary file beside ``path``, flush and fsync it, then
-    rename it into place. The file gets permission bits ``mode``, or by default those of an
-    ordinary new file (0o666 less the umask)."""
+                 mode: int | None = None, *, sync: bool = True) -> None:
+    """Call ``write(file)`` on a temporary binary file beside ``path``, flush and (``sync``)
+    fsync it, then rename it into place. The file gets permission bits ``mode``, or by default
+    those of an ordinary new file (0o666 less the umask).
+
+    Without ``sync`` the file is as safe from a failing, interrupted or killed writer (the
+    rename comes after the last byte), but not from a crash of the machine: the rename may
+    then reach the disk before the data, leaving an empty or short file under the name (what
+    ``numpy.savez`` and most writers of data give). Results, which their run writes again,
+    are written so; a user's own text (`mechc fmt`) is always synced."""
     path = Path(path)
     fd, tmp = _create_temporary(path, "", mode)
 
@@ -245,9 +255,10 @@ def atomic_write(path: str | Path, write: Callable[[BinaryIO], object],
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
-            os.fsync(f.fileno())
+            if sync:
+                os.fsync(f.fileno())
 
-    _commit(tmp, path, fill)
+    _commit(tmp, path, fill, sync)
 
 
 def atomic_path(path: str | Path, write: Callable[[str], object],

@@ -40,10 +40,16 @@ def _target(path, what: str, suffix: str) -> Path:
 
 
 def _save_npz(path: Path, arrays: dict[str, Any], compress: bool,
-              progress: Progress | None) -> None:
-    if not isinstance(compress, bool):
-        raise TypeError(f"compress is True or False, not {compress!r}")
-    atomic_write(path, lambda f: write_npz(f, arrays, compress=compress, progress=progress))
+              progress: Progress | None, sync: bool) -> None:
+    _flag(compress, "compress")
+    _flag(sync, "sync")
+    atomic_write(path, lambda f: write_npz(f, arrays, compress=compress, progress=progress),
+                 sync=sync)
+
+
+def _flag(value: Any, name: str) -> None:
+    if not isinstance(value, bool):
+        raise TypeError(f"{name} is True or False, not {value!r}")
 
 
 #: Rows per block of the CSV writer (a block is one string of about 10 MB, and three Python
@@ -169,20 +175,24 @@ class Result:
                 "valid": self.valid, "metadata": np.array(json.dumps(self.metadata))}
 
     def save(self, path: str | Path, compress: bool = False, *,
-             progress: Progress | None = None) -> Path:
-        """Write the `.npz` result file (atomically). It is not compressed unless
-        ``compress`` (deflate halves a result's size and takes 30 times longer);
-        ``progress(done, total)`` is called with the bytes of array data written so far."""
+             progress: Progress | None = None, sync: bool = False) -> Path:
+        """Write the `.npz` result file (atomically: a failing or interrupted save leaves no
+        partial file under the name). It is not compressed unless ``compress`` (deflate
+        halves a result's size and takes 30 times longer); ``progress(done, total)`` is
+        called with the bytes of array data written so far; ``sync`` waits until the file
+        is on the disk (fsync), safe from a crash of the machine too (docs/results.md)."""
         path = _target(path, "save", ".npz")
-        _save_npz(path, self.arrays(), compress, progress)
+        _save_npz(path, self.arrays(), compress, progress, sync)
         return path
 
-    def save_csv(self, path: str | Path, *, progress: Progress | None = None) -> Path:
+    def save_csv(self, path: str | Path, *, progress: Progress | None = None,
+                 sync: bool = False) -> Path:
         """Write a tidy CSV: one row per (time, point) with x and y; ``progress(done,
-        total)`` is called with the samples written so far."""
+        total)`` is called with the samples written so far; ``sync`` as in :meth:`save`."""
         path = _target(path, "save_csv", ".csv")
+        _flag(sync, "sync")
         atomic_write(path, lambda f: _write_csv(f, self.times, self.P, self.point_names,
-                                                progress))
+                                                progress), sync=sync)
         return path
 
     def animate(self, path: str | Path | None = None, **opts):
@@ -281,9 +291,9 @@ class DesignResults:
         return self._one(design).plot(t, **opts)
 
     def save(self, path: str | Path, compress: bool = False, *,
-             progress: Progress | None = None) -> Path:
+             progress: Progress | None = None, sync: bool = False) -> Path:
         """Write one `.npz` with a leading design axis, plus a `param_names`/`params` table
-        (``compress`` and ``progress`` as in :meth:`Result.save`)."""
+        (``compress``, ``progress`` and ``sync`` as in :meth:`Result.save`)."""
         path = _target(path, "save", ".npz")
         names = sorted(self.params)
         arrays = {"P": self.P, "point_names": np.array(self.point_names, dtype=str),
@@ -294,7 +304,7 @@ class DesignResults:
                   "params": np.stack([self.params[n] for n in names], axis=1)
                   if names else np.zeros((len(self), 0)),
                   "metadata": np.array(json.dumps(self.metadata))}
-        _save_npz(path, arrays, compress, progress)
+        _save_npz(path, arrays, compress, progress, sync)
         return path
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import zipfile
 from pathlib import Path
 
@@ -258,3 +259,58 @@ def test_run_compress(tmp_path, capsys):
     with zipfile.ZipFile(out) as z:
         assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_DEFLATED}
     assert _loaded(out)["P"].shape == (360, 5, 2)
+
+
+# ---- durability: results are atomic, fsynced when asked -------------------------------------
+
+@pytest.fixture
+def fsyncs(monkeypatch):
+    calls: list[int] = []
+    real = os.fsync
+
+    def spy(fd):
+        calls.append(fd)
+        return real(fd)
+
+    monkeypatch.setattr(os, "fsync", spy)
+    return calls
+
+
+def test_a_result_is_not_fsynced_unless_asked(tmp_path, fourbar, fsyncs):
+    fourbar.save(tmp_path / "a.npz")
+    fourbar.save_csv(tmp_path / "a.csv")
+    assert fsyncs == []
+    fourbar.save(tmp_path / "b.npz", sync=True)
+    assert len(fsyncs) == 2  # the file, then its folder (the rename)
+    fourbar.save_csv(tmp_path / "b.csv", sync=True)
+    assert len(fsyncs) == 4
+    assert _same(_loaded(tmp_path / "a.npz")["P"], _loaded(tmp_path / "b.npz")["P"])
+
+
+def test_sources_are_always_fsynced(tmp_path, fsyncs):
+    from mechc.runtime.files import replace_contents
+
+    path = tmp_path / "m.mech"
+    path.write_text("old")
+    replace_contents(path, b"new")
+    assert path.read_bytes() == b"new" and len(fsyncs) == 2
+
+
+def test_sync_is_a_bool(tmp_path, fourbar):
+    with pytest.raises(TypeError, match="sync is True or False"):
+        fourbar.save(tmp_path / "a.npz", sync="yes")
+    with pytest.raises(TypeError, match="sync is True or False"):
+        fourbar.save_csv(tmp_path / "a.csv", sync=1)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unsynced_save_that_fails_leaves_no_file(tmp_path, fourbar, monkeypatch):
+    """Without the fsync the rename still comes after the last byte: a save that fails
+    half-way leaves neither the file nor a temporary."""
+    def boom(done, total):
+        if done > total // 2:
+            raise OSError(28, "No space left on device")
+
+    with pytest.raises(OSError, match="No space left"):
+        fourbar.save(tmp_path / "r.npz", progress=boom)
+    assert list(tmp_path.iterdir()) == []
