@@ -19,7 +19,8 @@ changes the text they look for fails here, loudly, not at a user's):
   set to CRITICAL anyway): 4 ms of a cold start;
 * two imports relative to Lark's package (``from .lexer import Token`` in ``UnexpectedEOF``,
   ``from . import __version__``) are dropped: inside mechc's package they would import mechc's
-  modules, and the names are the module's own;
+  modules, and the names are the module's own; so are ``zlib`` and ``base64``, which only a
+  compressed module reads;
 * the compiled form of every regular expression the contextual lexer can build (one scanner
   per set of terminals a parser state accepts) is appended, as CPython's ``re`` compiler
   writes it (the ``_sre`` code), with the interpreter it was made for. ``lexer.py`` hands them
@@ -65,6 +66,8 @@ EDITS = [
     # they would import mechc's modules (`Token` and `__version__` are this module's own)
     ("        from .lexer import Token\n", ""),
     ("                from . import __version__\n", ""),
+    # for a compressed DATA only (the module is written uncompressed): 1 ms of imports
+    ("import pickle, zlib, base64\n", "import pickle\n"),
 ]
 
 
