@@ -105,16 +105,24 @@ def _write_array(out, array: np.ndarray, wrote: Callable[[int], None]) -> None:
         wrote(piece.nbytes)
 
 
+#: Runs of memory shorter than this, or more of them than MAX_RUNS, are gathered instead (one
+#: write per run would cost more than the copy).
+MIN_RUN = 512
+MAX_RUNS = 1 << 16
+
+
 def _fortran_runs(array: np.ndarray) -> list[np.ndarray] | None:
     """An array that is neither C- nor Fortran-contiguous but whose first axis is (a result's
     ``P``, a transposed view of the runtime's point-major positions): its data in Fortran order
     as contiguous runs along that axis, in the order Fortran order visits them, or None when
     it is not such an array. The entry is then written with
-    ``fortran_order``, straight from memory, where C order would copy all of it (at any size,
-    so that a result's ``P`` is in one order whatever its length)."""
+    ``fortran_order``, straight from memory, where C order would copy all of it (for a
+    result's ``P`` from 64 samples on)."""
     if (array.ndim < 2 or array.flags.c_contiguous or array.flags.f_contiguous
-            or array.strides[0] != array.itemsize or array.size == 0):
-        return None
+            or array.strides[0] != array.itemsize or array.size == 0
+            or array.shape[0] * array.itemsize < MIN_RUN
+            or array.size // array.shape[0] > MAX_RUNS):
+        return None  # (short runs, or very many: one write each would cost more than a copy)
     runs = []
     for index in itertools.product(*(range(k) for k in reversed(array.shape[1:]))):
         key: tuple[Any, ...] = (slice(None), *reversed(index))  # (Fortran: the last outermost)

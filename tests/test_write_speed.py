@@ -107,6 +107,12 @@ def test_a_transposed_view_is_written_in_fortran_order_without_a_copy(tmp_path, 
     assert back["P"].flags.f_contiguous and np.array_equal(back["P"], P)
     assert np.array_equal(back["D"], X.transpose(2, 3, 0, 1))
     assert npz._fortran_runs(np.ascontiguousarray(P)) is None
+    # runs too short or too many to write one by one: gathered in C order, read back the same
+    odd = np.arange(200_000.0)[::2].reshape(1, -1)  # (1, 100 000), strides (8, 16)
+    assert npz._fortran_runs(odd) is None and npz._fortran_runs(P[:10]) is None
+    with open(path, "wb") as f:
+        npz.write_npz(f, {"odd": odd})
+    assert np.array_equal(_loaded(path)["odd"], odd)
 
 
 def test_a_result_file_reads_back_the_same_with_p_in_fortran_order(tmp_path):
