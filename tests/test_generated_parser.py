@@ -14,6 +14,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from mechc.compiler import generated_parser, lexer
 
@@ -175,3 +177,24 @@ def test_the_parser_types_are_the_generated_modules():
     sf = SourceMap().add("<t>", "mechanism m {\n  ground A = (0, 0)\n}\n")
     assert parse.parse_source(sf, Diagnostics(), tokens) is not None
     assert tokens and all(type(t) is generated_parser.Token for t in tokens)
+
+
+_SAMPLE = (ROOT / "examples" / "fourbar.mech").read_text("utf-8")
+_PIECES = ["(", ")", "[", "]", "{", "}", ",", "=", "..", ".", "+", "*", "^", "\n", ";", " ",
+           "intersect", "left", "near", "mm", "30 deg", "link", "ground", "#", '"', "\u2212",
+           "speed", "x", "2", "mechanism m {"]
+
+
+@given(st.lists(st.tuples(st.integers(0, len(_SAMPLE)), st.integers(0, 6),
+                          st.sampled_from(_PIECES)), min_size=1, max_size=4))
+@settings(max_examples=120, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_a_damaged_file_parses_or_fails_the_same_as_with_lark(lark_own, edits):
+    """Random cuts and insertions in a real file: the same tree or the same error (its kind,
+    place, token and expected set) as Lark's own parser."""
+    text = _SAMPLE
+    for at, cut, piece in edits:
+        at = min(at, len(text))
+        text = text[:at] + piece + text[at + cut:]
+    mine, post = lexer.parser()
+    assert _outcome(mine, post, text) == _outcome(*lark_own, text)
