@@ -214,10 +214,9 @@ class Precompiled:
     error = re.error
 
     def __init__(self, table: dict[tuple[str, int], tuple[Any, ...]], made_for: tuple[Any, ...]):
-        from re import _compiler  # type: ignore[attr-defined]  # (re's own handle on _sre)
-
-        self._sre: Any = _compiler._sre
-        self._table = table if made_for == _interpreter() else {}
+        here = _interpreter()
+        self._sre: Any = here[-1] if here else None
+        self._table = table if here and made_for == here[:-1] else {}
         self._made: dict[tuple[str, int], re.Pattern[str]] = {}
         #: how many patterns came from the table (the tests read it)
         self.hits = 0
@@ -242,12 +241,17 @@ class Precompiled:
         return self.compile(pattern, flags).match(string)
 
 
-def _interpreter() -> tuple[Any, ...]:
-    """What a table of compiled patterns is valid for (the generated module's ``SRE_FOR``)."""
-    from re import _compiler  # type: ignore[attr-defined]
+def _interpreter() -> tuple[Any, ...] | None:
+    """What a table of compiled patterns is valid for (the generated module's ``SRE_FOR``),
+    then ``re``'s engine itself; None where ``re`` is not CPython's (PyPy: no table)."""
+    try:
+        from re import _compiler  # type: ignore[attr-defined]  # (re's own handle on _sre)
 
-    sre = _compiler._sre
-    return (sys.implementation.cache_tag, sre.MAGIC, sre.CODESIZE, sre.MAXREPEAT, sre.MAXGROUPS)
+        sre = _compiler._sre
+        return (sys.implementation.cache_tag, sre.MAGIC, sre.CODESIZE, sre.MAXREPEAT,
+                sre.MAXGROUPS, sre)
+    except (ImportError, AttributeError):
+        return None
 
 
 class _ContextualLexer(_generated.ContextualLexer):

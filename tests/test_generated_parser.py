@@ -107,7 +107,7 @@ def test_each_precompiled_pattern_is_the_pattern_re_compiles():
     """Pattern objects compare equal when their flags and compiled code are the same."""
     table = generated_parser.SRE_PATTERNS
     assert len(table) > 20
-    if lexer._interpreter() != generated_parser.SRE_FOR:
+    if (lexer._interpreter() or ())[:-1] != generated_parser.SRE_FOR:
         pytest.skip("the table was compiled for another interpreter (it is not used here)")
     sre = lexer.Precompiled(table, generated_parser.SRE_FOR)
     for pattern, flags in table:
@@ -119,7 +119,7 @@ def test_every_scanner_of_the_parser_comes_from_the_table():
     """Each set of terminals a parser state accepts has its scanner in the table (a grammar or
     `PostLexer.always_accept` changed without regenerating would miss some: slower, not
     wrong, and this test says so)."""
-    if lexer._interpreter() != generated_parser.SRE_FOR:
+    if (lexer._interpreter() or ())[:-1] != generated_parser.SRE_FOR:
         pytest.skip("the table was compiled for another interpreter")
     sre = lexer.Precompiled(generated_parser.SRE_PATTERNS, generated_parser.SRE_FOR)
     post = lexer.PostLexer()
@@ -138,6 +138,13 @@ def test_every_scanner_of_the_parser_comes_from_the_table():
     assert set(sre._made) <= set(generated_parser.SRE_PATTERNS)
 
 
+def test_an_re_that_is_not_cpythons_compiles_with_re(monkeypatch):
+    monkeypatch.setattr(lexer, "_interpreter", lambda: None)
+    sre = lexer.Precompiled(generated_parser.SRE_PATTERNS, generated_parser.SRE_FOR)
+    pattern, flags = next(iter(generated_parser.SRE_PATTERNS))
+    assert sre.compile(pattern, flags) == re.compile(pattern, flags) and sre.hits == 0
+
+
 def test_another_interpreter_compiles_with_re():
     sre = lexer.Precompiled(generated_parser.SRE_PATTERNS, ("another-python", 0))
     pattern, flags = next(iter(generated_parser.SRE_PATTERNS))
@@ -147,7 +154,9 @@ def test_another_interpreter_compiles_with_re():
 
 def test_a_damaged_entry_is_compiled_by_re():
     key = ("[a-z]+", 0)
-    sre = lexer.Precompiled({key: (0, [999_999, 1, 2], 0, {}, (None,))}, lexer._interpreter())
+    here = lexer._interpreter()
+    assert here is not None
+    sre = lexer.Precompiled({key: (0, [999_999, 1, 2], 0, {}, (None,))}, here[:-1])
     assert sre.compile(*key) == re.compile(*key)
     assert sre.match("[a-z]+", "abc1").group(0) == "abc"
     assert sre.hits == 0
