@@ -296,6 +296,11 @@ def test_the_lexer_names_its_temporaries_without_secrets(tmp_path):
     assert "secrets" not in modules  # (files.py names temporaries without it)
 
 
+def test_the_cli_imports_difflib_only_for_a_diff(tmp_path):
+    modules = fresh_modules("import mechc.cli", tmp_path)
+    assert "difflib" not in modules  # (`fmt --diff` imports it; with heapq, 2-4 ms)
+
+
 def test_the_command_imports_neither_lark_nor_regex():
     """The parser is the generated stand-alone module (compiler/generated_parser.py): `mechc
     check` imports no Lark, and so no `regex` either (Lark imported it whenever installed)."""

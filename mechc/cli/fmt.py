@@ -7,7 +7,6 @@ one place; the layout itself is ``compiler/fmt.py`` and the atomic rewrite is
 from __future__ import annotations
 
 import argparse
-import difflib
 import sys
 from pathlib import Path
 from typing import Any
@@ -167,6 +166,8 @@ def _stdin(args: argparse.Namespace, color: bool) -> int:
 
 
 def _print_diff(old: str, new: str, name: str) -> None:
+    import difflib  # (only for --diff: with heapq, 2-4 ms of every command's start)
+
     old_lines = old.replace("\r\n", "\n").splitlines(keepends=True)
     if old_lines and not old_lines[-1].endswith("\n"):
         old_lines[-1] += "\n"
