@@ -4,8 +4,12 @@ A `.npz` is a zip archive of `.npy` files, and ``numpy.load`` reads what this mo
 exactly as it reads ``numpy.savez``'s. Two things differ from ``numpy.savez``:
 
 - The data of a large array goes into the archive straight from the array's memory, in chunks
-  of 16 MiB, rather than through a copy of each chunk (``tobytes``); an array that is not
-  contiguous (the result file's ``P`` is a transposed view) is copied one chunk at a time.
+  of 16 MiB, rather than through a copy of each chunk (``tobytes``). The result file's ``P``
+  is a transposed view of the runtime's positions (each point's x, then its y, over all the
+  samples, in one run of memory each): it is written in Fortran order (the `.npy` header's
+  ``fortran_order``, which ``numpy.load`` reads as any other), one run at a time and without
+  a copy, where C order would gather every value (0.15 s for 3 M four-bar samples). Any
+  other array that is not contiguous is copied one chunk at a time.
   After every chunk a ``progress(done, total)`` callback is told how many bytes of array data
   are written, so that a caller can show a progress bar for a file of hundreds of megabytes.
 - Compression is a choice, off by default: deflate costs about 30 s per GB of the result's
@@ -20,9 +24,10 @@ atomic.
 
 from __future__ import annotations
 
+import itertools
 import zipfile
 from collections.abc import Callable, Mapping
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -69,15 +74,23 @@ def _write_array(out, array: np.ndarray, wrote: Callable[[int], None]) -> None:
     """One `.npy` entry: numpy's header, then the data in C order (or Fortran order for an
     array that is Fortran-contiguous only, as numpy writes it)."""
     fmt = np.lib.format
-    if array.nbytes <= CHUNK or array.ndim == 0:
+    runs = _fortran_runs(array)
+    if runs is None and (array.nbytes <= CHUNK or array.ndim == 0):
         fmt.write_array(out, array, allow_pickle=False)
         wrote(array.nbytes)
         return
     header = fmt.header_data_from_array_1_0(array)
+    if runs is not None:
+        header["fortran_order"] = True
     try:
         fmt.write_array_header_1_0(out, header)
     except ValueError:  # (a header over 64 KiB: numpy's format 2.0 takes it)
         fmt.write_array_header_2_0(out, header)
+    if runs is not None:
+        for run in runs:
+            out.write(run.view(np.uint8).data)
+            wrote(run.nbytes)
+        return
     if array.flags.c_contiguous or array.flags.f_contiguous:
         data = (array if array.flags.c_contiguous else array.T).reshape(-1).view(np.uint8)
         for start in range(0, data.size, CHUNK):
@@ -90,3 +103,28 @@ def _write_array(out, array: np.ndarray, wrote: Callable[[int], None]) -> None:
         piece = np.ascontiguousarray(array[start:start + rows])
         out.write(piece.reshape(-1).view(np.uint8).data)
         wrote(piece.nbytes)
+
+
+#: Runs of memory shorter than this, or more of them than MAX_RUNS, are gathered instead (one
+#: write per run would cost more than the copy).
+MIN_RUN = 512
+MAX_RUNS = 1 << 16
+
+
+def _fortran_runs(array: np.ndarray) -> list[np.ndarray] | None:
+    """An array that is neither C- nor Fortran-contiguous but whose first axis is (a result's
+    ``P``, a transposed view of the runtime's point-major positions): its data in Fortran order
+    as contiguous runs along that axis, in the order Fortran order visits them, or None when
+    it is not such an array. The entry is then written with
+    ``fortran_order``, straight from memory, where C order would copy all of it (for a
+    result's ``P`` from 64 samples on)."""
+    if (array.ndim < 2 or array.flags.c_contiguous or array.flags.f_contiguous
+            or array.strides[0] != array.itemsize or array.size == 0
+            or array.shape[0] * array.itemsize < MIN_RUN
+            or array.size // array.shape[0] > MAX_RUNS):
+        return None  # (short runs, or very many: one write each would cost more than a copy)
+    runs = []
+    for index in itertools.product(*(range(k) for k in reversed(array.shape[1:]))):
+        key: tuple[Any, ...] = (slice(None), *reversed(index))  # (Fortran: the last outermost)
+        runs.append(array[key])
+    return runs

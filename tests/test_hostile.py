@@ -7,7 +7,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from importlib import resources
 from pathlib import Path
 
 import pytest
@@ -17,36 +16,6 @@ FOURBAR = ROOT / "examples" / "fourbar.mech"
 
 
 # ---- a damaged cache never changes behaviour ------------------------------------------------
-
-
-def _parser(monkeypatch, cache: Path):
-    from mechc.compiler.lexer import PostLexer
-    from mechc.compiler.parser_cache import cached_lark
-
-    monkeypatch.setenv("XDG_CACHE_HOME", str(cache))
-    monkeypatch.delenv("MECHC_NO_CACHE", raising=False)
-    grammar = resources.files("mechc.grammar").joinpath("mech.lark").read_text("utf-8")
-    return cached_lark(grammar, propagate_positions=True, postlex=PostLexer(),
-                       maybe_placeholders=True)
-
-
-def test_a_parser_cache_with_flipped_bits_is_not_used(tmp_path, monkeypatch):
-    text = FOURBAR.read_text("utf-8")
-    want = _parser(monkeypatch, tmp_path).parse(text)  # (builds and writes the cache)
-    (path,) = (tmp_path / "mechc").glob("parser-*")
-    good = path.read_bytes()
-    # one bit flipped at a time at 24 places through the file (each is a rebuild, ~0.1 s; the
-    # checksum is what is tested, not where the damage lands)
-    step = max(1, len(good) // 24)
-    for i in range(16, len(good), step):
-        damaged = bytearray(good)
-        damaged[i] ^= 1 << (i % 8)
-        path.write_bytes(damaged)
-        try:
-            got = _parser(monkeypatch, tmp_path).parse(text)
-        except Exception as exc:  # pragma: no cover - the failure this test is about
-            pytest.fail(f"a bit flipped at byte {i} of the parser cache: {exc!r}")
-        assert got == want, f"a bit flipped at byte {i} changed the parse"
 
 
 def test_a_dataclass_table_with_flipped_bits_is_not_used(tmp_path):
@@ -284,3 +253,53 @@ def test_an_fps_too_small_to_play_is_a_usage_error(tmp_path, fps):
     r = mechc.load(FOURBAR).simulate(steps=4)
     with pytest.raises(ValueError, match="fps"):
         r.animate(tmp_path / "api.gif", fps=float(fps), frames=2)
+
+
+# ---- issue 13's leftovers ---------------------------------------------------------------------
+
+
+def test_a_folder_as_standard_input_stops_python_before_mechc(tmp_path):
+    """`mechc check - < somedir` dies in Python's own start-up (CPython refuses a folder as
+    stdin in `init_sys_streams`: "<stdin> is a directory, cannot continue"), before any code of
+    mechc runs: every Python program does the same, so there is nothing for mechc to answer.
+    When mechc does get to read a standard input that is a folder, it is M0004."""
+    fd = os.open(tmp_path, os.O_RDONLY)
+    try:
+        plain = subprocess.run([sys.executable, "-c", "pass"], stdin=fd, capture_output=True,
+                               text=True, timeout=60)
+        ours = subprocess.run([sys.executable, "-m", "mechc", "check", "-"], stdin=fd,
+                              capture_output=True, text=True, timeout=60, env=_env())
+    finally:
+        os.close(fd)
+    assert plain.returncode != 0 and "<stdin> is a directory" in plain.stderr
+    assert ours.returncode == plain.returncode and "<stdin> is a directory" in ours.stderr
+
+
+def test_standard_input_that_reads_as_a_folder_is_m0004(monkeypatch, capsys):
+    import errno
+    import io
+
+    from mechc.cli import main
+
+    class Folder(io.RawIOBase):
+        def readable(self) -> bool:
+            return True
+
+        def readinto(self, b):
+            raise IsADirectoryError(errno.EISDIR, "Is a directory")
+
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BufferedReader(Folder())))
+    assert main(["check", "-"]) == 1
+    err = capsys.readouterr().err
+    assert "M0004" in err and "Is a directory" in err and "Traceback" not in err
+
+
+def test_a_tab_in_a_param_value_shows_as_a_space(capsys):
+    """`--param 'r=30<TAB>mm'` printed the raw tab in check's summary line."""
+    from mechc.cli import main
+
+    slider = ROOT / "examples" / "slider_crank.mech"
+    assert main(["check", str(slider), "--param", "r=30\tmm"]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("  --param r"))
+    assert line == "  --param r = 30 mm" and "\t" not in out

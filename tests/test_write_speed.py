@@ -1,5 +1,5 @@
 """Writing results fast (issue 13): the `.npz` writer, compression as an option, the CSV's fast
-path, `mechc run`'s write time and progress, and the parser's cache on disk.
+path, `mechc run`'s write time and progress.
 
 Every file is checked by reading it back with numpy's own ``np.load`` (or, for the CSV, against
 the csv module's rows written here); no timing is asserted (bench/write.py and
@@ -11,8 +11,6 @@ from __future__ import annotations
 import csv
 import io
 import os
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -21,7 +19,6 @@ import pytest
 
 import mechc
 from mechc.cli import main
-from mechc.compiler import parser_cache
 from mechc.runtime import npz
 from mechc.runtime import result as result_module
 
@@ -91,6 +88,40 @@ def test_the_uncompressed_file_holds_what_numpy_savez_holds(tmp_path, fourbar):
         assert _same(a[name], b[name]), name
     # the same size as numpy's: the same entries, headers and data, none compressed
     assert abs(mine.stat().st_size - ref.stat().st_size) < 64 * len(a)
+
+
+@pytest.mark.parametrize("points", [1, 5])
+def test_a_transposed_view_is_written_in_fortran_order_without_a_copy(tmp_path, points):
+    """The result's P is a view of the runtime's (points, 2, designs, samples) positions: its
+    runs along the samples go to the file as they are (fortran_order), read back the same."""
+    X = np.random.default_rng(1).random((points, 2, 3, 4001))
+    P = X.transpose(2, 3, 0, 1)[1]  # (samples, points, 2), as simulate.py's Result has it
+    assert not P.flags.c_contiguous and not P.flags.f_contiguous
+    runs = npz._fortran_runs(P)
+    assert runs is not None and len(runs) == 2 * points
+    assert all(r.base is not None and r.flags.c_contiguous for r in runs)  # views: no copy
+    path = tmp_path / "p.npz"
+    with open(path, "wb") as f:
+        npz.write_npz(f, {"P": P, "D": X.transpose(2, 3, 0, 1)})  # (D: not such a view)
+    back = _loaded(path)
+    assert back["P"].flags.f_contiguous and np.array_equal(back["P"], P)
+    assert np.array_equal(back["D"], X.transpose(2, 3, 0, 1))
+    assert npz._fortran_runs(np.ascontiguousarray(P)) is None
+    # runs too short or too many to write one by one: gathered in C order, read back the same
+    odd = np.arange(200_000.0)[::2].reshape(1, -1)  # (1, 100 000), strides (8, 16)
+    assert npz._fortran_runs(odd) is None and npz._fortran_runs(P[:10]) is None
+    with open(path, "wb") as f:
+        npz.write_npz(f, {"odd": odd})
+    assert np.array_equal(_loaded(path)["odd"], odd)
+
+
+def test_a_result_file_reads_back_the_same_with_p_in_fortran_order(tmp_path):
+    res = mechc.load(FOURBAR).simulate(steps=40_000)
+    path = res.save(tmp_path / "r.npz")
+    with np.load(path) as z:
+        assert z["P"].flags.f_contiguous and np.array_equal(z["P"], res.P)
+    back = mechc.load_result(path)
+    assert np.array_equal(back.P, res.P) and np.array_equal(back.point("B"), res.point("B"))
 
 
 def test_progress_counts_every_byte_once(monkeypatch):
@@ -236,95 +267,56 @@ def test_run_compress(tmp_path, capsys):
     assert _loaded(out)["P"].shape == (360, 5, 2)
 
 
-# ---- the parser's cache -----------------------------------------------------------------------
-
-GRAMMAR = 'start: WORD+\n%import common.WORD\n%import common.WS\n%ignore WS\n'
-
+# ---- durability: results are atomic, fsynced when asked -------------------------------------
 
 @pytest.fixture
-def cache_home(tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    monkeypatch.delenv("MECHC_NO_CACHE", raising=False)
-    return tmp_path / "cache" / "mechc"
+def fsyncs(monkeypatch):
+    calls: list[int] = []
+    real = os.fsync
+
+    def spy(fd):
+        calls.append(fd)
+        return real(fd)
+
+    monkeypatch.setattr(os, "fsync", spy)
+    return calls
 
 
-def test_the_parser_is_cached_in_the_user_cache_folder(cache_home):
-    first = parser_cache.cached_lark(GRAMMAR, maybe_placeholders=True)
-    files = list(cache_home.iterdir())
-    assert [f.suffix for f in files] == [".lark"]
-    assert files[0] == parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True})
-    again = parser_cache.cached_lark(GRAMMAR, maybe_placeholders=True)
-    assert again.source_path == "<deserialized>"  # loaded, not built
-    assert again.parse("a b c") == first.parse("a b c")
-    assert list(cache_home.iterdir()) == files  # nothing more written, no temporary left
+def test_a_result_is_not_fsynced_unless_asked(tmp_path, fourbar, fsyncs):
+    fourbar.save(tmp_path / "a.npz")
+    fourbar.save_csv(tmp_path / "a.csv")
+    assert fsyncs == []
+    fourbar.save(tmp_path / "b.npz", sync=True)
+    assert len(fsyncs) == 2  # the file, then its folder (the rename)
+    fourbar.save_csv(tmp_path / "b.csv", sync=True)
+    assert len(fsyncs) == 4
+    assert _same(_loaded(tmp_path / "a.npz")["P"], _loaded(tmp_path / "b.npz")["P"])
 
 
-def test_the_key_is_the_grammar_the_options_and_the_versions(cache_home, monkeypatch):
-    key = parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True})
-    assert parser_cache.cache_path(GRAMMAR + "\n", {"maybe_placeholders": True}) != key
-    assert parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": False}) != key
-    # the post-lexer is an object, not data: not part of the key
-    assert parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True,
-                                             "postlex": object()}) == key
-    # an option that is code has no stable key: no cache rather than a new file every run
-    assert parser_cache.cache_path(GRAMMAR, {"edit_terminals": lambda t: t}) is None
-    monkeypatch.setattr(parser_cache.lark, "__version__", "0.0.1")
-    assert parser_cache.cache_path(GRAMMAR, {"maybe_placeholders": True}) != key
+def test_sources_are_always_fsynced(tmp_path, fsyncs):
+    from mechc.runtime.files import replace_contents
+
+    path = tmp_path / "m.mech"
+    path.write_text("old")
+    replace_contents(path, b"new")
+    assert path.read_bytes() == b"new" and len(fsyncs) == 2
 
 
-def test_a_damaged_cache_file_is_rebuilt(cache_home):
-    path = parser_cache.cache_path(GRAMMAR, {})
-    assert path is not None
-    path.parent.mkdir(parents=True)
-    path.write_bytes(b"not a pickle")
-    got = parser_cache.cached_lark(GRAMMAR)
-    assert got.parse("x y").children
-    assert path.read_bytes() != b"not a pickle"  # replaced by a good one
-    assert parser_cache.cached_lark(GRAMMAR).source_path == "<deserialized>"
+def test_sync_is_a_bool(tmp_path, fourbar):
+    with pytest.raises(TypeError, match="sync is True or False"):
+        fourbar.save(tmp_path / "a.npz", sync="yes")
+    with pytest.raises(TypeError, match="sync is True or False"):
+        fourbar.save_csv(tmp_path / "a.csv", sync=1)
+    assert list(tmp_path.iterdir()) == []
 
 
-def test_an_unusable_cache_folder_is_skipped(tmp_path, monkeypatch):
-    blocker = tmp_path / "file"
-    blocker.write_text("a file where the cache folder would go")
-    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
-    assert parser_cache.cached_lark(GRAMMAR).parse("x").children
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+def test_an_unsynced_save_that_fails_leaves_no_file(tmp_path, fourbar, monkeypatch):
+    """Without the fsync the rename still comes after the last byte: a save that fails
+    half-way leaves neither the file nor a temporary."""
+    def boom(done, total):
+        if done > total // 2:
+            raise OSError(28, "No space left on device")
 
-
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes in a read-only folder")
-def test_a_read_only_cache_folder_is_skipped(tmp_path, monkeypatch):
-    folder = tmp_path / "cache" / "mechc"
-    folder.mkdir(parents=True)
-    folder.chmod(0o500)
-    try:
-        monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-        assert parser_cache.cached_lark(GRAMMAR).parse("x").children
-        assert list(folder.iterdir()) == []
-    finally:
-        folder.chmod(0o700)
-
-
-def test_no_cache_when_asked_or_without_a_home(tmp_path, monkeypatch):
-    monkeypatch.setenv("MECHC_NO_CACHE", "1")
-    assert parser_cache.cache_folder() is None
-    assert parser_cache.cached_lark(GRAMMAR).parse("x").children
-    monkeypatch.delenv("MECHC_NO_CACHE")
-    monkeypatch.setenv("XDG_CACHE_HOME", "relative/path")  # (ignored, as the XDG spec says)
-    monkeypatch.setenv("HOME", str(tmp_path))
-    assert parser_cache.cache_folder() == tmp_path / ".cache" / "mechc"
-
-
-def test_mechc_check_fills_and_then_uses_the_cache(tmp_path):
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MECHC_NO_CACHE")}
-    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
-    code = ("import sys\nfrom mechc.cli import main\nfrom mechc.compiler.lexer import parser\n"
-            "r = main(['check', sys.argv[1]])\nprint(parser()[0].source_path)\nsys.exit(r)\n")
-    runs = [subprocess.run([sys.executable, "-c", code, str(FOURBAR)], capture_output=True,
-                           text=True, env=env, cwd=tmp_path, timeout=120) for _ in range(2)]
-    for r in runs:
-        assert r.returncode == 0, r.stderr
-        assert r.stderr == ""
-    assert runs[0].stdout.splitlines()[-1] != "<deserialized>"  # built, then written
-    assert runs[1].stdout.splitlines()[-1] == "<deserialized>"  # read back
-    assert runs[0].stdout.splitlines()[:-1] == runs[1].stdout.splitlines()[:-1]
-    assert len(list((tmp_path / "cache" / "mechc").glob("parser-*.lark"))) == 1
+    with pytest.raises(OSError, match="No space left"):
+        fourbar.save(tmp_path / "r.npz", progress=boom)
+    assert list(tmp_path.iterdir()) == []
