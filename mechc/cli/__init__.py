@@ -24,7 +24,7 @@ from .. import _dataclass_cache
 # it is). Before the commands are imported, which define the compiler's classes.
 _dataclass_cache.install()
 
-from . import animate, check, fmt, graph, plan, run  # noqa: E402  (after the install above)
+from . import animate, check, fmt, graph, lsp, plan, run  # noqa: E402  (after the install above)
 from .common import EXIT_ERRORS, EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, report_output_error  # noqa: E402
 
 __all__ = ["build_parser", "main"]
@@ -47,7 +47,7 @@ exit status: 0 no errors, 1 errors reported, 2 bad usage
 
 #: the commands in the order `mechc --help` lists them
 _COMMANDS = {"check": check, "graph": graph, "run": run, "plan": plan, "fmt": fmt,
-             "animate": animate}
+             "animate": animate, "lsp": lsp}
 
 
 def build_parser() -> argparse.ArgumentParser:

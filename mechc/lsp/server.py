@@ -1,0 +1,249 @@
+"""The `mechc lsp` server: the Language Server Protocol over standard input and output, built
+on pygls, wiring the editor's requests to the workspace (``analysis.py``) and the features
+(``features.py``, ``completion.py``).
+
+Diagnostics are computed when a document is opened or saved, and after a change once typing
+pauses (``debounce``, 0.03 s by default; ``initializationOptions.debounce_ms``). A change
+re-analyses the changed document and the open documents that import it. Each analysis is
+published in two steps: the compiler's diagnostics at once, then, for the mechanisms without
+errors, the diagnostics of running their own schedule (lock-up, M0601 …) as `mechc check`
+does. Every request first brings the document's analysis up to date. A bug inside the
+analysis is a diagnostic (M0670) and a bug inside a request an empty answer with the error in
+the log: the session lives on.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import sys
+from typing import Any
+
+from lsprotocol import types
+from pygls.lsp.server import LanguageServer
+
+from .._version import __version__
+from . import features
+from .analysis import FileAnalysis, Workspace, crash_diagnostic
+from .completion import complete
+
+__all__ = ["MechServer", "build_server", "serve"]
+
+log = logging.getLogger("mechc.lsp")
+
+
+class MechServer(LanguageServer):
+    """The language server, with the mechc workspace beside pygls's."""
+
+    def __init__(self) -> None:
+        super().__init__("mechc", __version__,
+                         text_document_sync_kind=types.TextDocumentSyncKind.Incremental)
+        self.mech = Workspace()
+        self.debounce = 0.03
+        self.pending: dict[str, asyncio.TimerHandle] = {}
+        self.runs: dict[str, asyncio.Handle] = {}
+
+    # ---- analysis ----
+
+    def sync(self, uri: str) -> str:
+        """The document's key, its buffer copied from pygls's workspace."""
+        doc = self.workspace.get_text_document(uri)
+        return self.mech.open(uri, doc.source, doc.version)
+
+    def schedule(self, uri: str, delay: float | None = None) -> None:
+        key = self.sync(uri)
+        old = self.pending.pop(key, None)
+        if old is not None:
+            old.cancel()
+        loop = asyncio.get_running_loop()
+        self.pending[key] = loop.call_later(self.debounce if delay is None else delay,
+                                            self.refresh, key)
+
+    def flush(self, uri: str) -> str:
+        """Bring the document's analysis up to date now (before answering a request)."""
+        key = self.sync(uri)
+        fa = self.mech.latest.get(key)
+        if key in self.pending or fa is None or fa.text != self.mech.texts.get(key):
+            self.refresh(key)
+        return key
+
+    def refresh(self, key: str) -> None:
+        handle = self.pending.pop(key, None)
+        if handle is not None:
+            handle.cancel()
+        if key not in self.mech.texts:
+            return
+        self.analyse(key)
+        for other in self.mech.dependents(key):
+            self.analyse(other)
+
+    def analyse(self, key: str) -> None:
+        fa = self.mech.analyse(key, run=False)
+        self.publish(key)
+        old = self.runs.pop(key, None)
+        if old is not None:
+            old.cancel()
+        if fa.file is not None and any(a.ok for a in fa.analyses):
+            try:
+                loop = asyncio.get_running_loop()
+            except RuntimeError:
+                return
+            self.runs[key] = loop.call_soon(self.run_schedules, key, fa)
+
+    def run_schedules(self, key: str, fa: FileAnalysis) -> None:
+        self.runs.pop(key, None)
+        if self.mech.latest.get(key) is not fa:
+            return  # the text changed since: a newer analysis runs its own
+        before = list(fa.diagnostics)
+        try:
+            self.mech.run_schedules(fa)
+        except Exception as exc:  # a bug in the run: said in the editor, as the analysis's are
+            log.exception("running the schedules of %s failed", key)
+            fa.diagnostics = [*fa.diagnostics, crash_diagnostic(exc, "M0670")]
+        if fa.diagnostics != before:
+            self.publish(key)
+
+    def publish(self, key: str) -> None:
+        fa = self.mech.latest.get(key)
+        if fa is None:
+            return
+        self.text_document_publish_diagnostics(types.PublishDiagnosticsParams(
+            uri=fa.uri, diagnostics=fa.diagnostics, version=fa.version))
+
+    def offset(self, uri: str, key: str, pos: types.Position) -> int:
+        lines = self.mech.lines(key)
+        return lines.offset(pos) if lines is not None else 0
+
+
+def _guard(default: Any = None, reraise: tuple[type[BaseException], ...] = ()):
+    """A request's handler that fails answers ``default`` and logs why."""
+    def wrap(f):
+        def handler(ls: MechServer, params: Any) -> Any:
+            try:
+                return f(ls, params)
+            except reraise:
+                raise
+            except Exception:
+                log.exception("%s failed", f.__name__)
+                return default
+        handler.__name__ = f.__name__
+        return handler
+    return wrap
+
+
+def build_server() -> MechServer:
+    server = MechServer()
+
+    @server.feature(types.INITIALIZE)
+    def initialize(ls: MechServer, params: types.InitializeParams) -> None:
+        from .analysis import path_of_uri
+
+        folders = [f.uri for f in params.workspace_folders or ()]
+        if not folders and params.root_uri:
+            folders = [params.root_uri]
+        ls.mech.folders = [path_of_uri(u) for u in folders if u.startswith("file:")]
+        opts = params.initialization_options
+        if isinstance(opts, dict) and isinstance(opts.get("debounce_ms"), int | float):
+            ls.debounce = max(0.0, min(float(opts["debounce_ms"]) / 1000, 5.0))
+
+    @server.feature(types.INITIALIZED)
+    def initialized(ls: MechServer, params: types.InitializedParams) -> None:
+        encoding = ls.workspace.position_encoding
+        ls.mech.encoding = str(getattr(encoding, "value", encoding) or "utf-16")
+
+    @server.feature(types.TEXT_DOCUMENT_DID_OPEN)
+    def did_open(ls: MechServer, params: types.DidOpenTextDocumentParams) -> None:
+        ls.schedule(params.text_document.uri, 0.0)
+
+    @server.feature(types.TEXT_DOCUMENT_DID_CHANGE)
+    def did_change(ls: MechServer, params: types.DidChangeTextDocumentParams) -> None:
+        ls.schedule(params.text_document.uri)
+
+    @server.feature(types.TEXT_DOCUMENT_DID_SAVE)
+    def did_save(ls: MechServer, params: types.DidSaveTextDocumentParams) -> None:
+        ls.schedule(params.text_document.uri, 0.0)
+
+    @server.feature(types.TEXT_DOCUMENT_DID_CLOSE)
+    def did_close(ls: MechServer, params: types.DidCloseTextDocumentParams) -> None:
+        key = ls.mech.close(params.text_document.uri)
+        handle = ls.pending.pop(key, None)
+        if handle is not None:
+            handle.cancel()
+        ls.text_document_publish_diagnostics(types.PublishDiagnosticsParams(
+            uri=params.text_document.uri, diagnostics=[]))
+        for other in ls.mech.dependents(key):  # they read the file from disk again
+            ls.analyse(other)
+
+    @server.feature(types.TEXT_DOCUMENT_HOVER)
+    @_guard()
+    def hover(ls: MechServer, params: types.HoverParams) -> types.Hover | None:
+        key = ls.flush(params.text_document.uri)
+        return features.hover(ls.mech, key, ls.offset(params.text_document.uri, key,
+                                                      params.position))
+
+    @server.feature(types.TEXT_DOCUMENT_DEFINITION)
+    @_guard([])
+    def definition(ls: MechServer, params: types.DefinitionParams) -> list[types.Location]:
+        key = ls.flush(params.text_document.uri)
+        return features.definition(ls.mech, key, ls.offset(params.text_document.uri, key,
+                                                           params.position))
+
+    @server.feature(types.TEXT_DOCUMENT_REFERENCES)
+    @_guard([])
+    def references(ls: MechServer, params: types.ReferenceParams) -> list[types.Location]:
+        key = ls.flush(params.text_document.uri)
+        return features.references(ls.mech, key, ls.offset(params.text_document.uri, key,
+                                                           params.position),
+                                   params.context.include_declaration)
+
+    @server.feature(types.TEXT_DOCUMENT_PREPARE_RENAME)
+    @_guard(None, (ValueError,))
+    def prepare_rename(ls: MechServer, params: types.PrepareRenameParams
+                       ) -> types.Range | None:
+        key = ls.flush(params.text_document.uri)
+        return features.prepare_rename(ls.mech, key, ls.offset(params.text_document.uri, key,
+                                                               params.position))
+
+    @server.feature(types.TEXT_DOCUMENT_RENAME)
+    @_guard(None, (ValueError,))
+    def rename(ls: MechServer, params: types.RenameParams) -> types.WorkspaceEdit | None:
+        key = ls.flush(params.text_document.uri)
+        return features.rename(ls.mech, key, ls.offset(params.text_document.uri, key,
+                                                       params.position), params.new_name)
+
+    @server.feature(types.TEXT_DOCUMENT_COMPLETION,
+                    types.CompletionOptions(trigger_characters=[".", "/", '"', "["]))
+    @_guard([])
+    def completion(ls: MechServer, params: types.CompletionParams
+                   ) -> list[types.CompletionItem]:
+        key = ls.sync(params.text_document.uri)  # (the last good analysis is enough)
+        if key not in ls.mech.latest:
+            ls.refresh(key)
+        return complete(ls.mech, key, ls.offset(params.text_document.uri, key,
+                                                params.position))
+
+    @server.feature(types.TEXT_DOCUMENT_DOCUMENT_SYMBOL)
+    @_guard([])
+    def symbols(ls: MechServer, params: types.DocumentSymbolParams
+                ) -> list[types.DocumentSymbol]:
+        key = ls.flush(params.text_document.uri)
+        return features.document_symbols(ls.mech, key)
+
+    @server.feature(types.TEXT_DOCUMENT_FORMATTING)
+    @_guard(None)
+    def formatting(ls: MechServer, params: types.DocumentFormattingParams
+                   ) -> list[types.TextEdit] | None:
+        key = ls.sync(params.text_document.uri)
+        return features.formatting(ls.mech, key)
+
+    return server
+
+
+def serve() -> int:
+    """Run the server on standard input and output until the client says exit."""
+    logging.basicConfig(stream=sys.stderr, level=logging.WARNING,
+                        format="mechc lsp: %(levelname)s %(message)s")
+    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
+    sys.stdout = sys.stderr  # (a stray print must not break the protocol's stream)
+    build_server().start_io(stdin, stdout)
+    return 0
