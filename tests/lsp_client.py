@@ -24,6 +24,7 @@ class Server:
         self.diagnostics: dict[str, list[types.Diagnostic]] = {}
         self.published: dict[str, int] = {}
         self.stamps: dict[str, float] = {}
+        self.marks: dict[str, int] = {}
 
         @self.client.feature(types.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
         def _on(params: types.PublishDiagnosticsParams) -> None:
@@ -48,9 +49,11 @@ class Server:
         self.loop.run_until_complete(asyncio.sleep(seconds))
 
     def wait_for(self, uri: str, predicate=lambda d: True, timeout: float = 30,
-                 after: int = 0) -> list[types.Diagnostic]:
-        """The diagnostics of ``uri`` once a publication after the ``after``-th satisfies
-        ``predicate``."""
+                 after: int | None = None) -> list[types.Diagnostic]:
+        """The diagnostics of ``uri`` once a publication after the ``after``-th (default: the
+        last one before the latest open or change) satisfies ``predicate``."""
+        if after is None:
+            after = self.marks.get(uri, 0)
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if self.published.get(uri, 0) > after and predicate(self.diagnostics[uri]):
@@ -60,19 +63,25 @@ class Server:
                              f"{self.diagnostics.get(uri)}")
 
     def open(self, uri: str, text: str) -> None:
+        self.marks[uri] = self.published.get(uri, 0)
         self.versions[uri] = 1
         self.client.text_document_did_open(types.DidOpenTextDocumentParams(
             types.TextDocumentItem(uri=uri, language_id="mech", version=1, text=text)))
 
     def change(self, uri: str, text: str) -> None:
+        self.marks[uri] = self.published.get(uri, 0)
         self.versions[uri] = self.versions.get(uri, 0) + 1
         self.client.text_document_did_change(types.DidChangeTextDocumentParams(
             types.VersionedTextDocumentIdentifier(uri=uri, version=self.versions[uri]),
             [types.TextDocumentContentChangeWholeDocument(text=text)]))
 
     def close(self, uri: str) -> None:
+        """Close ``uri`` and wait for the server's clearing of its diagnostics."""
+        self.marks[uri] = self.published.get(uri, 0)
         self.client.text_document_did_close(types.DidCloseTextDocumentParams(
             types.TextDocumentIdentifier(uri=uri)))
+        self.wait_for(uri, lambda d: not d)
+        self.versions.pop(uri, None)
 
     def _pos(self, uri: str, line: int, character: int) -> dict:
         return {"text_document": types.TextDocumentIdentifier(uri=uri),
