@@ -14,7 +14,7 @@ import pytest
 pytest.importorskip("pygls")
 
 sys.path.insert(0, str(Path(__file__).parent))
-from lsp_client import Server, position  # noqa: E402
+from lsp_client import Server, position
 
 REPO = Path(__file__).resolve().parent.parent
 FOURBAR = (REPO / "examples" / "fourbar.mech").read_text("utf-8")

@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("pygls")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).parent))
-from lsp_client import Server  # noqa: E402
+from lsp_client import Server
 
 REPO = Path(__file__).resolve().parent.parent
 FOURBAR = (REPO / "examples" / "fourbar.mech").read_text("utf-8")

@@ -26,6 +26,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..lsp import serve
+    from ..lsp.server import serve
 
     return serve()

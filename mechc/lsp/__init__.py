@@ -3,14 +3,6 @@ go to definition, references, completion, document symbols, formatting and renam
 compiler's own stages. ``server.py`` is the protocol (pygls), ``analysis.py`` the cache of
 compiled documents, ``index.py`` the names each file declares and uses, ``features.py`` and
 ``completion.py`` the answers, ``positions.py`` the conversion of spans to the editor's
-positions. docs/editors.md says how to use it from VS Code, Neovim and Helix.
+positions; ``server.serve`` runs it. docs/editors.md says how to use it from VS Code,
+Neovim and Helix.
 """
-
-__all__ = ["serve"]
-
-
-def serve() -> int:
-    """Serve the protocol on standard input and output (pygls is imported only here)."""
-    from .server import serve as _serve
-
-    return _serve()
