@@ -266,6 +266,8 @@ CODES: dict[str, CodeInfo] = _codes(
                                         "to place it"),
     ("M0610", "RunTooLarge", "a run whose arrays would not fit in the memory available"),
     ("M0611", "StartTooFar", "a drive whose first sample is too many turns from its sketch"),
+    ("M0670", "AnalysisCrashed", "the language server's analysis of a file failed (a bug in "
+                                 "mechc, shown in the editor)"),
     ("M0701", "NoVideoEncoder", "an MP4 needs ffmpeg, which is missing or failed"),
     ("M0702", "CannotWriteOutput", "the output file cannot be written where it was asked for"),
 )

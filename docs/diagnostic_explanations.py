@@ -547,6 +547,14 @@ schedule that starts so many turns from the sketch that those steps would be mor
 quarter turn each cannot be followed; mechc refuses it rather than guess the turns. Start the
 schedule near the sketch (`angle = initial + ...`), or take more samples."""),
     # ---- M07xx animation
+    "M0670": (None, """
+Shown only by the language server (`mechc lsp`, docs/editors.md): compiling the file in the
+editor raised an exception inside mechc. That is a bug in mechc, never a problem in your file;
+the message names the exception. The server reports it as this diagnostic, on the first line
+of the file, instead of stopping, and every other feature keeps answering; the next change of
+the file is analysed afresh. Run `mechc check` on the saved file for the command line's
+report (with `MECHC_BACKTRACE=1` for where it failed), and please report the bug with the
+file."""),
     "M0701": (None, """
 `mechc animate` was asked for an MP4 video (`-o NAME.mp4`), and MP4s are encoded by the ffmpeg
 program, which is not installed (mechc looks for `ffmpeg` on PATH), or which ran and could not

@@ -61,6 +61,9 @@ HEAD = re.compile(r"^(error|warning|note)\[(M\d{4})\]", re.MULTILINE)
 
 #: Codes in CODES that `mechc check` does not report yet, and why.
 PENDING: dict[str, str] = {}
+#: codes that only the language server reports (never `mechc check`): tested over stdio in
+#: tests/test_lsp_robust.py
+SERVER_ONLY = {"M0670"}
 STAGES = {"00": "files", "01": "syntax", "02": "names", "03": "rigidity", "04": "units",
           "05": "model", "06": "simulation", "07": "animation"}
 
@@ -240,7 +243,7 @@ def test_every_code_has_a_case() -> None:
     shown = set()
     for f in golden_files():
         shown |= {m.group(2) for m in HEAD.finditer(f.read_text(encoding="utf-8"))}
-    missing = sorted(set(CODES) - shown - set(PENDING))
+    missing = sorted(set(CODES) - shown - set(PENDING) - SERVER_ONLY)
     assert not missing, f"codes without a golden case: {missing}"
     named = {case_code(c) for c in all_cases()}
     assert set(PENDING) <= named, f"pending codes without a case: {sorted(set(PENDING) - named)}"
