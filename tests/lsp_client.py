@@ -18,7 +18,7 @@ class Server:
     """`mechc lsp` in a subprocess and a client talking to it."""
 
     def __init__(self, root: Path | None = None, env: dict[str, str] | None = None,
-                 debounce_ms: float = 0) -> None:
+                 debounce_ms: float | None = 0) -> None:
         self.loop = asyncio.new_event_loop()
         self.client = LanguageClient("mechc-tests", "1")
         self.diagnostics: dict[str, list[types.Diagnostic]] = {}
@@ -38,7 +38,8 @@ class Server:
         self.init = self.run(self.client.initialize_async(types.InitializeParams(
             capabilities=types.ClientCapabilities(), workspace_folders=folders,
             root_uri=root.as_uri() if root else None,
-            initialization_options={"debounce_ms": debounce_ms})))
+            initialization_options=None if debounce_ms is None
+            else {"debounce_ms": debounce_ms})))
         self.client.initialized(types.InitializedParams())
         self.versions: dict[str, int] = {}
 

@@ -2,8 +2,9 @@
 on pygls, wiring the editor's requests to the workspace (``analysis.py``) and the features
 (``features.py``, ``completion.py``).
 
-Diagnostics are computed when a document is opened or saved, and after a change once typing
-pauses (``debounce``, 0.03 s by default; ``initializationOptions.debounce_ms``). A change
+Diagnostics are computed when a document is opened or saved, at once after a change to a
+document left alone for ``IDLE`` (0.2 s), and otherwise once typing pauses (``debounce``, 0.03 s
+by default; ``initializationOptions.debounce_ms``). A change
 re-analyses the changed document and the open documents that import it. Each analysis is
 published in two steps: the compiler's diagnostics at once, then, for the mechanisms without
 errors, the diagnostics of running their own schedule (lock-up, M0601 …) as `mechc check`
@@ -16,7 +17,10 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from lsprotocol import types
@@ -30,6 +34,8 @@ from .completion import complete
 __all__ = ["MechServer", "build_server", "serve"]
 
 log = logging.getLogger("mechc.lsp")
+#: a document whose last change is older than this (s) is analysed at once on a change
+IDLE = 0.2
 
 
 class MechServer(LanguageServer):
@@ -41,7 +47,8 @@ class MechServer(LanguageServer):
         self.mech = Workspace()
         self.debounce = 0.03
         self.pending: dict[str, asyncio.TimerHandle] = {}
-        self.runs: dict[str, asyncio.Handle] = {}
+        self.runner = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mechc-run")
+        self.changed: dict[str, float] = {}  # key -> when it last changed (monotonic)
 
     # ---- analysis ----
 
@@ -51,13 +58,20 @@ class MechServer(LanguageServer):
         return self.mech.open(uri, doc.source, doc.version)
 
     def schedule(self, uri: str, delay: float | None = None) -> None:
+        """Analyse the document after ``delay``; by default at once when it was idle (its
+        last change over ``IDLE`` s ago: a single edit is answered without waiting) and
+        after the debounce while the user types (a burst of changes is analysed once)."""
         key = self.sync(uri)
+        now = time.monotonic()
+        idle = now - self.changed.get(key, -math.inf) > IDLE
+        self.changed[key] = now
         old = self.pending.pop(key, None)
         if old is not None:
             old.cancel()
+        if delay is None:
+            delay = 0.0 if idle and old is None else self.debounce
         loop = asyncio.get_running_loop()
-        self.pending[key] = loop.call_later(self.debounce if delay is None else delay,
-                                            self.refresh, key)
+        self.pending[key] = loop.call_later(delay, self.refresh, key)
 
     def flush(self, uri: str) -> str:
         """Bring the document's analysis up to date now (before answering a request)."""
@@ -80,27 +94,31 @@ class MechServer(LanguageServer):
     def analyse(self, key: str) -> None:
         fa = self.mech.analyse(key, run=False)
         self.publish(key)
-        old = self.runs.pop(key, None)
-        if old is not None:
-            old.cancel()
         if fa.file is not None and any(a.ok for a in fa.analyses):
             try:
                 loop = asyncio.get_running_loop()
             except RuntimeError:
                 return
-            self.runs[key] = loop.call_soon(self.run_schedules, key, fa)
+            # the schedules run in a thread of their own (numpy, no parser), so that requests
+            # are answered meanwhile; one at a time, the newest analysis's
+            future = loop.run_in_executor(self.runner, self.run_schedules, key, fa)
+            future.add_done_callback(lambda f: self.ran(key, fa, f))
 
-    def run_schedules(self, key: str, fa: FileAnalysis) -> None:
-        self.runs.pop(key, None)
+    def run_schedules(self, key: str, fa: FileAnalysis) -> bool:
+        """Run ``fa``'s schedules (in the runner thread); whether its diagnostics changed."""
         if self.mech.latest.get(key) is not fa:
-            return  # the text changed since: a newer analysis runs its own
+            return False  # the text changed since: a newer analysis runs its own
         before = list(fa.diagnostics)
         try:
             self.mech.run_schedules(fa)
         except Exception as exc:  # a bug in the run: said in the editor, as the analysis's are
             log.exception("running the schedules of %s failed", key)
             fa.diagnostics = [*fa.diagnostics, crash_diagnostic(exc, "M0670")]
-        if fa.diagnostics != before:
+        return fa.diagnostics != before
+
+    def ran(self, key: str, fa: FileAnalysis, future: asyncio.Future) -> None:
+        if not future.cancelled() and future.exception() is None and future.result() and \
+                self.mech.latest.get(key) is fa:
             self.publish(key)
 
     def publish(self, key: str) -> None:
