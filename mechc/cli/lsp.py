@@ -18,6 +18,10 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                     "input and output: diagnostics as you type, hover, go to definition, "
                     "references, completion, symbols, formatting and rename. An editor starts "
                     "it; docs/editors.md says how (VS Code, Neovim, Helix).",
+        epilog="examples:\n"
+               "  VS Code: the extension in editors/vscode/ starts it\n"
+               "  Neovim:  vim.lsp.start({ name = 'mechc', cmd = { 'mechc', 'lsp' } })\n"
+               "  Helix:   [language-server.mechc] command = 'mechc', args = ['lsp']\n",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--stdio", action="store_true",
                    help="talk over standard input and output (the default and only transport; "
