@@ -18,7 +18,8 @@ class Server:
     """`mechc lsp` in a subprocess and a client talking to it."""
 
     def __init__(self, root: Path | None = None, env: dict[str, str] | None = None,
-                 debounce_ms: float | None = 0) -> None:
+                 debounce_ms: float | None = 0,
+                 capabilities: types.ClientCapabilities | None = None) -> None:
         self.loop = asyncio.new_event_loop()
         self.client = LanguageClient("mechc-tests", "1")
         self.diagnostics: dict[str, list[types.Diagnostic]] = {}
@@ -36,7 +37,7 @@ class Server:
         self.run(self.client.start_io(sys.executable, "-m", "mechc", "lsp", env=full_env))
         folders = [types.WorkspaceFolder(uri=root.as_uri(), name=root.name)] if root else None
         self.init = self.run(self.client.initialize_async(types.InitializeParams(
-            capabilities=types.ClientCapabilities(), workspace_folders=folders,
+            capabilities=capabilities or types.ClientCapabilities(), workspace_folders=folders,
             root_uri=root.as_uri() if root else None,
             initialization_options=None if debounce_ms is None
             else {"debounce_ms": debounce_ms})))
@@ -75,6 +76,16 @@ class Server:
         self.client.text_document_did_change(types.DidChangeTextDocumentParams(
             types.VersionedTextDocumentIdentifier(uri=uri, version=self.versions[uri]),
             [types.TextDocumentContentChangeWholeDocument(text=text)]))
+
+    def edit(self, uri: str, start: tuple[int, int], end: tuple[int, int], new: str) -> None:
+        """An incremental change: the text between two (line, column) positions replaced."""
+        self.marks[uri] = self.published.get(uri, 0)
+        self.versions[uri] = self.versions.get(uri, 0) + 1
+        rng = types.Range(start=types.Position(line=start[0], character=start[1]),
+                          end=types.Position(line=end[0], character=end[1]))
+        self.client.text_document_did_change(types.DidChangeTextDocumentParams(
+            types.VersionedTextDocumentIdentifier(uri=uri, version=self.versions[uri]),
+            [types.TextDocumentContentChangePartial(range=rng, text=new)]))
 
     def close(self, uri: str) -> None:
         """Close ``uri`` and wait for the server's clearing of its diagnostics."""

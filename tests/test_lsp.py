@@ -11,10 +11,9 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("pygls")
-
 sys.path.insert(0, str(Path(__file__).parent))
 from lsp_client import Server, position
+from lsprotocol import types
 
 REPO = Path(__file__).resolve().parent.parent
 FOURBAR = (REPO / "examples" / "fourbar.mech").read_text("utf-8")
@@ -254,3 +253,32 @@ def test_positions_count_utf16_code_units(server, library):
     assert (d.range.start.line, d.range.start.character) == (0, 7)
     assert d.range.end.character == 7 + len('"😀x.mech"') + 1  # the emoji is 2 units
     server.close(uri)
+
+
+def test_incremental_changes_are_applied_as_the_editor_sends_them(server, library):
+    uri = (library / "incremental.mech").as_uri()
+    server.open(uri, FOURBAR)
+    assert server.wait_for(uri) == []
+    line, col = position(FOURBAR, "[O4, B]", 1, 5)
+    server.edit(uri, (line, col), (line, col + 1), "Q")  # `[O4, Q]`
+    [d] = server.wait_for(uri)
+    assert d.code == "M0201" and d.message.startswith("unknown point `Q`")
+    assert (d.range.start.line, d.range.start.character) == (line, col)
+    server.edit(uri, (line, col), (line, col + 1), "B")
+    assert server.wait_for(uri) == []
+    server.close(uri)
+
+
+def test_utf8_positions_when_the_client_asks_for_them(library):
+    caps = types.ClientCapabilities(general=types.GeneralClientCapabilities(
+        position_encodings=[types.PositionEncodingKind.Utf8]))
+    s = Server(library, capabilities=caps)
+    try:
+        assert s.init.capabilities.position_encoding == types.PositionEncodingKind.Utf8
+        uri = (library / "utf8.mech").as_uri()
+        text = 'import "é😀.mech"\n' + FOURBAR
+        s.open(uri, text)
+        d = next(d for d in s.wait_for(uri) if d.code == "M0205")
+        assert d.range.end.character == 7 + len('"é😀.mech"'.encode())
+    finally:
+        s.stop()

@@ -9,8 +9,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
-pytest.importorskip("pygls")
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 

@@ -205,7 +205,8 @@ class Workspace:
         resolver = OverlayResolver(session.sources, session.diagnostics, overlay=self.texts)
         resolver.roots = session.resolver.roots
         session.resolver = resolver
-        fr = session.add_file(path, self.display(path_of_uri(fa.uri)))
+        display = self.display(path_of_uri(fa.uri))
+        fr = session.add_file(path, display)
         fa.session, fa.file = session, fr
         result = session.result()
         if run:
@@ -219,6 +220,9 @@ class Workspace:
         fa.unit = resolver.files.get(key)
         fa.parsed = fa.unit is not None and fa.unit.module is not None
         own = fa.unit.sf.id if fa.unit is not None and fa.unit.sf is not None else None
+        if own is None:  # a file refused as it was read (not UTF-8, NUL): its text is kept
+            refused = session.sources.by_path(display)
+            own = refused.id if refused is not None else None
         fa.diagnostics = self._convert(result, own, path_of, fa)
 
     def _convert(self, result: CompileResult, own: int | None, path_of: dict[int, str],
