@@ -282,3 +282,28 @@ def test_utf8_positions_when_the_client_asks_for_them(library):
         assert d.range.end.character == 7 + len('"é😀.mech"'.encode())
     finally:
         s.stop()
+
+
+def test_a_file_changed_on_disk_reanalyses_the_open_files_that_import_it(tmp_path):
+    (tmp_path / "lib.mech").write_text((REPO / "stdlib" / "fourbar.mech").read_text("utf-8"),
+                                       encoding="utf-8")
+    s = Server(tmp_path)
+    try:
+        uri = (tmp_path / "machine.mech").as_uri()
+        s.open(uri, USER.replace('"lib.mech"', '"later.mech"'))
+        assert [d.code for d in s.wait_for(uri)][0] == "M0205"  # (and `crank_rocker`: M0201)
+        s.marks[uri] = s.published[uri]
+        (tmp_path / "later.mech").write_text((tmp_path / "lib.mech").read_text("utf-8"),
+                                             encoding="utf-8")
+        s.client.workspace_did_change_watched_files(types.DidChangeWatchedFilesParams(
+            changes=[types.FileEvent(uri=(tmp_path / "later.mech").as_uri(),
+                                     type=types.FileChangeType.Created)]))
+        assert s.wait_for(uri) == []
+        s.marks[uri] = s.published[uri]
+        (tmp_path / "later.mech").write_text("mechanism other { }\n", encoding="utf-8")
+        s.client.workspace_did_change_watched_files(types.DidChangeWatchedFilesParams(
+            changes=[types.FileEvent(uri=(tmp_path / "later.mech").as_uri(),
+                                     type=types.FileChangeType.Changed)]))
+        assert "M0201" in [d.code for d in s.wait_for(uri)]
+    finally:
+        s.stop()

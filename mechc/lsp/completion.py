@@ -122,6 +122,14 @@ class _Scan:
             i += 1
 
 
+    def shift(self, by: int) -> None:
+        """Make the offsets count from the start of the whole text (the scan began at
+        ``by``)."""
+        self.stmt += by
+        self.block_starts = [b + by for b in self.block_starts]
+        self.brackets = [(c, i + by) for c, i in self.brackets]
+
+
 def _word_before(text: str) -> str:
     m = re.search(r"[A-Za-z_]\w*$", text)
     return m.group(0) if m else ""
@@ -132,7 +140,12 @@ def complete(ws: Workspace, key: str, offset: int) -> list[types.CompletionItem]
     offset = max(0, min(offset, len(text)))
     before = text[:offset]
     line = before[before.rfind("\n") + 1:]
-    scan = _Scan(before)
+    # the scan starts at the last `mechanism` at the start of a line (a top-level statement),
+    # so that completing near the end of a long file does not read all of it
+    top = max(before.rfind("\nmechanism "), before.rfind("\nimport "), before.rfind("\nparam "))
+    scan = _Scan(before[top + 1:] if top >= 0 else before)
+    if top >= 0:
+        scan.shift(top + 1)
     if scan.in_comment:
         return []
     if scan.in_string:

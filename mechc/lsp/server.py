@@ -192,6 +192,24 @@ def build_server() -> MechServer:
         for other in ls.mech.dependents(key):  # they read the file from disk again
             ls.analyse(other)
 
+    @server.feature(types.WORKSPACE_DID_CHANGE_WATCHED_FILES)
+    def watched(ls: MechServer, params: types.DidChangeWatchedFilesParams) -> None:
+        """A `.mech` file changed on disk (saved elsewhere, a checkout): the open files that
+        read it from disk are analysed again."""
+        done: set[str] = set()
+        for change in params.changes:
+            key = ls.mech.key_of(change.uri)
+            if key in ls.mech.texts:
+                continue  # open: its buffer counts, not the disk
+            others = ls.mech.dependents(key)
+            if change.type == types.FileChangeType.Created:  # an import that was missing
+                others += [k for k, fa in ls.mech.latest.items() if k in ls.mech.texts and any(
+                    d.code in ("M0205", "M0207") for d in fa.diagnostics)]
+            for other in others:
+                if other not in done:
+                    done.add(other)
+                    ls.analyse(other)
+
     @server.feature(types.TEXT_DOCUMENT_HOVER)
     @_guard()
     def hover(ls: MechServer, params: types.HoverParams) -> types.Hover | None:
