@@ -62,6 +62,9 @@ _IMMEDIATE: dict[str, dict[str, tuple[str, ...]]] = {
 _BLOCK_WORDS = {"drive": ("speed", "angle", "offset", "length"),
                 "simulate": ("duration", "steps")}
 _LENGTH_UNITS = ("mm", "cm", "m", "inch")
+#: the statement words followed by the name they declare
+_DECLARING = frozenset({"param", "ground", "joint", "point", "link", "wheel", "slot",
+                        "prismatic", "drive", "use"})
 
 
 def _item(label: str, kind: types.CompletionItemKind, detail: str = "", order: str = "5",
@@ -182,14 +185,14 @@ def complete(ws: Workspace, key: str, offset: int) -> list[types.CompletionItem]
                 for u in _LENGTH_UNITS]
     if first == "import" or first == "mechanism":
         return []
+    if len(words) == 1 and first in _DECLARING:
+        return []  # the name being declared: a new one, nothing to offer
     keywords = _next_keywords(first, words)
     items = [_item(k, types.CompletionItemKind.Keyword, "keyword", "1") for k in keywords]
     if first in _IMMEDIATE and words[-1] in _IMMEDIATE[first]:
         return items  # only a keyword may stand here
     if first == "use" and "(" not in words and "=" in words:
         return items + _parts(fa)
-    if first == "use" and len(words) == 1:
-        return items
     open_list = scan.brackets and scan.brackets[-1][0] == "["
     points_only = first in ("link", "trace") and (open_list or first == "trace")
     items += _names(fa, decls, points_only)

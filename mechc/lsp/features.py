@@ -206,7 +206,8 @@ def _doc_comment(text: str, start: int) -> str:
             break
         lines.append(line[1:][1:] if line[1:2] == " " else line[1:])
         end = begin - 1
-    return "\n".join(reversed(lines)).strip()
+    # (Markdown joins lines: two spaces at the end of each keep the comment's line breaks)
+    return "  \n".join(reversed(lines)).strip()
 
 
 def _qualified(text: str, s: int, e: int) -> str:
@@ -320,8 +321,6 @@ def hover(ws: Workspace, key: str, offset: int) -> types.Hover | None:
         ast.WheelDecl | ast.SlotDecl | ast.PrismaticDecl | ast.DriveDecl) else sym.name
     if isinstance(node, ast.Mechanism):
         written = f"mechanism {sym.name}"
-    elif isinstance(node, ast.DriveDecl):
-        written = written.split("{", 1)[0].rstrip()
     written = written if len(written) <= 300 else written[:300] + " …"
     parts = [f"```mech\n{written}\n```"]
     qualified = _qualified(here_text, s, e)

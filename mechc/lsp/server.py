@@ -53,7 +53,11 @@ class MechServer(LanguageServer):
     # ---- analysis ----
 
     def sync(self, uri: str) -> str:
-        """The document's key, its buffer copied from pygls's workspace."""
+        """The document's key, its buffer copied from pygls's workspace when it is open (a
+        request about a file the editor has not opened answers from nothing: the file on
+        disk is not taken for a buffer)."""
+        if uri not in self.workspace.text_documents:
+            return self.mech.key_of(uri)
         doc = self.workspace.get_text_document(uri)
         return self.mech.open(uri, doc.source, doc.version)
 
@@ -77,7 +81,8 @@ class MechServer(LanguageServer):
         """Bring the document's analysis up to date now (before answering a request)."""
         key = self.sync(uri)
         fa = self.mech.latest.get(key)
-        if key in self.pending or fa is None or fa.text != self.mech.texts.get(key):
+        if key in self.mech.texts and (key in self.pending or fa is None
+                                       or fa.text != self.mech.texts[key]):
             self.refresh(key)
         return key
 
@@ -253,7 +258,7 @@ def build_server() -> MechServer:
     def completion(ls: MechServer, params: types.CompletionParams
                    ) -> list[types.CompletionItem]:
         key = ls.sync(params.text_document.uri)  # (the last good analysis is enough)
-        if key not in ls.mech.latest:
+        if key not in ls.mech.latest and key in ls.mech.texts:
             ls.refresh(key)
         return complete(ls.mech, key, ls.offset(params.text_document.uri, key,
                                                 params.position))
