@@ -291,7 +291,8 @@ def test_a_file_changed_on_disk_reanalyses_the_open_files_that_import_it(tmp_pat
     try:
         uri = (tmp_path / "machine.mech").as_uri()
         s.open(uri, USER.replace('"lib.mech"', '"later.mech"'))
-        assert [d.code for d in s.wait_for(uri)][0] == "M0205"  # (and `crank_rocker`: M0201)
+        first = s.wait_for(uri)[0]
+        assert first.code == "M0205"  # (and then `crank_rocker` is unknown: M0201)
         s.marks[uri] = s.published[uri]
         (tmp_path / "later.mech").write_text((tmp_path / "lib.mech").read_text("utf-8"),
                                              encoding="utf-8")
@@ -305,5 +306,31 @@ def test_a_file_changed_on_disk_reanalyses_the_open_files_that_import_it(tmp_pat
             changes=[types.FileEvent(uri=(tmp_path / "later.mech").as_uri(),
                                      type=types.FileChangeType.Changed)]))
         assert "M0201" in [d.code for d in s.wait_for(uri)]
+    finally:
+        s.stop()
+
+
+def test_references_and_rename_reach_files_that_are_not_open(tmp_path):
+    lib = (REPO / "stdlib" / "fourbar.mech").read_text("utf-8")
+    (tmp_path / "lib.mech").write_text(lib, encoding="utf-8")
+    (tmp_path / "one.mech").write_text(USER, encoding="utf-8")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "two.mech").write_text(USER.replace('"lib.mech"', '"../lib.mech"'),
+                                               encoding="utf-8")
+    (tmp_path / "three.mech").write_text(FOURBAR, encoding="utf-8")  # no `B` of the part
+    s = Server(tmp_path)
+    try:
+        uri = (tmp_path / "lib.mech").as_uri()
+        s.open(uri, lib)
+        s.wait_for(uri)
+        start = lib.index("mechanism crank_rocker")
+        at = lib.index("joint  B", start) + 7 if "joint  B" in lib[start:] else \
+            lib.index("joint B", start) + 6
+        line, col = lib.count("\n", 0, at), at - lib.rfind("\n", 0, at) - 1
+        files = {loc.uri.rsplit("/", 1)[-1] for loc in s.references(uri, line, col)}
+        assert files == {"lib.mech", "one.mech", "two.mech"}
+        edit = s.rename(uri, line, col, "Bk")
+        assert len(edit.changes[(tmp_path / "one.mech").as_uri()]) == USER.count("four.B")
+        assert (tmp_path / "sub" / "two.mech").as_uri() in edit.changes
     finally:
         s.stop()

@@ -13,6 +13,7 @@ valid mechanism's own schedule, as `mechc check` does, for the lock-up diagnosti
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import unquote, urlparse
@@ -281,9 +282,14 @@ class Workspace:
 
     # ---- files not open (references and rename over a library) ----
 
-    def library_indexes(self, limit: int = 400) -> dict[str, FileIndex]:
-        """The index of every open file and of every `.mech` file below the workspace's
-        folders (at most ``limit`` of them; each compiled once per change on disk)."""
+    def library_indexes(self, needle: str | None = None, limit: int = 400,
+                        budget: float = 3.0) -> dict[str, FileIndex]:
+        """The index of every open file and of the `.mech` files below the workspace's
+        folders that contain ``needle`` (the name looked for: a file without it cannot use
+        it), at most ``limit`` files; each is compiled once per change on disk, and files
+        not compiled yet are left out once ``budget`` seconds have passed (a first request
+        over a large library answers in time; the next ones find more in the cache)."""
+        deadline = time.monotonic() + budget
         out: dict[str, FileIndex] = {}
         ix: FileIndex | None
         for fa in self.latest.values():
@@ -303,12 +309,13 @@ class Workspace:
                 key = str(p.resolve())
                 if key in self.texts or (key in out and key in self.latest):
                     continue
-                ix = self._disk_index(p, key)
+                ix = self._disk_index(p, key, needle, time.monotonic() < deadline)
                 if ix is not None:
                     out[key] = ix
         return out
 
-    def _disk_index(self, p: Path, key: str) -> FileIndex | None:
+    def _disk_index(self, p: Path, key: str, needle: str | None = None,
+                    compile_now: bool = True) -> FileIndex | None:
         try:
             mtime = p.stat().st_mtime
         except OSError:
@@ -316,6 +323,14 @@ class Workspace:
         cached = self.disk.get(key)
         if cached is not None and cached[0] == mtime:
             return cached[1]
+        if not compile_now:
+            return None
+        if needle is not None:
+            try:
+                if needle not in p.read_text("utf-8", errors="replace"):
+                    return None
+            except OSError:
+                return None
         try:
             session = Session(self.roots(p) or None)
             resolver = OverlayResolver(session.sources, session.diagnostics, overlay=self.texts)

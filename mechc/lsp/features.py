@@ -110,7 +110,8 @@ def definition(ws: Workspace, key: str, offset: int) -> list[types.Location]:
 def _all_uses(ws: Workspace, target: Key) -> dict[str, list[tuple[int, int]]]:
     """path -> the spans naming ``target``: its declaration and every use, over the library."""
     out: dict[str, list[tuple[int, int]]] = {target[0]: [(target[1], target[2])]}
-    for path, ix in ws.library_indexes().items():
+    name = (ws.text_of(target[0]) or "")[target[1]:target[2]] or None
+    for path, ix in ws.library_indexes(name).items():
         for r in ix.refs:
             if r.target == target:
                 spans = out.setdefault(path, [])
