@@ -186,12 +186,9 @@ class Workspace:
         fa = FileAnalysis(uri, key, text, self.versions.get(key))
         try:
             self._compile(fa, key, run)
-        except RecursionError as exc:
-            fa.crashed = True
-            fa.diagnostics = [crash_diagnostic(exc, "M0671")]
         except Exception as exc:  # a bug in mechc: said in the editor, the session lives on
             fa.crashed = True
-            fa.diagnostics = [crash_diagnostic(exc, "M0670")]
+            fa.diagnostics = [crash_diagnostic(exc)]
         self.latest[key] = fa
         if fa.parsed:
             self.good[key] = fa
@@ -362,16 +359,18 @@ class Workspace:
             return None
 
 
-def crash_diagnostic(exc: BaseException, code: str) -> types.Diagnostic:
-    what = "the analysis ran too deep" if code == "M0671" else \
-        "mechc failed while analysing this file"
+def crash_diagnostic(exc: BaseException) -> types.Diagnostic:
+    """M0670: the analysis of the file raised (a bug in mechc), on the file's first line."""
+    what = "mechc failed while analysing this file"
+    if isinstance(exc, RecursionError):
+        what += ", nesting too deep for Python's stack"
     return types.Diagnostic(
         range=types.Range(types.Position(0, 0), types.Position(0, 0)),
         message=f"{what} (this is a bug in mechc, not in your file): "
                 f"{type(exc).__name__}: {exc}\n"
                 "help: run `mechc check` on the file for the full report, and please report "
                 "this bug; the editor keeps working",
-        severity=types.DiagnosticSeverity.Error, code=code, source="mechc")
+        severity=types.DiagnosticSeverity.Error, code="M0670", source="mechc")
 
 
 def run_schedules(result: CompileResult, fr: FileResult) -> None:

@@ -118,7 +118,7 @@ class MechServer(LanguageServer):
             self.mech.run_schedules(fa)
         except Exception as exc:  # a bug in the run: said in the editor, as the analysis's are
             log.exception("running the schedules of %s failed", key)
-            fa.diagnostics = [*fa.diagnostics, crash_diagnostic(exc, "M0670")]
+            fa.diagnostics = [*fa.diagnostics, crash_diagnostic(exc)]
         return fa.diagnostics != before
 
     def ran(self, key: str, fa: FileAnalysis, future: asyncio.Future) -> None:
