@@ -352,7 +352,7 @@ def _imports(ws: Workspace, key: str, typed: str, offset: int) -> list[types.Com
     names: list[tuple[str, str]] = []
     if "std/".startswith(typed[:4]) or typed.startswith("std/"):
         with contextlib.suppress(OSError):
-            names += [(f"std/{p.name}", "standard library")
+            names += [(f"std/{p.name}", _headline(p))
                       for p in sorted(stdlib_folder().glob("*.mech"))]
     if not typed.startswith("std/"):
         here = Path(key).parent
@@ -361,3 +361,13 @@ def _imports(ws: Workspace, key: str, typed: str, offset: int) -> list[types.Com
                       if str(p.resolve()) != key][:200]
     return [_item(n, types.CompletionItemKind.File, detail, "1",
                   types.TextEdit(edit_range, n)) for n, detail in names if n.startswith(typed)]
+
+
+def _headline(path: Path) -> str:
+    """The first line of a library file's opening comment (what it holds)."""
+    try:
+        with path.open(encoding="utf-8") as f:
+            first = f.readline(200).strip()
+    except (OSError, UnicodeDecodeError):
+        return "standard library"
+    return first.lstrip("# ").strip() or "standard library"
