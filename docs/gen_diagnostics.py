@@ -117,6 +117,23 @@ def _output(case: str) -> str:
     return f"`{_command(case)}` prints (exit status {status}):\n\n```text\n{body}\n```\n"
 
 
+#: codes only the language server reports (`mechc check` never does, so they have no golden
+#: case): their example is the server's own diagnostic, made by the function that makes it
+SERVER_ONLY = {"M0670"}
+
+
+def _server_example(code: str) -> str:
+    """The example of a server-only code: what the editor shows, from the server's code."""
+    assert code == "M0670", code
+    from mechc.lsp.analysis import crash_diagnostic
+
+    shown = crash_diagnostic(RuntimeError("the analysis was made to fail (MECHC_LSP_CRASH_ON)"))
+    return (_wrap("Input: any file, opened in an editor whose `mechc lsp` was started with "
+                  "`MECHC_LSP_CRASH_ON=TEXT` (the test hook of docs/editors.md) and a buffer "
+                  "containing `TEXT`. The editor shows, on line 1:") + "\n\n```text\n"
+            + f"error[{code}]: {shown.message}\n```\n")
+
+
 # ---- the page ----------------------------------------------------------------------------------
 
 HEADER = """\
@@ -195,6 +212,9 @@ def render() -> str:
         out.append(f"\n## {code} {info.name}\n\n{paragraph}\n")
         mine = cases.get(code, [])
         example = preferred if preferred in mine else (mine[0] if mine else None)
+        if example is None and code in SERVER_ONLY:
+            out.append("\n" + _server_example(code))
+            continue
         if example is None:
             out.append("\nNo example yet.\n")
             continue
