@@ -266,6 +266,14 @@ CODES: dict[str, CodeInfo] = _codes(
                                         "to place it"),
     ("M0610", "RunTooLarge", "a run whose arrays would not fit in the memory available"),
     ("M0611", "StartTooFar", "a drive whose first sample is too many turns from its sketch"),
+    ("M0680", "DatasetMismatch", "`mechc sample`'s OUT holds another run's dataset, or is "
+     "not a dataset"),
+    ("M0681", "FilterExhausted", "a filtered `mechc sample` cannot find N designs that pass "
+     "within its candidate limit"),
+    ("M0682", "NothingToSample", "`mechc sample` on a mechanism with no param to vary"),
+    ("M0683", "TopologiesDisagree", "the files of one dataset sample their motion "
+     "differently"),
+    ("M0684", "SchedulerUnreachable", "`mechc sample --scheduler` cannot reach the cluster"),
     ("M0701", "NoVideoEncoder", "an MP4 needs ffmpeg, which is missing or failed"),
     ("M0702", "CannotWriteOutput", "the output file cannot be written where it was asked for"),
 )

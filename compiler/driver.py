@@ -55,6 +55,12 @@ class Analysis:
     def is_part(self) -> bool:
         return bool(self.used_by)
 
+    def to_networkx(self):
+        """The constraint graph as a ``networkx.MultiGraph`` (``graph_export.to_networkx``)."""
+        from .graph_export import to_networkx
+
+        return to_networkx(self.graph)
+
     def users_text(self, run: bool = False) -> str:
         """`machine`, or `machine` (other.mech) for a user in another file (``run``: the
         mechanisms that can run it, which a help tells the user to run)."""

@@ -28,13 +28,13 @@ _EXPORTS = {"Mechanism": "api", "MechcError": "errors", "SimulationError": "erro
             "Model": "compiler", "compile_file": "compiler", "compile_text": "compiler",
             "Param": "api", "load_result": "api", "Result": "runtime.result",
             "DesignResults": "runtime.result", "ResultFileError": "runtime.result",
-            "SlowBatchWarning": "simulate"}
+            "SlowBatchWarning": "simulate", "open_dataset": "dataset"}
 
 #: ``__version__`` and the names of ``_EXPORTS`` (written out: linters cannot read a computed one)
 __all__ = ["CompileResult", "DesignResults", "Mechanism", "MechcError", "Model", "OutputError",
            "Param", "PlanError", "Result", "ResultFileError", "RunTooLarge", "SimulationError",
            "SlowBatchWarning", "__version__", "compile_file", "compile_text", "load",
-           "load_result", "loads"]
+           "load_result", "loads", "open_dataset"]
 
 
 def __getattr__(name: str):

@@ -1,7 +1,8 @@
 """The `mechc` command line: `build_parser` puts the commands' sub-parsers together in one
 argparse parser, and `main` runs the chosen command and turns what escapes it (an interrupt, a
 closed pipe, a bug) into an exit code. Each command, its options and its work live in a module
-of its own (``check``, ``graph``, ``run``, ``plan``, ``fmt``, ``animate``); what they share is
+of its own (``check``, ``graph``, ``run``, ``plan``, ``fmt``, ``animate``,
+``sample``); what they share is
 ``common``. This is the only module that imports the commands. Exit codes: 0 no errors, 1
 errors were reported, 2 bad usage, 70 an internal error (a bug); diagnostics go to stderr,
 results to stdout.
@@ -24,7 +25,7 @@ from .. import _dataclass_cache
 # it is). Before the commands are imported, which define the compiler's classes.
 _dataclass_cache.install()
 
-from . import animate, check, fmt, graph, plan, run  # noqa: E402  (after the install above)
+from . import animate, check, fmt, graph, plan, run, sample  # noqa: E402  (after the install above)
 from .common import EXIT_ERRORS, EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, report_output_error  # noqa: E402
 
 __all__ = ["build_parser", "main"]
@@ -47,7 +48,7 @@ exit status: 0 no errors, 1 errors reported, 2 bad usage
 
 #: the commands in the order `mechc --help` lists them
 _COMMANDS = {"check": check, "graph": graph, "run": run, "plan": plan, "fmt": fmt,
-             "animate": animate}
+             "animate": animate, "sample": sample}
 
 
 def build_parser() -> argparse.ArgumentParser:

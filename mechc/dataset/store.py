@@ -1,0 +1,225 @@
+"""The dataset's Zarr v3 store: its layout, creating it, checking that a second command is the
+same run, and the chunk writes that make a run resumable.
+
+Layout (every array has ``dimension_names``, so xarray reads it as is; docs/datasets.md):
+
+- per design, chunked along ``design`` (``spec.chunk`` designs a chunk): ``P`` (design,
+  sample, point, xy), ``valid`` (design, sample), ``Phi`` (design, phi, sample; row 0 the
+  times), ``wheel_angles`` (design, sample, wheel; when a topology has wheels), ``params``
+  (design, param), ``D`` (design, point, point_to), ``topology``, ``candidate`` and the
+  labels ``assembly``, ``lockup``, ``valid_runs``, ``branch_defect``, ``grashof``;
+- per topology: ``B``, ``S``, ``I``, ``W`` and the constraint graph (``graph_vertex_kind``,
+  ``graph_vertex_point``, ``graph_edges``, ``graph_edge_kind``), ``topology_class``;
+- ``_done`` (chunk,): a chunk's marker, written after all its arrays (a chunk without its
+  marker is written again on resume); ``_staging/``: a filtered run's candidate chunks, until
+  the kept designs are compacted into the arrays.
+
+The root's ``mechc`` attribute holds the format, the state (``creating``, ``ready``,
+``complete``), the spec (``SampleSpec``), the command, mechc's version, the names per
+topology and the codes of kinds and labels.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FORMAT", "Layout", "StoreProblem", "codec", "create", "done_chunks", "open_store",
+           "read_state", "set_state"]
+
+#: the store's format version (the root's attrs["mechc"]["format"])
+FORMAT = 1
+
+
+class StoreProblem(Exception):
+    """OUT cannot be used: ``reason`` says why, ``kind`` is "not-dataset", "mismatch",
+    "newer" or "unreadable"; ``differences`` lists the settings that differ."""
+
+    def __init__(self, kind: str, reason: str, differences: tuple[str, ...] = ()):
+        super().__init__(reason)
+        self.kind, self.reason, self.differences = kind, reason, differences
+
+
+def codec():
+    """Blosc with zstd at level 3 and byte shuffle: on a four-bar's float64 positions it
+    gives about 2.3× at 400 MB/s a core (docs/datasets.md compares the codecs measured)."""
+    from zarr.codecs import BloscCodec
+
+    return BloscCodec(cname="zstd", clevel=3, shuffle="shuffle")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The sizes of the dataset's dimensions."""
+
+    designs: int
+    samples: int
+    points: int
+    drives: int
+    wheels: int
+    bodies: int
+    slots: int
+    pairs: int
+    vertices: int
+    edges: int
+    params: int
+    topologies: int
+    chunk: int
+
+    @property
+    def chunks(self) -> int:
+        return -(-self.designs // self.chunk)
+
+    def arrays(self, dtype: str) -> dict[str, tuple[tuple[str, ...], str, Any]]:
+        """name -> (dimension names, dtype, fill value)."""
+        f = dtype
+        out: dict[str, tuple[tuple[str, ...], str, Any]] = {
+            "P": (("design", "sample", "point", "xy"), f, np.nan),
+            "valid": (("design", "sample"), "bool", False),
+            "Phi": (("design", "phi", "sample"), f, np.nan),
+            "params": (("design", "param"), "float64", np.nan),
+            "D": (("design", "point", "point_to"), f, np.nan),
+            "topology": (("design",), "int16", -1),
+            "candidate": (("design",), "int64", -1),
+            "assembly": (("design",), "int8", -1),
+            "lockup": (("design",), "int32", -1),
+            "valid_runs": (("design",), "int32", -1),
+            "branch_defect": (("design",), "bool", False),
+            "grashof": (("design",), "int8", -1),
+            "B": (("topology", "body", "point"), "int8", 0),
+            "S": (("topology", "slot", "slot_field"), "int64", -1),
+            "I": (("topology", "drive", "drive_field"), "int64", -1),
+            "W": (("topology", "pair", "pair_field"), "float64", np.nan),
+            "graph_vertex_kind": (("topology", "vertex"), "int8", -1),
+            "graph_vertex_point": (("topology", "vertex"), "int32", -1),
+            "graph_edges": (("topology", "edge", "uv"), "int32", -1),
+            "graph_edge_kind": (("topology", "edge"), "int8", -1),
+            "topology_class": (("topology",), "int32", -1),
+        }
+        if self.wheels:
+            out["wheel_angles"] = (("design", "sample", "wheel"), f, np.nan)
+        return out
+
+    def size(self, dim: str) -> int:
+        return {"design": self.designs, "sample": self.samples, "point": self.points,
+                "point_to": self.points, "xy": 2, "phi": self.drives + 1,
+                "param": self.params, "topology": self.topologies, "body": self.bodies,
+                "slot": self.slots, "slot_field": 4, "drive": self.drives, "drive_field": 4,
+                "pair": self.pairs, "pair_field": 8, "vertex": self.vertices,
+                "edge": self.edges, "uv": 2, "wheel": self.wheels}[dim]
+
+
+def _open(url: str, mode: str):
+    import zarr
+
+    return zarr.open_group(url, mode=mode, zarr_format=3)  # type: ignore[arg-type]  # (a str)
+
+
+def _is_local(url: str) -> bool:
+    return "://" not in url
+
+
+def read_state(url: str) -> dict | None:
+    """The root's ``mechc`` attribute, or None when there is nothing at ``url``; raises
+    StoreProblem when something is there that is not a mechc dataset."""
+    if _is_local(url):
+        p = Path(url)
+        if not p.exists():
+            return None
+        if not p.is_dir():
+            raise StoreProblem("not-dataset", f"`{url}` is a file, not a dataset")
+        if not (p / "zarr.json").exists():
+            if not any(p.iterdir()):
+                return None
+            raise StoreProblem("not-dataset", f"`{url}` is a folder that is not a Zarr store")
+    try:
+        g = _open(url, "r")
+    except FileNotFoundError:
+        return None
+    except Exception as exc:  # (a store zarr cannot read: its message says why)
+        raise StoreProblem("unreadable", f"`{url}` cannot be read as a Zarr store: {exc}") \
+            from None
+    meta = g.attrs.get("mechc")
+    if not isinstance(meta, dict) or "spec" not in meta:
+        raise StoreProblem("not-dataset", f"`{url}` is a Zarr store that `mechc sample` did "
+                                          "not write")
+    if int(meta.get("format", 0)) > FORMAT:
+        raise StoreProblem("newer", f"`{url}` was written by a newer mechc (store format "
+                                    f"{meta['format']}; this one reads {FORMAT})")
+    return meta
+
+
+def differences(stored: dict, wanted: dict) -> tuple[str, ...]:
+    """The settings in which two specs' identities differ, in words."""
+    out = []
+    st, wt = stored.get("topologies", []), wanted.get("topologies", [])
+    if len(st) != len(wt):
+        out.append(f"{len(st)} topologies there, {len(wt)} asked for")
+    else:
+        for a, b in zip(st, wt):
+            for key, words in (("file", "file"), ("mechanism", "mechanism"),
+                               ("settings", "--param settings"), ("source", "source text")):
+                if a.get(key) != b.get(key):
+                    out.append(f"the {words} of `{b.get('file')}`" + (
+                        " changed" if key == "source" else f": {a.get(key)!r} there, "
+                                                            f"{b.get(key)!r} now"))
+    for key in sorted(set(stored) | set(wanted)):
+        if key == "topologies" or stored.get(key) == wanted.get(key):
+            continue
+        out.append(f"{key}: {stored.get(key)!r} there, {wanted.get(key)!r} now")
+    return tuple(out)
+
+
+def create(url: str, layout: Layout, meta: dict, per_topology: dict[str, np.ndarray]) -> None:
+    """Create the store (replacing what is there: the caller has decided it may), its arrays
+    empty, the per-topology arrays written; the state becomes ``ready`` last."""
+    g = _open(url, "w")
+    g.attrs["mechc"] = dict(meta, state="creating")
+    comp = codec()
+    for name, (dims, dtype, fill) in layout.arrays(meta["spec"]["dtype"]).items():
+        shape = tuple(layout.size(d) for d in dims)
+        if dims[0] == "design":
+            chunks = (layout.chunk, *(max(1, s) for s in shape[1:]))
+        else:
+            chunks = tuple(max(1, s) for s in shape)
+        a = g.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=fill,
+                           compressors=comp, dimension_names=dims)
+        if name in per_topology and a.size:
+            a[...] = per_topology[name]
+    g.create_array("_done", shape=(layout.chunks,), chunks=(1,), dtype="uint8", fill_value=0,
+                   compressors=None, dimension_names=("chunk",))
+    set_state(url, "ready")
+
+
+def set_state(url: str, state: str) -> None:
+    g = _open(url, "r+")
+    meta = dict(g.attrs["mechc"])
+    meta["state"] = state
+    g.attrs["mechc"] = meta
+
+
+def open_store(url: str, mode: str = "r+"):
+    """The root group (opened anew: a store replaced with --force has other arrays)."""
+    return _open(url, mode)
+
+
+def done_chunks(url: str) -> np.ndarray:
+    """The markers (chunk,), 1 where the chunk is written whole."""
+    return np.asarray(_open(url, "r")["_done"][...])
+
+
+def write_chunk(url: str, j: int, start: int, arrays: dict[str, np.ndarray]) -> None:
+    """Write the rows ``start`` … of each array (a whole chunk), then chunk ``j``'s marker."""
+    g = open_store(url)
+    for name, data in arrays.items():
+        a = g[name]
+        a[start:start + data.shape[0]] = data.astype(a.dtype, copy=False)
+    g["_done"][j] = 1
+
+
+def meta_json(meta: dict) -> str:
+    return json.dumps(meta)

@@ -1,0 +1,228 @@
+"""What a worker does with one chunk: draw its designs, simulate them with the batch API
+(``Mechanism.simulate(params=…, allow_partial=True)``), label them, pad them to the dataset's
+dimensions and write them to the store, the chunk's marker last. A filtered run first
+*stages* each chunk of candidates (the kept designs of that chunk, in their topology's own
+shapes, under ``_staging/``), then *compacts* the first N kept designs of each topology, in
+candidate order, into the arrays.
+
+Every function here takes the run's context as a JSON string (``Context``), so that a task is
+a plain call with small arguments on any dask worker.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .labels import fourbar_joints, grashof, labels
+from .sampling import Ranges, draw
+from .spec import SampleSpec, load_topology
+from .store import Layout, open_store, write_chunk
+
+__all__ = ["Context", "compact_chunk", "run_chunk", "simulate_candidates", "stage_chunk"]
+
+
+@dataclass(frozen=True)
+class Context:
+    url: str
+    spec: SampleSpec
+    layout: Layout
+    #: per topology: the column of each of its sampled params in ``params``
+    columns: tuple[tuple[int, ...], ...]
+
+    def to_json(self) -> str:
+        return json.dumps({"url": self.url, "spec": json.loads(self.spec.to_json()),
+                           "layout": self.layout.__dict__, "columns": self.columns})
+
+
+@lru_cache(maxsize=8)
+def _context(text: str) -> Context:
+    d = json.loads(text)
+    return Context(d["url"], SampleSpec.from_json(json.dumps(d["spec"])), Layout(**d["layout"]),
+                   tuple(tuple(c) for c in d["columns"]))
+
+
+def _ranges(spec: SampleSpec, t: int) -> Ranges:
+    names, low, high = spec.ranges[t]
+    return Ranges(tuple(names), tuple(low), tuple(high))
+
+
+def candidates(spec: SampleSpec, t: int, start: int, stop: int) -> np.ndarray:
+    """The param values of candidates ``start`` … ``stop − 1`` of topology t, drawn chunk by
+    chunk of candidates (as the sampling plan numbers them)."""
+    c = spec.chunk
+    parts = []
+    for a in range(start - start % c, stop, c):
+        rows = draw(_ranges(spec, t), spec.method, spec.seed, t, a, a + c, c, spec.n)
+        parts.append(rows[max(start - a, 0):stop - a])
+    k = len(spec.ranges[t][0])
+    return np.concatenate(parts) if parts else np.zeros((0, k))
+
+
+def simulate_candidates(spec: SampleSpec, t: int, values: np.ndarray) -> dict[str, np.ndarray]:
+    """Simulate the designs ``values`` (designs, k) of topology t: their arrays in the
+    topology's own shapes, with their labels."""
+    from ..errors import SimulationError
+
+    mech = load_topology(spec.topologies[t])
+    names = spec.ranges[t][0]
+    steps, duration = spec.steps, spec.durations[t]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # (SlowBatchWarning: the chunk's summary says so)
+        try:
+            res = [_arrays(mech.simulate(steps, duration, allow_partial=True,
+                                         params={n: values[:, i] for i, n in enumerate(names)}))]
+        except SimulationError:  # (a failure that allow_partial does not cover: M0605 …)
+            res = [_alone(mech, steps, duration, names, row) for row in values]
+    out = {k: np.concatenate([r[k] for r in res]) for k in res[0]}
+    out["params"] = np.asarray(values, dtype=float).reshape(len(values), len(names))
+    out.update(labels(out["valid"]))
+    out["grashof"] = grashof(out["D"], fourbar_joints(mech.model))
+    return out
+
+
+def _arrays(r) -> dict[str, np.ndarray]:
+    D = r.structure["D"]
+    return {"P": r.P, "valid": r.valid, "Phi": r.Phi, "wheel_angles": r.wheel_angles,
+            "D": np.broadcast_to(D, (len(r), *D.shape[-2:])),
+            "path": np.full(len(r), r.path == "one-by-one")}
+
+
+def _alone(mech, steps, duration, names, row) -> dict[str, np.ndarray]:
+    """One design on its own; one that cannot be run at all is kept as never assembled, its
+    arrays NaN (the times kept)."""
+    from ..errors import SimulationError
+    from ..simulate import sample_times
+
+    try:
+        return _arrays(mech.simulate(steps, duration, allow_partial=True,
+                                     params={n: [row[i]] for i, n in enumerate(names)}))
+    except SimulationError:
+        m = mech.model
+        n, a, w = len(m.points), len(m.drives), len(m.wheels)
+        Phi = np.full((1, a + 1, steps), np.nan)
+        Phi[0, 0] = sample_times(steps, duration)
+        return {"P": np.full((1, steps, n, 2), np.nan), "valid": np.zeros((1, steps), bool),
+                "Phi": Phi, "wheel_angles": np.full((1, steps, w), np.nan),
+                "D": np.full((1, n, n), np.nan), "path": np.zeros(1, bool)}
+
+
+def _pad(ctx: Context, t: int, got: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The topology's arrays padded to the dataset's dimensions (NaN, or −1 for integers)."""
+    L = ctx.layout
+    c = got["valid"].shape[0]
+    n, a, w = got["P"].shape[2], got["Phi"].shape[1], got["wheel_angles"].shape[2]
+    P = np.full((c, L.samples, L.points, 2), np.nan)
+    P[:, :, :n] = got["P"]
+    Phi = np.full((c, L.drives + 1, L.samples), np.nan)
+    Phi[:, :a] = got["Phi"]
+    D = np.full((c, L.points, L.points), np.nan)
+    D[:, :n, :n] = got["D"]
+    params = np.full((c, L.params), np.nan)
+    params[:, list(ctx.columns[t])] = got["params"]
+    out = {"P": P, "valid": got["valid"], "Phi": Phi, "D": D, "params": params,
+           "topology": np.full(c, t, dtype=np.int16), "candidate": got["candidate"]}
+    if L.wheels:
+        wa = np.full((c, L.samples, L.wheels), np.nan)
+        wa[:, :, :w] = got["wheel_angles"]
+        out["wheel_angles"] = wa
+    for k in ("assembly", "lockup", "valid_runs", "branch_defect", "grashof"):
+        out[k] = got[k]
+    return out
+
+
+def _concat(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def _summary(j: int, rows: dict[str, np.ndarray], slow: bool) -> dict:
+    a = rows["assembly"]
+    return {"chunk": j, "designs": len(a), "always": int((a == 2).sum()),
+            "partly": int((a == 1).sum()), "never": int((a == 0).sum()), "slow": slow}
+
+
+def run_chunk(ctx_json: str, j: int) -> dict:
+    """An unfiltered run's chunk j: global designs j·C … (topology-major, N a topology)."""
+    ctx = _context(ctx_json)
+    spec, C = ctx.spec, ctx.layout.chunk
+    start, stop = j * C, min(ctx.layout.designs, (j + 1) * C)
+    parts, slow = [], False
+    for t in range(start // spec.n, (stop - 1) // spec.n + 1):
+        la, lb = max(start - t * spec.n, 0), min(stop - t * spec.n, spec.n)
+        got = simulate_candidates(spec, t, candidates(spec, t, la, lb))
+        slow |= bool(got.pop("path").any())
+        got["candidate"] = np.arange(la, lb, dtype=np.int64)
+        parts.append(_pad(ctx, t, got))
+    rows = _concat(parts)
+    write_chunk(ctx.url, j, start, rows)
+    return _summary(j, rows, slow)
+
+
+def keep_mask(spec: SampleSpec, valid: np.ndarray) -> np.ndarray:
+    """Which designs a filtered run keeps (--keep, --max-invalid-fraction)."""
+    frac = 1.0 - valid.mean(axis=1) if valid.shape[1] else np.zeros(len(valid))
+    keep = np.ones(len(valid), dtype=bool)
+    if spec.keep == "valid":
+        keep &= valid.all(axis=1)
+    elif spec.keep == "partly":
+        keep &= valid.any(axis=1)
+    if spec.max_invalid_fraction is not None:
+        keep &= frac <= spec.max_invalid_fraction
+    return keep
+
+
+def _staged(t: int, c: int) -> str:
+    return f"_staging/t{t}_c{c}"
+
+
+def stage_chunk(ctx_json: str, t: int, c: int) -> dict:
+    """A filtered run's candidate chunk c of topology t: simulate it, keep what the filter
+    keeps, write those designs under ``_staging/`` (the group's ``kept`` attribute last)."""
+    ctx = _context(ctx_json)
+    spec, C = ctx.spec, ctx.spec.chunk
+    got = simulate_candidates(spec, t, candidates(spec, t, c * C, (c + 1) * C))
+    slow = bool(got.pop("path").any())
+    keep = keep_mask(spec, got["valid"])
+    got["candidate"] = np.arange(c * C, (c + 1) * C, dtype=np.int64)
+    g = open_store(ctx.url).require_group(_staged(t, c))
+    for name, arr in got.items():
+        kept = arr[keep]
+        a = g.create_array(name, shape=kept.shape, dtype=kept.dtype, overwrite=True,
+                           chunks=tuple(max(1, s) for s in kept.shape), compressors=None)
+        if kept.size:
+            a[...] = kept
+    g.attrs["kept"] = int(keep.sum())
+    return {"topology": t, "chunk": c, "kept": int(keep.sum()), "candidates": C, "slow": slow}
+
+
+def staged_counts(url: str, topologies: int) -> list[dict[int, int]]:
+    """Per topology: candidate chunk -> designs kept, for the chunks staged whole."""
+    out: list[dict[int, int]] = [{} for _ in range(topologies)]
+    g = open_store(url, "r")
+    if "_staging" not in g:
+        return out
+    for name, sub in g["_staging"].groups():
+        kept = sub.attrs.get("kept")
+        t, c = (int(x[1:]) for x in name.split("_"))
+        if kept is not None and t < topologies:
+            out[t][c] = int(kept)
+    return out
+
+
+def compact_chunk(ctx_json: str, j: int, pieces: list[tuple[int, int, int, int]]) -> dict:
+    """A filtered run's output chunk j from the staged rows ``pieces``: (topology, candidate
+    chunk, first row, end row) in order."""
+    ctx = _context(ctx_json)
+    g = open_store(ctx.url, "r")
+    parts = []
+    for t, c, lo, hi in pieces:
+        sub = g[_staged(t, c)]
+        got = {name: np.asarray(sub[name][lo:hi]) for name in sub.array_keys()}
+        parts.append(_pad(ctx, t, got))
+    rows = _concat(parts)
+    write_chunk(ctx.url, j, j * ctx.layout.chunk, rows)
+    return _summary(j, rows, False)
