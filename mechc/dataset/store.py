@@ -6,7 +6,7 @@ Layout (every array has ``dimension_names``, so xarray reads it as is; docs/data
 - per design, chunked along ``design`` (``spec.chunk`` designs a chunk): ``P`` (design,
   sample, point, xy), ``valid`` (design, sample), ``Phi`` (design, phi, sample; row 0 the
   times), ``wheel_angles`` (design, sample, wheel; when a topology has wheels), ``params``
-  (design, param), ``D`` (design, point, point_to), ``topology``, ``candidate`` and the
+  (design, param), ``D`` (design, point, point_to), ``design_topology``, ``candidate`` and the
   labels ``assembly``, ``lockup``, ``valid_runs``, ``branch_defect``, ``grashof``;
 - per topology: ``B``, ``S``, ``I``, ``W`` and the constraint graph (``graph_vertex_kind``,
   ``graph_vertex_point``, ``graph_edges``, ``graph_edge_kind``), ``topology_class``;
@@ -83,7 +83,7 @@ class Layout:
             "Phi": (("design", "phi", "sample"), f, np.nan),
             "params": (("design", "param"), "float64", np.nan),
             "D": (("design", "point", "point_to"), f, np.nan),
-            "topology": (("design",), "int16", -1),
+            "design_topology": (("design",), "int16", -1),
             "candidate": (("design",), "int64", -1),
             "assembly": (("design",), "int8", -1),
             "lockup": (("design",), "int32", -1),

@@ -125,7 +125,7 @@ def _pad(ctx: Context, t: int, got: dict[str, np.ndarray]) -> dict[str, np.ndarr
     params = np.full((c, L.params), np.nan)
     params[:, list(ctx.columns[t])] = got["params"]
     out = {"P": P, "valid": got["valid"], "Phi": Phi, "D": D, "params": params,
-           "topology": np.full(c, t, dtype=np.int16), "candidate": got["candidate"]}
+           "design_topology": np.full(c, t, dtype=np.int16), "candidate": got["candidate"]}
     if L.wheels:
         wa = np.full((c, L.samples, L.wheels), np.nan)
         wa[:, :, :w] = got["wheel_angles"]
