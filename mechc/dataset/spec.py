@@ -10,6 +10,7 @@ worker compiles the file once per process and keeps it).
 from __future__ import annotations
 
 import json
+import threading
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -108,25 +109,30 @@ def _same_text(file: str, source: str) -> bool:
         return False
 
 
-#: per process: a topology's JSON -> its Mechanism (compiled, planned)
+#: per process: a topology's JSON -> its Mechanism (compiled, planned); the lock keeps the
+#: worker threads of one process (a cluster of threads) from compiling at the same time
 _LOADED: dict[str, Any] = {}
+_LOCK = threading.Lock()
 
 
 def load_topology(top: Topology):
     """The topology's ``mechc.Mechanism`` (compiled once per process)."""
+    key = json.dumps(asdict(top))
+    with _LOCK:
+        return _LOADED.get(key) or _load(key, top)
+
+
+def _load(key: str, top: Topology):
     from ..api import Mechanism
     from ..errors import MechcError
 
-    key = json.dumps(asdict(top))
-    mech = _LOADED.get(key)
-    if mech is None:
-        result, analysis = compile_topology(top.file, top.settings, top.mechanism, top.roots,
-                                            top.source)
-        if analysis is None:
-            raise MechcError(result)
-        mech = Mechanism(analysis.model, result)
-        mech.plan  # noqa: B018  (compiled once, here)
-        if len(_LOADED) > 16:
-            _LOADED.clear()
-        _LOADED[key] = mech
+    result, analysis = compile_topology(top.file, top.settings, top.mechanism, top.roots,
+                                        top.source)
+    if analysis is None:
+        raise MechcError(result)
+    mech = Mechanism(analysis.model, result)
+    mech.plan  # noqa: B018  (compiled once, here)
+    if len(_LOADED) > 16:
+        _LOADED.clear()
+    _LOADED[key] = mech
     return mech

@@ -2,8 +2,8 @@
 (``Mechanism.simulate(params=…, allow_partial=True)``), label them, pad them to the dataset's
 dimensions and write them to the store, the chunk's marker last. A filtered run first
 *stages* each chunk of candidates (the kept designs of that chunk, in their topology's own
-shapes, under ``_staging/``), then *compacts* the first N kept designs of each topology, in
-candidate order, into the arrays.
+shapes, as one `.npz` blob in ``_staging/``), then *compacts* the first N kept designs of each
+topology, in candidate order, into the arrays.
 
 Every function here takes the run's context as a JSON string (``Context``), so that a task is
 a plain call with small arguments on any dask worker.
@@ -11,6 +11,7 @@ a plain call with small arguments on any dask worker.
 
 from __future__ import annotations
 
+import io
 import json
 import warnings
 from dataclasses import dataclass
@@ -176,26 +177,27 @@ def keep_mask(spec: SampleSpec, valid: np.ndarray) -> np.ndarray:
 
 
 def _staged(t: int, c: int) -> str:
-    return f"_staging/t{t}_c{c}"
+    return f"t{t}_c{c}"
 
 
 def stage_chunk(ctx_json: str, t: int, c: int) -> dict:
     """A filtered run's candidate chunk c of topology t: simulate it, keep what the filter
-    keeps, write those designs under ``_staging/`` (the group's ``kept`` attribute last)."""
+    keeps, write those designs under ``_staging/`` (the blob's ``kept`` attribute last)."""
     ctx = _context(ctx_json)
     spec, C = ctx.spec, ctx.spec.chunk
     got = simulate_candidates(spec, t, candidates(spec, t, c * C, (c + 1) * C))
     slow = bool(got.pop("path").any())
     keep = keep_mask(spec, got["valid"])
     got["candidate"] = np.arange(c * C, (c + 1) * C, dtype=np.int64)
-    g = open_store(ctx.url).require_group(_staged(t, c))
-    for name, arr in got.items():
-        kept = arr[keep]
-        a = g.create_array(name, shape=kept.shape, dtype=kept.dtype, overwrite=True,
-                           chunks=tuple(max(1, s) for s in kept.shape), compressors=None)
-        if kept.size:
-            a[...] = kept
-    g.attrs["kept"] = int(keep.sum())
+    # one object per staged chunk (an .npz's bytes): a chunk of candidates is a few writes
+    buf = io.BytesIO()
+    np.savez(buf, **{name: arr[keep] for name, arr in got.items()})
+    data = np.frombuffer(buf.getvalue(), dtype=np.uint8)
+    g = open_store(ctx.url).require_group("_staging")
+    a = g.create_array(_staged(t, c), shape=data.shape, chunks=data.shape, dtype="uint8",
+                       compressors=None, overwrite=True, dimension_names=("byte",))
+    a[...] = data
+    a.attrs["kept"] = int(keep.sum())  # (last: the staged chunk's marker)
     return {"topology": t, "chunk": c, "kept": int(keep.sum()), "candidates": C, "slow": slow}
 
 
@@ -205,7 +207,7 @@ def staged_counts(url: str, topologies: int) -> list[dict[int, int]]:
     g = open_store(url, "r")
     if "_staging" not in g:
         return out
-    for name, sub in g["_staging"].groups():
+    for name, sub in g["_staging"].arrays():
         kept = sub.attrs.get("kept")
         t, c = (int(x[1:]) for x in name.split("_"))
         if kept is not None and t < topologies:
@@ -217,11 +219,11 @@ def compact_chunk(ctx_json: str, j: int, pieces: list[tuple[int, int, int, int]]
     """A filtered run's output chunk j from the staged rows ``pieces``: (topology, candidate
     chunk, first row, end row) in order."""
     ctx = _context(ctx_json)
-    g = open_store(ctx.url, "r")
+    g = open_store(ctx.url, "r")["_staging"]
     parts = []
     for t, c, lo, hi in pieces:
-        sub = g[_staged(t, c)]
-        got = {name: np.asarray(sub[name][lo:hi]) for name in sub.array_keys()}
+        with np.load(io.BytesIO(np.asarray(g[_staged(t, c)][...]).tobytes())) as z:
+            got = {name: z[name][lo:hi] for name in z.files}
         parts.append(_pad(ctx, t, got))
     rows = _concat(parts)
     write_chunk(ctx.url, j, j * ctx.layout.chunk, rows)
