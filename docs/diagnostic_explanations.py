@@ -547,6 +547,38 @@ schedule that starts so many turns from the sketch that those steps would be mor
 quarter turn each cannot be followed; mechc refuses it rather than guess the turns. Start the
 schedule near the sketch (`angle = initial + ...`), or take more samples."""),
     # ---- M07xx animation
+    "M0680": (None, """
+`mechc sample -o OUT` found something at OUT that it will not change. Either OUT holds a
+dataset that another command made: a different file or source text, `-n`, `--method`,
+`--seed`, `--steps`, `--duration`, `--param`, `--dtype`, `--keep`, `--max-invalid-fraction` or
+`--chunk` (each difference is a note). Running the *same* command again completes an
+interrupted dataset and changes nothing that is there; a different one would mix two runs'
+designs, so it is refused. Pass `--force` to replace the dataset, or name another OUT. Or OUT is
+not a dataset at all (a file, a folder of other things, a Zarr store that `mechc sample` did
+not write, or one written by a newer mechc): that is never replaced, even with `--force`."""),
+    "M0681": (None, """
+A filtered run (`--keep valid`, `--keep partly`, `--max-invalid-fraction`) draws candidates in
+order until N of them pass, and gives up when a topology has used `--max-candidates`
+(default 1000 × N) or when, after ten chunks, the share that passes says it would need more.
+The message gives the share that passed. The params' ranges are mostly outside the region where
+the mechanism assembles (a crank too long for its coupler and rocker, say): narrow them, ask for
+fewer designs, or raise `--max-candidates`. The candidates already tried stay in OUT, and the
+same command with a larger limit goes on from them."""),
+    "M0682": (None, """
+`mechc sample` varies the params that have an `in LO .. HI` range (and that `--param` does not
+fix); this mechanism has none, so every design would be the same one. Give the params to vary a
+range in the file (`param r2 = 20 mm in 15 mm .. 25 mm`), or simulate the one design with
+`mechc run`."""),
+    "M0683": (None, """
+The files of one dataset (several files, or a folder) are sampled at different numbers of
+steps, but the dataset's arrays have one `sample` axis shared by every design. Give the files
+the same `simulate { steps N }`, or pass `--steps N` (durations may differ: each design's times
+are row 0 of its `Phi`)."""),
+    "M0684": (None, """
+`--scheduler tcp://HOST:PORT` names a dask scheduler that did not answer within a few seconds
+(nothing listens there, a firewall, a typo in the address). Start a scheduler and workers
+(`dask scheduler`, then `dask worker tcp://HOST:8786` on each machine; docs/datasets.md), check
+the address it prints, or leave `--scheduler` out to run on this machine's cores."""),
     "M0701": (None, """
 `mechc animate` was asked for an MP4 video (`-o NAME.mp4`), and MP4s are encoded by the ffmpeg
 program, which is not installed (mechc looks for `ffmpeg` on PATH), or which ran and could not

@@ -111,7 +111,9 @@ def check_in_process(path: Path, capsys) -> tuple[int, str]:
     `# mechc: animate -o NAME.EXT ...` is animated with those arguments (the output in a
     temporary folder, written `$OUT` in the golden output, and with ffmpeg hidden, so that the
     output is the same on every machine). A run sees a machine with 8 GiB available, for the
-    same reason (M0610)."""
+    same reason (M0610). A case whose first line is `# mechc: sample ARGS; ARGS …` runs
+    `mechc sample` on it once per `;`-separated part, into one dataset in a temporary folder
+    (`$DIR` in ARGS is the case's folder; the case's file comes after ARGS), and shows the last run's output."""
     capsys.readouterr()
     # (a case may be a named pipe, M0008: reading it here would wait for ever)
     first = path.read_bytes().split(b"\n", 1)[0] if path.is_file() else b""
@@ -136,6 +138,17 @@ def check_in_process(path: Path, capsys) -> tuple[int, str]:
                     for before, a in zip([""] + args, args)]
             rc = main(["animate", "--color", "never", "-q", str(path), *args])
             # the output's folder is written `$OUT` (M07xx name it)
+            return rc, capsys.readouterr().err.replace(tmp, "$OUT")
+    elif first.startswith(b"# mechc: sample "):  # `mechc sample` runs, `;`-separated
+        import shlex
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            for words in first.decode("utf-8").split("sample", 1)[1].split(";"):
+                capsys.readouterr()
+                args = [w.replace("$DIR", str(path.parent)) for w in shlex.split(words)]
+                rc = main(["sample", "--color", "never", "-q", *args, str(path), "-o",
+                           str(Path(tmp) / "out.zarr")])
             return rc, capsys.readouterr().err.replace(tmp, "$OUT")
     elif first.startswith(b"# mechc: check "):  # options of check (`--param ...`), shell-quoted
         import shlex

@@ -210,13 +210,14 @@ def _topologies(args: argparse.Namespace, files: list[Path]):
                     args.duration or mech.model.duration, result))
     steps = {s for _, _, _, s, _, _ in out}
     if len(steps) > 1:
-        (a, ma, *_), (b, mb, *_) = out[0], next(o for o in out if o[3] != out[0][3])
-        diag, sources = _diag(
+        (a, ma, *_), (b, mb, _, sb, _, rb) = out[0], next(o for o in out if o[3] != out[0][3])
+        diag = Diagnostic(
             "M0683", f"the files sample their motion at different numbers of steps: "
-                     f"`{a.file}` {ma.model.steps}, `{b.file}` {mb.model.steps}",
-            b.file, "give every file the same `simulate { steps }`, or pass --steps N",
-            notes=("a dataset's arrays have one sample axis for every design",))
-        _print(args, [diag], sources)
+                     f"`{a.file}` {ma.model.steps}, `{b.file}` {sb}", mb.model.origin,
+            label=f"samples {sb} steps",
+            notes=("a dataset's arrays have one sample axis for every design",),
+            help="give every file the same `simulate { steps }`, or pass --steps N")
+        _print(args, [diag], rb.sources)
         return EXIT_ERRORS
     return out
 
@@ -271,8 +272,8 @@ def _build(args: argparse.Namespace, url: str, tops) -> int:
             "narrow the params' ranges to where the mechanism assembles, ask for fewer "
             "designs, or raise --max-candidates (now "
             f"{exc.limit:,})",
-            notes=("the candidates staged so far are kept: the same command with a larger "
-                   "--max-candidates is another run, so pass --force with it",))
+            notes=("the candidates tried so far are kept in OUT: the same command with a larger "
+                   "--max-candidates goes on from them",))
         _print(args, [diag], sources)
         return EXIT_ERRORS
     except EngineError as exc:

@@ -14,6 +14,10 @@ from typing import Any
 __all__ = ["Engine", "EngineError", "default_workers"]
 
 
+#: how long a --scheduler has to answer
+CONNECT_SECONDS = 5
+
+
 class EngineError(Exception):
     """The scheduler cannot be reached (or the cluster cannot start): the reason."""
 
@@ -56,7 +60,7 @@ class Engine:
             logging.getLogger(name).setLevel(logging.ERROR)
         try:
             if self.scheduler is not None:
-                self.client = Client(self.scheduler, timeout="10s")
+                self.client = Client(self.scheduler, timeout=f"{CONNECT_SECONDS}s")
                 self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
             else:
                 self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
@@ -67,7 +71,9 @@ class Engine:
                 self.client = Client(self.cluster)
         except (OSError, TimeoutError) as exc:
             self.close()
-            raise EngineError(str(exc) or type(exc).__name__) from None
+            text = str(exc) or type(exc).__name__
+            raise EngineError(f"no answer within {CONNECT_SECONDS} s" if "Timed out" in text
+                              else text) from None
         self._pending = as_completed([], with_results=False)
         return self
 

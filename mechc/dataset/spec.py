@@ -55,9 +55,11 @@ class SampleSpec:
 
     def identity(self) -> dict[str, Any]:
         """Everything that decides the arrays (not the roots, which only say where imports
-        are read, and not the command's text)."""
+        are read, not the command's text, and not the candidate limit: a run stopped by it
+        goes on from its candidates with a larger one)."""
         d = asdict(self)
         d.pop("command")
+        d.pop("max_candidates")  # (the first N kept, in candidate order, whatever the limit)
         d["topologies"] = [{k: v for k, v in t.items() if k != "roots"}
                            for t in d["topologies"]]
         return json.loads(json.dumps(d))  # (tuples as lists: comparable with the stored JSON)
