@@ -113,7 +113,8 @@ def check_in_process(path: Path, capsys) -> tuple[int, str]:
     output is the same on every machine). A run sees a machine with 8 GiB available, for the
     same reason (M0610). A case whose first line is `# mechc: sample ARGS; ARGS …` runs
     `mechc sample` on it once per `;`-separated part, into one dataset in a temporary folder
-    (`$DIR` in ARGS is the case's folder; the case's file comes after ARGS), and shows the last run's output."""
+    (`$DIR` in ARGS is the case's folder; the case's file comes after ARGS), and shows the
+    last run's output."""
     capsys.readouterr()
     # (a case may be a named pipe, M0008: reading it here would wait for ever)
     first = path.read_bytes().split(b"\n", 1)[0] if path.is_file() else b""

@@ -35,13 +35,16 @@ __all__ = ["add_parser", "run"]
 
 _EPILOG = """\
 examples:
-  mechc sample examples/drag_link.mech -n 10000 -o links.zarr
-  mechc sample examples/drag_link.mech -n 1000 --keep valid --method lhs --seed 7 -o ok.zarr
-  mechc sample shapes/ -n 500 --steps 180 --dtype float32 -o family.zarr   every file below
-  mechc sample examples/fourbar.mech -n 100000 --scheduler tcp://10.0.0.5:8786 -o /shared/fb.zarr
+  mechc sample examples/drag_link.mech -n 64 -o links.zarr
+  mechc sample examples/drag_link.mech -n 32 --keep valid --method lhs --seed 7 -o ok.zarr
+  mechc sample examples/drag_link.mech -n 64 --steps 90 --dtype float32 --workers 1 -o small.zarr
+
+on a cluster (docs/datasets.md: `dask scheduler`, then `dask worker tcp://HOST:8786`):
+  mechc sample FILE -n 1000000 --scheduler tcp://HOST:8786 -o /shared/big.zarr
 
 The same command again completes what is missing (after an interruption) and changes nothing
-that is there; another command on the same OUT is refused unless --force.
+that is there; another command on the same OUT is refused unless --force. Several files, or
+a folder, give one dataset over several topologies (each design tagged with its own).
 
 exit status: 0 written, 1 errors reported, 2 bad usage
 """
