@@ -79,6 +79,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--dtype", choices=("float64", "float32"), default="float64",
                    help="of the positions and drive values (float32: half the size; "
                         "default: %(default)s)")
+    p.add_argument("--codec", choices=("lz4", "zstd", "none"), default="lz4",
+                   help="the arrays' compression: Blosc lz4 (fast), zstd (about 1.6× smaller "
+                        "for float64, several times slower) or none (default: %(default)s)")
     p.add_argument("--keep", choices=KEEPS, default="all",
                    help="which designs count: all, valid (assembled at every sample) or "
                         "partly (at some); sampling goes on until N pass (default: "
@@ -253,7 +256,8 @@ def _build(args: argparse.Namespace, url: str, tops) -> int:
         steps=steps, durations=tuple(float(d) for *_, d, _ in tops), dtype=args.dtype,
         keep=args.keep, max_invalid_fraction=args.max_invalid_fraction, chunk=chunk,
         max_candidates=(args.max_candidates or 1000 * n) if filtered else 0,
-        ranges=tuple(r for _, _, r, *_ in tops), command=_command(args, n, chunk))
+        ranges=tuple(r for _, _, r, *_ in tops), codec=args.codec,
+        command=_command(args, n, chunk))
     workers = 1 if args.scheduler else (args.workers or default_workers())
     show = _Progress(args, url)
     try:
@@ -309,7 +313,7 @@ def _command(args: argparse.Namespace, n: int, chunk: int) -> str:
     """The command, written out in full (what the dataset records)."""
     words = ["mechc", "sample", *map(str, args.files), "-n", str(n), "-o", str(args.output),
              "--method", args.method, "--seed", str(args.seed), "--dtype", args.dtype,
-             "--keep", args.keep, "--chunk", str(chunk)]
+             "--keep", args.keep, "--chunk", str(chunk), "--codec", args.codec]
     for flag, value in (("--steps", args.steps), ("--duration", args.duration),
                         ("--mechanism", args.mechanism),
                         ("--max-invalid-fraction", args.max_invalid_fraction),

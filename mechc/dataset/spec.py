@@ -47,6 +47,7 @@ class SampleSpec:
     max_candidates: int  # per topology, for a filtered run
     #: per topology: the sampled params (names, lows, highs) and the fixed params' values
     ranges: tuple[tuple[tuple[str, ...], tuple[float, ...], tuple[float, ...]], ...] = ()
+    codec: str = "lz4"  # (store.CODECS)
     command: str = field(default="", compare=False)
 
     @property

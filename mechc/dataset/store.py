@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FORMAT", "Layout", "StoreProblem", "codec", "create", "done_chunks", "open_store",
+__all__ = ["CODECS", "FORMAT", "Layout", "StoreProblem", "codec", "create", "done_chunks", "open_store",
            "read_state", "set_state"]
 
 #: the store's format version (the root's attrs["mechc"]["format"])
@@ -44,12 +44,20 @@ class StoreProblem(Exception):
         self.kind, self.reason, self.differences = kind, reason, differences
 
 
-def codec():
-    """Blosc with zstd at level 3 and byte shuffle: on a four-bar's float64 positions it
-    gives about 2.3× at 400 MB/s a core (docs/datasets.md compares the codecs measured)."""
+#: --codec: Blosc with byte shuffle, lz4 (fast) or zstd level 3 (smaller), or none
+CODECS = ("lz4", "zstd", "none")
+
+
+def codec(name: str = "lz4"):
+    """The compressor of every array. Measured on a four-bar's float64 positions (2 loaded
+    cores, docs/datasets.md): lz4 ≈ 1.15× smaller at ≈ 230 MB/s a core, zstd-3 ≈ 1.8× at
+    ≈ 30 MB/s; positions come out of the runtime at ≈ 130 MB/s a core, so lz4 is the default
+    and zstd the choice for an archive (or --dtype float32 first)."""
     from zarr.codecs import BloscCodec
 
-    return BloscCodec(cname="zstd", clevel=3, shuffle="shuffle")
+    if name == "none":
+        return None
+    return BloscCodec(cname=name, clevel=5 if name == "lz4" else 3, shuffle="shuffle")
 
 
 @dataclass(frozen=True)
@@ -179,7 +187,7 @@ def create(url: str, layout: Layout, meta: dict, per_topology: dict[str, np.ndar
     empty, the per-topology arrays written; the state becomes ``ready`` last."""
     g = _open(url, "w")
     g.attrs["mechc"] = dict(meta, state="creating")
-    comp = codec()
+    comp = codec(meta["spec"].get("codec", "lz4"))
     for name, (dims, dtype, fill) in layout.arrays(meta["spec"]["dtype"]).items():
         shape = tuple(layout.size(d) for d in dims)
         if dims[0] == "design":

@@ -79,7 +79,7 @@ def simulate_candidates(spec: SampleSpec, t: int, values: np.ndarray) -> dict[st
                                          params={n: values[:, i] for i, n in enumerate(names)}))]
         except SimulationError:  # (a failure that allow_partial does not cover: M0605 …)
             res = [_alone(mech, steps, duration, names, row) for row in values]
-    out = {k: np.concatenate([r[k] for r in res]) for k in res[0]}
+    out = res[0] if len(res) == 1 else _concat(res)
     out["params"] = np.asarray(values, dtype=float).reshape(len(values), len(names))
     out.update(labels(out["valid"]))
     out["grashof"] = grashof(out["D"], fourbar_joints(mech.model))
@@ -112,31 +112,39 @@ def _alone(mech, steps, duration, names, row) -> dict[str, np.ndarray]:
                 "D": np.full((1, n, n), np.nan), "path": np.zeros(1, bool)}
 
 
+def _fit(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``a`` padded with NaN to ``shape`` (``a`` itself when it has that shape)."""
+    if a.shape == shape:
+        return a
+    out = np.full(shape, np.nan)
+    out[tuple(slice(0, s) for s in a.shape)] = a
+    return out
+
+
 def _pad(ctx: Context, t: int, got: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The topology's arrays padded to the dataset's dimensions (NaN, or −1 for integers)."""
     L = ctx.layout
     c = got["valid"].shape[0]
-    n, a, w = got["P"].shape[2], got["Phi"].shape[1], got["wheel_angles"].shape[2]
-    P = np.full((c, L.samples, L.points, 2), np.nan)
-    P[:, :, :n] = got["P"]
-    Phi = np.full((c, L.drives + 1, L.samples), np.nan)
-    Phi[:, :a] = got["Phi"]
-    D = np.full((c, L.points, L.points), np.nan)
-    D[:, :n, :n] = got["D"]
-    params = np.full((c, L.params), np.nan)
-    params[:, list(ctx.columns[t])] = got["params"]
-    out = {"P": P, "valid": got["valid"], "Phi": Phi, "D": D, "params": params,
+    columns = list(ctx.columns[t])
+    if columns == list(range(L.params)):
+        params = got["params"]
+    else:
+        params = np.full((c, L.params), np.nan)
+        params[:, columns] = got["params"]
+    out = {"P": _fit(got["P"], (c, L.samples, L.points, 2)), "valid": got["valid"],
+           "Phi": _fit(got["Phi"], (c, L.drives + 1, L.samples)),
+           "D": _fit(got["D"], (c, L.points, L.points)), "params": params,
            "design_topology": np.full(c, t, dtype=np.int16), "candidate": got["candidate"]}
     if L.wheels:
-        wa = np.full((c, L.samples, L.wheels), np.nan)
-        wa[:, :, :w] = got["wheel_angles"]
-        out["wheel_angles"] = wa
+        out["wheel_angles"] = _fit(got["wheel_angles"], (c, L.samples, L.wheels))
     for k in ("assembly", "lockup", "valid_runs", "branch_defect", "grashof"):
         out[k] = got[k]
     return out
 
 
 def _concat(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    if len(parts) == 1:
+        return parts[0]
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
