@@ -165,6 +165,8 @@ def build(spec: SampleSpec, url: str, *, workers: int = 1, scheduler: str | None
     todo = [j for j in range(ctx.layout.chunks) if not done[j]]
     report({"event": "start", "chunks": ctx.layout.chunks, "todo": len(todo),
             "designs": ctx.layout.designs, "filtered": spec.filtered})
+    if scheduler is None and not spec.filtered:  # (no processes to start for one chunk)
+        workers = max(1, min(workers, len(todo)))
     if todo or spec.filtered:
         with Engine(workers, scheduler) as engine:
             if spec.filtered:

@@ -28,7 +28,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CODECS", "FORMAT", "Layout", "StoreProblem", "codec", "create", "done_chunks", "open_store",
+__all__ = ["CODECS", "FORMAT", "Layout", "StoreProblem", "codec", "create", "done_chunks",
+           "open_store",
            "read_state", "set_state"]
 
 #: the store's format version (the root's attrs["mechc"]["format"])
