@@ -95,7 +95,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--chunk", metavar="C",
                    help="designs per chunk (default: about 48 MB of positions)")
     p.add_argument("--workers", metavar="W",
-                   help="local worker processes (default: one a core; 1: in this process)")
+                   help="local worker processes (1: in this process; default: one a core, "
+                        "or this process for a run of under 20 million design-samples)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on an existing dask cluster (tcp://HOST:PORT) instead")
     p.add_argument("--force", action="store_true",
@@ -230,7 +231,7 @@ def _topologies(args: argparse.Namespace, files: list[Path]):
 
 def _build(args: argparse.Namespace, url: str, tops) -> int:
     from ..dataset.build import Hopeless, build
-    from ..dataset.engine import EngineError, default_workers
+    from ..dataset.engine import EngineError
     from ..dataset.sampling import default_chunk, grid_side
     from ..dataset.spec import SampleSpec
     from ..dataset.store import StoreProblem
@@ -258,7 +259,7 @@ def _build(args: argparse.Namespace, url: str, tops) -> int:
         max_candidates=(args.max_candidates or 1000 * n) if filtered else 0,
         ranges=tuple(r for _, _, r, *_ in tops), codec=args.codec,
         command=_command(args, n, chunk))
-    workers = 1 if args.scheduler else (args.workers or default_workers())
+    workers = 1 if args.scheduler else args.workers  # (None: build decides)
     show = _Progress(args, url)
     try:
         outcome = build(spec, url, workers=workers, scheduler=args.scheduler,

@@ -29,7 +29,15 @@ from .store import (
     read_state,
     set_state,
 )
-from .work import Context, compact_chunk, run_chunk, stage_chunk, staged_counts
+from .work import (
+    Context,
+    compact_chunk,
+    compute_chunk,
+    run_chunk,
+    stage_chunk,
+    staged_counts,
+    write_rows,
+)
 
 __all__ = ["Hopeless", "Outcome", "build", "describe"]
 
@@ -153,9 +161,17 @@ def prepare(spec: SampleSpec, url: str, force: bool) -> tuple[Context, dict, boo
 Progress = Callable[[dict], None]
 
 
-def build(spec: SampleSpec, url: str, *, workers: int = 1, scheduler: str | None = None,
+#: below this many design-samples, a run without --workers stays in this process: a local
+#: cluster's start (a second or more, workers importing numpy, scipy and zarr) would cost more
+#: than a second core gives
+LOCAL_CLUSTER_FROM = 20_000_000
+
+
+def build(spec: SampleSpec, url: str, *, workers: int | None = 1, scheduler: str | None = None,
           force: bool = False, progress: Progress | None = None) -> Outcome:
-    """Make (or complete) the dataset of ``spec`` at ``url``."""
+    """Make (or complete) the dataset of ``spec`` at ``url``: on ``workers`` local processes
+    (1: in this process; None: every core, or this process for a small run), or on the dask
+    cluster at ``scheduler``."""
     t0 = time.perf_counter()
     ctx, meta, _new = prepare(spec, url, force)
     report = progress or (lambda event: None)
@@ -165,6 +181,11 @@ def build(spec: SampleSpec, url: str, *, workers: int = 1, scheduler: str | None
     todo = [j for j in range(ctx.layout.chunks) if not done[j]]
     report({"event": "start", "chunks": ctx.layout.chunks, "todo": len(todo),
             "designs": ctx.layout.designs, "filtered": spec.filtered})
+    if workers is None:  # (the default: every core, for a run worth a cluster)
+        from .engine import default_workers
+
+        small = len(todo) * ctx.layout.chunk * spec.steps < LOCAL_CLUSTER_FROM
+        workers = 1 if small else default_workers()
     if scheduler is None and not spec.filtered:  # (no processes to start for one chunk)
         workers = max(1, min(workers, len(todo)))
     if todo or spec.filtered:
@@ -191,15 +212,38 @@ def _window(engine: Engine) -> int:
 def _unfiltered(engine: Engine, ctx: Context, todo: list[int], out: Outcome,
                 report: Progress) -> None:
     text = ctx.to_json()
+    if engine.inline:
+        return _overlapped(text, todo, out, report)
     queue = list(todo)
     while queue and engine.busy() < _window(engine):
         engine.submit(run_chunk, text, queue.pop(0))
     for _h, summary in engine.finished():
-        out.written += 1
-        out.slow |= summary["slow"]
-        report(dict(summary, event="chunk", done=out.written + out.already))
+        _done(out, summary, report)
         if queue:
             engine.submit(run_chunk, text, queue.pop(0))
+
+
+def _done(out: Outcome, summary: dict, report: Progress) -> None:
+    out.written += 1
+    out.slow |= summary["slow"]
+    report(dict(summary, event="chunk", done=out.written + out.already))
+
+
+def _overlapped(text: str, todo: list[int], out: Outcome, report: Progress) -> None:
+    """In this process: chunk j is compressed and written by a thread while chunk j + 1 is
+    computed (Blosc and the file system let go of the GIL); two chunks in memory at most."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(1, thread_name_prefix="mechc-write") as pool:
+        pending = None
+        for j in todo:
+            start, rows, slow = compute_chunk(text, j)
+            if pending is not None:
+                _done(out, pending.result(), report)
+            pending = pool.submit(write_rows, text, j, start, rows, slow)
+            del rows
+        if pending is not None:
+            _done(out, pending.result(), report)
 
 
 def _prefix(counts: dict[int, int], n: int) -> tuple[int, int, bool]:

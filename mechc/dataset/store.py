@@ -58,7 +58,9 @@ def codec(name: str = "lz4"):
 
     if name == "none":
         return None
-    return BloscCodec(cname=name, clevel=5 if name == "lz4" else 3, shuffle="shuffle")
+    if name == "zstd":
+        return BloscCodec(cname="zstd", clevel=3, shuffle="shuffle")
+    return BloscCodec(cname="lz4", clevel=5, shuffle="shuffle")
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,8 @@ from .sampling import Ranges, draw
 from .spec import SampleSpec, load_topology
 from .store import Layout, open_store, write_chunk
 
-__all__ = ["Context", "compact_chunk", "run_chunk", "simulate_candidates", "stage_chunk"]
+__all__ = ["Context", "compact_chunk", "compute_chunk", "run_chunk", "simulate_candidates",
+           "stage_chunk", "write_rows"]
 
 
 @dataclass(frozen=True)
@@ -154,8 +155,9 @@ def _summary(j: int, rows: dict[str, np.ndarray], slow: bool) -> dict:
             "partly": int((a == 1).sum()), "never": int((a == 0).sum()), "slow": slow}
 
 
-def run_chunk(ctx_json: str, j: int) -> dict:
-    """An unfiltered run's chunk j: global designs j·C … (topology-major, N a topology)."""
+def compute_chunk(ctx_json: str, j: int) -> tuple[int, dict[str, np.ndarray], bool]:
+    """An unfiltered run's chunk j, computed: (its first design, its rows, whether a design
+    took the batch API's slow path). Global designs j·C … are topology-major, N a topology."""
     ctx = _context(ctx_json)
     spec, C = ctx.spec, ctx.layout.chunk
     start, stop = j * C, min(ctx.layout.designs, (j + 1) * C)
@@ -166,8 +168,20 @@ def run_chunk(ctx_json: str, j: int) -> dict:
         slow |= bool(got.pop("path").any())
         got["candidate"] = np.arange(la, lb, dtype=np.int64)
         parts.append(_pad(ctx, t, got))
-    rows = _concat(parts)
-    write_chunk(ctx.url, j, start, rows)
+    return start, _concat(parts), slow
+
+
+def run_chunk(ctx_json: str, j: int) -> dict:
+    """An unfiltered run's chunk j, computed and written (its marker last)."""
+    start, rows, slow = compute_chunk(ctx_json, j)
+    write_chunk(_context(ctx_json).url, j, start, rows)
+    return _summary(j, rows, slow)
+
+
+def write_rows(ctx_json: str, j: int, start: int, rows: dict[str, np.ndarray],
+               slow: bool) -> dict:
+    """Write a chunk computed by ``compute_chunk`` (its marker last); its summary."""
+    write_chunk(_context(ctx_json).url, j, start, rows)
     return _summary(j, rows, slow)
 
 
