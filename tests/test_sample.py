@@ -350,3 +350,48 @@ def test_to_networkx_and_renamed_topologies(family):
     slider = mechc.load("examples/slider_crank.mech")
     c = next(x for x in slider.result.analyses if x.model is slider.model)
     assert not same_topology(a.graph, c.graph)
+
+
+def test_the_codec_changes_the_bytes_on_disk_not_the_arrays(family, tmp_path):
+    import zarr
+
+    runs = {}
+    for codec in ("lz4", "zstd", "none"):
+        out = tmp_path / f"{codec}.zarr"
+        sample(family, "-n", 12, "--codec", codec, "--workers", 1, "-o", out)
+        runs[codec] = arrays(out)
+        cfg = zarr.open_group(str(out), mode="r")["P"].metadata.to_dict()["codecs"]
+        assert (codec == "none") == (len(cfg) == 1), cfg
+    same(runs["lz4"], runs["zstd"])
+    same(runs["lz4"], runs["none"])
+
+
+def test_the_progress_on_a_terminal_and_in_a_log(monkeypatch, capsys):
+    import io
+    import types
+
+    from mechc.cli import sample as command
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    events = [{"event": "start", "chunks": 2, "todo": 2, "designs": 20, "filtered": True},
+              {"event": "stage", "kept_total": 5, "wanted": 20, "chunk": 0, "topology": 0,
+               "kept": 5, "candidates": 10},
+              {"event": "chunk", "done": 1, "designs": 10, "always": 10, "partly": 0,
+               "never": 0, "chunk": 0}]
+    monkeypatch.setattr("sys.stderr", Terminal())
+    bar = command._Progress(types.SimpleNamespace(quiet=False), "x.zarr")
+    for e in events:
+        bar(e)
+    assert bar.bar is not None
+    bar.close()
+    monkeypatch.undo()
+    log = command._Progress(types.SimpleNamespace(quiet=False), "x.zarr")
+    for e in events:
+        log(e)
+    err = capsys.readouterr().err.splitlines()
+    assert err == ["mechc: candidates 0 of topology 0: 5 of 10 kept (5 of 20)",
+                   "mechc: chunk 1/2 written (10 designs: 10 assemble always, 0 partly, "
+                   "0 never)"]

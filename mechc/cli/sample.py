@@ -341,14 +341,18 @@ def _store_problem(args: argparse.Namespace, url: str, exc) -> int:
 
 
 class _Progress:
-    """A rich bar with rate and ETA on a terminal; else one line per chunk on stderr."""
+    """A rich bar with the chunks done, the rate in designs/s, the time and an ETA on a
+    terminal; else one line per chunk on stderr."""
 
     def __init__(self, args: argparse.Namespace, url: str):
         self.quiet, self.url = args.quiet, url
         self.tty = sys.stderr.isatty() and not args.quiet
         self.bar: Any = None
         self.task: Any = None
-        self.total = 0
+        self.total = self.designs = 0
+        import time
+
+        self.start = time.perf_counter()
 
     def __call__(self, event: dict) -> None:
         kind = event["event"]
@@ -375,7 +379,12 @@ class _Progress:
             return
         if self.bar is not None:
             if kind == "chunk":
-                self.bar.update(self.task, completed=event["done"])
+                import time
+
+                self.designs += event["designs"]
+                rate = self.designs / max(time.perf_counter() - self.start, 1e-9)
+                self.bar.update(self.task, completed=event["done"],
+                                description=f"sampling into `{self.url}`: {rate:,.0f} designs/s")
             else:
                 self.bar.update(self.task, description=f"candidates: {event['kept_total']:,}"
                                 f" of {event['wanted']:,} kept")
