@@ -9,8 +9,12 @@ median of the ratios printed, since the machine may be shared:
 4. the 10 000-design example (four-bars × 360 samples) stored, against its in-memory time:
    target ≤ 1.5×.
 
-    python3 bench/sample.py                    # small sizes (a minute or two)
+    python3 bench/sample.py                    # small sizes (a few minutes)
     python3 bench/sample.py --designs 100000 --long 10000000 --repeat 5   # the targets
+
+The default engine (no --workers) runs a job of under 20 M design-samples in mechc's own
+process and a larger one on a local cluster of every core, so row 1 at --designs 100000
+(36 M design-samples) measures the cluster, and row 4 (3.6 M) the process.
 
 The designs are examples/drag_link.mech's (a four-bar with four ranged lengths), Sobol, seed 0.
 Every stored run is checked against the API's arrays for the same designs before it is timed.
@@ -35,13 +39,14 @@ sys.path.insert(0, str(ROOT))
 FILE = ROOT / "examples" / "drag_link.mech"
 
 
-def _sample(out: Path, n: int, workers: int, *extra: str) -> float:
+def _sample(out: Path, n: int, workers: int | None, *extra: str) -> float:
+    """Seconds of `mechc sample` (in this process's CLI; ``workers`` None: the default)."""
     from mechc.cli import main
 
     shutil.rmtree(out, ignore_errors=True)
+    flags = [] if workers is None else ["--workers", str(workers)]
     t0 = time.perf_counter()
-    rc = main(["sample", "-q", str(FILE), "-n", str(n), "--workers", str(workers), "-o",
-               str(out), *extra])
+    rc = main(["sample", "-q", str(FILE), "-n", str(n), *flags, "-o", str(out), *extra])
     elapsed = time.perf_counter() - t0
     assert rc == 0, rc
     return elapsed
@@ -104,16 +109,17 @@ def main(argv: list[str]) -> int:
             _sample(_REF[n], n, 1)  # (also warms the imports and the file's compilation)
         rows = []
         n = args.designs
-        s, a, r = _paired(lambda: _sample(tmp / "a.zarr", n, cores or 1), lambda: _api(n),
+        s, a, r = _paired(lambda: _sample(tmp / "a.zarr", n, None), lambda: _api(n),
                           args.repeat)
-        rows.append((f"1. {n:,} designs: sample ({cores} workers) vs API", s, a, a / s,
+        rows.append((f"1. {n:,} designs: sample (default engine) vs API", s, a, 1 / r,
                      "≥ 0.8"))
         one, two, r = _paired(lambda: _sample(tmp / "1.zarr", n, 1),
                               lambda: _sample(tmp / "2.zarr", n, 2), args.repeat)
         rows.append((f"2. {n:,} designs: 2 workers vs 1", two, one, r, "≥ 1.7"))
-        s, a, r = _paired(lambda: _sample(tmp / "b.zarr", 10000, 1), lambda: _api(10000),
+        s, a, r = _paired(lambda: _sample(tmp / "b.zarr", 10000, None), lambda: _api(10000),
                           args.repeat)
-        rows.append(("4. 10,000 designs: stored (1 worker) vs in memory", s, a, r, "≤ 1.5"))
+        rows.append(("4. 10,000 designs: stored (default engine) vs in memory", s, a, r,
+                     "≤ 1.5"))
         print("| case | time | reference | ratio | target |")
         print("|---|---|---|---|---|")
         for name, x, y, ratio, target in rows:
