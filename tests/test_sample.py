@@ -395,3 +395,22 @@ def test_the_progress_on_a_terminal_and_in_a_log(monkeypatch, capsys):
     assert err == ["mechc: candidates 0 of topology 0: 5 of 10 kept (5 of 20)",
                    "mechc: chunk 1/2 written (10 designs: 10 assemble always, 0 partly, "
                    "0 never)"]
+
+
+def test_open_dataset_refuses_what_is_not_a_finished_dataset(family, tmp_path):
+    from mechc.dataset.reading import DatasetError
+    from mechc.dataset.store import set_state
+
+    with pytest.raises(DatasetError, match="no such dataset"):
+        mechc.open_dataset(tmp_path / "nothing.zarr")
+    (tmp_path / "file.zarr").write_text("x")
+    with pytest.raises(DatasetError, match="is a file"):
+        mechc.open_dataset(tmp_path / "file.zarr")
+    out = tmp_path / "f.zarr"
+    sample(family, "-n", 8, "--chunk", 4, "--workers", 1, "-o", out)
+    set_state(str(out), "ready")  # (as a run that was stopped looks)
+    with pytest.raises(DatasetError, match="did not finish"):
+        mechc.open_dataset(out)
+    assert mechc.open_dataset(out, incomplete=True).sizes["design"] == 8
+    sample(family, "-n", 8, "--chunk", 4, "--workers", 1, "-o", out)  # completes it
+    assert mechc.open_dataset(out).attrs["state"] == "complete"
