@@ -414,3 +414,16 @@ def test_open_dataset_refuses_what_is_not_a_finished_dataset(family, tmp_path):
     assert mechc.open_dataset(out, incomplete=True).sizes["design"] == 8
     sample(family, "-n", 8, "--chunk", 4, "--workers", 1, "-o", out)  # completes it
     assert mechc.open_dataset(out).attrs["state"] == "complete"
+
+
+def test_a_larger_candidate_limit_goes_on_from_the_candidates_tried(tmp_path, capsys):
+    f = tmp_path / "rare.mech"  # (cranks up to 40 mm turn fully here: about 1 in 6 passes)
+    f.write_text(FAMILY.replace("r2 = 20 mm in 10 mm .. 45 mm", "r2 = 39 mm in 39 mm .. 45 mm"))
+    out, fresh = tmp_path / "o.zarr", tmp_path / "fresh.zarr"
+    args = [f, "-n", 12, "--chunk", 8, "--keep", "valid", "--workers", 1]
+    sample(*args, "--max-candidates", 16, "-o", out, rc=1)
+    assert "error[M0681]" in capsys.readouterr().err
+    sample(*args, "--max-candidates", 4000, "-o", out)
+    sample(*args, "--max-candidates", 4000, "-o", fresh)
+    same(arrays(out), arrays(fresh))
+    assert bool(mechc.open_dataset(out).valid.all())
