@@ -100,11 +100,11 @@ class ClosedForms(PlannerState):
             kp = [p for p in self.m.bodies[b].points if p in self.known]
             if len(kp) == 1:
                 arms.append((kp[0], None, -1))
-        for k, d in enumerate(self.m.drives):
-            if d.kind is DriveKind.LINEAR_BETWEEN and x in d.points[:2]:
-                other = d.points[0] if d.points[1] == x else d.points[1]
-                if other in self.known:
-                    arms.append((other, None, k))
+        for k in self.between.get(x, ()):
+            d = self.m.drives[k]
+            other = d.points[0] if d.points[1] == x else d.points[1]
+            if other in self.known:
+                arms.append((other, None, k))
         for (a, _, da), (c, _, dc) in itertools.combinations(arms, 2):
             if da >= 0 and dc >= 0:
                 continue
@@ -275,8 +275,8 @@ class ClosedForms(PlannerState):
             kind = "meshes with" if pair.kind.is_mesh else "is belted to"
             # a body holding both centers turns the line between them with it: its angle
             # state then gives φ exactly (whole turns too)
-            carrier = next((b for b, body in enumerate(self.m.bodies)
-                            if w1.center in body.points and w2.center in body.points), -1)
+            carrier = min(set(self.holders[w1.center]) & set(self.holders[w2.center]),
+                          default=-1)
             self.steps.append(Step(StepKind.ROLL, (), (w1.center, w2.center, p, q), consts,
                                    bodies=(b1, b2, carrier),
                                    note=f"`{w2.name}` turns as it rolls: it {kind} "
@@ -284,7 +284,7 @@ class ClosedForms(PlannerState):
             self.angle_known.add(b2)
             self.done_pairs.add(k)
             self.frame.pop(b2, None)
-            self.touched.add(b2)
+            self.touch(b2)
             return True
         return False
 
@@ -342,7 +342,7 @@ class ClosedForms(PlannerState):
             for b in (c, bw):
                 self.angle_known.add(b)
                 self.frame.pop(b, None)
-                self.touched.add(b)
+                self.touch(b)
             self.done_pairs.update((k1, k2))
             return True
         return False

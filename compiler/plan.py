@@ -100,16 +100,16 @@ class _Planner(ClosedForms, NumericBlocks):
             placed = [b for b in candidates if self.place(b)]
             if placed:
                 continue
-            if any(self.polar(k) or self.slide(k) for k in range(len(m.drives))):
+            agenda = self.agenda
+            if agenda.first(agenda.drives, lambda k: self.polar(k) or self.slide(k)):
                 continue
             if any(self.roll(k) for k in range(len(m.pairs))):
                 continue
             if any(self.epicyclic(w) for w in range(len(m.wheels))):
                 continue
-            unknown = [x for x in range(n) if x not in self.known]
-            if any(self.dyad(x) for x in unknown):
+            if agenda.first(agenda.points, self.dyad):  # (each says no about a known point)
                 continue
-            if any(self.circle_line(x) for x in unknown):
+            if agenda.first(agenda.on_line, self.circle_line):
                 continue
             if any(self.slot_turn(k) for k in range(len(m.slots))):
                 continue

@@ -19,10 +19,10 @@ from typing import TypeAlias
 import numpy as np
 
 from .checks import sketch_extent, sketch_scale
-from .model import GROUND, Model
+from .model import GROUND, DriveKind, Model
 from .steps import Step
 
-__all__ = ["Geometry", "PlannerState", "Value"]
+__all__ = ["Agenda", "Geometry", "PlannerState", "Value"]
 
 #: a number of one design's sketch, or an array of it over the designs of a Geometry
 Value: TypeAlias = float | np.ndarray
@@ -63,6 +63,59 @@ class _Consts:
 
 
 
+class Agenda:
+    """Which drives and points the step finders must look at again, so that planning stays
+    linear in the size of the mechanism: a finder that said no about an item is asked again
+    only when something that item reads has changed (a point of it became known, a body through
+    it was touched). The greedy loop asks the pending items in index order and stops at the
+    first yes, so the plan is the one a full rescan in index order finds.
+
+    ``drives``: a drive is pending when one of its points became known. ``points`` (for DYAD)
+    and ``on_line`` (for CIRCLE_LINE): a point is pending when a body holding it was touched,
+    when the other end of a `linear between` drive on it became known, or when an end of a
+    slot whose line it may sit on became known."""
+
+    def __init__(self, model: Model, holders: list[list[int]]):
+        self.drives: set[int] = set(range(len(model.drives)))
+        self.points: set[int] = set(range(len(model.points)))  # for DYAD
+        self.on_line: set[int] = set(range(len(model.points)))  # for CIRCLE_LINE
+        self.body_points = [body.points for body in model.bodies]
+        self.drives_at: dict[int, list[int]] = {}  # point -> drives that read it
+        for k, d in enumerate(model.drives):
+            for p in set(d.points):
+                if p >= 0:
+                    self.drives_at.setdefault(p, []).append(k)
+        self.points_at: dict[int, set[int]] = {}  # point -> points whose finders read it
+        for d in model.drives:
+            if d.kind is DriveKind.LINEAR_BETWEEN:
+                a, b = d.points[:2]
+                self.points_at.setdefault(a, set()).add(b)
+                self.points_at.setdefault(b, set()).add(a)
+        for s in model.slots:
+            on_line = model.bodies[s.block].points if s.block is not None else (s.carried,)
+            for end in (s.start, s.end):
+                self.points_at.setdefault(end, set()).update(on_line)
+
+    def point_known(self, p: int) -> None:
+        self.drives.update(self.drives_at.get(p, ()))
+        self.points.update(self.points_at.get(p, ()))
+        self.on_line.update(self.points_at.get(p, ()))
+
+    def body_touched(self, b: int) -> None:
+        self.points.update(self.body_points[b])
+        self.on_line.update(self.body_points[b])
+
+    @staticmethod
+    def first(pending: set[int], finder) -> bool:
+        """Ask ``finder`` about the pending items in index order until one says yes; those
+        that said no leave the queue (the one that said yes and those after it stay)."""
+        for item in sorted(pending):
+            if finder(item):
+                return True
+            pending.discard(item)
+        return False
+
+
 class PlannerState:
     """The planner's state for one Model (and, optionally, the Geometry of many designs)."""
 
@@ -79,18 +132,36 @@ class PlannerState:
         self.steps: list[Step] = []
         self.known: set[int] = set(model.bodies[GROUND].points)
         self.frame: dict[int, tuple[int, int, int]] = {}  # body -> (anchor, dir from, dir to)
-        self.holders = [[b for b, body in enumerate(model.bodies) if i in body.points]
-                        for i in range(len(model.points))]
+        # the bodies holding each point, in body order: one pass over the bodies' points
+        self.holders: list[list[int]] = [[] for _ in model.points]
+        for b, body in enumerate(model.bodies):
+            for p in body.points:
+                if not self.holders[p] or self.holders[p][-1] != b:
+                    self.holders[p].append(b)
         self.oriented: dict[int, tuple[int, int]] = {}  # body -> direction (p, q) it keeps
         self.done_drives: set[int] = set()
         # bodies whose orientation is computed by a ROLL step (the runtime's angle state)
         self.angle_known: set[int] = {GROUND}
         self.done_pairs: set[int] = set()
         self.touched: set[int] = set(range(len(model.bodies)))
+        # point -> the `linear between` drives on it, in drive order
+        self.between: dict[int, list[int]] = {}
+        for k, d in enumerate(model.drives):
+            if d.kind is DriveKind.LINEAR_BETWEEN:
+                for p in dict.fromkeys(d.points[:2]):
+                    self.between.setdefault(p, []).append(k)
+        # work queues (see ``Agenda``): the drives and the points whose step finders must be
+        # asked again, because something they read changed since they last said no
+        self.agenda = Agenda(model, self.holders)
         self.done_slots: set[int] = set()
         for s in model.slots:
             if s.block is not None:  # a prismatic block keeps its guide's direction
                 self.oriented.setdefault(s.block, (s.start, s.end))
+        # guide point -> the blocks that keep their orientation from it
+        self.oriented_by: dict[int, list[int]] = {}
+        for block, (p, q) in self.oriented.items():
+            for g in {p, q}:
+                self.oriented_by.setdefault(g, []).append(block)
         self.ground_consts: list[int] = []
         for g in model.bodies[GROUND].points:
             x, y = self.xy(g)
@@ -158,7 +229,14 @@ class PlannerState:
         # a body can become placeable only when one of its points (or of the guide it keeps
         # its orientation from) has just become known
         for p in step.solves:
-            self.touched.update(self.holders[p])
-        for block, (p, q) in self.oriented.items():
-            if p in step.solves or q in step.solves:
-                self.touched.add(block)
+            self.touch(*self.holders[p])
+            self.agenda.point_known(p)
+            for block in self.oriented_by.get(p, ()):
+                self.touch(block)
+
+    def touch(self, *bodies: int) -> None:
+        """Something about these bodies changed (a point became known, a frame or an angle):
+        look at them, and at the points they hold, again."""
+        self.touched.update(bodies)
+        for b in bodies:
+            self.agenda.body_touched(b)
