@@ -39,10 +39,10 @@ class Structure(dict):
     def __iter__(self):  # (overriding it makes dict(s) and **s read through __getitem__)
         return iter(self.keys())
 
-    def items(self):  # type: ignore[override]  # (a list of pairs, each matrix computed)
+    def items(self):  # (a list of pairs, each matrix computed)
         return [(k, self[k]) for k in self.keys()]
 
-    def values(self):  # type: ignore[override]  # (likewise)
+    def values(self):  # (likewise)
         return [self[k] for k in self.keys()]
 
     def copy(self) -> dict:
@@ -54,7 +54,7 @@ class Structure(dict):
     def __eq__(self, other) -> bool:
         return self.copy() == other
 
-    __hash__ = None  # type: ignore[assignment]  # (a dict is not hashable)
+    __hash__ = None  # (a dict is not hashable)
 
 
 def structure_matrices(model: Model) -> Structure:
