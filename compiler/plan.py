@@ -20,6 +20,9 @@ ground it repeatedly takes the cheapest step whose inputs are known —
 - ``EPICYCLIC`` a planet's orientation and its carrier's together, when the planet rolls on two
   wheels of known orientation that share one center the carrier turns about (a sun and a ring):
   the two rolling relations are linear in the two angles, solved exactly;
+- ``CLUSTER`` bodies whose angles differ by drive-dependent amounts (drives between them,
+  rolling pairs on a body that holds both centers, prismatics: linear relations, eliminated)
+  turn as one frame about their known point, and one of its points is a dyad from there;
 - ``NUMERIC`` when nothing closed-form applies: the smallest set of bodies whose constraints
   determine them together (a class-III triad), solved by damped Newton.
 
@@ -41,6 +44,7 @@ import contextlib
 
 import numpy as np
 
+from .angle_clusters import AngleClusters
 from .closed_forms import ClosedForms
 from .model import GROUND, Model
 from .numeric_blocks import NumericBlocks
@@ -85,7 +89,7 @@ def plan_constants(plan: Plan, model: Model, geometry: Geometry | None = None):
                     axis=1)
 
 
-class _Planner(ClosedForms, NumericBlocks):
+class _Planner(ClosedForms, AngleClusters, NumericBlocks):
     """The greedy search: closed-form steps in a fixed order, a numeric block when none applies."""
 
     def run(self) -> None:
@@ -114,6 +118,8 @@ class _Planner(ClosedForms, NumericBlocks):
             if any(self.slot_turn(k) for k in range(len(m.slots))):
                 continue
             if any(self.line_line(k) for k in range(len(m.slots))):
+                continue
+            if self.cluster():  # the angles' linear relations eliminated, before any block
                 continue
             self.numeric()
         while any(self.roll(k) for k in range(len(m.pairs))):

@@ -20,7 +20,8 @@ from .law import DriveLaw, json_room
 __all__ = ["EQ_ROWS", "SCHEMA_VERSION", "EqKind", "Equation", "Plan", "PlanError", "Step",
            "StepKind"]
 
-SCHEMA_VERSION = 3  # 2: the ROLL and SLOT_TURN step kinds; 3: EPICYCLIC and LINE_LINE
+#: 2: the ROLL and SLOT_TURN step kinds; 3: EPICYCLIC and LINE_LINE; 4: CLUSTER
+SCHEMA_VERSION = 4
 
 
 class PlanError(Exception):
@@ -37,6 +38,10 @@ class StepKind(enum.Enum):
     EPICYCLIC = "epicyclic"
     SLOT_TURN = "slot-turn"
     LINE_LINE = "line-line"
+    #: bodies whose angles differ by drive-dependent amounts turn as one frame about a known
+    #: point O, and a point Q of it is a dyad from O and a known point E (compiler/angle_clusters
+    #: .py documents its points and constants; runtime/clusters.py executes it)
+    CLUSTER = "cluster"
     NUMERIC = "numeric"
 
 
@@ -164,7 +169,7 @@ class Plan:
         for n, s in enumerate(self.steps, 1):
             what = ", ".join(P[i] for i in s.solves) or (
                 f"∠{self.body_names[s.bodies[2]]}, ∠{self.body_names[s.bodies[3]]}"
-                if s.kind is StepKind.EPICYCLIC else f"∠{self.body_names[s.bodies[-1]]}")
+                if s.kind is StepKind.EPICYCLIC else f"∠{self.body_names[s.bodies[1]]}")
             if s.kind is StepKind.NUMERIC:
                 unknowns = 3 * len(s.bodies)
                 bodies = "body" if len(s.bodies) == 1 else "bodies"

@@ -146,17 +146,18 @@ def test_hypocycloid_traces_its_curve():
 
 
 def test_the_two_wheel_and_linkage_systems_take_different_paths():
-    """The paper's Fig. 7 and Fig. 8: the same parts, the left drive moved, other solving paths."""
+    """The paper's Fig. 7 and Fig. 8: the same parts, the left drive moved, other solving paths.
+    Both are closed form since the planner eliminates the angles' linear relations."""
     one = mechc.load(EXAMPLES / "wheel_linkage_1.mech").plan
     two = mechc.load(EXAMPLES / "wheel_linkage_2.mech").plan
     kinds1 = [s.kind.value for s in one.steps]
     kinds2 = [s.kind.value for s in two.steps]
-    assert kinds1 != kinds2
-    # system 1 closes its linkage loop alone and passes the angle down the gear train
-    assert kinds1.count("roll") == 2 and kinds1.count("numeric") == 1
-    # system 2 must solve the wheels together with the linkage: rolling inside the block
-    (block,) = [s for s in two.steps if s.kind.value == "numeric"]
-    assert sum(e.kind.value == "rolling" for e in block.equations) == 2
+    assert kinds1 != kinds2 and "numeric" not in kinds1 + kinds2
+    # system 1 closes its linkage loop (w3 and rod turn as one about C3) and passes the angle
+    # down the gear train
+    assert kinds1.count("roll") == 2 and kinds1.count("cluster") == 1
+    # system 2 turns the wheels, the arm and the rod as one frame about O1
+    assert kinds2 == ["cluster"]
 
 
 def test_willis_fixed_ring():

@@ -1,0 +1,102 @@
+"""The kernel of the CLUSTER step: bodies that turn as one frame about a known point.
+
+``compiler/angle_clusters.py`` finds the step and documents its layout: O (known), E (known),
+Q (the dyad), then (point, parent, body number) per placed point; the constants |EQ|, the
+branch, the drives' sketched values, each body's coefficient of each drive in its turn from
+the root, and each placed point's sketched offset from its parent. For every (design, sample):
+
+    δ_j = Σ_k α_j,k·(φ_k − φ_k,sketch)          the turn of body j from the root
+    v_O = 0,  v_p = v_parent + R(δ_j)·offset_p   the frame's shape for these drive values
+    Q   = circle(O, |v_Q|) ∩ circle(E, |EQ|) on the recorded side of O→E
+    θ   = atan2(Q − O) − atan2(v_Q)              the root's turn
+    X_p = O + R(θ)·v_p                            every other point
+
+and, when the plan keeps an angle state, each body's orientation θ + δ_j, θ unwrapped along
+the samples. ``cluster`` is that, with numpy over whole (D, S) arrays; it is written as plain
+arithmetic so that a compiled kernel can copy it line by line. It fails (its mask) where the
+two circles do not meet, as DYAD does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..compiler.steps import Step
+
+__all__ = ["cluster"]
+
+
+def _unwrap(angle: np.ndarray) -> np.ndarray:
+    """``angle`` (D, S) continuous along the samples over its finite values, its first finite
+    sample in (−π, π] (runtime/execute.py's unwrap_angles with ``near`` = 0)."""
+    finite = np.isfinite(angle)
+    if finite.all():
+        out = np.unwrap(angle, axis=-1)
+    else:
+        idx = np.where(finite, np.arange(angle.shape[-1]), 0)
+        np.maximum.accumulate(idx, axis=-1, out=idx)
+        out = np.unwrap(np.take_along_axis(np.where(finite, angle, 0.0), idx, axis=-1),
+                        axis=-1)
+        out[~finite] = np.nan
+    first = np.take_along_axis(out, np.argmax(finite, axis=-1)[..., None], axis=-1)
+    return out - 2 * np.pi * np.round(first / (2 * np.pi))
+
+
+def cluster(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
+            TH: np.ndarray | None) -> np.ndarray:
+    """Execute one CLUSTER step in place; the (D, S) mask of the samples it could solve."""
+    O, E, Q = step.points[:3]
+    entries = step.points[3:]
+    A = Phi.shape[1]
+    bodies = step.bodies
+    k0 = step.consts
+    r2 = C[:, k0[0], None]
+    br = C[:, k0[1], None]
+    # each body's turn from the root: a sum over the drives (zero coefficients skipped when
+    # they are zero for every design)
+    turns = []
+    base = 2 + A
+    for j in range(len(bodies)):
+        d: np.ndarray | float = 0.0
+        for k in range(A):
+            a = C[:, k0[base + j * A + k], None]
+            if np.any(a != 0.0):
+                d = d + a * (Phi[:, k] - C[:, k0[2 + k], None])
+        turns.append(d)
+    cs = [np.cos(d) for d in turns]
+    sn = [np.sin(d) for d in turns]
+    base += len(bodies) * A
+    vx: dict[int, np.ndarray | float] = {O: 0.0}
+    vy: dict[int, np.ndarray | float] = {O: 0.0}
+    for n in range(len(entries) // 3):
+        p, parent, j = entries[3 * n:3 * n + 3]
+        wx = C[:, k0[base + 2 * n], None]
+        wy = C[:, k0[base + 2 * n + 1], None]
+        vx[p] = vx[parent] + cs[j] * wx - sn[j] * wy
+        vy[p] = vy[parent] + sn[j] * wx + cs[j] * wy
+    # Q: circle about O of radius |v_Q| meets circle about E of radius |EQ| (as DYAD)
+    ox, oy = X[O, 0], X[O, 1]
+    dx, dy = X[E, 0] - ox, X[E, 1] - oy
+    inv = 1.0 / (dx * dx + dy * dy)
+    r1sq = vx[Q] * vx[Q] + vy[Q] * vy[Q]
+    k = 0.5 * (1.0 + (r1sq - r2 * r2) * inv)
+    h2 = r1sq * inv - k * k
+    ok = h2 >= -1e-10 * np.maximum(r1sq * inv, 1.0)
+    hd = br * np.sqrt(np.maximum(h2, 0.0))
+    qx = ox + k * dx - hd * dy
+    qy = oy + k * dy + hd * dx
+    # the root's turn, then every point
+    th = np.arctan2(qy - oy, qx - ox) - np.arctan2(vy[Q], vx[Q])
+    c, s = np.cos(th), np.sin(th)
+    for n in range(len(entries) // 3):
+        p = entries[3 * n]
+        if p == Q:
+            X[p, 0], X[p, 1] = qx, qy
+        else:
+            X[p, 0] = ox + c * vx[p] - s * vy[p]
+            X[p, 1] = oy + s * vx[p] + c * vy[p]
+    if TH is not None:
+        root = _unwrap(np.broadcast_to(th, X.shape[2:]))
+        for j, b in enumerate(bodies):
+            TH[b] = root + turns[j]
+    return np.broadcast_to(ok, X.shape[2:])
