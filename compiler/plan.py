@@ -105,15 +105,15 @@ class _Planner(ClosedForms, AngleClusters, NumericBlocks):
             if placed:
                 continue
             agenda = self.agenda
-            if agenda.first(agenda.drives, lambda k: self.polar(k) or self.slide(k)):
+            if agenda.drives.first(lambda k: self.polar(k) or self.slide(k)):
                 continue
             if any(self.roll(k) for k in range(len(m.pairs))):
                 continue
             if any(self.epicyclic(w) for w in range(len(m.wheels))):
                 continue
-            if agenda.first(agenda.points, self.dyad):  # (each says no about a known point)
+            if agenda.points.first(self.dyad):  # (each says no about a known point)
                 continue
-            if agenda.first(agenda.on_line, self.circle_line):
+            if agenda.on_line.first(self.circle_line):
                 continue
             if any(self.slot_turn(k) for k in range(len(m.slots))):
                 continue

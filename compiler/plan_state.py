@@ -11,6 +11,7 @@ step itself: the closed forms are ``compiler/closed_forms.py``, the numeric bloc
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import math
 from dataclasses import dataclass
@@ -63,6 +64,32 @@ class _Consts:
 
 
 
+class _Queue:
+    """A set of item indices taken smallest first (a heap beside a set): adding is O(log n),
+    and only the items a finder is asked about are ever taken out."""
+
+    def __init__(self, items) -> None:
+        self.heap = sorted(set(items))
+        self.members = set(self.heap)
+
+    def add(self, items) -> None:
+        for x in items:
+            if x not in self.members:
+                self.members.add(x)
+                heapq.heappush(self.heap, x)
+
+    def first(self, finder) -> bool:
+        """Ask ``finder`` about the items in index order until one says yes; those that said
+        no leave the queue (the one that said yes stays, and those after it)."""
+        while self.heap:
+            x = self.heap[0]
+            if finder(x):
+                return True
+            heapq.heappop(self.heap)
+            self.members.discard(x)
+        return False
+
+
 class Agenda:
     """Which drives and points the step finders must look at again, so that planning stays
     linear in the size of the mechanism: a finder that said no about an item is asked again
@@ -76,9 +103,9 @@ class Agenda:
     slot whose line it may sit on became known."""
 
     def __init__(self, model: Model, holders: list[list[int]]):
-        self.drives: set[int] = set(range(len(model.drives)))
-        self.points: set[int] = set(range(len(model.points)))  # for DYAD
-        self.on_line: set[int] = set(range(len(model.points)))  # for CIRCLE_LINE
+        self.drives = _Queue(range(len(model.drives)))
+        self.points = _Queue(range(len(model.points)))  # for DYAD
+        self.on_line = _Queue(range(len(model.points)))  # for CIRCLE_LINE
         self.body_points = [body.points for body in model.bodies]
         self.drives_at: dict[int, list[int]] = {}  # point -> drives that read it
         for k, d in enumerate(model.drives):
@@ -97,23 +124,13 @@ class Agenda:
                 self.points_at.setdefault(end, set()).update(on_line)
 
     def point_known(self, p: int) -> None:
-        self.drives.update(self.drives_at.get(p, ()))
-        self.points.update(self.points_at.get(p, ()))
-        self.on_line.update(self.points_at.get(p, ()))
+        self.drives.add(self.drives_at.get(p, ()))
+        self.points.add(self.points_at.get(p, ()))
+        self.on_line.add(self.points_at.get(p, ()))
 
     def body_touched(self, b: int) -> None:
-        self.points.update(self.body_points[b])
-        self.on_line.update(self.body_points[b])
-
-    @staticmethod
-    def first(pending: set[int], finder) -> bool:
-        """Ask ``finder`` about the pending items in index order until one says yes; those
-        that said no leave the queue (the one that said yes and those after it stay)."""
-        for item in sorted(pending):
-            if finder(item):
-                return True
-            pending.discard(item)
-        return False
+        self.points.add(self.body_points[b])
+        self.on_line.add(self.body_points[b])
 
 
 class PlannerState:
