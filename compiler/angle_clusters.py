@@ -80,9 +80,31 @@ class AngleClusters(PlannerState):
 
     def cluster(self) -> bool:
         rels, pairs = self._relations(lambda w: self.m.wheels[w].radius)
-        free = sorted({b for row, _ in rels for b in row if not self.has_angle(b)})
+        free = {b for row, _ in rels for b in row if not self.has_angle(b)}
         if len(free) < 2:
             return False
+        # the free bodies joined by relations, one group at a time (each group's elimination
+        # is small even when the mechanism is large)
+        parent = {b: b for b in free}
+
+        def find(b: int) -> int:
+            while parent[b] != b:
+                parent[b] = parent[parent[b]]
+                b = parent[b]
+            return b
+
+        for row, _ in rels:
+            fb = [b for b in row if b in free]
+            for b in fb[1:]:
+                parent[find(b)] = find(fb[0])
+        groups: dict[int, list[int]] = {}
+        for b in sorted(free):
+            groups.setdefault(find(b), []).append(b)
+        return any(self._cluster_in(group, rels, pairs)
+                   for group in sorted(groups.values()) if len(group) >= 2)
+
+    def _cluster_in(self, free: list[int], rels: list[_Relation], pairs: list[int]) -> bool:
+        """A CLUSTER step among the bodies ``free`` (one group joined by relations)."""
         col = {b: i for i, b in enumerate(free)}
         rows = [(row, k) for row, k in rels if any(b in col for b in row)]
         A = np.zeros((len(rows), len(free)))
@@ -143,6 +165,10 @@ class AngleClusters(PlannerState):
         if len(known) != 1 or len(known) == len(pts):
             return False
         O = known[0]
+        # the bodies and points of the frame must form a tree (a loop inside it would be a
+        # closure the turns alone do not satisfy: left to a numeric block)
+        if sum(len(set(m.bodies[b].points)) for b in comp) != len(comp) + len(pts) - 1:
+            return False
         related = {b for row, _ in rows for b in row}
         inside = set(comp)
         for q in pts:
@@ -152,8 +178,9 @@ class AngleClusters(PlannerState):
                 if b in inside or b in related or self.frame_of(b) is not None:
                     continue
                 kp = [p for p in m.bodies[b].points if p in self.known]
-                if len(kp) != 1 or self.dist(O, kp[0]) <= self.same_place:
-                    continue
+                if len(kp) != 1 or self.dist(O, kp[0]) <= self.same_place or \
+                        len(set(m.bodies[b].points) & set(pts)) != 1:
+                    continue  # (an arm through two points of the frame is no dyad)
                 return self._add_cluster(comp, O, kp[0], q, free, pairs)
         return False
 
@@ -189,8 +216,11 @@ class AngleClusters(PlannerState):
             y = pinv[0] @ e
             if np.max(np.abs(AU[0].T @ y - e)) > 1e-9 or np.max(np.abs(AK[0].T @ y)) > 1e-9:
                 return None
+        bad = np.zeros(1, dtype=bool)
         if self.geo is not None:
             AU, AK, drive_of = matrices(self.radius)
+            bad = ~np.isfinite(AU).all(axis=(1, 2))  # designs not valid (NaN radii)
+            AU[bad] = 0.0
             pinv = np.linalg.pinv(np.swapaxes(AU, 1, 2))
         out: list[list[Value]] = []
         for b in comp:
@@ -202,6 +232,7 @@ class AngleClusters(PlannerState):
             for k in range(A_drives):
                 a = y[:, drive_of == k].sum(axis=1)
                 a = np.where(np.abs(a) < 1e-12, 0.0, a)  # (rounding of an exact 0)
+                a = np.where(bad, np.nan, a)
                 alphas.append(float(a[0]) if self.geo is None else a)
             out.append(alphas)
         return out
