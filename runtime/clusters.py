@@ -63,8 +63,12 @@ def cluster(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
             if np.any(a != 0.0):
                 d = d + a * (Phi[:, k] - C[:, k0[2 + k], None])
         turns.append(d)
-    cs = [np.cos(d) for d in turns]
-    sn = [np.sin(d) for d in turns]
+    # cos and sin of the turns of the bodies that place points (a turn that is 0: 1 and 0)
+    cs: dict[int, np.ndarray | float] = {}
+    sn: dict[int, np.ndarray | float] = {}
+    for j in set(entries[2::3]):
+        d = turns[j]
+        cs[j], sn[j] = (np.cos(d), np.sin(d)) if isinstance(d, np.ndarray) else (1.0, 0.0)
     base += len(bodies) * A
     vx: dict[int, np.ndarray | float] = {O: 0.0}
     vy: dict[int, np.ndarray | float] = {O: 0.0}
@@ -96,7 +100,7 @@ def cluster(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
             X[p, 0] = ox + c * vx[p] - s * vy[p]
             X[p, 1] = oy + s * vx[p] + c * vy[p]
     if TH is not None:
-        root = _unwrap(np.broadcast_to(th, X.shape[2:]))
+        root = _unwrap(th if th.shape == X.shape[2:] else np.broadcast_to(th, X.shape[2:]))
         for j, b in enumerate(bodies):
-            TH[b] = root + turns[j]
+            np.add(root, turns[j], out=TH[b])
     return np.broadcast_to(ok, X.shape[2:])
