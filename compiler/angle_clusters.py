@@ -15,12 +15,15 @@ places Q, turns the frame and places the rest, in closed form. ``examples/wheel_
 is the case: θ_arm = θ_w1 + swing, θ_w3 = θ_w1 − swing/3, θ_rod = θ_w3 + twist, so {w1, arm,
 w2, w3, rod} turns about O1 and Q is a dyad from O1 and O4.
 
-The step's layout (what ``runtime/clusters.py`` reads): ``points`` = (O, E, Q, then for each
-point it places, in an order where each parent comes first: the point, its parent point and the
-number of its body in ``bodies``); ``bodies`` the cluster's bodies, the root first;
-``consts`` = (|EQ|, the branch sign, each drive's sketched value, for each body and each drive
-of the plan the coefficient α of that drive in the body's turn from the root, then each placed
-point's sketched offset from its parent (x, y)). A body's turn from the root is
+When instead a point Q of the frame is carried by a slot whose line is known, Q is where the
+circle about O meets that line: a ``CLUSTER_LINE`` step (a slider-crank driven between its
+crank and its rod). The step's layout (what ``runtime/clusters.py`` reads): ``points`` = (O,
+E, Q, or for CLUSTER_LINE O, the line's two ends, Q; then for each point it places, in an
+order where each parent comes first: the point, its parent point and the number of its body
+in ``bodies``); ``bodies`` the cluster's bodies, the root first; ``consts`` = (|EQ| or Q's
+offset from the line, the branch sign, each drive's sketched value, for each body and each
+drive of the plan the coefficient α of that drive in the body's turn from the root, then each
+placed point's sketched offset from its parent (x, y)). A body's turn from the root is
 δ_b = Σ_k α_b,k·(drive_k − its sketched value); v_p = v_parent + R(δ_b)·offset_p, v_O = 0.
 The coefficients depend on the wheels' radii, so they are computed per design; which bodies form
 a class is decided on the model's own sketch.
@@ -171,6 +174,9 @@ class AngleClusters(PlannerState):
             return False
         related = {b for row, _ in rows for b in row}
         inside = set(comp)
+        if any(sl.body in inside and (sl.carried in pts or sl.block in inside)
+               for sl in m.slots):
+            return False  # a slot inside the frame: a closure the turns do not make
         for q in pts:
             if q in self.known:
                 continue
@@ -181,7 +187,12 @@ class AngleClusters(PlannerState):
                 if len(kp) != 1 or self.dist(O, kp[0]) <= self.same_place or \
                         len(set(m.bodies[b].points) & set(pts)) != 1:
                     continue  # (an arm through two points of the frame is no dyad)
-                return self._add_cluster(comp, O, kp[0], q, free, pairs)
+                return self._add_cluster(comp, O, (kp[0],), q, free, pairs)
+        for sl in m.slots:  # or a point of the frame on a known slot's line (circle–line)
+            q = sl.carried
+            if sl.block is None and q in pts and q not in self.known and sl.body not in inside \
+                    and sl.start in self.known and sl.end in self.known:
+                return self._add_cluster(comp, O, (sl.start, sl.end), q, free, pairs, sl.name)
         return False
 
     def _alphas(self, comp: list[int], free: list[int]) -> list[list[Value]] | None:
@@ -237,8 +248,10 @@ class AngleClusters(PlannerState):
             out.append(alphas)
         return out
 
-    def _add_cluster(self, comp: list[int], O: int, E: int, Q: int, free: list[int],
-                     pairs: list[int]) -> bool:
+    def _add_cluster(self, comp: list[int], O: int, to: tuple[int, ...], Q: int,
+                     free: list[int], pairs: list[int], slot: str = "") -> bool:
+        """The step: ``to`` is (E,) for a circle–circle (CLUSTER), or the two ends of the slot
+        ``slot`` whose line Q is on (CLUSTER_LINE)."""
         m = self.m
         # the root: the body through O (the lowest such), then the others by how they connect
         root = min(b for b in comp if O in m.bodies[b].points)
@@ -265,27 +278,43 @@ class AngleClusters(PlannerState):
                             entries.append((p, a, number[b]))
                             nxt.append(p)
             frontier = nxt
-        (ox, oy), (ex, ey), (qx, qy) = self.xy(O), self.xy(E), self.xy(Q)
-        consts = [self.c.add(np.hypot(qx - ex, qy - ey), f"|{self.name(E)}{self.name(Q)}|")]
-        side = (ex - ox) * (qy - oy) - (ey - oy) * (qx - ox)
-        consts.append(self.c.add(_sign(side), f"{self.name(Q)}.branch"))
+        (ox, oy), (qx, qy) = self.xy(O), self.xy(Q)
+        names = ", ".join(f"`{self.bname(b)}`" for b in order)
+        if len(to) == 1:
+            E = to[0]
+            ex, ey = self.xy(E)
+            consts = [self.c.add(np.hypot(qx - ex, qy - ey), f"|{self.name(E)}{self.name(Q)}|")]
+            side = (ex - ox) * (qy - oy) - (ey - oy) * (qx - ox)
+            consts.append(self.c.add(_sign(side), f"{self.name(Q)}.branch"))
+            left = bool(np.all(np.asarray(side) >= 0))
+            kind = StepKind.CLUSTER
+            note = (f"from {self.name(O)} and {self.name(E)} (circle–circle, "
+                    f"{'left' if left else 'right'} of {self.name(O)}→{self.name(E)}); "
+                    f"{names} turn as one about {self.name(O)}")
+        else:  # as CIRCLE_LINE: Q's side offset from the line, and its side of the foot
+            (px, py), (rx, ry) = self.xy(to[0]), self.xy(to[1])
+            L = np.hypot(rx - px, ry - py)
+            ux, uy = (rx - px) / L, (ry - py) / L
+            off = -(qx - px) * uy + (qy - py) * ux
+            bx, by = px - off * uy, py + off * ux
+            along = (qx - bx) * ux + (qy - by) * uy - ((ox - bx) * ux + (oy - by) * uy)
+            consts = [self.c.add(off, f"{self.name(Q)}.offset"),
+                      self.c.add(_sign(along), f"{self.name(Q)}.branch")]
+            kind = StepKind.CLUSTER_LINE
+            note = (f"on the line of `{slot}` at a drive-dependent distance from "
+                    f"{self.name(O)} (circle–line); {names} turn as one about {self.name(O)}")
         for k, d in enumerate(m.drives):
             consts.append(self.c.add(self.initial(k), f"{d.name}.initial"))
         for j, b in enumerate(order):
             for k, d in enumerate(m.drives):
                 consts.append(self.c.add(alphas[j][k], f"{self.bname(b)}.turn.{d.name}"))
-        flat: list[int] = [O, E, Q]
+        flat: list[int] = [O, *to, Q]
         for p, a, j in entries:
             (px, py), (ax, ay) = self.xy(p), self.xy(a)
             consts += [self.c.add(px - ax, f"{self.name(p)}.dx"),
                        self.c.add(py - ay, f"{self.name(p)}.dy")]
             flat += [p, a, j]
-        left = bool(np.all(np.asarray(side) >= 0))
-        names = ", ".join(f"`{self.bname(b)}`" for b in order)
-        note = (f"from {self.name(O)} and {self.name(E)} (circle–circle, "
-                f"{'left' if left else 'right'} of {self.name(O)}→{self.name(E)}); "
-                f"{names} turn as one about {self.name(O)}")
-        self.add(Step(StepKind.CLUSTER, tuple(p for p, _, _ in entries), tuple(flat),
+        self.add(Step(kind, tuple(p for p, _, _ in entries), tuple(flat),
                       tuple(consts), bodies=tuple(order), note=note))
         for b in order:
             self.angle_known.add(b)

@@ -20,7 +20,7 @@ from .law import DriveLaw, json_room
 __all__ = ["EQ_ROWS", "SCHEMA_VERSION", "EqKind", "Equation", "Plan", "PlanError", "Step",
            "StepKind"]
 
-#: 2: the ROLL and SLOT_TURN step kinds; 3: EPICYCLIC and LINE_LINE; 4: CLUSTER
+#: 2: the ROLL and SLOT_TURN step kinds; 3: EPICYCLIC and LINE_LINE; 4: CLUSTER, CLUSTER_LINE
 SCHEMA_VERSION = 4
 
 
@@ -42,6 +42,8 @@ class StepKind(enum.Enum):
     #: point O, and a point Q of it is a dyad from O and a known point E (compiler/angle_clusters
     #: .py documents its points and constants; runtime/clusters.py executes it)
     CLUSTER = "cluster"
+    #: the same frame, a point of it on a known slot's line (circle–line)
+    CLUSTER_LINE = "cluster-line"
     NUMERIC = "numeric"
 
 

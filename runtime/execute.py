@@ -24,7 +24,7 @@ import numpy as np
 from ..compiler.law import DriveLaw, evaluate_law
 from ..compiler.steps import EqKind, Plan, Step, StepKind
 from .blocks import solve_block
-from .clusters import cluster
+from .clusters import cluster, cluster_line
 
 __all__ = ["MAX_DRIVE_ANGLE", "TOO_FAR", "Failure", "RunOutput", "run_plan", "unwrap_angles"]
 
@@ -175,7 +175,8 @@ def _path_dependent(plan: Plan) -> bool:
     come from an angle state (a drive turning a body against the ground) are exact."""
     state = {0}
     for st in plan.steps:
-        if st.kind in (StepKind.NUMERIC, StepKind.CLUSTER):  # (CLUSTER: its turn, unwrapped)
+        if st.kind in (StepKind.NUMERIC, StepKind.CLUSTER, StepKind.CLUSTER_LINE):
+            # (a CLUSTER's turn is unwrapped from the sketch)
             return True
         if st.kind is StepKind.POLAR and len(st.bodies) == 2 and st.bodies[1] == 0:
             state.add(st.bodies[0])
@@ -207,7 +208,7 @@ def _independent_samples(plan: Plan) -> bool:
     block (it continues from the sample before) and no rolling step (bodies' angles are
     unwrapped over the samples)."""
     return not any(st.kind in (StepKind.NUMERIC, StepKind.ROLL, StepKind.EPICYCLIC,
-                               StepKind.CLUSTER)
+                               StepKind.CLUSTER, StepKind.CLUSTER_LINE)
                    or any(e.kind is EqKind.ROLLING for e in st.equations)
                    for st in plan.steps)
 
@@ -286,7 +287,8 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
     # bodies' orientations relative to the sketch, unwrapped over the samples (ground: 0); only
     # plans with rolling pairs need them (the POLAR steps then record the angles they set)
     TH: np.ndarray | None = None
-    if any(s.kind in (StepKind.ROLL, StepKind.EPICYCLIC, StepKind.CLUSTER)
+    if any(s.kind in (StepKind.ROLL, StepKind.EPICYCLIC, StepKind.CLUSTER,
+                      StepKind.CLUSTER_LINE)
            or any(e.kind is EqKind.ROLLING for e in s.equations) for s in plan.steps):
         TH = np.full((len(plan.body_names), D, S), np.nan)
         TH[0] = 0.0
@@ -317,6 +319,8 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
             ok = _polar(step, X, C, Phi, TH)
         elif step.kind is StepKind.CLUSTER:
             ok = cluster(step, X, C, Phi, TH)
+        elif step.kind is StepKind.CLUSTER_LINE:
+            ok = cluster_line(step, X, C, Phi, TH)
         else:
             ok = _KERNELS[step.kind](step, X, C, Phi)
         if ok is True:

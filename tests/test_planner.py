@@ -200,3 +200,33 @@ def test_structure_matrices_compute_b_and_d_when_read():
     assert all(isinstance(v, np.ndarray) for _, v in s.items())
     s["D"] = np.zeros(1)
     assert s["D"].shape == (1,) and s.get("missing") is None
+
+
+#: the offset slider-crank driven between its crank and its rod (not from the ground)
+SLIDER = (EXAMPLES / "offset_slider_crank.mech").read_text().replace(
+    "drive motor rotary at O from ground to A { speed 60 rpm }",
+    "drive motor rotary at A from O to C { angle = initial + 20 deg * sin(360 deg/s * t) }")
+
+#: a parallelogram driven between two moving links: crank and coupler turn as one about O2
+PARALLELOGRAM = """
+mechanism para {
+    ground O2 = (0, 0); ground O4 = (60, 0)
+    joint A = (0, 20)
+    joint B = (50, 30)
+    link crank = [O2, A]; link coupler = [A, B]; link rocker = [O4, B]
+    drive d rotary at B from A to O4 { speed 30 rpm }
+}
+"""
+
+
+@pytest.mark.parametrize("src, kind", [(SLIDER, StepKind.CLUSTER_LINE),
+                                       (PARALLELOGRAM, StepKind.CLUSTER)])
+def test_drives_between_moving_links_are_closed_form(src, kind):
+    mech = mechc.loads(src)
+    assert [s.kind for s in mech.plan.steps] == [kind]
+    assert Plan.from_json(mech.plan.to_json()) == mech.plan
+    r = mech.simulate(steps=120, allow_partial=True)
+    ref = solve_reference(mech.model, r.times)
+    assert r.valid.sum() > 60 and np.array_equal(r.valid, ref["valid"])
+    v = r.valid
+    assert np.abs(ref["P"][v] - r.P[v]).max() < 1e-8 * 100
