@@ -122,6 +122,51 @@ def test_a_change_point_in_one_design_of_a_batch():
     assert np.abs(ref["P"] - rs.P[0]).max() < 1e-7 * 80
 
 
+#: the parallelogram with its rocker side made of a strut and a rocker held at a fixed angle:
+#: both drives between moving links, so no closed form applies and it is one numeric block
+HELD = PARALLELOGRAM.replace("joint B = (60, 20)", "joint B = (60, 20); joint C = (70, 10)") \
+    .replace("link rocker = [O4, B]", "link strut = [B, C]; link rocker = [O4, C]") \
+    .replace("{ speed 60 rpm }",
+             "{ speed 60 rpm }\n    drive hold rotary at C from O4 to B { angle = initial }")
+
+
+@pytest.mark.parametrize("steps", [71, 72, 73, 360])
+def test_a_change_point_is_an_error_not_a_silent_switch(steps):
+    """A parallelogram (one numeric block: the drive is between two moving links, the rocker
+    side a strut and a rocker held at a fixed angle) passes its change point, where it may
+    go on as a parallelogram or as an antiparallelogram, at t = 0.25 s; at 72 samples a sample
+    lands on it exactly and the run used to switch there."""
+    mech = mechc.loads(HELD)
+    with pytest.raises(mechc.SimulationError) as err:
+        mech.simulate(steps=steps, duration=1)
+    text = str(err.value)
+    assert "M0607" in text and "`crank`, `coupler`, `strut`, `rocker`" in text
+    t = float(re.search(r"at t = ([0-9.]+) s", text).group(1))
+    assert abs(t - 0.25) <= 1.5 / steps
+    r = mech.simulate(steps=steps, duration=1, allow_partial=True)
+    stop = int(np.argmin(r.valid))
+    assert r.valid[:stop].all() and not r.valid[stop:].any()  # never followed past it
+    assert abs(r.times[stop] - 0.25) <= 1.5 / steps
+    ref = solve_reference(mech.model, r.times[:stop])
+    assert np.abs(ref["P"] - r.P[:stop]).max() < 1e-7 * 80
+
+
+def test_a_change_point_of_a_block_in_one_design_of_a_batch():
+    """Design 0 turns its drive 60° (clear of the change point), design 1 a whole turn."""
+    text = HELD.replace("mechanism para {", "param turn = 360 deg\nmechanism para {") \
+        .replace("{ speed 60 rpm }", "{ angle = initial + turn * t / 1 s }")
+    mech = mechc.loads(text)
+    turns = {"turn": np.radians([60.0, 360.0])}
+    with pytest.raises(mechc.SimulationError, match=r"M0607.*in design 1, at t = 0\.25 s"):
+        mech.simulate(params=turns, steps=72, duration=1)
+    rs = mech.simulate(params=turns, steps=72, duration=1, allow_partial=True)
+    assert rs.valid[0].all()
+    assert rs.valid[1, :18].all() and not rs.valid[1, 18:].any()
+    one = mechc.loads(text.replace("= 360 deg", "= 60 deg"))
+    ref = solve_reference(one.model, rs.design(0).times)
+    assert np.abs(ref["P"] - rs.P[0]).max() < 1e-7 * 80
+
+
 @pytest.mark.parametrize("scale", [1e-11, 1e-15, 1e12])
 def test_a_tiny_or_huge_sketch_is_solved_as_exactly(scale):
     """The triad drawn `scale` of the unit across: the Newton tolerance was absolute (10⁻¹²),
