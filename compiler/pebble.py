@@ -37,6 +37,16 @@ class PebbleGame:
         self.out: list[list[int]] = [[] for _ in range(n)]
         self.independent: list[tuple[int, int]] = []
 
+    def copy(self) -> PebbleGame:
+        """An independent copy of the game so far (what ``copy.deepcopy`` gives, without its
+        memo: the rigidity analysis copies the game of a large mechanism several times)."""
+        game = PebbleGame.__new__(PebbleGame)
+        game.n = self.n
+        game.pebbles = list(self.pebbles)
+        game.out = [list(o) for o in self.out]
+        game.independent = list(self.independent)
+        return game
+
     @property
     def free(self) -> int:
         """Free pebbles: 2n minus the rank of the independent edges."""

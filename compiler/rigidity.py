@@ -21,7 +21,6 @@ reports, on the declarations involved:
 
 from __future__ import annotations
 
-import copy
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -209,7 +208,7 @@ class _Analysis:
             self.block_note(dof_free, ports, held_dof, len(floating))
         for eid, rigid in sredundant.items():
             self.redundant_static(eid, rigid)
-        fgame = copy.deepcopy(sgame)
+        fgame = sgame.copy()
         fredundant: dict[int, frozenset[int]] = {}
         for e in dynamic:
             r = fgame.add_edge(e.u, e.v)
@@ -437,7 +436,7 @@ class _Analysis:
                                   "without it", e.origin, "drives a structure that cannot move",
                          notes=notes, help=helptext)
             return
-        test = copy.deepcopy(sgame)
+        test = sgame.copy()
         if not test.add_edge(e.u, e.v).independent:
             d = next(d for d in self.m.drives if d.name == name)
             pair = [f"`{self.m.bodies[b].name}`" for b in (d.reference, d.driven)]
@@ -561,7 +560,7 @@ class _Analysis:
     def immobile(self, sgame: PebbleGame) -> None:
         """Links held rigid to ground before any drive, in a mechanism that otherwise moves."""
         g = self.g
-        game = copy.deepcopy(sgame)
+        game = sgame.copy()
         held = game.rigid_with(g.ground[0], g.ground[1])
         # (a body of one point, such as a wheel that carries nothing, spins unseen: not stuck)
         stuck = [b for b in range(1, len(self.m.bodies))
