@@ -56,7 +56,7 @@ def estimate_bytes(model: Model, plan: Plan | None, steps: int, designs: int = 1
     orientations of a plan with rolling pairs, and the working arrays."""
     n, a, w = len(model.points), len(model.drives), len(model.wheels)
     rolling = plan is not None and any(
-        st.kind in (StepKind.ROLL, StepKind.EPICYCLIC)
+        st.kind in (StepKind.ROLL, StepKind.EPICYCLIC, StepKind.CLUSTER, StepKind.CLUSTER_LINE)
         or any(e.kind is EqKind.ROLLING for e in st.equations) for st in plan.steps)
     per = {"positions": 2 * n * 2 * 8, "drive values": (2 * a + 1) * 8,
            "wheel angles": 2 * w * 8 + (len(model.bodies) * 8 if rolling else 0),
