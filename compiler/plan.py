@@ -22,7 +22,8 @@ ground it repeatedly takes the cheapest step whose inputs are known —
   the two rolling relations are linear in the two angles, solved exactly;
 - ``CLUSTER`` bodies whose angles differ by drive-dependent amounts (drives between them,
   rolling pairs on a body that holds both centers, prismatics: linear relations, eliminated)
-  turn as one frame about their known point, and one of its points is a dyad from there;
+  turn as one frame about their known point, and one of its points is a dyad from there
+  (``CLUSTER_LINE``: on a known slot's line);
 - ``NUMERIC`` when nothing closed-form applies: the smallest set of bodies whose constraints
   determine them together (a class-III triad), solved by damped Newton.
 
@@ -34,8 +35,10 @@ the same topology.
 
 This module is the entry point: :func:`compile_plan`, :func:`plan_constants` and the order in
 which the step finders are tried (``_Planner.run``). The plan's data types are
-``compiler/steps.py``, the planner's bookkeeping ``compiler/plan_state.py``, the closed forms
-``compiler/closed_forms.py`` and the numeric blocks ``compiler/numeric_blocks.py``.
+``compiler/steps.py``, the planner's bookkeeping ``compiler/plan_state.py`` (with the work
+queues that keep the search linear in the mechanism's size), the closed forms
+``compiler/closed_forms.py``, the angles' linear relations ``compiler/angle_clusters.py`` and
+the numeric blocks ``compiler/numeric_blocks.py``.
 """
 
 from __future__ import annotations
