@@ -11,13 +11,14 @@ of one class that share points as one rigid frame for given drive values: every 
 is O + R(θ)·v_p(drives), O its one known point and θ its root body's turn. When one of its
 points Q is also held by a body with one known point E (and no angle relation), Q is where the
 circle about O of radius |v_Q| (drive-dependent) meets the circle about E: one ``CLUSTER`` step
-places Q, turns the frame and places the rest, in closed form. ``examples/wheel_linkage_2.mech``
-is the case: θ_arm = θ_w1 + swing, θ_w3 = θ_w1 − swing/3, θ_rod = θ_w3 + twist, so {w1, arm,
-w2, w3, rod} turns about O1 and Q is a dyad from O1 and O4.
+places Q, turns the frame and places the rest, in closed form. Only classes that hold a wheel
+are made frames (``WITH_WHEELS_ONLY`` says why). ``examples/wheel_linkage_2.mech`` is the
+case: θ_arm = θ_w1 + swing, θ_w3 = θ_w1 − swing/3, θ_rod = θ_w3 + twist, so {w1, arm, w2,
+w3, rod} turns about O1 and Q is a dyad from O1 and O4.
 
 When instead a point Q of the frame is carried by a slot whose line is known, Q is where the
-circle about O meets that line: a ``CLUSTER_LINE`` step (a slider-crank driven between its
-crank and its rod). The step's layout (what ``runtime/clusters.py`` reads): ``points`` = (O,
+circle about O meets that line: a ``CLUSTER_LINE`` step (a slider on a line driven through a
+gear train on a linkage). The step's layout (what ``runtime/clusters.py`` reads): ``points`` = (O,
 E, Q, or for CLUSTER_LINE O, the line's two ends, Q; then for each point it places, in an
 order where each parent comes first: the point, its parent point and the number of its body
 in ``bodies``); ``bodies`` the cluster's bodies, the root first; ``consts`` = (|EQ| or Q's
@@ -37,7 +38,15 @@ from .model import GROUND, DriveKind
 from .plan_state import PlannerState, Value, _sign
 from .steps import Step, StepKind
 
-__all__ = ["AngleClusters"]
+__all__ = ["WITH_WHEELS_ONLY", "AngleClusters"]
+
+#: Frames are made only of classes that hold a wheel. A frame of plain links (a four-bar or a
+#: slider-crank driven between two moving links) would be a closed form too, but a closed
+#: form keeps its side of O→E at a change point (a parallelogram's, where the circles touch)
+#: and so goes on in the other assembly, where the numeric block it is now stops with M0607
+#: (the branch guarantees of tests/test_branches.py and test_trust_gaps.py); wheels in a
+#: linkage are what made blocks slow (rolling relations on unwrapped angles).
+WITH_WHEELS_ONLY = True
 
 #: a relation: ({body: coefficient}, drive or -1): Σ c_b·θ_b = drive_k − its initial (or 0)
 _Relation = tuple[dict[int, Value], int]
@@ -132,9 +141,12 @@ class AngleClusters(PlannerState):
                     break
             else:
                 classes.append([b])
+        wheel_bodies = {w.body for w in self.m.wheels}
         for cl in classes:
             if len(cl) < 2 or np.max(np.abs(N[col[cl[0]]])) < 1e-8:
                 continue  # (a class with a null row is turned by known angles alone)
+            if WITH_WHEELS_ONLY and not wheel_bodies & set(cl):
+                continue
             for comp in self._components(cl):
                 if self._cluster_step(comp, rows, free, pairs):
                     return True

@@ -88,59 +88,15 @@ mechanism para {
 
 
 @pytest.mark.parametrize("steps", [71, 72, 73, 360])
-def test_a_change_point_of_a_cluster_keeps_its_sketched_side(steps):
-    """A parallelogram driven between two moving links passes its change point (where it may
-    go on as a parallelogram or as an antiparallelogram) at t = 0.25 s. It was one numeric
-    block, which stopped there (M0607); the planner now eliminates the drive's angle relation:
-    crank and coupler turn as one about O2 and B is a circle–circle from O2 and O4, a closed
-    form that keeps the sketch's side of O2→O4, as a parallelogram driven from the ground does.
-    (The numeric blocks' change-point guarantee is tested on blocks that remain numeric.)"""
-    mech = mechc.loads(PARALLELOGRAM)
-    assert [s.kind.value for s in mech.plan.steps] == ["cluster"]
-    r = mech.simulate(steps=steps, duration=1)
-    assert r.valid.all()
-    B, A = r.point("B"), r.point("A")
-    assert B[:, 1].min() > -1e-9 * 80  # never on the other side of O2→O4
-    for p, q, d in ((r.point("O2"), A, 20.0), (A, B, 60.0), (r.point("O4"), B, 20.0)):
-        assert np.abs(np.hypot(*(q - p).T) - d).max() < 1e-9 * 80
-    before = r.times < 0.25 - 1.5 / steps
-    ref = solve_reference(mech.model, r.times[before])
-    assert np.abs(ref["P"] - r.P[before]).max() < 1e-7 * 80
-
-
-def test_a_change_point_in_one_design_of_a_batch():
-    """Design 0 turns its drive 60° (clear of the change point), design 1 a whole turn: both
-    assemble on their sketched side (see above)."""
-    text = PARALLELOGRAM.replace("mechanism para {", "param turn = 360 deg\nmechanism para {") \
-        .replace("{ speed 60 rpm }", "{ angle = initial + turn * t / 1 s }")
-    mech = mechc.loads(text)
-    turns = {"turn": np.radians([60.0, 360.0])}
-    rs = mech.simulate(params=turns, steps=72, duration=1)
-    assert rs.valid.all() and rs.point("B")[:, :, 1].min() > -1e-9 * 80
-    one = mechc.loads(text.replace("= 360 deg", "= 60 deg"))
-    ref = solve_reference(one.model, rs.design(0).times)
-    assert np.abs(ref["P"] - rs.P[0]).max() < 1e-7 * 80
-
-
-#: the parallelogram with its rocker side made of a strut and a rocker held at a fixed angle:
-#: both drives between moving links, so no closed form applies and it is one numeric block
-HELD = PARALLELOGRAM.replace("joint B = (60, 20)", "joint B = (60, 20); joint C = (70, 10)") \
-    .replace("link rocker = [O4, B]", "link strut = [B, C]; link rocker = [O4, C]") \
-    .replace("{ speed 60 rpm }",
-             "{ speed 60 rpm }\n    drive hold rotary at C from O4 to B { angle = initial }")
-
-
-@pytest.mark.parametrize("steps", [71, 72, 73, 360])
 def test_a_change_point_is_an_error_not_a_silent_switch(steps):
-    """A parallelogram (one numeric block: the drive is between two moving links, the rocker
-    side a strut and a rocker held at a fixed angle) passes its change point, where it may
-    go on as a parallelogram or as an antiparallelogram, at t = 0.25 s; at 72 samples a sample
-    lands on it exactly and the run used to switch there."""
-    mech = mechc.loads(HELD)
+    """A parallelogram (one numeric block: the drive is between two moving links) passes its
+    change point, where it may go on as a parallelogram or as an antiparallelogram, at t =
+    0.25 s; at 72 samples a sample lands on it exactly and the run used to switch there."""
+    mech = mechc.loads(PARALLELOGRAM)
     with pytest.raises(mechc.SimulationError) as err:
         mech.simulate(steps=steps, duration=1)
     text = str(err.value)
-    assert "M0607" in text and "`crank`, `coupler`, `strut`, `rocker`" in text
+    assert "M0607" in text and "`crank`, `coupler`, `rocker`" in text
     t = float(re.search(r"at t = ([0-9.]+) s", text).group(1))
     assert abs(t - 0.25) <= 1.5 / steps
     r = mech.simulate(steps=steps, duration=1, allow_partial=True)
@@ -151,9 +107,9 @@ def test_a_change_point_is_an_error_not_a_silent_switch(steps):
     assert np.abs(ref["P"] - r.P[:stop]).max() < 1e-7 * 80
 
 
-def test_a_change_point_of_a_block_in_one_design_of_a_batch():
+def test_a_change_point_in_one_design_of_a_batch():
     """Design 0 turns its drive 60° (clear of the change point), design 1 a whole turn."""
-    text = HELD.replace("mechanism para {", "param turn = 360 deg\nmechanism para {") \
+    text = PARALLELOGRAM.replace("mechanism para {", "param turn = 360 deg\nmechanism para {") \
         .replace("{ speed 60 rpm }", "{ angle = initial + turn * t / 1 s }")
     mech = mechc.loads(text)
     turns = {"turn": np.radians([60.0, 360.0])}

@@ -202,12 +202,14 @@ def test_structure_matrices_compute_b_and_d_when_read():
     assert s["D"].shape == (1,) and s.get("missing") is None
 
 
-#: the offset slider-crank driven between its crank and its rod (not from the ground)
-SLIDER = (EXAMPLES / "offset_slider_crank.mech").read_text().replace(
-    "drive motor rotary at O from ground to A { speed 60 rpm }",
-    "drive motor rotary at A from O to C { angle = initial + 20 deg * sin(360 deg/s * t) }")
+#: wheel_linkage_2 with the rod's end on a ground slot instead of a rocker
+SLIDER = (EXAMPLES / "wheel_linkage_2.mech").read_text().replace(
+    "joint  Q  = intersect(circle(P, 40), circle(O4, 35), left)",
+    "ground R2 = (80, 100)\n    joint  Q  = intersect(circle(P, 40), line(O4, R2), near (80, 40))"
+).replace("link rocker = [O4, Q]", "slot rail on ground from O4 to R2 carries Q")
 
-#: a parallelogram driven between two moving links: crank and coupler turn as one about O2
+#: a parallelogram driven between two moving links: crank and coupler would turn as one about
+#: O2, but frames are made only of classes with a wheel (WITH_WHEELS_ONLY)
 PARALLELOGRAM = """
 mechanism para {
     ground O2 = (0, 0); ground O4 = (60, 0)
@@ -219,14 +221,20 @@ mechanism para {
 """
 
 
-@pytest.mark.parametrize("src, kind", [(SLIDER, StepKind.CLUSTER_LINE),
-                                       (PARALLELOGRAM, StepKind.CLUSTER)])
-def test_drives_between_moving_links_are_closed_form(src, kind):
-    mech = mechc.loads(src)
-    assert [s.kind for s in mech.plan.steps] == [kind]
+def test_a_frame_with_a_point_on_a_slot_is_a_circle_line():
+    mech = mechc.loads(SLIDER)
+    assert [s.kind for s in mech.plan.steps] == [StepKind.CLUSTER_LINE]
     assert Plan.from_json(mech.plan.to_json()) == mech.plan
     r = mech.simulate(steps=120, allow_partial=True)
-    ref = solve_reference(mech.model, r.times)
+    ref = solve_reference(mech.model, r.times, wheel_angles=True)
     assert r.valid.sum() > 60 and np.array_equal(r.valid, ref["valid"])
     v = r.valid
     assert np.abs(ref["P"][v] - r.P[v]).max() < 1e-8 * 100
+    assert np.abs(ref["wheel_angles"][v] - r.wheel_angles[v]).max() < 1e-8
+    assert np.abs(r.point("Q")[v, 0] - 80.0).max() < 1e-9  # on the rail
+
+
+def test_plain_linkages_keep_their_numeric_blocks():
+    """Without a wheel in the frame the change-point guarantees of numeric blocks stay."""
+    plan = mechc.loads(PARALLELOGRAM).plan
+    assert [s.kind for s in plan.steps] == [StepKind.NUMERIC]
