@@ -20,6 +20,10 @@ ground it repeatedly takes the cheapest step whose inputs are known —
 - ``EPICYCLIC`` a planet's orientation and its carrier's together, when the planet rolls on two
   wheels of known orientation that share one center the carrier turns about (a sun and a ring):
   the two rolling relations are linear in the two angles, solved exactly;
+- ``CLUSTER`` bodies whose angles differ by drive-dependent amounts (drives between them,
+  rolling pairs on a body that holds both centers, prismatics: linear relations, eliminated)
+  turn as one frame about their known point, and one of its points is a dyad from there
+  (``CLUSTER_LINE``: on a known slot's line);
 - ``NUMERIC`` when nothing closed-form applies: the smallest set of bodies whose constraints
   determine them together (a class-III triad), solved by damped Newton.
 
@@ -31,8 +35,10 @@ the same topology.
 
 This module is the entry point: :func:`compile_plan`, :func:`plan_constants` and the order in
 which the step finders are tried (``_Planner.run``). The plan's data types are
-``compiler/steps.py``, the planner's bookkeeping ``compiler/plan_state.py``, the closed forms
-``compiler/closed_forms.py`` and the numeric blocks ``compiler/numeric_blocks.py``.
+``compiler/steps.py``, the planner's bookkeeping ``compiler/plan_state.py`` (with the work
+queues that keep the search linear in the mechanism's size), the closed forms
+``compiler/closed_forms.py``, the angles' linear relations ``compiler/angle_clusters.py`` and
+the numeric blocks ``compiler/numeric_blocks.py``.
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ import contextlib
 
 import numpy as np
 
+from .angle_clusters import AngleClusters
 from .closed_forms import ClosedForms
 from .declared import Declared, fill_declared
 from .model import GROUND, Model
@@ -93,7 +100,7 @@ def plan_constants(plan: Plan, model: Model, geometry: Geometry | None = None,
     return table
 
 
-class _Planner(ClosedForms, NumericBlocks):
+class _Planner(ClosedForms, AngleClusters, NumericBlocks):
     """The greedy search: closed-form steps in a fixed order, a numeric block when none applies."""
 
     def run(self) -> None:
@@ -108,20 +115,22 @@ class _Planner(ClosedForms, NumericBlocks):
             placed = [b for b in candidates if self.place(b)]
             if placed:
                 continue
-            if any(self.polar(k) or self.slide(k) for k in range(len(m.drives))):
+            agenda = self.agenda
+            if agenda.drives.first(lambda k: self.polar(k) or self.slide(k)):
                 continue
             if any(self.roll(k) for k in range(len(m.pairs))):
                 continue
             if any(self.epicyclic(w) for w in range(len(m.wheels))):
                 continue
-            unknown = [x for x in range(n) if x not in self.known]
-            if any(self.dyad(x) for x in unknown):
+            if agenda.points.first(self.dyad):  # (each says no about a known point)
                 continue
-            if any(self.circle_line(x) for x in unknown):
+            if agenda.on_line.first(self.circle_line):
                 continue
             if any(self.slot_turn(k) for k in range(len(m.slots))):
                 continue
             if any(self.line_line(k) for k in range(len(m.slots))):
+                continue
+            if self.cluster():  # the angles' linear relations eliminated, before any block
                 continue
             self.numeric()
         while any(self.roll(k) for k in range(len(m.pairs))):
