@@ -282,6 +282,18 @@ def newton(block: Block, X: np.ndarray, Pk: np.ndarray, phi: np.ndarray,
     if fresh.any():
         rows = np.flatnonzero(fresh)
         Jlast[rows] = block.take(rows).jacobian(X[rows], Pk[..., rows], phi[rows])
+    # one chord step with the last Jacobian: below the tolerance Newton's error is still up to
+    # the tolerance times the conditioning; one more step brings it to rounding (the compiled
+    # solver, newton.py, takes the same step, so both agree to rounding, not to the tolerance)
+    with np.errstate(all="ignore"):
+        try:
+            dx = np.linalg.solve(Jlast, -F[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            dx = np.zeros_like(X)
+        dx[~(done & np.isfinite(dx).all(axis=1))] = 0.0
+        trial = X + dx
+        nt = np.abs(block.residual(trial, Pk, phi)).max(axis=1)
+    X = np.where((nt <= norm)[:, None], trial, X)
     return X, done & np.isfinite(norm), Jlast
 
 
