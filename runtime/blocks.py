@@ -530,8 +530,8 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
         chunk = min(MAX_CHUNK, chunk * 2) if ok.all() else 1
         if progress is not None:
             progress(s / S)
-        if stop_on_failure and s + K > lead_in:
-            lost |= ~ok2[:, max(0, lead_in - s):].all(axis=1)
+        if stop_on_failure and s > lead_in:  # samples s - K … s - 1, past the lead-in
+            lost |= ~ok2[:, max(0, lead_in - (s - K)):].all(axis=1)
         if lost.all() and s < S:  # nothing left to follow: the rest is not solved
             for p in owner:
                 P[p, :, :, s:] = np.nan

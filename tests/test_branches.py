@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from block_solvers import block_solver  # noqa: F401  (autouse: both block solvers)
 from reference_solver import solve_reference
 
 import mechc

@@ -113,6 +113,7 @@ def test_batch_module_mismatch_raises_the_full_diagnostic(tmp_path):
 
 # -- 4. the move from the sketch to sample 0 is checked as any other -------------------------
 
+from block_solvers import block_solver  # noqa: E402, F401  (autouse: both block solvers)
 from reference_solver import solve_reference  # noqa: E402  (tests/ is on the path)
 from test_branches import PARALLELOGRAM, TRIAD14, triad  # noqa: E402
 

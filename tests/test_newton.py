@@ -1,0 +1,176 @@
+"""The compiled numeric block solver (runtime/newton.py) against the numpy one (blocks.py) and
+the independent reference solver (tests/reference_solver.py).
+
+Both solvers must agree to 1e-12 of the block's size on every example with a numeric block, on
+random triads (hypothesis), on batches of designs, and in what they report (the valid samples,
+the failures and their causes). The branch guarantees are tested on both solvers by
+test_branches.py and test_trust_gaps.py (the ``block_solver`` fixture of block_solvers.py).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from reference_solver import solve_reference
+
+import mechc
+from mechc.compiler import compile_file, compile_plan
+from mechc.compiler.steps import StepKind
+from mechc.runtime import blocks, execute, newton
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+TRIAD = (EXAMPLES / "class3_triad.mech").read_text()
+NUMERIC = [p.name for p in sorted(EXAMPLES.glob("*.mech"))
+           if any(s.kind is StepKind.NUMERIC for m in compile_file(p).models
+                  for s in compile_plan(m).steps)]
+
+
+def both(mech: mechc.Mechanism, monkeypatch, **kw):
+    """The same simulation with each solver: (numpy's, compiled's)."""
+    out = []
+    for fn in (blocks.solve_block, newton.solve_block_compiled):
+        monkeypatch.setattr(execute, "solve_block", fn)
+        out.append(mech.simulate(**kw))
+    return out
+
+
+def agree(a, b, size: float, tol: float = 1e-12) -> None:
+    assert np.array_equal(a.valid, b.valid)
+    assert np.array_equal(np.isnan(a.P), np.isnan(b.P))
+    diff = np.abs(a.P - b.P)
+    assert np.nanmax(diff, initial=0.0) <= tol * size
+
+
+def block_step(mech: mechc.Mechanism):
+    plan = compile_plan(mech.model)
+    return plan, next(s for s in plan.steps if s.kind is StepKind.NUMERIC)
+
+
+def test_the_triad_has_six_point_unknowns():
+    plan, step = block_step(mechc.loads(TRIAD))
+    enc = newton.encode(step, plan.body_points, np.array([plan.constants]))
+    assert enc is not None
+    assert [plan.point_names[p] for p in enc.var_points] == ["B1", "B2", "B3"]
+    assert enc.isth.size == 6 and enc.nrows == 6
+    # P, a point of the plate only, is placed afterwards from the plate's anchors
+    placed = {plan.point_names[p]: int(t) for p, t in enc.place[:, :2]}
+    assert placed == {"B1": 0, "B2": 0, "B3": 0, "P": 1}
+
+
+@pytest.mark.parametrize("name", NUMERIC)
+def test_both_solvers_agree_on_every_example_with_a_block(name, monkeypatch):
+    mech = mechc.load(EXAMPLES / name)
+    a, b = both(mech, monkeypatch, steps=240)
+    size = np.nanmax(np.abs(a.P))
+    agree(a, b, size)
+    ref = solve_reference(mech.model, a.times)
+    assert ref["valid"].all() and b.valid.all()
+    assert np.abs(ref["P"] - b.P).max() < 1e-9 * size
+
+
+def test_a_rolling_block_is_left_to_the_reference():
+    """Rolling pairs keep body angles as unknowns: such a block goes to blocks.solve_block."""
+    plan, step = block_step(mechc.load(EXAMPLES / "wheel_linkage_2.mech"))
+    if any(e.kind.value == "rolling" for e in step.equations):
+        assert newton.encode(step, plan.body_points, np.array([plan.constants])) is None
+
+
+BATCH = TRIAD.replace("mechanism class3_triad {", "param r = 10\nmechanism class3_triad {") \
+    .replace("polar(10, 90 deg)", "polar(r, 90 deg)")
+
+
+def test_a_batch_with_a_design_that_does_not_assemble(monkeypatch):
+    """Design 2's crank (40) pulls the triad apart for part of the turn: both solvers report
+    the same samples, the same first failure and the same positions."""
+    mech = mechc.loads(BATCH)
+    kw = dict(params={"r": [10.0, 14.0, 40.0, 6.0]}, steps=180, duration=1,
+              allow_partial=True, check_ranges=False)
+    a, b = both(mech, monkeypatch, **kw)
+    assert not a.valid[2].all() and a.valid[[0, 1, 3]].all()
+    agree(a, b, 200.0)
+    for fn in (blocks.solve_block, newton.solve_block_compiled):
+        monkeypatch.setattr(execute, "solve_block", fn)
+        with pytest.raises(mechc.SimulationError) as err:
+            mech.simulate(**{k: v for k, v in kw.items() if k != "allow_partial"})
+        if fn is blocks.solve_block:
+            first = str(err.value)
+        else:
+            assert str(err.value) == first
+
+
+def test_a_far_and_tiny_triad(monkeypatch):
+    """Drawn 10⁷ units from the origin, 0.13 across: centered and scaled alike."""
+    import re
+    text = re.sub(r"\((\d+), (\d+)\)",
+                  lambda m: f"({1e7 + float(m.group(1)) * 1e-3!r}, {float(m.group(2)) * 1e-3!r})",
+                  TRIAD).replace("polar(10, 90 deg)", "(1e7, 0.01)")
+    mech = mechc.loads(text)
+    a, b = both(mech, monkeypatch, steps=90, allow_partial=True)
+    assert np.array_equal(a.valid, b.valid)
+    ok = a.valid
+    # far from the origin a coordinate is only known to its last digits: a few ulps of 10⁷
+    assert np.abs(a.P[ok] - b.P[ok]).max() <= 4 * np.spacing(1e7)
+
+
+@st.composite
+def triads(draw):
+    """The example's triad with every sketched point moved by up to 6 mm and the crank 6–14."""
+    moves = draw(st.lists(st.tuples(st.floats(-6, 6), st.floats(-6, 6)), min_size=6,
+                          max_size=6))
+    r = draw(st.floats(6.0, 14.0))
+    text = TRIAD.replace("polar(10, 90 deg)", f"polar({r!r}, 90 deg)")
+    for (name, x, y), (dx, dy) in zip([("G2", 130, 0), ("G3", 10, 90), ("B1", 60, 30),
+                                       ("B2", 100, 30), ("B3", 85, 75), ("O1", 0, 0)], moves):
+        text = text.replace(f"{name} = ({x}, {y})", f"{name} = ({x + dx!r}, {y + dy!r})")
+    return text
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck))
+@given(triads())
+def test_random_triads_agree_with_each_other_and_the_reference(text):
+    mech = mechc.loads(text)
+    with pytest.MonkeyPatch.context() as mp:
+        a, b = both(mech, mp, steps=60, allow_partial=True, check_ranges=False)
+    agree(a, b, 200.0)
+    ref = solve_reference(mech.model, a.times)
+    # up to the first sample either cannot assemble: after a gap the reference starts again
+    # from its last pose on whichever assembly it reaches, mechc only on the same side
+    upto = int(np.argmin(b.valid & ref["valid"])) if not (b.valid & ref["valid"]).all() \
+        else b.valid.size
+    assert np.abs(ref["P"][:upto] - b.P[:upto]).max(initial=0.0) < 1e-8 * 200.0
+    if ref["valid"].all():  # the reference follows the sketched assembly all the way: so does
+        assert b.valid.all()  # mechc
+
+
+def test_direct_calls_agree_on_the_stop_and_the_lead_in():
+    """solve_block's own contract, called directly: the same mask, causes and writes with
+    ``stop_on_failure`` and a lead-in."""
+    mech = mechc.loads(BATCH.replace("param r = 10", "param r = 40"))
+    plan, step = block_step(mech)
+    T = np.linspace(0.0, 1.0, 120)
+    outs = []
+    for fn in (blocks.solve_block, newton.solve_block_compiled):
+        seen: list[float] = []
+        box = {}
+
+        def capture(step_, X, C, Phi, ground, bp, series, progress, TH, stop, lead,
+                    fn=fn, box=box):
+            box["r"] = fn(step_, X, C, Phi, ground, bp, series, seen.append, TH, True, 7)
+            box["X"] = X.copy()
+            return box["r"]
+
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(execute, "solve_block", capture)
+            execute.run_plan(plan, T)
+        assert seen and 0 < seen[-1] <= 1.0
+        outs.append(box)
+    (ok_a, causes_a), (ok_b, causes_b) = outs[0]["r"], outs[1]["r"]
+    assert np.array_equal(ok_a, ok_b) and causes_a == causes_b
+    sol = list(step.solves)
+    Xa, Xb = outs[0]["X"][sol], outs[1]["X"][sol]
+    assert np.array_equal(np.isnan(Xa), np.isnan(Xb))
+    assert np.nanmax(np.abs(Xa - Xb), initial=0.0) <= 1e-12 * 200.0
