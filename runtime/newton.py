@@ -196,18 +196,18 @@ def _encode(step: Step, body_points: Sequence[Sequence[int]], C: np.ndarray) -> 
         if e.kind is EqKind.PIN:
             continue
         if e.kind is EqKind.ON_LINE:
-            row(2, *r)
+            row(2, r[0], r[1], r[2])
         elif e.kind is EqKind.ANGLE:
             row(3, source[e.angle_bodies[0]], source[e.angle_bodies[1]])
         elif e.kind is EqKind.ROTARY:
             row(4, source[e.angle_bodies[0]], source[e.angle_bodies[1]],
                 k0=const(("initial", e.drive)), drv=dslot[e.drive])
         elif e.kind is EqKind.ALONG:
-            row(5, *r, drv=dslot[e.drive])
+            row(5, r[0], r[1], r[2], drv=dslot[e.drive])
         elif e.kind is EqKind.LENGTH:
-            row(6, *r, drv=dslot[e.drive])
+            row(6, r[0], r[1], drv=dslot[e.drive])
         elif e.kind is EqKind.DISTANCE:
-            row(0, *r, k0=const(("pair", step.equations.index(e))))
+            row(0, r[0], r[1], k0=const(("pair", step.equations.index(e))))
         else:  # pragma: no cover - every kind but ROLLING is above
             raise _NotCovered
     nv = nth0 + len(theta_bodies)
@@ -287,6 +287,13 @@ def solve_block_compiled(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarr
     cx, cy = np.where(np.isfinite(cx), cx, 0.0), np.where(np.isfinite(cy), cy, 0.0)
     one = one.shifted(cx, cy)
     K = _constants(enc, one, D)
+    anchored = [c for c, spec in enumerate(enc.consts) if spec[0] == "dist"]
+    with np.errstate(invalid="ignore"):
+        if anchored and (K[:, anchored] <= 1e-6 * size[:, None]).any():
+            # two anchors drawn (nearly) on one place: no frame to hold the body's other points
+            # by; the pose formulation does not need one
+            return blocks.solve_block(step, P, C, Phi, ground, body_points, series, progress,
+                                      TH, stop_on_failure, lead_in)
     n = enc.isth.size
     X1 = np.zeros((D, n))
     index = {p: k for k, b in enumerate(step.bodies) for p in body_points[b]}

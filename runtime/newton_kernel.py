@@ -34,6 +34,11 @@ import math
 import numpy as np
 from numba import njit
 
+#: every kernel: cached on disk; IEEE division (no Python ZeroDivisionError checks)
+_jit = njit(cache=True, error_model="numpy")
+#: the small helpers inlined into their callers at numba's IR level
+_inline = njit(cache=True, error_model="numpy", inline="always")
+
 MAXIT = 40
 PREDICT_RATIO = 0.25
 MAX_LOGDET_CHANGE = math.log(4.0)
@@ -43,7 +48,7 @@ MAX_MOVE_STEP = 0.05
 TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True)
+@_inline
 def _pt(r, x, u):
     if r >= 0:
         return x[2 * r], x[2 * r + 1]
@@ -51,14 +56,14 @@ def _pt(r, x, u):
     return u[2 * k], u[2 * k + 1]
 
 
-@njit(cache=True)
+@_inline
 def _add(J, row, r, gx, gy):
     if r >= 0:
         J[row, 2 * r] += gx
         J[row, 2 * r + 1] += gy
 
 
-@njit(cache=True)
+@_inline
 def _theta(i, asrc, K, x, u):
     t = asrc[i, 0]
     if t == 0:
@@ -70,7 +75,7 @@ def _theta(i, asrc, K, x, u):
     return math.atan2(by - ay, bx - ax) - K[asrc[i, 3]]
 
 
-@njit(cache=True)
+@_inline
 def _dtheta(J, row, g, i, asrc, x, u):
     t = asrc[i, 0]
     if t == 0:
@@ -86,12 +91,12 @@ def _dtheta(J, row, g, i, asrc, x, u):
     _add(J, row, asrc[i, 1], g * vy / q, -g * vx / q)
 
 
-@njit(cache=True)
+@_inline
 def _wrap(a):
     return a - TWO_PI * np.round(a / TWO_PI)
 
 
-@njit(cache=True)
+@_jit
 def residual(x, u, phi, eq, asrc, K, size, F, J, want_j):
     """The residual F at x (and its Jacobian J when ``want_j``)."""
     if want_j:
@@ -167,7 +172,7 @@ def residual(x, u, phi, eq, asrc, K, size, F, J, want_j):
                 _dtheta(J, row, -g, r1, asrc, x, u)
 
 
-@njit(cache=True)
+@_jit
 def lu(J, piv):
     """LU with partial pivoting in place; returns (sign of det, log|det|)."""
     n = J.shape[0]
@@ -204,7 +209,7 @@ def lu(J, piv):
     return sign, ld
 
 
-@njit(cache=True)
+@_jit
 def lu_solve(LU, piv, b, out):
     """out = −LU⁻¹ b."""
     n = LU.shape[0]
@@ -226,7 +231,7 @@ def lu_solve(LU, piv, b, out):
         out[i] = s / LU[i, i]
 
 
-@njit(cache=True)
+@_inline
 def _maxabs(F):
     m = 0.0
     for v in F:
@@ -238,23 +243,23 @@ def _maxabs(F):
     return m
 
 
-@njit(cache=True)
+@_jit
 def newton(x, u, phi, eq, asrc, K, size, tol, W):
     """Damped Newton from x, in place. ``W`` is the workspace tuple. Returns (converged,
-    sign, log|det|) of the Jacobian at the last iterate before the solution (or at it)."""
+    sign, log|det|) of the Jacobian at the last iterate before the solution (or at it, when
+    x already solves the system); W[2], W[3] keep that Jacobian's LU for the branch check."""
     F, Ft, J, piv, dx, trial = W[0], W[1], W[2], W[3], W[4], W[5]
     n = x.shape[0]
-    residual(x, u, phi, eq, asrc, K, size, F, J, False)
+    residual(x, u, phi, eq, asrc, K, size, F, J, True)
     norm = _maxabs(F)
     done = norm < tol
-    have_j = False
-    sign, ld = 0.0, np.nan
-    for _ in range(MAXIT):
+    sign, ld = lu(J, piv)
+    for it in range(MAXIT):
         if done:
             break
-        residual(x, u, phi, eq, asrc, K, size, F, J, True)
-        sign, ld = lu(J, piv)
-        have_j = True
+        if it > 0:
+            residual(x, u, phi, eq, asrc, K, size, F, J, True)
+            sign, ld = lu(J, piv)
         lu_solve(J, piv, F, dx)
         for i in range(n):
             if not np.isfinite(dx[i]):
@@ -262,7 +267,7 @@ def newton(x, u, phi, eq, asrc, K, size, tol, W):
         step = 1.0
         better = False
         nt = norm
-        for _h in range(8):
+        for _h in range(8):  # damping: a step is taken only if it lowers the residual
             for i in range(n):
                 trial[i] = x[i] + step * dx[i]
             residual(trial, u, phi, eq, asrc, K, size, Ft, J, False)
@@ -276,25 +281,22 @@ def newton(x, u, phi, eq, asrc, K, size, tol, W):
                 x[i] = trial[i]
                 F[i] = Ft[i]
             norm = nt
+        # converged, or at the floor of rounding: no step lowers a residual that is tiny
         done = norm < tol or (not better and norm < 1e3 * tol)
         if not better and not done:
             break  # the same step again would fail again
-    if not have_j:
-        residual(x, u, phi, eq, asrc, K, size, F, J, True)
-        sign, ld = lu(J, piv)
-    if done:  # one chord step with the last Jacobian (J holds its LU): to rounding
+    if done:  # one chord step with the last Jacobian (as blocks.newton): to rounding
         lu_solve(J, piv, F, dx)
+        finite = True
         for i in range(n):
-            trial[i] = x[i] + dx[i]
-        residual(trial, u, phi, eq, asrc, K, size, Ft, J, False)
-        nt = _maxabs(Ft)
-        if nt <= norm:
+            finite = finite and np.isfinite(dx[i])
+        if finite:  # (below the tolerance: not checked again, the step is that small)
             for i in range(n):
-                x[i] = trial[i]
+                x[i] += dx[i]
     return done and np.isfinite(norm), sign, ld
 
 
-@njit(cache=True)
+@_inline
 def _measure(v, isth, size):
     m = 0.0
     for i in range(v.shape[0]):
@@ -304,7 +306,7 @@ def _measure(v, isth, size):
     return m
 
 
-@njit(cache=True)
+@_jit
 def check(prev, xs, u, phi, eq, asrc, K, size, isth, sign, ld, sign_prev, ld_prev, W):
     """The branch check of xs reached from prev (W[2], W[3]: the LU at xs):
     (passed, same side, det J steady)."""
@@ -319,7 +321,7 @@ def check(prev, xs, u, phi, eq, asrc, K, size, isth, sign, ld, sign_prev, ld_pre
     return same and smooth and steady, same, steady
 
 
-@njit(cache=True)
+@_jit
 def input_steps(ua, pa, ub, pb, isang, size):
     out = 0.0
     for k in range(pa.shape[0]):
@@ -335,14 +337,14 @@ def input_steps(ua, pa, ub, pb, isang, size):
     return out
 
 
-@njit(cache=True)
+@_jit
 def unwrap_angles(xs, ref, isang_var):
     for i in range(xs.shape[0]):
         if isang_var[i]:
             xs[i] -= TWO_PI * np.round((xs[i] - ref[i]) / TWO_PI)
 
 
-@njit(cache=True)
+@_jit
 def substeps(x, sg, ld, ua, pa, ub, pb, eq, asrc, K, size, tol, isth, isang, W, u, phi, xs):
     """Reach the inputs (ub, pb) from x, a solution at (ua, pa), in checked sub-steps (as
     blocks._substeps, for one design); x, updated in place, ends where the last accepted
@@ -377,7 +379,7 @@ def substeps(x, sg, ld, ua, pa, ub, pb, eq, asrc, K, size, tol, isth, isang, W, 
     return False, sg, ld
 
 
-@njit(cache=True)
+@_jit
 def _inputs(P, Phi, inp, drv, d, s, cx, cy, u, phi):
     for k in range(inp.shape[0]):
         u[2 * k] = P[inp[k], 0, d, s] - cx
@@ -386,7 +388,7 @@ def _inputs(P, Phi, inp, drv, d, s, cx, cy, u, phi):
         phi[k] = Phi[d, drv[k], s]
 
 
-@njit(cache=True)
+@_jit
 def _write(P, TH, has_th, place, thb, asrc, K, x, u, d, s, cx, cy, thu, ok, raw):
     """The block's points at sample s (NaN unless ok or raw) and its bodies' angles."""
     for i in range(place.shape[0]):
@@ -414,7 +416,7 @@ def _write(P, TH, has_th, place, thb, asrc, K, x, u, d, s, cx, cy, thu, ok, raw)
                 TH[thb[i, 0], d, s] = np.nan
 
 
-@njit(cache=True)
+@_jit
 def run_block(P, Phi, TH, has_th, eq, asrc, Kall, inp, drv, isang, sku, skphi, has_sketch,
               cxs, cys, sizes, tols, place, thb, isth, X1, X0, hasx0, sign1, ld1, had, lost,
               thu, ok_all, cause_s, cause_k, s0, s1, stop, lead_in, nrows):
@@ -504,7 +506,7 @@ def run_block(P, Phi, TH, has_th, eq, asrc, Kall, inp, drv, isang, sku, skphi, h
                 lost[d] = True
 
 
-@njit(cache=True)
+@_jit
 def sketch_signs(eq, asrc, Kall, sku, skphi, sizes, X1, sign1, ld1, nrows):
     """det J's sign and log|det| at the sketch, per design."""
     D, n = X1.shape

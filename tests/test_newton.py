@@ -87,8 +87,8 @@ def test_a_batch_with_a_design_that_does_not_assemble(monkeypatch):
     """Design 2's crank (40) pulls the triad apart for part of the turn: both solvers report
     the same samples, the same first failure and the same positions."""
     mech = mechc.loads(BATCH)
-    kw = dict(params={"r": [10.0, 14.0, 40.0, 6.0]}, steps=180, duration=1,
-              allow_partial=True, check_ranges=False)
+    kw = {"params": {"r": [10.0, 14.0, 40.0, 6.0]}, "steps": 180, "duration": 1,
+          "allow_partial": True, "check_ranges": False}
     a, b = both(mech, monkeypatch, **kw)
     assert not a.valid[2].all() and a.valid[[0, 1, 3]].all()
     agree(a, b, 200.0)
@@ -158,7 +158,7 @@ def test_direct_calls_agree_on_the_stop_and_the_lead_in():
         box = {}
 
         def capture(step_, X, C, Phi, ground, bp, series, progress, TH, stop, lead,
-                    fn=fn, box=box):
+                    fn=fn, box=box, seen=seen):
             box["r"] = fn(step_, X, C, Phi, ground, bp, series, seen.append, TH, True, 7)
             box["X"] = X.copy()
             return box["r"]
