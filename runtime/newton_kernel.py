@@ -291,9 +291,13 @@ def newton(x, u, phi, eq, asrc, K, size, tol, W):
         finite = True
         for i in range(n):
             finite = finite and np.isfinite(dx[i])
-        if finite:  # (below the tolerance: not checked again, the step is that small)
-            for i in range(n):
-                x[i] += dx[i]
+        if finite:  # taken only if it does not raise the residual: near a singular pose the
+            for i in range(n):  # last Jacobian's step can be large and wrong
+                trial[i] = x[i] + dx[i]
+            residual(trial, u, phi, eq, asrc, K, size, Ft, J, False)
+            if _maxabs(Ft) <= norm:
+                for i in range(n):
+                    x[i] = trial[i]
     return done and np.isfinite(norm), sign, ld
 
 
