@@ -84,6 +84,19 @@ class Param(NamedTuple):
     doc: str
 
 
+def _backend(backend) -> str | None:
+    """``backend`` checked: None (``$MECHC_BACKEND``, else auto) or one of BACKENDS."""
+    from .runtime.execute import BACKENDS, backend_name
+
+    if backend is None:
+        backend_name(None)  # a bad $MECHC_BACKEND is a ValueError here, not mid-run
+        return None
+    if not isinstance(backend, str):
+        raise TypeError(f"backend must be a string ({', '.join(BACKENDS)}), not "
+                        f"{type(backend).__name__}")
+    return backend_name(backend)
+
+
 def _unit_words(dim, length_unit: str) -> str:
     """The unit a value of dimension ``dim`` is held in: "mm", "rad", "mm/s", "rad/s", ""."""
     if dim is None:
@@ -151,7 +164,7 @@ class Mechanism:
 
     def simulate(self, steps: int | None = None, duration: float | None = None, *,
                  params: dict | None = None, allow_partial: bool = False,
-                 check_ranges: bool = True):
+                 check_ranges: bool = True, backend: str | None = None):
         """Simulate the mechanism's own schedule (or ``steps``/``duration``, in s).
 
         With ``params`` (a dict of param name → a sequence of values, one per design, in the
@@ -159,6 +172,10 @@ class Mechanism:
         at once and a :class:`DesignResults` is returned (arrays with a leading design axis;
         ``results[d]`` is design d as a plain Result). The values must lie in the params'
         `in LO .. HI` ranges unless ``check_ranges=False``.
+
+        ``backend``: ``"numpy"``, ``"compiled"`` (numba kernels, the same results; raises
+        ``BackendUnavailable`` without numba) or ``"auto"`` (compiled when it pays); default
+        ``$MECHC_BACKEND``, else auto ([performance.md](performance.md)).
 
         Arguments are checked as the CLI checks its flags (TypeError, ValueError); a run
         whose arrays would not fit in memory raises :class:`RunTooLarge` before it starts.
@@ -169,10 +186,13 @@ class Mechanism:
         duration = self.model.duration if duration is None else _duration(duration)
         allow_partial = _flag("allow_partial", allow_partial)
         check_ranges = _flag("check_ranges", check_ranges)
+        backend = _backend(backend)
         plan = self.plan  # a PlanError here is a limitation of mechc: please report it
         if params is not None:
-            return simulate_designs(self, params, steps, duration, allow_partial, check_ranges)
-        return simulate_model(self.model, plan, self.result, steps, duration, allow_partial)
+            return simulate_designs(self, params, steps, duration, allow_partial, check_ranges,
+                                    backend)
+        return simulate_model(self.model, plan, self.result, steps, duration, allow_partial,
+                              backend=backend)
 
 
 def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:

@@ -172,12 +172,14 @@ def _wheel_angles(model: Model, P: np.ndarray, TH: np.ndarray | None = None) -> 
 
 
 def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
-                   duration: float, allow_partial: bool = False, progress=None) -> Result:
+                   duration: float, allow_partial: bool = False, progress=None,
+                   backend: str | None = None) -> Result:
     """Run one design; raise SimulationError at the first sample that cannot be assembled, and
     RunTooLarge (before running) when the run would not fit in memory."""
     check_size(model, plan, result, steps)
     times = sample_times(steps, duration)
-    out = run_plan(plan, times, progress=progress, stop_on_failure=not allow_partial)
+    out = run_plan(plan, times, progress=progress, stop_on_failure=not allow_partial,
+                   backend=backend)
     warnings = slot_overruns(model, out.P[0], times, out.valid[0])
     if out.failures and not allow_partial:
         first = min(out.failures, key=lambda f: (f.sample, f.step))
@@ -306,7 +308,8 @@ class SlowBatchWarning(UserWarning):
 
 
 def simulate_designs(mech, params: dict, steps: int, duration: float,
-                     allow_partial: bool = False, check_ranges: bool = True) -> DesignResults:
+                     allow_partial: bool = False, check_ranges: bool = True,
+                     backend: str | None = None) -> DesignResults:
     """Run many designs of one topology through one plan: the params override the file's
     (values in the mechanism's units), one design per index. Every design gets the model
     checks of a single run (``check_model``); a design that fails them, or whose sketch has no
@@ -325,7 +328,7 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
     try:
         with np.errstate(all="ignore"):  # a design without a sketch is reported, not warned
             return _designs_at_once(mech, values, steps, duration, allow_partial, unit,
-                                    ast_mech)
+                                    ast_mech, backend)
     except NotVectorizable as exc:
         reason = str(exc) or type(exc).__name__
     import warnings
@@ -334,7 +337,7 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
                   f"not at once: the batch evaluator does not handle {reason}",
                   SlowBatchWarning, stacklevel=3)
     with np.errstate(all="ignore"):
-        res = _designs_one_by_one(mech, values, steps, duration, allow_partial)
+        res = _designs_one_by_one(mech, values, steps, duration, allow_partial, backend)
     res.path, res.metadata["path_reason"] = "one-by-one", reason
     return res
 
@@ -427,7 +430,8 @@ def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bo
              "code": reasons[d].code, "message": reasons[d].message} for d in sorted(reasons)]
 
 
-def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech):
+def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech,
+                     backend=None):
     """Evaluate every design's sketch with numpy in one pass, then run them as one batch."""
     from .compiler.designs import evaluate_designs
     from .compiler.plan import Geometry
@@ -436,7 +440,7 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     times = sample_times(steps, duration)
     ds = evaluate_designs(mech.model, unit, ast_mech, values, times)
     C = plan_constants(plan, mech.model, Geometry(ds.xy, ds.radii, ds.initials))
-    out = run_plan(plan, times, C, phi=ds.phi)
+    out = run_plan(plan, times, C, phi=ds.phi, backend=backend)
     reasons = {}  # design -> the diagnostic that rejects it
     for d in np.flatnonzero(~ds.valid).tolist():
         why = ds.why[d]
@@ -506,7 +510,8 @@ def _another_plan(mech) -> Diagnostic:
                       help="simulate this design on its own (load a file with these values)")
 
 
-def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignResults:
+def _designs_one_by_one(mech, values, steps, duration, allow_partial,
+                        backend=None) -> DesignResults:
     """The slow path: resolve each design with the compiler (its model checks included), then
     run them as one batch; a design the compiler rejects, or that needs another plan, is
     rejected with the compiler's diagnostic."""
@@ -537,7 +542,8 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial) -> DesignR
         raise SimulationError(mech.result, [_rejected(mech, values, d, reasons[d])])
     times = sample_times(steps, duration)
     out = run_plan(plan, times, np.array(consts), laws=[tuple(dr.law for dr in m.drives)
-                                                        for m in models])
+                                                        for m in models],
+                   backend=backend)
     rejected = _settle(mech, out, values, reasons, allow_partial)
     if out.failures and not allow_partial:
         _raise_failure(mech, plan, out, times, values, set(reasons), models)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TypeAlias
+from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
 
@@ -25,7 +25,11 @@ from ..compiler.law import DriveLaw, evaluate_law
 from ..compiler.steps import EqKind, Plan, Step, StepKind
 from .blocks import solve_block
 
-__all__ = ["MAX_DRIVE_ANGLE", "TOO_FAR", "Failure", "RunOutput", "run_plan", "unwrap_angles"]
+if TYPE_CHECKING:
+    from .compiled import Inputs
+
+__all__ = ["BACKENDS", "MAX_DRIVE_ANGLE", "TOO_FAR", "Failure", "RunOutput", "backend_name",
+           "choose_backend", "run_plan", "unwrap_angles"]
 
 #: A rotary drive's angle beyond this (rad) is refused at its sample (M0609): past 2³² the
 #: spacing of doubles passes 10⁻⁶ rad, and the drive's direction becomes rounding noise.
@@ -61,7 +65,8 @@ class RunOutput:
 def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
              laws: Sequence[Sequence[DriveLaw]] | None = None,
              progress: Callable[[float], None] | None = None,
-             phi: np.ndarray | None = None, stop_on_failure: bool = False) -> RunOutput:
+             phi: np.ndarray | None = None, stop_on_failure: bool = False,
+             backend: str | None = None) -> RunOutput:
     """Solve every sample. ``constants`` is (D, n_consts) for D designs (default: the plan's
     own sketch); ``laws`` per design (a list of D tuples of DriveLaw; default: the plan's).
     ``progress(fraction)`` is called as the steps (and a numeric block's samples) are done.
@@ -70,21 +75,59 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
 
     numpy's floating-point warnings are off inside: a sample that cannot be placed (a schedule
     that overflows, circles that do not meet) becomes NaN and not valid, with its reason in
-    ``failures``, so a warning would only show users a path inside mechc."""
+    ``failures``, so a warning would only show users a path inside mechc.
+
+    ``backend``: ``"numpy"`` (these kernels), ``"compiled"`` (``runtime/compiled.py``'s, the
+    same results), ``"auto"`` (compiled when numba is there and the run pays for loading or
+    compiling its kernels: :func:`choose_backend`); default ``$MECHC_BACKEND``, else auto."""
     with np.errstate(all="ignore"):
-        return _run_plan(plan, times, constants, laws, progress, phi, stop_on_failure)
+        return _run_plan(plan, times, constants, laws, progress, phi, stop_on_failure,
+                         backend_name(backend))
+
+
+BACKENDS = ("auto", "numpy", "compiled")
+
+
+def backend_name(backend: str | None) -> str:
+    """The backend asked for: ``backend``, else ``$MECHC_BACKEND``, else "auto" (ValueError
+    for another name)."""
+    import os
+
+    name = backend if backend is not None else (os.environ.get("MECHC_BACKEND") or "auto")
+    if name not in BACKENDS:
+        where = "backend" if backend is not None else "MECHC_BACKEND"
+        raise ValueError(f"{where} is {name!r}, not one of " + ", ".join(BACKENDS))
+    return name
+
+
+def choose_backend(plan: Plan, D: int, S: int, backend: str = "auto") -> str:
+    """"numpy" or "compiled" for a run of D designs × S samples of ``plan`` (``"auto"``:
+    ``compiled.pays``)."""
+    if backend != "auto":
+        return backend
+    from . import compiled
+
+    return "compiled" if compiled.pays(plan, D, S) else "numpy"
 
 
 def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
               laws: Sequence[Sequence[DriveLaw]] | None,
               progress: Callable[[float], None] | None,
-              phi: np.ndarray | None, stop_on_failure: bool) -> RunOutput:
+              phi: np.ndarray | None, stop_on_failure: bool, backend: str) -> RunOutput:
     times = np.asarray(times, dtype=float)
     C = np.asarray(plan.constants if constants is None else constants, dtype=float)
     if C.ndim == 1:
         C = C[None, :]
     D, S = C.shape[0], times.shape[0]
-    if phi is not None:  # the drive values of every design, already evaluated
+    fast = None
+    if choose_backend(plan, D, S, backend) == "compiled":
+        from . import compiled
+
+        fast = compiled.setup(plan, times, D, laws, phi, _path_dependent(plan))
+        C = np.ascontiguousarray(C)
+    if fast is not None and fast.evaluate:  # the kernel evaluates the laws as it goes
+        Phi = np.empty((D, len(plan.laws), S))
+    elif phi is not None:  # the drive values of every design, already evaluated
         Phi = np.asarray(phi, dtype=float)
     else:
         design_laws = laws if laws is not None else [plan.laws] * D
@@ -97,12 +140,12 @@ def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
     L = lead.shape[2]
     if L:  # run from the sketch: the lead-in samples first, dropped from the output below
         out = _solve(plan, C, np.concatenate([lead, Phi], axis=2), progress, stop_on_failure,
-                     skip=L)
+                     skip=L, fast=fast)
         out = _without_lead_in(out, L)
-    elif D * S > 2 * TILE and _independent_samples(plan):
+    elif fast is None and D * S > 2 * TILE and _independent_samples(plan):
         out = _solve_tiled(plan, C, Phi, progress)
     else:
-        out = _solve(plan, C, Phi, progress, stop_on_failure)
+        out = _solve(plan, C, Phi, progress, stop_on_failure, fast=fast)
     if too_far.any():  # whole turns from the sketch to sample 0 cannot be counted
         if out.P is out.P_raw:
             out.P = out.P.copy()
@@ -253,33 +296,31 @@ def _without_lead_in(out: RunOutput, L: int) -> RunOutput:
 
 def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
            progress: Callable[[float], None] | None, stop_on_failure: bool,
-           skip: int = 0, X: np.ndarray | None = None) -> RunOutput:
+           skip: int = 0, X: np.ndarray | None = None,
+           fast: Inputs | None = None) -> RunOutput:
     """Every step of ``plan`` over the (D, drives, S) drive values ``Phi``; the first ``skip``
     samples are a lead-in: failures are looked for after them (and counted from there), a
     numeric block's stop in them (a branch it cannot follow) is its failure at the first
-    sample after."""
+    sample after. With ``fast``, each run of closed-form steps is one compiled kernel
+    (``runtime/compiled.py``), the numeric blocks between them as here."""
     D, S, n = C.shape[0], Phi.shape[2], plan.n_points
     # Internally each coordinate of each point is one contiguous (D, S) array: X[i, 0], X[i, 1].
     # Every point is written by the ground or by a step (the planner solves them all), so the
     # array need not be filled first.
     if X is None:  # (else a tile's part of the whole run's, written in place)
         X = np.empty((n, 2, D, S))
-    for g, (cx, cy) in zip(plan.ground_points, zip(plan.ground_consts[::2],
-                                                    plan.ground_consts[1::2])):
-        X[g, 0] = C[:, cx, None]
-        X[g, 1] = C[:, cy, None]
-    # a drive whose schedule has no value (NaN, inf) at a sample: nothing can be placed there;
-    # nor where a rotary drive's angle is too large for a double to say where it points
-    valid = np.isfinite(Phi).all(axis=1) if Phi.shape[1] else np.ones((D, S), dtype=bool)
-    for k, law in enumerate(plan.laws):
-        if law.quantity == "angle":
-            valid &= ~(np.abs(Phi[:, k]) > MAX_DRIVE_ANGLE)
+    runs: dict[int, tuple[int, int]] = {}
+    if fast is not None:
+        from . import codegen
+
+        runs = {a: (k, b) for k, (a, b) in enumerate(codegen.segments(plan))}
+        Phi = np.ascontiguousarray(Phi, dtype=float)
+    fused = 0 in runs  # the first kernel checks the drives and writes the ground
     failures: list[Failure] = []
-    if not valid[:, skip:].all():
-        where = np.argwhere(~valid[:, skip:])
-        d, s = where[np.argsort(where[:, 1], kind="stable")][0]
-        failures.append(Failure(-1, int(d), int(s)))
-    ground = np.stack([X[g, :, :, 0].T for g in plan.ground_points], axis=1) \
+    # (a fused first kernel writes valid; else the drive check here)
+    valid = np.empty((D, S), dtype=bool) if fused else _start(plan, X, C, Phi, skip, failures)
+    ground = np.stack([C[:, [cx, cy]] for cx, cy in zip(plan.ground_consts[::2],
+                                                         plan.ground_consts[1::2])], axis=1) \
         if plan.ground_points else np.zeros((D, 0, 2))
     # bodies' orientations relative to the sketch, unwrapped over the samples (ground: 0); only
     # plans with rolling pairs need them (the POLAR steps then record the angles they set)
@@ -290,18 +331,29 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
         TH[0] = 0.0
     total = max(1, len(plan.steps))
     ok: Solved
-    for index, step in enumerate(plan.steps):
+    index = 0
+    while index < len(plan.steps):
+        step = plan.steps[index]
         if progress is not None:
             progress(index / total)
+        if index in runs:
+            assert fast is not None
+            k, stop = runs[index]
+            from . import compiled
+
+            failures.extend(Failure(*f) for f in compiled.run(plan, fast, k, X, C, Phi, TH,
+                                                               valid, skip, index == 0))
+            index = stop
+            continue
         causes: dict[int, tuple[int, str]] = {}
         if step.kind is StepKind.NUMERIC:
             done_before = index / total
             block_progress: Callable[[float], None] | None = (
                 None if progress is None else
                 (lambda f, b=done_before: progress(b + f / total)))
-            ok, causes = solve_block(step, X, C, Phi, ground, plan.body_points,
-                                     _known_angles(step, plan, X, C, TH), block_progress, TH,
-                                     stop_on_failure, skip)
+            ok, causes = _numeric_step(step, X, C, Phi, ground, plan.body_points,
+                                       _known_angles(step, plan, X, C, TH), block_progress, TH,
+                                       stop_on_failure, skip)
         elif step.kind in (StepKind.ROLL, StepKind.EPICYCLIC) or (
                 step.kind is StepKind.PLACE and step.points[1] < 0):
             assert TH is not None  # allocated above for every plan with rolling steps
@@ -315,6 +367,7 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
             ok = _polar(step, X, C, Phi, TH)
         else:
             ok = _KERNELS[step.kind](step, X, C, Phi)
+        index += 1
         if ok is True:
             continue
         bad = (~ok & valid)[:, skip:]
@@ -327,7 +380,7 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
             early = 0 <= at < skip and s == 0
             if early:
                 X[:, :, int(d), skip] = X[:, :, int(d), at]
-            failures.append(Failure(index, int(d), int(s),
+            failures.append(Failure(index - 1, int(d), int(s),
                                     cause if at == s + skip or early else ""))
         valid &= ok
     P = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view
@@ -336,6 +389,41 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
         P = P.copy()
         P[~valid] = np.nan
     return RunOutput(P, Phi, valid, failures, raw, TH)
+
+
+def _start(plan: Plan, X: np.ndarray, C: np.ndarray, Phi: np.ndarray, skip: int,
+           failures: list[Failure]) -> np.ndarray:
+    """The ground points written into X, and the (D, S) samples whose drive values can be
+    used: a drive whose schedule has no value (NaN, inf) at a sample places nothing there,
+    nor a rotary drive's angle too large for a double to say where it points (its first
+    such sample is a failure of step -1)."""
+    for g, (cx, cy) in zip(plan.ground_points, zip(plan.ground_consts[::2],
+                                                    plan.ground_consts[1::2])):
+        X[g, 0] = C[:, cx, None]
+        X[g, 1] = C[:, cy, None]
+    D, S = Phi.shape[0], Phi.shape[2]
+    valid = np.isfinite(Phi).all(axis=1) if Phi.shape[1] else np.ones((D, S), dtype=bool)
+    for k, law in enumerate(plan.laws):
+        if law.quantity == "angle":
+            valid &= ~(np.abs(Phi[:, k]) > MAX_DRIVE_ANGLE)
+    if not valid[:, skip:].all():
+        where = np.argwhere(~valid[:, skip:])
+        d, s = where[np.argsort(where[:, 1], kind="stable")][0]
+        failures.append(Failure(-1, int(d), int(s)))
+    return valid
+
+
+def _numeric_step(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
+                  ground: np.ndarray, body_points, series: dict[int, np.ndarray],
+                  progress: Callable[[float], None] | None, TH: np.ndarray | None,
+                  stop_on_failure: bool, skip: int
+                  ) -> tuple[np.ndarray, dict[int, tuple[int, str]]]:
+    """One numeric block, for either backend: ``blocks.solve_block`` (the one place a compiled
+    block will be wired in, with the same arguments and return)."""
+    return solve_block(step, X, C, Phi, ground, body_points, series, progress, TH,
+                       stop_on_failure, skip)
+
+
 
 
 def _known_angles(step: Step, plan: Plan, X: np.ndarray, C: np.ndarray,

@@ -1,0 +1,609 @@
+"""Generate the source of the compiled backend's kernels from a Plan (no numba here).
+
+A plan's closed-form steps are cut into *segments*, the maximal runs of steps between numeric
+blocks, and each segment becomes one function of plain Python over scalars: a loop over the
+designs, inside it a loop over the samples in order, and in the body every step of the segment
+inlined, each point's coordinates held in local variables and written once into the run's
+``X (n, 2, D, S)``. ``runtime/compiled.py`` JIT-compiles the module with numba and caches it.
+
+The kernels compute exactly what ``runtime/execute.py``'s numpy kernels compute, operation for
+operation in the same order (so results agree to the last bit where the math library agrees):
+the same tolerances and ``ok`` rules, the same validity mask (``valid`` and-ed step after step),
+the first failure of each step (the earliest sample, then the lowest design), the drive check
+(a non-finite drive value, a rotary drive beyond ``MAX_DRIVE_ANGLE``) and, for rolling steps,
+the angles unwrapped along the samples as ``unwrap_angles`` does (incrementally: the last
+finite value carried over gaps, the first finite sample turned nearest its reference).
+
+Drive laws are inlined too (:func:`law_code`): a law's *shape* (its ops and tables) is part of
+the kernel, its constants are data (``LC (D, n)``, :func:`law_constants`), so designs that differ
+only in a drive's numbers share one kernel.
+
+One emitter function per step kind (``_EMITTERS``): a new closed-form step kind gets its kernel
+by adding an emitter that reads its inputs with ``ctx.point``/``ctx.const``/``ctx.phi`` and
+writes its outputs with ``ctx.put``; ``ctx.fail`` records a sample it cannot solve.
+
+This module imports only the compiler's plain data (the Plan and its laws).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+
+from ..compiler.law import DriveLaw
+from ..compiler.steps import EqKind, Plan, Step, StepKind
+
+__all__ = ["CODEGEN_VERSION", "KernelModule", "Segment", "default_known", "generate", "law_code",
+           "law_constants", "law_shape", "needs_angles", "segments"]
+
+#: bump when the generated code changes meaning (part of the cache key of every kernel)
+CODEGEN_VERSION = 1
+
+#: kept equal to runtime/execute.py's MAX_DRIVE_ANGLE (tests/test_compiled.py checks it)
+MAX_DRIVE_ANGLE = 2.0 ** 32
+
+#: the kernels' argument types (numba's notation): X, C, Phi, LC, times, TH, valid, first,
+#: skip, init (compute the drive check and write the ground), evl (evaluate the laws)
+SIGNATURE = ("void(f8[:, :, :, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8[::1], "
+             "f8[:, :, ::1], b1[:, ::1], i8[:, ::1], i8, b1, b1)")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Steps ``start`` … ``stop - 1`` of the plan, all closed forms, as function ``name``."""
+
+    start: int
+    stop: int
+    name: str
+    failing: tuple[int, ...] = ()  # the steps that can fail: rows 1… of the kernel's `first`
+
+
+@dataclass(frozen=True)
+class KernelModule:
+    """The generated source of one plan's kernels and what the executor needs to call them."""
+
+    source: str
+    segments: tuple[Segment, ...]
+    n_law_consts: int
+    key: str = field(default="")  # a hash of the source (with the versions: compiled.py)
+
+
+def needs_angles(plan: Plan) -> bool:
+    """Whether the run keeps bodies' angles (TH): a plan with rolling steps or equations."""
+    return any(s.kind in (StepKind.ROLL, StepKind.EPICYCLIC)
+               or any(e.kind is EqKind.ROLLING for e in s.equations) for s in plan.steps)
+
+
+def segments(plan: Plan) -> list[tuple[int, int]]:
+    """The maximal runs [start, stop) of closed-form steps."""
+    out: list[tuple[int, int]] = []
+    start = None
+    for i, st in enumerate(plan.steps):
+        if st.kind is StepKind.NUMERIC:
+            if start is not None:
+                out.append((start, i))
+            start = None
+        elif start is None:
+            start = i
+    if start is not None:
+        out.append((start, len(plan.steps)))
+    return out
+
+
+# ---- drive laws ------------------------------------------------------------------------------
+
+
+def _kids(node: tuple) -> list[tuple]:
+    op = node[0]
+    if op in ("const", "t"):
+        return []
+    if op == "fn":
+        return list(node[2:])
+    if op == "interp":
+        return [node[1]]
+    return list(node[1:])
+
+
+def _post_order(expr: tuple) -> Iterator[tuple[tuple, list[int]]]:
+    """Each node of a law once, operands first, with its operands' ids (no recursion)."""
+    seen: set[int] = set()
+    stack: list[tuple[tuple, bool]] = [(expr, False)]
+    while stack:
+        node, ready = stack.pop()
+        if id(node) in seen:
+            continue
+        kids = _kids(node)
+        if not ready and kids:
+            stack.append((node, True))
+            stack.extend((k, False) for k in reversed(kids) if id(k) not in seen)
+            continue
+        seen.add(id(node))
+        yield node, [id(k) for k in kids]
+
+
+def law_shape(laws: Sequence[DriveLaw]) -> tuple:
+    """The laws with their constants taken out: two designs whose laws have the same shape run
+    on one kernel, with their own :func:`law_constants`."""
+    out = []
+    for law in laws:
+        index: dict[int, int] = {}
+        nodes: list[tuple] = []
+        for node, kids in _post_order(law.expr):
+            index[id(node)] = len(nodes)
+            ks = tuple(index[k] for k in kids)
+            if node[0] == "const":
+                nodes.append(("const",))
+            elif node[0] == "fn":
+                nodes.append(("fn", node[1], ks))
+            elif node[0] == "interp":
+                nodes.append(("interp", ks, tuple(node[2]), tuple(node[3])))
+            else:
+                nodes.append((node[0], ks))
+        out.append((law.quantity, tuple(nodes)))
+    return tuple(out)
+
+
+def law_constants(laws: Sequence[DriveLaw]) -> list[float]:
+    """The constants of the laws, in the order :func:`law_code` reads them."""
+    return [float(node[1]) for law in laws for node, _ in _post_order(law.expr)
+            if node[0] == "const"]
+
+
+_FN = {"sin": "math.sin", "cos": "math.cos", "tan": "math.tan", "asin": "math.asin",
+       "acos": "math.acos", "atan": "math.atan", "sqrt": "math.sqrt", "exp": "math.exp",
+       "log": "math.log", "abs": "abs", "atan2": "math.atan2"}
+_BIN = {"add": "+", "sub": "-", "mul": "*", "div": "/", "pow": "**"}
+
+
+def _lit(x: float) -> str:
+    """A float as Python source (inf and NaN too)."""
+    x = float(x)
+    if math.isfinite(x):
+        return repr(x)
+    return "math.nan" if math.isnan(x) else ("math.inf" if x > 0 else "-math.inf")
+
+
+def _mx(a: str, b: str) -> str:
+    """np.maximum of two scalars (a NaN operand is the result)."""
+    return f"({a} if ({a} >= {b} or {a} != {a}) else {b})"
+
+
+def _mn(a: str, b: str) -> str:
+    """np.minimum of two scalars."""
+    return f"({a} if ({a} <= {b} or {a} != {a}) else {b})"
+
+
+def law_code(laws: Sequence[DriveLaw], out: Sequence[str], time: str, const: Callable[[int], str],
+             tables: list[str]) -> list[str]:
+    """Statements that set ``out[k]`` to law k's value at time ``time`` with evaluate_law's
+    semantics (numpy's for NaN, inf and division by zero: the kernels use error_model numpy);
+    ``const(j)`` names the j-th law constant, ``tables`` collects interp tables as module
+    globals. One local per node, so a law as deep as MAX_LAW_DEPTH needs no nesting."""
+    lines: list[str] = []
+    j = 0
+    for k, law in enumerate(laws):
+        name: dict[int, str] = {}
+        for n, (node, kids) in enumerate(_post_order(law.expr)):
+            a = [name[i] for i in kids]
+            v = f"w{k}_{n}"
+            op = node[0]
+            if op == "const":
+                expr = const(j)
+                j += 1
+            elif op == "t":
+                expr = time
+            elif op == "neg":
+                expr = f"-{a[0]}"
+            elif op in _BIN:
+                expr = f"{a[0]} {_BIN[op]} {a[1]}"
+            elif op == "fn":
+                expr = f"{_FN[node[1]]}({', '.join(a)})"
+            elif op in ("min", "max"):
+                expr = a[0]
+                for b in a[1:]:
+                    lines.append(f"{v} = {expr}")
+                    expr = (_mn if op == "min" else _mx)(v, b)
+            elif op == "clamp":
+                lines.append(f"{v} = {_mx(a[0], a[1])}")
+                expr = _mn(v, a[2])
+            elif op == "interp":
+                t = f"_T{len(tables)}"
+                tables.append(f"{t}x = np.array([{', '.join(map(_lit, node[2]))}], np.float64)\n"
+                              f"{t}y = np.array([{', '.join(map(_lit, node[3]))}], np.float64)")
+                expr = f"np.interp({a[0]}, {t}x, {t}y)"
+            elif op == "smoothstep":
+                lines.append(f"{v} = ({a[2]} - {a[0]}) / ({a[1]} - {a[0]})")
+                lines.append(f"{v} = {_mx(v, '0.0')}")
+                lines.append(f"{v} = {_mn(v, '1.0')}")
+                expr = f"{v} * {v} * (3.0 - 2.0 * {v})"
+            else:
+                raise ValueError(f"unknown law op {op!r}")
+            lines.append(f"{v} = {expr}")
+            name[id(node)] = v
+        lines.append(f"{out[k]} = {name[id(law.expr)]}")
+    return lines
+
+
+# ---- the emitters' context -------------------------------------------------------------------
+
+
+class _Ctx:
+    """What an emitter writes with: per-design lines (constants, unwrap state), per-sample
+    lines, and the locals of the points, drive values and angles the segment has."""
+
+    def __init__(self, plan: Plan, known: set[int], angles: bool):
+        self.plan = plan
+        self.design: list[str] = []
+        self.body: list[str] = []
+        self.consts: set[int] = set()
+        self.points: dict[int, tuple[str, str]] = {}
+        self.known = set(known)  # bodies whose angle state is set (TH finite somewhere)
+        self.th: dict[int, str] = {0: "0.0"}
+        self.angles = angles
+        self.failing: list[int] = []  # the steps of the segment that can fail, in order
+        self.index = 0
+        for g, cx, cy in zip(plan.ground_points, plan.ground_consts[::2],
+                             plan.ground_consts[1::2]):
+            self.points[g] = (self.const(cx), self.const(cy))
+
+    def const(self, slot: int) -> str:
+        """A constant of the plan's table (this design's)."""
+        if slot not in self.consts:
+            self.consts.add(slot)
+            self.design.append(f"c{slot} = C[d, {slot}]")
+        return f"c{slot}"
+
+    def point(self, i: int) -> tuple[str, str]:
+        """Point i's coordinates: a local, loaded from X if an earlier segment solved it."""
+        if i not in self.points:
+            self.body.append(f"p{i}x = X[{i}, 0, d, s]")
+            self.body.append(f"p{i}y = X[{i}, 1, d, s]")
+            self.points[i] = (f"p{i}x", f"p{i}y")
+        return self.points[i]
+
+    def put(self, i: int, x: str, y: str) -> None:
+        """Solve point i: its coordinates are the expressions x and y."""
+        self.body.append(f"p{i}x = {x}")
+        self.body.append(f"p{i}y = {y}")
+        self.body.append(f"X[{i}, 0, d, s] = p{i}x")
+        self.body.append(f"X[{i}, 1, d, s] = p{i}y")
+        self.points[i] = (f"p{i}x", f"p{i}y")
+
+    def phi(self, k: int) -> str:
+        return f"f{k}"
+
+    def let(self, name: str, expr: str) -> str:
+        """A step-local scalar (named after the step)."""
+        v = f"k{self.index}_{name}"
+        self.body.append(f"{v} = {expr}")
+        return v
+
+    def fail(self, ok: str) -> None:
+        """Record the samples where ``ok`` is false as this step's (not valid from here)."""
+        j = len(self.failing) + 1
+        self.failing.append(self.index)
+        self.body += [f"if not ({ok}):",
+                      f"    if v and s >= skip and s < first[{j}, 0]:",
+                      f"        first[{j}, 0] = s",
+                      f"        first[{j}, 1] = d",
+                      "    v = False"]
+
+    def angle(self, b: int) -> str:
+        """Body b's angle state (NaN when nothing set it)."""
+        if b not in self.th:
+            self.body.append(f"th{b} = TH[{b}, d, s]")
+            self.th[b] = f"th{b}"
+        return self.th[b]
+
+    def set_angle(self, b: int, expr: str) -> None:
+        self.body.append(f"th{b} = {expr}")
+        self.body.append(f"TH[{b}, d, s] = th{b}")
+        self.th[b] = f"th{b}"
+        self.known.add(b)
+
+    def unwrapped(self, raw: str, near: str) -> str:
+        """``raw`` unwrapped along the samples of this design as ``unwrap_angles`` does."""
+        u = f"k{self.index}_{len(self.body)}u"
+        self.design += [f"{u}p = 0.0", f"{u}c = 0.0", f"{u}h = 0.0", f"{u}st = False"]
+        self.body += [
+            f"{u}r = {raw}",
+            f"{u}fin = math.isfinite({u}r)",
+            "if s == 0:",
+            f"    {u}f = {u}r if {u}fin else 0.0",
+            f"    {u}v = {u}f",
+            "else:",
+            f"    {u}f = {u}r if {u}fin else {u}p",
+            f"    {u}dd = {u}f - {u}p",
+            f"    {u}m = ({u}dd + PI) % TWO_PI + -PI",
+            f"    if {u}m == -PI and {u}dd > 0:",
+            f"        {u}m = PI",
+            f"    {u}k = {u}m - {u}dd",
+            f"    if abs({u}dd) < PI:",
+            f"        {u}k = 0.0",
+            f"    {u}c += {u}k",
+            f"    {u}v = {u}f + {u}c",
+            f"{u}p = {u}f",
+            f"if {u}fin:",
+            f"    if not {u}st:",
+            f"        {u}h = TWO_PI * np.rint(({u}v - {near}) / TWO_PI)",
+            f"        {u}st = True",
+            f"    {u}o = {u}v - {u}h",
+            "else:",
+            f"    {u}o = math.nan"]
+        return f"{u}o"
+
+
+def _unit(ctx: _Ctx, p: int, q: int) -> tuple[str, str]:
+    """The unit vector from p to q (``_dir``)."""
+    (px, py), (qx, qy) = ctx.point(p), ctx.point(q)
+    dx = ctx.let("dx", f"{qx} - {px}")
+    dy = ctx.let("dy", f"{qy} - {py}")
+    L = ctx.let("L", f"math.hypot({dx}, {dy})")
+    return ctx.let("ex", f"{dx} / {L}"), ctx.let("ey", f"{dy} / {L}")
+
+
+# ---- one emitter per step kind ----------------------------------------------------------------
+
+
+def _put_targets(ctx: _Ctx, step: Step, ex: str, ey: str) -> None:
+    a, _, _, *targets = step.points
+    ax, ay = ctx.point(a)
+    for n, t in enumerate(targets):
+        u, v = ctx.const(step.consts[2 * n]), ctx.const(step.consts[2 * n + 1])
+        ctx.put(t, f"{ax} + {u} * {ex} - {v} * {ey}", f"{ay} + {u} * {ey} + {v} * {ex}")
+
+
+def emit_place(ctx: _Ctx, step: Step) -> None:
+    if step.points[1] < 0:  # on a body turned by its angle state
+        th = ctx.angle(step.bodies[0])
+        _put_targets(ctx, step, ctx.let("c", f"math.cos({th})"),
+                     ctx.let("s", f"math.sin({th})"))
+        return
+    _put_targets(ctx, step, *_unit(ctx, step.points[1], step.points[2]))
+
+
+def emit_polar(ctx: _Ctx, step: Step) -> None:
+    i, j, t = step.points
+    phi = ctx.phi(step.drive)
+    if ctx.angles and len(step.bodies) == 2 and step.bodies[1] == 0:
+        ctx.set_angle(step.bodies[0], f"{phi} - {ctx.const(step.consts[1])}")
+    jx, jy = ctx.point(j)
+    if i >= 0:
+        ix, iy = ctx.point(i)
+        phi = ctx.let("phi", f"{phi} + math.atan2({iy} - {jy}, {ix} - {jx})")
+    r = ctx.const(step.consts[0])
+    ctx.put(t, f"{jx} + {r} * math.cos({phi})", f"{jy} + {r} * math.sin({phi})")
+
+
+def emit_slide(ctx: _Ctx, step: Step) -> None:
+    p, q, s = step.points
+    ex, ey = _unit(ctx, p, q)
+    px, py = ctx.point(p)
+    law = ctx.phi(step.drive)
+    ctx.put(s, f"{px} + {law} * {ex}", f"{py} + {law} * {ey}")
+
+
+def emit_dyad(ctx: _Ctx, step: Step) -> None:
+    a, c, x = step.points
+    r1 = ctx.const(step.consts[0])
+    r2 = ctx.phi(step.drive) if step.drive >= 0 else ctx.const(step.consts[1])
+    br = ctx.const(step.consts[2])
+    (ax, ay), (cx, cy) = ctx.point(a), ctx.point(c)
+    dx = ctx.let("dx", f"{cx} - {ax}")
+    dy = ctx.let("dy", f"{cy} - {ay}")
+    inv = ctx.let("inv", f"1.0 / ({dx} * {dx} + {dy} * {dy})")
+    r1sq = ctx.let("r1sq", f"{r1} * {r1}")
+    k = ctx.let("k", f"(({r1sq} - {r2} * {r2}) * {inv} + 1.0) * 0.5")
+    h2 = ctx.let("h2", f"{r1sq} * {inv} - {k} * {k}")
+    m = ctx.let("m", f"{r1sq} * {inv}")
+    ok = f"{h2} >= -1e-10 * {_mx(m, '1.0')}"
+    if step.drive >= 0:
+        ok = f"({ok}) and {r2} >= 0"
+    ok = ctx.let("ok", ok)
+    hd = ctx.let("hd", f"math.sqrt({_mx(h2, '0.0')}) * {br}")
+    ctx.put(x, f"{k} * {dx} + {ax} - {hd} * {dy}", f"{k} * {dy} + {ay} + {hd} * {dx}")
+    ctx.fail(ok)
+
+
+def emit_circle_line(ctx: _Ctx, step: Step) -> None:
+    a, p, q, x = step.points
+    r, off, br = (ctx.const(k) for k in step.consts)
+    ex, ey = _unit(ctx, p, q)
+    (px, py), (ax, ay) = ctx.point(p), ctx.point(a)
+    bx = ctx.let("bx", f"{px} - {off} * {ey}")
+    by = ctx.let("by", f"{py} + {off} * {ex}")
+    s = ctx.let("s", f"({ax} - {bx}) * {ex} + ({ay} - {by}) * {ey}")
+    fx = ctx.let("fx", f"{bx} + {s} * {ex}")
+    fy = ctx.let("fy", f"{by} + {s} * {ey}")
+    gx = ctx.let("gx", f"{ax} - {fx}")
+    gy = ctx.let("gy", f"{ay} - {fy}")
+    dist2 = ctx.let("dist2", f"{gx} * {gx} + {gy} * {gy}")
+    rr = ctx.let("rr", f"{r} * {r}")
+    h2 = ctx.let("h2", f"{rr} - {dist2}")
+    ok = ctx.let("ok", f"{h2} >= -1e-10 * {_mx(rr, dist2)}")
+    h = ctx.let("h", f"{br} * math.sqrt({_mx(h2, '0.0')})")
+    ctx.put(x, f"{fx} + {h} * {ex}", f"{fy} + {h} * {ey}")
+    ctx.fail(ok)
+
+
+def emit_slot_turn(ctx: _Ctx, step: Step) -> None:
+    k, a, *targets = step.points
+    fx, fy, dx, dy, br = (ctx.const(i) for i in step.consts[:5])
+    (kx, ky), (ax, ay) = ctx.point(k), ctx.point(a)
+    vx = ctx.let("vx", f"{ax} - {kx}")
+    vy = ctx.let("vy", f"{ay} - {ky}")
+    rho2 = ctx.let("rho2", f"{vx} * {vx} + {vy} * {vy}")
+    f2 = ctx.let("f2", f"{fx} * {fx} + {fy} * {fy}")
+    h2 = ctx.let("h2", f"{rho2} - {f2}")
+    ok = ctx.let("ok", f"{h2} >= -1e-10 * {_mx(rho2, f2)}")
+    lam = ctx.let("lam", f"{br} * math.sqrt({_mx(h2, '0.0')})")
+    wx = ctx.let("wx", f"{fx} + {lam} * {dx}")
+    wy = ctx.let("wy", f"{fy} + {lam} * {dy}")
+    th = ctx.let("th", f"math.atan2({vy}, {vx}) - math.atan2({wy}, {wx})")
+    c = ctx.let("c", f"math.cos({th})")
+    s = ctx.let("s", f"math.sin({th})")
+    for n, t in enumerate(targets):
+        u, v = ctx.const(step.consts[5 + 2 * n]), ctx.const(step.consts[6 + 2 * n])
+        ctx.put(t, f"{kx} + {c} * {u} - {s} * {v}", f"{ky} + {s} * {u} + {c} * {v}")
+    ctx.fail(ok)
+
+
+def emit_line_line(ctx: _Ctx, step: Step) -> None:
+    p, q, a, x = step.points
+    g0x, g0y, e0x, e0y, off, wx0, wy0 = (ctx.const(k) for k in step.consts)
+    gx, gy = _unit(ctx, p, q)
+    c = ctx.let("c", f"{gx} * {g0x} + {gy} * {g0y}")
+    s = ctx.let("s", f"{g0x} * {gy} - {g0y} * {gx}")
+    ex = ctx.let("e_x", f"{c} * {e0x} - {s} * {e0y}")
+    ey = ctx.let("e_y", f"{s} * {e0x} + {c} * {e0y}")
+    wx = ctx.let("wx", f"{c} * {wx0} - {s} * {wy0}")
+    wy = ctx.let("wy", f"{s} * {wx0} + {c} * {wy0}")
+    (px, py), (ax, ay) = ctx.point(p), ctx.point(a)
+    ox = ctx.let("ox", f"{px} - {off} * {gy}")
+    oy = ctx.let("oy", f"{py} + {off} * {gx}")
+    rx = ctx.let("rx", f"{ax} + {wx} - {ox}")
+    ry = ctx.let("ry", f"{ay} + {wy} - {oy}")
+    lam = ctx.let("lam", f"({rx} * {ey} - {ry} * {ex}) / ({gx} * {ey} - {gy} * {ex})")
+    ctx.put(x, f"{ox} + {lam} * {gx}", f"{oy} + {lam} * {gy}")
+
+
+def _known_angle(ctx: _Ctx, b: int, p: int, q: int, a0: str) -> str:
+    """Body b's angle: its state when it has one, else read from p -> q and unwrapped (then
+    kept as its state), as execute.py's ``_known_angle``."""
+    if p < 0 or b in ctx.known:
+        return ctx.angle(b)
+    (px, py), (qx, qy) = ctx.point(p), ctx.point(q)
+    raw = ctx.let(f"raw{b}", f"math.atan2({qy} - {py}, {qx} - {px}) - {a0}")
+    ctx.set_angle(b, ctx.unwrapped(raw, "0.0"))
+    return ctx.angle(b)
+
+
+def emit_roll(ctx: _Ctx, step: Step) -> None:
+    c1, c2, p, q = step.points
+    b1, b2 = step.bodies[:2]
+    carrier = step.bodies[2] if len(step.bodies) > 2 else -1
+    r1, r2, sign, phi0, a0 = (ctx.const(k) for k in step.consts)
+    th1 = _known_angle(ctx, b1, p, q, a0)
+    if carrier >= 0 and carrier in ctx.known:
+        phi = ctx.let("phi", f"{phi0} + {ctx.angle(carrier)}")
+    else:
+        (ax, ay), (bx, by) = ctx.point(c1), ctx.point(c2)
+        phi = ctx.unwrapped(f"math.atan2({by} - {ay}, {bx} - {ax})", phi0)
+    const = ctx.let("const", f"-({r1} + {sign} * {r2}) * {phi0}")
+    ctx.set_angle(b2, f"{phi} + ({const} - {r1} * ({th1} - {phi})) / ({sign} * {r2})")
+
+
+def emit_epicyclic(ctx: _Ctx, step: Step) -> None:
+    _, _, p1, q1, p2, q2 = step.points
+    b1, b2, carrier, planet = step.bodies
+    r1, r2, rp, s1, s2, a1, a2 = (ctx.const(k) for k in step.consts)
+    th1 = _known_angle(ctx, b1, p1, q1, a1)
+    th2 = _known_angle(ctx, b2, p2, q2, a2)
+    m1 = ctx.let("m1", f"{r1} + {s1} * {rp}")
+    m2 = ctx.let("m2", f"{r2} + {s2} * {rp}")
+    n1 = ctx.let("n1", f"{s1} * {rp}")
+    n2 = ctx.let("n2", f"{s2} * {rp}")
+    det = ctx.let("det", f"-{m1} * {n2} + {m2} * {n1}")
+    ctx.set_angle(carrier, f"(-{n2} * {r1} * {th1} + {n1} * {r2} * {th2}) / {det}")
+    ctx.set_angle(planet, f"({m1} * {r2} * {th2} - {m2} * {r1} * {th1}) / {det}")
+
+
+_EMITTERS: dict[StepKind, Callable[[_Ctx, Step], None]] = {
+    StepKind.PLACE: emit_place, StepKind.POLAR: emit_polar, StepKind.SLIDE: emit_slide,
+    StepKind.DYAD: emit_dyad, StepKind.CIRCLE_LINE: emit_circle_line,
+    StepKind.SLOT_TURN: emit_slot_turn, StepKind.LINE_LINE: emit_line_line,
+    StepKind.ROLL: emit_roll, StepKind.EPICYCLIC: emit_epicyclic}
+
+
+# ---- a whole module --------------------------------------------------------------------------
+
+
+def _indent(lines: list[str], n: int) -> list[str]:
+    return [" " * n + line for line in lines]
+
+
+def _segment(plan: Plan, start: int, stop: int, name: str, known: set[int],
+             tables: list[str]) -> tuple[str, tuple[int, ...]]:
+    angles = needs_angles(plan)
+    ctx = _Ctx(plan, known, angles)
+    for index in range(start, stop):
+        ctx.index = index
+        _EMITTERS[plan.steps[index].kind](ctx, plan.steps[index])
+    A = len(plan.laws)
+    phis = [f"f{k}" for k in range(A)]
+    nlc = len(law_constants(plan.laws))
+    first_run = start == 0  # only the first segment evaluates the laws and checks drives
+    lcs = [f"lc{j} = LC[d, {j}]" for j in range(nlc)] if first_run else []
+    evaluate = ["t = times[s]"] + law_code(plan.laws, phis, "t", lambda j: f"lc{j}", tables) \
+        + [f"Phi[d, {k}, s] = f{k}" for k in range(A)] if first_run else []
+    check = ["v = True"]
+    for k, law in enumerate(plan.laws):
+        check += [f"if not math.isfinite(f{k}):", "    v = False"]
+        if law.quantity == "angle":
+            check += [f"if abs(f{k}) > {MAX_DRIVE_ANGLE!r}:", "    v = False"]
+    check += ["if not v and s >= skip and s < first[0, 0]:",
+              "    first[0, 0] = s", "    first[0, 1] = d"]
+    ground = [f"X[{g}, {a}, d, s] = c{c}" for g, cx, cy in zip(
+        plan.ground_points, plan.ground_consts[::2], plan.ground_consts[1::2])
+        for a, c in ((0, cx), (1, cy))]
+    sample = ["if evl:"] + _indent(evaluate or ["pass"], 4) + ["else:"] \
+        + _indent([f"f{k} = Phi[d, {k}, s]" for k in range(A)] or ["pass"], 4) \
+        + (["if init:"] + _indent(check + ground, 4) + ["else:"] if first_run else []) \
+        + _indent(["v = valid[d, s]"], 4 if first_run else 0) \
+        + ctx.body + ["valid[d, s] = v"]
+    lines = [f"@numba.njit({SIGNATURE!r}, cache=_CACHE, fastmath=False, error_model='numpy',"
+             " nogil=True)",
+             f"def {name}(X, C, Phi, LC, times, TH, valid, first, skip, init, evl):",
+             f"    # steps {start + 1}-{stop} of `{plan.mechanism}`: "
+             + ", ".join(plan.steps[i].kind.value for i in range(start, stop)),
+             "    D = valid.shape[0]",
+             "    S = valid.shape[1]",
+             "    for d in range(D):"] + _indent(ctx.design + lcs, 8) \
+        + ["        for s in range(S):"] + _indent(sample, 12)
+    return "\n".join(lines) + "\n", tuple(ctx.failing)
+
+
+def default_known(plan: Plan) -> list[frozenset[int]]:
+    """The bodies whose angle state each segment finds set, as the steps before it set them
+    (a numeric block sets its bodies'); the executor checks it against the run's TH."""
+    state = {0}
+    out: list[frozenset[int]] = []
+    runs = dict(segments(plan))
+    for i, st in enumerate(plan.steps):
+        if i in runs:
+            out.append(frozenset(state))
+        if st.kind is StepKind.NUMERIC:
+            state.update(st.bodies)
+        elif st.kind is StepKind.POLAR and len(st.bodies) == 2 and st.bodies[1] == 0:
+            state.add(st.bodies[0])
+        elif st.kind is StepKind.ROLL:
+            state.update(st.bodies[:2] if st.points[2] >= 0 else st.bodies[1:2])
+        elif st.kind is StepKind.EPICYCLIC:
+            b1, b2, carrier, planet = st.bodies
+            state.update(b for b, p in ((b1, st.points[2]), (b2, st.points[4]),
+                                        (carrier, 0), (planet, 0)) if p >= 0)
+    return out
+
+
+def generate(plan: Plan, known: Sequence[frozenset[int]] | None = None) -> KernelModule:
+    """The kernels of every closed-form segment of ``plan``; ``known[i]`` the bodies whose
+    angle state is set when segment i starts (default: :func:`default_known`; the executor
+    passes what the numeric blocks before it left)."""
+    runs = segments(plan)
+    known = known if known is not None else default_known(plan)
+    tables: list[str] = []
+    funcs, segs = [], []
+    for i, ((start, stop), k) in enumerate(zip(runs, known)):
+        name = f"segment{i}"
+        text, failing = _segment(plan, start, stop, name, set(k) | {0}, tables)
+        funcs.append(text)
+        segs.append(Segment(start, stop, name, failing))
+    head = ['"""mechc kernels (generated by runtime/codegen.py: do not edit)."""',
+            "import math", "import numba", "import numpy as np",
+            "_CACHE = globals().get('_MECHC_CACHE', True)",
+            f"PI = {math.pi!r}", f"TWO_PI = {2 * math.pi!r}"] + tables
+    source = "\n".join(head) + "\n\n\n" + "\n\n".join(funcs)
+    key = hashlib.sha256(source.encode()).hexdigest()
+    return KernelModule(source, tuple(segs), len(law_constants(plan.laws)), key)
