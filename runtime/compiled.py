@@ -133,7 +133,7 @@ def _name(source: str) -> str:
 def cached(plan: Plan, known=None) -> str:
     """How far this plan's kernels are from ready: ``"memory"`` (loaded in this process),
     ``"disk"`` (compiled before, in the cache folder) or ``"none"`` (to compile)."""
-    km, name = _module(plan, known)
+    _, name = _module(plan, known)
     if name in _memo:
         return "memory"
     folder = cache_dir() / "__pycache__"
@@ -203,7 +203,7 @@ def _load(name: str, km: KernelModule) -> Kernels:
                 sys.modules.pop(name, None)
         mod = types.ModuleType(name)
         mod.__dict__["_MECHC_CACHE"] = False  # no file: numba cannot cache it
-        exec(compile(km.source, f"<{name}>", "exec"), mod.__dict__)  # noqa: S102 (our source)
+        exec(compile(km.source, f"<{name}>", "exec"), mod.__dict__)  # our generated source
         return Kernels(km, {s.name: getattr(mod, s.name) for s in km.segments}, None)
 
 
