@@ -66,7 +66,7 @@ _MISSING = ("the compiled backend needs numba, which cannot be imported here: in
 
 def available() -> bool:
     """Whether numba can be imported (found on the path; not imported)."""
-    if "numba" in sys.modules:
+    if sys.modules.get("numba") is not None:
         return True
     try:
         return importlib.util.find_spec("numba") is not None

@@ -27,7 +27,8 @@ if TYPE_CHECKING:
 __all__ = ["EXIT_ERRORS", "EXIT_INTERNAL", "EXIT_OK", "EXIT_USAGE", "PATH_VARIABLE", "STDIN",
            "LazyProgress", "Number", "Parser", "RunSetup", "add_color_option",
            "add_format_option", "add_mechanism_option", "add_param_option", "add_root_option",
-           "add_sampling_options", "add_stdin", "choose", "collect", "compile_one",
+           "add_sampling_options", "add_stdin", "backend_usage", "choose", "collect",
+           "compile_one",
            "import_roots", "numbers_usage", "output_problem", "plan_or_report", "planned",
            "read_stdin", "report_output_error", "run_setup", "sampling_usage",
            "simulate_or_report", "stdin_too_large", "usage", "use_color"]
@@ -90,10 +91,15 @@ def add_root_option(p: argparse.ArgumentParser) -> None:
 
 
 def add_sampling_options(p: argparse.ArgumentParser) -> None:
-    """--steps and --duration, which `run` and `animate` share (checked by `sampling_usage`)."""
+    """--steps, --duration and --backend, which `run` and `animate` share (checked by
+    `sampling_usage`)."""
     p.add_argument("--steps", metavar="N", help="samples (overrides the file)")
     p.add_argument("--duration", metavar="T",
                    help="simulated time in seconds (overrides the file)")
+    p.add_argument("--backend", choices=("auto", "numpy", "compiled"), default=None,
+                   help="how to run the plan: numpy, compiled (numba kernels, the same "
+                        "results) or auto (compiled when the run is large enough to pay for "
+                        "loading its kernels; default: $MECHC_BACKEND, else auto)")
 
 
 def add_param_option(p: argparse.ArgumentParser) -> None:
@@ -197,15 +203,35 @@ def numbers_usage(args: argparse.Namespace, *numbers: Number) -> int | None:
 
 
 def sampling_usage(args: argparse.Namespace) -> int | None:
-    """The usage error of --steps / --duration, or None when they are fine (or not given)."""
+    """The usage error of --steps / --duration / --backend ($MECHC_BACKEND), or None when
+    they are fine (or not given)."""
     from ..compiler.drives import MAX_STEPS
 
+    bad = backend_usage(getattr(args, "backend", None))
+    if bad is not None:
+        return bad
     return numbers_usage(
         args,
         Number("--steps", True, 1, MAX_STEPS,
                too_high=f"that is more than mechc runs at once ({MAX_STEPS:,}); run in "
                         "several shorter durations"),
         Number("--duration", False, 0, above=True, rule="positive and finite (in seconds)"))
+
+
+def backend_usage(backend: str | None) -> int | None:
+    """The usage error of a backend (--backend, else $MECHC_BACKEND) that is not one, or that
+    is `compiled` where numba cannot be imported; None when it can run."""
+    name = backend if backend is not None else os.environ.get("MECHC_BACKEND") or "auto"
+    if name not in ("auto", "numpy", "compiled"):
+        return usage(f"MECHC_BACKEND is `{name}`: use numpy, compiled or auto (or unset it)")
+    if name == "compiled":
+        from ..runtime.compiled import available
+
+        if not available():
+            where = "--backend compiled" if backend is not None else "MECHC_BACKEND=compiled"
+            return usage(f"{where} needs numba, which cannot be imported here: install it "
+                         "(`python3 -m pip install numba`) or use --backend numpy")
+    return None
 
 
 def use_color(choice: str, stream: TextIO) -> bool:
@@ -476,7 +502,7 @@ def simulate_or_report(args: argparse.Namespace, result: CompileResult, model: M
     bar = LazyProgress(f"simulating `{model.name}`", enabled=sys.stderr.isatty())
     try:
         res = simulate_model(model, plan, result, steps, duration, args.allow_partial,
-                             progress=bar.update)
+                             progress=bar.update, backend=getattr(args, "backend", None))
     except RunTooLarge as exc:  # M0610, refused before anything was allocated
         print_diagnostics(exc.diagnostics, result.sources, sys.stderr, color=color)
         return None
