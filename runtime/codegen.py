@@ -185,10 +185,12 @@ def law_code(laws: Sequence[DriveLaw], out: Sequence[str], time: str, const: Cal
     j = 0
     for k, law in enumerate(laws):
         name: dict[int, str] = {}
+        timed: dict[int, bool] = {}  # whether a node depends on t (numpy: an array)
         for n, (node, kids) in enumerate(_post_order(law.expr)):
             a = [name[i] for i in kids]
             v = f"w{k}_{n}"
             op = node[0]
+            timed[id(node)] = op == "t" or any(timed[i] for i in kids)
             if op == "const":
                 expr = const(j)
                 j += 1
@@ -196,6 +198,12 @@ def law_code(laws: Sequence[DriveLaw], out: Sequence[str], time: str, const: Cal
                 expr = time
             elif op == "neg":
                 expr = f"-{a[0]}"
+            elif op == "pow" and not timed[kids[1]]:
+                # numpy's power with one exponent for the whole array takes fast paths:
+                # 0.5 is sqrt (sqrt(-0.0) = -0.0, sqrt(-inf) = NaN), 2 a square, -1 1/x
+                b = a[1]
+                expr = (f"math.sqrt({a[0]}) if {b} == 0.5 else ({a[0]} * {a[0]} if {b} == 2.0 "
+                        f"else (1.0 / {a[0]} if {b} == -1.0 else {a[0]} ** {b}))")
             elif op in _BIN:
                 expr = f"{a[0]} {_BIN[op]} {a[1]}"
             elif op == "fn":
