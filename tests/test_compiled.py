@@ -129,7 +129,7 @@ def test_random_fourbars_against_the_closed_form(designs, branch):
     mech = mechc.loads(FOURBAR.replace("SIDE", side))
     cr, co, ro, fr = (np.array(v) for v in zip(*designs))
     params = {"crank": cr, "coupler": co, "rocker": ro, "frame": fr}
-    kw = dict(steps=48, params=params, allow_partial=True, check_ranges=False)
+    kw = {"steps": 48, "params": params, "allow_partial": True, "check_ranges": False}
     a = mech.simulate(backend="numpy", **kw)
     b = mech.simulate(backend="compiled", **kw)
     assert np.array_equal(a.valid, b.valid)
@@ -165,8 +165,8 @@ mechanism s {
 def test_random_slider_cranks_against_the_closed_form(designs):
     mech = mechc.loads(SLIDER)
     cr, rod, off = (np.array(v) for v in zip(*designs))
-    kw = dict(steps=40, params={"crank": cr, "rod": rod, "offset": off}, allow_partial=True,
-              check_ranges=False)
+    kw = {"steps": 40, "params": {"crank": cr, "rod": rod, "offset": off}, "allow_partial": True,
+              "check_ranges": False}
     a = mech.simulate(backend="numpy", **kw)
     b = mech.simulate(backend="compiled", **kw)
     assert np.array_equal(a.valid, b.valid)
@@ -306,7 +306,7 @@ def test_the_first_failure_of_each_step_over_designs():
     mech = mechc.loads(FOURBAR.replace("SIDE", "left"))
     rng = np.random.default_rng(3)
     values = {k: rng.uniform(10, 100, 40) for k in ("crank", "coupler", "rocker", "frame")}
-    kw = dict(steps=72, params=values, allow_partial=True, check_ranges=False)
+    kw = {"steps": 72, "params": values, "allow_partial": True, "check_ranges": False}
     from mechc import simulate as sim
 
     seen = []
