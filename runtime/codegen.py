@@ -39,7 +39,7 @@ __all__ = ["CODEGEN_VERSION", "KernelModule", "Segment", "default_known", "gener
            "law_constants", "law_shape", "needs_angles", "segments"]
 
 #: bump when the generated code changes meaning (part of the cache key of every kernel)
-CODEGEN_VERSION = 1
+CODEGEN_VERSION = 2
 
 #: kept equal to runtime/execute.py's MAX_DRIVE_ANGLE (tests/test_compiled.py checks it)
 MAX_DRIVE_ANGLE = 2.0 ** 32
@@ -289,14 +289,14 @@ class _Ctx:
         return v
 
     def fail(self, ok: str) -> None:
-        """Record the samples where ``ok`` is false as this step's (not valid from here)."""
+        """Record the samples where ``ok`` is false as this step's (not valid from here): the
+        design's first such sample is kept in a local (no branch, no store in the loop) and
+        merged into ``first`` (the earliest sample, then the lowest design) after it."""
         j = len(self.failing) + 1
         self.failing.append(self.index)
-        self.body += [f"if not ({ok}):",
-                      f"    if v and s >= skip and s < first[{j}, 0]:",
-                      f"        first[{j}, 0] = s",
-                      f"        first[{j}, 1] = d",
-                      "    v = False"]
+        self.design.append(f"fs{j} = S")
+        self.body += [f"fs{j} = s if (v & (not {ok}) & (s >= skip) & (s < fs{j})) else fs{j}",
+                      f"v = v & {ok}"]
 
     def angle(self, b: int) -> str:
         """Body b's angle state (NaN when nothing set it)."""
@@ -548,11 +548,10 @@ def _segment(plan: Plan, start: int, stop: int, name: str, known: set[int],
         + [f"Phi[d, {k}, s] = f{k}" for k in range(A)] if first_run else []
     check = ["v = True"]
     for k, law in enumerate(plan.laws):
-        check += [f"if not math.isfinite(f{k}):", "    v = False"]
+        check += [f"v = v & math.isfinite(f{k})"]
         if law.quantity == "angle":
-            check += [f"if abs(f{k}) > {MAX_DRIVE_ANGLE!r}:", "    v = False"]
-    check += ["if not v and s >= skip and s < first[0, 0]:",
-              "    first[0, 0] = s", "    first[0, 1] = d"]
+            check += [f"v = v & (not (abs(f{k}) > {MAX_DRIVE_ANGLE!r}))"]
+    check += ["fs0 = s if ((not v) & (s >= skip) & (s < fs0)) else fs0"]
     ground = [f"X[{g}, {a}, d, s] = c{c}" for g, cx, cy in zip(
         plan.ground_points, plan.ground_consts[::2], plan.ground_consts[1::2])
         for a, c in ((0, cx), (1, cy))]
@@ -568,8 +567,11 @@ def _segment(plan: Plan, start: int, stop: int, name: str, known: set[int],
              + ", ".join(plan.steps[i].kind.value for i in range(start, stop)),
              "    D = valid.shape[0]",
              "    S = valid.shape[1]",
-             "    for d in range(D):"] + _indent(ctx.design + lcs, 8) \
-        + ["        for s in range(S):"] + _indent(sample, 12)
+             "    for d in range(D):"] + _indent(["fs0 = S"] + ctx.design + lcs, 8) \
+        + ["        for s in range(S):"] + _indent(sample, 12) \
+        + _indent([line for j in range(len(ctx.failing) + 1) for line in (
+            f"if fs{j} < first[{j}, 0]:", f"    first[{j}, 0] = fs{j}",
+            f"    first[{j}, 1] = d")], 8)
     return "\n".join(lines) + "\n", tuple(ctx.failing)
 
 

@@ -45,8 +45,8 @@ from .codegen import (
     segments,
 )
 
-__all__ = ["AUTO_COMPILE", "AUTO_DISK", "AUTO_MEMORY", "BackendUnavailable", "Inputs",
-           "Kernels", "available", "cache_dir", "cached", "kernels", "pays", "run",
+__all__ = ["AUTO_COMPILE", "AUTO_DISK", "AUTO_MAX_STEPS", "AUTO_MEMORY", "BackendUnavailable",
+           "Inputs", "Kernels", "available", "cache_dir", "cached", "kernels", "pays", "run",
            "run_segment", "setup"]
 
 
@@ -56,9 +56,12 @@ class BackendUnavailable(RuntimeError):
 
 #: "auto" runs the compiled backend from this much work (designs × samples × closed-form
 #: steps) when the plan's kernels are loaded in this process, from AUTO_DISK when they are in
-#: the cache folder (importing numba and loading them: ~0.3 s), from AUTO_COMPILE when they
-#: must be compiled (~1-2 s); docs/performance.md has the measurements behind them.
-AUTO_MEMORY, AUTO_DISK, AUTO_COMPILE = 20_000, 4_000_000, 30_000_000
+#: the cache folder (then importing numba, starting it and loading them cost ~0.5-1 s), from
+#: AUTO_COMPILE when they must be compiled (~1-3 s more); never for a plan of more than
+#: AUTO_MAX_STEPS closed-form steps, whose one function LLVM would take long to compile.
+#: docs/performance.md ("The compiled backend") has the measurements behind them.
+AUTO_MEMORY, AUTO_DISK, AUTO_COMPILE = 2_000, 50_000_000, 200_000_000
+AUTO_MAX_STEPS = 150
 
 _MISSING = ("the compiled backend needs numba, which cannot be imported here: install it "
             "(pip install numba) or use the numpy backend")
@@ -225,8 +228,9 @@ def run_segment(k: Kernels, index: int, X: np.ndarray, C: np.ndarray, Phi: np.nd
 def pays(plan: Plan, D: int, S: int) -> bool:
     """Whether "auto" runs ``plan`` compiled: numba is there and the work saved pays for
     loading (or compiling) the kernels."""
-    work = D * S * sum(st.kind is not StepKind.NUMERIC for st in plan.steps)
-    if work < AUTO_MEMORY or not available():
+    steps = sum(st.kind is not StepKind.NUMERIC for st in plan.steps)
+    work = D * S * steps
+    if work < AUTO_MEMORY or steps > AUTO_MAX_STEPS or not available():
         return False
     need = {"memory": AUTO_MEMORY, "disk": AUTO_DISK}.get(cached(plan), AUTO_COMPILE)
     return work >= need
