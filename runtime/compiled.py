@@ -180,6 +180,8 @@ def _write(path: Path, source: str) -> bool:
             if path.read_bytes() != data:
                 os.replace(tmp, path)
                 return True
+        except OSError:  # a file system without hard links: a rename, atomic too
+            os.replace(tmp, path)
         finally:
             if tmp.exists():
                 tmp.unlink()
