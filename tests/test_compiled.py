@@ -466,9 +466,10 @@ def _cli(args, code="", env=None):
                           cwd=ROOT, env=dict(os.environ, **(env or {})))
 
 
-def test_check_does_not_import_numba():
+@pytest.mark.parametrize("backend", ["auto", "compiled"])
+def test_check_does_not_import_numba(backend):
     got = _cli(["check", "examples/fourbar.mech", "examples/jansen_leg.mech"],
-               env={"MECHC_BACKEND": "auto"})
+               env={"MECHC_BACKEND": backend})
     assert got.returncode == 0, got.stderr
     assert got.stderr.strip().endswith("NO-NUMBA")
 

@@ -161,7 +161,10 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
                 skipped.setdefault(fr.path, set()).add(a.model.name)
                 continue  # checks clean; `run` says what it cannot simulate yet
             try:
-                res = simulate_model(a.model, plan, result, a.model.steps, a.model.duration)
+                # numpy, whatever MECHC_BACKEND says: `check` never imports numba (its
+                # runs are small; the compiled backend gives the same results)
+                res = simulate_model(a.model, plan, result, a.model.steps, a.model.duration,
+                                     backend="numpy")
             except RunTooLarge:  # not on this machine: `run` says why (M0610)
                 skipped.setdefault(fr.path, set()).add(a.model.name)
                 continue
