@@ -22,6 +22,13 @@ from mechc.simulate import sample_times
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
+@pytest.fixture(autouse=True)
+def _numpy_backend(monkeypatch):
+    """Tiles are the numpy backend's (the compiled one runs whole): pinned, whatever
+    MECHC_BACKEND says."""
+    monkeypatch.setenv("MECHC_BACKEND", "numpy")
+
+
 def _plan(path: Path):
     result = compile_file(path)
     assert result.ok, result.diagnostics
