@@ -77,11 +77,12 @@ def needs_angles(plan: Plan) -> bool:
 
 
 def segments(plan: Plan) -> list[tuple[int, int]]:
-    """The maximal runs [start, stop) of closed-form steps."""
+    """The maximal runs [start, stop) of closed-form steps that have an emitter (a step of a
+    kind without one, like a numeric block, runs with numpy between the kernels)."""
     out: list[tuple[int, int]] = []
     start = None
     for i, st in enumerate(plan.steps):
-        if st.kind is StepKind.NUMERIC:
+        if st.kind not in _EMITTERS:
             if start is not None:
                 out.append((start, i))
             start = None

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..compiler.law import DriveLaw
-from ..compiler.steps import Plan, StepKind
+from ..compiler.steps import Plan
 from .codegen import (
     CODEGEN_VERSION,
     KernelModule,
@@ -230,7 +230,7 @@ def run_segment(k: Kernels, index: int, X: np.ndarray, C: np.ndarray, Phi: np.nd
 def pays(plan: Plan, D: int, S: int) -> bool:
     """Whether "auto" runs ``plan`` compiled: numba is there and the work saved pays for
     loading (or compiling) the kernels."""
-    steps = sum(st.kind is not StepKind.NUMERIC for st in plan.steps)
+    steps = sum(b - a for a, b in segments(plan))
     work = D * S * steps
     if work < AUTO_MEMORY or steps > AUTO_MAX_STEPS or not available():
         return False
@@ -255,8 +255,7 @@ def setup(plan: Plan, times: np.ndarray, D: int, laws: Sequence[Sequence[DriveLa
     if not available():
         raise BackendUnavailable(_MISSING)
     n = len(law_constants(plan.laws))
-    evaluate = (phi is None and not path_dependent and bool(plan.steps)
-                and plan.steps[0].kind is not StepKind.NUMERIC)
+    evaluate = phi is None and not path_dependent and 0 in dict(segments(plan))
     LC = np.zeros((D, n))
     if evaluate and laws is None:
         LC[:] = np.asarray(law_constants(plan.laws), dtype=float)
