@@ -497,3 +497,17 @@ def test_compiled_without_numba_is_a_usage_error(tmp_path, command):
     assert got.returncode == 2, got.stderr
     assert "needs numba" in got.stderr and "Traceback" not in got.stderr
     assert not out.exists()
+
+
+def test_a_step_kind_without_an_emitter_runs_with_numpy(monkeypatch):
+    """Jansen's leg with the DYAD emitter taken away: its dyads run with numpy between the
+    kernels of the other steps, and the run is the same."""
+    from mechc.compiler.steps import StepKind
+
+    mech = mechc.load(ROOT / "examples" / "jansen_leg.mech")
+    t = sample_times(40, 1.0)
+    before = codegen.segments(mech.plan)
+    monkeypatch.delitem(codegen._EMITTERS, StepKind.DYAD)
+    assert codegen.segments(mech.plan) != before
+    assert_same(run_plan(mech.plan, t, backend="numpy"),
+                run_plan(mech.plan, t, backend="compiled"))
