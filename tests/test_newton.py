@@ -72,11 +72,16 @@ def test_both_solvers_agree_on_every_example_with_a_block(name, monkeypatch):
     assert np.abs(ref["P"] - b.P).max() < 1e-9 * size
 
 
-def test_a_rolling_block_is_left_to_the_reference():
-    """Rolling pairs keep body angles as unknowns: such a block goes to blocks.solve_block."""
+def test_a_rolling_block_is_left_to_the_reference(monkeypatch):
+    """Rolling pairs keep body angles as unknowns: such a block goes to blocks.solve_block.
+    (wheel_linkage_2 is a closed-form CLUSTER now: its block is made again by turning the
+    planner's angle elimination off.)"""
+    from mechc.compiler.angle_clusters import AngleClusters
+
+    monkeypatch.setattr(AngleClusters, "cluster", lambda self: False)
     plan, step = block_step(mechc.load(EXAMPLES / "wheel_linkage_2.mech"))
-    if any(e.kind.value == "rolling" for e in step.equations):
-        assert newton.encode(step, plan.body_points, np.array([plan.constants])) is None
+    assert any(e.kind.value == "rolling" for e in step.equations)
+    assert newton.encode(step, plan.body_points, np.array([plan.constants])) is None
 
 
 BATCH = TRIAD.replace("mechanism class3_triad {", "param r = 10\nmechanism class3_triad {") \
