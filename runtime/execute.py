@@ -23,6 +23,7 @@ import numpy as np
 
 from ..compiler.law import DriveLaw, evaluate_law
 from ..compiler.steps import EqKind, Plan, Step, StepKind
+from .backends import BACKENDS, backend_name, choose_backend
 from .blocks import solve_block
 from .clusters import cluster, cluster_line
 
@@ -67,7 +68,7 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
              laws: Sequence[Sequence[DriveLaw]] | None = None,
              progress: Callable[[float], None] | None = None,
              phi: np.ndarray | None = None, stop_on_failure: bool = False,
-              raw: bool = True, backend: str | None = None) -> RunOutput:
+             raw: bool = True, backend: str | None = None) -> RunOutput:
     """Solve every sample. ``constants`` is (D, n_consts) for D designs (default: the plan's
     own sketch); ``laws`` per design (a list of D tuples of DriveLaw; default: the plan's).
     ``progress(fraction)`` is called as the steps (and a numeric block's samples) are done.
@@ -86,31 +87,6 @@ def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
     with np.errstate(all="ignore"):
         return _run_plan(plan, times, constants, laws, progress, phi, stop_on_failure, raw,
                          backend_name(backend))
-
-
-BACKENDS = ("auto", "numpy", "compiled")
-
-
-def backend_name(backend: str | None) -> str:
-    """The backend asked for: ``backend``, else ``$MECHC_BACKEND``, else "auto" (ValueError
-    for another name)."""
-    import os
-
-    name = backend if backend is not None else (os.environ.get("MECHC_BACKEND") or "auto")
-    if name not in BACKENDS:
-        where = "backend" if backend is not None else "MECHC_BACKEND"
-        raise ValueError(f"{where} is {name!r}, not one of " + ", ".join(BACKENDS))
-    return name
-
-
-def choose_backend(plan: Plan, D: int, S: int, backend: str = "auto") -> str:
-    """"numpy" or "compiled" for a run of D designs × S samples of ``plan`` (``"auto"``:
-    ``compiled.pays``)."""
-    if backend != "auto":
-        return backend
-    from . import compiled
-
-    return "compiled" if compiled.pays(plan, D, S) else "numpy"
 
 
 def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,

@@ -41,6 +41,17 @@ def _kill_when_writing(p: subprocess.Popen, out: Path, delay: float) -> bool:
     return True
 
 
+def _writing_time(p: subprocess.Popen, out: Path) -> float:
+    """How long ``p`` runs after its store appears (it is waited for)."""
+    deadline = time.monotonic() + 120
+    while not (out / "zarr.json").exists() and p.poll() is None \
+            and time.monotonic() < deadline:
+        time.sleep(0.005)
+    start = time.monotonic()
+    p.wait()
+    return time.monotonic() - start
+
+
 @pytest.mark.parametrize("filtered", [False, True])
 def test_kill_9_then_the_same_command_equals_an_uninterrupted_run(tmp_path, filtered):
     f = tmp_path / "family.mech"
@@ -48,12 +59,16 @@ def test_kill_9_then_the_same_command_equals_an_uninterrupted_run(tmp_path, filt
     args = [str(f), "-n", "240", "--chunk", "8", "--method", "uniform", "--workers", "1",
             "--steps", "12"] + (["--keep", "valid"] if filtered else [])
     ref = tmp_path / "ref.zarr"
-    assert main(["sample", "-q", *args, "-o", str(ref)]) == 0
+    # the uninterrupted run, in a child as the killed ones: how long it writes (from its
+    # store's appearing to its end) bounds the moments a kill can land inside the writing
+    p = _child([*args, "-o", str(ref)])
+    writing = _writing_time(p, ref)
+    assert p.returncode == 0, p.stderr.read() if p.stderr else ""
     rng = random.Random()
     killed = 0
     for trial in range(2):
         out = tmp_path / f"k{trial}.zarr"
-        delay = rng.uniform(0.0, 1.2)
+        delay = rng.uniform(0.0, 0.8 * writing)
         p = _child([*args, "-o", str(out)])
         was_killed = _kill_when_writing(p, out, delay)
         killed += was_killed
