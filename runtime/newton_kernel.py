@@ -34,11 +34,11 @@ import math
 import numpy as np
 from numba import njit
 
-#: every kernel: cached on disk; IEEE division (no Python ZeroDivisionError checks); inlined
-#: into its callers by LLVM (``forceinline``: some 30 % off a Newton solve, where numba's own
-#: IR-level ``inline="always"`` made the first compile four times as long for nothing)
-_jit = njit(cache=True, error_model="numpy", forceinline=True)
-_inline = _jit
+#: every kernel: cached on disk; IEEE division (no Python ZeroDivisionError checks). The
+#: functions only other kernels call have no CPython wrapper (numba would compile one for each,
+#: for nothing). No ``forceinline`` (docs/performance.md, "Numeric blocks (compiled)").
+_jit = njit(cache=True, error_model="numpy")
+_inline = njit(error_model="numpy", no_cpython_wrapper=True)
 
 MAXIT = 40
 PREDICT_RATIO = 0.25
@@ -97,9 +97,11 @@ def _wrap(a):
     return a - TWO_PI * np.round(a / TWO_PI)
 
 
-@_jit
-def residual(x, u, phi, eq, asrc, K, size, F, J, want_j):
-    """The residual F at x (and its Jacobian J when ``want_j``)."""
+@_inline
+def residual(x, u, phi, eq, asrc, K, size, F, J):
+    """The residual F at x, and its Jacobian J unless J has no rows (``W[6]``: a flag argument
+    would be typed as a literal, and numba would compile the function once per value)."""
+    want_j = J.shape[0] > 0
     if want_j:
         J[:, :] = 0.0
     for n in range(eq.shape[0]):
@@ -173,7 +175,7 @@ def residual(x, u, phi, eq, asrc, K, size, F, J, want_j):
                 _dtheta(J, row, -g, r1, asrc, x, u)
 
 
-@_jit
+@_inline
 def lu(J, piv):
     """LU with partial pivoting in place; returns (sign of det, log|det|)."""
     n = J.shape[0]
@@ -210,7 +212,7 @@ def lu(J, piv):
     return sign, ld
 
 
-@_jit
+@_inline
 def lu_solve(LU, piv, b, out):
     """out = −LU⁻¹ b."""
     n = LU.shape[0]
@@ -244,14 +246,14 @@ def _maxabs(F):
     return m
 
 
-@_jit
+@_inline
 def newton(x, u, phi, eq, asrc, K, size, tol, W):
     """Damped Newton from x, in place. ``W`` is the workspace tuple. Returns (converged,
     sign, log|det|) of the Jacobian at the last iterate before the solution (or at it, when
     x already solves the system); W[2], W[3] keep that Jacobian's LU for the branch check."""
     F, Ft, J, piv, dx, trial = W[0], W[1], W[2], W[3], W[4], W[5]
     n = x.shape[0]
-    residual(x, u, phi, eq, asrc, K, size, F, J, True)
+    residual(x, u, phi, eq, asrc, K, size, F, J)
     norm = _maxabs(F)
     done = norm < tol
     sign, ld = lu(J, piv)
@@ -259,7 +261,7 @@ def newton(x, u, phi, eq, asrc, K, size, tol, W):
         if done:
             break
         if it > 0:
-            residual(x, u, phi, eq, asrc, K, size, F, J, True)
+            residual(x, u, phi, eq, asrc, K, size, F, J)
             sign, ld = lu(J, piv)
         lu_solve(J, piv, F, dx)
         for i in range(n):
@@ -271,7 +273,7 @@ def newton(x, u, phi, eq, asrc, K, size, tol, W):
         for _h in range(8):  # damping: a step is taken only if it lowers the residual
             for i in range(n):
                 trial[i] = x[i] + step * dx[i]
-            residual(trial, u, phi, eq, asrc, K, size, Ft, J, False)
+            residual(trial, u, phi, eq, asrc, K, size, Ft, W[6])
             nt = _maxabs(Ft)
             if nt < norm:
                 better = True
@@ -294,7 +296,7 @@ def newton(x, u, phi, eq, asrc, K, size, tol, W):
         if finite:  # taken only if it does not raise the residual: near a singular pose the
             for i in range(n):  # last Jacobian's step can be large and wrong
                 trial[i] = x[i] + dx[i]
-            residual(trial, u, phi, eq, asrc, K, size, Ft, J, False)
+            residual(trial, u, phi, eq, asrc, K, size, Ft, W[6])
             if _maxabs(Ft) <= norm:
                 for i in range(n):
                     x[i] = trial[i]
@@ -311,12 +313,12 @@ def _measure(v, isth, size):
     return m
 
 
-@_jit
+@_inline
 def check(prev, xs, u, phi, eq, asrc, K, size, isth, sign, ld, sign_prev, ld_prev, W):
     """The branch check of xs reached from prev (W[2], W[3]: the LU at xs):
     (passed, same side, det J steady)."""
     F, J, piv, e, dev = W[1], W[2], W[3], W[4], W[5]
-    residual(prev, u, phi, eq, asrc, K, size, F, W[6], False)
+    residual(prev, u, phi, eq, asrc, K, size, F, W[6])
     lu_solve(J, piv, F, e)
     for i in range(xs.shape[0]):
         dev[i] = xs[i] - prev[i] - e[i]
@@ -326,7 +328,7 @@ def check(prev, xs, u, phi, eq, asrc, K, size, isth, sign, ld, sign_prev, ld_pre
     return same and smooth and steady, same, steady
 
 
-@_jit
+@_inline
 def input_steps(ua, pa, ub, pb, isang, size):
     out = 0.0
     for k in range(pa.shape[0]):
@@ -342,14 +344,14 @@ def input_steps(ua, pa, ub, pb, isang, size):
     return out
 
 
-@_jit
+@_inline
 def unwrap_angles(xs, ref, isang_var):
     for i in range(xs.shape[0]):
         if isang_var[i]:
             xs[i] -= TWO_PI * np.round((xs[i] - ref[i]) / TWO_PI)
 
 
-@_jit
+@_inline
 def substeps(x, sg, ld, ua, pa, ub, pb, eq, asrc, K, size, tol, isth, isang, W, u, phi, xs):
     """Reach the inputs (ub, pb) from x, a solution at (ua, pa), in checked sub-steps (as
     blocks._substeps, for one design); x, updated in place, ends where the last accepted
@@ -384,7 +386,7 @@ def substeps(x, sg, ld, ua, pa, ub, pb, eq, asrc, K, size, tol, isth, isang, W, 
     return False, sg, ld
 
 
-@_jit
+@_inline
 def _inputs(P, Phi, inp, drv, d, s, cx, cy, u, phi):
     for k in range(inp.shape[0]):
         u[2 * k] = P[inp[k], 0, d, s] - cx
@@ -393,7 +395,7 @@ def _inputs(P, Phi, inp, drv, d, s, cx, cy, u, phi):
         phi[k] = Phi[d, drv[k], s]
 
 
-@_jit
+@_inline
 def _write(P, TH, has_th, place, thb, asrc, K, x, u, d, s, cx, cy, thu, ok, raw):
     """The block's points at sample s (NaN unless ok or raw) and its bodies' angles."""
     for i in range(place.shape[0]):
@@ -431,7 +433,7 @@ def run_block(P, Phi, TH, has_th, eq, asrc, Kall, inp, drv, isang, sku, skphi, h
     n = X1.shape[1]
     F = np.empty(nrows)
     W = (F, np.empty(nrows), np.empty((nrows, n)), np.empty(n, dtype=np.int64), np.empty(n),
-         np.empty(n), np.empty((nrows, n)))
+         np.empty(n), np.empty((0, n)))  # W[6]: "no Jacobian" for residual
     ni, nd = 2 * inp.shape[0], drv.shape[0]
     u, phi = np.empty(ni), np.empty(nd)
     ua, pa = np.empty(ni), np.empty(nd)
@@ -442,8 +444,8 @@ def run_block(P, Phi, TH, has_th, eq, asrc, Kall, inp, drv, isang, sku, skphi, h
         x1, x0 = X1[d], X0[d]
         for s in range(s0, s1):
             if lost[d]:
-                _write(P, TH, has_th, place, thb, asrc, K, x1, u, d, s, cx, cy, thu[d],
-                       False, False)
+                no = not lost[d]  # False, not a literal (which would compile _write twice)
+                _write(P, TH, has_th, place, thb, asrc, K, x1, u, d, s, cx, cy, thu[d], no, no)
                 continue
             _inputs(P, Phi, inp, drv, d, s, cx, cy, u, phi)
             for i in range(n):
@@ -474,7 +476,7 @@ def run_block(P, Phi, TH, has_th, eq, asrc, Kall, inp, drv, isang, sku, skphi, h
                 if (not passed or far) and had[d]:
                     # near a solution at s without converging: a singular pose at the
                     # sample itself, not the end of the reach
-                    residual(xs, u, phi, eq, asrc, K, size, F, W[2], False)
+                    residual(xs, u, phi, eq, asrc, K, size, F, W[6])
                     plain = ok or _maxabs(F) < 1e-6 * size
                     for i in range(n):
                         xr[i] = x1[i]
@@ -519,5 +521,5 @@ def sketch_signs(eq, asrc, Kall, sku, skphi, sizes, X1, sign1, ld1, nrows):
     piv = np.empty(n, dtype=np.int64)
     F = np.empty(nrows)
     for d in range(D):
-        residual(X1[d], sku[d], skphi[d], eq, asrc, Kall[d], sizes[d], F, J, True)
+        residual(X1[d], sku[d], skphi[d], eq, asrc, Kall[d], sizes[d], F, J)
         sign1[d], ld1[d] = lu(J, piv)
