@@ -308,8 +308,7 @@ def solve_block_compiled(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarr
             skphi[:, k] = one.sketch_drives[int(dr)]
     sign1, ld1 = np.zeros(D), np.full(D, np.nan)
     had = np.zeros(D, dtype=bool)
-    if one.has_sketch:
-        nk.sketch_signs(enc.eq, enc.asrc, K, sku, skphi, size, X1, sign1, ld1, enc.nrows)
+    if one.has_sketch:  # and run_block's first call sets sign1, ld1 at the sketch
         had = resolvable.copy()
     lost = ~resolvable
     X0, hasx0 = X1.copy(), np.zeros(D, dtype=bool)
@@ -324,7 +323,8 @@ def solve_block_compiled(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarr
         nk.run_block(P, Phi, th, TH is not None, enc.eq, enc.asrc, K, enc.inputs, enc.drives,
                      enc.is_angle, sku, skphi, one.has_sketch, cx, cy, size, tol, enc.place,
                      enc.th_out, enc.isth, X1, X0, hasx0, sign1, ld1, had, lost, thu, ok_all,
-                     cause_s, cause_k, s0, s1, stop_on_failure, lead_in, enc.nrows)
+                     cause_s, cause_k, s0, s1, stop_on_failure, lead_in, enc.nrows,
+                     s0 == 0 and one.has_sketch)
         s0 = s1
         if progress is not None:
             progress(s0 / S)

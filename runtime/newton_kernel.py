@@ -34,11 +34,18 @@ import math
 import numpy as np
 from numba import njit
 
-#: every kernel: cached on disk; IEEE division (no Python ZeroDivisionError checks). The
-#: functions only other kernels call have no CPython wrapper (numba would compile one for each,
-#: for nothing). No ``forceinline`` (docs/performance.md, "Numeric blocks (compiled)").
+#: IEEE division everywhere (no Python ZeroDivisionError checks). One entry point,
+#: ``run_block``, cached on disk (its cache file holds the code of every kernel it calls, so
+#: one file is loaded); the kernels it calls are neither cached on their own nor given a
+#: CPython wrapper (numba would compile and write both for each, for nothing). No
+#: ``forceinline``: LLVM inlines at the linked module anyway, and forcing it made the first
+#: compile twice as long for the same speed. ``substeps``, called once, is inlined at numba's
+#: IR level (``_ir``, a little quicker to compile); for a helper with many call sites that is
+#: much slower (numba types each inlined copy). docs/performance.md, "Numeric blocks
+#: (compiled)", has the measurements.
 _jit = njit(cache=True, error_model="numpy")
 _inline = njit(error_model="numpy", no_cpython_wrapper=True)
+_ir = njit(error_model="numpy", no_cpython_wrapper=True, inline="always")
 
 MAXIT = 40
 PREDICT_RATIO = 0.25
@@ -94,7 +101,7 @@ def _dtheta(J, row, g, i, asrc, x, u):
 
 @_inline
 def _wrap(a):
-    return a - TWO_PI * np.round(a / TWO_PI)
+    return a - TWO_PI * np.rint(a / TWO_PI)
 
 
 @_inline
@@ -348,10 +355,10 @@ def input_steps(ua, pa, ub, pb, isang, size):
 def unwrap_angles(xs, ref, isang_var):
     for i in range(xs.shape[0]):
         if isang_var[i]:
-            xs[i] -= TWO_PI * np.round((xs[i] - ref[i]) / TWO_PI)
+            xs[i] -= TWO_PI * np.rint((xs[i] - ref[i]) / TWO_PI)
 
 
-@_inline
+@_ir
 def substeps(x, sg, ld, ua, pa, ub, pb, eq, asrc, K, size, tol, isth, isang, W, u, phi, xs):
     """Reach the inputs (ub, pb) from x, a solution at (ua, pa), in checked sub-steps (as
     blocks._substeps, for one design); x, updated in place, ends where the last accepted
@@ -416,24 +423,37 @@ def _write(P, TH, has_th, place, thb, asrc, K, x, u, d, s, cx, cy, thu, ok, raw)
         for i in range(thb.shape[0]):
             if ok:
                 th = _theta(thb[i, 1], asrc, K, x, u)
-                th -= TWO_PI * np.round((th - thu[i]) / TWO_PI)
+                th -= TWO_PI * np.rint((th - thu[i]) / TWO_PI)
                 thu[i] = th
                 TH[thb[i, 0], d, s] = th
             else:
                 TH[thb[i, 0], d, s] = np.nan
 
 
+@_inline
+def sketch_signs(eq, asrc, Kall, sku, skphi, sizes, X1, sign1, ld1, F, J, piv):
+    """det J's sign and log|det| at the sketch, per design."""
+    D = X1.shape[0]
+    for d in range(D):
+        residual(X1[d], sku[d], skphi[d], eq, asrc, Kall[d], sizes[d], F, J)
+        sign1[d], ld1[d] = lu(J, piv)
+
+
 @_jit
 def run_block(P, Phi, TH, has_th, eq, asrc, Kall, inp, drv, isang, sku, skphi, has_sketch,
               cxs, cys, sizes, tols, place, thb, isth, X1, X0, hasx0, sign1, ld1, had, lost,
-              thu, ok_all, cause_s, cause_k, s0, s1, stop, lead_in, nrows):
+              thu, ok_all, cause_s, cause_k, s0, s1, stop, lead_in, nrows, signs):
     """Follow every design over the samples [s0, s1); the state (X1, X0, …) carries over
-    between calls. cause_k: 1 branch, 2 precision."""
+    between calls. cause_k: 1 branch, 2 precision. With ``signs`` (the first call, when the
+    block has a sketch), first det J's sign and log|det| at the sketch into sign1, ld1: one
+    entry point, so numba compiles and loads one function."""
     D = P.shape[2]
     n = X1.shape[1]
     F = np.empty(nrows)
     W = (F, np.empty(nrows), np.empty((nrows, n)), np.empty(n, dtype=np.int64), np.empty(n),
          np.empty(n), np.empty((0, n)))  # W[6]: "no Jacobian" for residual
+    if signs:
+        sketch_signs(eq, asrc, Kall, sku, skphi, sizes, X1, sign1, ld1, F, W[2], W[3])
     ni, nd = 2 * inp.shape[0], drv.shape[0]
     u, phi = np.empty(ni), np.empty(nd)
     ua, pa = np.empty(ni), np.empty(nd)
@@ -511,15 +531,3 @@ def run_block(P, Phi, TH, has_th, eq, asrc, Kall, inp, drv, isang, sku, skphi, h
             had[d] = ok
             if stop and not ok and s >= lead_in:
                 lost[d] = True
-
-
-@_jit
-def sketch_signs(eq, asrc, Kall, sku, skphi, sizes, X1, sign1, ld1, nrows):
-    """det J's sign and log|det| at the sketch, per design."""
-    D, n = X1.shape
-    J = np.empty((nrows, n))
-    piv = np.empty(n, dtype=np.int64)
-    F = np.empty(nrows)
-    for d in range(D):
-        residual(X1[d], sku[d], skphi[d], eq, asrc, Kall[d], sizes[d], F, J)
-        sign1[d], ld1[d] = lu(J, piv)
