@@ -13,8 +13,9 @@ Sections:
   blocks  every example with a numeric block (wheel_linkage_2, hydraulic_boom,
           wheel_linkage_1, the triad) through run_plan: the compiled solver against numpy
           blocks.py (a block the compiled solver leaves to blocks.py shows about 1.0)
-  compile the first call of the kernels in a fresh process (loaded from numba's cache when
-          it has them), against the same run once loaded
+  compile the first run with an empty numba cache (the solver compiled), then in fresh
+          processes with the cache warm (loaded), against numba's floor: the first call of a
+          trivial cached function, which pays for numba starting its compiler and target
 
 Each ratio is the median over paired runs (A, B, A, B …) of reference time / mechc time: above
 1 is faster than the reference. The machine is noisy: read the medians, not single runs.
@@ -195,25 +196,65 @@ def bench_blocks(samples: int) -> None:
               f"{samples / tn / 1e3:8.1f} k/s: {1 / r:6.1f}x  ({how})")
 
 
-def bench_compile() -> None:
-    code = ("import time, numpy as np\n"
-            "t0 = time.perf_counter()\n"
-            "import mechc\n"
-            "from mechc.compiler import compile_plan\n"
-            "from mechc.runtime import execute, newton\n"
-            "plan = compile_plan(mechc.load('examples/class3_triad.mech').model)\n"
-            "T = np.linspace(0, 1, 10)\n"
-            "t1 = time.perf_counter()\n"
-            "execute.solve_block = newton.solve_block_compiled\n"
-            "execute.run_plan(plan, T)\n"
-            "t2 = time.perf_counter()\n"
-            "execute.run_plan(plan, T)\n"
-            "t3 = time.perf_counter()\n"
-            "print(f'first compiled run {t2 - t1:.2f} s (numba import and cache load or "
-            "compile), then {1e3 * (t3 - t2):.1f} ms')\n")
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                         text=True, check=False)
-    print(out.stdout.strip() or out.stderr.strip()[-400:])
+_FIRST_RUN = """import time, numpy as np
+t0 = time.perf_counter()
+import numba
+t1 = time.perf_counter()
+import mechc
+from mechc.compiler import compile_plan
+from mechc.runtime import execute, newton
+plan = compile_plan(mechc.load('examples/class3_triad.mech').model)
+T = np.linspace(0, 1, 10)
+execute.solve_block = newton.solve_block_compiled
+t2 = time.perf_counter()
+execute.run_plan(plan, T)
+t3 = time.perf_counter()
+execute.run_plan(plan, T)
+t4 = time.perf_counter()
+print(t1 - t0, t3 - t2, t4 - t3)
+"""
+
+#: numba's own floor: the first call of a trivial cached function (numba starts its compiler
+#: and target on the first call of any dispatcher, cached or not)
+_FLOOR = """import time, numpy as np
+import numba
+from floor_kernel import f
+t0 = time.perf_counter()
+f(np.ones(3), 2.0)
+print(time.perf_counter() - t0)
+"""
+
+
+def _fresh(code: str, env: dict[str, str], cwd: Path) -> list[float]:
+    import os
+
+    out = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
+                         check=False, env={**os.environ, **env})
+    if out.returncode:
+        raise RuntimeError(out.stderr.strip()[-400:])
+    return [float(v) for v in out.stdout.split()]
+
+
+def bench_compile(repeats: int = 3) -> None:
+    """The kernels' first compile (empty numba cache) and their load in a fresh process (warm
+    cache), against numba's floor (a trivial cached function's first call)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {"NUMBA_CACHE_DIR": tmp, "MECHC_CACHE_DIR": tmp}
+        imp, first, again = _fresh(_FIRST_RUN, env, ROOT)
+        print(f"compile: import numba {imp:.2f} s, first run with an empty cache {first:.2f} s "
+              f"(numba compiling the solver), then {1e3 * again:.1f} ms")
+        loads = [_fresh(_FIRST_RUN, env, ROOT)[1] for _ in range(repeats)]
+        Path(tmp, "floor_kernel.py").write_text(
+            "import numba\n\n\n@numba.njit(cache=True)\ndef f(x, y):\n    s = 0.0\n"
+            "    for i in range(x.shape[0]):\n        s += x[i] * y\n    return s\n")
+        _fresh(_FLOOR, env, Path(tmp))
+        floors = [_fresh(_FLOOR, env, Path(tmp))[0] for _ in range(repeats)]
+    load, floor = float(np.median(loads)), float(np.median(floors))
+    print(f"compile: first run in a fresh process, cache warm {1e3 * load:.0f} ms (median of "
+          f"{repeats}); numba's floor (a trivial cached function's first call) "
+          f"{1e3 * floor:.0f} ms: {1e3 * (load - floor):.0f} ms beyond it")
 
 
 def main(argv: list[str]) -> int:
