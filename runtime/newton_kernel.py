@@ -44,8 +44,10 @@ from numba import njit
 #: much slower (numba types each inlined copy). docs/performance.md, "Numeric blocks
 #: (compiled)", has the measurements.
 _jit = njit(cache=True, error_model="numpy")
-_inline = njit(error_model="numpy", no_cpython_wrapper=True)
-_ir = njit(error_model="numpy", no_cpython_wrapper=True, inline="always")
+#: (numba's type stubs do not list ``no_cpython_wrapper``, a flag numba's own overloads use)
+_inline = njit(error_model="numpy", no_cpython_wrapper=True)  # type: ignore[call-overload]
+_ir = njit(error_model="numpy", no_cpython_wrapper=True,  # type: ignore[call-overload]
+           inline="always")
 
 MAXIT = 40
 PREDICT_RATIO = 0.25
