@@ -174,10 +174,13 @@ def test_random_slider_cranks_against_the_closed_form(designs):
     t = sample_times(40, 1.0)
     th = np.pi / 2 + 2 * np.pi * t[None, :]
     ax, ay = cr[:, None] * np.cos(th), cr[:, None] * np.sin(th)
+    h2 = rod[:, None] ** 2 - (off[:, None] - ay) ** 2
     with np.errstate(invalid="ignore"):
-        bx = ax + np.sqrt(rod[:, None] ** 2 - (off[:, None] - ay) ** 2)
+        bx = ax + np.sqrt(h2)
     B = mech.model.point_index("B")
-    ok = b.valid & np.isfinite(bx)
+    # near a tangent pose (the rod square to the rail) x is ill-conditioned: an error ε in h²
+    # moves it by ε / (2·√h²), in the reference as in mechc; compared where that is small
+    ok = b.valid & np.isfinite(bx) & (h2 > 1e-6 * rod[:, None] ** 2)
     assert np.abs(b.P[:, :, B, 0][ok] - bx[ok]).max(initial=0) < 1e-9 * 200
     assert np.abs(b.P[:, :, B, 1][ok] - off[:, None].repeat(40, 1)[ok]).max(initial=0) < 1e-9
 
