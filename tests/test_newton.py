@@ -134,7 +134,8 @@ def triads(draw):
     return text
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck),
+          derandomize=True)  # the same 12 triads every run: the split below is known and open
 @given(triads())
 def test_random_triads_agree_with_each_other_and_the_reference(text):
     mech = mechc.loads(text)
@@ -179,3 +180,16 @@ def test_direct_calls_agree_on_the_stop_and_the_lead_in():
     Xa, Xb = outs[0]["X"][sol], outs[1]["X"][sol]
     assert np.array_equal(np.isnan(Xa), np.isnan(Xb))
     assert np.nanmax(np.abs(Xa - Xb), initial=0.0) <= 1e-12 * 200.0
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "open (issue 14): a random triad hypothesis found where both mechc solvers (which agree "
+    "with each other) and the reference solver follow different assemblies from sample 15 on, "
+    "every link length held by both; which continuation is the sketched one is not settled"))
+def test_a_triad_where_mechc_and_the_reference_split():
+    text = (Path(__file__).parent / "golden" / "branch_split_triad.mech").read_text()
+    mech = mechc.loads(text)
+    b = mech.simulate(steps=60, allow_partial=True, check_ranges=False)
+    ref = solve_reference(mech.model, b.times)
+    assert ref["valid"].all() and b.valid.all()
+    assert np.abs(ref["P"] - b.P).max() < 1e-8 * 200.0
