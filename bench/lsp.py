@@ -23,19 +23,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "tests"))
+sys.path.insert(0, str(REPO / "bench"))
 
-
-def chain_source(n: int) -> str:
-    """A crank followed by n-1 dyads (bench/run.py's chain): 4 lines per dyad."""
-    lines = ["mechanism chain {", "    ground O0 = (0, 0)", "    joint  J0 = (0, 20)",
-             "    link l0 = [O0, J0]"]
-    for i in range(1, n):
-        lines += [f"    ground O{i} = (J{i - 1}.x + 40, 0)",
-                  f"    joint  J{i} = intersect(circle(J{i - 1}, 70), circle(O{i}, 50), left)",
-                  f"    link c{i} = [J{i - 1}, J{i}]", f"    link r{i} = [O{i}, J{i}]"]
-    lines += ["    drive m rotary at O0 from ground to J0 "
-              "{ angle = initial + 3 deg * sin(360 deg/s * t) }", "}"]
-    return "\n".join(lines) + "\n"
+from run import chain_source  # noqa: E402  (bench/run.py's chain: 4 lines per dyad)
 
 
 def main() -> int:

@@ -20,8 +20,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["FUNCTIONS", "MAX_LAW_DEPTH", "DriveLaw", "evaluate_law", "json_room", "law_depth",
-           "law_from_json", "law_to_json", "recursion_room", "walk_law"]
+__all__ = ["FUNCTIONS", "MAX_LAW_DEPTH", "DriveLaw", "evaluate_law", "json_room", "law_children",
+           "law_depth", "law_from_json", "law_to_json", "recursion_room", "walk_law"]
 
 #: The deepest law a drive may have (``M0413``): two chains of the parser's 2 000 terms, one
 #: inside the other's brackets. Walks over laws keep their own stacks; only the JSON of a plan
@@ -89,7 +89,7 @@ def walk_law(expr: tuple, t) -> Iterator[tuple[tuple, list[Any], Any]]:
         node, ready = stack.pop()
         if id(node) in done:
             continue
-        kids = _children(node)
+        kids = law_children(node)
         if not ready and kids:
             stack.append((node, True))
             stack.extend((k, False) for k in kids if id(k) not in done)
@@ -99,7 +99,7 @@ def walk_law(expr: tuple, t) -> Iterator[tuple[tuple, list[Any], Any]]:
         yield node, args, value
 
 
-def _children(node: tuple) -> list[tuple]:
+def law_children(node: tuple) -> list[tuple]:
     """The sub-laws of one law node (its operands that are laws themselves)."""
     op = node[0]
     if op in ("const", "t"):
@@ -163,7 +163,7 @@ def law_depth(expr: tuple) -> int:
     while stack:
         node, depth = stack.pop()
         deepest = max(deepest, depth)
-        stack.extend((k, depth + 1) for k in _children(node))
+        stack.extend((k, depth + 1) for k in law_children(node))
     return deepest
 
 

@@ -32,7 +32,7 @@ import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
-from ..compiler.law import DriveLaw
+from ..compiler.law import DriveLaw, law_children
 from ..compiler.steps import EqKind, Plan, Step, StepKind
 
 __all__ = ["CODEGEN_VERSION", "KernelModule", "Segment", "default_known", "generate", "law_code",
@@ -96,17 +96,6 @@ def segments(plan: Plan) -> list[tuple[int, int]]:
 # ---- drive laws ------------------------------------------------------------------------------
 
 
-def _kids(node: tuple) -> list[tuple]:
-    op = node[0]
-    if op in ("const", "t"):
-        return []
-    if op == "fn":
-        return list(node[2:])
-    if op == "interp":
-        return [node[1]]
-    return list(node[1:])
-
-
 def _post_order(expr: tuple) -> Iterator[tuple[tuple, list[int]]]:
     """Each node of a law once, operands first, with its operands' ids (no recursion)."""
     seen: set[int] = set()
@@ -115,7 +104,7 @@ def _post_order(expr: tuple) -> Iterator[tuple[tuple, list[int]]]:
         node, ready = stack.pop()
         if id(node) in seen:
             continue
-        kids = _kids(node)
+        kids = law_children(node)
         if not ready and kids:
             stack.append((node, True))
             stack.extend((k, False) for k in reversed(kids) if id(k) not in seen)
