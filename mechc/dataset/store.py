@@ -45,22 +45,30 @@ class StoreProblem(Exception):
         self.kind, self.reason, self.differences = kind, reason, differences
 
 
-#: --codec: Blosc with byte shuffle, lz4 (fast) or zstd level 3 (smaller), or none
+#: --codec: Blosc lz4 (fast, the default), zstd level 1 (smaller), or none
 CODECS = ("lz4", "zstd", "none")
 
+#: the arrays whose bytes Blosc's shuffle would scramble: positions, distances, angles. Their
+#: repeats are whole values (a ground point's xy at every sample, a symmetric D), which lz4
+#: finds as they are; shuffled into byte planes they compress 1.15× instead of 1.6×
+UNSHUFFLED = frozenset({"P", "D", "wheel_angles"})
 
-def codec(name: str = "lz4"):
-    """The compressor of every array. Measured on a four-bar's float64 positions (2 loaded
-    cores, docs/datasets.md): lz4 ≈ 1.15× smaller at ≈ 230 MB/s a core, zstd-3 ≈ 1.8× at
-    ≈ 30 MB/s; positions come out of the runtime at ≈ 130 MB/s a core, so lz4 is the default
-    and zstd the choice for an archive (or --dtype float32 first)."""
-    from zarr.codecs import BloscCodec
+
+def codec(name: str = "lz4", array: str = "P"):
+    """The compressor of ``array``, chosen by measurement (a four-bar's float64 chunk of
+    positions, docs/datasets.md §5): Blosc lz4 level 5, byte-shuffled except for
+    ``UNSHUFFLED``: positions 1.6× smaller at about 480 MB/s a core (the runtime makes them
+    at about 550 MB/s), the times in ``Phi`` 120×; ``zstd``: plain zstd level 1, positions
+    2.0× smaller at about 260 MB/s (Blosc's zstd: 1.7–2.0× at 120–170 MB/s, zstd level 3:
+    2.0× at 160 MB/s) — the choice for an archive."""
+    from zarr.codecs import BloscCodec, ZstdCodec
 
     if name == "none":
         return None
     if name == "zstd":
-        return BloscCodec(cname="zstd", clevel=3, shuffle="shuffle")
-    return BloscCodec(cname="lz4", clevel=5, shuffle="shuffle")
+        return ZstdCodec(level=1)
+    return BloscCodec(cname="lz4", clevel=5,
+                      shuffle="noshuffle" if array in UNSHUFFLED else "shuffle")
 
 
 @dataclass(frozen=True)
@@ -190,7 +198,7 @@ def create(url: str, layout: Layout, meta: dict, per_topology: dict[str, np.ndar
     empty, the per-topology arrays written; the state becomes ``ready`` last."""
     g = _open(url, "w")
     g.attrs["mechc"] = dict(meta, state="creating")
-    comp = codec(meta["spec"].get("codec", "lz4"))
+    which = meta["spec"].get("codec", "lz4")
     for name, (dims, dtype, fill) in layout.arrays(meta["spec"]["dtype"]).items():
         shape = tuple(layout.size(d) for d in dims)
         if dims[0] == "design":
@@ -198,7 +206,7 @@ def create(url: str, layout: Layout, meta: dict, per_topology: dict[str, np.ndar
         else:
             chunks = tuple(max(1, s) for s in shape)
         a = g.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=fill,
-                           compressors=comp, dimension_names=dims)
+                           compressors=codec(which, name), dimension_names=dims)
         if name in per_topology and a.size:
             a[...] = per_topology[name]
     g.create_array("_done", shape=(layout.chunks,), chunks=(1,), dtype="uint8", fill_value=0,
@@ -224,12 +232,19 @@ def done_chunks(url: str) -> np.ndarray:
 
 
 def write_chunk(url: str, j: int, start: int, arrays: dict[str, np.ndarray]) -> None:
-    """Write the rows ``start`` … of each array (a whole chunk), then chunk ``j``'s marker."""
-    g = open_store(url)
-    for name, data in arrays.items():
-        a = g[name]
-        a[start:start + data.shape[0]] = data.astype(a.dtype, copy=False)
-    g["_done"][j] = 1
+    """Write the rows ``start`` … of each array (a whole chunk), then chunk ``j``'s marker.
+
+    zarr's ``write_empty_chunks`` is on for these writes: off (zarr's default), every chunk
+    is first compared with the fill value, a pass over it that cost 40 % of a chunk's write
+    (NaN fill: ``isnan`` of all of it); an all-NaN chunk stored is a few bytes after lz4."""
+    import zarr
+
+    with zarr.config.set({"array.write_empty_chunks": True}):
+        g = open_store(url)
+        for name, data in arrays.items():
+            a = g[name]
+            a[start:start + data.shape[0]] = data.astype(a.dtype, copy=False)
+        g["_done"][j] = 1
 
 
 def meta_json(meta: dict) -> str:
