@@ -36,6 +36,7 @@ from .work import (
     run_chunk,
     stage_chunk,
     staged_counts,
+    staging,
     write_rows,
 )
 
@@ -161,9 +162,9 @@ def prepare(spec: SampleSpec, url: str, force: bool) -> tuple[Context, dict, boo
 Progress = Callable[[dict], None]
 
 
-#: below this many design-samples, a run without --workers stays in this process: a local
-#: cluster's start (a second or more, workers importing numpy, scipy and zarr) would cost more
-#: than a second core gives
+#: without fork (not Linux), the pool is a dask LocalCluster, whose start (seconds: workers
+#: importing numpy, scipy and zarr) costs more than a second core gives below this many
+#: design-samples: a run without --workers that small stays in this process
 LOCAL_CLUSTER_FROM = 20_000_000
 
 
@@ -181,11 +182,11 @@ def build(spec: SampleSpec, url: str, *, workers: int | None = 1, scheduler: str
     todo = [j for j in range(ctx.layout.chunks) if not done[j]]
     report({"event": "start", "chunks": ctx.layout.chunks, "todo": len(todo),
             "designs": ctx.layout.designs, "filtered": spec.filtered})
-    if workers is None:  # (the default: every core, for a run worth a cluster)
-        from .engine import default_workers
+    if workers is None:  # (the default: every core; forked workers start in milliseconds)
+        from .engine import _forking, default_workers
 
         small = len(todo) * ctx.layout.chunk * spec.steps < LOCAL_CLUSTER_FROM
-        workers = 1 if small else default_workers()
+        workers = 1 if small and not _forking() else default_workers()
     if scheduler is None and not spec.filtered:  # (no processes to start for one chunk)
         workers = max(1, min(workers, len(todo)))
     if todo or spec.filtered:
@@ -297,6 +298,7 @@ def _filtered(engine: Engine, ctx: Context, todo: list[int], out: Outcome,
                 c += 1
 
     if todo:  # (every output chunk written: the staging is not needed any more)
+        staging(ctx.url)  # (here, once, before any worker looks for it)
         top_up()
         for h, summary in engine.finished():
             t, c = handles.pop(h)

@@ -215,12 +215,24 @@ def stage_chunk(ctx_json: str, t: int, c: int) -> dict:
     buf = io.BytesIO()
     np.savez(buf, **{name: arr[keep] for name, arr in got.items()})
     data = np.frombuffer(buf.getvalue(), dtype=np.uint8)
-    g = open_store(ctx.url).require_group("_staging")
+    g = staging(ctx.url)
     a = g.create_array(_staged(t, c), shape=data.shape, chunks=data.shape, dtype="uint8",
                        compressors=None, overwrite=True, dimension_names=("byte",))
     a[...] = data
     a.attrs["kept"] = int(keep.sum())  # (last: the staged chunk's marker)
     return {"topology": t, "chunk": c, "kept": int(keep.sum()), "candidates": C, "slow": slow}
+
+
+def staging(url: str):
+    """The ``_staging`` group, created if need be (two workers may both find it missing:
+    the one that loses the race opens the winner's)."""
+    from zarr.errors import ContainsGroupError
+
+    root = open_store(url)
+    try:
+        return root.require_group("_staging")
+    except ContainsGroupError:
+        return open_store(url)["_staging"]
 
 
 def staged_counts(url: str, topologies: int) -> list[dict[int, int]]:
