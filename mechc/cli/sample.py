@@ -96,7 +96,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                    help="designs per chunk (default: about 48 MB of positions)")
     p.add_argument("--workers", metavar="W",
                    help="local worker processes (1: in this process; default: one a core, "
-                        "or this process for a run of under 20 million design-samples)")
+                        "forked from this one, or this process for a run of one chunk)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on an existing dask cluster (tcp://HOST:PORT) instead")
     p.add_argument("--force", action="store_true",
@@ -231,8 +231,8 @@ def _topologies(args: argparse.Namespace, files: list[Path]):
 
 def _build(args: argparse.Namespace, url: str, tops) -> int:
     from ..dataset.build import Hopeless, build
-    from ..dataset.engine import EngineError
-    from ..dataset.sampling import default_chunk, grid_side
+    from ..dataset.engine import EngineError, WorkerDied
+    from ..dataset.sampling import SOBOL_BITS, SOBOL_MAX, default_chunk, grid_side
     from ..dataset.spec import SampleSpec
     from ..dataset.store import StoreProblem
     from ..errors import MechcError
@@ -247,6 +247,9 @@ def _build(args: argparse.Namespace, url: str, tops) -> int:
                 return usage(f"--method grid takes N = m^{k} for the {k} params of "
                              f"`{mech.name}`: -n {max(1, m - 1) ** k}, {m ** k} or "
                              f"{(m + 1) ** k}, not {n}")
+    if args.method == "sobol" and n > SOBOL_MAX:
+        return usage(f"--method sobol draws at most 2^{SOBOL_BITS} = {SOBOL_MAX:,} designs "
+                     "a topology: ask for fewer, or use --method uniform or lhs")
     steps = tops[0][3]
     points = max(len(m.model.points) for _, m, *_ in tops)
     drives = max(len(m.model.drives) for _, m, *_ in tops)
@@ -256,7 +259,7 @@ def _build(args: argparse.Namespace, url: str, tops) -> int:
         topologies=tuple(t for t, *_ in tops), n=n, method=args.method, seed=args.seed,
         steps=steps, durations=tuple(float(d) for *_, d, _ in tops), dtype=args.dtype,
         keep=args.keep, max_invalid_fraction=args.max_invalid_fraction, chunk=chunk,
-        max_candidates=(args.max_candidates or 1000 * n) if filtered else 0,
+        max_candidates=_candidate_limit(args, n) if filtered else 0,
         ranges=tuple(r for _, _, r, *_ in tops), codec=args.codec,
         command=_command(args, n, chunk))
     workers = 1 if args.scheduler else args.workers  # (None: build decides)
@@ -293,6 +296,13 @@ def _build(args: argparse.Namespace, url: str, tops) -> int:
             "and check the address, or leave --scheduler out to run on this machine")
         _print(args, [diag], sources)
         return EXIT_ERRORS
+    except WorkerDied:
+        show.close()
+        print("mechc: error: a worker process ended in the middle of a chunk (killed, or out "
+              f"of memory?): the chunks written are kept in `{url}`; the same command writes "
+              "the others (with fewer --workers or a smaller --chunk if memory ran out)",
+              file=sys.stderr)
+        return EXIT_ERRORS
     except MechcError as exc:  # (a worker compiled a file that changed meanwhile)
         show.close()
         print(str(exc), file=sys.stderr)
@@ -308,6 +318,15 @@ def _build(args: argparse.Namespace, url: str, tops) -> int:
     if not args.quiet:
         _table(outcome, url, spec)
     return EXIT_OK
+
+
+def _candidate_limit(args: argparse.Namespace, n: int) -> int:
+    """A filtered run's candidates per topology: --max-candidates, else 1000 × N; a Sobol
+    sequence has no more than SOBOL_MAX points."""
+    from ..dataset.sampling import SOBOL_MAX
+
+    limit = args.max_candidates or 1000 * n
+    return min(limit, SOBOL_MAX) if args.method == "sobol" else limit
 
 
 def _command(args: argparse.Namespace, n: int, chunk: int) -> str:

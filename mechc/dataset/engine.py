@@ -1,7 +1,15 @@
-"""Where the chunks run: in this process (one worker), on an embedded ``distributed``
-LocalCluster of local processes (the default: one a core), or on an existing dask cluster
-(``--scheduler tcp://HOST:PORT``). An ``Engine`` submits calls and hands back results as
-they finish; which worker computes a chunk never changes what it computes.
+"""Where the chunks run: in this process (one worker), on a pool of local worker processes
+(the default: one a core), or on an existing dask cluster (``--scheduler tcp://HOST:PORT``).
+An ``Engine`` submits calls and hands back results as they finish; which worker computes a
+chunk never changes what it computes.
+
+The local pool's workers are *forked* from this process (on Linux, where ``fork`` is the
+platform's own start): they start in milliseconds with mechc, numpy, zarr and the compiled,
+planned topologies already in memory, where a ``distributed.LocalCluster`` took about 7 s to
+start (each worker process importing mechc, scipy and zarr, then compiling the file). A worker
+dies with this process (``PR_SET_PDEATHSIG``), so a kill -9 of mechc leaves no worker writing
+into OUT while the same command resumes it. Where ``fork`` is not available the pool is a
+LocalCluster, as before.
 """
 
 from __future__ import annotations
@@ -11,7 +19,7 @@ import os
 from collections.abc import Callable, Iterator
 from typing import Any
 
-__all__ = ["Engine", "EngineError", "default_workers"]
+__all__ = ["Engine", "EngineError", "WorkerDied", "default_workers"]
 
 
 #: how long a --scheduler has to answer
@@ -20,6 +28,32 @@ CONNECT_SECONDS = 5
 
 class EngineError(Exception):
     """The scheduler cannot be reached (or the cluster cannot start): the reason."""
+
+
+class WorkerDied(Exception):
+    """A local worker process ended in the middle of a chunk (killed, out of memory): the
+    chunks finished before are in the store, the others are written by the same command."""
+
+
+def _forking() -> bool:
+    import multiprocessing as mp
+    import sys
+
+    return sys.platform.startswith("linux") and "fork" in mp.get_all_start_methods()
+
+
+def _child(parent: int) -> None:
+    """A pool worker's start: it dies with its parent, and leaves Ctrl-C to it (the parent
+    stops the pool; a worker's own KeyboardInterrupt would only add tracebacks)."""
+    import ctypes
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # (PR_SET_PDEATHSIG)
+    if os.getppid() != parent:  # (the parent died before prctl took effect)
+        os._exit(1)
 
 
 def default_workers() -> int:
@@ -38,6 +72,8 @@ class Engine:
         self.client: Any = None
         self.cluster: Any = None
         self._pending: Any = None
+        self.pool: Any = None
+        self._futures: dict[Any, int] = {}
         self._inline: list[tuple[int, Any]] = []
         self._next = 0
 
@@ -47,6 +83,13 @@ class Engine:
 
     def __enter__(self) -> Engine:
         if self.inline:
+            return self
+        if self.scheduler is None and _forking():
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            self.pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("fork"),
+                                            initializer=_child, initargs=(os.getpid(),))
             return self
         import logging
 
@@ -81,6 +124,17 @@ class Engine:
         self.close()
 
     def close(self) -> None:
+        pool, self.pool = self.pool, None
+        if pool is not None:
+            # (after an error or an interrupt, chunks still running are not waited for: a
+            # chunk is whole or missing, and the same command writes the missing ones)
+            processes = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=not self._futures, cancel_futures=True)
+            for proc in processes if self._futures else ():
+                with contextlib.suppress(Exception):
+                    proc.kill()
+                    proc.join(5)
+            self._futures.clear()
         client, cluster, self.client, self.cluster = self.client, self.cluster, None, None
         # (closing after an error: that error is the news, not one of closing)
         if client is not None:
@@ -96,6 +150,8 @@ class Engine:
         self._next += 1
         if self.inline:
             self._inline.append((h, (fn, args)))
+        elif self.pool is not None:
+            self._futures[self.pool.submit(fn, *args)] = h
         else:
             fut = self.client.submit(fn, *args, pure=False, key=f"mechc-sample-{h}-{os.getpid()}")
             fut.mechc_handle = h
@@ -104,7 +160,9 @@ class Engine:
 
     def busy(self) -> int:
         """How many calls are submitted and not yet handed back."""
-        return len(self._inline) if self.inline else self._pending.count()
+        if self.inline:
+            return len(self._inline)
+        return len(self._futures) if self.pool is not None else self._pending.count()
 
     def finished(self) -> Iterator[tuple[int, Any]]:
         """(handle, result) of each call as it finishes, until none is pending (calls
@@ -114,6 +172,23 @@ class Engine:
                 h, (fn, args) = self._inline.pop(0)
                 yield h, fn(*args)
             return
+        if self.pool is not None:
+            yield from self._pool_finished()
+            return
         while self._pending.count():
             fut = next(self._pending)
             yield fut.mechc_handle, fut.result()
+
+    def _pool_finished(self) -> Iterator[tuple[int, Any]]:
+        from concurrent.futures import FIRST_COMPLETED, wait
+        from concurrent.futures.process import BrokenProcessPool
+
+        while self._futures:
+            done, _ = wait(list(self._futures), return_when=FIRST_COMPLETED)
+            for fut in sorted(done, key=self._futures.__getitem__):
+                try:
+                    result = fut.result()
+                except BrokenProcessPool:
+                    raise WorkerDied("a worker process ended in the middle of a chunk") \
+                        from None
+                yield self._futures.pop(fut), result
