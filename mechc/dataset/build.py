@@ -180,8 +180,8 @@ def build(spec: SampleSpec, url: str, *, workers: int | None = 1, scheduler: str
     out = Outcome(ctx.layout.designs, ctx.layout.chunks, 0, int(done.sum()), 0.0,
                   distinct=meta.get("distinct_topologies", 1))
     todo = [j for j in range(ctx.layout.chunks) if not done[j]]
-    report({"event": "start", "chunks": ctx.layout.chunks, "todo": len(todo),
-            "designs": ctx.layout.designs, "filtered": spec.filtered})
+    start = {"event": "start", "chunks": ctx.layout.chunks, "todo": len(todo),
+             "designs": ctx.layout.designs, "filtered": spec.filtered}
     if workers is None:  # (the default: every core; forked workers start in milliseconds)
         from .engine import _forking, default_workers
 
@@ -191,10 +191,15 @@ def build(spec: SampleSpec, url: str, *, workers: int | None = 1, scheduler: str
         workers = max(1, min(workers, len(todo)))
     if todo or spec.filtered:
         with Engine(workers, scheduler) as engine:
+            # (reported once the pool's workers are forked: the progress bar's thread, which
+            # writes to the terminal, starts after them)
+            report(start)
             if spec.filtered:
                 out.candidates = _filtered(engine, ctx, todo, out, report)
             else:
                 _unfiltered(engine, ctx, todo, out, report)
+    else:
+        report(start)
     if meta.get("state") != "complete":
         set_state(url, "complete")
     g = open_store(url)

@@ -90,6 +90,7 @@ class Engine:
 
             self.pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("fork"),
                                             initializer=_child, initargs=(os.getpid(),))
+            self.pool.submit(os.getpid).result()  # (every worker forked now, not mid-run)
             return self
         import logging
 
