@@ -18,7 +18,7 @@ The two qmc plans are computed here, in numpy, point for point as scipy's qmc en
 them (tests/test_sample.py compares them with scipy's): ``import scipy.stats`` (which
 ``scipy.stats.qmc`` cannot be imported without) takes about 2 s, and a run would pay it in
 every process, more than the simulation of a few thousand designs. Only the direction
-numbers are read from scipy's own file (a few milliseconds).
+numbers are read from scipy's own file (``import scipy`` alone: tens of milliseconds).
 """
 
 from __future__ import annotations
@@ -74,13 +74,11 @@ SOBOL_MAX = 2 ** SOBOL_BITS
 
 def _direction_numbers(d: int) -> tuple[np.ndarray, np.ndarray]:
     """(poly, vinit) of the first d dimensions, from scipy's file of Joe and Kuo's numbers."""
-    import importlib.util
     from pathlib import Path
 
-    spec = importlib.util.find_spec("scipy")
-    assert spec is not None and spec.submodule_search_locations
-    path = Path(next(iter(spec.submodule_search_locations))) / "stats" / \
-        "_sobol_direction_numbers.npz"
+    import scipy  # (the package alone, a few tens of milliseconds: not scipy.stats)
+
+    path = Path(scipy.__file__).parent / "stats" / "_sobol_direction_numbers.npz"
     with np.load(path) as z:
         return z["poly"][:d].astype(np.int64), z["vinit"][:d].astype(np.int64)
 
