@@ -171,7 +171,7 @@ LOCAL_CLUSTER_FROM = 20_000_000
 def build(spec: SampleSpec, url: str, *, workers: int | None = 1, scheduler: str | None = None,
           force: bool = False, progress: Progress | None = None) -> Outcome:
     """Make (or complete) the dataset of ``spec`` at ``url``: on ``workers`` local processes
-    (1: in this process; None: every core, or this process for a small run), or on the dask
+    (1: in this process; None: every core, forked), or on the dask
     cluster at ``scheduler``."""
     t0 = time.perf_counter()
     ctx, meta, _new = prepare(spec, url, force)
