@@ -20,8 +20,20 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["FUNCTIONS", "MAX_LAW_DEPTH", "DriveLaw", "evaluate_law", "json_room", "law_children",
-           "law_depth", "law_from_json", "law_to_json", "recursion_room", "walk_law"]
+__all__ = [
+    "FUNCTIONS",
+    "MAX_LAW_DEPTH",
+    "DriveLaw",
+    "evaluate_law",
+    "json_room",
+    "law_children",
+    "law_depth",
+    "law_from_json",
+    "law_rates",
+    "law_to_json",
+    "recursion_room",
+    "walk_law",
+]
 
 #: The deepest law a drive may have (``M0413``): two chains of the parser's 2 000 terms, one
 #: inside the other's brackets. Walks over laws keep their own stacks; only the JSON of a plan
@@ -242,3 +254,163 @@ def _convert(root: Any, build) -> Any:
         keep.append(node)
         out[id(node)] = build(node, {id(k): out[id(k)] for k in kids})
     return out[id(root)]
+
+
+# ---- time derivatives -------------------------------------------------------------------------
+
+
+def law_rates(expr: tuple, t) -> tuple[Any, Any, Any]:
+    """A law's value and its first and second time derivatives at times ``t`` (an array),
+    exact: each node's derivative rule applied bottom-up to its operands' (value, first,
+    second) (forward-mode differentiation of the tree; no finite differences, and no
+    derivative tree, which would grow with every product of a deep law).
+
+    Piecewise laws: ``interp`` has its segment's slope and second derivative 0; at a knot the
+    segment that starts there (the right-hand slope), beyond the table 0; ``min``/``max`` take
+    the derivatives of the operand they pick (the first at a tie), ``clamp`` those of ``x``
+    inside [lo, hi] and of the bound outside; ``abs`` at 0 has slope 0; ``smoothstep`` is
+    differentiated inside [t0, t1) and is flat outside. Where a derivative is unbounded
+    (``sqrt`` at 0) it is inf or NaN."""
+    import numpy as np
+
+    done: dict[int, tuple[Any, Any, Any]] = {}
+    stack: list[tuple[tuple, bool]] = [(expr, False)]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        while stack:
+            node, ready = stack.pop()
+            if id(node) in done:
+                continue
+            kids = law_children(node)
+            if not ready and kids:
+                stack.append((node, True))
+                stack.extend((k, False) for k in kids if id(k) not in done)
+                continue
+            done[id(node)] = _rate(np, node, [done[id(k)] for k in kids], t)
+    return done[id(expr)]
+
+
+def _tmul(u, w):
+    return (u[0] * w[0], u[1] * w[0] + u[0] * w[1], u[2] * w[0] + 2.0 * u[1] * w[1] + u[0] * w[2])
+
+
+def _tdiv(u, w):
+    q = u[0] / w[0]
+    qd = (u[1] - q * w[1]) / w[0]
+    return (q, qd, (u[2] - 2.0 * qd * w[1] - q * w[2]) / w[0])
+
+
+def _tf(u, f, f1, f2):
+    """f(u) from f and its first two derivatives at u."""
+    return (f, f1 * u[1], f2 * u[1] * u[1] + f1 * u[2])
+
+
+def _pick(np: Any, mask, u, w):
+    return tuple(np.where(mask, a, b) for a, b in zip(u, w))
+
+
+def _rate(np: Any, node: tuple, args: list, t):
+    op = node[0]
+    if op == "const":
+        return (node[1], 0.0, 0.0)
+    if op == "t":
+        return (t, 1.0, 0.0)
+    if op == "neg":
+        return tuple(np.negative(a) for a in args[0])
+    if op in ("add", "sub"):
+        f = np.add if op == "add" else np.subtract
+        return tuple(f(a, b) for a, b in zip(args[0], args[1]))
+    if op == "mul":
+        return _tmul(args[0], args[1])
+    if op == "div":
+        return _tdiv(args[0], args[1])
+    if op == "pow":
+        return _rate_pow(np, args[0], args[1])
+    if op == "fn":
+        return _rate_fn(np, node[1], args)
+    if op in ("min", "max"):
+        out = args[0]
+        for w in args[1:]:
+            keep = (out[0] <= w[0]) if op == "min" else (out[0] >= w[0])
+            keep = keep | np.isnan(out[0])  # numpy's NaN-propagating min/max
+            out = _pick(np, keep, out, w)
+        return out
+    if op == "clamp":
+        x, lo, hi = args
+        out = _pick(np, x[0] < lo[0], lo, x)
+        return _pick(np, x[0] > hi[0], hi, out)
+    if op == "interp":
+        return _rate_interp(np, node, args[0])
+    if op == "smoothstep":
+        t0, t1, x = args
+        u = _tdiv(tuple(np.subtract(a, b) for a, b in zip(x, t0)),
+                  tuple(np.subtract(a, b) for a, b in zip(t1, t0)))
+        inside = (u[0] >= 0.0) & (u[0] < 1.0)
+        u = (np.clip(u[0], 0.0, 1.0), np.where(inside, u[1], 0.0), np.where(inside, u[2], 0.0))
+        return _tmul(_tmul(u, u), (3.0 - 2.0 * u[0], -2.0 * u[1], -2.0 * u[2]))
+    raise ValueError(f"unknown law op {op!r}")
+
+
+def _rate_pow(np: Any, u, w):
+    constant_exponent = all(np.all(np.asarray(x) == 0.0) for x in w[1:])
+    value = np.power(u[0], w[0])
+    if constant_exponent:
+        n = w[0]
+        return _tf(u, value, n * np.power(u[0], n - 1.0), n * (n - 1.0) * np.power(u[0], n - 2.0))
+    # u^w = exp(w ln u)
+    lg = np.log(u[0])
+    g1 = w[1] * lg + w[0] * u[1] / u[0]
+    g2 = (w[2] * lg + 2.0 * w[1] * u[1] / u[0]
+          + w[0] * (u[2] / u[0] - u[1] * u[1] / (u[0] * u[0])))
+    return (value, value * g1, value * (g2 + g1 * g1))
+
+
+def _rate_fn(np: Any, name: str, args: list):
+    u = args[0]
+    v = u[0]
+    if name == "atan2":
+        y, x = args
+        r2 = x[0] * x[0] + y[0] * y[0]
+        w = (x[0] * y[1] - y[0] * x[1]) / r2
+        return (np.arctan2(y[0], x[0]), w,
+                (x[0] * y[2] - y[0] * x[2]) / r2 - 2.0 * (x[0] * x[1] + y[0] * y[1]) * w / r2)
+    if name == "sin":
+        return _tf(u, np.sin(v), np.cos(v), -np.sin(v))
+    if name == "cos":
+        return _tf(u, np.cos(v), -np.sin(v), -np.cos(v))
+    if name == "tan":
+        tv = np.tan(v)
+        return _tf(u, tv, 1.0 + tv * tv, 2.0 * tv * (1.0 + tv * tv))
+    if name in ("asin", "acos"):
+        g = 1.0 / np.sqrt(1.0 - v * v)
+        sign = 1.0 if name == "asin" else -1.0
+        f = np.arcsin(v) if name == "asin" else np.arccos(v)
+        return _tf(u, f, sign * g, sign * v * g * g * g)
+    if name == "atan":
+        g = 1.0 / (1.0 + v * v)
+        return _tf(u, np.arctan(v), g, -2.0 * v * g * g)
+    if name == "sqrt":
+        s = np.sqrt(v)
+        return _tf(u, s, 0.5 / s, -0.25 / (s * v))
+    if name == "abs":
+        return _tf(u, np.abs(v), np.sign(v), 0.0)
+    if name == "exp":
+        e = np.exp(v)
+        return _tf(u, e, e, e)
+    if name == "log":
+        return _tf(u, np.log(v), 1.0 / v, -1.0 / (v * v))
+    raise ValueError(f"unknown law function {name!r}")
+
+
+def _rate_interp(np: Any, node: tuple, x):
+    xs = np.asarray(node[2], dtype=float)
+    ys = np.asarray(node[3], dtype=float)
+    value = np.interp(x[0], xs, ys)
+    if xs.size < 2:
+        return (value, 0.0 * x[1], 0.0 * x[2])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slopes = np.diff(ys) / np.diff(xs)
+    i = np.searchsorted(xs, x[0], side="right") - 1  # the segment starting at or before x
+    inside = (i >= 0) & (i < xs.size - 1)
+    m = np.where(inside, slopes[np.clip(i, 0, xs.size - 2)], 0.0)
+    m = np.where(np.isnan(x[0]), np.nan, m)
+    return (value, m * x[1], m * x[2])

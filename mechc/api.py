@@ -164,7 +164,8 @@ class Mechanism:
 
     def simulate(self, steps: int | None = None, duration: float | None = None, *,
                  params: dict | None = None, allow_partial: bool = False,
-                 check_ranges: bool = True, backend: str | None = None):
+                 check_ranges: bool = True, backend: str | None = None,
+                 derivatives: bool = False):
         """Simulate the mechanism's own schedule (or ``steps``/``duration``, in s).
 
         With ``params`` (a dict of param name → a sequence of values, one per design, in the
@@ -177,6 +178,10 @@ class Mechanism:
         ``BackendUnavailable`` without numba) or ``"auto"`` (compiled when it pays); default
         ``$MECHC_BACKEND``, else auto ([performance.md](performance.md)).
 
+        ``derivatives=True`` adds the velocities and accelerations: ``V``, ``A`` of every
+        point and ``Omega``, ``Alpha`` of every body (exact, through the plan; in the length
+        unit and rad per s and per s²; docs/results.md), on the Result or the batch.
+
         Arguments are checked as the CLI checks its flags (TypeError, ValueError); a run
         whose arrays would not fit in memory raises :class:`RunTooLarge` before it starts.
         """
@@ -187,12 +192,13 @@ class Mechanism:
         allow_partial = _flag("allow_partial", allow_partial)
         check_ranges = _flag("check_ranges", check_ranges)
         backend = _backend(backend)
+        derivatives = _flag("derivatives", derivatives)
         plan = self.plan  # a PlanError here is a limitation of mechc: please report it
         if params is not None:
             return simulate_designs(self, params, steps, duration, allow_partial, check_ranges,
-                                    backend)
+                                    backend, derivatives=derivatives)
         return simulate_model(self.model, plan, self.result, steps, duration, allow_partial,
-                              backend=backend)
+                              backend=backend, derivatives=derivatives)
 
 
 def _pick(result: CompileResult, mechanism: str | None) -> Mechanism:

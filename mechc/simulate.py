@@ -50,7 +50,8 @@ def sample_times(steps: int, duration: float) -> np.ndarray:
 _WORKING_BYTES = 8 * 8 + 8 + 2
 
 
-def estimate_bytes(model: Model, plan: Plan | None, steps: int, designs: int = 1) -> dict:
+def estimate_bytes(model: Model, plan: Plan | None, steps: int, designs: int = 1,
+                   derivatives: bool = False) -> dict:
     """The memory a run takes at its peak, by what it holds (bytes): the positions (the
     runtime's array and the NaN-filled copy a run with failing samples makes), the drive values
     (the runtime's and the Result's, which adds the times), the wheel angles, the bodies'
@@ -62,6 +63,8 @@ def estimate_bytes(model: Model, plan: Plan | None, steps: int, designs: int = 1
     per = {"positions": 2 * n * 2 * 8, "drive values": (2 * a + 1) * 8,
            "wheel angles": 2 * w * 8 + (len(model.bodies) * 8 if rolling else 0),
            "working arrays": _WORKING_BYTES}
+    if derivatives:  # V, A; Omega, Alpha; the jets of every point while the plan is walked
+        per["derivatives"] = 2 * n * 2 * 8 + 2 * len(model.bodies) * 8 + 3 * n * 2 * 8
     k = steps * designs
     out = {name: b * k for name, b in per.items()}
     out["total"] = sum(out.values())
@@ -111,13 +114,13 @@ def _size(b: float) -> str:
 
 
 def check_size(model: Model, plan: Plan | None, result: CompileResult, steps: int,
-               designs: int = 1) -> None:
+               designs: int = 1, derivatives: bool = False) -> None:
     """Refuse a run over MAX_STEPS samples (as the file's `steps` is refused), and one whose
     arrays would not fit in the memory available, with RunTooLarge (M0610), before anything
     is allocated."""
     if steps > MAX_STEPS:
         raise ValueError(f"steps {steps:,} is more than mechc runs at once ({MAX_STEPS:,})")
-    need = estimate_bytes(model, plan, steps, designs)
+    need = estimate_bytes(model, plan, steps, designs, derivatives)
     avail = available_memory()
     if avail is None or need["total"] <= avail:
         return
@@ -178,10 +181,11 @@ def _wheel_angles(model: Model, P: np.ndarray, TH: np.ndarray | None = None) -> 
 
 def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
                    duration: float, allow_partial: bool = False, progress=None,
-                   backend: str | None = None) -> Result:
+                   backend: str | None = None, derivatives: bool = False) -> Result:
     """Run one design; raise SimulationError at the first sample that cannot be assembled, and
-    RunTooLarge (before running) when the run would not fit in memory."""
-    check_size(model, plan, result, steps)
+    RunTooLarge (before running) when the run would not fit in memory. ``derivatives``: add
+    V, A, Omega and Alpha (runtime/derivatives.py) to the Result."""
+    check_size(model, plan, result, steps, derivatives=derivatives)
     times = sample_times(steps, duration)
     out = run_plan(plan, times, progress=progress, stop_on_failure=not allow_partial,
                    backend=backend)
@@ -195,7 +199,27 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
     coarse = coarse_wheels(model, res.wheel_angles, steps, out.Phi[0])
     if coarse:
         raise SimulationError(result, coarse)
+    if derivatives:
+        rates = _rates(plan, out, times)
+        res.V, res.A, res.Omega, res.Alpha = (rates.V[0], rates.A[0], rates.Omega[0],
+                                              rates.Alpha[0])
+        res.body_names = rates.body_names
     return res
+
+
+def _rates(plan: Plan, out, times: np.ndarray, C: np.ndarray | None = None, laws=None,
+           unknown: np.ndarray | None = None):
+    """The run's derivatives (runtime/derivatives.py) from its positions, whichever backend
+    made them; ``laws`` per design (default: the plan's); ``unknown``: the (D,) designs whose
+    laws are not known, NaN."""
+    from .runtime.derivatives import derivatives
+
+    rates = derivatives(plan, out.P, plan.constants if C is None else C, times, laws, out.TH,
+                        out.valid, Phi=out.Phi)
+    if unknown is not None and unknown.any():
+        for arr in (rates.V, rates.A, rates.Omega, rates.Alpha):
+            arr[unknown] = np.nan
+    return rates
 
 
 def _drawing(model: Model) -> dict:
@@ -314,7 +338,7 @@ class SlowBatchWarning(UserWarning):
 
 def simulate_designs(mech, params: dict, steps: int, duration: float,
                      allow_partial: bool = False, check_ranges: bool = True,
-                     backend: str | None = None) -> DesignResults:
+                     backend: str | None = None, derivatives: bool = False) -> DesignResults:
     """Run many designs of one topology through one plan: the params override the file's
     (values in the mechanism's units), one design per index. Every design gets the model
     checks of a single run (``check_model``); a design that fails them, or whose sketch has no
@@ -328,12 +352,12 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
 
     values = design_values(mech, params, check_ranges)
     D = len(next(iter(values.values())))
-    check_size(mech.model, mech.plan, mech.result, steps, D)
+    check_size(mech.model, mech.plan, mech.result, steps, D, derivatives)
     unit, ast_mech = mech.result.session.source_of(mech.model)
     try:
         with np.errstate(all="ignore"):  # a design without a sketch is reported, not warned
             return _designs_at_once(mech, values, steps, duration, allow_partial, unit,
-                                    ast_mech, backend)
+                                    ast_mech, backend, derivatives)
     except NotVectorizable as exc:
         reason = str(exc) or type(exc).__name__
     import warnings
@@ -342,7 +366,8 @@ def simulate_designs(mech, params: dict, steps: int, duration: float,
                   f"not at once: the batch evaluator does not handle {reason}",
                   SlowBatchWarning, stacklevel=3)
     with np.errstate(all="ignore"):
-        res = _designs_one_by_one(mech, values, steps, duration, allow_partial, backend)
+        res = _designs_one_by_one(mech, values, steps, duration, allow_partial, backend,
+                                  derivatives)
     res.path, res.metadata["path_reason"] = "one-by-one", reason
     return res
 
@@ -444,7 +469,7 @@ def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bo
 
 
 def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mech,
-                     backend=None):
+                     backend=None, derivatives=False):
     """Evaluate every design's sketch with numpy in one pass, then run them as one batch."""
     from .compiler.designs import evaluate_designs
     from .compiler.plan import Geometry
@@ -499,7 +524,52 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     if out.failures and not allow_partial:
         _raise_failure(mech, plan, out, times, values, set(reasons), ds=ds)
     whole = ds.phi.base if out.Phi is phi else None  # the times and the drives, as made
-    return _batch(mech.model, out, times, values, xy, ds.radii, rejected, whole)
+    res = _batch(mech.model, out, times, values, xy, ds.radii, rejected, whole)
+    if derivatives:
+        laws, unknown = _design_laws(mech, values, out.Phi, times)
+        _add_rates(res, _rates(plan, out, times, C, laws, unknown))
+    return res
+
+
+def _add_rates(res: DesignResults, rates) -> None:
+    res.V, res.A, res.Omega, res.Alpha = rates.V, rates.A, rates.Omega, rates.Alpha
+    res.body_names = rates.body_names
+
+
+def _design_laws(mech, values, phi: np.ndarray, times: np.ndarray):
+    """Each design's drive laws for its derivatives, and the (D,) designs whose laws are not
+    known: the batch evaluator gives drive values, not laws. A design whose values differ
+    from the plan's laws by a constant (a sketch's other initial angle) has the plan's rates;
+    another (a param in its schedule) is resolved by the compiler for its laws. None when
+    every design has the plan's."""
+    from .compiler.law import evaluate_law
+
+    plan = mech.plan
+    D = phi.shape[0]
+    unknown = np.zeros(D, dtype=bool)
+    if not plan.laws:
+        return None, unknown
+    base = np.stack([np.broadcast_to(np.asarray(evaluate_law(law.expr, times), float),
+                                     times.shape) for law in plan.laws])  # (drives, S)
+    with np.errstate(all="ignore"):
+        diff = phi - base[None]
+        spread = np.nanmax(diff, axis=2, initial=-np.inf) - np.nanmin(diff, axis=2,
+                                                                          initial=np.inf)
+        scale = 1.0 + np.abs(base).max(axis=1, initial=0.0)
+        same = ((spread <= 1e-9 * scale[None]) | ~np.isfinite(diff).any(axis=2)).all(axis=1)
+    if same.all():
+        return None, unknown
+    laws = []
+    for d in range(D):
+        if same[d]:
+            laws.append(plan.laws)
+            continue
+        try:
+            laws.append(tuple(dr.law for dr in _design_model(mech, values, d).drives))
+        except Exception:  # (its drives cannot be resolved alone: no rates, NaN)
+            laws.append(plan.laws)
+            unknown[d] = True
+    return laws, unknown
 
 
 def _raise_failure(mech, plan, out, times, values, skip, models=None, ds=None) -> None:
@@ -557,7 +627,7 @@ def _another_plan(mech) -> Diagnostic:
 
 
 def _designs_one_by_one(mech, values, steps, duration, allow_partial,
-                        backend=None) -> DesignResults:
+                        backend=None, derivatives=False) -> DesignResults:
     """The slow path: resolve each design with the compiler (its model checks included), then
     run them as one batch; a design the compiler rejects, or that needs another plan, is
     rejected with the compiler's diagnostic."""
@@ -595,4 +665,8 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial,
         _raise_failure(mech, plan, out, times, values, set(reasons), models)
     sketches = np.stack([np.array([(p.x, p.y) for p in m.points]) for m in models])
     radii = np.array([[w.radius for w in m.wheels] for m in models]).reshape(D, -1)
-    return _batch(mech.model, out, times, values, sketches, radii, rejected)
+    res = _batch(mech.model, out, times, values, sketches, radii, rejected)
+    if derivatives:
+        _add_rates(res, _rates(plan, out, times, np.array(consts),
+                               [tuple(dr.law for dr in m.drives) for m in models]))
+    return res

@@ -135,6 +135,15 @@ class Result:
     #: the run's warnings (the compiler's M06xx diagnostics, such as slot overruns), set by
     #: mechc/simulate.py; kept in memory only, not written to the result file
     warnings: list = field(default_factory=list, repr=False, compare=False)
+    #: velocities and accelerations (``simulate(derivatives=True)``, ``mechc run
+    #: --derivatives``), else None: ``V``, ``A`` (samples, points, 2) in the length unit per s
+    #: (per s²); ``Omega``, ``Alpha`` (samples, bodies) in rad/s (rad/s²) of the bodies
+    #: ``body_names`` (docs/results.md)
+    V: np.ndarray | None = field(default=None, repr=False, compare=False)
+    A: np.ndarray | None = field(default=None, repr=False, compare=False)
+    Omega: np.ndarray | None = field(default=None, repr=False, compare=False)
+    Alpha: np.ndarray | None = field(default=None, repr=False, compare=False)
+    body_names: tuple[str, ...] = field(default=(), compare=False)
 
     @property
     def times(self) -> np.ndarray:
@@ -172,7 +181,8 @@ class Result:
                 "Phi": self.Phi, "drive_names": np.array(self.drive_names, dtype=str),
                 "wheel_angles": self.wheel_angles,
                 "wheel_names": np.array(self.wheel_names, dtype=str), **self.structure,
-                "valid": self.valid, "metadata": np.array(json.dumps(self.metadata))}
+                "valid": self.valid, "metadata": np.array(json.dumps(self.metadata)),
+                **_derivative_arrays(self)}
 
     def save(self, path: str | Path, compress: bool = False, *,
              progress: Progress | None = None, sync: bool = False) -> Path:
@@ -231,6 +241,12 @@ class DesignResults:
     #: how the designs were computed: "vectorised" (every sketch at once, with numpy) or
     #: "one-by-one" (the compiler per design; ``metadata["path_reason"]`` says why)
     path: str = "vectorised"
+    #: as Result's, with a leading design axis (None when not computed)
+    V: np.ndarray | None = field(default=None, repr=False, compare=False)
+    A: np.ndarray | None = field(default=None, repr=False, compare=False)
+    Omega: np.ndarray | None = field(default=None, repr=False, compare=False)
+    Alpha: np.ndarray | None = field(default=None, repr=False, compare=False)
+    body_names: tuple[str, ...] = field(default=(), compare=False)
 
     def __len__(self) -> int:
         return self.P.shape[0]
@@ -269,8 +285,11 @@ class DesignResults:
         structure = {k: (v[d] if k == "D" else v) for k, v in self.structure.items()}
         meta = dict(self.metadata, design=d,
                     params={k: float(v[d]) for k, v in self.params.items()})
+        rates = {k: (None if getattr(self, k) is None else getattr(self, k)[d])
+                 for k in _RATES}
         return Result(self.P[d], self.Phi[d], self.valid[d], self.point_names,
-                      self.drive_names, self.wheel_angles[d], self.wheel_names, structure, meta)
+                      self.drive_names, self.wheel_angles[d], self.wheel_names, structure, meta,
+                      body_names=self.body_names, **rates)
 
     def __getitem__(self, d: int) -> Result:
         return self.design(d)
@@ -303,7 +322,7 @@ class DesignResults:
                   "valid": self.valid, "param_names": np.array(names, dtype=str),
                   "params": np.stack([self.params[n] for n in names], axis=1)
                   if names else np.zeros((len(self), 0)),
-                  "metadata": np.array(json.dumps(self.metadata))}
+                  "metadata": np.array(json.dumps(self.metadata)), **_derivative_arrays(self)}
         _save_npz(path, arrays, compress, progress, sync)
         return path
 
@@ -315,6 +334,16 @@ class DesignResults:
 RESULT_FORMAT = 1
 
 _NAMES = ("point_names", "drive_names", "wheel_names")
+#: the derivative arrays: in a file only when they were computed (with ``body_names``)
+_RATES = ("V", "A", "Omega", "Alpha")
+
+
+def _derivative_arrays(r) -> dict[str, np.ndarray]:
+    """The derivative arrays of a Result or DesignResults for its file (none when absent)."""
+    if r.V is None:
+        return {}
+    return {"V": r.V, "A": r.A, "Omega": r.Omega, "Alpha": r.Alpha,
+            "body_names": np.array(r.body_names, dtype=str)}
 _REQUIRED = ("P", "Phi", "valid", "wheel_angles", "metadata", *_NAMES)
 
 
@@ -385,15 +414,44 @@ def read_result(path: str | Path) -> Result | DesignResults:
                      len(names["wheel_names"]), len(names["point_names"]))
     if misfit:
         raise ResultFileError(path, f"mechc did not write it (its {misfit})")
+    rates = _read_rates(path, arrays, P.shape[:-2], len(names["point_names"]))
     common = (P, arrays["Phi"], arrays["valid"], names["point_names"], names["drive_names"],
               arrays["wheel_angles"], names["wheel_names"])
     if not batch:
-        return Result(*common, structure, meta)
+        return Result(*common, structure, meta, **rates)
     pnames = [str(x) for x in arrays["param_names"].tolist()]
     table = arrays.get("params", np.zeros((P.shape[0], 0)))
     params = {n: table[:, i] for i, n in enumerate(pnames)}
     return DesignResults(*common, params, structure, meta,
-                         path="one-by-one" if "path_reason" in meta else "vectorised")
+                         path="one-by-one" if "path_reason" in meta else "vectorised", **rates)
+
+
+def _read_rates(path, arrays: dict[str, np.ndarray], lead: tuple[int, ...],
+                points: int) -> dict:
+    """The derivative arrays of a file (none in a file written without them), checked
+    against its `P` and its `body_names`."""
+    present = [k for k in (*_RATES, "body_names") if k in arrays]
+    if not present:
+        return {}
+    if len(present) < len(_RATES) + 1:
+        missing = ", ".join(f"`{k}`" for k in (*_RATES, "body_names") if k not in arrays)
+        raise ResultFileError(path, f"mechc did not write it (it has {present[0]} but no "
+                                    f"{missing})")
+    bn = arrays["body_names"]
+    if bn.ndim != 1 or bn.dtype.kind != "U":
+        raise ResultFileError(path, "mechc did not write it (its `body_names` is not a list "
+                                    "of names)")
+    bodies = tuple(str(x) for x in bn.tolist())
+    want = {"V": (*lead, points, 2), "A": (*lead, points, 2), "Omega": (*lead, len(bodies)),
+            "Alpha": (*lead, len(bodies))}
+    for k, shape in want.items():
+        a = arrays[k]
+        if a.shape != shape or a.dtype.kind != "f":
+            raise ResultFileError(path, f"mechc did not write it (its `{k}` has shape "
+                                        f"{a.shape}, {a.dtype}, not shape {shape} as its `P` "
+                                        f"and names say)")
+    return {"V": arrays["V"], "A": arrays["A"], "Omega": arrays["Omega"],
+            "Alpha": arrays["Alpha"], "body_names": bodies}
 
 
 def _misfit(arrays: dict[str, np.ndarray], lead: tuple[int, ...], drives: int, wheels: int,
@@ -454,6 +512,9 @@ def _rows(r) -> list[tuple[str, str]]:
     if r.wheel_names:
         rows.append(("wheels", f"{len(r.wheel_names)} (angles in rad): "
                                f"{_names(r.wheel_names)}"))
+    if r.V is not None:
+        rows.append(("derivatives", f"V, A of every point ({unit}/s, {unit}/s²); Omega, "
+                                    f"Alpha of {len(r.body_names)} bodies (rad/s, rad/s²)"))
     return rows
 
 
@@ -496,6 +557,13 @@ def _dataset(r):
             "Phi": (lead + ("drive", "time"), phi,
                     {"units": f"rad (rotary drives) or {unit} (linear drives)"}),
             "wheel_angles": (lead + ("time", "wheel"), r.wheel_angles, {"units": "rad"})}
+    if r.V is not None:
+        coords["body"] = np.array(r.body_names, dtype=str)
+        data.update({
+            "V": (lead + ("time", "point", "xy"), r.V, {"units": f"{unit}/s"}),
+            "A": (lead + ("time", "point", "xy"), r.A, {"units": f"{unit}/s^2"}),
+            "Omega": (lead + ("time", "body"), r.Omega, {"units": "rad/s"}),
+            "Alpha": (lead + ("time", "body"), r.Alpha, {"units": "rad/s^2"})})
     attrs = {k: meta[k] for k in ("mechanism", "source", "length_unit", "steps")
              if isinstance(meta.get(k), (str, int, float))}
     attrs["mechc_version"] = str(meta.get("mechc_version", "unknown"))

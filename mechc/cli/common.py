@@ -502,7 +502,8 @@ def simulate_or_report(args: argparse.Namespace, result: CompileResult, model: M
     bar = LazyProgress(f"simulating `{model.name}`", enabled=sys.stderr.isatty())
     try:
         res = simulate_model(model, plan, result, steps, duration, args.allow_partial,
-                             progress=bar.update, backend=getattr(args, "backend", None))
+                             progress=bar.update, backend=getattr(args, "backend", None),
+                             derivatives=getattr(args, "derivatives", False))
     except RunTooLarge as exc:  # M0610, refused before anything was allocated
         print_diagnostics(exc.diagnostics, result.sources, sys.stderr, color=color)
         return None

@@ -46,6 +46,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         epilog="examples:\n  mechc run examples/fourbar.mech -o fourbar.npz\n"
                "  mechc run examples/jansen_leg.mech --steps 3600 --duration 2 -o leg.npz\n"
                "  mechc run examples/fourbar.mech --format csv        fourbar.csv, here\n"
+               "  mechc run examples/fourbar.mech --derivatives       with V, A, Omega, Alpha\n"
                "  mechc run examples/slider_crank.mech --param l=23mm --allow-partial "
                "-o partial.npz\n"
                "  mechc run - -o out.npz < examples/fourbar.mech       from standard input\n"
@@ -66,6 +67,10 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("npz", "csv"), default=None,
                    help="npz: every array (docs/results.md); csv: a tidy CSV (time, point, x, "
                         "y) instead (default: from the suffix of -o, else npz)")
+    p.add_argument("--derivatives", action="store_true",
+                   help="also write the velocities and accelerations: V, A of every point, "
+                        "Omega, Alpha of every body, body_names (exact, through the plan; "
+                        "docs/results.md)")
     p.add_argument("--compress", action="store_true",
                    help="deflate the .npz (about half the size, many times slower to write)")
     add_color_option(p)
@@ -87,6 +92,9 @@ def run(args: argparse.Namespace) -> int:
     if args.compress and form == "csv":
         return usage("--compress deflates an .npz; a CSV is plain text: leave --compress out, "
                      "or write an .npz")
+    if args.derivatives and form == "csv":
+        return usage("--derivatives adds arrays to the .npz; the CSV holds positions only: "
+                     "write an .npz, or leave --derivatives out")
     got = run_setup(args, out)
     if isinstance(got, int):
         return got
@@ -177,7 +185,8 @@ def _run_table(model: Model, plan: Plan, res: Result, elapsed: float,
     valid = int(res.valid.sum())
     span = res.times[-1] + (res.times[1] - res.times[0] if s > 1 else 0)
     table.add_row("samples", f"{s} over {span:g} s ({valid} assembled)")
-    table.add_row("points", str(res.P.shape[1]))
+    table.add_row("points", str(res.P.shape[1]) + (
+        " (with velocities and accelerations)" if res.V is not None else ""))
     table.add_row("plan", f"{len(plan.steps)} steps, {len(plan.steps) - len(numeric)} closed "
                   f"form" + (f", {len(numeric)} numeric" if numeric else ""))
     rate = s / elapsed if elapsed > 0 else float("inf")
