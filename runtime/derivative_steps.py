@@ -17,7 +17,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..compiler.steps import Step, StepKind
-from .jets import Jet, atan2, cos, sin, sqrt
+from .jets import Jet, atan2, cos_sin, sqrt
 
 __all__ = ["KERNELS", "Frame"]
 
@@ -74,7 +74,7 @@ def _put_local(f: Frame, step: Step, ex, ey) -> None:
 def place(step: Step, f: Frame) -> None:
     if step.points[1] < 0:  # turned by the angle state
         th = f.angles[step.bodies[0]]
-        _put_local(f, step, cos(th), sin(th))
+        _put_local(f, step, *cos_sin(th))
         return
     _put_local(f, step, *_dir(f, step.points[1], step.points[2]))
 
@@ -89,7 +89,8 @@ def polar(step: Step, f: Frame) -> None:
         phi = phi + atan2(iy - jy, ix - jx)
     r = f.const(step.consts[0])
     jx, jy = f.point(j)
-    f.put(t, jx + r * cos(phi), jy + r * sin(phi))
+    cphi, sphi = cos_sin(phi)
+    f.put(t, jx + r * cphi, jy + r * sphi)
 
 
 def slide(step: Step, f: Frame) -> None:
@@ -169,7 +170,7 @@ def slot_turn(step: Step, f: Frame) -> None:
     lam = br * sqrt(vx * vx + vy * vy - (fx * fx + fy * fy))
     wx, wy = fx + lam * dx, fy + lam * dy
     th = atan2(vy, vx) - atan2(wy, wx)
-    c, s = cos(th), sin(th)
+    c, s = cos_sin(th)
     for n, t in enumerate(targets):
         u, v = f.const(step.consts[5 + 2 * n]), f.const(step.consts[6 + 2 * n])
         f.put(t, kx + c * u - s * v, ky + s * u + c * v)
@@ -211,7 +212,7 @@ def _cluster_shape(step: Step, f: Frame, head: int):
     for n in range(len(entries) // 3):
         p, parent, j = entries[3 * n:3 * n + 3]
         wx, wy = f.const(k0[base + 2 * n]), f.const(k0[base + 2 * n + 1])
-        cs, sn = cos(turns[j]), sin(turns[j])
+        cs, sn = cos_sin(turns[j])
         vx[p] = vx[parent] + cs * wx - sn * wy
         vy[p] = vy[parent] + sn * wx + cs * wy
     return turns, vx, vy
@@ -221,7 +222,7 @@ def _cluster_place(step: Step, f: Frame, head: int, turns, vx, vy, qx: Jet, qy: 
     O, Q = step.points[0], step.points[head - 1]
     ox, oy = f.point(O)
     th = atan2(qy - oy, qx - ox) - atan2(vy[Q], vx[Q])
-    c, s = cos(th), sin(th)
+    c, s = cos_sin(th)
     entries = step.points[head:]
     for n in range(len(entries) // 3):
         p = entries[3 * n]

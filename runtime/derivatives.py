@@ -96,7 +96,7 @@ def derivatives(plan: Plan, P: np.ndarray, C, times: np.ndarray,
 def _derivatives(plan: Plan, P: np.ndarray, C: np.ndarray, phi: list[Jet],
                  TH: np.ndarray | None, valid: np.ndarray | None) -> Derivatives:
     D, S, n = P.shape[0], P.shape[1], P.shape[2]
-    X = P.transpose(2, 3, 0, 1)  # (n, 2, D, S)
+    X = np.ascontiguousarray(P.transpose(2, 3, 0, 1))  # (n, 2, D, S): each plane contiguous
     f = Frame(C, phi, X, TH)
     zero = np.zeros((D, S))
     for g in plan.ground_points:

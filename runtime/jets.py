@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Jet", "atan2", "cos", "sin", "sqrt"]
+__all__ = ["Jet", "atan2", "cos", "cos_sin", "sin", "sqrt"]
 
 
 def _d(x: Any) -> tuple[Any, Any, Any]:
@@ -58,18 +58,19 @@ class Jet:
         return self
 
     def __add__(self, o: Any) -> Jet:
-        v, d, a = _d(o)
-        return Jet(self.v + v, self.d + d, self.a + a)
+        if not isinstance(o, Jet):  # a constant moves the value only
+            return Jet(self.v + o, self.d, self.a)
+        return Jet(self.v + o.v, self.d + o.d, self.a + o.a)
 
     __radd__ = __add__
 
     def __sub__(self, o: Any) -> Jet:
-        v, d, a = _d(o)
-        return Jet(self.v - v, self.d - d, self.a - a)
+        if not isinstance(o, Jet):
+            return Jet(self.v - o, self.d, self.a)
+        return Jet(self.v - o.v, self.d - o.d, self.a - o.a)
 
     def __rsub__(self, o: Any) -> Jet:
-        v, d, a = _d(o)
-        return Jet(v - self.v, d - self.d, a - self.a)
+        return Jet(o - self.v, -self.d, -self.a)
 
     def __mul__(self, o: Any) -> Jet:
         return _mul(self, o)
@@ -115,14 +116,23 @@ class Jet:
 
 
 def _mul(u: Any, w: Any) -> Jet:
-    uv, ud, ua = _d(u)
-    wv, wd, wa = _d(w)
+    if not isinstance(w, Jet):  # a constant factor (the common case: a dimension)
+        if not isinstance(u, Jet):
+            return Jet(u * w)
+        return Jet(u.v * w, u.d * w, u.a * w)
+    if not isinstance(u, Jet):
+        return Jet(u * w.v, u * w.d, u * w.a)
+    uv, ud, ua = u.v, u.d, u.a
+    wv, wd, wa = w.v, w.d, w.a
     return Jet(uv * wv, ud * wv + uv * wd, ua * wv + 2.0 * ud * wd + uv * wa)
 
 
 def _div(u: Any, w: Any) -> Jet:
+    if not isinstance(w, Jet):
+        uv, ud, ua = _d(u)
+        return Jet(uv / w, ud / w, ua / w)
     uv, ud, ua = _d(u)
-    wv, wd, wa = _d(w)
+    wv, wd, wa = w.v, w.d, w.a
     q = uv / wv
     qd = (ud - q * wd) / wv
     return Jet(q, qd, (ua - 2.0 * qd * wd - q * wa) / wv)
@@ -204,3 +214,11 @@ def cos(u: Any) -> Jet:
 
 def atan2(y: Any, x: Any) -> Jet:
     return _arctan2(y, x)
+
+
+def cos_sin(u: Any) -> tuple[Jet, Jet]:
+    """cos u and sin u, their trigonometry once."""
+    v, d, a = _d(u)
+    s, c = np.sin(v), np.cos(v)
+    dd = d * d
+    return Jet(c, -s * d, -c * dd - s * a), Jet(s, c * d, -s * dd + c * a)

@@ -1,0 +1,86 @@
+"""The cost of velocities and accelerations: positions + derivatives against positions alone.
+
+    python3 bench/derivatives.py            # every mechanism, 3 600 samples
+    python3 bench/derivatives.py --quick    # 360 samples, fewer pairs (a smoke run)
+
+For each of fourbar, jansen_leg, class3_triad (a numeric block), wheel_linkage_2 (a CLUSTER
+with rolling pairs) and planetary (ROLL, EPICYCLIC): the whole API call
+``Mechanism.simulate(steps=S)`` against ``simulate(steps=S, derivatives=True)``, and the
+runtime alone (``run_plan``) against ``run_plan`` + ``runtime.derivatives.derivatives``, on the
+numpy backend; runs paired (A, B, A, B, ...), each figure the median of the ratios B/A. The
+ratio is what derivatives cost on top of positions (1.0: nothing).
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+NAMES = ("fourbar", "jansen_leg", "class3_triad", "wheel_linkage_2", "planetary")
+
+
+def _time(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def _paired(a, b, pairs: int) -> tuple[float, float, float]:
+    """Median time of a, of b, and the median of the ratios b/a over runs paired a, b, a, b."""
+    ta, tb, ratios = [], [], []
+    for _ in range(pairs):
+        x, y = _time(a), _time(b)
+        ta.append(x)
+        tb.append(y)
+        ratios.append(y / x)
+    return statistics.median(ta), statistics.median(tb), statistics.median(ratios)
+
+
+def main(argv: list[str]) -> None:
+    import mechc
+    from mechc.runtime.derivatives import derivatives
+    from mechc.runtime.execute import run_plan
+    from mechc.simulate import sample_times
+
+    quick = "--quick" in argv
+    steps = 360 if quick else 3600
+    pairs = 5 if quick else 15
+    print(f"derivatives: {steps} samples, numpy backend, median of {pairs} paired ratios\n")
+    print("| mechanism | API positions | API + derivatives | ratio | runtime positions "
+          "| runtime + derivatives | ratio |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for name in NAMES:
+        mech = mechc.load(ROOT / "examples" / f"{name}.mech")
+        plan = mech.plan
+        times = sample_times(steps, mech.model.duration)
+        C = np.asarray(plan.constants)
+
+        def api_plain():
+            mech.simulate(steps=steps, backend="numpy")
+
+        def api_rates():
+            mech.simulate(steps=steps, backend="numpy", derivatives=True)
+
+        def run_plain():
+            run_plan(plan, times, backend="numpy")
+
+        def run_rates():
+            out = run_plan(plan, times, backend="numpy")
+            derivatives(plan, out.P, C, times, TH=out.TH, valid=out.valid, Phi=out.Phi)
+
+        api_rates()  # warm up (imports, caches)
+        a0, a1, ar = _paired(api_plain, api_rates, pairs)
+        r0, r1, rr = _paired(run_plain, run_rates, pairs)
+        print(f"| {name} | {a0 * 1e3:.1f} ms | {a1 * 1e3:.1f} ms | {ar:.2f}× "
+              f"| {r0 * 1e3:.1f} ms | {r1 * 1e3:.1f} ms | {rr:.2f}× |")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
