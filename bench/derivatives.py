@@ -44,11 +44,6 @@ def _paired(a, b, pairs: int) -> tuple[float, float, float]:
 
 
 def main(argv: list[str]) -> None:
-    import mechc
-    from mechc.runtime.derivatives import derivatives
-    from mechc.runtime.execute import run_plan
-    from mechc.simulate import sample_times
-
     quick = "--quick" in argv
     steps = 360 if quick else 3600
     pairs = 5 if quick else 15
@@ -57,30 +52,38 @@ def main(argv: list[str]) -> None:
           "| runtime + derivatives | ratio |")
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     for name in NAMES:
-        mech = mechc.load(ROOT / "examples" / f"{name}.mech")
-        plan = mech.plan
-        times = sample_times(steps, mech.model.duration)
-        C = np.asarray(plan.constants)
+        print(_row(name, steps, pairs))
 
-        def api_plain():
-            mech.simulate(steps=steps, backend="numpy")
 
-        def api_rates():
-            mech.simulate(steps=steps, backend="numpy", derivatives=True)
+def _row(name: str, steps: int, pairs: int) -> str:
+    import mechc
+    from mechc.runtime.derivatives import derivatives
+    from mechc.runtime.execute import run_plan
+    from mechc.simulate import sample_times
 
-        def run_plain():
-            run_plan(plan, times, backend="numpy")
+    mech = mechc.load(ROOT / "examples" / f"{name}.mech")
+    plan = mech.plan
+    times = sample_times(steps, mech.model.duration)
+    C = np.asarray(plan.constants)
 
-        def run_rates():
-            out = run_plan(plan, times, backend="numpy")
-            derivatives(plan, out.P, C, times, TH=out.TH, valid=out.valid, Phi=out.Phi)
+    def api_plain():
+        mech.simulate(steps=steps, backend="numpy")
 
-        api_rates()  # warm up (imports, caches)
-        a0, a1, ar = _paired(api_plain, api_rates, pairs)
-        r0, r1, rr = _paired(run_plain, run_rates, pairs)
-        print(f"| {name} | {a0 * 1e3:.1f} ms | {a1 * 1e3:.1f} ms | {ar:.2f}× "
-              f"| {r0 * 1e3:.1f} ms | {r1 * 1e3:.1f} ms | {rr:.2f}× |")
+    def api_rates():
+        mech.simulate(steps=steps, backend="numpy", derivatives=True)
 
+    def run_plain():
+        run_plan(plan, times, backend="numpy")
+
+    def run_rates():
+        out = run_plan(plan, times, backend="numpy")
+        derivatives(plan, out.P, C, times, TH=out.TH, valid=out.valid, Phi=out.Phi)
+
+    api_rates()  # warm up (imports, caches)
+    a0, a1, ar = _paired(api_plain, api_rates, pairs)
+    r0, r1, rr = _paired(run_plain, run_rates, pairs)
+    return (f"| {name} | {a0 * 1e3:.1f} ms | {a1 * 1e3:.1f} ms | {ar:.2f}× "
+            f"| {r0 * 1e3:.1f} ms | {r1 * 1e3:.1f} ms | {rr:.2f}× |")
 
 if __name__ == "__main__":
     main(sys.argv[1:])

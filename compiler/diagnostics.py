@@ -266,6 +266,9 @@ CODES: dict[str, CodeInfo] = _codes(
                                         "to place it"),
     ("M0610", "RunTooLarge", "a run whose arrays would not fit in the memory available"),
     ("M0611", "StartTooFar", "a drive whose first sample is too many turns from its sketch"),
+    ("M0620", "RatesUnbounded", "velocities or accelerations that are not finite at a sample "
+                                "that assembled (a warning: a singular pose, or a schedule "
+                                "without a derivative there)"),
     ("M0670", "AnalysisCrashed", "the language server's analysis of a file failed (a bug in "
                                  "mechc, shown in the editor)"),
     ("M0680", "DatasetMismatch", "`mechc sample`'s OUT holds another run's dataset, or is "

@@ -546,6 +546,17 @@ the drive are counted with their whole turns and numeric blocks keep their assem
 schedule that starts so many turns from the sketch that those steps would be more than a
 quarter turn each cannot be followed; mechc refuses it rather than guess the turns. Start the
 schedule near the sketch (`angle = initial + ...`), or take more samples."""),
+    "M0620": (None, """
+A warning of `mechc run --derivatives` (and `simulate(derivatives=True)`, in `Result.warnings`):
+at some samples that assembled, a velocity or an acceleration is not a finite number. Either a
+drive's schedule has no derivative there (`sqrt(t)` at t = 0, `abs` and `interp` corners are
+fine: they have one-sided slopes), or the mechanism passes a singular pose: a dyad whose two
+links are in line (the circles touch), a slot turned tangent to its pin's circle, a numeric
+block whose Jacobian is singular. At such a pose the velocity of the joint is unbounded, so the
+file holds inf or NaN there rather than a finite guess. The message names the first sample,
+the points and bodies affected and, for a schedule, the drive. Keep the schedule away from the
+pose (or use a schedule with a derivative there); the positions are not affected and the exit
+status stays 0."""),
     # ---- M07xx animation
     "M0670": (None, """
 Shown only by the language server (`mechc lsp`, docs/editors.md): compiling the file in the

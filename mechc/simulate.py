@@ -204,7 +204,58 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
         res.V, res.A, res.Omega, res.Alpha = (rates.V[0], rates.A[0], rates.Omega[0],
                                               rates.Alpha[0])
         res.body_names = rates.body_names
+        res.warnings.extend(unbounded_rates(model, res))
     return res
+
+
+def unbounded_rates(model: Model, res: Result) -> list[Diagnostic]:
+    """M0620 (a warning): the samples that assembled where a velocity or an acceleration is
+    not finite, with the first one's drives (a schedule without a derivative there) or
+    points and bodies (a singular pose)."""
+    from .compiler.diagnostics import Severity
+    from .compiler.law import law_rates
+    from .compiler.values import fmt
+
+    assert res.V is not None and res.A is not None and res.Omega is not None \
+        and res.Alpha is not None
+    with np.errstate(all="ignore"):
+        bad = res.valid & ~(np.isfinite(res.V).all(axis=(1, 2)) & np.isfinite(res.A).all(
+            axis=(1, 2)) & np.isfinite(res.Omega).all(axis=1) & np.isfinite(res.Alpha).all(axis=1))
+    if not bad.any():
+        return []
+    k = int(np.argmax(bad))
+    t = float(res.times[k])
+    when = f"at t = {fmt(t)} s (sample {k})"
+    count = f"at {int(bad.sum())} of {int(res.valid.sum())} samples that assembled"
+    for dr in model.drives:
+        with np.errstate(all="ignore"):
+            _, d1, d2 = law_rates(dr.law.expr, np.array([t]))
+        if not (np.isfinite(d1).all() and np.isfinite(d2).all()):
+            return [Diagnostic(
+                "M0620", f"drive `{dr.name}`'s schedule has no derivative {when}: the "
+                         "velocities and accelerations are not finite there", dr.origin,
+                "no rate at this time", Severity.WARNING,
+                (f"not finite {count}",),
+                "give the schedule a derivative at every sample (start it past the point "
+                "where it has none); the positions are not affected")]
+    points = [i for i in range(len(model.points))
+              if not (np.isfinite(res.V[k, i]).all() and np.isfinite(res.A[k, i]).all())]
+    bodies = [n for j, n in enumerate(res.body_names)
+              if not (np.isfinite(res.Omega[k, j]) and np.isfinite(res.Alpha[k, j]))]
+    what = ", ".join(f"`{model.points[i].name}`" for i in points[:6]) + (
+        ", …" if len(points) > 6 else "")
+    span = model.points[points[0]].origin if points else model.origin
+    notes = [f"not finite {count}"]
+    if bodies:
+        notes.append("the bodies: " + ", ".join(f"`{n}`" for n in bodies[:6])
+                     + (", …" if len(bodies) > 6 else ""))
+    return [Diagnostic(
+        "M0620", f"the velocities are unbounded {when}: a singular pose"
+                 + (f" (the velocity of {what} has no finite value)" if points else ""),
+        span, "singular here", Severity.WARNING, tuple(notes),
+        "a dyad with its links in line, a slot tangent to its pin's circle or a block at a "
+        "dead point has no finite velocity: V, A, Omega and Alpha hold inf or NaN there; keep "
+        "the schedule away from the pose, or sample it elsewhere")]
 
 
 def _rates(plan: Plan, out, times: np.ndarray, C: np.ndarray | None = None, laws=None,

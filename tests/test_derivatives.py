@@ -44,7 +44,7 @@ def _stencil(model, r, picks):
     times = r.times
     rate = 1.0 / max(float(times[-1]), 1e-9)
     size = float(np.nanmax(np.abs(r.P))) or 1.0
-    for k, dr in enumerate(model.drives):
+    for dr in model.drives:
         _, d1, _ = law_rates(dr.law.expr, times)
         w = float(np.nanmax(np.abs(np.broadcast_to(d1, times.shape))))
         rate = max(rate, w if dr.law.quantity == "angle" else w / size)
@@ -432,7 +432,7 @@ def test_a_dyad_with_its_links_in_line_has_no_finite_velocity():
     f.points[0] = (Jet(P[0, 0], 0.0, 0.0), Jet(P[0, 1], 0.0, 0.0))
     f.points[1] = (Jet(P[1, 0], np.ones((1, 1)), 0.0), Jet(P[1, 1], 0.0, 0.0))
     KERNELS[StepKind.DYAD](Step(StepKind.DYAD, (2,), (0, 1, 2), (0, 1, 2)), f)
-    x, y = f.points[2]
+    _, y = f.points[2]
     assert not np.isfinite(y.d).all()
 
 
@@ -516,3 +516,16 @@ def test_cli_flag(tmp_path):
         assert "V" not in f.files
     assert main(["run", str(EXAMPLES / "planetary.mech"), "-o", str(tmp_path / "r.csv"),
                  "--derivatives"]) == 2
+
+
+def test_unbounded_rates_are_a_warning_not_a_number():
+    """M0620: a change point exactly on a sample (coupler and rocker in line) has no finite
+    velocity there: inf or NaN in the arrays and a warning; the positions are unaffected, and
+    the samples on either side are finite."""
+    case = ROOT / "tests" / "diagnostics" / "simulation" / "m0620_change_point_on_a_sample.mech"
+    r = mechc.load(case).simulate(derivatives=True)
+    assert r.valid.all()
+    bad = ~np.isfinite(r.V).all(axis=(1, 2))
+    assert list(np.flatnonzero(bad)) == [5]
+    assert [w.code for w in r.warnings] == ["M0620"]
+    assert mechc.load(case).simulate().warnings == []  # without derivatives: nothing to say

@@ -108,8 +108,8 @@ def normalise(text: str, path: Path) -> str:
 
 
 def check_in_process(path: Path, capsys) -> tuple[int, str]:
-    """`mechc check` on the case; a case whose first line is `# mechc: run` is run instead
-    (its output file goes to a temporary folder), one whose first line is `# mechc: check
+    """`mechc check` on the case; a case whose first line is `# mechc: run [OPTIONS]` is run
+    instead (its output file goes to a temporary folder), one whose first line is `# mechc: check
     OPTIONS` is checked with those options (shell-quoted), and one whose first line is
     `# mechc: animate -o NAME.EXT ...` is animated with those arguments (the output in a
     temporary folder, written `$OUT` in the golden output, and with ffmpeg hidden, so that the
@@ -121,12 +121,14 @@ def check_in_process(path: Path, capsys) -> tuple[int, str]:
     capsys.readouterr()
     # (a case may be a named pipe, M0008: reading it here would wait for ever)
     first = path.read_bytes().split(b"\n", 1)[0] if path.is_file() else b""
-    if first.strip() == b"# mechc: run":
+    if first.strip() == b"# mechc: run" or first.startswith(b"# mechc: run --"):
+        import shlex  # (`# mechc: run OPTIONS`: with those options, shell-quoted)
         import tempfile
         from unittest import mock
+        args = shlex.split(first.decode("utf-8").split("run", 1)[1])
         with tempfile.TemporaryDirectory() as tmp, mock.patch(
                 "mechc.simulate.available_memory", lambda: 8 << 30):
-            rc = main(["run", "--color", "never", "-q", str(path), "-o",
+            rc = main(["run", "--color", "never", "-q", *args, str(path), "-o",
                        str(Path(tmp) / "out.npz")])
     elif first.startswith(b"# mechc: animate"):
         import shutil
