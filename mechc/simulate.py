@@ -28,6 +28,7 @@ from .compiler.plan import plan_constants
 from .compiler.steps import EqKind, Plan, StepKind
 from .compiler.structure import structure_matrices
 from .errors import RunTooLarge, SimulationError
+from .rates import add_rates, design_laws, rates_of, unbounded_rates
 from .runtime.execute import run_plan, unwrap_angles
 from .runtime.result import DesignResults, Result
 
@@ -200,77 +201,12 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
     if coarse:
         raise SimulationError(result, coarse)
     if derivatives:
-        rates = _rates(plan, out, times)
+        rates = rates_of(plan, out, times)
         res.V, res.A, res.Omega, res.Alpha = (rates.V[0], rates.A[0], rates.Omega[0],
                                               rates.Alpha[0])
         res.body_names = rates.body_names
         res.warnings.extend(unbounded_rates(model, res))
     return res
-
-
-def unbounded_rates(model: Model, res: Result) -> list[Diagnostic]:
-    """M0620 (a warning): the samples that assembled where a velocity or an acceleration is
-    not finite, with the first one's drives (a schedule without a derivative there) or
-    points and bodies (a singular pose)."""
-    from .compiler.diagnostics import Severity
-    from .compiler.law import law_rates
-    from .compiler.values import fmt
-
-    assert res.V is not None and res.A is not None and res.Omega is not None \
-        and res.Alpha is not None
-    with np.errstate(all="ignore"):
-        bad = res.valid & ~(np.isfinite(res.V).all(axis=(1, 2)) & np.isfinite(res.A).all(
-            axis=(1, 2)) & np.isfinite(res.Omega).all(axis=1) & np.isfinite(res.Alpha).all(axis=1))
-    if not bad.any():
-        return []
-    k = int(np.argmax(bad))
-    t = float(res.times[k])
-    when = f"at t = {fmt(t)} s (sample {k})"
-    count = f"at {int(bad.sum())} of {int(res.valid.sum())} samples that assembled"
-    for dr in model.drives:
-        with np.errstate(all="ignore"):
-            _, d1, d2 = law_rates(dr.law.expr, np.array([t]))
-        if not (np.isfinite(d1).all() and np.isfinite(d2).all()):
-            return [Diagnostic(
-                "M0620", f"drive `{dr.name}`'s schedule has no derivative {when}: the "
-                         "velocities and accelerations are not finite there", dr.origin,
-                "no rate at this time", Severity.WARNING,
-                (f"not finite {count}",),
-                "give the schedule a derivative at every sample (start it past the point "
-                "where it has none); the positions are not affected")]
-    points = [i for i in range(len(model.points))
-              if not (np.isfinite(res.V[k, i]).all() and np.isfinite(res.A[k, i]).all())]
-    bodies = [n for j, n in enumerate(res.body_names)
-              if not (np.isfinite(res.Omega[k, j]) and np.isfinite(res.Alpha[k, j]))]
-    what = ", ".join(f"`{model.points[i].name}`" for i in points[:6]) + (
-        ", …" if len(points) > 6 else "")
-    span = model.points[points[0]].origin if points else model.origin
-    notes = [f"not finite {count}"]
-    if bodies:
-        notes.append("the bodies: " + ", ".join(f"`{n}`" for n in bodies[:6])
-                     + (", …" if len(bodies) > 6 else ""))
-    return [Diagnostic(
-        "M0620", f"the velocities are unbounded {when}: a singular pose"
-                 + (f" (the velocity of {what} has no finite value)" if points else ""),
-        span, "singular here", Severity.WARNING, tuple(notes),
-        "a dyad with its links in line, a slot tangent to its pin's circle or a block at a "
-        "dead point has no finite velocity: V, A, Omega and Alpha hold inf or NaN there; keep "
-        "the schedule away from the pose, or sample it elsewhere")]
-
-
-def _rates(plan: Plan, out, times: np.ndarray, C: np.ndarray | None = None, laws=None,
-           unknown: np.ndarray | None = None):
-    """The run's derivatives (runtime/derivatives.py) from its positions, whichever backend
-    made them; ``laws`` per design (default: the plan's); ``unknown``: the (D,) designs whose
-    laws are not known, NaN."""
-    from .runtime.derivatives import derivatives
-
-    rates = derivatives(plan, out.P, plan.constants if C is None else C, times, laws, out.TH,
-                        out.valid, Phi=out.Phi)
-    if unknown is not None and unknown.any():
-        for arr in (rates.V, rates.A, rates.Omega, rates.Alpha):
-            arr[unknown] = np.nan
-    return rates
 
 
 def _drawing(model: Model) -> dict:
@@ -577,50 +513,10 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     whole = ds.phi.base if out.Phi is phi else None  # the times and the drives, as made
     res = _batch(mech.model, out, times, values, xy, ds.radii, rejected, whole)
     if derivatives:
-        laws, unknown = _design_laws(mech, values, out.Phi, times)
-        _add_rates(res, _rates(plan, out, times, C, laws, unknown))
+        laws, unknown = design_laws(plan, out.Phi, times,
+                                    lambda d: _design_model(mech, values, d))
+        add_rates(res, rates_of(plan, out, times, C, laws, unknown))
     return res
-
-
-def _add_rates(res: DesignResults, rates) -> None:
-    res.V, res.A, res.Omega, res.Alpha = rates.V, rates.A, rates.Omega, rates.Alpha
-    res.body_names = rates.body_names
-
-
-def _design_laws(mech, values, phi: np.ndarray, times: np.ndarray):
-    """Each design's drive laws for its derivatives, and the (D,) designs whose laws are not
-    known: the batch evaluator gives drive values, not laws. A design whose values differ
-    from the plan's laws by a constant (a sketch's other initial angle) has the plan's rates;
-    another (a param in its schedule) is resolved by the compiler for its laws. None when
-    every design has the plan's."""
-    from .compiler.law import evaluate_law
-
-    plan = mech.plan
-    D = phi.shape[0]
-    unknown = np.zeros(D, dtype=bool)
-    if not plan.laws:
-        return None, unknown
-    base = np.stack([np.broadcast_to(np.asarray(evaluate_law(law.expr, times), float),
-                                     times.shape) for law in plan.laws])  # (drives, S)
-    with np.errstate(all="ignore"):
-        diff = phi - base[None]
-        spread = np.nanmax(diff, axis=2, initial=-np.inf) - np.nanmin(diff, axis=2,
-                                                                          initial=np.inf)
-        scale = 1.0 + np.abs(base).max(axis=1, initial=0.0)
-        same = ((spread <= 1e-9 * scale[None]) | ~np.isfinite(diff).any(axis=2)).all(axis=1)
-    if same.all():
-        return None, unknown
-    laws = []
-    for d in range(D):
-        if same[d]:
-            laws.append(plan.laws)
-            continue
-        try:
-            laws.append(tuple(dr.law for dr in _design_model(mech, values, d).drives))
-        except Exception:  # (its drives cannot be resolved alone: no rates, NaN)
-            laws.append(plan.laws)
-            unknown[d] = True
-    return laws, unknown
 
 
 def _raise_failure(mech, plan, out, times, values, skip, models=None, ds=None) -> None:
@@ -718,6 +614,6 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial,
     radii = np.array([[w.radius for w in m.wheels] for m in models]).reshape(D, -1)
     res = _batch(mech.model, out, times, values, sketches, radii, rejected)
     if derivatives:
-        _add_rates(res, _rates(plan, out, times, np.array(consts),
-                               [tuple(dr.law for dr in m.drives) for m in models]))
+        add_rates(res, rates_of(plan, out, times, np.array(consts),
+                                [tuple(dr.law for dr in m.drives) for m in models]))
     return res

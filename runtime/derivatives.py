@@ -135,14 +135,16 @@ def _derivatives(plan: Plan, P: np.ndarray, C: np.ndarray, phi: list[Jet],
 
 
 def _farthest(points: Sequence[int], X: np.ndarray, f: Frame) -> tuple[int, int] | None:
-    """The two points of a body farthest apart (at its first sample with them all placed)."""
+    """The two points of a body farthest apart (at the first sample of any design with them
+    all placed), or None."""
     pts = [p for p in points if p in f.points]
     if len(pts) < 2:
         return None
-    xy = X[pts][:, :, 0]  # (k, 2, S) design 0
+    xy = X[pts].reshape(len(pts), 2, -1)  # (k, 2, D·S)
     ok = np.isfinite(xy).all(axis=(0, 1))
-    s = int(np.argmax(ok)) if ok.any() else 0
-    at = xy[:, :, s]
+    if not ok.any():
+        return None
+    at = xy[:, :, int(np.argmax(ok))]  # the first design and sample with them all placed
     d = np.hypot(at[:, None, 0] - at[None, :, 0], at[:, None, 1] - at[None, :, 1])
     i, j = np.unravel_index(int(np.nanargmax(np.where(np.isfinite(d), d, -1.0))), d.shape)
     return (pts[i], pts[j]) if i != j else None
@@ -159,7 +161,7 @@ def _numeric(step: Step, plan: Plan, f: Frame) -> None:
     m = 3 * len(step.bodies)
     owner = {p: next(b for b in step.bodies if p in plan.body_points[b]) for p in step.solves}
     out = {p: np.full((4, D * S), np.nan) for p in owner}  # ẋ, ẏ, ẍ, ÿ
-    turn = {b: np.full((2, D * S), np.nan) for b in step.bodies}
+    turn = {b: np.full((3, D * S), np.nan) for b in step.bodies}  # θ, θ̇, θ̈
     one = Block(step, plan.body_points, f.C, np.ones(D))
     ground = np.stack([f.C[:, [cx, cy]] for cx, cy in zip(plan.ground_consts[::2],
                                                            plan.ground_consts[1::2])], axis=1) \
@@ -195,8 +197,7 @@ def _numeric(step: Step, plan: Plan, f: Frame) -> None:
         f.points[p] = (Jet(xv, v[0].reshape(D, S), v[2].reshape(D, S)),
                        Jet(yv, v[1].reshape(D, S), v[3].reshape(D, S)))
     for b, v in turn.items():
-        value = f.TH[b] if f.TH is not None else np.full((D, S), np.nan)
-        f.angles[b] = Jet(value, v[0].reshape(D, S), v[1].reshape(D, S))
+        f.set_angle(b, Jet(v[0].reshape(D, S), v[1].reshape(D, S), v[2].reshape(D, S)))
 
 
 def _known_angle(f: Frame, b: int, p: int, q: int, a0: np.ndarray) -> Jet:
@@ -253,7 +254,7 @@ def _block_rows(step, plan, f, one, r, design, owner, Pv, Pd, Pa, phis, known, o
         x, y = block.pos(qj, Pj, b, p)
         out[p][0, r], out[p][1, r], out[p][2, r], out[p][3, r] = x.d, y.d, x.a, y.a
     for k, b in enumerate(step.bodies):
-        turn[b][0, r], turn[b][1, r] = qd[:, 3 * k + 2], qa[:, 3 * k + 2]
+        turn[b][:, r] = q[:, 3 * k + 2], qd[:, 3 * k + 2], qa[:, 3 * k + 2]
 
 
 def _poses(step, plan, f, block, r, Pk, m) -> np.ndarray:

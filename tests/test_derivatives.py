@@ -529,3 +529,14 @@ def test_unbounded_rates_are_a_warning_not_a_number():
     assert list(np.flatnonzero(bad)) == [5]
     assert [w.code for w in r.warnings] == ["M0620"]
     assert mechc.load(case).simulate().warnings == []  # without derivatives: nothing to say
+
+
+def test_a_batch_whose_first_design_does_not_assemble():
+    """Design 0's crank (400) is far too long: it assembles nowhere, and the other design's
+    bodies still have their turning rates (each body's two points are found in any design)."""
+    mech = mechc.load(EXAMPLES / "offset_slider_crank.mech")
+    b = mech.simulate(steps=30, params={"r": [400.0, 25.0]}, derivatives=True,
+                      allow_partial=True, check_ranges=False)
+    assert b.valid[1].all()
+    assert np.isnan(b.V[0][~b.valid[0]]).all()
+    assert np.isfinite(b.Omega[1]).all() and np.isfinite(b.A[1]).all()
