@@ -330,14 +330,11 @@ def _rate(np: Any, node: tuple, args: list, t):
     if op in ("min", "max"):
         out = args[0]
         for w in args[1:]:
-            keep = (out[0] <= w[0]) if op == "min" else (out[0] >= w[0])
-            keep = keep | np.isnan(out[0])  # numpy's NaN-propagating min/max
-            out = _pick(np, keep, out, w)
+            out = _extreme(np, op, out, w)
         return out
-    if op == "clamp":
+    if op == "clamp":  # min(max(x, lo), hi), as evaluate_law
         x, lo, hi = args
-        out = _pick(np, x[0] < lo[0], lo, x)
-        return _pick(np, x[0] > hi[0], hi, out)
+        return _extreme(np, "min", _extreme(np, "max", x, lo), hi)
     if op == "interp":
         return _rate_interp(np, node, args[0])
     if op == "smoothstep":
@@ -348,6 +345,13 @@ def _rate(np: Any, node: tuple, args: list, t):
         u = (np.clip(u[0], 0.0, 1.0), np.where(inside, u[1], 0.0), np.where(inside, u[2], 0.0))
         return _tmul(_tmul(u, u), (3.0 - 2.0 * u[0], -2.0 * u[1], -2.0 * u[2]))
     raise ValueError(f"unknown law op {op!r}")
+
+
+def _extreme(np: Any, op: str, u, w):
+    """min or max of two operands with the rates of the one picked (the first at a tie; NaN
+    propagates, as numpy's minimum and maximum)."""
+    keep = (u[0] <= w[0]) if op == "min" else (u[0] >= w[0])
+    return _pick(np, keep | np.isnan(u[0]), u, w)
 
 
 def _rate_pow(np: Any, u, w):

@@ -290,6 +290,10 @@ def test_min_max_clamp_abs_take_the_picked_operand():
     assert list(d1) == [0.0, 2.0]
     _, d1, _ = law_rates(("clamp", ("mul", c(3.0), T), c(1.0), c(2.0)), np.array([0.1, 0.5, 0.9]))
     assert list(d1) == [0.0, 3.0, 0.0]
+    # a clamp whose bounds cross is min(max(x, lo), hi) = hi, as evaluate_law has it
+    expr = ("clamp", ("mul", c(3.0), T), ("mul", c(5.0), T), ("mul", c(2.0), T))
+    v, d1, _ = law_rates(expr, np.array([0.5]))
+    assert v[0] == _num(np.array([0.5]), expr)[0] == 1.0 and d1[0] == 2.0
     _, d1, d2 = law_rates(("fn", "abs", ("sub", T, c(0.5))), t)
     assert list(d1) == [-1.0, 1.0] and not np.any(d2)
 
