@@ -24,6 +24,7 @@ __all__ = [
     "LinearBetweenForm",
     "LinearOnForm",
     "LinkDecl",
+    "MeasureDecl",
     "ListExpr",
     "Mechanism",
     "Module",
@@ -311,6 +312,15 @@ class TraceDecl:
 
 
 @dataclass(frozen=True, slots=True)
+class MeasureDecl:
+    """`measure NAME = EXPR`: a quantity evaluated at every sample over the simulated pose."""
+
+    name: Ident
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
 class SimItem:
     """One item of `simulate { ... }`: `duration EXPR` or `steps EXPR`."""
 
@@ -353,7 +363,7 @@ class UseDecl:
 
 
 Stmt = (Param | Units | PointDecl | LinkDecl | WheelDecl | SlotDecl | PrismaticDecl | PairDecl
-        | DriveDecl | TraceDecl | SimulateDecl | UseDecl)
+        | DriveDecl | TraceDecl | MeasureDecl | SimulateDecl | UseDecl)
 
 
 @dataclass(frozen=True, slots=True)

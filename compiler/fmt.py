@@ -79,7 +79,7 @@ _FAMILY = {"ground": "point", "joint": "point", "point": "point",
 #: to pad to).
 _PADDED = frozenset(k for k in _FAMILY if len(k) <= 6)
 #: Statements whose declared names align together.
-_NAME_CLASS = {"ground": "point", "joint": "point", "point": "point"}
+_NAME_CLASS = {"ground": "point", "joint": "point", "point": "point", "measure": "measure"}
 #: Statements whose name is aligned although a keyword, not `=`, follows it (`wheel w center`,
 #: `drive d rotary`); a `slot`'s or a `mesh`'s names are not.
 _KEYWORD_AFTER_NAME = frozenset({"wheel", "drive"})

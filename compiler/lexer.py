@@ -52,7 +52,7 @@ MAX_NESTING = 100
 #: The reserved words: the words that begin a statement. A name cannot be one of them.
 RESERVED = frozenset({
     "import", "mechanism", "units", "param", "ground", "joint", "point", "link", "wheel", "slot",
-    "prismatic", "mesh", "belt", "drive", "trace", "simulate", "use",
+    "prismatic", "mesh", "belt", "drive", "trace", "simulate", "use", "measure",
 })
 
 #: The soft keywords: every other word of the grammar. Each is a keyword only where the grammar
@@ -73,7 +73,7 @@ UNIT_NAMES = ("mm", "cm", "m", "inch", "deg", "rad", "rev", "s", "ms", "rpm", "d
 
 #: The keywords that open a statement inside a mechanism.
 STATEMENT_KEYWORDS = ("units", "param", "ground", "joint", "point", "link", "wheel", "slot",
-                      "prismatic", "mesh", "belt", "drive", "trace", "simulate", "use")
+                      "prismatic", "mesh", "belt", "drive", "trace", "measure", "simulate", "use")
 
 # Tokens after which a line break does not end the statement.
 _CONTINUES = frozenset({"PLUS", "MINUS", "STAR", "SLASH", "CARET", "_COMMA", "_EQ", "_RANGE",

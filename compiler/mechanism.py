@@ -16,6 +16,7 @@ from .bodies import BodyPasses
 from .diagnostics import Label
 from .drives import DEFAULT_DURATION, DEFAULT_STEPS, DrivePasses
 from .instance import Instance, Instancing
+from .measures import resolve_measures
 from .merge import PartMerging
 from .model import Body, BodyKind, Model, ParamValue, Point, PointKind
 from .names import DECL_KINDS, NAMED_STMTS
@@ -54,6 +55,8 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
             self._drives([s for s in stmts if isinstance(s, ast.DriveDecl)])
         traced = self._traces([s for s in stmts if isinstance(s, ast.TraceDecl)])
         traced += [i for i in self._merged_traces(instances) if i not in traced]
+        measures = [] if self.instanced else \
+            resolve_measures(self, [s for s in stmts if isinstance(s, ast.MeasureDecl)])
         duration, steps = (DEFAULT_DURATION, DEFAULT_STEPS) if self.instanced else \
             self._simulate([s for s in stmts if isinstance(s, ast.SimulateDecl)])
         if self.diags.errors_seen > self.errors_before or self.scope.failed_uses:
@@ -64,7 +67,7 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
         return Model(self.name, self.unit, tuple(self.points), bodies, tuple(self.wheels),
                      tuple(self.slots), tuple(pairs), tuple(drives), tuple(traced),
                      tuple(params), duration, steps, self.file.sf.path, self.mech.span,
-                     self._part_uses(instances), _part_params(instances))
+                     self._part_uses(instances), _part_params(instances), tuple(measures))
 
     def _units(self, stmts: list[ast.Units]) -> None:
         if not stmts:

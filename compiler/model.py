@@ -11,6 +11,7 @@ import enum
 from dataclasses import dataclass
 
 from .law import DriveLaw
+from .measure_tree import MeasureDef
 from .source import Span
 from .units import Dim
 
@@ -200,6 +201,8 @@ class Model:
     #: their values and ranges in this mechanism's units (for the API's Mechanism.params and
     #: batches that set a part's param)
     part_params: tuple[ParamValue, ...] = ()
+    #: the `measure`s, lowered to plain data (compiler/measures.py); a part's are not copied
+    measures: tuple[MeasureDef, ...] = ()
 
     def point_index(self, name: str) -> int:
         for i, p in enumerate(self.points):

@@ -39,17 +39,17 @@ POINT_KINDS = ("ground", "joint", "point")
 #: the kind of name each declaration defines (a point's is its own `kind`)
 DECL_KINDS = {ast.Param: "param", ast.LinkDecl: "link", ast.WheelDecl: "wheel",
               ast.SlotDecl: "slot", ast.PrismaticDecl: "prismatic", ast.DriveDecl: "drive",
-              ast.UseDecl: "use"}
+              ast.UseDecl: "use", ast.MeasureDecl: "measure"}
 #: the statements that declare a name
 NAMED_STMTS = (ast.Param, ast.PointDecl, ast.LinkDecl, ast.WheelDecl, ast.SlotDecl,
-               ast.PrismaticDecl, ast.DriveDecl, ast.UseDecl)
+               ast.PrismaticDecl, ast.DriveDecl, ast.UseDecl, ast.MeasureDecl)
 #: the kinds of name that have a value in expressions
 VALUE_KINDS = ("param",) + POINT_KINDS
 #: each kind of name as messages call it
 KIND_WORDS = {"param": "param", "ground": "ground point", "joint": "joint",
               "point": "tracer point", "link": "link", "wheel": "wheel", "slot": "slot",
               "prismatic": "prismatic joint", "drive": "drive", "mechanism": "mechanism",
-              "use": "part"}
+              "use": "part", "measure": "measure"}
 
 _WRONG_KIND_HELP = {
     "point": "bodies are made of points: name a `ground`, `joint` or `point` here",

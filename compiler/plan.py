@@ -68,7 +68,7 @@ def compile_plan(model: Model) -> Plan:
                 tuple(d.law for d in model.drives), tuple(planner.steps),
                 tuple(float(v) for v in planner.c.values), tuple(planner.c.names),
                 tuple(model.bodies[GROUND].points), tuple(planner.ground_consts),
-                tuple(b.points for b in model.bodies), model.unit)
+                tuple(b.points for b in model.bodies), model.unit, model.measures)
 
 
 def plan_constants(plan: Plan, model: Model, geometry: Geometry | None = None,

@@ -4,7 +4,8 @@ This module owns the step and equation kinds (:class:`StepKind`, :class:`EqKind`
 each equation contributes, ``EQ_ROWS``), one step (:class:`Step`) and one equation of a numeric
 block (:class:`Equation`), the :class:`Plan` itself with its JSON round trip (``SCHEMA_VERSION``)
 and its text form (``describe``), and :class:`PlanError`. Everything here is enums, integer
-index tuples and floats; it imports nothing of mechc but the drive laws (``compiler/law.py``),
+index tuples and floats; it imports nothing of mechc but the drive laws (``compiler/law.py``)
+and the measures' trees (``compiler/measure_tree.py``),
 so ``runtime/execute.py`` can run a plan without the Model, the parser or the planner. How a
 plan is found from a Model is ``compiler/plan.py``'s business, not this module's.
 """
@@ -16,12 +17,14 @@ import json
 from dataclasses import dataclass, field
 
 from .law import DriveLaw, json_room
+from .measure_tree import MeasureDef
 
 __all__ = ["EQ_ROWS", "SCHEMA_VERSION", "EqKind", "Equation", "Plan", "PlanError", "Step",
            "StepKind"]
 
-#: 2: the ROLL and SLOT_TURN step kinds; 3: EPICYCLIC and LINE_LINE; 4: CLUSTER, CLUSTER_LINE
-SCHEMA_VERSION = 4
+#: 2: the ROLL and SLOT_TURN step kinds; 3: EPICYCLIC and LINE_LINE; 4: CLUSTER, CLUSTER_LINE;
+#: 5: the measures
+SCHEMA_VERSION = 5
 
 
 class PlanError(Exception):
@@ -117,6 +120,8 @@ class Plan:
     ground_consts: tuple[int, ...] = ()  # (x, y) slots of each ground point
     body_points: tuple[tuple[int, ...], ...] = ()
     length_unit: str = "mm"
+    #: the mechanism's `measure`s (compiler/measure_tree.py), evaluated by runtime/measures.py
+    measures: tuple[MeasureDef, ...] = ()
 
     @property
     def n_points(self) -> int:
@@ -139,7 +144,8 @@ class Plan:
             "const_names": list(self.const_names), "ground_points": list(self.ground_points),
             "ground_consts": list(self.ground_consts),
             "body_points": [list(b) for b in self.body_points],
-            "length_unit": self.length_unit}
+            "length_unit": self.length_unit,
+            "measures": [m.to_json() for m in self.measures]}
         with json_room():  # a law nests as deep as its expression (MAX_LAW_DEPTH)
             return json.dumps(data, indent=1)
 
@@ -162,7 +168,8 @@ class Plan:
                     tuple(step(s) for s in data["steps"]), tuple(data["constants"]),
                     tuple(data["const_names"]), tuple(data["ground_points"]),
                     tuple(data["ground_consts"]), tuple(tuple(b) for b in data["body_points"]),
-                    data["length_unit"])
+                    data["length_unit"],
+                    tuple(MeasureDef.from_json(m) for m in data.get("measures", [])))
 
     def describe(self) -> str:
         """The solving path in the user's names (``mechc plan``)."""

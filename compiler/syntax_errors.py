@@ -272,6 +272,7 @@ STATEMENT_FORMS = {
              "`linear between P and Q`), where SCHEDULE is `speed 60 rpm`, `angle = ...`, "
              "`offset = ...` or `length = ...",
     "trace": "trace P, Q, ...",
+    "measure": "measure NAME = EXPR` (e.g. `measure mu = angle(coupler, rocker)`",
     "simulate": "simulate { duration 1 s  steps 360 }",
     "speed": "speed 60 rpm` for a rotary drive, `speed 10 mm/s` for a linear one, or "
              "`angle = ...`, `offset = ...`, `length = ...",

@@ -218,6 +218,10 @@ class ToAst(Transformer):
     def trace_stmt(self, meta, ch):
         return ast.TraceDecl(tuple(self._ident(t) for t in ch), self._span(meta))
 
+    def measure_stmt(self, meta, ch):
+        name, value = ch
+        return ast.MeasureDecl(self._ident(name), value, self._span(meta))
+
     def sim_duration(self, meta, ch):
         return ast.SimItem("duration", ch[0], self._span(meta))
 

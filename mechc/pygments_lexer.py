@@ -30,7 +30,7 @@ __all__ = ["BUILTIN_CONSTANTS", "BUILTIN_FUNCTIONS", "KEYWORDS", "UNITS", "MechL
 
 #: Statement keywords that declare something.
 DECLARATIONS = ("mechanism", "param", "use", "ground", "joint", "point", "link", "wheel", "slot",
-                "prismatic", "mesh", "belt", "drive", "trace", "simulate", "units")
+                "prismatic", "mesh", "belt", "drive", "trace", "measure", "simulate", "units")
 #: Every other keyword of the grammar.
 OTHER_KEYWORDS = ("in", "center", "radius", "teeth", "module", "on", "carries", "from", "to",
                   "at", "with", "external", "internal", "open", "crossed", "rotary", "linear",

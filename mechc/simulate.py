@@ -192,10 +192,34 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
                                first.sample, cause=first.cause)
         raise SimulationError(result, [diag])
     res = _result(model, out, times, 0, warnings)
+    res.measures, missing = _measures(model, res.P, getattr(res, "V", None),
+                                      getattr(res, "A", None), times)
+    res.warnings.extend(missing)
     coarse = coarse_wheels(model, res.wheel_angles, steps, out.Phi[0])
     if coarse:
         raise SimulationError(result, coarse)
     return res
+
+
+def _measures(model: Model, P, V, A, times, params: dict | None = None):
+    """The model's measures over the positions (and velocities, accelerations when given)
+    and the warnings (M0615) for those that need derivatives the run did not compute (each
+    then all NaN); ``params``: a batch's per-design param values, (D, 1) each."""
+    if not model.measures:
+        return {}, []
+    from .runtime.measures import evaluate_measures
+
+    values = evaluate_measures(model.measures, P, V, A, times, params, missing="nan")
+    warnings = []
+    for m in model.measures:
+        if m.order > (0 if V is None else 1 if A is None else 2):
+            what = "accelerations" if m.order == 2 and V is not None else "velocities"
+            warnings.append(Diagnostic(
+                "M0615", f"the measure `{m.name}` needs the points' {what}, which this run did "
+                         "not compute", model.origin, "its values are NaN",
+                help="simulate with derivatives (`mechc run --derivatives`, "
+                     "`simulate(..., derivatives=True)`)"))
+    return values, warnings
 
 
 def _drawing(model: Model) -> dict:
@@ -220,6 +244,8 @@ def _result(model: Model, out, times, d: int, warnings, sketch=None) -> Result:
     meta = {"length_unit": model.unit, "source": model.path, "mechanism": model.name,
             "mechc_version": __version__, "steps": int(times.shape[0]),
             "samples_valid": int(out.valid[d].sum()), **_drawing(model)}
+    if model.measures:
+        meta["measure_units"] = {m.name: m.unit for m in model.measures}
     TH = out.TH[:, d] if out.TH is not None else None
     wheels = _wheel_angles(model, P, TH)
     wheels[~out.valid[d]] = np.nan
@@ -540,11 +566,17 @@ def _batch(model: Model, out, times, values: dict, sketches: np.ndarray,
     meta = {"length_unit": model.unit, "source": model.path, "mechanism": model.name,
             "mechc_version": __version__, "steps": int(times.shape[0]), "designs": D,
             "invalid_designs": rejected or [], **_drawing(model)}
+    if model.measures:
+        meta["measure_units"] = {m.name: m.unit for m in model.measures}
     if radii is not None and model.wheels:  # each design's own wheel sizes, for drawing
         meta["wheel_radii"] = np.asarray(radii, float).reshape(D, -1).tolist()
-    return DesignResults(out.P, Phi, out.valid, tuple(p.name for p in model.points),
-                         tuple(dr.name for dr in model.drives), wheels,
-                         tuple(w.name for w in model.wheels), values, structure, meta)
+    res = DesignResults(out.P, Phi, out.valid, tuple(p.name for p in model.points),
+                        tuple(dr.name for dr in model.drives), wheels,
+                        tuple(w.name for w in model.wheels), values, structure, meta)
+    per_design = {k: np.asarray(v, float)[:, None] for k, v in values.items()}
+    res.measures, _ = _measures(model, out.P, getattr(out, "V", None), getattr(out, "A", None),
+                                times, per_design)
+    return res
 
 
 def _another_plan(mech) -> Diagnostic:

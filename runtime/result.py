@@ -135,6 +135,8 @@ class Result:
     #: the run's warnings (the compiler's M06xx diagnostics, such as slot overruns), set by
     #: mechc/simulate.py; kept in memory only, not written to the result file
     warnings: list = field(default_factory=list, repr=False, compare=False)
+    #: the mechanism's `measure`s: name -> (samples,), in ``metadata["measure_units"]``
+    measures: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def times(self) -> np.ndarray:
@@ -172,7 +174,8 @@ class Result:
                 "Phi": self.Phi, "drive_names": np.array(self.drive_names, dtype=str),
                 "wheel_angles": self.wheel_angles,
                 "wheel_names": np.array(self.wheel_names, dtype=str), **self.structure,
-                "valid": self.valid, "metadata": np.array(json.dumps(self.metadata))}
+                "valid": self.valid, **_measure_arrays(self.measures, self.P.shape[:1]),
+                "metadata": np.array(json.dumps(self.metadata))}
 
     def save(self, path: str | Path, compress: bool = False, *,
              progress: Progress | None = None, sync: bool = False) -> Path:
@@ -231,6 +234,8 @@ class DesignResults:
     #: how the designs were computed: "vectorised" (every sketch at once, with numpy) or
     #: "one-by-one" (the compiler per design; ``metadata["path_reason"]`` says why)
     path: str = "vectorised"
+    #: the `measure`s: name -> (designs, samples)
+    measures: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __len__(self) -> int:
         return self.P.shape[0]
@@ -270,7 +275,8 @@ class DesignResults:
         meta = dict(self.metadata, design=d,
                     params={k: float(v[d]) for k, v in self.params.items()})
         return Result(self.P[d], self.Phi[d], self.valid[d], self.point_names,
-                      self.drive_names, self.wheel_angles[d], self.wheel_names, structure, meta)
+                      self.drive_names, self.wheel_angles[d], self.wheel_names, structure, meta,
+                      measures={k: v[d] for k, v in self.measures.items()})
 
     def __getitem__(self, d: int) -> Result:
         return self.design(d)
@@ -303,6 +309,7 @@ class DesignResults:
                   "valid": self.valid, "param_names": np.array(names, dtype=str),
                   "params": np.stack([self.params[n] for n in names], axis=1)
                   if names else np.zeros((len(self), 0)),
+                  **_measure_arrays(self.measures, self.P.shape[:2]),
                   "metadata": np.array(json.dumps(self.metadata))}
         _save_npz(path, arrays, compress, progress, sync)
         return path
@@ -387,13 +394,41 @@ def read_result(path: str | Path) -> Result | DesignResults:
         raise ResultFileError(path, f"mechc did not write it (its {misfit})")
     common = (P, arrays["Phi"], arrays["valid"], names["point_names"], names["drive_names"],
               arrays["wheel_angles"], names["wheel_names"])
+    measures = _read_measures(path, arrays, P.shape[:-2])
     if not batch:
-        return Result(*common, structure, meta)
+        return Result(*common, structure, meta, measures=measures)
     pnames = [str(x) for x in arrays["param_names"].tolist()]
     table = arrays.get("params", np.zeros((P.shape[0], 0)))
     params = {n: table[:, i] for i, n in enumerate(pnames)}
     return DesignResults(*common, params, structure, meta,
-                         path="one-by-one" if "path_reason" in meta else "vectorised")
+                         path="one-by-one" if "path_reason" in meta else "vectorised",
+                         measures=measures)
+
+
+def _measure_arrays(measures: dict, lead: tuple[int, ...]) -> dict[str, np.ndarray]:
+    """The result file's `measure_names` and `M` ((designs,) measures, samples), when there are
+    measures (a file without them has neither)."""
+    if not measures:
+        return {}
+    names = list(measures)
+    M = np.stack([np.broadcast_to(np.asarray(measures[n], float), lead) for n in names],
+                 axis=len(lead) - 1)
+    return {"measure_names": np.array(names, dtype=str), "M": M}
+
+
+def _read_measures(path, arrays: dict[str, np.ndarray], lead: tuple[int, ...]) -> dict:
+    if "measure_names" not in arrays and "M" not in arrays:
+        return {}
+    names, M = arrays.get("measure_names"), arrays.get("M")
+    if names is None or M is None or names.ndim != 1 or names.dtype.kind != "U":
+        raise ResultFileError(path, "mechc did not write it (its `measure_names` and `M` do "
+                                    "not go together)")
+    want = (*lead[:-1], names.shape[0], lead[-1])
+    if M.shape != want or M.dtype.kind != "f":
+        raise ResultFileError(path, f"mechc did not write it (its `M` has shape {M.shape}, "
+                                    f"not {want})")
+    axis = len(lead) - 1
+    return {str(n): np.take(M, i, axis=axis) for i, n in enumerate(names.tolist())}
 
 
 def _misfit(arrays: dict[str, np.ndarray], lead: tuple[int, ...], drives: int, wheels: int,

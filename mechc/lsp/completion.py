@@ -37,7 +37,7 @@ __all__ = ["complete"]
 
 _POINTS = ("ground", "joint", "point")
 _POINT_WORDS = {"ground": "ground point", "joint": "joint", "point": "tracer point"}
-_DECL = re.compile(r"(?:^|[;{])[ \t]*(ground|joint|point|link|wheel|slot|prismatic|drive|use|"
+_DECL = re.compile(r"(?:^|[;{])[ \t]*(ground|joint|point|link|wheel|slot|prismatic|drive|use|measure|"
                    r"param)[ \t]+([A-Za-z_]\w*)", re.MULTILINE)
 _TOKEN = re.compile(r"[A-Za-z_][\w.]*|\d[\w./]*|\S")
 #: after a keyword and its operand: the keywords that may follow, per statement
@@ -64,7 +64,7 @@ _BLOCK_WORDS = {"drive": ("speed", "angle", "offset", "length"),
 _LENGTH_UNITS = ("mm", "cm", "m", "inch")
 #: the statement words followed by the name they declare
 _DECLARING = frozenset({"param", "ground", "joint", "point", "link", "wheel", "slot",
-                        "prismatic", "drive", "use"})
+                        "prismatic", "drive", "use", "measure"})
 
 
 def _item(label: str, kind: types.CompletionItemKind, detail: str = "", order: str = "5",
@@ -248,7 +248,8 @@ def _mechanism_decls(fa: FileAnalysis | None, mech: str | None, text: str,
 
 
 _KINDS = {"Param": "param", "LinkDecl": "link", "WheelDecl": "wheel", "SlotDecl": "slot",
-          "PrismaticDecl": "prismatic", "DriveDecl": "drive", "UseDecl": "use"}
+          "PrismaticDecl": "prismatic", "DriveDecl": "drive", "UseDecl": "use",
+          "MeasureDecl": "measure"}
 
 
 def _block_end(text: str, start: int) -> int:
@@ -305,7 +306,8 @@ _KIND_ICON = {"param": types.CompletionItemKind.Constant, "link": types.Completi
               "wheel": types.CompletionItemKind.Struct, "drive": types.CompletionItemKind.Event,
               "use": types.CompletionItemKind.Module, "slot": types.CompletionItemKind.Field,
               "prismatic": types.CompletionItemKind.Field,
-              "mechanism": types.CompletionItemKind.Class}
+              "mechanism": types.CompletionItemKind.Class,
+              "measure": types.CompletionItemKind.Variable}
 
 
 def _names(fa: FileAnalysis | None, decls: dict[str, tuple[str, Any]],

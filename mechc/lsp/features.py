@@ -379,7 +379,7 @@ _SYMBOL_KINDS = {"mechanism": types.SymbolKind.Class, "param": types.SymbolKind.
                  "point": types.SymbolKind.Variable, "link": types.SymbolKind.Struct,
                  "wheel": types.SymbolKind.Struct, "slot": types.SymbolKind.Field,
                  "prismatic": types.SymbolKind.Field, "drive": types.SymbolKind.Event,
-                 "use": types.SymbolKind.Module}
+                 "use": types.SymbolKind.Module, "measure": types.SymbolKind.Variable}
 
 
 def document_symbols(ws: Workspace, key: str) -> list[types.DocumentSymbol]:

@@ -204,7 +204,7 @@ class _Indexer:
             case ast.Param(value=v, low=lo, high=hi):
                 for e in (v, lo, hi):
                     self._expr(e, decls)
-            case ast.PointDecl(value=v):
+            case ast.PointDecl(value=v) | ast.MeasureDecl(value=v):
                 self._expr(v, decls)
             case ast.LinkDecl(points=pts) | ast.TraceDecl(points=pts):
                 for p in pts:
