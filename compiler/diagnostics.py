@@ -266,6 +266,13 @@ CODES: dict[str, CodeInfo] = _codes(
                                         "to place it"),
     ("M0610", "RunTooLarge", "a run whose arrays would not fit in the memory available"),
     ("M0611", "StartTooFar", "a drive whose first sample is too many turns from its sketch"),
+    ("M0612", "NearSingularDyad", "a dyad's transmission angle comes near 0° or 180° at some "
+                                  "sample (a warning)"),
+    ("M0613", "NearSingularBlock", "a numeric block's Jacobian nearly loses rank at some sample "
+                                   "(a warning)"),
+    ("M0614", "MeasureTooDeep", "a measure needs a time derivative beyond the acceleration"),
+    ("M0615", "MeasureNeedsDerivatives", "a measure needs velocities or accelerations the run "
+                                         "did not compute (a warning)"),
     ("M0670", "AnalysisCrashed", "the language server's analysis of a file failed (a bug in "
                                  "mechc, shown in the editor)"),
     ("M0680", "DatasetMismatch", "`mechc sample`'s OUT holds another run's dataset, or is "
@@ -278,4 +285,10 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0684", "SchedulerUnreachable", "`mechc sample --scheduler` cannot reach the cluster"),
     ("M0701", "NoVideoEncoder", "an MP4 needs ffmpeg, which is missing or failed"),
     ("M0702", "CannotWriteOutput", "the output file cannot be written where it was asked for"),
+    ("M0703", "UnknownPlotQuantity", "`mechc plot --y` names no measure, point quantity or "
+                                     "drive"),
+    ("M0704", "UnknownPlotAxis", "`mechc plot --x` is neither `t` nor a drive of the mechanism"),
+    ("M0705", "UnknownPlotFormat", "`mechc plot -o` names a file that is not `.png` or `.svg`"),
+    ("M0706", "NothingToPlot", "`mechc plot` without `--y` on a mechanism that has no "
+                               "measure"),
 )

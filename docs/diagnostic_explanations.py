@@ -546,6 +546,32 @@ the drive are counted with their whole turns and numeric blocks keep their assem
 schedule that starts so many turns from the sketch that those steps would be more than a
 quarter turn each cannot be followed; mechc refuses it rather than guess the turns. Start the
 schedule near the sketch (`angle = initial + ...`), or take more samples."""),
+    "M0612": (None, """
+A warning of `mechc check`: at some sample of the file's own schedule a dyad (two links joined
+at a point, solved in closed form) is nearly straight or nearly folded: the angle at the solved
+point between its two links comes within 10° of 0° or 180°. There the joint's position is
+ill-conditioned (a small change of the input moves it far; at 0° or 180° exactly the dyad is at
+a dead point and the branch may flip), and a linkage that runs there transmits force badly: the
+textbook rule is a transmission angle of at least 40° (Norton, *Design of Machinery*, §3.3).
+The message gives the first time, the bodies and the smallest angle. Change the link lengths so
+that the dyad stays further from straight, or accept it if the mechanism is meant to pass
+there (a toggle clamp)."""),
+    "M0613": (None, """
+A warning of `mechc check`: at some sample a numeric block's Jacobian (the derivative of its
+equations with respect to its bodies' poses) is nearly singular: its condition number is above
+10⁸. The bodies of the block are close to a singular pose (a change point, a dead point of the
+group), where the positions are ill-conditioned and the branch may change. The message gives
+the first time and the bodies. Check the dimensions near that pose."""),
+    "M0614": (None, """
+A measure needs a time derivative of the positions beyond the acceleration: `rate` of an
+acceleration (`rate(B.ax)`), `rate` of `rate` of a velocity, or three `rate`s of a position.
+mechc computes the positions, velocities and accelerations of every point exactly, and a
+measure's derivatives from them with the chain rule, so a jerk is not available. Measure at
+most the second derivative of a position."""),
+    "M0615": (None, """
+A warning of `mechc run`: a measure needs the points' velocities (`B.vx`, `rate(...)`) or
+accelerations, and this run did not compute them; the measure's values are NaN in the result.
+Simulate with derivatives."""),
     # ---- M07xx animation
     "M0670": (None, """
 Shown only by the language server (`mechc lsp`, docs/editors.md): compiling the file in the
@@ -599,4 +625,17 @@ ffmpeg`, or a build from ffmpeg.org), or write one of the formats that need noth
     "M0702": (None, """
 The output cannot be written there (no such folder, `-o` names a folder, no permission, a read-only
 or full disk): exit 1, the old file kept, no temporary; in Python `OutputError`, an `OSError`."""),
+    "M0703": (None, """
+`mechc plot --y` names something that is neither a measure of the mechanism, nor a point's
+quantity (`B.x`, `B.y`, `B.vx`, `B.vy`, `B.v`, `B.ax`, `B.ay`, `B.a`), nor a drive. The help
+lists what there is. Spell the name as the file does (`mechc plot` reads the same `.mech`)."""),
+    "M0704": (None, """
+`mechc plot --x` is neither `t` (the time, the default) nor the name of one of the mechanism's
+drives (its value: the crank angle of a rotary drive, the stroke of a linear one)."""),
+    "M0705": (None, """
+`mechc plot -o` writes a PNG (`.png`) or an SVG (`.svg`) picture; the file named has another
+suffix. Name the output `NAME.png` or `NAME.svg`."""),
+    "M0706": (None, """
+`mechc plot` without `--y` draws the mechanism's measures, and this mechanism has none. Give
+the quantities to draw (`--y B.vx,B.vy`), or add `measure` lines to the file."""),
 }
