@@ -20,7 +20,7 @@ It imports nothing of mechc but :mod:`.law`, so that the runtime may read it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from .law import law_children
@@ -32,13 +32,15 @@ __all__ = ["MeasureDef", "measure_children", "measure_order", "measure_unit", "t
 @dataclass(frozen=True, slots=True)
 class MeasureDef:
     """One measure: its name, dimension (exponents of length, angle, time), the unit its values
-    are in, its tree and the highest derivative of the positions it needs (0, 1 or 2)."""
+    are in, its tree and the highest derivative of the positions it needs (0, 1 or 2);
+    ``origin`` is the statement's span in the compiler (for messages; not in the JSON)."""
 
     name: str
     dim: tuple[int, int, int]
     unit: str
     expr: tuple
     order: int
+    origin: Any = field(default=None, compare=False)
 
     def to_json(self) -> dict:
         return {"name": self.name, "dim": list(self.dim), "unit": self.unit,

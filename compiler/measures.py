@@ -289,7 +289,7 @@ def resolve_measures(builder: ModelBuilder, stmts: list[ast.MeasureDecl]) -> lis
             continue
         dim = (v.dim.length, v.dim.angle, v.dim.time)
         tree = v.law if not v.const else ("const", v.number)
-        out.append(MeasureDef(name, dim, measure_unit(dim, builder.unit), tree, k))
+        out.append(MeasureDef(name, dim, measure_unit(dim, builder.unit), tree, k, s.span))
     return [] if failed else out
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from ._version import __version__
 from .compiler import CompileResult, Model
 from .compiler.assembly import coarse_wheels, explain_failure, slot_overruns
-from .compiler.diagnostics import Diagnostic
+from .compiler.diagnostics import Diagnostic, Severity
 from .compiler.drives import MAX_STEPS
 from .compiler.model import Point, Wheel
 from .compiler.plan import plan_constants
@@ -216,7 +216,8 @@ def _measures(model: Model, P, V, A, times, params: dict | None = None):
             what = "accelerations" if m.order == 2 and V is not None else "velocities"
             warnings.append(Diagnostic(
                 "M0615", f"the measure `{m.name}` needs the points' {what}, which this run did "
-                         "not compute", model.origin, "its values are NaN",
+                         "not compute", m.origin or model.origin, "its values are NaN",
+                Severity.WARNING,
                 help="simulate with derivatives (`mechc run --derivatives`, "
                      "`simulate(..., derivatives=True)`)"))
     return values, warnings
