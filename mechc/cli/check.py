@@ -173,8 +173,67 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
                 result.diagnostics.extend(exc.diagnostics)
                 failed.setdefault(fr.path, set()).add(a.model.name)
                 continue
-            result.diagnostics.extend(res.warnings)
+            # (M0615: a measure's derivatives are `run`'s business, not the check's)
+            result.diagnostics.extend(w for w in res.warnings if w.code != "M0615")
+            result.diagnostics.extend(singular_dyads(a.model, plan, res))
     return failed, skipped
+
+
+#: a dyad within this of straight (0°) or folded (180°) is reported (M0612): there its joint's
+#: position is ill-conditioned (the error of the inputs is multiplied by about 1/sin μ, 6 at
+#: 10°) and the branch may flip at the dead point; the textbook rule for good force
+#: transmission is μ ≥ 40° (Norton, Design of Machinery, §3.3), a design judgement, not a
+#: singularity, so it is only noted
+SINGULAR_DEG = 10.0
+
+
+def singular_dyads(model, plan, res) -> list:
+    """M0612 for each closed-form dyad whose angle at the solved point (between its two links)
+    comes within SINGULAR_DEG of 0° or 180° at some valid sample: the first such time, the
+    bodies, and the extreme angle."""
+    import numpy as np
+
+    from ..compiler.diagnostics import Diagnostic, Label, Severity
+    from ..compiler.steps import StepKind
+    from ..compiler.values import fmt
+
+    out = []
+    names = res.point_names
+    for st in plan.steps:
+        if st.kind is not StepKind.DYAD:
+            continue
+        a, c, x = st.points
+        u = res.P[:, a] - res.P[:, x]
+        w = res.P[:, c] - res.P[:, x]
+        with np.errstate(invalid="ignore"):
+            mu = np.degrees(np.arctan2(np.abs(u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]),
+                                       (u * w).sum(-1)))
+        off = np.minimum(mu, 180.0 - mu)
+        near = res.valid & (off < SINGULAR_DEG)
+        if not near.any():
+            continue
+        k = int(np.argmax(near))
+        worst = int(np.nanargmin(np.where(res.valid, off, np.nan)))
+        first = next((b for b in model.bodies_of(x) if a in model.bodies[b].points), None)
+        second = next((b for b in model.bodies_of(x) if c in model.bodies[b].points), None)
+        bodies = [model.bodies[b] for b in (first, second) if b is not None and b > 0]
+        where = bodies[0].origin if bodies else model.origin
+        shape = "folded" if mu[worst] < 90 else "straight"
+        words = " and ".join(f"`{b.name}`" for b in bodies) or f"the links at `{names[x]}`"
+        out.append(Diagnostic(
+            "M0612", f"{words} come within {fmt(SINGULAR_DEG)}° of {shape} at "
+                     f"`{names[x]}` at t = {fmt(float(res.times[k]))} s (sample {k})",
+            where, f"{fmt(float(mu[worst]), 3)}° at t = {fmt(float(res.times[worst]))} s",
+            Severity.WARNING,
+            (f"the angle at `{names[x]}` between {names[x]}→{names[a]} and "
+             f"{names[x]}→{names[c]} is within {fmt(SINGULAR_DEG)}° of 0° or 180° at "
+             f"{int(near.sum())} of {len(near)} samples: the joint is near a dead point, its "
+             "position ill-conditioned, and force transmission poor (the textbook rule is a "
+             "transmission angle of at least 40°)",),
+            "change the link lengths so that the two links stay further from one line; "
+            "`measure mu = angle(...)` plots the angle",
+            tuple(Label(b.origin, "") for b in bodies[1:2])))
+    return out
 
 
 def _summary(path: str, a: Analysis, failed_run: bool = False,
