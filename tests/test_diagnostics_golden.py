@@ -111,7 +111,8 @@ def check_in_process(path: Path, capsys) -> tuple[int, str]:
     """`mechc check` on the case; a case whose first line is `# mechc: run` is run instead
     (its output file goes to a temporary folder), one whose first line is `# mechc: check
     OPTIONS` is checked with those options (shell-quoted), and one whose first line is
-    `# mechc: animate -o NAME.EXT ...` is animated with those arguments (the output in a
+    `# mechc: animate -o NAME.EXT ...` (or `# mechc: plot ...`) is animated (plotted) with those
+    arguments (the output in a
     temporary folder, written `$OUT` in the golden output, and with ffmpeg hidden, so that the
     output is the same on every machine). A run sees a machine with 8 GiB available, for the
     same reason (M0610). A case whose first line is `# mechc: sample ARGS; ARGS …` runs
@@ -128,19 +129,20 @@ def check_in_process(path: Path, capsys) -> tuple[int, str]:
                 "mechc.simulate.available_memory", lambda: 8 << 30):
             rc = main(["run", "--color", "never", "-q", str(path), "-o",
                        str(Path(tmp) / "out.npz")])
-    elif first.startswith(b"# mechc: animate"):
+    elif first.startswith((b"# mechc: animate", b"# mechc: plot")):
         import shutil
         import tempfile
         from unittest import mock
 
-        args = first.decode("utf-8").split("animate", 1)[1].split()
+        command = "plot" if first.startswith(b"# mechc: plot") else "animate"
+        args = first.decode("utf-8").split(command, 1)[1].split()
         real_which = shutil.which
         with tempfile.TemporaryDirectory() as tmp, mock.patch(
                 "shutil.which", lambda name, *a, **k: None if name == "ffmpeg"
                 else real_which(name, *a, **k)):
             args = [str(Path(tmp) / a) if before in ("-o", "--output") else a
                     for before, a in zip([""] + args, args)]
-            rc = main(["animate", "--color", "never", "-q", str(path), *args])
+            rc = main([command, "--color", "never", "-q", str(path), *args])
             # the output's folder is written `$OUT` (M07xx name it)
             return rc, capsys.readouterr().err.replace(tmp, "$OUT")
     elif first.startswith(b"# mechc: sample "):  # `mechc sample` runs, `;`-separated

@@ -1,7 +1,7 @@
 """The `mechc` command line: `build_parser` puts the commands' sub-parsers together in one
 argparse parser, and `main` runs the chosen command and turns what escapes it (an interrupt, a
 closed pipe, a bug) into an exit code. Each command, its options and its work live in a module
-of its own (``check``, ``graph``, ``run``, ``plan``, ``fmt``, ``animate``,
+of its own (``check``, ``graph``, ``run``, ``plan``, ``fmt``, ``animate``, ``plot``,
 ``sample``); what they share is
 ``common``. This is the only module that imports the commands. Exit codes: 0 no errors, 1
 errors were reported, 2 bad usage, 70 an internal error (a bug); diagnostics go to stderr,
@@ -25,7 +25,7 @@ from .. import _dataclass_cache
 # it is). Before the commands are imported, which define the compiler's classes.
 _dataclass_cache.install()
 
-from . import animate, check, fmt, graph, lsp, plan, run, sample  # noqa: E402  (after the install above)
+from . import animate, check, fmt, graph, lsp, plan, plot, run, sample  # noqa: E402  (after the install above)
 from .common import EXIT_ERRORS, EXIT_INTERNAL, EXIT_OK, EXIT_USAGE, Parser, report_output_error  # noqa: E402
 
 __all__ = ["build_parser", "main"]
@@ -41,6 +41,7 @@ examples:
   mechc run examples/slider_crank.mech --param r=30mm -o slider.npz   one param set
   mechc graph examples/fourbar.mech -o fourbar-graph.png   draw the constraint graph
   mechc animate examples/fourbar.mech -o fourbar.gif       animate the motion (.gif, .mp4, .html)
+  mechc plot examples/fourbar.mech --y mu -o mu.png       plot a measure against time
   mechc fmt --check examples/ stdlib/        which files are not in the canonical layout
 
 exit status: 0 no errors, 1 errors reported, 2 bad usage
@@ -48,7 +49,7 @@ exit status: 0 no errors, 1 errors reported, 2 bad usage
 
 #: the commands in the order `mechc --help` lists them
 _COMMANDS = {"check": check, "graph": graph, "run": run, "plan": plan, "fmt": fmt,
-             "animate": animate, "sample": sample, "lsp": lsp}
+             "animate": animate, "plot": plot, "sample": sample, "lsp": lsp}
 
 
 def build_parser() -> argparse.ArgumentParser:
