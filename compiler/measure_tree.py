@@ -56,7 +56,8 @@ class MeasureDef:
 
 def measure_unit(dim: tuple[int, int, int], length_unit: str) -> str:
     """The unit of a measure's values: `mm`, `rad`, `mm/s`, `rad/s^2`, `mm^2`, `1` (plain)."""
-    num, den = [], []
+    num: list[str] = []
+    den: list[str] = []
     for name, e in zip((length_unit, "rad", "s"), dim):
         if e:
             text = name if abs(e) == 1 else f"{name}^{abs(e)}"

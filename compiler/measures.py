@@ -103,10 +103,10 @@ class MeasureEvaluator(Evaluator):
                                 help=f"use `{e.name}.x`, `{e.name}.y`, `{e.name}.vx` … or "
                                      f"`dist({e.name}, …)`")
             if d is not None and d.kind == "param":
-                v = super()._eval(e)
-                if isinstance(v, Scalar) and v.const:
-                    return Scalar(None, v.dim, ("param", e.name, v.number), v.bare)
-                return v
+                pv = super()._eval(e)
+                if isinstance(pv, Scalar) and pv.const:
+                    return Scalar(None, pv.dim, ("param", e.name, pv.number), pv.bare)
+                return pv
         if isinstance(e, ast.Attr) and e.attr.name in MEASURE_ATTRS:
             i = self._point(e.base, quiet=e.attr.name in ("x", "y"))
             if i is not None:

@@ -172,7 +172,7 @@ _ALLOWED = {
 
 # the compiler's plain-data modules, the only ones the runtime may import: it never sees the
 # AST, the resolver or the parser
-RUNTIME_MAY_IMPORT = {"mechc.compiler.steps", "mechc.compiler.law"}
+RUNTIME_MAY_IMPORT = {"mechc.compiler.steps", "mechc.compiler.law", "mechc.compiler.measure_tree"}
 
 
 @pytest.mark.parametrize("module", sorted(modules()))

@@ -199,7 +199,7 @@ def test_plan_json_round_trip(slider):
 def test_missing_derivatives(slider):
     plan = slider.plan
     t = np.linspace(0, 0.1, 5)
-    P, V, A, *_ = _fill(plan, math.radians(60) + W * t)
+    P, V, *_ = _fill(plan, math.radians(60) + W * t)
     with pytest.raises(MeasureError, match="velocities"):
         evaluate_measures(plan.measures, P, None, None, t)
     with pytest.raises(MeasureError, match="accelerations"):

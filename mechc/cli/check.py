@@ -7,6 +7,7 @@ tally; compiling is the compiler's ``Session`` and simulating is ``mechc/simulat
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -176,6 +177,7 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
             # (M0615: a measure's derivatives are `run`'s business, not the check's)
             result.diagnostics.extend(w for w in res.warnings if w.code != "M0615")
             result.diagnostics.extend(singular_dyads(a.model, plan, res))
+            result.diagnostics.extend(singular_blocks(a.model, plan, res))
     return failed, skipped
 
 
@@ -295,3 +297,101 @@ def _tally(files: int, errors: int, warnings: int, ok: int) -> str:
     if errors or warnings:
         head += f", {n(errors, 'error')}, {n(warnings, 'warning')}"
     return head
+
+
+#: a numeric block whose Jacobian's condition number grows this many times beyond its best
+#: over the run is reported (M0613): its bodies come near a singular pose (the Jacobian losing
+#: rank). A dyad's conditioning goes as 1/sin μ, so this is the dyads' 10° (1/sin 10° ≈ 5.8
+#: over a right angle); a block's Jacobian mixes lengths and turns, so its own best pose is
+#: the yardstick, and an absolute ceiling keeps a block that is ill-conditioned throughout
+#: in view
+BLOCK_CONDITION_GROWTH = 1 / math.sin(math.radians(SINGULAR_DEG))
+BLOCK_CONDITION_MAX = 1e8
+#: the samples of one block's Jacobian evaluated at once (the complex-step Jacobian widens
+#: the batch by the block's unknowns)
+_CHUNK = 2048
+
+
+def singular_blocks(model, plan, res) -> list:
+    """M0613 for each numeric block whose Jacobian (runtime/blocks.py's, at the solved poses)
+    nearly loses rank at some valid sample: the first such time and the block's bodies. A block
+    whose bodies' poses cannot be read back from the points (a body with one point, a rolling
+    pair) is not judged."""
+    import numpy as np
+
+    from ..compiler.diagnostics import Diagnostic, Severity
+    from ..compiler.steps import EqKind, StepKind
+    from ..compiler.values import fmt
+    from ..runtime.blocks import Block
+
+    out = []
+    S = res.P.shape[0]
+    valid = np.flatnonzero(res.valid)
+    if not valid.size:
+        return out
+    for st in plan.steps:
+        if st.kind is not StepKind.NUMERIC or any(
+                e.kind in (EqKind.ROLLING, EqKind.DISTANCE) for e in st.equations):
+            continue
+        conds = np.full(S, np.nan)
+        try:
+            for lo in range(0, valid.size, _CHUNK):
+                rows = valid[lo:lo + _CHUNK]
+                conds[rows] = _conditions(np, Block, plan, st, res, rows)
+        except (KeyError, ValueError, IndexError, np.linalg.LinAlgError):
+            continue
+        finite = conds[np.isfinite(conds)]
+        best = float(finite.min()) if finite.size else math.nan
+        if not best > 0:
+            continue
+        limit = min(BLOCK_CONDITION_GROWTH * best, BLOCK_CONDITION_MAX)
+        bad = np.isfinite(conds) & (conds > limit) | (res.valid & ~np.isfinite(conds))
+        if not bad.any():
+            continue
+        k = int(np.argmax(bad))
+        worst = int(np.nanargmax(np.where(np.isfinite(conds), conds, -1.0)))
+        bodies = [model.bodies[b] for b in st.bodies if 0 < b < len(model.bodies)]
+        words = ", ".join(f"`{b.name}`" for b in bodies)
+        out.append(Diagnostic(
+            "M0613", f"the numeric block of {words} comes near a singular pose at "
+                     f"t = {fmt(float(res.times[k]))} s (sample {k})",
+            bodies[0].origin if bodies else model.origin,
+            f"condition number {fmt(float(conds[worst]), 3)} at t = "
+            f"{fmt(float(res.times[worst]))} s", Severity.WARNING,
+            (f"the Jacobian of its equations is {fmt(float(conds[worst] / best), 3)} times "
+             f"worse conditioned there than at its best ({fmt(best, 3)}): the bodies "
+             "are near a pose where they could move without the drives (a dead point, a change "
+             "point), their positions ill-conditioned and the branch uncertain",),
+            "change the dimensions so that the group stays away from that pose; check the "
+            "motion near that time (`mechc animate --frame t=...`)"))
+    return out
+
+
+def _conditions(np, Block, plan, st, res, rows):
+    """The condition numbers of one numeric block's Jacobian at the samples ``rows``: each
+    body's pose read back from two of its points (local frame: the plan's constants)."""
+    n = rows.size
+    C = np.broadcast_to(np.asarray(plan.constants, float), (n, len(plan.constants)))
+    P = res.P[rows]  # (n, points, 2)
+    size = np.full(n, float(np.ptp(res.P[rows[0]], axis=0).max()) or 1.0)
+    block = Block(st, plan.body_points, C, size)
+    X = np.empty((n, 3 * len(st.bodies)))
+    for i, b in enumerate(st.bodies):
+        pts = [p for p in plan.body_points[b] if (i, p) in block.local]
+        if len(pts) < 2:
+            raise ValueError("a body with one point")
+        p, q = pts[0], pts[1]
+        (lpx, lpy), (lqx, lqy) = block.local[(i, p)], block.local[(i, q)]
+        wp, wq = P[:, p], P[:, q]
+        th = (np.arctan2(wq[:, 1] - wp[:, 1], wq[:, 0] - wp[:, 0])
+              - np.arctan2(lqy - lpy, lqx - lpx))
+        c, s = np.cos(th), np.sin(th)
+        X[:, 3 * i] = wp[:, 0] - (c * lpx - s * lpy)
+        X[:, 3 * i + 1] = wp[:, 1] - (s * lpx + c * lpy)
+        X[:, 3 * i + 2] = th
+    Pk = np.transpose(P, (1, 2, 0))  # (points, 2, n)
+    phi = res.Phi[1:, rows].T  # (n, drives)
+    J = block.jacobian(X, Pk, phi)
+    sv = np.linalg.svd(J, compute_uv=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return sv[:, 0] / sv[:, -1]

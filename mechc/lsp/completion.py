@@ -37,8 +37,8 @@ __all__ = ["complete"]
 
 _POINTS = ("ground", "joint", "point")
 _POINT_WORDS = {"ground": "ground point", "joint": "joint", "point": "tracer point"}
-_DECL = re.compile(r"(?:^|[;{])[ \t]*(ground|joint|point|link|wheel|slot|prismatic|drive|use|measure|"
-                   r"param)[ \t]+([A-Za-z_]\w*)", re.MULTILINE)
+_DECL = re.compile(r"(?:^|[;{])[ \t]*(ground|joint|point|link|wheel|slot|prismatic|drive|use|"
+                   r"measure|param)[ \t]+([A-Za-z_]\w*)", re.MULTILINE)
 _TOKEN = re.compile(r"[A-Za-z_][\w.]*|\d[\w./]*|\S")
 #: after a keyword and its operand: the keywords that may follow, per statement
 _AFTER: dict[str, dict[str, tuple[str, ...]]] = {
