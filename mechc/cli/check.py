@@ -176,8 +176,10 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
                 continue
             # (M0615: a measure's derivatives are `run`'s business, not the check's)
             result.diagnostics.extend(w for w in res.warnings if w.code != "M0615")
-            result.diagnostics.extend(singular_dyads(a.model, plan, res))
-            result.diagnostics.extend(singular_blocks(a.model, plan, res))
+            from ..compiler.instance import annotate_parts
+
+            for d in (*singular_dyads(a.model, plan, res), *singular_blocks(a.model, plan, res)):
+                result.diagnostics.extend([annotate_parts(a.model, d)])
     return failed, skipped
 
 
