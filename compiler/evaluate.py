@@ -151,8 +151,12 @@ class Evaluator(FunctionCalls, Constructions):
             return self.lookup(dotted, e.span)
         base = self.eval(e.base)
         if e.attr.name not in ("x", "y"):
+            moving = e.attr.name in ("vx", "vy", "v", "ax", "ay", "a")
             raise self.fail("M0213", f"unknown attribute `.{e.attr.name}`", e.attr.span,
-                            "not `.x` or `.y`", help="a point has `.x` and `.y`")
+                            "not `.x` or `.y`",
+                            help="a point's velocity and acceleration are known only in a "
+                                 f"`measure` (`measure s = {self.src(e.span)}`); here a point "
+                                 "has `.x` and `.y`" if moving else "a point has `.x` and `.y`")
         if not isinstance(base, Vec):
             raise self.fail("M0408", f"`.{e.attr.name}` needs a point or vector, not a number",
                             e.base.span, "a single number",

@@ -106,6 +106,13 @@ class FunctionCalls(DimensionRules):
 
     def call(self, e: ast.Call) -> Value:
         name = e.func.name
+        if name in ("angle", "rate"):  # (compiler/measures.py evaluates them in a measure)
+            form = "`angle(link1, link2)`" if name == "angle" else "`rate(m)`"
+            raise self.fail("M0211", f"`{name}` is known only in a `measure`", e.func.span,
+                            "not a function here",
+                            help=f"{form} measures the simulated motion: write it in "
+                                 f"`measure NAME = ...`; here the sketch is known, not the "
+                                 f"motion")
         if name not in ARITY:
             guess = closest(name, [f for f in ARITY if f not in ("circle", "line")])
             raise self.fail("M0211", f"unknown function `{name}`", e.func.span,

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 from . import ast
 from .diagnostics import Label
 from .evaluate import Evaluator
+from .law import MAX_LAW_DEPTH
 from .measure_tree import MeasureDef, measure_children, measure_unit, tree_order
 from .names import POINT_KINDS
 from .source import Span
@@ -169,15 +170,14 @@ class MeasureEvaluator(Evaluator):
             a, j, c = (self._point_arg(x, "angle") for x in e.args)
             return Scalar(None, ANGLE, _angle_between((j, a), (j, c)))
         if n != 2:
-            raise self._count(e, MEASURE_FUNCTIONS["angle"])
+            raise self._count(e, MEASURE_FUNCTIONS["angle"], "2 links or 3 points")
         first, second = (self._body_arg(x) for x in e.args)
         return Scalar(None, ANGLE, self._link_angle(e, first, second))
 
-    def _count(self, e: ast.Call, form: str) -> EvalFail:
-        return self.fail("M0212", f"`{e.func.name}` takes {form.count(',') + 1} "
-                                  f"argument{'s' if ',' in form else ''} here, found "
-                                  f"{len(e.args)}", e.span, f"{len(e.args)} given",
-                         help=f"write {form}")
+    def _count(self, e: ast.Call, form: str, takes: str = "") -> EvalFail:
+        takes = takes or (f"{form.count(',') + 1} argument" + ("s" if "," in form else ""))
+        return self.fail("M0212", f"`{e.func.name}` takes {takes}, found {len(e.args)}",
+                         e.span, f"{len(e.args)} given", help=f"write {form}")
 
     def _point_arg(self, e: ast.Expr, fn: str) -> int:
         i = self._point(e)
@@ -279,6 +279,12 @@ def resolve_measures(builder: ModelBuilder, stmts: list[ast.MeasureDecl]) -> lis
     failed = False
     for name, s in decls.items():
         v, k = values[name], orders[ev.index[name]]
+        if _depth(v.law) > MAX_LAW_DEPTH:
+            builder.diags.error("M0413", f"the measure `{name}` is nested too deeply",
+                                s.value.span, f"deeper than {MAX_LAW_DEPTH} levels",
+                                help="split it into several measures that use each other")
+            failed = True
+            continue
         if k > 2:
             builder.diags.error("M0614", f"`{name}` needs a derivative beyond the acceleration",
                                 s.value.span, "a third time derivative",
@@ -291,6 +297,15 @@ def resolve_measures(builder: ModelBuilder, stmts: list[ast.MeasureDecl]) -> lis
         tree = v.law if not v.const else ("const", v.number)
         out.append(MeasureDef(name, dim, measure_unit(dim, builder.unit), tree, k, s.span))
     return [] if failed else out
+
+
+def _depth(tree: tuple) -> int:
+    deepest, stack = 0, [(tree, 1)]
+    while stack:
+        node, d = stack.pop()
+        deepest = max(deepest, d)
+        stack.extend((k, d + 1) for k in measure_children(node))
+    return deepest
 
 
 def _refs(tree: tuple) -> set[int]:

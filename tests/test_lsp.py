@@ -133,6 +133,9 @@ def test_hover_shows_lengths_params_and_the_dof(server, library):
     furi = (library / "fourbar.mech").as_uri()
     server.open(furi, FOURBAR)
     server.wait_for(furi)
+    # a measure: its statement and its unit, from where it is used too
+    value = server.hover(furi, *position(FOURBAR, "measure mu", 1, 9)).contents.value
+    assert "angle(coupler, rocker)" in value and "a measure, in rad" in value
 
 
 def test_std_definitions_resolve_into_the_standard_library(server, library):

@@ -319,7 +319,8 @@ def hover(ws: Workspace, key: str, offset: int) -> types.Hover | None:
     here_text = fa.text
     written = decl_text[node.span.start:node.span.end] if isinstance(
         node, ast.Mechanism | ast.UseDecl | ast.Param | ast.PointDecl | ast.LinkDecl |
-        ast.WheelDecl | ast.SlotDecl | ast.PrismaticDecl | ast.DriveDecl) else sym.name
+        ast.WheelDecl | ast.SlotDecl | ast.PrismaticDecl | ast.DriveDecl | ast.MeasureDecl) \
+        else sym.name
     if isinstance(node, ast.Mechanism):
         written = f"mechanism {sym.name}"
     written = written if len(written) <= 300 else written[:300] + " …"
@@ -344,6 +345,12 @@ def hover(ws: Workspace, key: str, offset: int) -> types.Hover | None:
         if w is not None:
             info = f"radius {_length(model, w.radius)}" + (
                 f", {w.teeth} teeth" if w.teeth else "")
+    elif sym.kind == "measure" and model is not None:
+        m = next((m for m in model.measures if m.name == qualified), None)
+        if m is not None:
+            info = f"a measure, in {m.unit} at every sample" + (
+                " (needs velocities)" if m.order == 1 else
+                " (needs accelerations)" if m.order == 2 else "")
     elif sym.kind == "mechanism":
         doc = _doc_comment(decl_text, node.span.start)
         info = "\n\n".join(x for x in (_mechanism_info(fa, sym.name) if target[0] == fa.key
