@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mechc.compiler.measure_tree import MeasureDef, tree_from_json, tree_to_json, tree_order
+from mechc.compiler.measure_tree import MeasureDef, tree_from_json, tree_order, tree_to_json
 from mechc.runtime.measures import evaluate_measures
 
 T0 = np.linspace(0.1, 0.9, 9)

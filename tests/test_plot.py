@@ -38,7 +38,7 @@ def test_curves_and_units(fourbar):
         curve(fourbar, "mu2")
     assert "mu" in exc.value.known and "A.x" in exc.value.known
     if getattr(fourbar, "V", None) is None:
-        with pytest.raises(UnknownQuantity, match="A.vx") as exc:
+        with pytest.raises(UnknownQuantity, match=r"A\.vx") as exc:
             curve(fourbar, "A.vx")
         assert "velocities" in exc.value.why
 
