@@ -30,8 +30,9 @@ from .common import (
 )
 
 if TYPE_CHECKING:
-    from ..compiler import Analysis, CompileResult
+    from ..compiler import Analysis, CompileResult, Diagnostic, Model, Plan
     from ..compiler.overrides import Setting
+    from ..runtime.result import Result
 
 __all__ = ["CHECK_RUN_LIMIT", "add_parser", "run"]
 
@@ -191,7 +192,7 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
 SINGULAR_DEG = 10.0
 
 
-def singular_dyads(model, plan, res) -> list:
+def singular_dyads(model: Model, plan: Plan, res: Result) -> list[Diagnostic]:
     """M0612 for each closed-form dyad whose angle at the solved point (between its two links)
     comes within SINGULAR_DEG of 0° or 180° at some valid sample: the first such time, the
     bodies, and the extreme angle."""
@@ -201,7 +202,7 @@ def singular_dyads(model, plan, res) -> list:
     from ..compiler.steps import StepKind
     from ..compiler.values import fmt
 
-    out = []
+    out: list[Diagnostic] = []
     names = res.point_names
     for st in plan.steps:
         if st.kind is not StepKind.DYAD:
@@ -314,7 +315,7 @@ BLOCK_CONDITION_MAX = 1e8
 _CHUNK = 2048
 
 
-def singular_blocks(model, plan, res) -> list:
+def singular_blocks(model: Model, plan: Plan, res: Result) -> list[Diagnostic]:
     """M0613 for each numeric block whose Jacobian (runtime/blocks.py's, at the solved poses)
     nearly loses rank at some valid sample: the first such time and the block's bodies. A block
     whose bodies' poses cannot be read back from the points (a body with one point, a rolling
@@ -326,7 +327,7 @@ def singular_blocks(model, plan, res) -> list:
     from ..compiler.values import fmt
     from ..runtime.blocks import Block
 
-    out = []
+    out: list[Diagnostic] = []
     S = res.P.shape[0]
     valid = np.flatnonzero(res.valid)
     if not valid.size:
