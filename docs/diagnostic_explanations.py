@@ -549,7 +549,8 @@ schedule near the sketch (`angle = initial + ...`), or take more samples."""),
     "M0612": (None, """
 A warning of `mechc check`: at some sample of the file's own schedule a dyad (two links joined
 at a point, solved in closed form) is nearly straight or nearly folded: the angle at the solved
-point between its two links comes within 10° of 0° or 180°. There the joint's position is
+point between its two links comes within 5° of 0° or 180° (there the joint's position is about
+11 times as sensitive to its inputs as at a right angle). There the joint's position is
 ill-conditioned (a small change of the input moves it far; at 0° or 180° exactly the dyad is at
 a dead point and the branch may flip), and a linkage that runs there transmits force badly: the
 textbook rule is a transmission angle of at least 40° (Norton, *Design of Machinery*, §3.3).
@@ -558,8 +559,8 @@ that the dyad stays further from straight, or accept it if the mechanism is mean
 there (a toggle clamp)."""),
     "M0613": (None, """
 A warning of `mechc check`: at some sample a numeric block's Jacobian (the derivative of its
-equations with respect to its bodies' poses) is nearly singular: its condition number is above
-10⁸. The bodies of the block are close to a singular pose (a change point, a dead point of the
+equations with respect to its bodies' poses) is nearly singular: its condition number grows
+to more than 1/sin 5° ≈ 11.5 times its best over the run (the dyads' 5°), or above 10⁸. The bodies of the block are close to a singular pose (a change point, a dead point of the
 group), where the positions are ill-conditioned and the branch may change. The message gives
 the first time and the bodies. Check the dimensions near that pose."""),
     "M0614": (None, """

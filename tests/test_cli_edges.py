@@ -426,7 +426,7 @@ EXAMPLES_IN_HELP = _help_examples()
 
 def test_every_command_has_examples():
     assert {c for c, _ in EXAMPLES_IN_HELP} == {"mechc", "check", "graph", "run", "plan", "fmt",
-                                                "animate", "sample"}
+                                                "animate", "plot", "sample"}
 
 
 @pytest.fixture(scope="module")

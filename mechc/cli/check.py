@@ -184,12 +184,14 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
     return failed, skipped
 
 
-#: a dyad within this of straight (0°) or folded (180°) is reported (M0612): there its joint's
-#: position is ill-conditioned (the error of the inputs is multiplied by about 1/sin μ, 6 at
-#: 10°) and the branch may flip at the dead point; the textbook rule for good force
-#: transmission is μ ≥ 40° (Norton, Design of Machinery, §3.3), a design judgement, not a
-#: singularity, so it is only noted
-SINGULAR_DEG = 10.0
+#: a dyad within this of straight (180°) or folded (0°) is reported (M0612): there its joint's
+#: position is ill-conditioned (the error of the inputs is multiplied by about 1/sin μ, 11.5
+#: at 5°) and the branch may flip at the dead point. 5°, not 10°: Jansen's leg (stdlib,
+#: examples/walker.mech) folds its knee to 8.7° by design and runs well, and a warning there
+#: would be noise. The textbook rule for good force transmission, μ ≥ 40° (Norton, Design of
+#: Machinery, §3.3), is a design judgement, not a singularity: the note cites it, and
+#: `measure mu = angle(coupler, rocker)` shows it
+SINGULAR_DEG = 5.0
 
 
 def singular_dyads(model: Model, plan: Plan, res: Result) -> list[Diagnostic]:
@@ -304,7 +306,7 @@ def _tally(files: int, errors: int, warnings: int, ok: int) -> str:
 
 #: a numeric block whose Jacobian's condition number grows this many times beyond its best
 #: over the run is reported (M0613): its bodies come near a singular pose (the Jacobian losing
-#: rank). A dyad's conditioning goes as 1/sin μ, so this is the dyads' 10° (1/sin 10° ≈ 5.8
+#: rank). A dyad's conditioning goes as 1/sin μ, so this is the dyads' 5° (1/sin 5° ≈ 11.5
 #: over a right angle); a block's Jacobian mixes lengths and turns, so its own best pose is
 #: the yardstick, and an absolute ceiling keeps a block that is ill-conditioned throughout
 #: in view

@@ -40,7 +40,7 @@ FORMATS = (".png", ".svg")
 _EPILOG = """\
 examples:
   mechc plot examples/fourbar.mech                        the file's measures, fourbar.png
-  mechc plot examples/fourbar.mech --y mu --x crank -o mu.svg   against the crank's angle
+  mechc plot examples/fourbar.mech --y mu --x motor -o mu.svg   against the crank's angle
   mechc plot examples/slider_crank.mech --y C.x,M.y        two coordinates, one panel (mm)
 
 --y takes measures (`measure NAME = ...` in the file), points' quantities (B.x, B.y; B.vx, B.vy,
