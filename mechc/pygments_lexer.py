@@ -43,7 +43,7 @@ _SOFT = frozenset(OTHER_KEYWORDS)
 #: Functions built into expressions (``intersect`` and ``rotate`` are keywords as well).
 BUILTIN_FUNCTIONS = ("sin", "cos", "tan", "asin", "acos", "atan2", "atan", "sqrt", "abs", "min",
                      "max", "exp", "log", "clamp", "interp", "smoothstep", "polar", "rotate",
-                     "dist", "circle", "line", "intersect")
+                     "dist", "circle", "line", "intersect", "rate")
 BUILTIN_CONSTANTS = ("pi", "t", "initial")
 
 #: Unit suffixes, compound ones first (as in the grammar's NUMBER).
