@@ -55,7 +55,9 @@ class MechanismResolver(Instancing, PartMerging, BodyPasses, DrivePasses):
             self._drives([s for s in stmts if isinstance(s, ast.DriveDecl)])
         traced = self._traces([s for s in stmts if isinstance(s, ast.TraceDecl)])
         traced += [i for i in self._merged_traces(instances) if i not in traced]
-        measures = [] if self.instanced else \
+        # (a body's points are partial after a failed reference: a measure over them would
+        # only repeat that error in other words)
+        measures = [] if self.instanced or self.incomplete else \
             resolve_measures(self, [s for s in stmts if isinstance(s, ast.MeasureDecl)])
         duration, steps = (DEFAULT_DURATION, DEFAULT_STEPS) if self.instanced else \
             self._simulate([s for s in stmts if isinstance(s, ast.SimulateDecl)])

@@ -560,8 +560,9 @@ there (a toggle clamp)."""),
     "M0613": (None, """
 A warning of `mechc check`: at some sample a numeric block's Jacobian (the derivative of its
 equations with respect to its bodies' poses) is nearly singular: its condition number grows
-to more than 1/sin 5° ≈ 11.5 times its best over the run (the dyads' 5°), or above 10⁸. The bodies of the block are close to a singular pose (a change point, a dead point of the
-group), where the positions are ill-conditioned and the branch may change. The message gives
+to more than 1/sin 5° ≈ 11.5 times its best over the run (the dyads' 5°), or above 10⁸. The
+bodies of the block are close to a singular pose (a change point, a dead point of the group),
+where the positions are ill-conditioned and the branch may change. The message gives
 the first time and the bodies. Check the dimensions near that pose."""),
     "M0614": (None, """
 A measure needs a time derivative of the positions beyond the acceleration: `rate` of an

@@ -131,7 +131,7 @@ def test_plan_prints_the_solving_path(capsys):
     assert "turned by drive `motor` about O" in out and "circle–circle" in out
     assert main(["plan", str(EXAMPLES / "class3_triad.mech"), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["schema"] == 4 and any(s["kind"] == "numeric" for s in data["steps"])
+    assert data["schema"] == 5 and any(s["kind"] == "numeric" for s in data["steps"])
 
 
 def test_api_example():

@@ -395,6 +395,10 @@ def run_schedules(result: CompileResult, fr: FileResult) -> None:
         except SimulationError as exc:
             result.diagnostics.extend(exc.diagnostics)
             continue
-        result.diagnostics.extend(res.warnings)
+        # (as `mechc check`: M0615 is `run`'s business; the singular poses are the check's)
+        result.diagnostics.extend(w for w in res.warnings if w.code != "M0615")
+        from ..singular import singular_poses
+
+        result.diagnostics.extend(singular_poses(a.model, plan, res))
 
 
