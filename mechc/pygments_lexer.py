@@ -30,7 +30,7 @@ __all__ = ["BUILTIN_CONSTANTS", "BUILTIN_FUNCTIONS", "KEYWORDS", "UNITS", "MechL
 
 #: Statement keywords that declare something.
 DECLARATIONS = ("mechanism", "param", "use", "ground", "joint", "point", "link", "wheel", "slot",
-                "prismatic", "mesh", "belt", "drive", "trace", "simulate", "units")
+                "prismatic", "mesh", "belt", "drive", "trace", "measure", "simulate", "units")
 #: Every other keyword of the grammar.
 OTHER_KEYWORDS = ("in", "center", "radius", "teeth", "module", "on", "carries", "from", "to",
                   "at", "with", "external", "internal", "open", "crossed", "rotary", "linear",
@@ -43,7 +43,7 @@ _SOFT = frozenset(OTHER_KEYWORDS)
 #: Functions built into expressions (``intersect`` and ``rotate`` are keywords as well).
 BUILTIN_FUNCTIONS = ("sin", "cos", "tan", "asin", "acos", "atan2", "atan", "sqrt", "abs", "min",
                      "max", "exp", "log", "clamp", "interp", "smoothstep", "polar", "rotate",
-                     "dist", "circle", "line", "intersect")
+                     "dist", "circle", "line", "intersect", "rate")
 BUILTIN_CONSTANTS = ("pi", "t", "initial")
 
 #: Unit suffixes, compound ones first (as in the grammar's NUMBER).

@@ -144,6 +144,8 @@ class Result:
     Omega: np.ndarray | None = field(default=None, repr=False, compare=False)
     Alpha: np.ndarray | None = field(default=None, repr=False, compare=False)
     body_names: tuple[str, ...] = field(default=(), compare=False)
+    #: the mechanism's `measure`s: name -> (samples,), in ``metadata["measure_units"]``
+    measures: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def times(self) -> np.ndarray:
@@ -181,8 +183,8 @@ class Result:
                 "Phi": self.Phi, "drive_names": np.array(self.drive_names, dtype=str),
                 "wheel_angles": self.wheel_angles,
                 "wheel_names": np.array(self.wheel_names, dtype=str), **self.structure,
-                "valid": self.valid, "metadata": np.array(json.dumps(self.metadata)),
-                **_derivative_arrays(self)}
+                "valid": self.valid, **_measure_arrays(self.measures, self.P.shape[:1]),
+                "metadata": np.array(json.dumps(self.metadata)), **_derivative_arrays(self)}
 
     def save(self, path: str | Path, compress: bool = False, *,
              progress: Progress | None = None, sync: bool = False) -> Path:
@@ -247,6 +249,8 @@ class DesignResults:
     Omega: np.ndarray | None = field(default=None, repr=False, compare=False)
     Alpha: np.ndarray | None = field(default=None, repr=False, compare=False)
     body_names: tuple[str, ...] = field(default=(), compare=False)
+    #: the `measure`s: name -> (designs, samples)
+    measures: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __len__(self) -> int:
         return self.P.shape[0]
@@ -289,7 +293,8 @@ class DesignResults:
                  for k in _RATES}
         return Result(self.P[d], self.Phi[d], self.valid[d], self.point_names,
                       self.drive_names, self.wheel_angles[d], self.wheel_names, structure, meta,
-                      body_names=self.body_names, **rates)
+                      body_names=self.body_names, **rates,
+                      measures={k: v[d] for k, v in self.measures.items()})
 
     def __getitem__(self, d: int) -> Result:
         return self.design(d)
@@ -322,6 +327,7 @@ class DesignResults:
                   "valid": self.valid, "param_names": np.array(names, dtype=str),
                   "params": np.stack([self.params[n] for n in names], axis=1)
                   if names else np.zeros((len(self), 0)),
+                  **_measure_arrays(self.measures, self.P.shape[:2]),
                   "metadata": np.array(json.dumps(self.metadata)), **_derivative_arrays(self)}
         _save_npz(path, arrays, compress, progress, sync)
         return path
@@ -417,13 +423,15 @@ def read_result(path: str | Path) -> Result | DesignResults:
     rates = _read_rates(path, arrays, P.shape[:-2], len(names["point_names"]))
     common = (P, arrays["Phi"], arrays["valid"], names["point_names"], names["drive_names"],
               arrays["wheel_angles"], names["wheel_names"])
+    measures = _read_measures(path, arrays, P.shape[:-2])
     if not batch:
-        return Result(*common, structure, meta, **rates)
+        return Result(*common, structure, meta, measures=measures, **rates)
     pnames = [str(x) for x in arrays["param_names"].tolist()]
     table = arrays.get("params", np.zeros((P.shape[0], 0)))
     params = {n: table[:, i] for i, n in enumerate(pnames)}
     return DesignResults(*common, params, structure, meta,
-                         path="one-by-one" if "path_reason" in meta else "vectorised", **rates)
+                         path="one-by-one" if "path_reason" in meta else "vectorised",
+                         measures=measures, **rates)
 
 
 def _read_rates(path, arrays: dict[str, np.ndarray], lead: tuple[int, ...],
@@ -452,6 +460,32 @@ def _read_rates(path, arrays: dict[str, np.ndarray], lead: tuple[int, ...],
                                         f"and names say)")
     return {"V": arrays["V"], "A": arrays["A"], "Omega": arrays["Omega"],
             "Alpha": arrays["Alpha"], "body_names": bodies}
+
+
+def _measure_arrays(measures: dict, lead: tuple[int, ...]) -> dict[str, np.ndarray]:
+    """The result file's `measure_names` and `M` ((designs,) measures, samples), when there are
+    measures (a file without them has neither)."""
+    if not measures:
+        return {}
+    names = list(measures)
+    M = np.stack([np.broadcast_to(np.asarray(measures[n], float), lead) for n in names],
+                 axis=len(lead) - 1)
+    return {"measure_names": np.array(names, dtype=str), "M": M}
+
+
+def _read_measures(path, arrays: dict[str, np.ndarray], lead: tuple[int, ...]) -> dict:
+    if "measure_names" not in arrays and "M" not in arrays:
+        return {}
+    names, M = arrays.get("measure_names"), arrays.get("M")
+    if names is None or M is None or names.ndim != 1 or names.dtype.kind != "U":
+        raise ResultFileError(path, "mechc did not write it (its `measure_names` and `M` do "
+                                    "not go together)")
+    want = (*lead[:-1], names.shape[0], lead[-1])
+    if M.shape != want or M.dtype.kind != "f":
+        raise ResultFileError(path, f"mechc did not write it (its `M` has shape {M.shape}, "
+                                    f"not {want})")
+    axis = len(lead) - 1
+    return {str(n): np.take(M, i, axis=axis) for i, n in enumerate(names.tolist())}
 
 
 def _misfit(arrays: dict[str, np.ndarray], lead: tuple[int, ...], drives: int, wheels: int,

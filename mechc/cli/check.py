@@ -173,7 +173,11 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
                 result.diagnostics.extend(exc.diagnostics)
                 failed.setdefault(fr.path, set()).add(a.model.name)
                 continue
-            result.diagnostics.extend(res.warnings)
+            # (M0615: a measure's derivatives are `run`'s business, not the check's)
+            result.diagnostics.extend(w for w in res.warnings if w.code != "M0615")
+            from ..singular import singular_poses
+
+            result.diagnostics.extend(singular_poses(a.model, plan, res))
     return failed, skipped
 
 
