@@ -581,10 +581,6 @@ acceleration (`rate(B.ax)`), `rate` of `rate` of a velocity, or three `rate`s of
 mechc computes the positions, velocities and accelerations of every point exactly, and a
 measure's derivatives from them with the chain rule, so a jerk is not available. Measure at
 most the second derivative of a position."""),
-    "M0615": (None, """
-A warning of `mechc run`: a measure needs the points' velocities (`B.vx`, `rate(...)`) or
-accelerations, and this run did not compute them; the measure's values are NaN in the result.
-Simulate with derivatives."""),
     # ---- M07xx animation
     "M0670": (None, """
 Shown only by the language server (`mechc lsp`, docs/editors.md): compiling the file in the

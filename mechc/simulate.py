@@ -21,7 +21,7 @@ import numpy as np
 from ._version import __version__
 from .compiler import CompileResult, Model
 from .compiler.assembly import coarse_wheels, explain_failure, slot_overruns
-from .compiler.diagnostics import Diagnostic, Severity
+from .compiler.diagnostics import Diagnostic
 from .compiler.drives import MAX_STEPS
 from .compiler.model import Point, Wheel
 from .compiler.plan import plan_constants
@@ -182,10 +182,12 @@ def _wheel_angles(model: Model, P: np.ndarray, TH: np.ndarray | None = None) -> 
 
 def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
                    duration: float, allow_partial: bool = False, progress=None,
-                   backend: str | None = None, derivatives: bool = False) -> Result:
+                   backend: str | None = None, derivatives: bool = False,
+                   measures: bool = True) -> Result:
     """Run one design; raise SimulationError at the first sample that cannot be assembled, and
     RunTooLarge (before running) when the run would not fit in memory. ``derivatives``: add
-    V, A, Omega and Alpha (runtime/derivatives.py) to the Result."""
+    V, A, Omega and Alpha (runtime/derivatives.py) to the Result; ``measures``: evaluate the
+    file's measures (``check`` does not need them)."""
     check_size(model, plan, result, steps, derivatives=derivatives)
     times = sample_times(steps, duration)
     out = run_plan(plan, times, progress=progress, stop_on_failure=not allow_partial,
@@ -197,14 +199,17 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
                                first.sample, cause=first.cause)
         raise SimulationError(result, [diag])
     res = _result(model, out, times, 0, warnings)
-    res.measures, missing = _measures(model, res.P, getattr(res, "V", None),
-                                      getattr(res, "A", None), times)
-    res.warnings.extend(missing)
     coarse = coarse_wheels(model, res.wheel_angles, steps, out.Phi[0])
     if coarse:
         raise SimulationError(result, coarse)
-    if derivatives:
-        rates = rates_of(plan, out, times)
+    # a measure of velocities or accelerations has them computed even when the run does not
+    # keep them (``derivatives`` adds them to the Result)
+    rates = rates_of(plan, out, times) \
+        if derivatives or (measures and needs_rates(model)) else None
+    if measures:
+        res.measures = _measures(model, res.P, None if rates is None else rates.V[0],
+                                 None if rates is None else rates.A[0], times)
+    if derivatives and rates is not None:
         res.V, res.A, res.Omega, res.Alpha = (rates.V[0], rates.A[0], rates.Omega[0],
                                               rates.Alpha[0])
         res.body_names = rates.body_names
@@ -212,26 +217,22 @@ def simulate_model(model: Model, plan: Plan, result: CompileResult, steps: int,
     return res
 
 
-def _measures(model: Model, P, V, A, times, params: dict | None = None):
-    """The model's measures over the positions (and velocities, accelerations when given)
-    and the warnings (M0615) for those that need derivatives the run did not compute (each
-    then all NaN); ``params``: a batch's per-design param values, (D, 1) each."""
+def needs_rates(model: Model) -> bool:
+    """Whether one of the model's measures uses velocities or accelerations."""
+    from .compiler.measure_tree import measure_order
+
+    return bool(model.measures) and measure_order(model.measures) > 0
+
+
+def _measures(model: Model, P, V, A, times, params: dict | None = None) -> dict:
+    """The model's measures over the positions and the velocities and accelerations (which the
+    callers compute whenever a measure needs them: ``needs_rates``); ``params``: a batch's
+    per-design param values, (D, 1) each."""
     if not model.measures:
-        return {}, []
+        return {}
     from .runtime.measures import evaluate_measures
 
-    values = evaluate_measures(model.measures, P, V, A, times, params, missing="nan")
-    warnings = []
-    for m in model.measures:
-        if m.order > (0 if V is None else 1 if A is None else 2):
-            what = "accelerations" if m.order == 2 and V is not None else "velocities"
-            warnings.append(Diagnostic(
-                "M0615", f"the measure `{m.name}` needs the points' {what}, which this run did "
-                         "not compute", m.origin or model.origin, "its values are NaN",
-                Severity.WARNING,
-                help="simulate with derivatives (`mechc run --derivatives`, "
-                     "`simulate(..., derivatives=True)`)"))
-    return values, warnings
+    return evaluate_measures(model.measures, P, V, A, times, params)
 
 
 def _drawing(model: Model) -> dict:
@@ -539,10 +540,14 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
         _raise_failure(mech, plan, out, times, values, set(reasons), ds=ds)
     whole = ds.phi.base if out.Phi is phi else None  # the times and the drives, as made
     res = _batch(mech.model, out, times, values, xy, ds.radii, rejected, whole)
-    if derivatives:
+    rates = None
+    if derivatives or needs_rates(mech.model):
         laws, unknown = design_laws(plan, out.Phi, times,
                                     lambda d: _design_model(mech, values, d))
-        add_rates(res, rates_of(plan, out, times, C, laws, unknown))
+        rates = rates_of(plan, out, times, C, laws, unknown)
+    _batch_measures(res, mech.model, times, values, rates)
+    if derivatives and rates is not None:
+        add_rates(res, rates)
     return res
 
 
@@ -588,13 +593,17 @@ def _batch(model: Model, out, times, values: dict, sketches: np.ndarray,
         meta["measure_units"] = {m.name: m.unit for m in model.measures}
     if radii is not None and model.wheels:  # each design's own wheel sizes, for drawing
         meta["wheel_radii"] = np.asarray(radii, float).reshape(D, -1).tolist()
-    res = DesignResults(out.P, Phi, out.valid, tuple(p.name for p in model.points),
-                        tuple(dr.name for dr in model.drives), wheels,
-                        tuple(w.name for w in model.wheels), values, structure, meta)
+    return DesignResults(out.P, Phi, out.valid, tuple(p.name for p in model.points),
+                         tuple(dr.name for dr in model.drives), wheels,
+                         tuple(w.name for w in model.wheels), values, structure, meta)
+
+
+def _batch_measures(res: DesignResults, model: Model, times, values: dict, rates) -> None:
+    """A batch's measures, each design with its own params (``rates``: the derivatives, when
+    computed)."""
     per_design = {k: np.asarray(v, float)[:, None] for k, v in values.items()}
-    res.measures, _ = _measures(model, out.P, getattr(out, "V", None), getattr(out, "A", None),
-                                times, per_design)
-    return res
+    res.measures = _measures(model, res.P, None if rates is None else rates.V,
+                             None if rates is None else rates.A, times, per_design)
 
 
 def _another_plan(mech) -> Diagnostic:
@@ -646,7 +655,11 @@ def _designs_one_by_one(mech, values, steps, duration, allow_partial,
     sketches = np.stack([np.array([(p.x, p.y) for p in m.points]) for m in models])
     radii = np.array([[w.radius for w in m.wheels] for m in models]).reshape(D, -1)
     res = _batch(mech.model, out, times, values, sketches, radii, rejected)
-    if derivatives:
-        add_rates(res, rates_of(plan, out, times, np.array(consts),
-                                [tuple(dr.law for dr in m.drives) for m in models]))
+    rates = None
+    if derivatives or needs_rates(mech.model):
+        rates = rates_of(plan, out, times, np.array(consts),
+                         [tuple(dr.law for dr in m.drives) for m in models])
+    _batch_measures(res, mech.model, times, values, rates)
+    if derivatives and rates is not None:
+        add_rates(res, rates)
     return res

@@ -141,9 +141,12 @@ def test_slider_crank_simulated_positions(slider):
     assert r.metadata["measure_units"]["speed"] == "mm/s"
     assert r.metadata["measure_units"]["beta"] == "rad"
     assert r.metadata["measure_units"]["acc"] == "mm/s^2"
-    if getattr(r, "V", None) is None:  # until the run computes derivatives
-        assert np.isnan(r.measures["speed"]).all()
-        assert any(w.code == "M0615" for w in r.warnings)
+    # a measure of velocities has them computed, though the Result does not keep them: the
+    # slider's speed is dx/dθ · ω of the closed form above
+    assert r.V is None and not any(w.code == "M0615" for w in r.warnings)
+    s = np.sin(theta)
+    dx = -R * s - R * R * s * np.cos(theta) / np.sqrt(L * L - (R * s) ** 2)
+    np.testing.assert_allclose(r.measures["speed"], dx * W, rtol=1e-8, atol=1e-9 * R * W)
 
 
 FOURBAR = """

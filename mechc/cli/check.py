@@ -165,7 +165,7 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
                 # numpy, whatever MECHC_BACKEND says: `check` never imports numba (its
                 # runs are small; the compiled backend gives the same results)
                 res = simulate_model(a.model, plan, result, a.model.steps, a.model.duration,
-                                     backend="numpy")
+                                     backend="numpy", measures=False)
             except RunTooLarge:  # not on this machine: `run` says why (M0610)
                 skipped.setdefault(fr.path, set()).add(a.model.name)
                 continue
@@ -173,8 +173,7 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
                 result.diagnostics.extend(exc.diagnostics)
                 failed.setdefault(fr.path, set()).add(a.model.name)
                 continue
-            # (M0615: a measure's derivatives are `run`'s business, not the check's)
-            result.diagnostics.extend(w for w in res.warnings if w.code != "M0615")
+            result.diagnostics.extend(res.warnings)
             from ..singular import singular_poses
 
             result.diagnostics.extend(singular_poses(a.model, plan, res))

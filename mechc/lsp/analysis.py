@@ -389,14 +389,15 @@ def run_schedules(result: CompileResult, fr: FileResult) -> None:
         except PlanError:
             continue
         try:
-            res = simulate_model(a.model, plan, result, a.model.steps, a.model.duration)
+            res = simulate_model(a.model, plan, result, a.model.steps, a.model.duration,
+                                 measures=False)
         except RunTooLarge:
             continue
         except SimulationError as exc:
             result.diagnostics.extend(exc.diagnostics)
             continue
-        # (as `mechc check`: M0615 is `run`'s business; the singular poses are the check's)
-        result.diagnostics.extend(w for w in res.warnings if w.code != "M0615")
+        # (as `mechc check`: the run's warnings and the singular poses)
+        result.diagnostics.extend(res.warnings)
         from ..singular import singular_poses
 
         result.diagnostics.extend(singular_poses(a.model, plan, res))
