@@ -91,3 +91,16 @@ def test_cli_errors_write_nothing(tmp_path, capsys):
     assert main(["plot", str(FOURBAR), "--y", "mu,", "-o", str(out)]) == 2
     assert main(["plot", "--color", "never", str(FOURBAR), "--x", "mu", "-o", str(out)]) == 1
     assert "M0704" in capsys.readouterr().err and not out.exists()
+
+
+def test_cli_plots_velocities_by_computing_them(tmp_path):
+    """`--y A.vx,A.v` makes the run compute the derivatives: the crank pin's speed is ω·r
+    (60 rpm, |O2 A| = 20 mm in examples/fourbar.mech) at every sample."""
+    out = tmp_path / "v.svg"
+    assert main(["plot", "-q", str(FOURBAR), "--y", "A.vx,A.v", "--steps", "24",
+                 "-o", str(out)]) == 0
+    assert out.stat().st_size > 0
+    r = mechc.load(str(FOURBAR)).simulate(steps=24, derivatives=True)
+    speed = curve(r, "A.v")
+    r_oa = float(np.hypot(*(r.point("A")[0] - r.point("O2")[0])))
+    np.testing.assert_allclose(speed.values, 2 * math.pi * r_oa, rtol=1e-12)

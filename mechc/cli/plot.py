@@ -115,6 +115,8 @@ def run(args: argparse.Namespace) -> int:
             "not an axis", help="the x axis is `t` (the time)" + (
                 " or a drive: " + ", ".join(f"`{d}`" for d in drive_units)
                 if drive_units else "")))
+    # a point's velocity or acceleration asked for: the run computes the derivatives
+    args.derivatives = any("." in n and n.rsplit(".", 1)[1] in _RATE_ATTRS for n in wanted)
     res = simulate_or_report(args, result, model, plan, steps, duration,
                              "--allow-partial leaves those samples out of the curves")
     if res is None:
@@ -136,6 +138,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote `{out}`: {', '.join(wanted)} against "
               f"{'t' if args.x == 't' else args.x} over {res.P.shape[0]} samples")
     return EXIT_OK
+
+
+#: the point quantities of the derivatives (runtime/draw/plots.py's)
+_RATE_ATTRS = frozenset({"vx", "vy", "v", "ax", "ay", "a"})
 
 
 def _diag(model: Model, code: str, message: str, label: str, **kw: Any) -> Diagnostic:
