@@ -470,8 +470,10 @@ def solve_block(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                 far = _input_steps(block, inputs(s - 1), inputs(s), size) > 1.0
                 redo = np.flatnonzero((~passed | far) & had & ~lost)
                 if redo.size:
+                    outer = (inputs(s - 2) if s >= 2 else None,
+                             inputs(s + 1) if 0 < s < S - 1 else None)
                     Xr, okr, sr, lr, stuck, ref = _substeps(block, redo, X1, inputs(s - 1),
-                                                            inputs(s), sign1, ld1, tol)
+                                                            inputs(s), sign1, ld1, tol, outer)
                     for e, v in ref.items():  # the directions where the sub-steps ended
                         block.phi_ref[e] = block.phi_ref[e].copy()
                         block.phi_ref[e][redo] = np.where(okr, v, block.phi_ref[e][redo])
@@ -575,12 +577,55 @@ def _input_steps(block: Block, before, after, size: np.ndarray) -> np.ndarray:
     return out
 
 
+def path_weights(g: np.ndarray, mode: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per row, the weights of the inputs at samples s − 2, s − 1, s, s + 1 at the fraction g
+    of the way from s − 1 to s: mode 0 linear, 1 quadratic over s − 2 … s, 2 quadratic over
+    s − 1 … s + 1, 3 cubic over all four (Lagrange; at g = 1 exactly the sample's own)."""
+    a, b, c, e = g + 1.0, g, g - 1.0, g - 2.0
+    zero = np.zeros_like(g)
+    w = [np.select([mode == 3, mode == 1, mode == 2], [x, y, z], o) for x, y, z, o in (
+        (-(b * c * e) / 6.0, (b * c) / 2.0, zero, zero),
+        ((a * c * e) / 2.0, -(a * c), (c * e) / 2.0, 1.0 - g),
+        (-(a * b * e) / 2.0, (a * b) / 2.0, -(b * e), g),
+        ((a * b * c) / 6.0, zero, (b * c) / 2.0, zero))]
+    return tuple(w)
+
+
+def _on_path(Q: list, g: np.ndarray, mode: np.ndarray) -> np.ndarray:
+    """The inputs on the path through the nodes Q (s − 2, s − 1, s, s + 1; rows last, None
+    where absent) at g per row: linear (mode 0) as a + g(b − a), else ``path_weights``."""
+    w0, w1, w2, w3 = path_weights(g, mode)
+    with np.errstate(all="ignore"):
+        v = w1 * Q[1] + w2 * Q[2]
+        if Q[0] is not None:
+            v = np.where(w0 != 0.0, v + w0 * Q[0], v)
+        if Q[3] is not None:
+            v = np.where(w3 != 0.0, v + w3 * Q[3], v)
+        return np.where(mode == 0, Q[1] + g * (Q[2] - Q[1]), v)
+
+
+def _finite_inputs(block: Block, inp, rows: np.ndarray) -> np.ndarray:
+    """Per row of ``rows``, whether the block's inputs ``inp`` (as solve_block's ``inputs``)
+    are all finite: a sample the path may be drawn through."""
+    Pk, ph, th = inp
+    ok = np.ones(rows.size, dtype=bool)
+    for p in block.read_points:
+        ok &= np.isfinite(Pk[p, :, rows]).all(axis=-1)
+    for k in block.angle_drives + block.length_drives:
+        ok &= np.isfinite(ph[rows, k])
+    for v in th.values():
+        ok &= np.isfinite(v[rows])
+    return ok
+
+
 def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, before, after,
-              sign1: np.ndarray, ld1: np.ndarray, tol: np.ndarray):
+              sign1: np.ndarray, ld1: np.ndarray, tol: np.ndarray, outer=(None, None)):
     """Reach a sample from the one before (``before``, ``after``: the inputs at both, as
     solve_block's ``inputs`` gives them; before sample 0 comes the sketch) for the designs
     ``rows`` in sub-steps: the inputs (known
-    points, drive values, known bodies' angles) interpolated linearly between the two samples,
+    points, drive values, known bodies' angles) on the path through the samples around
+    (``outer``: the inputs at s − 2 and s + 1, or None; a cubic through the four, where their
+    inputs are finite, else a quadratic or the line: ``path_weights``),
     each sub-step checked as a sample is, a quarter of the way to begin with, halved when it
     fails, doubled when it passes, down to 1/``MAX_SUBSTEPS``. Returns (poses, reached, sign,
     log|det|, stuck, each rolling pair's direction there): stuck where even the finest
@@ -592,6 +637,14 @@ def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, before, after,
     tha = {b: v[rows] for b, v in before[2].items()}
     thb = {b: v[rows] for b, v in after[2].items()}
     R = rows.size
+    mode = np.zeros(R, dtype=np.int64)  # path_weights': which samples around are nodes
+    nodes: list = []
+    for bit, inp in ((1, outer[0]), (2, outer[1])):
+        if inp is None:
+            nodes.append(None)
+            continue
+        mode += bit * _finite_inputs(block, inp, rows)
+        nodes.append((inp[0][:, :, rows], inp[1][rows], {b: v[rows] for b, v in inp[2].items()}))
     x, sg, ld, tl = X1[rows].copy(), sign1[rows].copy(), ld1[rows].copy(), tol[rows]
     f = np.zeros(R)  # how far each design has come, as a fraction of the sample interval
     hmin = 1.0 / MAX_SUBSTEPS
@@ -605,9 +658,13 @@ def _substeps(block: Block, rows: np.ndarray, X1: np.ndarray, before, after,
         a = np.flatnonzero(active)
         g = np.minimum(f[a] + h[a], 1.0)
         part = sub.take(a)
-        Pk = Pa[..., a] + g * (Pb[..., a] - Pa[..., a])
-        phi = fa[a] + g[:, None] * (fb[a] - fa[a])
-        part.th_now = {b: tha[b][a] + g * (thb[b][a] - tha[b][a]) for b in tha}
+        m, (lo, hi) = mode[a], nodes
+        Pk = _on_path([None if lo is None else lo[0][..., a], Pa[..., a], Pb[..., a],
+                       None if hi is None else hi[0][..., a]], g, m)
+        phi = _on_path([None if lo is None else lo[1][a].T, fa[a].T, fb[a].T,
+                        None if hi is None else hi[1][a].T], g, m).T
+        part.th_now = {b: _on_path([None if lo is None else lo[2][b][a], tha[b][a], thb[b][a],
+                                    None if hi is None else hi[2][b][a]], g, m) for b in tha}
         xa = x[a]
         xs, okj, J = newton(part, xa.copy(), Pk, phi, tl[a])
         xs[:, 2::3] -= 2 * np.pi * np.round((xs[:, 2::3] - xa[:, 2::3]) / (2 * np.pi))

@@ -135,7 +135,7 @@ def triads(draw):
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck),
-          derandomize=True)  # the same 12 triads every run: the split below is known and open
+          derandomize=True)  # the same 12 triads every run (CI stays reproducible)
 @given(triads())
 def test_random_triads_agree_with_each_other_and_the_reference(text):
     mech = mechc.loads(text)
@@ -182,14 +182,130 @@ def test_direct_calls_agree_on_the_stop_and_the_lead_in():
     assert np.nanmax(np.abs(Xa - Xb), initial=0.0) <= 1e-12 * 200.0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "open (issue 14): a random triad hypothesis found where both mechc solvers (which agree "
-    "with each other) and the reference solver follow different assemblies from sample 15 on, "
-    "every link length held by both; which continuation is the sketched one is not settled"))
-def test_a_triad_where_mechc_and_the_reference_split():
-    text = (Path(__file__).parent / "golden" / "branch_split_triad.mech").read_text()
-    mech = mechc.loads(text)
-    b = mech.simulate(steps=60, allow_partial=True, check_ranges=False)
-    ref = solve_reference(mech.model, b.times)
-    assert ref["valid"].all() and b.valid.all()
-    assert np.abs(ref["P"] - b.P).max() < 1e-8 * 200.0
+SPLIT = Path(__file__).parent / "golden" / "branch_split_triad.mech"
+
+
+def test_a_triad_that_passes_a_dead_point_between_two_samples(monkeypatch):
+    """The triad found by hypothesis where mechc and the reference once took different
+    assemblies from sample 15 on: between samples 14 and 15 (the motor at 177.7° and 183.7°)
+    `crank` and `drag` come into line and no assembly exists for a while. mechc's sub-steps
+    used to draw the block's input A along the chord between the two samples, which passes
+    inside the crank's circle and around the dead point, and reached sample 15 on a pose
+    that no motion of the mechanism leads to; the reference jumps there from its last pose
+    after its sub-step fails. Both solvers now stop at sample 15 (M0607) instead."""
+    mech = mechc.loads(SPLIT.read_text())
+    a, b = both(mech, monkeypatch, steps=60, allow_partial=True, check_ranges=False)
+    agree(a, b, 200.0)
+    assert b.valid[:15].all() and not b.valid[15:].any()
+    for fn in (blocks.solve_block, newton.solve_block_compiled):
+        monkeypatch.setattr(execute, "solve_block", fn)
+        with pytest.raises(mechc.SimulationError) as err:
+            mech.simulate(steps=60, check_ranges=False)
+        assert "M0607" in str(err.value) and "sample 15" in str(err.value)
+    ref = solve_reference(mech.model, a.times)
+    assert np.abs(ref["P"][:15] - b.P[:15]).max() < 1e-8 * 200.0
+    # the independent evidence: the reference, following the motor in fine steps from the
+    # sketch, finds no assembly at some times between the two samples
+    fine = np.linspace(0.0, a.times[15], 1501)
+    dense = solve_reference(mech.model, fine)
+    between = (fine > a.times[14]) & (fine < a.times[15])
+    assert dense["valid"][fine <= a.times[14]].all() and not dense["valid"][between].all()
+
+
+@pytest.mark.parametrize("steps", [20, 23, 29, 41, 71])
+def test_the_dead_point_is_never_passed_silently(steps, monkeypatch):
+    """At any sampling the first sample past the dead point (177.7° < motor ≤ 183.1°: no
+    assembly) is not valid: a sample in the gap has no solution, the first one after it
+    cannot be reached (M0607)."""
+    mech = mechc.loads(SPLIT.read_text())
+    a, b = both(mech, monkeypatch, steps=steps, allow_partial=True, check_ranges=False)
+    agree(a, b, 200.0)
+    motor = np.degrees(np.arctan2(13.1875, -0.859375)) + 360.0 * b.times
+    first = int(np.argmax(motor > 178.9))
+    assert b.valid[:first].all() and not b.valid[first]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-1.0, 2.0), st.sampled_from([0, 1, 2, 3]),
+       st.lists(st.floats(-1e3, 1e3), min_size=4, max_size=4))
+def test_the_sub_step_path_is_exact_for_polynomials(g, mode, coef):
+    """blocks.path_weights (and newton_kernel.weights, its transcription) are Lagrange
+    weights over the samples s − 2 … s + 1 (nodes −1 … 2): exact for a polynomial of the
+    degree the mode allows, and the sample's own inputs at g = 1."""
+    degree = {0: 1, 1: 2, 2: 2, 3: 3}[mode]
+    nodes = {0: (0, 1), 1: (-1, 0, 1), 2: (0, 1, 2), 3: (-1, 0, 1, 2)}[mode]
+    w = blocks.path_weights(np.array([g]), np.array([mode]))
+    poly = np.polynomial.Polynomial(coef[:degree + 1])
+    got = sum(float(w[k + 1][0]) * poly(k) for k in (-1, 0, 1, 2) if k in nodes)
+    assert all(float(w[k + 1][0]) == 0.0 for k in (-1, 0, 1, 2) if k not in nodes)
+    assert abs(got - poly(g)) <= 1e-9 * (1 + np.abs(coef).sum())
+    one = blocks.path_weights(np.array([1.0]), np.array([mode]))
+    assert [float(v[0]) for v in one] == [0.0, 0.0, 1.0, 0.0]
+
+
+def _call_residual(R, enc, x, u, phi, K, size, want_j=True):
+    """A residual cfunc of newton_kernel.RESIDUAL_SIG called through ctypes: (F, J)."""
+    import ctypes
+
+    n = x.size
+    F, J = np.zeros(n), np.zeros((n, n) if want_j else (0, n))
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in (x, u, phi)]
+    ints = [np.ascontiguousarray(enc.eq), np.ascontiguousarray(enc.asrc)]
+    K = np.ascontiguousarray(K, dtype=float)
+    dims = np.array([n, u.size, phi.size, enc.eq.shape[0], enc.asrc.shape[0], K.size],
+                    dtype=np.int64)
+
+    def p(a):
+        kind = ctypes.c_double if a.dtype == np.float64 else ctypes.c_int64
+        return a.ctypes.data_as(ctypes.POINTER(kind))
+
+    R.ctypes(p(arrays[0]), p(arrays[1]), p(arrays[2]), p(ints[0]), p(ints[1]), p(K), p(dims),
+             float(size), p(F), p(J), bool(want_j))
+    return F, J
+
+
+@pytest.mark.parametrize("name", NUMERIC)
+def test_the_generated_residual_is_the_table_driven_one(name):
+    """newton_codegen's straight-line residual gives the table-driven residual's F and J
+    (the same operations in the same order: to the last bit), and J is F's derivative
+    (central differences, an independent computation)."""
+    from mechc.runtime import newton_codegen, newton_kernel
+
+    plan = compile_plan(mechc.load(EXAMPLES / name).model)
+    step = next(s for s in plan.steps if s.kind is StepKind.NUMERIC)
+    enc = newton.encode(step, plan.body_points, np.array([plan.constants]))
+    if enc is None:
+        pytest.skip("a block left to blocks.py")
+    one = blocks.Block(step, plan.body_points, np.array([plan.constants]), np.ones(1))
+    K = newton._constants(enc, one, 1)[0]
+    rng = np.random.default_rng(7)
+    gen, table = newton_codegen.kernel(enc)[0], newton_kernel.table_functions()[0]
+    for _ in range(5):
+        x = rng.uniform(-50, 50, enc.isth.size)
+        u = rng.uniform(-50, 50, 2 * enc.inputs.size)
+        phi = rng.uniform(-3, 3, enc.drives.size)
+        Fg, Jg = _call_residual(gen, enc, x, u, phi, K, 120.0)
+        Ft, Jt = _call_residual(table, enc, x, u, phi, K, 120.0)
+        assert np.array_equal(Fg, Ft) and np.array_equal(Jg, Jt)
+        F0 = _call_residual(gen, enc, x, u, phi, K, 120.0, want_j=False)[0]
+        assert np.array_equal(F0, Fg)
+        h = 1e-6
+        for c in range(x.size):
+            e = np.zeros(x.size)
+            e[c] = h
+            fd = (_call_residual(gen, enc, x + e, u, phi, K, 120.0, False)[0]
+                  - _call_residual(gen, enc, x - e, u, phi, K, 120.0, False)[0]) / (2 * h)
+            assert np.allclose(Jg[:, c], fd, rtol=1e-5, atol=1e-5 * (1 + np.abs(fd).max()))
+
+
+def test_the_generated_and_the_table_driven_kernels_agree(monkeypatch):
+    """The same runs with newton.GENERATE off (the table-driven residual): the same bits."""
+    mech = mechc.loads(BATCH)
+    kw = {"params": {"r": [10.0, 14.0, 40.0, 6.0]}, "steps": 90, "duration": 1,
+          "allow_partial": True, "check_ranges": False}
+    monkeypatch.setattr(execute, "solve_block", newton.solve_block_compiled)
+    a = mech.simulate(**kw)
+    monkeypatch.setattr(newton, "GENERATE", False)
+    b = mech.simulate(**kw)
+    assert np.array_equal(a.valid, b.valid)
+    assert np.array_equal(a.P, b.P, equal_nan=True)
