@@ -13,9 +13,11 @@ Sections:
   blocks  every example with a numeric block (wheel_linkage_2, hydraulic_boom,
           wheel_linkage_1, the triad) through run_plan: the compiled solver against numpy
           blocks.py (a block the compiled solver leaves to blocks.py shows about 1.0)
-  compile the first run with an empty numba cache (the solver compiled), then in fresh
-          processes with the cache warm (loaded), against numba's floor: the first call of a
-          trivial cached function, which pays for numba starting its compiler and target
+  compile the first run with an empty numba cache (the solver, once per machine, and the
+          triad's generated residual compiled), a new topology's first run with the solver
+          cached (hydraulic_boom: its residual, LU and solve only), then in fresh processes
+          with the cache warm (loaded), against numba's floor: the first call of a trivial
+          cached function, which pays for numba starting its compiler and target
 
 Each ratio is the median over paired runs (A, B, A, B …) of reference time / mechc time: above
 1 is faster than the reference. The machine is noisy: read the medians, not single runs.
@@ -196,14 +198,14 @@ def bench_blocks(samples: int) -> None:
               f"{samples / tn / 1e3:8.1f} k/s: {1 / r:6.1f}x  ({how})")
 
 
-_FIRST_RUN = """import time, numpy as np
+_FIRST_RUN = """import sys, time, numpy as np
 t0 = time.perf_counter()
 import numba
 t1 = time.perf_counter()
 import mechc
 from mechc.compiler import compile_plan
 from mechc.runtime import execute, newton
-plan = compile_plan(mechc.load('examples/class3_triad.mech').model)
+plan = compile_plan(mechc.load('examples/' + sys.argv[1]).model)
 T = np.linspace(0, 1, 10)
 execute.solve_block = newton.solve_block_compiled
 t2 = time.perf_counter()
@@ -225,27 +227,34 @@ print(time.perf_counter() - t0)
 """
 
 
-def _fresh(code: str, env: dict[str, str], cwd: Path) -> list[float]:
+def _fresh(code: str, env: dict[str, str], cwd: Path, *args: str) -> list[float]:
     import os
 
-    out = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
-                         check=False, env={**os.environ, **env})
+    out = subprocess.run([sys.executable, "-c", code, *args], cwd=cwd, capture_output=True,
+                         text=True, check=False, env={**os.environ, **env})
     if out.returncode:
         raise RuntimeError(out.stderr.strip()[-400:])
     return [float(v) for v in out.stdout.split()]
 
 
 def bench_compile(repeats: int = 3) -> None:
-    """The kernels' first compile (empty numba cache) and their load in a fresh process (warm
-    cache), against numba's floor (a trivial cached function's first call)."""
+    """The kernels' first compile (empty numba cache: the solver, once per machine, and the
+    triad's generated residual), a new topology's (the solver cached: hydraulic_boom's
+    residual only), and the load in a fresh process (warm cache), against numba's floor (a
+    trivial cached function's first call)."""
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
         env = {"NUMBA_CACHE_DIR": tmp, "MECHC_CACHE_DIR": tmp}
-        imp, first, again = _fresh(_FIRST_RUN, env, ROOT)
+        imp, first, again = _fresh(_FIRST_RUN, env, ROOT, "class3_triad.mech")
         print(f"compile: import numba {imp:.2f} s, first run with an empty cache {first:.2f} s "
-              f"(numba compiling the solver), then {1e3 * again:.1f} ms")
-        loads = [_fresh(_FIRST_RUN, env, ROOT)[1] for _ in range(repeats)]
+              f"(numba compiling the solver and the triad's residual), then "
+              f"{1e3 * again:.1f} ms")
+        new = _fresh(_FIRST_RUN, env, ROOT, "hydraulic_boom.mech")[1]
+        warm = _fresh(_FIRST_RUN, env, ROOT, "hydraulic_boom.mech")[1]
+        print(f"compile: a new topology (hydraulic_boom, the solver cached) {new:.2f} s; the "
+              f"same cached {warm:.2f} s: {new - warm:.2f} s compiling its residual")
+        loads = [_fresh(_FIRST_RUN, env, ROOT, "class3_triad.mech")[1] for _ in range(repeats)]
         Path(tmp, "floor_kernel.py").write_text(
             "import numba\n\n\n@numba.njit(cache=True)\ndef f(x, y):\n    s = 0.0\n"
             "    for i in range(x.shape[0]):\n        s += x[i] * y\n    return s\n")

@@ -31,6 +31,7 @@ every block when numba cannot be imported.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -43,6 +44,8 @@ __all__ = ["Encoded", "available", "encode", "solve_block_compiled"]
 
 #: samples per kernel call (a progress call between two)
 PROGRESS_SAMPLES = 4096
+#: generate each block's residual (newton_codegen); False: the table-driven kernel for all
+GENERATE = True
 
 
 @dataclass(frozen=True)
@@ -264,6 +267,17 @@ def _constants(enc: Encoded, one: blocks.Block, D: int) -> np.ndarray:
     return K
 
 
+def _functions(enc: Encoded):
+    """What ``newton_kernel.run_block`` calls for ``enc``'s block, (residual, LU, solve): the
+    ones generated for its table, unless generating is off or the block is too large for it
+    (newton_codegen.MAX_GENERATED_ROWS); else the table-driven ones."""
+    from . import newton_codegen, newton_kernel
+
+    if GENERATE and enc.nrows <= newton_codegen.MAX_GENERATED_ROWS:
+        return newton_codegen.kernel(enc)
+    return newton_kernel.table_functions()
+
+
 def solve_block_compiled(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                          ground: np.ndarray, body_points: Sequence[Sequence[int]],
                          series: dict[int, np.ndarray],
@@ -276,8 +290,11 @@ def solve_block_compiled(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarr
     if enc is None:
         return blocks.solve_block(step, P, C, Phi, ground, body_points, series, progress, TH,
                                   stop_on_failure, lead_in)
+    from numba.core.errors import NumbaExperimentalFeatureWarning
+
     from . import newton_kernel as nk
 
+    R = _functions(enc)
     D, S = P.shape[2], P.shape[3]
     one = blocks.Block(step, body_points, C, np.ones(D))
     size, tol, resolvable = blocks._sizes(one, ground)
@@ -317,14 +334,18 @@ def solve_block_compiled(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarr
     cause_s, cause_k = np.full(D, -1, dtype=np.int64), np.where(resolvable, 0, 2)
     cause_s[~resolvable] = 0
     th = TH if TH is not None else np.empty((0, D, S))
+    dims = np.array([n, 2 * ni, nd, enc.eq.shape[0], enc.asrc.shape[0], K.shape[1]],
+                    dtype=np.int64)
     s0 = 0
     while s0 < S:
         s1 = min(S, s0 + PROGRESS_SAMPLES)
-        nk.run_block(P, Phi, th, TH is not None, enc.eq, enc.asrc, K, enc.inputs, enc.drives,
-                     enc.is_angle, sku, skphi, one.has_sketch, cx, cy, size, tol, enc.place,
-                     enc.th_out, enc.isth, X1, X0, hasx0, sign1, ld1, had, lost, thu, ok_all,
-                     cause_s, cause_k, s0, s1, stop_on_failure, lead_in, enc.nrows,
-                     s0 == 0 and one.has_sketch)
+        with warnings.catch_warnings():  # numba's note that first-class functions are new
+            warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+            nk.run_block(R, dims, P, Phi, th, TH is not None, enc.eq, enc.asrc, K, enc.inputs,
+                         enc.drives, enc.is_angle, sku, skphi, one.has_sketch, cx, cy, size,
+                         tol, enc.place, enc.th_out, enc.isth, X1, X0, hasx0, sign1, ld1, had,
+                         lost, thu, ok_all, cause_s, cause_k, s0, s1, stop_on_failure, lead_in,
+                         enc.nrows, s0 == 0 and one.has_sketch)
         s0 = s1
         if progress is not None:
             progress(s0 / S)
