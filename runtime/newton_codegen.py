@@ -34,10 +34,10 @@ import sys
 import threading
 import types
 import warnings
-from typing import TYPE_CHECKING
+from typing import Any
 
-if TYPE_CHECKING:
-    from .newton import Encoded
+#: a ``newton.Encoded`` (not imported: newton imports this module)
+Encoded = Any
 
 __all__ = ["MAX_GENERATED_ROWS", "NEWTON_CODEGEN_VERSION", "generate", "kernel",
            "residual_source"]
