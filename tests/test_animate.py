@@ -46,10 +46,15 @@ def html_frames(text: str) -> list[bytes]:
     return [base64.b64decode(f) for f in json.loads(m.group(1))]
 
 
-def colour_box(rgb: np.ndarray, colour: str, tol: float = 40.0):
-    """The bounding box (x0, y0, x1, y1) of the pixels within ``tol`` of ``colour``."""
+def colour_box(rgb: np.ndarray, colour: str, tol: float = 40.0, blend: float = 1.0):
+    """The bounding box (x0, y0, x1, y1) of the pixels within ``tol`` of ``colour``, or of
+    ``colour`` drawn over white with an opacity from ``blend`` to 1 (a thin line's pixels)."""
     want = np.array([int(colour[i:i + 2], 16) for i in (1, 3, 5)], float)
-    near = np.sqrt(((rgb.astype(float) - want) ** 2).sum(axis=-1)) < tol
+    px = rgb.astype(float)
+    near = np.zeros(rgb.shape[:2], bool)
+    for a in np.linspace(blend, 1.0, 11 if blend < 1 else 1):
+        mix = a * want + (1 - a) * 255.0
+        near |= np.sqrt(((px - mix) ** 2).sum(axis=-1)) < tol
     ys, xs = np.nonzero(near)
     assert xs.size, f"no pixel of colour {colour}"
     return np.array([xs.min(), ys.min(), xs.max(), ys.max()], float)
@@ -92,28 +97,35 @@ def test_every_example_animates_to_gif_and_html(name, tmp_path, capsys):
 @pytest.mark.parametrize("name, point", [("fourbar", "P"), ("jansen_leg", "F"),
                                          ("planetary", "M")])
 def test_the_traced_path_is_drawn_where_the_point_went(name, point, tmp_path):
-    """The first traced path is drawn in its own colour (no body uses it): its pixels' box is
-    the simulated path's box, mapped to pixels, within the line's width and the dot's."""
+    """The traced path is drawn in its body's colour, darker: what the trace adds to the
+    pictures (their difference from the same frames drawn without it) lies in the simulated
+    path's box, mapped to pixels, within the line's width and the dot's."""
     res = mechc.load(EXAMPLES / f"{name}.mech").simulate()
-    out = tmp_path / "t.gif"
     size = (320, 240)
-    res.animate(out, frames=24, size=size, trace=[point])
     scene = anim.Scene(res, size=size, trace=[point])
-    frames = gif_frames(out)
+    assert scene.trace_colors[0] not in scene.colors.values()
     idx = anim.frame_indices(res.P.shape[0], 24)
+    frames = gif_frames_of(scene, idx)
+    without = gif_frames_of(anim.Scene(res, size=size, trace=()), idx)
     path = res.point(point)
     for k in (len(idx) // 2, len(idx) - 1):  # half-way (the path so far) and at the end
-        got = colour_box(frames[k], anim.TRACE_COLORS[0])
+        ys, xs = np.nonzero((np.abs(frames[k].astype(int) - without[k]) > 24).any(axis=-1))
+        got = np.array([xs.min(), ys.min(), xs.max(), ys.max()], float)
         want = path_box(scene, path[:idx[k] + 1])
-        assert np.abs(got - want).max() <= 2.0, (k, got, want)
+        assert np.abs(got - want).max() <= 3.0, (k, got, want)  # (the dot: 2.7 px)
+        # and it is the trace's colour that was added there
+        colour_box(frames[k], scene.trace_colors[0], tol=12.0)
 
 
 def test_no_trace_draws_no_path(fourbar, tmp_path):
     out = tmp_path / "n.png"
+    colour = anim.Scene(fourbar, size=(320, 240)).trace_colors[0]
+    fourbar.plot(t=0.5, size=(320, 240), path=out)
+    colour_box(np.asarray(Image.open(out).convert("RGB")), colour, tol=10)  # (it is there)
     fourbar.plot(t=0.5, size=(320, 240), trace=(), path=out)
     rgb = np.asarray(Image.open(out).convert("RGB"))
     with pytest.raises(AssertionError, match="no pixel"):
-        colour_box(rgb, anim.TRACE_COLORS[0], tol=10)
+        colour_box(rgb, colour, tol=10)
 
 
 def test_the_axes_keep_equal_scale_and_hold_every_sample(fourbar):

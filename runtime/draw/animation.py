@@ -38,10 +38,12 @@ ANIMATION_FORMATS = (".gif", ".mp4", ".html")
 def write_animation(result: ResultLike, path: str | Path, *, fps: float = DEFAULT_FPS,
                     frames: int | None = None, size: tuple[int, int] = DEFAULT_SIZE,
                     dpi: float = DEFAULT_DPI, loop: int = 0, trace: Any = None,
-                    labels: bool = False, progress: Progress | None = None,
-                    scene: Scene | None = None) -> dict[str, Any]:
+                    labels: Any = False, progress: Progress | None = None,
+                    scene: Scene | None = None, vectors: str | None = None, at: Any = None,
+                    vector_values: Any = None) -> dict[str, Any]:
     """Write ``path`` (.gif, .mp4 or .html) atomically; returns what was written (frames,
-    size, fps). Raises :class:`EncoderMissing` for an MP4 without ffmpeg (before drawing)."""
+    size, fps). Raises :class:`EncoderMissing` for an MP4 without ffmpeg (before drawing).
+    The options are `animate`'s."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in ANIMATION_FORMATS:
@@ -52,7 +54,8 @@ def write_animation(result: ResultLike, path: str | Path, *, fps: float = DEFAUL
         raise EncoderMissing("an MP4 needs ffmpeg, which is not installed")
     indices = _indices(result, frames, fps)
     if scene is None:
-        scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels)
+        scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels, vectors=vectors,
+                      at=at, vector_values=vector_values, label_samples=indices)
     if len(indices) > 1:
         scene.time_decimals(scene.times[indices[1]] - scene.times[indices[0]])
     if suffix == ".gif":
@@ -124,13 +127,18 @@ def _animation_class() -> type:
 
 def animate(result: ResultLike, path: str | Path | None = None, *, fps: float = DEFAULT_FPS,
             frames: int | None = None, size: tuple[int, int] = DEFAULT_SIZE,
-            dpi: float = DEFAULT_DPI, loop: int = 0, trace: Any = None, labels: bool = False,
-            progress: Progress | None = None) -> Any:
+            dpi: float = DEFAULT_DPI, loop: int = 0, trace: Any = None, labels: Any = False,
+            progress: Progress | None = None, vectors: str | None = None, at: Any = None,
+            vector_values: Any = None) -> Any:
     """The animation of ``result`` as a matplotlib ``FuncAnimation`` (a notebook shows it as a
-    player); with ``path`` (.gif, .mp4 or .html) the file is written too."""
+    player); with ``path`` (.gif, .mp4 or .html) the file is written too. ``labels``: True or
+    "points", "links", "all"; ``vectors``: "v" or "a", arrows at the points ``at`` (default:
+    the traced points, else every moving one) from ``vector_values`` (samples, points, 2), by
+    default the Result's ``V`` or ``A``."""
     _check_timing(fps, loop)
     indices = _indices(result, frames, fps)
-    scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels)
+    scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels, vectors=vectors,
+                  at=at, vector_values=vector_values, label_samples=indices)
     if len(indices) > 1:
         scene.time_decimals(scene.times[indices[1]] - scene.times[indices[0]])
     if path is not None:

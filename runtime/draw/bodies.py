@@ -3,11 +3,12 @@
 This module owns the artists of the rigid parts: a ground pivot as a hatched base under a
 triangle (a ground point that nothing moving uses, as a grey dot); a two-point link (or one
 whose points are all on a line) as a rounded bar with an outline, a larger link as a
-translucent polygon over its convex hull; a slot or prismatic joint as a channel along its
-from -> to points with the block on the carried point (a rail on the ground is hatched on one
-side); joints as open circles and tracer points as dots. Each function adds its artists to the
-figure through ``add(artist, update)``: ``update(sample)`` moves a moving artist, and an artist
-added without one is drawn once in the background. Wheels and belts are in ``wheels.py``.
+translucent polygon over its convex hull; a slot or prismatic joint as a channel along its from
+-> to points with the block on the carried point (a rail on the ground is hatched on one side);
+joints as open circles and tracer points as dots (a traced one in its trace's colour). Each
+function adds its artists to the figure through ``add(artist, update)``: ``update(sample)``
+moves a moving artist, and an artist added without one is drawn once in the background. Wheels
+and belts are in ``wheels.py``.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .scene import Add, Layout, convex_hull, unit
+from .layout import Layout
+from .scene import Add, unit
 from .style import (
     BAR_PT,
     BLOCK_FACE,
@@ -30,7 +32,6 @@ from .style import (
     OUTLINE_PT,
     PIVOT_PT,
     RAIL_FACE,
-    TRACE_COLORS,
     rgba,
     tint,
 )
@@ -75,21 +76,14 @@ def draw_links(scene: Layout, ax: Axes, add: Add) -> None:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Polygon
 
-    P, top, sc = scene.P, scene.top, scene.scale
+    P, sc = scene.P, scene.scale
     # links: bars (two points, or all on one line) and translucent polygons; a two-point
     # link that is exactly a slot's from -> to is drawn as the slot's channel instead
-    wheel_bodies = {w.body for w in top.wheels}
-    channels = {frozenset((int(r[0]), int(r[2]))) for r in top.S}
-    for b, (_, kind, members) in enumerate(top.bodies):
-        if b == 0 or kind == "ground" or (kind == "wheel" and b in wheel_bodies):
-            continue
-        pts = list(members)
-        if len(pts) < 2 or (len(pts) == 2 and frozenset(pts) in channels):
+    for b, pts, polygon, channel in scene.links:
+        if channel:
             continue
         color = scene.colors[b]
-        hull = [pts[i] for i in convex_hull(scene.P0[pts])] if len(pts) > 2 else pts
-        if len(hull) <= 2:
-            ends = hull if len(hull) == 2 else pts[:2]
+        if not polygon:
             line = ax.add_line(Line2D([], [], color=color, lw=BAR_PT * sc,
                                       solid_capstyle="round", zorder=3.0,
                                       path_effects=[pe.Stroke(linewidth=(BAR_PT + 2 *
@@ -97,22 +91,22 @@ def draw_links(scene: Layout, ax: Axes, add: Add) -> None:
                                                               foreground=INK),
                                                     pe.Normal()]))
 
-            def bar(s, line=line, ends=ends):
+            def bar(s, line=line, ends=pts):
                 xy = P[s, ends]
                 line.set_data(xy[:, 0], xy[:, 1])
             add(line, bar)
         else:
-            poly = ax.add_patch(Polygon(scene.P0[hull], closed=True,
+            poly = ax.add_patch(Polygon(scene.P0[pts], closed=True,
                                         facecolor=rgba(color, 0.32), edgecolor=color,
                                         lw=2.2 * sc, joinstyle="round", zorder=2.0))
 
-            def polygon(s, poly=poly, hull=hull):
+            def polygon_at(s, poly=poly, hull=pts):
                 xy = P[s, hull]
                 ok = bool(np.isfinite(xy).all())
                 poly.set_visible(ok)
                 if ok:
                     poly.set_xy(xy)
-            add(poly, polygon)
+            add(poly, polygon_at)
 
 
 def draw_slots(scene: Layout, ax: Axes, add: Add) -> None:
@@ -185,7 +179,7 @@ def draw_points(scene: Layout, ax: Axes, add: Add, on_moving: set[int]) -> None:
     for k, i in enumerate(scene.traced):
         if top.kinds[i] != "point":
             continue  # a traced joint keeps its circle
-        color = TRACE_COLORS[k % len(TRACE_COLORS)]
+        color = scene.trace_colors[k]
         line = ax.add_line(Line2D([], [], ls="none", marker="o", ms=(DOT_PT + 1) * sc,
                                   mfc=color, mec=INK, mew=0.9 * sc, zorder=6.5))
         add(line, lambda s, line=line, i=i: line.set_data(P[s, i:i + 1, 0],

@@ -3,7 +3,8 @@
 This module owns :class:`Scene`, which adds to a :class:`~mechc.runtime.draw.scene.Layout`
 the ``matplotlib.figure.Figure`` (on a ``FigureCanvasAgg``; pyplot is never imported, so this
 works without a display and leaves the caller's backend alone), the order in which the
-element modules add their artists, and the moving of those artists: :meth:`Scene.update` to
+element modules add their artists (the ground, wheels, belts, links, slots, traces, drives,
+points, arrows, labels, the readout), and the moving of those artists: :meth:`Scene.update` to
 one sample, :meth:`Scene.frames` as the blitting loop on the Agg buffer (the background is
 drawn once, then only the moving artists, frame after frame) and :meth:`Scene.still`. How each
 element looks is in ``bodies.py``, ``wheels.py``, ``motion.py`` and ``text.py``; the files are
@@ -28,9 +29,11 @@ from typing import Any
 import numpy as np
 
 from .bodies import draw_ground, draw_links, draw_points, draw_slots
+from .layout import Layout
 from .motion import draw_drives, draw_traces
-from .scene import DEFAULT_DPI, DEFAULT_SIZE, Indices, Layout, Progress, ResultLike
+from .scene import DEFAULT_DPI, DEFAULT_SIZE, Indices, Progress, ResultLike
 from .text import draw_labels, draw_readout
+from .vectors import draw_vectors
 from .wheels import draw_belts, draw_wheels
 
 __all__ = ["Scene", "held"]
@@ -85,9 +88,12 @@ class Scene(Layout):
     it, and data map to pixels with equal scale in x and y (:meth:`to_pixels`)."""
 
     def __init__(self, result: ResultLike, *, size: tuple[int, int] = DEFAULT_SIZE,
-                 dpi: float = DEFAULT_DPI, trace: Any = None, labels: bool = False,
-                 full_trace: bool = False):
-        super().__init__(result, size=size, dpi=dpi, trace=trace, labels=labels)
+                 dpi: float = DEFAULT_DPI, trace: Any = None, labels: Any = False,
+                 full_trace: bool = False, vectors: str | None = None, at: Any = None,
+                 vector_values: np.ndarray | None = None, label_samples: Any = None):
+        super().__init__(result, size=size, dpi=dpi, trace=trace, labels=labels,
+                         vectors=vectors, at=at, vector_values=vector_values,
+                         label_samples=label_samples)
         with held():
             self._make_figure(full_trace)
 
@@ -119,18 +125,8 @@ class Scene(Layout):
 
     def _build(self, full_trace: bool) -> None:
         """Every element's artists, in drawing order (ties in z-order are drawn as added)."""
-        ax, top, add = self.ax, self.top, self._add
-        n = self.P.shape[1]
-        on_moving: set[int] = set()
-        for b, (_, _, pts) in enumerate(top.bodies):
-            if b:
-                on_moving.update(pts)
-        for w in top.wheels:
-            if w.body:
-                on_moving.add(w.center)
-        ground = [i for i in range(n) if top.kinds[i] == "ground"]
-
-        draw_ground(self, ax, add, ground, on_moving)
+        ax, add, on_moving = self.ax, self._add, self.on_moving
+        draw_ground(self, ax, add, self.ground, on_moving)
         draw_wheels(self, ax, add)
         draw_belts(self, ax, add)
         draw_links(self, ax, add)
@@ -138,6 +134,8 @@ class Scene(Layout):
         self.trace_lines = draw_traces(self, ax, add, full_trace)
         draw_drives(self, ax, add)
         draw_points(self, ax, add, on_moving)
+        if self.vectors is not None:
+            draw_vectors(self, ax, add)
         if self.labels:
             draw_labels(self, ax, add)
         self.readout, self.glyphs = draw_readout(self, ax, add)

@@ -1,12 +1,13 @@
 """How the motion is marked: the traced paths and the drive arrows.
 
 This module owns the artists that show what moves and what moves it: each traced point's path
-as a line in the trace colours (growing with the frames, or whole in a still), and each drive
-as an arrow in the drive colour that turns with its direction of motion: an arc arrow around
-the joint for a rotary drive, a straight arrow beside the carried point along the slot for a
-drive on a slot, a double arrow beside the middle of a drive between two points. The arrow
-shapes are in ``scene.py``; the artists are added through ``add(artist, update)`` as in
-``bodies.py``.
+as a line in its trace's colour (its body's, darker) (growing with the frames, or whole in a
+still), and each drive as an arrow in the drive colour that turns with its direction of motion:
+an arc arrow around the joint for a rotary drive (over the top of a ground pivot, clear of its
+symbol; elsewhere open towards the driven link), a straight arrow beside the carried point
+along the slot for a drive on a slot, a double arrow beside the middle of a drive between two
+points. The arrow shapes are in ``scene.py``; the artists are added through ``add(artist,
+update)`` as in ``bodies.py``.
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .scene import Add, Layout, arrow, unit
-from .style import ARC_PT, ARROW_PT, DRIVE_COLOR, TRACE_COLORS, TRACE_PT
+from .layout import PIVOT_ARC, Layout
+from .scene import Add, arrow, unit
+from .style import ARC_PT, ARROW_PT, DRIVE_COLOR, TRACE_PT
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -33,7 +35,7 @@ def draw_traces(scene: Layout, ax: Axes, add: Add, full_trace: bool) -> dict[str
     # traced paths, as they grow (or whole, for a still)
     trace_lines: dict[str, Line2D] = {}
     for k, i in enumerate(scene.traced):
-        color = TRACE_COLORS[k % len(TRACE_COLORS)]
+        color = scene.trace_colors[k]
         line = ax.add_line(Line2D([], [], color=color, lw=TRACE_PT * sc, zorder=4.5,
                                   solid_joinstyle="round", solid_capstyle="round"))
         trace_lines[scene.names[i]] = line
@@ -54,20 +56,24 @@ def draw_drives(scene: Layout, ax: Axes, add: Add) -> None:
     S = P.shape[0]
     # drives
     arc = np.linspace(math.pi / 4, 7 * math.pi / 4, 25)
+    over = np.linspace(PIVOT_ARC[0], PIVOT_ARC[1], 29)
     for d, (kind, i, j, k) in enumerate(top.I):
         line = ax.add_line(Line2D([], [], color=DRIVE_COLOR, lw=1.7 * sc, zorder=5.0,
                                   solid_capstyle="round", solid_joinstyle="round"))
         sign = scene.signs[d] if d < scene.signs.shape[0] else np.zeros(S)
         if kind == 0:
             R = scene.px(ARC_PT)
+            on_pivot = d in scene.pivot_drives
 
-            def rotary(s, line=line, j=j, k=k, R=R, sign=sign):
+            def rotary(s, line=line, j=j, k=k, R=R, sign=sign, on_pivot=on_pivot):
                 c, q = P[s, j], P[s, k]
                 g = math.atan2(q[1] - c[1], q[0] - c[0])
-                if not np.isfinite(g):
+                if not (np.isfinite(g) and np.isfinite(c).all()):
                     line.set_visible(False)
                     return
-                a = arc + g
+                # on a ground pivot the arc stands still over the top, clear of the pivot's
+                # triangle and hatching; elsewhere it turns with the driven link, open to it
+                a = over if on_pivot else arc + g
                 xy = c + R * np.stack([np.cos(a), np.sin(a)], axis=1)
                 head = R * 0.55
                 if sign[s] >= 0:  # counter-clockwise: the head at the arc's end

@@ -20,8 +20,6 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .style import BODY_COLORS, MARGIN_PX, READOUT_PT
-
 __all__ = [
     "DEFAULT_DPI",
     "DEFAULT_FPS",
@@ -32,8 +30,7 @@ __all__ = [
     "MIN_PLAY_SECONDS",
     "Add",
     "Indices",
-    "Layout",
-    "Progress",
+        "Progress",
     "ResultLike",
     "TooLargeToDraw",
     "Topology",
@@ -310,146 +307,3 @@ def gear_phases(top: Topology, P0: np.ndarray) -> dict[int, float]:
                 phases[new] = phi_n - flip * beta - pn / 2  # ... faces a gap of `new`
                 grew = True
     return phases
-
-
-
-
-# ---- the picture's geometry --------------------------------------------------------------------
-
-class Layout:
-    """The geometry of one picture of a mechanism, before any artist: the samples, the
-    topology, the traced points, the scale of lines and text, the sketch pose ``P0``, the fixed
-    limits (``xlim``, ``ylim``, ``upp`` data units per pixel, equal in x and y), each body's
-    colour and each drive's direction. :class:`~mechc.runtime.draw.figure.Scene` draws it."""
-
-    def __init__(self, result: ResultLike, *, size: tuple[int, int] = DEFAULT_SIZE,
-                 dpi: float = DEFAULT_DPI, trace: Any = None, labels: bool = False):
-        W, H = int(size[0]), int(size[1])
-        if W < 16 or H < 16:
-            raise ValueError(f"the picture must be at least 16×16 pixels, not {W}×{H}")
-        if not dpi > 0:
-            raise ValueError(f"dpi must be positive, not {dpi}")
-        self.result = result
-        self.size = (W, H)
-        self.dpi = float(dpi)
-        self.P = np.asarray(result.P, float)
-        S, n = self.P.shape[0], self.P.shape[1]
-        self.times = np.asarray(result.Phi[0], float)
-        self.valid = np.asarray(result.valid, bool).reshape(S)
-        angles = np.asarray(result.wheel_angles, float)
-        self.angles = angles.reshape(S, angles.size // S if S else 0)
-        self.top = topology(result)
-        self.names = tuple(result.point_names)
-        self.traced = self._traced(trace)
-        self.labels = labels
-        # lines and marks grow and shrink with the picture, text less so (it must stay legible)
-        self.scale = min(max(min(W, H) / 480.0, 0.6), 2.5)
-        self.text_scale = min(max(min(W, H) / 480.0, 0.85), 2.5)
-        # the sketch pose: the first sample that assembled (rigid shapes are the same at all)
-        ok = np.flatnonzero(self.valid & np.isfinite(self.P).all(axis=(1, 2)))
-        self.P0 = self.P[ok[0]] if ok.size else np.zeros((n, 2))
-        self._limits()
-        #: each moving body's colour, in declaration order
-        self.colors: dict[int, str] = {}
-        for k, b in enumerate(range(1, len(self.top.bodies))):
-            self.colors[b] = BODY_COLORS[k % len(BODY_COLORS)]
-        #: (drives, samples): the direction each drive moves
-        self.signs = self._drive_signs()
-        self.time_decimals(self.times[1] - self.times[0] if S > 1 else 1.0)
-
-    def px(self, points: float) -> float:
-        """A size in points as data units."""
-        return points * self.scale * self.dpi / 72.0 * self.upp
-
-    def to_pixels(self, xy) -> np.ndarray:
-        """Data coordinates → pixel coordinates of the picture (x right, y down from the top)."""
-        xy = np.asarray(xy, float)
-        out = np.empty_like(xy)
-        out[..., 0] = (xy[..., 0] - self.xlim[0]) / self.upp
-        out[..., 1] = (self.ylim[1] - xy[..., 1]) / self.upp
-        return out
-
-    def _traced(self, trace) -> tuple[int, ...]:
-        if trace is None:
-            return self.top.traced
-        if isinstance(trace, str):
-            trace = [t for t in trace.replace(" ", "").split(",") if t]
-        out: list[int] = []
-        for name in trace:
-            if name not in self.names:
-                raise KeyError(f"no point `{name}` to trace; the points are "
-                               + ", ".join(self.names))
-            i = self.names.index(name)
-            if i not in out:
-                out.append(i)
-        return tuple(out)
-
-    def _limits(self) -> None:
-        """Fixed limits covering every valid sample (and the wheels), equal scale, a margin."""
-        W, H = self.size
-        pts = [self.P[self.valid].reshape(-1, 2)]
-        for w in self.top.wheels:
-            c = self.P[self.valid, w.center]
-            extra = w.radius + (2.5 * (w.module or 0.0) if w.teeth else 0.0)
-            pts += [c - extra, c + extra]
-        xy = np.concatenate(pts) if pts else np.zeros((0, 2))
-        xy = xy[np.isfinite(xy).all(axis=1)]
-        if xy.size == 0:
-            lo, hi = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
-        else:
-            lo, hi = xy.min(axis=0), xy.max(axis=0)
-        with np.errstate(over="ignore", invalid="ignore"):
-            span = hi - lo
-        if not np.isfinite(span).all():
-            raise TooLargeToDraw(f"the mechanism spans more than {np.finfo(float).max:.3g} "
-                                 "length units, which cannot be drawn")
-        if span.max() <= 0:
-            lo, hi, span = lo - 1, hi + 1, np.array([2.0, 2.0])
-        margin = MARGIN_PX * self.scale * self.dpi / 100.0
-        top = READOUT_PT * 2.0 * self.text_scale * self.dpi / 72.0
-        avail_w = max(W - 2 * margin, W * 0.3)
-        avail_h = max(H - 2 * margin - top, H * 0.3)
-        with np.errstate(over="ignore", invalid="ignore"):
-            upp = max(span[0] / avail_w, span[1] / avail_h)
-            cx, cy = lo / 2 + hi / 2
-            x0 = cx - W / 2 * upp
-            y0 = cy - (margin + avail_h / 2) * upp
-            self.upp = upp
-            self.xlim = (x0, x0 + W * upp)
-            self.ylim = (y0, y0 + H * upp)
-            # matplotlib works in pixels of the whole figure: that too must stay finite
-            fits = np.isfinite([*self.xlim, *self.ylim, upp, W * upp * 16]).all()
-        if not fits or not upp > 0:
-            raise TooLargeToDraw(f"the mechanism spans {float(span.max()):.3g} length units "
-                                 "near coordinates of "
-                                 f"{float(np.abs(np.concatenate([lo, hi])).max()):.3g}, too "
-                                 "large to be drawn in double precision")
-
-    def _drive_signs(self) -> np.ndarray:
-        """(drives, samples): the direction each drive moves at each sample (+1, -1; 0 if it
-        never moves)."""
-        Phi = np.asarray(self.result.Phi, float)
-        S = Phi.shape[1]
-        out = np.zeros((Phi.shape[0] - 1, S))
-        for d in range(Phi.shape[0] - 1):
-            v = Phi[d + 1]
-            diff = np.diff(v) if S > 1 else np.zeros(0)
-            sgn = np.sign(np.append(diff, diff[-1] if diff.size else 0.0))
-            sgn[~np.isfinite(sgn)] = 0
-            last = 0.0  # carry the last direction over samples where it stands still
-            for s in range(S):
-                if sgn[s] == 0:
-                    sgn[s] = last
-                last = sgn[s]
-            first = next((x for x in sgn if x != 0), 0.0)
-            sgn[sgn == 0] = first
-            out[d] = sgn
-        return out
-
-    def time_decimals(self, step: float) -> None:
-        """Show the time with enough decimals that frames ``step`` s apart read differently."""
-        step = abs(float(step)) or 1.0
-        d = max(1, math.ceil(-math.log10(step) - 1e-9))
-        while d < 6 and abs(round(step, d) - step) > 0.15 * step:  # 0.25 s apart: 2 decimals
-            d += 1
-        self._decimals = int(min(6, d))

@@ -23,7 +23,8 @@ STILL_FORMATS = (".png", ".svg")
 
 def write_still(result: ResultLike, path: str | Path, t: float | None = None, *,
                 size: tuple[int, int] = DEFAULT_SIZE, dpi: float = DEFAULT_DPI,
-                trace: Any = None, labels: bool = False) -> dict[str, Any]:
+                trace: Any = None, labels: Any = False, vectors: str | None = None,
+                at: Any = None, vector_values: Any = None) -> dict[str, Any]:
     """Write one still (.png or .svg, atomically) at the sample nearest to ``t`` (default: the
     first), with the whole traced paths; returns what was written (sample, time, size)."""
     path = Path(path)
@@ -32,7 +33,8 @@ def write_still(result: ResultLike, path: str | Path, t: float | None = None, *,
         raise ValueError(f"`{path}`: a still is written as .png or .svg, "
                          f"not `{path.suffix or path.name}`")
     s = 0 if t is None else sample_at(result, t)
-    scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels, full_trace=True)
+    scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels, full_trace=True,
+                  vectors=vectors, at=at, vector_values=vector_values, label_samples=[s])
     fig = scene.still(s)
 
     def write(f) -> None:
@@ -44,15 +46,17 @@ def write_still(result: ResultLike, path: str | Path, t: float | None = None, *,
 
 
 def plot(result: ResultLike, t: float | None = None, *, size: tuple[int, int] = DEFAULT_SIZE,
-         dpi: float = DEFAULT_DPI, trace: Any = None, labels: bool = False,
-         path: str | Path | None = None) -> Any:
+         dpi: float = DEFAULT_DPI, trace: Any = None, labels: Any = False,
+         path: str | Path | None = None, vectors: str | None = None, at: Any = None,
+         vector_values: Any = None) -> Any:
     """A still of the mechanism at the sample nearest to ``t`` (default: the first), with the
     whole traced paths: a ``matplotlib.figure.Figure`` (also written to ``path``, .png or
     .svg, when given)."""
     if path is not None and Path(path).suffix.lower() not in STILL_FORMATS:
         raise ValueError(f"`{path}`: a still is written as .png or .svg")
     s = 0 if t is None else sample_at(result, t)
-    scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels, full_trace=True)
+    scene = Scene(result, size=size, dpi=dpi, trace=trace, labels=labels, full_trace=True,
+                  vectors=vectors, at=at, vector_values=vector_values, label_samples=[s])
     fig = scene.still(s)
     if path is not None:
         fmt = Path(path).suffix.lower()[1:]

@@ -2,7 +2,7 @@
 
 The colours are the Okabe-Ito palette (colour-blind safe) on white; the sizes are in points for
 a 480-pixel-high picture at 100 dpi, and the scene scales them with the picture. This module
-owns the constants and the two colour mixers (`tint`, `rgba`); what is drawn with them is in
+owns the constants and the colour mixers (`shade`, `tint`, `rgba`); what is drawn with them is in
 the element modules (bodies, wheels, motion, text).
 """
 
@@ -11,12 +11,20 @@ from __future__ import annotations
 # ---- the palette (Okabe & Ito, "Color Universal Design"; colour-blind safe, legible on white) --
 
 BLUE, ORANGE, GREEN, SKY = "#0072B2", "#E69F00", "#009E73", "#56B4E9"
-PURPLE, VERMILLION, BLACK = "#CC79A7", "#D55E00", "#000000"
-#: bodies (links and wheels), in declaration order
+PURPLE, VERMILLION, BLACK, YELLOW = "#CC79A7", "#D55E00", "#000000", "#F0E442"
+#: bodies (links and wheels), in declaration order; in a mechanism with parts (`use`), the
+#: hue of each part, in the order of its first body (its bodies are shades of it: `SHADES`)
 BODY_COLORS = (BLUE, ORANGE, GREEN, SKY)
-#: traced paths, in the order of the trace list
+#: the shades of one part's hue for its successive bodies: the hue mixed with black (> 0 is
+#: darker) or with white (< 0 is lighter); lightness stays readable to every colour vision
+SHADES = (0.0, 0.38, -0.45)
+#: traced paths whose point is on no moving body, in the order of the trace list (a traced
+#: point on a body is drawn in a darker shade of the body's colour: `TRACE_DARKEN`)
 TRACE_COLORS = (PURPLE, VERMILLION, BLACK, SKY)
+TRACE_DARKEN = 0.3
 DRIVE_COLOR = VERMILLION
+#: velocity and acceleration arrows
+VECTOR_COLORS = {"v": PURPLE, "a": "#7A3B66"}
 INK = "#1A1A1A"  # outlines, joints, text
 GROUND_GREY = "#6E6E6E"
 RAIL_FACE = "#EDEDED"
@@ -34,8 +42,21 @@ PIVOT_PT = 12.0
 ARC_PT = 11.0
 ARROW_PT = 20.0
 LABEL_PT = 8.5
+LINK_LABEL_PT = 8.0
 READOUT_PT = 10.0
 MARGIN_PX = 26.0
+VECTOR_PT = 1.6  # an arrow's line width
+VECTOR_HEAD_PT = 7.0
+#: the longest velocity or acceleration arrow of a run, as a fraction of the mechanism's extent
+VECTOR_FRACTION = 0.22
+
+
+def shade(color: str, amount: float) -> str:
+    """``color`` mixed with black (``amount`` > 0, that much black) or with white (< 0), as
+    ``#RRGGBB`` (plain arithmetic: no matplotlib)."""
+    rgb = [int(color[k:k + 2], 16) / 255.0 for k in (1, 3, 5)]
+    mixed = [c * (1 - amount) if amount >= 0 else c + (1 - c) * -amount for c in rgb]
+    return "#" + "".join(f"{round(min(max(c, 0.0), 1.0) * 255):02X}" for c in mixed)
 
 
 def tint(color: str, amount: float) -> tuple[float, float, float]:
@@ -52,3 +73,29 @@ def rgba(color: str, alpha: float) -> tuple[float, float, float, float]:
 
     r, g, b = to_rgb(color)
     return (r, g, b, alpha)
+
+
+def body_colors(names: list[str] | tuple[str, ...]) -> list[str]:
+    """The colour of each moving body, by its name (the names after the ground's, in order).
+
+    In a mechanism without parts the bodies cycle through `BODY_COLORS`. A body made by a
+    `use` is named by its path (`front.upper`): the bodies of one top-level use share a hue,
+    each use has its own (in the order of its first body) and the mechanism's own bodies take
+    the hues no use took; within a use, the bodies cycle through the `SHADES` of its hue."""
+    groups = [n.split(".", 1)[0] if "." in n else None for n in names]
+    uses = list(dict.fromkeys(g for g in groups if g is not None))
+    if not uses:
+        return [BODY_COLORS[k % len(BODY_COLORS)] for k in range(len(names))]
+    hues = BODY_COLORS + (YELLOW,)
+    hue = {u: hues[k % len(hues)] for k, u in enumerate(uses)}
+    own = [h for h in hues if h not in hue.values()] or list(BODY_COLORS)
+    seen: dict[str | None, int] = {}
+    out = []
+    for g in groups:
+        k = seen.get(g, 0)
+        seen[g] = k + 1
+        if g is None:
+            out.append(own[k % len(own)])
+        else:
+            out.append(shade(hue[g], SHADES[k % len(SHADES)]))
+    return out

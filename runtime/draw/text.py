@@ -1,6 +1,7 @@
 """How text is drawn: the point names, the time readout and the mechanism's name.
 
-This module owns the text artists: each point's name beside it on request (with a white halo),
+This module owns the text artists: each point's or link's name beside it on request (with a
+white halo, where ``layout.py`` placed it),
 the readout top left (``t = 0.250 s``, in the error colour with "(not assembled)" where a
 sample did not assemble) and the mechanism's name top right. The readout is a matplotlib
 ``Text`` in stills; in the frame loop it is drawn by :class:`GlyphText`, one path of cached
@@ -13,8 +14,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .scene import Add, Layout
-from .style import GROUND_GREY, INK, LABEL_PT, READOUT_PT, VERMILLION
+from .layout import Layout
+from .scene import Add
+from .style import GROUND_GREY, INK, READOUT_PT, VERMILLION
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -23,24 +25,36 @@ if TYPE_CHECKING:
 __all__ = ["GlyphText", "draw_labels", "draw_readout"]
 
 def draw_labels(scene: Layout, ax: Axes, add: Add) -> None:
-    """Each point's name beside it, moving with it (hidden where it did not assemble)."""
+    """Each point's (or link's) name beside it, moving with it, where the layout placed its
+    box (clear of the links, the joints and the other names); hidden where it did not
+    assemble."""
     from matplotlib import patheffects as pe
 
-    P, sc, ts = scene.P, scene.scale, scene.text_scale
+    sc = scene.scale
     halo = [pe.withStroke(linewidth=2.5 * sc, foreground="white")]
-    for i, name in enumerate(scene.names):
-        ann = ax.annotate(name, xy=tuple(scene.P0[i]), xytext=(4 * sc, 4 * sc),
-                          textcoords="offset points", fontsize=LABEL_PT * ts,
-                          color=INK, zorder=7.0, path_effects=halo,
-                          annotation_clip=False)
+    to_pt = 72.0 / scene.dpi
+    pad = 2.5 * sc / 2 * scene.dpi / 72.0 + 0.5  # the halo's half width, in pixels
+    anns = []
+    for k, name in enumerate(scene.label_names):
+        anns.append(ax.annotate(name, xy=(0.0, 0.0), xytext=(0.0, 0.0),
+                                textcoords="offset points", fontsize=scene.label_font[k],
+                                ha="left", va="bottom", color=INK, zorder=7.0,
+                                path_effects=halo, annotation_clip=False))
 
-        def label(s, ann=ann, i=i):
-            p = P[s, i]
-            ok = bool(np.isfinite(p).all())
+    def labels(s):
+        xy = scene.label_anchor(s)
+        off = scene.label_offsets(s)
+        for k, ann in enumerate(anns):
+            p = xy[k]
+            ok = bool(np.isfinite(p).all()) and bool(scene.valid[s])
             ann.set_visible(ok)
             if ok:
                 ann.xy = (float(p[0]), float(p[1]))
-        add(ann, label)
+                ann.set_position(((off[k, 0] + pad) * to_pt, (off[k, 1] + pad) * to_pt))
+    if anns:
+        add(anns[0], labels)
+        for ann in anns[1:]:
+            add(ann, lambda s: None)
 
 
 def draw_readout(scene: Layout, ax: Axes, add: Add) -> tuple[Text, GlyphText]:

@@ -1,13 +1,13 @@
 """How wheels, gears and belts are drawn.
 
-This module owns the artists of the rolling parts: a wheel as a translucent disc with three
-spokes that turn with its angle; a gear (a wheel with ``teeth``, when the teeth are large
-enough to see) as a ring of teeth phased so that meshing gears interlock; a ring gear (the
-larger wheel of an internal pair) as a rim with its teeth inside and short ticks outside; a
-belt as its two tangent lines (the outer ones for an open belt, the inner ones for a crossed
-belt), hidden where the wheels are too close for them. The tooth phases and outlines are
-computed in ``scene.py``; the artists are added through ``add(artist, update)`` as in
-``bodies.py``.
+This module owns the artists of the rolling parts: a wheel given a radius only as a roller (a
+translucent disc with a thick tyre and four spokes that turn with its angle); a gear (a wheel
+with ``teeth``, when the teeth are large enough to see) as a ring of teeth phased so that
+meshing gears interlock, with three spokes; a ring gear (the larger wheel of an internal pair)
+as a rim with its teeth inside and short ticks outside; a belt as its two tangent lines (the
+outer ones for an open belt, the inner ones for a crossed belt), hidden where the wheels are
+too close for them. The tooth phases and outlines are computed in ``scene.py``; the artists are
+added through ``add(artist, update)`` as in ``bodies.py``.
 """
 
 from __future__ import annotations
@@ -17,8 +17,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .scene import Add, Layout, gear_outline, gear_phases
-from .style import GROUND_GREY, INK, rgba
+from .layout import Layout
+from .scene import Add, gear_outline, gear_phases
+from .style import GROUND_GREY, INK, rgba, shade
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -37,7 +38,6 @@ def draw_wheels(scene: Layout, ax: Axes, add: Add) -> None:
         if kind == 1:
             wa, wb = top.wheels[a], top.wheels[b]
             ring.add(a if wa.radius > wb.radius else b)
-    spoke_angles = np.arange(3) * (2 * math.pi / 3)
     for k, w in enumerate(top.wheels):
         color = scene.colors.get(w.body, GROUND_GREY)
         col = w.column
@@ -50,13 +50,16 @@ def draw_wheels(scene: Layout, ax: Axes, add: Add) -> None:
         teeth = w.teeth
         if teeth and 2 * math.pi * w.radius / scene.upp / teeth < 3.5:
             teeth = None  # too small to see: a plain disc
+        # a gear: three spokes inside its teeth; a roller (a wheel with a radius only): a
+        # tyre (a thick rim, darker) and four spokes, so that its turning shows
+        spoke_angles = np.arange(3 if teeth else 4) * (2 * math.pi / (3 if teeth else 4))
         if internal:
             disc = None
         else:
             r_disc = w.radius - 1.25 * module if teeth else w.radius
             disc = ax.add_patch(Circle((0, 0), r_disc, facecolor=rgba(color, 0.16),
-                                       edgecolor=color if not teeth else "none",
-                                       lw=1.5 * sc, zorder=1.5))
+                                       edgecolor=shade(color, 0.2) if not teeth else "none",
+                                       lw=(1.5 if teeth else 2.6) * sc, zorder=1.5))
         outline = None
         if teeth:
             ang, rad = gear_outline(teeth, w.radius, module, phases.get(k, 0.0), internal)
@@ -65,8 +68,9 @@ def draw_wheels(scene: Layout, ax: Axes, add: Add) -> None:
         rim = None
         if internal:
             r_rim = w.radius + (2.5 * module if teeth else 0.0)
-            rim = ax.add_patch(Circle((0, 0), r_rim, fill=False, edgecolor=color,
-                                      lw=2.0 * sc, zorder=1.6))
+            rim = ax.add_patch(Circle((0, 0), r_rim, fill=False,
+                                      edgecolor=color if teeth else shade(color, 0.2),
+                                      lw=(2.0 if teeth else 2.6) * sc, zorder=1.6))
         spokes = ax.add_line(Line2D([], [], color=color, lw=1.6 * sc, zorder=1.6,
                                     solid_capstyle="round"))
         if internal:  # short ticks outside the ring's teeth
@@ -76,7 +80,7 @@ def draw_wheels(scene: Layout, ax: Axes, add: Add) -> None:
             r_in, r_out = 0.0, (w.radius - 1.25 * module if teeth else w.radius) * 0.92
 
         def wheel(s, w=w, disc=disc, outline=outline, rim=rim, spokes=spokes,
-                  angle=angle, r_in=r_in, r_out=r_out,
+                  angle=angle, r_in=r_in, r_out=r_out, spoke_angles=spoke_angles,
                   ang=ang if teeth else None, rad=rad if teeth else None):
             c = P[s, w.center]
             ok = bool(np.isfinite(c).all())
@@ -99,7 +103,7 @@ def draw_wheels(scene: Layout, ax: Axes, add: Add) -> None:
                 return
             a = spoke_angles + th
             cs, sn = np.cos(a), np.sin(a)
-            nan = np.full(3, np.nan)
+            nan = np.full(len(a), np.nan)
             xs = np.stack([c[0] + r_in * cs, c[0] + r_out * cs, nan], axis=1).ravel()
             ys = np.stack([c[1] + r_in * sn, c[1] + r_out * sn, nan], axis=1).ravel()
             spokes.set_data(xs, ys)
