@@ -278,4 +278,6 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0684", "SchedulerUnreachable", "`mechc sample --scheduler` cannot reach the cluster"),
     ("M0701", "NoVideoEncoder", "an MP4 needs ffmpeg, which is missing or failed"),
     ("M0702", "CannotWriteOutput", "the output file cannot be written where it was asked for"),
+    ("M0707", "VectorsUnavailable", "`mechc animate --vectors` without the velocities or "
+     "accelerations it draws"),
 )

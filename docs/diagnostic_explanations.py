@@ -599,4 +599,12 @@ ffmpeg`, or a build from ffmpeg.org), or write one of the formats that need noth
     "M0702": (None, """
 The output cannot be written there (no such folder, `-o` names a folder, no permission, a read-only
 or full disk): exit 1, the old file kept, no temporary; in Python `OutputError`, an `OSError`."""),
+    "M0707": (None, """
+`mechc animate --vectors v` (or `a`) draws each chosen point's velocity (or acceleration) as an
+arrow, from the velocities and accelerations that the simulation computes beside the positions
+(`Result.V`, `Result.A`, `simulate(..., derivatives=True)`). This mechc, or this run, did not
+give them, so there is nothing to draw: mechc says so before drawing anything, and writes
+nothing. Animate without `--vectors`, or, from Python, pass the arrays yourself:
+`result.animate("out.gif", vectors="v", vector_values=V)` with `V` of shape (samples, points,
+2) in the mechanism's length unit per second."""),
 }

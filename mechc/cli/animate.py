@@ -79,7 +79,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                     "(.gif), a video (.mp4, needs ffmpeg) or a self-contained HTML page with "
                     "play/pause and a scrubber (.html); with --frame, one still (.png, .svg).",
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("file", metavar="FILE",
+    # (FILE is optional to argparse only so that the bare `--labels` may come before it,
+    # as it could when it took no value: `--labels FILE` is read as `--labels` then FILE)
+    p.add_argument("file", metavar="FILE", nargs="?",
                    help="a `.mech` file (`-`: standard input, called `<stdin>`; then -o is "
                         "needed)")
     p.add_argument("-o", "--output", metavar="OUT",
@@ -105,7 +107,15 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
                        help="draw the paths of these points (default: the file's `point`s "
                             "and its `trace` list)")
     which.add_argument("--no-trace", action="store_true", help="draw no paths")
-    p.add_argument("--labels", action="store_true", help="write each point's name beside it")
+    p.add_argument("--labels", nargs="?", const="points", metavar="WHAT",
+                   help="write names beside what they name: `points` (the default of a bare "
+                        "--labels), `links` (links and wheels) or `all`")
+    p.add_argument("--vectors", metavar="v|a",
+                   help="draw velocity (`v`) or acceleration (`a`) arrows, one scale for the "
+                        "whole run (the caption says it)")
+    p.add_argument("--at", metavar="P,Q",
+                   help="the points of the --vectors arrows (default: the traced points, or "
+                        "every moving point)")
     p.add_argument("--frame", metavar="t=T",
                    help="write one still at the sample nearest to time T, in s (`t=0.25`, "
                         "`0.25` or `0.25s`); -o must then be .png or .svg")
@@ -165,9 +175,47 @@ def parse_time(text: str) -> float | None:
     return float(m.group(1)) if m else None
 
 
+LABELS = ("points", "links", "all")
+
+
+def _names(text: str) -> list[str]:
+    return [t for t in text.replace(" ", "").split(",") if t]
+
+
+def _drawing_options(args: argparse.Namespace) -> int | None:
+    """--labels, --vectors and --at checked (a usage error's exit code, or None); a bare
+    `--labels` before FILE took FILE as its value: it is given back."""
+    if args.labels is not None and args.labels.strip().lower() not in LABELS:
+        if args.file is None:
+            args.file, args.labels = args.labels, "points"
+        else:
+            return usage(f"--labels `{args.labels}`: write `points`, `links` or `all` (a bare "
+                         "--labels names the points)")
+    if args.file is None:
+        return usage("FILE is required: a `.mech` file, or `-` for standard input")
+    if args.labels is not None:
+        args.labels = args.labels.strip().lower()
+    if args.vectors is not None:
+        v = args.vectors.strip().lower()
+        v = {"velocity": "v", "acceleration": "a"}.get(v, v)
+        if v not in ("v", "a"):
+            return usage(f"--vectors `{args.vectors}`: write `v` (velocities) or `a` "
+                         "(accelerations)")
+        args.vectors = v
+    if args.at is not None:
+        if args.vectors is None:
+            return usage("--at names the points of the --vectors arrows: pass --vectors v "
+                         "or --vectors a too")
+        if not _names(args.at):
+            return usage("--at: no point named")
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
     # ---- the options, before anything is compiled
-    bad = sampling_usage(args)
+    bad = _drawing_options(args)
+    if bad is None:
+        bad = sampling_usage(args)
     if bad is None:
         bad = numbers_usage(args, *NUMBERS)
     if bad is not None:
@@ -213,6 +261,11 @@ def run(args: argparse.Namespace) -> int:
             what = f"no point `{unknown[0]}`" if unknown else "no point named"
             return usage(f"--trace: {what} in `{model.name}` (its points are "
                          + ", ".join(f"`{n}`" for n in names) + ")")
+    at = None if args.at is None else _names(args.at)
+    unknown = [t for t in at or () if t not in names]
+    if unknown:
+        return usage(f"--at: no point `{unknown[0]}` in `{model.name}` (its points are "
+                     + ", ".join(f"`{n}`" for n in names) + ")")
     if args.frames is not None and args.frames > steps:
         return usage(f"--frames {args.frames} is more than the {steps} samples simulated: "
                      f"pass --steps {args.frames} or more")
@@ -226,22 +279,34 @@ def run(args: argparse.Namespace) -> int:
         _report(result, color, _no_ffmpeg(model, out))
         return EXIT_ERRORS
 
-    # ---- simulate, exactly as `mechc run` does
+    # ---- simulate, exactly as `mechc run` does (with the derivatives for --vectors)
+    derivatives = args.vectors is not None
+    if derivatives and not _can_differentiate():
+        _report(result, color, _no_vectors(model, args.vectors, "this version of mechc does "
+                                           "not compute them"))
+        return EXIT_ERRORS
     res = simulate_or_report(args, result, model, plan, steps, duration,
-                             "--allow-partial draws it with gaps there")
+                             "--allow-partial draws it with gaps there",
+                             **({"derivatives": True} if derivatives else {}))
     if res is None:
         return EXIT_ERRORS
+    if derivatives and getattr(res, "V" if args.vectors == "v" else "A", None) is None:
+        _report(result, color, _no_vectors(model, args.vectors, "the simulation did not "
+                                           "give them"))
+        return EXIT_ERRORS
+    drawing = {"vectors": args.vectors, "at": at} if derivatives else {}
 
     # ---- draw
     bar = LazyProgress(f"rendering `{model.name}`", enabled=sys.stderr.isatty())
     try:
         if t_still is not None:
             info = anim.write_still(res, out, t_still, size=size, dpi=args.dpi, trace=trace,
-                                    labels=args.labels)
+                                    labels=args.labels or False, **drawing)
         else:
             info = anim.write_animation(res, out, fps=args.fps, frames=args.frames, size=size,
                                         dpi=args.dpi, loop=args.loop, trace=trace,
-                                        labels=args.labels, progress=bar.update)
+                                        labels=args.labels or False, progress=bar.update,
+                                        **drawing)
     except anim.EncoderMissing:
         bar.close()
         _report(result, color, _no_ffmpeg(model, out))
@@ -273,6 +338,26 @@ def _report(result: CompileResult, color: bool, diag: Diagnostic) -> None:
     from ..compiler.render import print_diagnostics
 
     print_diagnostics([diag], result.sources, sys.stderr, color=color)
+
+
+def _can_differentiate() -> bool:
+    """Whether the simulation can give velocities and accelerations: `mechc run`'s simulation
+    (``common.simulate_or_report``) takes ``derivatives``."""
+    import inspect
+
+    return "derivatives" in inspect.signature(simulate_or_report).parameters
+
+
+def _no_vectors(model: Model, kind: str, why: str) -> Diagnostic:
+    from ..compiler.diagnostics import Diagnostic
+
+    what = "velocities" if kind == "v" else "accelerations"
+    return Diagnostic(
+        "M0707", f"cannot draw the {what} of `{model.name}`: {why}", model.origin,
+        f"`{model.name}` is not animated",
+        notes=("--vectors draws the velocities (V) or accelerations (A) that the simulation "
+               "computes beside the positions",),
+        help="leave --vectors out to animate the motion alone")
 
 
 def _no_ffmpeg(model: Model, out: Path) -> Diagnostic:

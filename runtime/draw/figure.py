@@ -127,17 +127,18 @@ class Scene(Layout):
         """Every element's artists, in drawing order (ties in z-order are drawn as added)."""
         ax, add, on_moving = self.ax, self._add, self.on_moving
         draw_ground(self, ax, add, self.ground, on_moving)
-        draw_wheels(self, ax, add)
+        #: each wheel's artists (`wheels.draw_wheels`)
+        self.wheel_artists = draw_wheels(self, ax, add)
         draw_belts(self, ax, add)
         draw_links(self, ax, add)
         draw_slots(self, ax, add)
         self.trace_lines = draw_traces(self, ax, add, full_trace)
-        draw_drives(self, ax, add)
+        self.drive_lines = draw_drives(self, ax, add)
         draw_points(self, ax, add, on_moving)
-        if self.vectors is not None:
-            draw_vectors(self, ax, add)
-        if self.labels:
-            draw_labels(self, ax, add)
+        #: the arrows' shafts and heads, and the caption's artists
+        self.vector_artists = draw_vectors(self, ax, add) if self.vectors is not None else {}
+        #: the labels' texts, in the order of ``label_names``
+        self.label_texts = draw_labels(self, ax, add) if self.labels else []
         self.readout, self.glyphs = draw_readout(self, ax, add)
 
     # -- moving the artists

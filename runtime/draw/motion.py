@@ -48,18 +48,21 @@ def draw_traces(scene: Layout, ax: Axes, add: Add, full_trace: bool) -> dict[str
     return trace_lines
 
 
-def draw_drives(scene: Layout, ax: Axes, add: Add) -> None:
-    """The drive arrows, moving with the drives and pointing the way they move."""
+def draw_drives(scene: Layout, ax: Axes, add: Add) -> list[Line2D]:
+    """The drive arrows, moving with the drives and pointing the way they move; returns each
+    drive's line."""
     from matplotlib.lines import Line2D
 
     P, top, sc = scene.P, scene.top, scene.scale
     S = P.shape[0]
     # drives
+    lines: list[Line2D] = []
     arc = np.linspace(math.pi / 4, 7 * math.pi / 4, 25)
     over = np.linspace(PIVOT_ARC[0], PIVOT_ARC[1], 29)
     for d, (kind, i, j, k) in enumerate(top.I):
         line = ax.add_line(Line2D([], [], color=DRIVE_COLOR, lw=1.7 * sc, zorder=5.0,
                                   solid_capstyle="round", solid_joinstyle="round"))
+        lines.append(line)
         sign = scene.signs[d] if d < scene.signs.shape[0] else np.zeros(S)
         if kind == 0:
             R = scene.px(ARC_PT)
@@ -107,3 +110,4 @@ def draw_drives(scene: Layout, ax: Axes, add: Add) -> None:
                 line.set_data(xy[:, 0], xy[:, 1])
                 line.set_visible(True)
             add(line, linear)
+    return lines

@@ -29,7 +29,7 @@ def candidates(w: float, h: float, gap: float, centre: bool = False) -> np.ndarr
     out = []
     if centre:
         out.append((-w / 2, -h / 2))
-    for g in (gap, 2.4 * gap + 2.0):
+    for g in (gap, 2.4 * gap + 2.0, 4.2 * gap + 4.0):
         d = 0.72 * g
         out += [(d, d), (g, -h / 2), (-w - d, d), (-w - g, -h / 2),
                 (d, -h - d), (-w - d, -h - d), (-w / 2, g), (-w / 2, -h - g)]

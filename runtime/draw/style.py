@@ -12,9 +12,12 @@ from __future__ import annotations
 
 BLUE, ORANGE, GREEN, SKY = "#0072B2", "#E69F00", "#009E73", "#56B4E9"
 PURPLE, VERMILLION, BLACK, YELLOW = "#CC79A7", "#D55E00", "#000000", "#F0E442"
-#: bodies (links and wheels), in declaration order; in a mechanism with parts (`use`), the
-#: hue of each part, in the order of its first body (its bodies are shades of it: `SHADES`)
+#: bodies (links and wheels), in declaration order, in a mechanism without parts (`use`)
 BODY_COLORS = (BLUE, ORANGE, GREEN, SKY)
+#: with parts, the hue of each part in the order of its first body (its bodies are shades of
+#: it: `SHADES`), then of the mechanism's own bodies; sky blue, the hue of blue, comes last
+#: (yellow is darkened to be seen on white)
+USE_HUES = (BLUE, ORANGE, GREEN, PURPLE, "#B4AB32", SKY)
 #: the shades of one part's hue for its successive bodies: the hue mixed with black (> 0 is
 #: darker) or with white (< 0 is lighter); lightness stays readable to every colour vision
 SHADES = (0.0, 0.38, -0.45)
@@ -23,8 +26,8 @@ SHADES = (0.0, 0.38, -0.45)
 TRACE_COLORS = (PURPLE, VERMILLION, BLACK, SKY)
 TRACE_DARKEN = 0.3
 DRIVE_COLOR = VERMILLION
-#: velocity and acceleration arrows
-VECTOR_COLORS = {"v": PURPLE, "a": "#7A3B66"}
+#: velocity and acceleration arrows (near black, and a dark reddish purple)
+VECTOR_COLORS = {"v": "#1A1A1A", "a": "#8E3F72"}
 INK = "#1A1A1A"  # outlines, joints, text
 GROUND_GREY = "#6E6E6E"
 RAIL_FACE = "#EDEDED"
@@ -80,15 +83,15 @@ def body_colors(names: list[str] | tuple[str, ...]) -> list[str]:
 
     In a mechanism without parts the bodies cycle through `BODY_COLORS`. A body made by a
     `use` is named by its path (`front.upper`): the bodies of one top-level use share a hue,
-    each use has its own (in the order of its first body) and the mechanism's own bodies take
-    the hues no use took; within a use, the bodies cycle through the `SHADES` of its hue."""
+    each use has its own (`USE_HUES`, in the order of its first body) and the mechanism's own
+    bodies take the hues no use took; within a use, the bodies cycle through the `SHADES` of
+    its hue."""
     groups = [n.split(".", 1)[0] if "." in n else None for n in names]
     uses = list(dict.fromkeys(g for g in groups if g is not None))
     if not uses:
         return [BODY_COLORS[k % len(BODY_COLORS)] for k in range(len(names))]
-    hues = BODY_COLORS + (YELLOW,)
-    hue = {u: hues[k % len(hues)] for k, u in enumerate(uses)}
-    own = [h for h in hues if h not in hue.values()] or list(BODY_COLORS)
+    hue = {u: USE_HUES[k % len(USE_HUES)] for k, u in enumerate(uses)}
+    own = [h for h in USE_HUES if h not in hue.values()] or list(BODY_COLORS)
     seen: dict[str | None, int] = {}
     out = []
     for g in groups:

@@ -10,7 +10,7 @@ glyph outlines, which costs a tenth of laying out a ``Text`` every frame.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 
 __all__ = ["GlyphText", "draw_labels", "draw_readout"]
 
-def draw_labels(scene: Layout, ax: Axes, add: Add) -> None:
+def draw_labels(scene: Layout, ax: Axes, add: Add) -> list[Any]:
     """Each point's (or link's) name beside it, moving with it, where the layout placed its
     box (clear of the links, the joints and the other names); hidden where it did not
     assemble."""
@@ -55,6 +55,7 @@ def draw_labels(scene: Layout, ax: Axes, add: Add) -> None:
         add(anns[0], labels)
         for ann in anns[1:]:
             add(ann, lambda s: None)
+    return anns
 
 
 def draw_readout(scene: Layout, ax: Axes, add: Add) -> tuple[Text, GlyphText]:

@@ -12,7 +12,7 @@ here computes a derivative. Added through ``add(artist, update)`` as in ``bodies
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -48,8 +48,9 @@ def arrow_shapes(tails: np.ndarray, vecs: np.ndarray, head: float):
     return shafts, heads
 
 
-def draw_vectors(scene: Layout, ax: Axes, add: Add) -> None:
-    """The arrows, moving, and their caption (static)."""
+def draw_vectors(scene: Layout, ax: Axes, add: Add) -> dict[str, Any]:
+    """The arrows, moving, and their caption (static); returns the artists: ``shafts`` (a
+    line), ``heads`` (a path), ``caption`` (the texts and the reference arrow)."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import PathPatch
     from matplotlib.path import Path
@@ -80,10 +81,10 @@ def draw_vectors(scene: Layout, ax: Axes, add: Add) -> None:
         heads.set_visible(bool(len(tri)))
     add(shafts, arrows)
     add(heads, lambda s: None)
-    _caption(scene, ax, add, color)
+    return {"shafts": shafts, "heads": heads, "caption": _caption(scene, ax, add, color)}
 
 
-def _caption(scene: Layout, ax: Axes, add: Add, color: str) -> None:
+def _caption(scene: Layout, ax: Axes, add: Add, color: str) -> list[Any]:
     """Bottom left: "velocity ⟶ = 200 mm/s", the arrow as long as 200 mm/s is drawn."""
     from matplotlib.patches import Polygon
 
@@ -100,15 +101,15 @@ def _caption(scene: Layout, ax: Axes, add: Add, color: str) -> None:
         return scene.xlim[0] + px * upp, scene.ylim[0] + py * upp
 
     tx, ty = data(x, y)
-    add(ax.text(tx, ty, word, ha="left", va="bottom", fontsize=fs, color=INK,
-                zorder=8.0))
+    made = [add(ax.text(tx, ty, word, ha="left", va="bottom", fontsize=fs, color=INK,
+                        zorder=8.0))]
     w, h = text_box(word, fs, scene.dpi, 0.0)
     x += w + 6.0
     if plan.gain <= 0:
         tx, ty = data(x, y)
-        add(ax.text(tx, ty, f"0 {plan.unit} everywhere", ha="left", va="bottom",
-                    fontsize=fs, color=INK, zorder=8.0))
-        return
+        made.append(add(ax.text(tx, ty, f"0 {plan.unit} everywhere", ha="left",
+                                va="bottom", fontsize=fs, color=INK, zorder=8.0)))
+        return made
     length = plan.gain * plan.reference / upp  # pixels
     mid = y + h * 0.42
     hd = min(scene.pt(VECTOR_HEAD_PT), length)
@@ -118,8 +119,9 @@ def _caption(scene: Layout, ax: Axes, add: Add, color: str) -> None:
              data(x + length - hd, mid + hd * 0.42),
              data(x + length - hd, mid + VECTOR_PT * scene.scale * scene.dpi / 144),
              data(x, mid + VECTOR_PT * scene.scale * scene.dpi / 144)]
-    add(ax.add_patch(Polygon(shaft, closed=True, facecolor=color, edgecolor="none",
-                             zorder=8.0)))
+    made.append(add(ax.add_patch(Polygon(shaft, closed=True, facecolor=color,
+                                         edgecolor="none", zorder=8.0))))
     tx, ty = data(x + length + 6.0, y)
-    add(ax.text(tx, ty, f"= {plan.reference:g} {plan.unit}",
-                ha="left", va="bottom", fontsize=fs, color=INK, zorder=8.0))
+    made.append(add(ax.text(tx, ty, f"= {plan.reference:g} {plan.unit}", ha="left",
+                            va="bottom", fontsize=fs, color=INK, zorder=8.0)))
+    return made

@@ -13,7 +13,7 @@ added through ``add(artist, update)`` as in ``bodies.py``.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,8 +26,9 @@ if TYPE_CHECKING:
 
 __all__ = ["draw_belts", "draw_wheels"]
 
-def draw_wheels(scene: Layout, ax: Axes, add: Add) -> None:
-    """The wheels and gears, moving: disc or ring, teeth, spokes."""
+def draw_wheels(scene: Layout, ax: Axes, add: Add) -> list[dict[str, Any]]:
+    """The wheels and gears, moving: disc or ring, teeth, spokes; returns each wheel's
+    artists (``disc``, ``outline`` (the teeth), ``rim``, ``spokes``; None where it has none)."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle
 
@@ -38,6 +39,7 @@ def draw_wheels(scene: Layout, ax: Axes, add: Add) -> None:
         if kind == 1:
             wa, wb = top.wheels[a], top.wheels[b]
             ring.add(a if wa.radius > wb.radius else b)
+    made: list[dict[str, Any]] = []
     for k, w in enumerate(top.wheels):
         color = scene.colors.get(w.body, GROUND_GREY)
         col = w.column
@@ -113,6 +115,8 @@ def draw_wheels(scene: Layout, ax: Axes, add: Add) -> None:
         for artist in (disc, outline, rim, spokes):
             if artist is not None and artist is not first:
                 add(artist, lambda s: None)
+        made.append({"disc": disc, "outline": outline, "rim": rim, "spokes": spokes})
+    return made
 
 
 def draw_belts(scene: Layout, ax: Axes, add: Add) -> None:
