@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from . import framing, placement
+from .framing import Extent, each, extent, fit, view
+from .placement import place
 from .scene import DEFAULT_DPI, DEFAULT_SIZE, ResultLike, TooLargeToDraw, convex_hull, topology
 from .style import (
     ARC_PT,
@@ -295,19 +296,19 @@ class Layout:
 
     # -- the fixed limits
 
-    def _extents(self, teeth_visible) -> list[framing.Extent]:
+    def _extents(self, teeth_visible) -> list[Extent]:
         """Everything drawn, as positions with the pixels their marks reach beyond them."""
         pt, top = self.pt, self.top
         P = self.P[self.valid]
         n = P.shape[1]
-        out: list[framing.Extent | None] = []
+        out: list[Extent | None] = []
         joint = pt(JOINT_PT / 2 + 0.6) + 1.0  # a joint's circle and its edge, anti-aliased
         mark = max(joint, pt(BAR_PT / 2 + OUTLINE_PT) + 1.0)  # ... or a bar's rounded end
         ground = set(self.ground)
-        out.append(framing.extent(P[:, [i for i in range(n) if i not in ground]], mark))
+        out.append(extent(P[:, [i for i in range(n) if i not in ground]], mark))
         h = pt(PIVOT_PT)
-        out.append(framing.extent(self.P0[self.pivots], (h + 1, 1.45 * h + 1, h + 1, joint)))
-        out.append(framing.extent(self.P0[[i for i in self.ground if i not in self.pivots]],
+        out.append(extent(self.P0[self.pivots], (h + 1, 1.45 * h + 1, h + 1, joint)))
+        out.append(extent(self.P0[[i for i in self.ground if i not in self.pivots]],
                                   pt(DOT_PT * 0.4) + 1.0))
         ring = {a if top.wheels[a].radius > top.wheels[b].radius else b
                 for a, b, kind in top.pairs if kind == 1}
@@ -315,19 +316,21 @@ class Layout:
             c = P[:, w.center]
             module = w.module or (2 * w.radius / w.teeth if w.teeth else 0.0)
             teeth = bool(w.teeth) and teeth_visible(w)
-            if k in ring:
-                r, pad = w.radius + (2.5 * module if teeth else 0.0), pt(6.0 + 1.0) + 1.0
+            if k in ring:  # the rim, and the ticks outside it that turn with the ring
+                r, pad = w.radius + (2.5 * module if teeth else 0.0), pt(1.3) + 1.0
+                out += self._tick_extents(w, c, w.radius + (1.25 * module if teeth else 0.0),
+                                          3 if teeth else 4)
             else:
-                r, pad = w.radius + (module if teeth else 0.0), pt(0.75) + 1.0
-            out += [framing.extent(c - r, pad), framing.extent(c + r, pad)]
+                r, pad = w.radius + (module if teeth else 0.0), pt(1.3) + 1.0
+            out += [extent(c - r, pad), extent(c + r, pad)]
         lw = pt(1.7 / 2) + 1.0
         R = pt(ARC_PT)
         for d, (kind, i, j, k) in enumerate(top.I):
             if kind == 0:
                 if d in self.pivot_drives:
-                    out.append(framing.extent(P[:, j], (R + lw, 0.0, R + lw, R + lw)))
+                    out.append(extent(P[:, j], (R + lw, 0.0, R + lw, R + lw)))
                 else:
-                    out.append(framing.extent(P[:, j], 1.25 * R + lw))
+                    out.append(extent(P[:, j], 1.25 * R + lw))
             else:
                 out.append(self._linear_drive_extent(int(kind), int(i), int(j), int(k), lw))
         hw = pt(CHANNEL_PT)
@@ -355,11 +358,28 @@ class Layout:
         if self.vectors is not None and self.vectors.gain > 0:
             v = self.vectors
             tips = P[:, list(v.points)] + v.gain * v.values[self.valid][:, list(v.points)]
-            out.append(framing.extent(tips, pt(VECTOR_HEAD_PT) * 0.6 + pt(VECTOR_PT) + 1.0))
+            out.append(extent(tips, pt(VECTOR_HEAD_PT) * 0.6 + pt(VECTOR_PT) + 1.0))
         return [e for e in out if e is not None]
 
+    def _tick_extents(self, w, c: np.ndarray, r_in: float,
+                      count: int) -> list[Extent | None]:
+        """A ring's ticks: ``count`` of them from ``r_in`` out by 6 points, at its angle."""
+        if not w.body:
+            theta = np.zeros(c.shape[0])
+        elif w.column is not None and w.column < self.angles.shape[1]:
+            theta = self.angles[self.valid][:, w.column]
+        else:
+            return []
+        out = []
+        for k in range(count):
+            a = theta + 2 * math.pi * k / count
+            d = np.stack([np.cos(a), np.sin(a)], axis=1)
+            out.append(_offset_extent(c + r_in * d, (self.pt(6.0) * d)[:, None, :],
+                                      self.pt(0.8) + 1.0))
+        return out
+
     def _linear_drive_extent(self, kind: int, i: int, j: int, k: int,
-                             lw: float) -> framing.Extent | None:
+                             lw: float) -> Extent | None:
         """A linear drive's arrow: beside the carried point (or the middle of two points),
         offset and long by pixels along the slot's (or the points') direction."""
         P = self.P[self.valid]
@@ -374,7 +394,7 @@ class Layout:
                                       (-0.2, 0.135), (-0.2, -0.135))]
         return _offset_extent(mid, np.stack(offs, axis=1), lw)
 
-    def _limits(self, extra: list[framing.Extent]) -> None:
+    def _limits(self, extra: list[Extent]) -> None:
         """Fixed limits that hold every mark (and ``extra``), equal scale, equal room on
         opposite sides: twice, the second time knowing which gears show their teeth."""
         W, H = self.size
@@ -387,7 +407,7 @@ class Layout:
                 return upp is None or 2 * math.pi * w.radius / upp / w.teeth >= 3.5
             ext = self._extents(visible) + extra
             if not ext:
-                ext = [framing.extent(np.array([[-1.0, -1.0], [1.0, 1.0]]))]  # type: ignore[list-item]
+                ext = [extent(np.array([[-1.0, -1.0], [1.0, 1.0]]))]  # type: ignore[list-item]
             with np.errstate(over="ignore", invalid="ignore"):
                 lo = np.min([e.lo.min(axis=0) for e in ext], axis=0)
                 hi = np.max([e.hi.max(axis=0) for e in ext], axis=0)
@@ -397,12 +417,12 @@ class Layout:
                                      f"{np.finfo(float).max:.3g} length units, which cannot "
                                      "be drawn")
             if span.max() <= 0:
-                ext.append(framing.extent(np.array([lo - 1, hi + 1])))  # type: ignore[arg-type]
+                ext.append(extent(np.array([lo - 1, hi + 1])))  # type: ignore[arg-type]
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-                upp = framing.fit(ext, (W, H), margins)
+                upp = fit(ext, (W, H), margins)
                 fits = math.isfinite(upp) and upp > 0
                 if fits:
-                    self.xlim, self.ylim = framing.view(ext, upp, (W, H))
+                    self.xlim, self.ylim = view(ext, upp, (W, H))
                     # matplotlib works in pixels of the whole figure: that too must stay finite
                     fits = bool(np.isfinite([*self.xlim, *self.ylim, W * upp * 16]).all())
             if not fits:
@@ -463,7 +483,7 @@ class Layout:
             lo = offsets[keep]
             box = self._label_boxes[None, :, :]
             pads = np.concatenate([-lo, lo + box], axis=-1) if lo.size else np.zeros((0, 4))
-            ext = framing.each(anchors[keep].reshape(-1, 2), pads.reshape(-1, 4))
+            ext = each(anchors[keep].reshape(-1, 2), pads.reshape(-1, 4))
             self._limits([ext] if ext is not None else [])
             if abs(self.upp - before) <= 1e-3 * before:
                 break
@@ -502,7 +522,7 @@ class Layout:
                 radius.append(pt(ARC_PT) * 1.1)
         dot = np.stack(dots, axis=1) if dots else np.zeros((len(samples), 0, 2))
         gaps = np.array([pt(JOINT_PT / 2 + 0.6) + 2.0] * len(self.label_names))
-        return placement.place(self._label_anchors[samples] / upp, self._label_boxes, gaps,
+        return place(self._label_anchors[samples] / upp, self._label_boxes, gaps,
                                self._label_centred, seg, np.array(thick), dot,
                                np.array(radius))
 
@@ -535,11 +555,11 @@ def _directions(d: np.ndarray) -> np.ndarray:
 
 
 def _offset_extent(anchor: np.ndarray, offsets: np.ndarray,
-                   extra: float) -> framing.Extent | None:
+                   extra: float) -> Extent | None:
     """Marks at pixel ``offsets`` (S, K, 2) from ``anchor`` (S, 2), ``extra`` pixels wide."""
     pads = np.stack([-offsets[..., 0].min(axis=1), -offsets[..., 1].min(axis=1),
                      offsets[..., 0].max(axis=1), offsets[..., 1].max(axis=1)], axis=1)
-    return framing.each(anchor, pads + extra)
+    return each(anchor, pads + extra)
 
 
 def text_box(text: str, size_pt: float, dpi: float, scale: float) -> tuple[float, float]:

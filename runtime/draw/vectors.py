@@ -59,10 +59,10 @@ def draw_vectors(scene: Layout, ax: Axes, add: Add) -> dict[str, Any]:
     assert plan is not None
     color = VECTOR_COLORS[plan.kind]
     sc = scene.scale
-    shafts = ax.add_line(Line2D([], [], color=color, lw=VECTOR_PT * sc, zorder=6.8,
+    shafts = ax.add_line(Line2D([], [], color=color, lw=VECTOR_PT * sc, zorder=5.8,
                                 solid_capstyle="butt"))
     heads = ax.add_patch(PathPatch(Path(np.zeros((1, 2))), facecolor=color,
-                                   edgecolor="none", zorder=6.8))
+                                   edgecolor="none", zorder=5.8))
     pts = list(plan.points)
     head = scene.px(VECTOR_HEAD_PT)
     codes1 = [Path.MOVETO, Path.LINETO, Path.LINETO, Path.CLOSEPOLY]
