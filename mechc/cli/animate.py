@@ -1,10 +1,11 @@
 """`mechc animate`: render the motion as a GIF, an MP4 or an HTML page, or one still. It owns
-the command's options and their checks (size, time, frames, traced points) and the diagnostics
-of a missing or failing ffmpeg. The simulation goes the way of ``mechc run``
-(``common.run_setup``, then ``common.simulate_or_report``, with the same progress bar and the
-same diagnostics when a sample cannot be assembled), and the drawing is the runtime's, imported
-in one place (``_drawing``). Nothing is written unless the whole run and the whole rendering
-succeed.
+the command's options and their checks (size, time, frames, traced points, labels, the points
+of the velocity or acceleration arrows) and the diagnostics of a missing or failing ffmpeg
+(M0701) and of arrows without the derivatives they draw (M0707). The simulation goes the way
+of ``mechc run`` (``common.run_setup``, then ``common.simulate_or_report``, with the same
+progress bar and the same diagnostics when a sample cannot be assembled; with ``derivatives``
+for --vectors), and the drawing is the runtime's, imported in one place (``_drawing``).
+Nothing is written unless the whole run and the whole rendering succeed.
 """
 
 from __future__ import annotations
@@ -62,6 +63,8 @@ examples:
   mechc animate examples/planetary.mech -o p.mp4 --fps 60  an MP4 (needs ffmpeg)
   mechc animate examples/fourbar.mech --frames 90 --size 480x360 --labels -o small.gif
   mechc animate examples/fourbar.mech --frame t=0.25 -o pose.png   one still
+  mechc animate examples/walker.mech --labels links -o legs.gif    the links' names
+  mechc animate examples/fourbar.mech --vectors v --at A,P         velocity arrows
   mechc animate - -o out.gif --frames 60 < examples/fourbar.mech   from standard input
 
 defaults: 30 frames per second, and as many frames (evenly spaced over the samples) as play

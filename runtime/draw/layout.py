@@ -467,7 +467,7 @@ class Layout:
 
     def _plan_labels(self, samples) -> None:
         """Place the labels at ``samples`` (default: every sample, or 2,000 of them), and fit
-        the limits to hold them (the scale changes with them: placed again, at most thrice)."""
+        the limits to hold them (the scale changes with them, and where they go with it)."""
         self._label_specs()
         S = self.P.shape[0]
         if samples is None:
@@ -475,18 +475,18 @@ class Layout:
                 np.linspace(0, S - 1, 2000).round().astype(np.int64))
         samples = np.unique(np.asarray(samples, np.int64).reshape(-1))
         samples = samples[(samples >= 0) & (samples < S)]
-        for _ in range(3):
-            before = self.upp
-            offsets = self._place(samples)
-            anchors = self._label_anchors[samples]  # (k, L, 2)
-            keep = self.valid[samples]
+        # the scale with the labels, from a few of the samples (placed, framed, twice), then
+        # every sample placed at that scale and framed once more
+        few = samples[np.unique(np.linspace(0, len(samples) - 1, min(len(samples), 24))
+                                .round().astype(np.int64))] if len(samples) else samples
+        for chosen in (few, few, samples):
+            offsets = self._place(chosen)
+            keep = self.valid[chosen]
             lo = offsets[keep]
             box = self._label_boxes[None, :, :]
             pads = np.concatenate([-lo, lo + box], axis=-1) if lo.size else np.zeros((0, 4))
-            ext = each(anchors[keep].reshape(-1, 2), pads.reshape(-1, 4))
+            ext = each(self._label_anchors[chosen][keep].reshape(-1, 2), pads.reshape(-1, 4))
             self._limits([ext] if ext is not None else [])
-            if abs(self.upp - before) <= 1e-3 * before:
-                break
         self._label_cache = {int(s): offsets[k] for k, s in enumerate(samples)}
 
     def _place(self, samples: np.ndarray) -> np.ndarray:

@@ -20,6 +20,8 @@ __all__ = ["box_hits_dots", "box_hits_segments", "boxes_overlap", "candidates", 
 
 #: what a candidate's box costs for each thing it covers
 LABEL_COST, DOT_COST, SEGMENT_COST, ORDER_COST = 100.0, 4.0, 1.0, 0.01
+#: candidates per ring around the anchor (three rings, each farther out)
+RING = 8
 
 
 def candidates(w: float, h: float, gap: float, centre: bool = False) -> np.ndarray:
@@ -36,15 +38,38 @@ def candidates(w: float, h: float, gap: float, centre: bool = False) -> np.ndarr
     return np.array(out, float)
 
 
+def _near(boxes: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    """(S, K) indices of the obstacles (boxes ``lo`` .. ``hi``, (S, N, 2)) that come near the
+    union of each sample's candidate boxes (``boxes`` (S, C, 4)), padded with -1; K is the
+    most of them at any sample (None when none is near anywhere). The exact tests then run on
+    those few rather than on every obstacle."""
+    u0 = np.nanmin(boxes[..., :2], axis=1)[:, None, :]  # (S, 1, 2)
+    u1 = np.nanmax(boxes[..., 2:], axis=1)[:, None, :]
+    with np.errstate(invalid="ignore"):
+        near = ((lo <= u1) & (hi >= u0)).all(axis=-1)  # (S, N)
+    k = int(near.sum(axis=1).max()) if near.size else 0
+    if k == 0:
+        return None
+    order = np.argsort(~near, axis=1, kind="stable")[:, :k]
+    return np.where(np.take_along_axis(near, order, axis=1), order, -1)
+
+
 def box_hits_segments(boxes: np.ndarray, segs: np.ndarray, thick: np.ndarray) -> np.ndarray:
     """(S, C): how many of the segments each box meets. ``boxes`` (S, C, 4) as x0, y0, x1, y1;
     ``segs`` (S, N, 4) as x0, y0, x1, y1; ``thick`` (N,) each segment's half width (the box is
     grown by it). Segments with a NaN end meet nothing (Liang-Barsky clipping)."""
     if segs.shape[1] == 0:
         return np.zeros(boxes.shape[:2])
+    grow = thick[None, :, None]
+    idx = _near(boxes, np.minimum(segs[..., :2], segs[..., 2:]) - grow,
+                np.maximum(segs[..., :2], segs[..., 2:]) + grow)
+    if idx is None:
+        return np.zeros(boxes.shape[:2])
+    segs = np.where((idx >= 0)[..., None],
+                    np.take_along_axis(segs, np.maximum(idx, 0)[..., None], axis=1), np.nan)
     b = boxes[:, :, None, :]  # (S, C, 1, 4)
-    s = segs[:, None, :, :]  # (S, 1, N, 4)
-    t = thick[None, None, :]
+    s = segs[:, None, :, :]  # (S, 1, K, 4)
+    t = thick[np.maximum(idx, 0)][:, None, :]  # (S, 1, K)
     t_in = np.zeros(np.broadcast_shapes(b.shape[:3], s.shape[:3]))
     t_out = np.ones_like(t_in)
     ok = np.ones(t_in.shape, bool)
@@ -67,12 +92,18 @@ def box_hits_dots(boxes: np.ndarray, dots: np.ndarray, radius: np.ndarray) -> np
     """(S, C): how many of the circles (``dots`` (S, M, 2), ``radius`` (M,)) each box meets."""
     if dots.shape[1] == 0:
         return np.zeros(boxes.shape[:2])
+    r = radius[None, :, None]
+    idx = _near(boxes, dots - r, dots + r)
+    if idx is None:
+        return np.zeros(boxes.shape[:2])
+    dots = np.where((idx >= 0)[..., None],
+                    np.take_along_axis(dots, np.maximum(idx, 0)[..., None], axis=1), np.nan)
     b = boxes[:, :, None, :]
     q = dots[:, None, :, :]
     with np.errstate(invalid="ignore"):
         dx = np.maximum(np.maximum(b[..., 0] - q[..., 0], q[..., 0] - b[..., 2]), 0.0)
         dy = np.maximum(np.maximum(b[..., 1] - q[..., 1], q[..., 1] - b[..., 3]), 0.0)
-        hit = dx * dx + dy * dy < radius[None, None, :] ** 2
+        hit = dx * dx + dy * dy < radius[np.maximum(idx, 0)][:, None, :] ** 2
     return hit.sum(axis=-1)
 
 
@@ -97,21 +128,42 @@ def place(anchors: np.ndarray, sizes: np.ndarray, gaps: np.ndarray, centred: np.
     out = np.zeros((S, L, 2))
     for start in range(0, S, chunk):
         sl = slice(start, min(start + chunk, S))
-        placed = np.full((sl.stop - sl.start, 0, 4), np.nan)
+        n = sl.stop - sl.start
+        placed = np.full((n, 0, 4), np.nan)
         for k in range(L):
             cand = candidates(float(sizes[k, 0]), float(sizes[k, 1]), float(gaps[k]),
                               bool(centred[k]))
-            a = anchors[sl, k]  # (s, 2)
-            lo = a[:, None, :] + cand[None, :, :]  # (s, C, 2)
-            boxes = np.concatenate([lo, lo + sizes[k][None, None, :]], axis=-1)
-            cost = (SEGMENT_COST * box_hits_segments(boxes, segs[sl], thick)
-                    + DOT_COST * box_hits_dots(boxes, dots[sl], radius)
-                    + ORDER_COST * np.arange(len(cand))[None, :])
-            if placed.shape[1]:
-                over = boxes_overlap(boxes[:, :, None, :], placed[:, None, :, :])
-                cost = cost + LABEL_COST * over.sum(axis=-1)
-            best = np.argmin(cost, axis=1)
+            # the rings one after another, each only where the nearer ones found no free place
+            rings = np.split(np.arange(len(cand)), [RING + bool(centred[k]),
+                                                    2 * RING + bool(centred[k])])
+            best = np.zeros(n, np.int64)
+            best_cost = np.full(n, np.inf)
+            rows = np.arange(n)
+            for ring in rings:
+                if not rows.size:
+                    break
+                a = anchors[sl][rows, k]  # (r, 2)
+                lo = a[:, None, :] + cand[ring][None, :, :]  # (r, C, 2)
+                boxes = np.concatenate([lo, lo + sizes[k][None, None, :]], axis=-1)
+                cost = (SEGMENT_COST * box_hits_segments(boxes, segs[sl][rows], thick)
+                        + DOT_COST * box_hits_dots(boxes, dots[sl][rows], radius)
+                        + ORDER_COST * ring[None, :])
+                if placed.shape[1]:
+                    mine = placed[rows]
+                    idx = _near(boxes, mine[..., :2], mine[..., 2:])
+                    if idx is not None:
+                        near = np.where((idx >= 0)[..., None], np.take_along_axis(
+                            mine, np.maximum(idx, 0)[..., None], axis=1), np.nan)
+                        over = boxes_overlap(boxes[:, :, None, :], near[:, None, :, :])
+                        cost = cost + LABEL_COST * over.sum(axis=-1)
+                pick = np.argmin(cost, axis=1)
+                got = cost[np.arange(rows.size), pick]
+                better = got < best_cost[rows]
+                best[rows[better]] = ring[pick[better]]
+                best_cost[rows[better]] = got[better]
+                rows = rows[best_cost[rows] >= SEGMENT_COST]  # (still covering something)
             out[sl, k] = cand[best]
-            chosen = boxes[np.arange(len(best)), best]
+            lo = anchors[sl, k] + cand[best]
+            chosen = np.concatenate([lo, lo + sizes[k]], axis=-1)
             placed = np.concatenate([placed, chosen[:, None, :]], axis=1)
     return out
