@@ -43,8 +43,8 @@ def _near(boxes: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | Non
     union of each sample's candidate boxes (``boxes`` (S, C, 4)), padded with -1; K is the
     most of them at any sample (None when none is near anywhere). The exact tests then run on
     those few rather than on every obstacle."""
-    u0 = np.nanmin(boxes[..., :2], axis=1)[:, None, :]  # (S, 1, 2)
-    u1 = np.nanmax(boxes[..., 2:], axis=1)[:, None, :]
+    u0 = boxes[..., :2].min(axis=1)[:, None, :]  # (S, 1, 2); NaN where the anchor is
+    u1 = boxes[..., 2:].max(axis=1)[:, None, :]
     with np.errstate(invalid="ignore"):
         near = ((lo <= u1) & (hi >= u0)).all(axis=-1)  # (S, N)
     k = int(near.sum(axis=1).max()) if near.size else 0
