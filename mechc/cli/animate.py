@@ -64,7 +64,6 @@ examples:
   mechc animate examples/fourbar.mech --frames 90 --size 480x360 --labels -o small.gif
   mechc animate examples/fourbar.mech --frame t=0.25 -o pose.png   one still
   mechc animate examples/walker.mech --labels links -o legs.gif    the links' names
-  mechc animate examples/fourbar.mech --vectors v --at A,P         velocity arrows
   mechc animate - -o out.gif --frames 60 < examples/fourbar.mech   from standard input
 
 defaults: 30 frames per second, and as many frames (evenly spaced over the samples) as play
