@@ -34,20 +34,23 @@ from dataclasses import dataclass, field
 
 from ..compiler.law import DriveLaw, law_children
 from ..compiler.steps import EqKind, Plan, Step, StepKind
+from .frames import HUGE, SCALE_DOWN, SCALE_UP, TINY, frame_lengths
 
 __all__ = ["CODEGEN_VERSION", "KernelModule", "Segment", "default_known", "generate", "law_code",
            "law_constants", "law_shape", "needs_angles", "segments"]
 
 #: bump when the generated code changes meaning (part of the cache key of every kernel)
-CODEGEN_VERSION = 2
+CODEGEN_VERSION = 3
 
 #: kept equal to runtime/execute.py's MAX_DRIVE_ANGLE (tests/test_compiled.py checks it)
 MAX_DRIVE_ANGLE = 2.0 ** 32
 
 #: the kernels' argument types (numba's notation): X, C, Phi, LC, times, TH, valid, first,
-#: skip, init (compute the drive check and write the ground), evl (evaluate the laws)
+#: skip, pd (Phi's design stride: 0 when every design has the same drive values, read from
+#: Phi[0]), evl (evaluate the laws, writing Phi). The first segment (at step 0) also checks
+#: the drive values and writes the ground points.
 SIGNATURE = ("void(f8[:, :, :, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8[::1], "
-             "f8[:, :, ::1], b1[:, ::1], i8[:, ::1], i8, b1, b1)")
+             "f8[:, :, ::1], b1[:, ::1], i8[:, ::1], i8, i8, b1)")
 
 
 @dataclass(frozen=True)
@@ -242,6 +245,7 @@ class _Ctx:
         self.angles = angles
         self.failing: list[int] = []  # the steps of the segment that can fail, in order
         self.index = 0
+        self.lengths = frame_lengths(plan)  # how each step's frame length is known
         for g, cx, cy in zip(plan.ground_points, plan.ground_consts[::2],
                              plan.ground_consts[1::2]):
             self.points[g] = (self.const(cx), self.const(cy))
@@ -278,14 +282,22 @@ class _Ctx:
         self.body.append(f"{v} = {expr}")
         return v
 
+    def dlet(self, name: str, expr: str) -> str:
+        """A step-local scalar of the design (``expr`` reads constants only): computed once
+        before the design's samples."""
+        v = f"k{self.index}_{name}"
+        self.design.append(f"{v} = {expr}")
+        return v
+
     def fail(self, ok: str) -> None:
         """Record the samples where ``ok`` is false as this step's (not valid from here): the
         design's first such sample is kept in a local (no branch, no store in the loop) and
-        merged into ``first`` (the earliest sample, then the lowest design) after it."""
+        merged into ``first`` (the earliest sample, then the lowest design) after it. A min
+        of a select, which LLVM vectorizes (a conditional store or `s < fs` would not)."""
         j = len(self.failing) + 1
         self.failing.append(self.index)
         self.design.append(f"fs{j} = S")
-        self.body += [f"fs{j} = s if (v & (not {ok}) & (s >= skip) & (s < fs{j})) else fs{j}",
+        self.body += [f"fs{j} = min(fs{j}, s if (v & (not {ok}) & (s >= skip)) else S)",
                       f"v = v & {ok}"]
 
     def angle(self, b: int) -> str:
@@ -334,12 +346,25 @@ class _Ctx:
 
 
 def _unit(ctx: _Ctx, p: int, q: int) -> tuple[str, str]:
-    """The unit vector from p to q (``_dir``)."""
+    """The unit vector from p to q, as ``frames.direction`` computes it: divided by a
+    constant length the plan knows, or by the overflow-safe norm (both of its square roots
+    computed and one selected: a branch would keep LLVM from vectorizing the samples); once
+    per design when p and q are ground points."""
+    how = ctx.lengths[ctx.index]
     (px, py), (qx, qy) = ctx.point(p), ctx.point(q)
-    dx = ctx.let("dx", f"{qx} - {px}")
-    dy = ctx.let("dy", f"{qy} - {py}")
-    L = ctx.let("L", f"math.hypot({dx}, {dy})")
-    return ctx.let("ex", f"{dx} / {L}"), ctx.let("ey", f"{dy} / {L}")
+    let = ctx.dlet if isinstance(how, tuple) else ctx.let
+    dx = let("dx", f"{qx} - {px}")
+    dy = let("dy", f"{qy} - {py}")
+    if isinstance(how, int) and how >= 0:
+        L = ctx.dlet("L", f"abs({ctx.const(how)})")
+    else:
+        L2 = let("L2", f"{dx} * {dx} + {dy} * {dy}")
+        sc = let("sc", f"{SCALE_DOWN!r} if {L2} >= {HUGE!r} else {SCALE_UP!r}")
+        xs = let("xs", f"{dx} * {sc}")
+        ys = let("ys", f"{dy} * {sc}")
+        big = let("Lb", f"math.sqrt({xs} * {xs} + {ys} * {ys}) / {sc}")
+        L = let("L", f"math.sqrt({L2}) if (({L2} > {TINY!r}) & ({L2} < {HUGE!r})) else {big}")
+    return let("ex", f"{dx} / {L}"), let("ey", f"{dy} / {L}")
 
 
 # ---- one emitter per step kind ----------------------------------------------------------------
@@ -532,33 +557,41 @@ def _segment(plan: Plan, start: int, stop: int, name: str, known: set[int],
     A = len(plan.laws)
     phis = [f"f{k}" for k in range(A)]
     nlc = len(law_constants(plan.laws))
-    first_run = start == 0  # only the first segment evaluates the laws and checks drives
+    # only the first segment (at step 0) evaluates the laws, checks the drive values and
+    # writes the ground; the others read what the steps before them left
+    first_run = start == 0
     lcs = [f"lc{j} = LC[d, {j}]" for j in range(nlc)] if first_run else []
     evaluate = ["t = times[s]"] + law_code(plan.laws, phis, "t", lambda j: f"lc{j}", tables) \
-        + [f"Phi[d, {k}, s] = f{k}" for k in range(A)] if first_run else []
-    check = ["v = True"]
-    for k, law in enumerate(plan.laws):
-        check += [f"v = v & math.isfinite(f{k})"]
-        if law.quantity == "angle":
-            check += [f"v = v & (not (abs(f{k}) > {MAX_DRIVE_ANGLE!r}))"]
-    check += ["fs0 = s if ((not v) & (s >= skip) & (s < fs0)) else fs0"]
-    ground = [f"X[{g}, {a}, d, s] = c{c}" for g, cx, cy in zip(
-        plan.ground_points, plan.ground_consts[::2], plan.ground_consts[1::2])
-        for a, c in ((0, cx), (1, cy))]
-    sample = ["if evl:"] + _indent(evaluate or ["pass"], 4) + ["else:"] \
-        + _indent([f"f{k} = Phi[d, {k}, s]" for k in range(A)] or ["pass"], 4) \
-        + (["if init:"] + _indent(check + ground, 4) + ["else:"] if first_run else []) \
-        + _indent(["v = valid[d, s]"], 4 if first_run else 0) \
-        + ctx.body + ["valid[d, s] = v"]
+        + [f"Phi[d, {k}, s] = f{k}" for k in range(A)]
+    read = [f"f{k} = Phi[dp, {k}, s]" for k in range(A)]
+    if first_run:
+        check = ["v = True"]
+        for k, law in enumerate(plan.laws):
+            check += [f"v = v & math.isfinite(f{k})"]
+            if law.quantity == "angle":
+                check += [f"v = v & (not (abs(f{k}) > {MAX_DRIVE_ANGLE!r}))"]
+        check += ["fs0 = min(fs0, s if ((not v) & (s >= skip)) else S)"]
+        check += [f"X[{g}, {a}, d, s] = c{c}" for g, cx, cy in zip(
+            plan.ground_points, plan.ground_consts[::2], plan.ground_consts[1::2])
+            for a, c in ((0, cx), (1, cy))]
+    else:
+        check = ["v = valid[d, s]"]
+    tail = check + ctx.body + ["valid[d, s] = v"]
+    # one sample loop per way of getting the drive values, so that no branch is left in
+    # the loop's body (LLVM then vectorizes it over the samples: the same operations, the
+    # same bits, four samples at a time)
+    loops = (["if evl:", "    for s in range(S):"] + _indent(evaluate + tail, 8)
+             + ["else:", "    for s in range(S):"] + _indent(read + tail, 8)) if first_run \
+        else ["for s in range(S):"] + _indent(read + tail, 4)
     lines = [f"@numba.njit({SIGNATURE!r}, cache=_CACHE, fastmath=False, error_model='numpy',"
              " nogil=True)",
-             f"def {name}(X, C, Phi, LC, times, TH, valid, first, skip, init, evl):",
+             f"def {name}(X, C, Phi, LC, times, TH, valid, first, skip, pd, evl):",
              f"    # steps {start + 1}-{stop} of `{plan.mechanism}`: "
              + ", ".join(plan.steps[i].kind.value for i in range(start, stop)),
              "    D = valid.shape[0]",
              "    S = valid.shape[1]",
-             "    for d in range(D):"] + _indent(["fs0 = S"] + ctx.design + lcs, 8) \
-        + ["        for s in range(S):"] + _indent(sample, 12) \
+             "    for d in range(D):"] + _indent(["fs0 = S", "dp = d * pd"] + ctx.design + lcs, 8) \
+        + _indent(loops, 8) \
         + _indent([line for j in range(len(ctx.failing) + 1) for line in (
             f"if fs{j} < first[{j}, 0]:", f"    first[{j}, 0] = fs{j}",
             f"    first[{j}, 1] = d")], 8)

@@ -26,6 +26,7 @@ from ..compiler.steps import EqKind, Plan, Step, StepKind
 from .backends import BACKENDS, backend_name, choose_backend
 from .blocks import solve_block
 from .clusters import cluster, cluster_line
+from .frames import Known, direction, frame_lengths
 
 if TYPE_CHECKING:
     from .compiled import Inputs
@@ -308,7 +309,8 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
         from . import codegen
 
         runs = {a: (k, b) for k, (a, b) in enumerate(codegen.segments(plan))}
-        Phi = np.ascontiguousarray(Phi, dtype=float)
+        if sum(b - a for a, b in runs.values()) < len(plan.steps):  # (numeric blocks read
+            Phi = np.ascontiguousarray(Phi, dtype=float)  # it too; a kernel takes it as is)
     fused = 0 in runs  # the first kernel checks the drives and writes the ground
     failures: list[Failure] = []
     # (a fused first kernel writes valid; else the drive check here)
@@ -325,6 +327,7 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
         TH = np.full((len(plan.body_names), D, S), np.nan)
         TH[0] = 0.0
     total = max(1, len(plan.steps))
+    lengths = frame_lengths(plan)
     ok: Solved
     index = 0
     while index < len(plan.steps):
@@ -365,7 +368,7 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
         elif step.kind is StepKind.CLUSTER_LINE:
             ok = cluster_line(step, X, C, Phi, TH)
         else:
-            ok = _KERNELS[step.kind](step, X, C, Phi)
+            ok = _KERNELS[step.kind](step, X, C, Phi, lengths[index])
         index += 1
         if ok is True:
             continue
@@ -462,17 +465,9 @@ def _col(C: np.ndarray, slot: int) -> np.ndarray:
     return C[:, slot, None]
 
 
-def _dir(X: np.ndarray, p: int, q: int) -> tuple[np.ndarray, np.ndarray]:
-    """The unit vector from p to q."""
-    dx = X[q, 0] - X[p, 0]
-    dy = X[q, 1] - X[p, 1]
-    L = np.hypot(dx, dy)
-    return dx / L, dy / L
-
-
-def _place(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _place(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray, how: Known) -> Solved:
     _, p, q, *_ = step.points
-    _put(step, X, C, *_dir(X, p, q))
+    _put(step, X, C, *direction(X, C, p, q, how))
     return True  # NaN in means an earlier step already failed
 
 
@@ -565,7 +560,8 @@ def _place_turned(step: Step, X: np.ndarray, C: np.ndarray, TH: np.ndarray) -> S
     return True
 
 
-def _slot_turn(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _slot_turn(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
+               how: Known) -> Solved:
     """Turn a body about its known point K until its slot passes through the known pin A."""
     k, a, *targets = step.points
     fx, fy, dx, dy, br = (_col(C, i) for i in step.consts[:5])
@@ -603,16 +599,16 @@ def _polar(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
     return True
 
 
-def _slide(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _slide(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray, how: Known) -> Solved:
     p, q, s = step.points
-    ex, ey = _dir(X, p, q)
+    ex, ey = direction(X, C, p, q, how)
     law = Phi[:, step.drive]
     X[s, 0] = X[p, 0] + law * ex
     X[s, 1] = X[p, 1] + law * ey
     return True
 
 
-def _dyad(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _dyad(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray, how: Known) -> Solved:
     a, c, x = step.points
     r1 = _col(C, step.consts[0])
     r2 = Phi[:, step.drive] if step.drive >= 0 else _col(C, step.consts[1])
@@ -648,10 +644,11 @@ def _dyad(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
     return ok
 
 
-def _circle_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _circle_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
+                 how: Known) -> Solved:
     a, p, q, x = step.points
     r, off, br = (_col(C, k) for k in step.consts)
-    ex, ey = _dir(X, p, q)
+    ex, ey = direction(X, C, p, q, how)
     bx = X[p, 0] - off * ey
     by = X[p, 1] + off * ex
     s = (X[a, 0] - bx) * ex + (X[a, 1] - by) * ey
@@ -665,12 +662,13 @@ def _circle_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> S
     return ok
 
 
-def _line_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _line_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
+               how: Known) -> Solved:
     """A sliding block's point x on its guide's line (shifted by its offset) where the block's
     slot, turned as the guide turns, passes through the pin a: two lines meet."""
     p, q, a, x = step.points
     g0x, g0y, e0x, e0y, off, wx0, wy0 = (_col(C, k) for k in step.consts)
-    gx, gy = _dir(X, p, q)
+    gx, gy = direction(X, C, p, q, how)
     c, s = gx * g0x + gy * g0y, g0x * gy - g0y * gx  # the guide's turn since the sketch
     ex, ey = c * e0x - s * e0y, s * e0x + c * e0y
     wx, wy = c * wx0 - s * wy0, s * wx0 + c * wy0
@@ -682,6 +680,8 @@ def _line_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Sol
     return True
 
 
-_KERNELS = {StepKind.PLACE: _place, StepKind.POLAR: _polar, StepKind.SLIDE: _slide,
-            StepKind.DYAD: _dyad, StepKind.CIRCLE_LINE: _circle_line,
-            StepKind.SLOT_TURN: _slot_turn, StepKind.LINE_LINE: _line_line}
+#: the kernels of (step, X, C, Phi, how its frame length is known); POLAR is called apart
+_KERNELS: dict[StepKind, Callable[[Step, np.ndarray, np.ndarray, np.ndarray, Known], Solved]] = {
+    StepKind.PLACE: _place, StepKind.SLIDE: _slide, StepKind.DYAD: _dyad,
+    StepKind.CIRCLE_LINE: _circle_line, StepKind.SLOT_TURN: _slot_turn,
+    StepKind.LINE_LINE: _line_line}
