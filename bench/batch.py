@@ -1,8 +1,9 @@
 """Batches that keep every state (issue 14): random four-bar designs through the batch API
 against a numpy broadcast closed form with the same branch sign, in one process.
 
-    python3 bench/batch.py               # 10 000 designs x 360 samples, 7 pairs
+    python3 bench/batch.py               # 10 000 designs x 360 samples, 7 pairs, both backends
     python3 bench/batch.py 1000 360 5    # designs, samples, pairs
+    python3 bench/batch.py --backend compiled
 
 Each design has its four link lengths drawn from U(10, 100) (one param each in the file), its
 crank sketched at angle 0, so about half of them have no sketch (their circles miss there)
@@ -17,8 +18,9 @@ and assemble only at some crank angles. Printed:
   it returns are `P`, `Phi`, `valid`, `wheel_angles` and the designs' distances `D`) and for
   the reference (over its own output, the crank's and the rocker's pins).
 
-With a ``backend=`` argument in ``Mechanism.simulate`` (the compiled backend of issue 14), the
-numpy backend is the one measured here: this bench is about the numpy path's failure cost.
+Both backends are measured, one table each (``--backend numpy`` or ``--backend compiled`` for
+one); the compiled one is warmed first (its kernels compiled or loaded), as "auto" would run
+it in a process that has them.
 """
 
 from __future__ import annotations
@@ -90,6 +92,17 @@ def _peak(fn) -> tuple[int, object]:
 
 
 def main(argv: list[str]) -> int:
+    backends = ["numpy", "compiled"]
+    if "--backend" in argv:
+        i = argv.index("--backend")
+        backends = [argv[i + 1]]
+        argv = argv[:i] + argv[i + 2:]
+    for backend in backends:
+        _measure(argv, backend)
+    return 0
+
+
+def _measure(argv: list[str], backend: str) -> None:
     import mechc
 
     D = int(argv[0]) if argv else 10_000
@@ -99,7 +112,7 @@ def main(argv: list[str]) -> int:
     f, a, b, c = (rng.uniform(10, 100, D) for _ in range(4))
     params = {"frame": f, "crank": a, "coupler": b, "rocker": c}
     mech = mechc.loads(SOURCE)
-    extra = {"backend": "numpy"} if "backend" in inspect.signature(mech.simulate).parameters \
+    extra = {"backend": backend} if "backend" in inspect.signature(mech.simulate).parameters \
         else {}
 
     def ours():
@@ -131,7 +144,7 @@ def main(argv: list[str]) -> int:
     del pins
     n = D * S
     print(f"\n## batches: {D:,} random four-bar designs x {S} samples "
-          f"({'backend=numpy' if extra else 'numpy runtime'})\n")
+          f"({'backend=' + backend if extra else 'numpy runtime'})\n")
     print("| measure | value |")
     print("|---|---|")
     print(f"| speed vs numpy broadcast reference (median of {pairs} pairs) | "
@@ -146,7 +159,6 @@ def main(argv: list[str]) -> int:
           f"({peak_ours / 2**20:.0f} MiB / {size / 2**20:.0f} MiB) |")
     print(f"| reference peak memory / its output | {peak_ref / ref_size:.2f} "
           f"({peak_ref / 2**20:.0f} MiB / {ref_size / 2**20:.0f} MiB) |")
-    return 0
 
 
 if __name__ == "__main__":

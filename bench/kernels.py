@@ -7,7 +7,8 @@ runs (mechc, reference, mechc, reference, ...), and prints the median of the per
   closed form of the same mechanism (one njit loop over the samples, scalars, the same branch,
   writing every point and a validity mask);
 - 10 000 random four-bar designs × 360 samples (lengths U(10, 100)) against the numpy
-  broadcast closed form, both backends;
+  broadcast closed form, both backends and "auto" (in this process, where the kernels are
+  loaded by then: it should pick the faster);
 - per topology: the first compile (in a subprocess with a fresh cache folder, so nothing is
   cached) and the cached load (another subprocess on the same folder), with ``import numba``
   timed apart.
@@ -193,7 +194,7 @@ def bench_designs(D: int) -> list[tuple]:
     rows = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for backend in ("compiled", "numpy"):
+        for backend in ("compiled", "numpy", "auto"):
             def ours(backend=backend):
                 return mech.simulate(params=params, allow_partial=True, check_ranges=False,
                                      backend=backend)

@@ -49,14 +49,14 @@ class DesignSet:
     valid: np.ndarray  # (D,) False where the sketch is not a valid mechanism
     why: tuple[str, ...] = ()  # per design: why it is not valid ("" when it is)
     codes: tuple[str, ...] = ()  # per design: the code of that reason (a single run's code)
-    #: (D, wheels) each gear's tooth count and module per design (NaN: not a gear)
-    teeth: np.ndarray | None = None
-    modules: np.ndarray | None = None
+    teeth: np.ndarray | None = None  # (D, wheels) each gear's tooth count (NaN: not a gear)
+    modules: np.ndarray | None = None  # and module per design
     #: (D,) designs rejected only because their sketch does not assemble (an intersection
     #: without a solution, and what is built on it): the plan may still run them from what
     #: they declare (compiler/declared.py), at the samples where they assemble
     unassembled: np.ndarray | None = None
     declared: Declared | None = None
+    shared_phi: bool = False  # every design has the same drive values
 
 
 class _Vec:
@@ -335,18 +335,22 @@ class _Designs:
         initials = np.empty((D, len(m.drives)))
         whole = np.empty((D, 1 + len(m.drives), self.t.shape[0]))
         whole[:, 0] = self.t
-        phi = whole[:, 1:]
+        phi, shared = whole[:, 1:], True  # (shared: every design driven alike, computed once)
         for k, dr in enumerate(m.drives):
             initials[:, k] = _initial(dr, xy)
             sch = self.decl(dr.name, ast.DriveDecl).schedule
             init = initials[:, k][:, None]
+            rate = np.asarray(self.eval(sch.value, None, col=True, initial=init), float)
+            if sch.kind == "speed" and D and rate.size and rate.shape[-1:] in ((), (1,)) and (
+                    rate == rate.flat[0]).all() and (init == init[0, 0]).all():
+                phi[:, k] = rate.flat[0] * self.t + init[0, 0]  # (the same bits in each row)
+                continue
+            shared = False
             if sch.kind == "speed":
-                rate = self.eval(sch.value, None, col=True, initial=init)
                 np.multiply(rate, self.t[None, :], out=phi[:, k])  # (no (D, S) temporary)
                 phi[:, k] += init
             else:
-                phi[:, k] = np.broadcast_to(self.eval(sch.value, None, col=True, initial=init),
-                                            (D, self.t.shape[0]))
+                phi[:, k] = np.broadcast_to(rate, (D, self.t.shape[0]))
         why, codes = [""] * D, [""] * D
         soft, hard, told = (np.zeros(D, dtype=bool) for _ in range(3))
 
@@ -392,7 +396,7 @@ class _Designs:
         unassembled = soft & ~hard
         return DesignSet(xy, radii, initials, phi, valid, tuple(why), tuple(codes), teeth,
                          modules, unassembled,
-                         read_constructions(self, m, _part, _Vec, NotVectorizable))
+                         read_constructions(self, m, _part, _Vec, NotVectorizable), shared)
 
     def _gears(self, reject) -> tuple[np.ndarray, np.ndarray]:
         """Each gear's tooth count and module per design (NaN for a wheel given by its
@@ -411,7 +415,6 @@ class _Designs:
             teeth[:, k] = z
             modules[:, k] = self._full(self.eval(node.module, None))
         return teeth, modules
-
 
 
 def check_designs(model: Model, ds: DesignSet) -> dict[int, Diagnostic]:

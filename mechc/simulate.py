@@ -422,12 +422,16 @@ def _settle(mech, out, values, reasons: dict[int, Diagnostic], allow_partial: bo
     The runtime's positions are already NaN where its samples are not valid (in place, or in
     its copy), so only the rejected designs' are written here, and every check reads the
     positions as the runtime holds them: one (D, S) plane per coordinate."""
-    placed = out.valid.copy()  # (D, S): valid, and every point placed
-    planes = out.P_raw.transpose(2, 3, 0, 1)
-    for i in range(planes.shape[0]):
-        for k in range(planes.shape[1]):
-            placed &= np.isfinite(planes[i, k])
-    for bad in np.flatnonzero((out.valid & ~placed).any(axis=1)).tolist():
+    if out.unplaced is not None:  # (the compiled kernels flag them as they go)
+        unplaced = out.unplaced & out.valid.any(axis=1)
+    else:
+        placed = out.valid.copy()  # (D, S): valid, and every point placed
+        planes = out.P_raw.transpose(2, 3, 0, 1)
+        for i in range(planes.shape[0]):
+            for k in range(planes.shape[1]):
+                placed &= np.isfinite(planes[i, k])
+        unplaced = (out.valid & ~placed).any(axis=1)
+    for bad in np.flatnonzero(unplaced).tolist():
         reasons.setdefault(bad, _not_placed(mech, out, bad))
     if reasons and not allow_partial:
         first = min(reasons)
@@ -461,7 +465,7 @@ def _designs_at_once(mech, values, steps, duration, allow_partial, unit, ast_mec
     # (with allow_partial no failure is explained: the samples that are not valid are made
     # NaN in place, not in a copy of every position)
     phi = ds.phi
-    if phi.shape[0] > 1 and phi.size and (phi == phi[:1]).all():
+    if phi.shape[0] > 1 and phi.size and (ds.shared_phi or (phi == phi[:1]).all()):
         phi = np.broadcast_to(phi[:1], phi.shape)  # every design driven alike: its trig once
     out = run_plan(plan, times, C, phi=phi, raw=not allow_partial,
                    backend=backend)

@@ -14,9 +14,16 @@ the first failure of each step (the earliest sample, then the lowest design), th
 the angles unwrapped along the samples as ``unwrap_angles`` does (incrementally: the last
 finite value carried over gaps, the first finite sample turned nearest its reference).
 
-Drive laws are inlined too (:func:`law_code`): a law's *shape* (its ops and tables) is part of
-the kernel, its constants are data (``LC (D, n)``, :func:`law_constants`), so designs that differ
-only in a drive's numbers share one kernel.
+Drive laws are inlined too (``runtime/lawcode.py``'s :func:`law_code`): a law's *shape* (its
+ops and tables) is part of the kernel, its constants are data (``LC (D, n)``,
+:func:`law_constants`), so designs that differ only in a drive's numbers share one kernel.
+
+Each segment's sample loop has no branch in its body, so that LLVM vectorizes it over the
+samples (the same IEEE operations four samples at a time: the same bits); what cannot be
+vectorized (the laws, the drives' cos and sin) runs in loops before it, per design, or once
+for all designs when they share their drive values. The plan's last segment also makes the
+samples that are not valid NaN as it stores them (``execute._not_valid_nan``'s work) and flags
+the designs placed at NaN where valid (``simulate._settle``'s scan).
 
 One emitter function per step kind (``_EMITTERS``): a new closed-form step kind gets its kernel
 by adding an emitter that reads its inputs with ``ctx.point``/``ctx.const``/``ctx.phi`` and
@@ -29,12 +36,13 @@ from __future__ import annotations
 
 import hashlib
 import math
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from ..compiler.law import DriveLaw, law_children
 from ..compiler.steps import EqKind, Plan, Step, StepKind
 from .frames import HUGE, SCALE_DOWN, SCALE_UP, TINY, frame_lengths
+from .lawcode import law_code, law_constants, law_shape
+from .lawcode import mx as _mx
 
 __all__ = ["CODEGEN_VERSION", "KernelModule", "Segment", "default_known", "generate", "law_code",
            "law_constants", "law_shape", "needs_angles", "segments"]
@@ -47,10 +55,14 @@ MAX_DRIVE_ANGLE = 2.0 ** 32
 
 #: the kernels' argument types (numba's notation): X, C, Phi, LC, times, TH, valid, first,
 #: skip, pd (Phi's design stride: 0 when every design has the same drive values, read from
-#: Phi[0]), evl (evaluate the laws, writing Phi). The first segment (at step 0) also checks
-#: the drive values and writes the ground points.
+#: Phi[0]), evl (evaluate the laws, writing Phi), raw (keep the positions of samples that are
+#: not valid; else NaN), unplaced (D,) and TRIG (room for the cos and sin of the drives a
+#: POLAR turns from the +x axis, (drives, 2, S)). The first segment (at step 0) also checks the
+#: drive values and writes the ground points; the last (at the plan's end) stores every point
+#: at each sample's end, NaN unless valid or raw, and flags the designs with a valid sample
+#: whose positions are not all finite in ``unplaced``.
 SIGNATURE = ("void(f8[:, :, :, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8[::1], "
-             "f8[:, :, ::1], b1[:, ::1], i8[:, ::1], i8, i8, b1)")
+             "f8[:, :, ::1], b1[:, ::1], i8[:, ::1], i8, i8, b1, b1, b1[::1], f8[:, :, ::1])")
 
 
 @dataclass(frozen=True)
@@ -61,6 +73,7 @@ class Segment:
     stop: int
     name: str
     failing: tuple[int, ...] = ()  # the steps that can fail: rows 1… of the kernel's `first`
+    trigs: int = 0  # the drives whose cos and sin the kernel tabulates (TRIG's first axis)
 
 
 @dataclass(frozen=True)
@@ -96,137 +109,6 @@ def segments(plan: Plan) -> list[tuple[int, int]]:
     return out
 
 
-# ---- drive laws ------------------------------------------------------------------------------
-
-
-def _post_order(expr: tuple) -> Iterator[tuple[tuple, list[int]]]:
-    """Each node of a law once, operands first, with its operands' ids (no recursion)."""
-    seen: set[int] = set()
-    stack: list[tuple[tuple, bool]] = [(expr, False)]
-    while stack:
-        node, ready = stack.pop()
-        if id(node) in seen:
-            continue
-        kids = law_children(node)
-        if not ready and kids:
-            stack.append((node, True))
-            stack.extend((k, False) for k in reversed(kids) if id(k) not in seen)
-            continue
-        seen.add(id(node))
-        yield node, [id(k) for k in kids]
-
-
-def law_shape(laws: Sequence[DriveLaw]) -> tuple:
-    """The laws with their constants taken out: two designs whose laws have the same shape run
-    on one kernel, with their own :func:`law_constants`."""
-    out = []
-    for law in laws:
-        index: dict[int, int] = {}
-        nodes: list[tuple] = []
-        for node, kids in _post_order(law.expr):
-            index[id(node)] = len(nodes)
-            ks = tuple(index[k] for k in kids)
-            if node[0] == "const":
-                nodes.append(("const",))
-            elif node[0] == "fn":
-                nodes.append(("fn", node[1], ks))
-            elif node[0] == "interp":
-                nodes.append(("interp", ks, tuple(node[2]), tuple(node[3])))
-            else:
-                nodes.append((node[0], ks))
-        out.append((law.quantity, tuple(nodes)))
-    return tuple(out)
-
-
-def law_constants(laws: Sequence[DriveLaw]) -> list[float]:
-    """The constants of the laws, in the order :func:`law_code` reads them."""
-    return [float(node[1]) for law in laws for node, _ in _post_order(law.expr)
-            if node[0] == "const"]
-
-
-_FN = {"sin": "math.sin", "cos": "math.cos", "tan": "math.tan", "asin": "math.asin",
-       "acos": "math.acos", "atan": "math.atan", "sqrt": "math.sqrt", "exp": "math.exp",
-       "log": "math.log", "abs": "abs", "atan2": "math.atan2"}
-_BIN = {"add": "+", "sub": "-", "mul": "*", "div": "/", "pow": "**"}
-
-
-def _lit(x: float) -> str:
-    """A float as Python source (inf and NaN too)."""
-    x = float(x)
-    if math.isfinite(x):
-        return repr(x)
-    return "math.nan" if math.isnan(x) else ("math.inf" if x > 0 else "-math.inf")
-
-
-def _mx(a: str, b: str) -> str:
-    """np.maximum of two scalars (a NaN operand is the result)."""
-    return f"({a} if ({a} >= {b} or {a} != {a}) else {b})"
-
-
-def _mn(a: str, b: str) -> str:
-    """np.minimum of two scalars."""
-    return f"({a} if ({a} <= {b} or {a} != {a}) else {b})"
-
-
-def law_code(laws: Sequence[DriveLaw], out: Sequence[str], time: str, const: Callable[[int], str],
-             tables: list[str]) -> list[str]:
-    """Statements that set ``out[k]`` to law k's value at time ``time`` with evaluate_law's
-    semantics (numpy's for NaN, inf and division by zero: the kernels use error_model numpy);
-    ``const(j)`` names the j-th law constant, ``tables`` collects interp tables as module
-    globals. One local per node, so a law as deep as MAX_LAW_DEPTH needs no nesting."""
-    lines: list[str] = []
-    j = 0
-    for k, law in enumerate(laws):
-        name: dict[int, str] = {}
-        timed: dict[int, bool] = {}  # whether a node depends on t (numpy: an array)
-        for n, (node, kids) in enumerate(_post_order(law.expr)):
-            a = [name[i] for i in kids]
-            v = f"w{k}_{n}"
-            op = node[0]
-            timed[id(node)] = op == "t" or any(timed[i] for i in kids)
-            if op == "const":
-                expr = const(j)
-                j += 1
-            elif op == "t":
-                expr = time
-            elif op == "neg":
-                expr = f"-{a[0]}"
-            elif op == "pow" and not timed[kids[1]]:
-                # numpy's power with one exponent for the whole array takes fast paths:
-                # 0.5 is sqrt (sqrt(-0.0) = -0.0, sqrt(-inf) = NaN), 2 a square, -1 1/x
-                b = a[1]
-                expr = (f"math.sqrt({a[0]}) if {b} == 0.5 else ({a[0]} * {a[0]} if {b} == 2.0 "
-                        f"else (1.0 / {a[0]} if {b} == -1.0 else {a[0]} ** {b}))")
-            elif op in _BIN:
-                expr = f"{a[0]} {_BIN[op]} {a[1]}"
-            elif op == "fn":
-                expr = f"{_FN[node[1]]}({', '.join(a)})"
-            elif op in ("min", "max"):
-                expr = a[0]
-                for b in a[1:]:
-                    lines.append(f"{v} = {expr}")
-                    expr = (_mn if op == "min" else _mx)(v, b)
-            elif op == "clamp":
-                lines.append(f"{v} = {_mx(a[0], a[1])}")
-                expr = _mn(v, a[2])
-            elif op == "interp":
-                t = f"_T{len(tables)}"
-                tables.append(f"{t}x = np.array([{', '.join(map(_lit, node[2]))}], np.float64)\n"
-                              f"{t}y = np.array([{', '.join(map(_lit, node[3]))}], np.float64)")
-                expr = f"np.interp({a[0]}, {t}x, {t}y)"
-            elif op == "smoothstep":
-                lines.append(f"{v} = ({a[2]} - {a[0]}) / ({a[1]} - {a[0]})")
-                lines.append(f"{v} = {_mx(v, '0.0')}")
-                lines.append(f"{v} = {_mn(v, '1.0')}")
-                expr = f"{v} * {v} * (3.0 - 2.0 * {v})"
-            else:
-                raise ValueError(f"unknown law op {op!r}")
-            lines.append(f"{v} = {expr}")
-            name[id(node)] = v
-        lines.append(f"{out[k]} = {name[id(law.expr)]}")
-    return lines
-
-
 # ---- the emitters' context -------------------------------------------------------------------
 
 
@@ -234,8 +116,10 @@ class _Ctx:
     """What an emitter writes with: per-design lines (constants, unwrap state), per-sample
     lines, and the locals of the points, drive values and angles the segment has."""
 
-    def __init__(self, plan: Plan, known: set[int], angles: bool):
+    def __init__(self, plan: Plan, known: set[int], angles: bool, final: bool = False):
         self.plan = plan
+        self.final = final  # the plan's last steps: every point is stored at the sample's end
+        self.trigs: list[int] = []  # the drives whose cos and sin a POLAR reads
         self.design: list[str] = []
         self.body: list[str] = []
         self.consts: set[int] = set()
@@ -266,15 +150,24 @@ class _Ctx:
         return self.points[i]
 
     def put(self, i: int, x: str, y: str) -> None:
-        """Solve point i: its coordinates are the expressions x and y."""
+        """Solve point i: its coordinates are the expressions x and y (stored in X at once,
+        or, in the plan's last segment, with every point at the sample's end)."""
         self.body.append(f"p{i}x = {x}")
         self.body.append(f"p{i}y = {y}")
-        self.body.append(f"X[{i}, 0, d, s] = p{i}x")
-        self.body.append(f"X[{i}, 1, d, s] = p{i}y")
+        if not self.final:
+            self.body.append(f"X[{i}, 0, d, s] = p{i}x")
+            self.body.append(f"X[{i}, 1, d, s] = p{i}y")
         self.points[i] = (f"p{i}x", f"p{i}y")
 
     def phi(self, k: int) -> str:
         return f"f{k}"
+
+    def trig(self, k: int) -> tuple[str, str]:
+        """The cos and sin of drive k's value: computed per sample, or (every design driven
+        alike) read from a table the kernel fills once for all designs."""
+        if k not in self.trigs:
+            self.trigs.append(k)
+        return f"tc{k}", f"ts{k}"
 
     def let(self, name: str, expr: str) -> str:
         """A step-local scalar (named after the step)."""
@@ -297,8 +190,8 @@ class _Ctx:
         j = len(self.failing) + 1
         self.failing.append(self.index)
         self.design.append(f"fs{j} = S")
-        self.body += [f"fs{j} = min(fs{j}, s if (v & (not {ok}) & (s >= skip)) else S)",
-                      f"v = v & {ok}"]
+        self.body += [f"at{j} = s if (v & (not {ok}) & (s >= skip)) else S",
+                      f"fs{j} = at{j} if at{j} < fs{j} else fs{j}", f"v = v & {ok}"]
 
     def angle(self, b: int) -> str:
         """Body b's angle state (NaN when nothing set it)."""
@@ -393,11 +286,14 @@ def emit_polar(ctx: _Ctx, step: Step) -> None:
     if ctx.angles and len(step.bodies) == 2 and step.bodies[1] == 0:
         ctx.set_angle(step.bodies[0], f"{phi} - {ctx.const(step.consts[1])}")
     jx, jy = ctx.point(j)
+    r = ctx.const(step.consts[0])
     if i >= 0:
         ix, iy = ctx.point(i)
         phi = ctx.let("phi", f"{phi} + math.atan2({iy} - {jy}, {ix} - {jx})")
-    r = ctx.const(step.consts[0])
-    ctx.put(t, f"{jx} + {r} * math.cos({phi})", f"{jy} + {r} * math.sin({phi})")
+        ctx.put(t, f"{jx} + {r} * math.cos({phi})", f"{jy} + {r} * math.sin({phi})")
+        return
+    c, s = ctx.trig(step.drive)
+    ctx.put(t, f"{jx} + {r} * {c}", f"{jy} + {r} * {s}")
 
 
 def emit_slide(ctx: _Ctx, step: Step) -> None:
@@ -547,10 +443,22 @@ def _indent(lines: list[str], n: int) -> list[str]:
     return [" " * n + line for line in lines]
 
 
+def _stores(ctx: _Ctx) -> list[str]:
+    """The plan's last segment's end of a sample: every point stored, NaN where the sample is
+    not valid unless ``raw`` (as ``execute._not_valid_nan`` makes them), and the design's
+    ``unplaced`` flag set by a valid sample with a point that is not finite."""
+    lines = ["keep = 1.0 if (v | raw) else NAN", "fz = 0.0"]  # (x * 1.0 is x, -0.0 too)
+    for i in range(ctx.plan.n_points):
+        x, y = ctx.point(i)
+        lines += [f"fz = fz + {x} * 0.0 + {y} * 0.0",
+                  f"X[{i}, 0, d, s] = {x} * keep", f"X[{i}, 1, d, s] = {y} * keep"]
+    return lines + ["nf = nf | (v & (s >= skip) & (not (fz == 0.0)))"]
+
+
 def _segment(plan: Plan, start: int, stop: int, name: str, known: set[int],
-             tables: list[str]) -> tuple[str, tuple[int, ...]]:
-    angles = needs_angles(plan)
-    ctx = _Ctx(plan, known, angles)
+             tables: list[str]) -> tuple[str, tuple[int, ...], int]:
+    final = stop == len(plan.steps)
+    ctx = _Ctx(plan, known, needs_angles(plan), final)
     for index in range(start, stop):
         ctx.index = index
         _EMITTERS[plan.steps[index].kind](ctx, plan.steps[index])
@@ -564,38 +472,52 @@ def _segment(plan: Plan, start: int, stop: int, name: str, known: set[int],
     evaluate = ["t = times[s]"] + law_code(plan.laws, phis, "t", lambda j: f"lc{j}", tables) \
         + [f"Phi[d, {k}, s] = f{k}" for k in range(A)]
     read = [f"f{k} = Phi[dp, {k}, s]" for k in range(A)]
+    table = [line for n, k in enumerate(ctx.trigs) for line in (f"tc{k} = TRIG[{n}, 0, s]",
+                                                                f"ts{k} = TRIG[{n}, 1, s]")]
     if first_run:
         check = ["v = True"]
         for k, law in enumerate(plan.laws):
             check += [f"v = v & math.isfinite(f{k})"]
             if law.quantity == "angle":
                 check += [f"v = v & (not (abs(f{k}) > {MAX_DRIVE_ANGLE!r}))"]
-        check += ["fs0 = min(fs0, s if ((not v) & (s >= skip)) else S)"]
-        check += [f"X[{g}, {a}, d, s] = c{c}" for g, cx, cy in zip(
-            plan.ground_points, plan.ground_consts[::2], plan.ground_consts[1::2])
-            for a, c in ((0, cx), (1, cy))]
+        check += ["at0 = s if ((not v) & (s >= skip)) else S",
+                  "fs0 = at0 if at0 < fs0 else fs0"]
+        if not final:
+            check += [f"X[{g}, {a}, d, s] = c{c}" for g, cx, cy in zip(
+                plan.ground_points, plan.ground_consts[::2], plan.ground_consts[1::2])
+                for a, c in ((0, cx), (1, cy))]
     else:
         check = ["v = valid[d, s]"]
-    tail = check + ctx.body + ["valid[d, s] = v"]
-    # one sample loop per way of getting the drive values, so that no branch is left in
-    # the loop's body (LLVM then vectorizes it over the samples: the same operations, the
-    # same bits, four samples at a time)
-    loops = (["if evl:", "    for s in range(S):"] + _indent(evaluate + tail, 8)
-             + ["else:", "    for s in range(S):"] + _indent(read + tail, 8)) if first_run \
-        else ["for s in range(S):"] + _indent(read + tail, 4)
+    stores = _stores(ctx) if final else []  # (first: it may load points into the body)
+    # One sample loop, without a branch in its body, so that LLVM vectorizes it over the
+    # samples (the same operations, the same bits, four samples at a time). What it cannot
+    # vectorize runs before it, per design: the laws (writing Phi) and the drives' cos and
+    # sin (into TRIG: once for every design when they are all driven alike).
+    pre = []
+    if first_run:
+        pre += ["if evl:", "    for s in range(S):"] + _indent(evaluate, 8)
+    if ctx.trigs:
+        pre += ["if evl or not shared or d == 0:", "    for s in range(S):"] + _indent(
+            [line for n, k in enumerate(ctx.trigs) for line in (
+                f"TRIG[{n}, 0, s] = math.cos(Phi[dp, {k}, s])",
+                f"TRIG[{n}, 1, s] = math.sin(Phi[dp, {k}, s])")], 8)
+    loop = ["for s in range(S):"] + _indent(read + table + check + ctx.body + stores
+                                            + ["valid[d, s] = v"], 4)
     lines = [f"@numba.njit({SIGNATURE!r}, cache=_CACHE, fastmath=False, error_model='numpy',"
              " nogil=True)",
-             f"def {name}(X, C, Phi, LC, times, TH, valid, first, skip, pd, evl):",
+             f"def {name}(X, C, Phi, LC, times, TH, valid, first, skip, pd, evl, raw, "
+             "unplaced, TRIG):",
              f"    # steps {start + 1}-{stop} of `{plan.mechanism}`: "
              + ", ".join(plan.steps[i].kind.value for i in range(start, stop)),
              "    D = valid.shape[0]",
              "    S = valid.shape[1]",
-             "    for d in range(D):"] + _indent(["fs0 = S", "dp = d * pd"] + ctx.design + lcs, 8) \
-        + _indent(loops, 8) \
+             "    shared = pd == 0 and not evl",
+             "    for d in range(D):"] + _indent(["fs0 = S", "nf = False", "dp = d * pd"]
+                                                 + ctx.design + lcs + pre + loop, 8) \
         + _indent([line for j in range(len(ctx.failing) + 1) for line in (
             f"if fs{j} < first[{j}, 0]:", f"    first[{j}, 0] = fs{j}",
-            f"    first[{j}, 1] = d")], 8)
-    return "\n".join(lines) + "\n", tuple(ctx.failing)
+            f"    first[{j}, 1] = d")] + (["unplaced[d] = nf"] if final else []), 8)
+    return "\n".join(lines) + "\n", tuple(ctx.failing), len(ctx.trigs)
 
 
 def default_known(plan: Plan) -> list[frozenset[int]]:
@@ -630,11 +552,11 @@ def generate(plan: Plan, known: Sequence[frozenset[int]] | None = None) -> Kerne
     funcs, segs = [], []
     for i, ((start, stop), k) in enumerate(zip(runs, known)):
         name = f"segment{i}"
-        text, failing = _segment(plan, start, stop, name, set(k) | {0}, tables)
+        text, failing, trigs = _segment(plan, start, stop, name, set(k) | {0}, tables)
         funcs.append(text)
-        segs.append(Segment(start, stop, name, failing))
+        segs.append(Segment(start, stop, name, failing, trigs))
     head = ['"""mechc kernels (generated by runtime/codegen.py: do not edit)."""',
-            "import math", "import numba", "import numpy as np",
+            "import math", "import numba", "import numpy as np", "NAN = math.nan",
             "_CACHE = globals().get('_MECHC_CACHE', True)",
             f"PI = {math.pi!r}", f"TWO_PI = {2 * math.pi!r}"] + tables
     source = "\n".join(head) + "\n\n\n" + "\n\n".join(funcs)

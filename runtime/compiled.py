@@ -214,11 +214,15 @@ def _load(name: str, km: KernelModule) -> Kernels:
 
 def run_segment(k: Kernels, index: int, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
                 LC: np.ndarray, times: np.ndarray, TH: np.ndarray, valid: np.ndarray,
-                skip: int, evl: bool) -> list[tuple[int, int, int]]:
+                skip: int, evl: bool, raw: bool = True,
+                unplaced: np.ndarray | None = None) -> list[tuple[int, int, int]]:
     """Run segment ``index`` over every design and sample (``X``, ``Phi``, ``TH`` and ``valid``
     written in place); its failures as (step, design, sample after ``skip``), the drive check
     (step -1) first, then the segment's steps in order. ``Phi`` may be one design's drive
-    values broadcast to all (a stride of 0 along the designs): the kernel reads its row 0."""
+    values broadcast to all (a stride of 0 along the designs): the kernel reads its row 0.
+    The plan's last segment makes the samples that are not valid NaN unless ``raw``, and
+    sets ``unplaced[d]`` (D,) for a design with a valid sample whose positions are not all
+    finite."""
     seg = k.module.segments[index]
     S = valid.shape[1]
     first = np.full((len(seg.failing) + 1, 2), S, dtype=np.int64)
@@ -227,7 +231,11 @@ def run_segment(k: Kernels, index: int, X: np.ndarray, C: np.ndarray, Phi: np.nd
     else:
         phi, pd = np.ascontiguousarray(Phi), 1  # (written in place when evl: contiguous)
         assert not evl or phi is Phi
-    k.functions[seg.name](X, C, phi, LC, times, TH, valid, first, skip, pd, evl)
+    if unplaced is None:
+        unplaced = np.zeros(valid.shape[0], dtype=bool)
+    trig = np.empty((seg.trigs, 2, S))
+    k.functions[seg.name](X, C, phi, LC, times, TH, valid, first, skip, pd, evl, raw, unplaced,
+                          trig)
     failing = (-1, *seg.failing)
     return [(step, int(first[j, 1]), int(first[j, 0]) - skip)
             for j, step in enumerate(failing) if first[j, 0] < S]
@@ -276,11 +284,11 @@ def setup(plan: Plan, times: np.ndarray, D: int, laws: Sequence[Sequence[DriveLa
 
 
 def run(plan: Plan, inputs: Inputs, k: int, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
-        TH: np.ndarray | None, valid: np.ndarray, skip: int,
-        first: bool) -> list[tuple[int, int, int]]:
+        TH: np.ndarray | None, valid: np.ndarray, skip: int, first: bool, raw: bool = True,
+        unplaced: np.ndarray | None = None) -> list[tuple[int, int, int]]:
     """Segment k of the plan's kernels over the whole run (``first``: it starts the plan, at
-    step 0, so it checks the drives and writes the ground); its failures as (step, design,
-    sample)."""
+    step 0, so it checks the drives and writes the ground; ``raw`` and ``unplaced``: see
+    :func:`run_segment`); its failures as (step, design, sample)."""
     known = default_known(plan)
     if TH is not None and k:  # what the blocks before it left (TH finite somewhere)
         known[k] = frozenset(b for b in range(TH.shape[0]) if np.isfinite(TH[b]).any())
@@ -289,4 +297,4 @@ def run(plan: Plan, inputs: Inputs, k: int, X: np.ndarray, C: np.ndarray, Phi: n
     assert len(segments(plan)) == len(kern.module.segments)
     assert first == (kern.module.segments[k].start == 0)
     return run_segment(kern, k, X, C, Phi, inputs.LC, inputs.times, th, valid, skip,
-                       first and inputs.evaluate)
+                       first and inputs.evaluate, raw, unplaced)

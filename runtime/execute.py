@@ -63,6 +63,9 @@ class RunOutput:
     failures: list[Failure]
     P_raw: np.ndarray  # positions as far as each step got (for explaining failures)
     TH: np.ndarray | None = None  # (bodies, D, S) unwrapped orientations that ROLL computed
+    #: (D,) the designs with a valid sample whose positions are not all finite, when the
+    #: compiled backend's last kernel found them (None: not looked for)
+    unplaced: np.ndarray | None = None
 
 
 def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
@@ -127,6 +130,8 @@ def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
         out = _solve_tiled(plan, C, Phi, progress, raw)
     else:
         out = _solve(plan, C, Phi, progress, stop_on_failure, raw=raw, fast=fast)
+    if out.unplaced is not None:
+        out.unplaced &= ~too_far
     if too_far.any():  # whole turns from the sketch to sample 0 cannot be counted
         if out.P is out.P_raw and raw:
             out.P = out.P.copy()
@@ -283,7 +288,8 @@ def _without_lead_in(out: RunOutput, L: int) -> RunOutput:
     P_raw = out.P_raw[:, L:]
     P = out.P[:, L:]
     TH = out.TH[:, :, L:] if out.TH is not None else None
-    return RunOutput(P, out.Phi[:, :, L:], out.valid[:, L:], out.failures, P_raw, TH)
+    return RunOutput(P, out.Phi[:, :, L:], out.valid[:, L:], out.failures, P_raw, TH,
+                     out.unplaced)
 
 
 def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
@@ -328,6 +334,8 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
         TH[0] = 0.0
     total = max(1, len(plan.steps))
     lengths = frame_lengths(plan)
+    unplaced: np.ndarray | None = None
+    nan_done = False  # the last kernel made the samples that are not valid NaN in place
     ok: Solved
     index = 0
     while index < len(plan.steps):
@@ -339,8 +347,10 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
             k, stop = runs[index]
             from . import compiled
 
-            failures.extend(Failure(*f) for f in compiled.run(plan, fast, k, X, C, Phi, TH,
-                                                               valid, skip, index == 0))
+            if stop == len(plan.steps):  # the last: it makes the samples not valid NaN itself
+                unplaced, nan_done = np.zeros(D, dtype=bool), not raw
+            failures.extend(Failure(*f) for f in compiled.run(
+                plan, fast, k, X, C, Phi, TH, valid, skip, index == 0, raw or tile, unplaced))
             index = stop
             continue
         causes: dict[int, tuple[int, str]] = {}
@@ -385,9 +395,9 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
                                     cause if at == s + skip or early else ""))
         valid &= ok
     P = P_raw = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view: as far as each step got
-    if failures and not tile:
+    if failures and not tile and not nan_done:
         P = _not_valid_nan(X, valid, raw)
-    return RunOutput(P, Phi, valid, failures, P_raw, TH)
+    return RunOutput(P, Phi, valid, failures, P_raw, TH, unplaced)
 
 
 def _first(bad: np.ndarray) -> tuple[int, int]:
