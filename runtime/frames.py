@@ -106,7 +106,7 @@ def unit(dx, dy, length=None):
         return dx / L, dy / L
     L2 = dx * dx + dy * dy
     L = np.sqrt(L2)
-    bad = ~((L2 > TINY) & (L2 < HUGE))
+    bad = np.logical_not((L2 > TINY) & (L2 < HUGE))  # (NaN too)
     if np.any(bad):
         sc = np.where(L2 >= HUGE, SCALE_DOWN, SCALE_UP)
         if np.ndim(L):

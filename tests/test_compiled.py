@@ -514,3 +514,102 @@ def test_a_step_kind_without_an_emitter_runs_with_numpy(monkeypatch):
     assert codegen.segments(mech.plan) != before
     assert_same(run_plan(mech.plan, t, backend="numpy"),
                 run_plan(mech.plan, t, backend="compiled"))
+
+
+# ---- frames, batches of designs and what the last kernel does (issue 14's speed targets) ----
+
+
+def test_frame_lengths_are_the_constants_the_plan_knows():
+    """The four-bar's coupler point divides by the dyad's radius |AB|; a slider's rail on the
+    ground is a direction per design."""
+    from mechc.runtime.frames import NORM, frame_lengths
+
+    fb = mechc.load(ROOT / "examples" / "fourbar.mech").plan
+    dyad, place = fb.steps[1], fb.steps[2]
+    assert frame_lengths(fb) == (NORM, NORM, dyad.consts[0])
+    assert fb.const_names[dyad.consts[0]] in ("|AB|", "|BA|")
+    sc = mechc.load(ROOT / "examples" / "slider_crank.mech").plan
+    assert any(isinstance(h, tuple) for h in frame_lengths(sc))
+    assert place.kind.value == "place"
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-1e308, 1e308), st.floats(-1e308, 1e308), st.integers(-320, 300))
+def test_the_frame_norm_is_overflow_safe(x, y, e):
+    """sqrt(dx² + dy²) where it is safe, scaled by a power of two elsewhere: a unit vector from
+    10⁻³²⁰ to 10³⁰⁸ (hypot's, to rounding), for arrays and numbers alike."""
+    from mechc.runtime.frames import unit
+
+    dx, dy = x * 10.0 ** e if abs(e) < 300 else x, y * 10.0 ** (e % 7)
+    if not (math.isfinite(dx) and math.isfinite(dy)) or (dx == 0 and dy == 0):
+        return
+    with np.errstate(all="ignore"):  # (squares that overflow, as run_plan has them)
+        ex, ey = unit(dx, dy)
+        ax, ay = unit(np.array([dx, 1.0]), np.array([dy, 0.0]))
+    L = math.hypot(dx, dy)
+    assert abs(ex - dx / L) <= 4e-16 and abs(ey - dy / L) <= 4e-16
+    assert (ax[0], ay[0]) == (ex, ey) and (ax[1], ay[1]) == (1.0, 0.0)
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e150, 1e-150])
+def test_computed_frames_agree_bitwise_at_any_scale(monkeypatch, scale):
+    """The norm both backends compute (no plan of the examples needs it per sample: their
+    frames are constants or the ground) gives the same bits in both, in and out of the range
+    where squares are safe."""
+    from mechc.runtime import frames
+
+    def norm_only(plan):
+        return tuple(frames.NORM for _ in plan.steps)
+
+    monkeypatch.setattr(codegen, "frame_lengths", norm_only)
+    monkeypatch.setattr(execute, "frame_lengths", norm_only)
+    plan = mechc.load(ROOT / "examples" / "jansen_leg.mech").plan
+    C = np.asarray(plan.constants, float)[None].copy()
+    lengths = [i for i, n in enumerate(plan.const_names) if not n.endswith(
+        (".branch", ".initial"))]
+    C[0, lengths] *= scale
+    t = sample_times(90, 1.0)
+    a = run_plan(plan, t, C, backend="numpy")
+    b = run_plan(plan, t, C, backend="compiled")
+    assert a.valid.all() and np.isfinite(a.P).all()
+    assert np.array_equal(a.P, b.P) and np.array_equal(a.valid, b.valid)
+    base = run_plan(plan, t, backend="numpy").P * scale
+    assert np.abs(a.P - base).max() <= 1e-13 * scale * _size(base / scale)
+
+
+def test_designs_driven_alike_read_one_row_of_drive_values():
+    """A broadcast Phi (every design driven alike: the kernel reads row 0 and tabulates its
+    trig once) gives the bits of the same values written out per design, and numpy's."""
+    plan = mechc.load(ROOT / "examples" / "jansen_leg.mech").plan
+    D, t = 5, sample_times(72, 1.0)
+    rng = np.random.default_rng(1)
+    C = np.asarray(plan.constants, float)[None].repeat(D, axis=0)
+    C *= rng.uniform(0.98, 1.02, C.shape) ** (np.arange(C.shape[1]) % 3 == 0)
+    one = np.asarray(evaluate_law(plan.laws[0].expr, t), float)[None, None]
+    shared = np.broadcast_to(one, (D, 1, t.size))
+    a = run_plan(plan, t, C, phi=shared, backend="compiled", raw=False)
+    b = run_plan(plan, t, C, phi=shared.copy(), backend="compiled", raw=False)
+    c = run_plan(plan, t, C, phi=shared, backend="numpy", raw=False)
+    for other in (b, c):
+        assert np.array_equal(a.P, other.P, equal_nan=True)
+        assert np.array_equal(a.valid, other.valid) and a.failures == other.failures
+
+
+def test_the_last_kernel_nans_invalid_samples_and_flags_designs_placed_at_nan():
+    """With raw=False the last kernel writes NaN where a sample is not valid (numpy makes
+    them NaN after the steps), and RunOutput.unplaced names the designs that have a valid
+    sample with a position that is not finite (here: a coupler point's constants NaN)."""
+    plan = mechc.load(ROOT / "examples" / "fourbar.mech").plan
+    C = np.asarray(plan.constants, float)[None].repeat(3, axis=0)
+    C[1, plan.const_names.index("|AB|")] = 200.0  # fails where the circles miss
+    C[2, plan.steps[2].consts[0]] = np.nan  # P's u: P is NaN at valid samples
+    t = sample_times(120, 1.0)
+    for raw in (False, True):
+        a = run_plan(plan, t, C, backend="numpy", raw=raw)
+        b = run_plan(plan, t, C, backend="compiled", raw=raw)
+        assert np.array_equal(a.P, b.P, equal_nan=True) and a.failures == b.failures
+        assert np.array_equal(a.valid, b.valid) and not a.valid[1].all()
+        assert (b.P is b.P_raw) == (not raw)
+        scan = (a.valid & ~np.isfinite(a.P_raw).all(axis=(2, 3))).any(axis=1)
+        assert a.unplaced is None and scan.tolist() == [False, False, True]
+        assert b.unplaced is not None and b.unplaced.tolist() == scan.tolist()
