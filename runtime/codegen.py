@@ -447,11 +447,12 @@ def _stores(ctx: _Ctx) -> list[str]:
     """The plan's last segment's end of a sample: every point stored, NaN where the sample is
     not valid unless ``raw`` (as ``execute._not_valid_nan`` makes them), and the design's
     ``unplaced`` flag set by a valid sample with a point that is not finite."""
-    lines = ["keep = 1.0 if (v | raw) else NAN", "fz = 0.0"]  # (x * 1.0 is x, -0.0 too)
+    # (a select, not x * NaN: a NaN x would keep its own bits, numpy writes np.nan's)
+    lines = ["keep = v | raw", "fz = 0.0"]
     for i in range(ctx.plan.n_points):
         x, y = ctx.point(i)
-        lines += [f"fz = fz + {x} * 0.0 + {y} * 0.0",
-                  f"X[{i}, 0, d, s] = {x} * keep", f"X[{i}, 1, d, s] = {y} * keep"]
+        lines += [f"fz = fz + {x} * 0.0 + {y} * 0.0", f"X[{i}, 0, d, s] = {x} if keep else NAN",
+                  f"X[{i}, 1, d, s] = {y} if keep else NAN"]
     return lines + ["nf = nf | (v & (s >= skip) & (not (fz == 0.0)))"]
 
 

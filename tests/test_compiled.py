@@ -608,6 +608,8 @@ def test_the_last_kernel_nans_invalid_samples_and_flags_designs_placed_at_nan():
         a = run_plan(plan, t, C, backend="numpy", raw=raw)
         b = run_plan(plan, t, C, backend="compiled", raw=raw)
         assert np.array_equal(a.P, b.P, equal_nan=True) and a.failures == b.failures
+        bits = [np.ascontiguousarray(o.P).view(np.int64) for o in (a, b)]  # NaN's bits too
+        assert np.array_equal(*bits)
         assert np.array_equal(a.valid, b.valid) and not a.valid[1].all()
         assert (b.P is b.P_raw) == (not raw)
         scan = (a.valid & ~np.isfinite(a.P_raw).all(axis=(2, 3))).any(axis=1)
