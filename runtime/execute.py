@@ -26,6 +26,7 @@ from ..compiler.steps import EqKind, Plan, Step, StepKind
 from .backends import BACKENDS, backend_name, choose_backend
 from .blocks import solve_block
 from .clusters import cluster, cluster_line
+from .frames import Known, direction, frame_lengths
 
 if TYPE_CHECKING:
     from .compiled import Inputs
@@ -62,6 +63,9 @@ class RunOutput:
     failures: list[Failure]
     P_raw: np.ndarray  # positions as far as each step got (for explaining failures)
     TH: np.ndarray | None = None  # (bodies, D, S) unwrapped orientations that ROLL computed
+    #: (D,) the designs with a valid sample whose positions are not all finite, when the
+    #: compiled backend's last kernel found them (None: not looked for)
+    unplaced: np.ndarray | None = None
 
 
 def run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None = None,
@@ -126,6 +130,8 @@ def _run_plan(plan: Plan, times: np.ndarray, constants: np.ndarray | None,
         out = _solve_tiled(plan, C, Phi, progress, raw)
     else:
         out = _solve(plan, C, Phi, progress, stop_on_failure, raw=raw, fast=fast)
+    if out.unplaced is not None:
+        out.unplaced &= ~too_far
     if too_far.any():  # whole turns from the sketch to sample 0 cannot be counted
         if out.P is out.P_raw and raw:
             out.P = out.P.copy()
@@ -282,7 +288,8 @@ def _without_lead_in(out: RunOutput, L: int) -> RunOutput:
     P_raw = out.P_raw[:, L:]
     P = out.P[:, L:]
     TH = out.TH[:, :, L:] if out.TH is not None else None
-    return RunOutput(P, out.Phi[:, :, L:], out.valid[:, L:], out.failures, P_raw, TH)
+    return RunOutput(P, out.Phi[:, :, L:], out.valid[:, L:], out.failures, P_raw, TH,
+                     out.unplaced)
 
 
 def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
@@ -308,7 +315,8 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
         from . import codegen
 
         runs = {a: (k, b) for k, (a, b) in enumerate(codegen.segments(plan))}
-        Phi = np.ascontiguousarray(Phi, dtype=float)
+        if sum(b - a for a, b in runs.values()) < len(plan.steps):  # (numeric blocks read
+            Phi = np.ascontiguousarray(Phi, dtype=float)  # it too; a kernel takes it as is)
     fused = 0 in runs  # the first kernel checks the drives and writes the ground
     failures: list[Failure] = []
     # (a fused first kernel writes valid; else the drive check here)
@@ -325,6 +333,9 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
         TH = np.full((len(plan.body_names), D, S), np.nan)
         TH[0] = 0.0
     total = max(1, len(plan.steps))
+    lengths = frame_lengths(plan)
+    unplaced: np.ndarray | None = None
+    nan_done = False  # the last kernel made the samples that are not valid NaN in place
     ok: Solved
     index = 0
     while index < len(plan.steps):
@@ -336,8 +347,10 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
             k, stop = runs[index]
             from . import compiled
 
-            failures.extend(Failure(*f) for f in compiled.run(plan, fast, k, X, C, Phi, TH,
-                                                               valid, skip, index == 0))
+            if stop == len(plan.steps):  # the last: it makes the samples not valid NaN itself
+                unplaced, nan_done = np.zeros(D, dtype=bool), not raw
+            failures.extend(Failure(*f) for f in compiled.run(
+                plan, fast, k, X, C, Phi, TH, valid, skip, index == 0, raw or tile, unplaced))
             index = stop
             continue
         causes: dict[int, tuple[int, str]] = {}
@@ -365,7 +378,7 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
         elif step.kind is StepKind.CLUSTER_LINE:
             ok = cluster_line(step, X, C, Phi, TH)
         else:
-            ok = _KERNELS[step.kind](step, X, C, Phi)
+            ok = _KERNELS[step.kind](step, X, C, Phi, lengths[index])
         index += 1
         if ok is True:
             continue
@@ -382,9 +395,9 @@ def _solve(plan: Plan, C: np.ndarray, Phi: np.ndarray,
                                     cause if at == s + skip or early else ""))
         valid &= ok
     P = P_raw = X.transpose(2, 3, 0, 1)  # (D, S, n, 2), a view: as far as each step got
-    if failures and not tile:
+    if failures and not tile and not nan_done:
         P = _not_valid_nan(X, valid, raw)
-    return RunOutput(P, Phi, valid, failures, P_raw, TH)
+    return RunOutput(P, Phi, valid, failures, P_raw, TH, unplaced)
 
 
 def _first(bad: np.ndarray) -> tuple[int, int]:
@@ -462,17 +475,9 @@ def _col(C: np.ndarray, slot: int) -> np.ndarray:
     return C[:, slot, None]
 
 
-def _dir(X: np.ndarray, p: int, q: int) -> tuple[np.ndarray, np.ndarray]:
-    """The unit vector from p to q."""
-    dx = X[q, 0] - X[p, 0]
-    dy = X[q, 1] - X[p, 1]
-    L = np.hypot(dx, dy)
-    return dx / L, dy / L
-
-
-def _place(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _place(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray, how: Known) -> Solved:
     _, p, q, *_ = step.points
-    _put(step, X, C, *_dir(X, p, q))
+    _put(step, X, C, *direction(X, C, p, q, how))
     return True  # NaN in means an earlier step already failed
 
 
@@ -565,7 +570,8 @@ def _place_turned(step: Step, X: np.ndarray, C: np.ndarray, TH: np.ndarray) -> S
     return True
 
 
-def _slot_turn(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _slot_turn(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
+               how: Known) -> Solved:
     """Turn a body about its known point K until its slot passes through the known pin A."""
     k, a, *targets = step.points
     fx, fy, dx, dy, br = (_col(C, i) for i in step.consts[:5])
@@ -603,16 +609,16 @@ def _polar(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
     return True
 
 
-def _slide(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _slide(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray, how: Known) -> Solved:
     p, q, s = step.points
-    ex, ey = _dir(X, p, q)
+    ex, ey = direction(X, C, p, q, how)
     law = Phi[:, step.drive]
     X[s, 0] = X[p, 0] + law * ex
     X[s, 1] = X[p, 1] + law * ey
     return True
 
 
-def _dyad(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _dyad(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray, how: Known) -> Solved:
     a, c, x = step.points
     r1 = _col(C, step.consts[0])
     r2 = Phi[:, step.drive] if step.drive >= 0 else _col(C, step.consts[1])
@@ -648,10 +654,11 @@ def _dyad(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
     return ok
 
 
-def _circle_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _circle_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
+                 how: Known) -> Solved:
     a, p, q, x = step.points
     r, off, br = (_col(C, k) for k in step.consts)
-    ex, ey = _dir(X, p, q)
+    ex, ey = direction(X, C, p, q, how)
     bx = X[p, 0] - off * ey
     by = X[p, 1] + off * ex
     s = (X[a, 0] - bx) * ex + (X[a, 1] - by) * ey
@@ -665,12 +672,13 @@ def _circle_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> S
     return ok
 
 
-def _line_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Solved:
+def _line_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,
+               how: Known) -> Solved:
     """A sliding block's point x on its guide's line (shifted by its offset) where the block's
     slot, turned as the guide turns, passes through the pin a: two lines meet."""
     p, q, a, x = step.points
     g0x, g0y, e0x, e0y, off, wx0, wy0 = (_col(C, k) for k in step.consts)
-    gx, gy = _dir(X, p, q)
+    gx, gy = direction(X, C, p, q, how)
     c, s = gx * g0x + gy * g0y, g0x * gy - g0y * gx  # the guide's turn since the sketch
     ex, ey = c * e0x - s * e0y, s * e0x + c * e0y
     wx, wy = c * wx0 - s * wy0, s * wx0 + c * wy0
@@ -682,6 +690,8 @@ def _line_line(step: Step, X: np.ndarray, C: np.ndarray, Phi: np.ndarray) -> Sol
     return True
 
 
-_KERNELS = {StepKind.PLACE: _place, StepKind.POLAR: _polar, StepKind.SLIDE: _slide,
-            StepKind.DYAD: _dyad, StepKind.CIRCLE_LINE: _circle_line,
-            StepKind.SLOT_TURN: _slot_turn, StepKind.LINE_LINE: _line_line}
+#: the kernels of (step, X, C, Phi, how its frame length is known); POLAR is called apart
+_KERNELS: dict[StepKind, Callable[[Step, np.ndarray, np.ndarray, np.ndarray, Known], Solved]] = {
+    StepKind.PLACE: _place, StepKind.SLIDE: _slide, StepKind.DYAD: _dyad,
+    StepKind.CIRCLE_LINE: _circle_line, StepKind.SLOT_TURN: _slot_turn,
+    StepKind.LINE_LINE: _line_line}
