@@ -13,34 +13,18 @@ ratio is what derivatives cost on top of positions (1.0: nothing).
 
 from __future__ import annotations
 
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from plan import _paired  # noqa: E402  (bench/plan.py: runs paired a, b, a, b …)
 
 NAMES = ("fourbar", "jansen_leg", "class3_triad", "wheel_linkage_2", "planetary")
-
-
-def _time(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
-
-
-def _paired(a, b, pairs: int) -> tuple[float, float, float]:
-    """Median time of a, of b, and the median of the ratios b/a over runs paired a, b, a, b."""
-    ta, tb, ratios = [], [], []
-    for _ in range(pairs):
-        x, y = _time(a), _time(b)
-        ta.append(x)
-        tb.append(y)
-        ratios.append(y / x)
-    return statistics.median(ta), statistics.median(tb), statistics.median(ratios)
 
 
 def main(argv: list[str]) -> None:

@@ -95,7 +95,14 @@ def walk_law(expr: tuple, t) -> Iterator[tuple[tuple, list[Any], Any]]:
     values, its value); the last is ``expr``'s own. numpy's error state is the caller's."""
     import numpy as np
 
-    done: dict[int, Any] = {}  # id(node) -> its value, for the nodes evaluated so far
+    return _bottom_up(expr, lambda node, args: _apply(np, node, args, t))
+
+
+def _bottom_up(expr: tuple, apply) -> Iterator[tuple[tuple, list[Any], Any]]:
+    """``apply(node, its operands' results)`` over the tree bottom up, each node once (an
+    explicit stack: a law is as deep as its expression), yielding (node, operands' results,
+    its result); the last is ``expr``'s own."""
+    done: dict[int, Any] = {}  # id(node) -> its result, for the nodes done so far
     stack: list[tuple[tuple, bool]] = [(expr, False)]
     while stack:
         node, ready = stack.pop()
@@ -107,7 +114,7 @@ def walk_law(expr: tuple, t) -> Iterator[tuple[tuple, list[Any], Any]]:
             stack.extend((k, False) for k in kids if id(k) not in done)
             continue
         args = [done[id(k)] for k in kids]
-        done[id(node)] = value = _apply(np, node, args, t)
+        done[id(node)] = value = apply(node, args)
         yield node, args, value
 
 
@@ -273,20 +280,10 @@ def law_rates(expr: tuple, t) -> tuple[Any, Any, Any]:
     (``sqrt`` at 0) it is inf or NaN."""
     import numpy as np
 
-    done: dict[int, tuple[Any, Any, Any]] = {}
-    stack: list[tuple[tuple, bool]] = [(expr, False)]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        while stack:
-            node, ready = stack.pop()
-            if id(node) in done:
-                continue
-            kids = law_children(node)
-            if not ready and kids:
-                stack.append((node, True))
-                stack.extend((k, False) for k in kids if id(k) not in done)
-                continue
-            done[id(node)] = _rate(np, node, [done[id(k)] for k in kids], t)
-    return done[id(expr)]
+        (_, _, rates), = collections.deque(
+            _bottom_up(expr, lambda node, args: _rate(np, node, args, t)), maxlen=1)
+    return rates
 
 
 def _tmul(u, w):
