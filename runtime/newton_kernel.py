@@ -420,9 +420,17 @@ def input_steps(ua, pa, ub, pb, isang, size, ni, nd):
         v = abs(pb[k] - pa[k]) / lim
         if v > out:
             out = v
+    lim = MAX_MOVE_STEP * size
     for k in range(ni // 2):
-        v = math.hypot(ub[2 * k] - ua[2 * k], ub[2 * k + 1] - ua[2 * k + 1]) / (MAX_MOVE_STEP
-                                                                              * size)
+        dx, dy = ub[2 * k] - ua[2 * k], ub[2 * k + 1] - ua[2 * k + 1]
+        q = dx * dx + dy * dy
+        # sqrt where the squares neither overflow nor underflow (a libm hypot call costs
+        # more than the rest of the limits); the moves only compare with 1, so a last-bit
+        # difference from blocks.py's hypot matters at a sample exactly at the limit only
+        # (a ground point's move: 0, exactly)
+        ok = q < 1e290 and (q > 1e-290 or (dx == 0.0 and dy == 0.0))
+        m = math.sqrt(q) if ok else math.hypot(dx, dy)
+        v = m / lim
         if v > out:
             out = v
     return out
