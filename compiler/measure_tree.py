@@ -78,9 +78,12 @@ def measure_children(node: tuple) -> list[tuple]:
     return law_children(node)
 
 
-def tree_order(expr: tuple, orders: dict[int, int] | None = None) -> int:
+def tree_order(expr: tuple, orders: dict[int, int] | None = None, *,
+               every_leaf: bool = False) -> int:
     """The highest derivative of the positions ``expr`` needs: a position 0, a velocity 1, an
-    acceleration 2, each ``rate`` above one adds 1; ``orders`` gives the referenced measures'."""
+    acceleration 2, each ``rate`` above one adds 1; ``orders`` gives the referenced measures'.
+    With ``every_leaf`` the ``rate`` nesting above ``t``, params and numbers counts too: the
+    order of the Taylor jets that evaluating ``expr`` needs (runtime/measures.py stops at 2)."""
     best = 0
     stack = [(expr, 0)]
     while stack:
@@ -90,8 +93,8 @@ def tree_order(expr: tuple, orders: dict[int, int] | None = None) -> int:
             best = max(best, node[3] + depth)
         elif op == "m":
             best = max(best, (orders or {}).get(node[1], 0) + depth)
-        elif op == "t":
-            best = max(best, 0)
+        elif every_leaf and not measure_children(node):
+            best = max(best, depth)
         for k in measure_children(node):
             stack.append((k, depth + 1 if op == "rate" else depth))
     return best

@@ -266,6 +266,7 @@ def resolve_measures(builder: ModelBuilder, stmts: list[ast.MeasureDecl]) -> lis
         return []
     out: list[MeasureDef] = []
     orders: dict[int, int] = {}
+    jets: dict[int, int] = {}  # the jet order each needs: `rate(rate(rate(t)))` is 3, not 0
     # a measure's order needs the orders of the measures it uses: settle them in rounds
     pending = list(decls)
     for _ in range(len(decls) + 1):
@@ -275,6 +276,7 @@ def resolve_measures(builder: ModelBuilder, stmts: list[ast.MeasureDecl]) -> lis
             if any(r not in orders for r in refs):
                 continue
             orders[ev.index[name]] = tree_order(tree, orders)
+            jets[ev.index[name]] = tree_order(tree, jets, every_leaf=True)
             pending.remove(name)
     failed = False
     for name, s in decls.items():
@@ -285,7 +287,7 @@ def resolve_measures(builder: ModelBuilder, stmts: list[ast.MeasureDecl]) -> lis
                                 help="split it into several measures that use each other")
             failed = True
             continue
-        if k > 2:
+        if k > 2 or jets[ev.index[name]] > 2:
             builder.diags.error("M0614", f"`{name}` needs a derivative beyond the acceleration",
                                 s.value.span, "a third time derivative",
                                 help="mechc computes positions, velocities and accelerations: "
