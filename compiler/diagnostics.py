@@ -274,6 +274,8 @@ CODES: dict[str, CodeInfo] = _codes(
     ("M0613", "NearSingularBlock", "a numeric block's Jacobian nearly loses rank at some sample "
                                    "(a warning)"),
     ("M0614", "MeasureTooDeep", "a measure needs a time derivative beyond the acceleration"),
+    ("M0616", "PerUnitPower", "a power of a number with a compound unit (`3 mm/s^2` is "
+                              "`(3 mm/s)^2`)"),
     ("M0670", "AnalysisCrashed", "the language server's analysis of a file failed (a bug in "
                                  "mechc, shown in the editor)"),
     ("M0680", "DatasetMismatch", "`mechc sample`'s OUT holds another run's dataset, or is "

@@ -233,6 +233,7 @@ class Evaluator(FunctionCalls, Constructions):
                 return Vec(a.x / k, a.y / k, a.dim / b.dim, a.bare and b.bare)
             return self._arith("div", a, b, a.dim / b.dim, e)
         if op == "^":
+            self._per_unit_power(e)
             if isinstance(a, Vec) or isinstance(b, Vec):
                 vec = e.left if isinstance(a, Vec) else e.right
                 raise self.fail("M0408", "`^` takes numbers, not vectors", e.op_span, "",
@@ -259,6 +260,26 @@ class Evaluator(FunctionCalls, Constructions):
                 dim = a.dim ** int(n)
             return self._arith("pow", a, b, dim, e)
         raise AssertionError(op)
+
+    def _per_unit_power(self, e: ast.Binary) -> None:
+        """`3 mm/s^2` reads as `(3 mm/s)^2` (a unit belongs to its number, `^` comes after):
+        never what an acceleration's writer means, so it is an error (`M0616`)."""
+        num = e.left
+        if not (isinstance(num, ast.Number) and num.unit and "/" in num.unit):
+            return
+        if self.text(Span(num.span.file, num.span.end, e.op_span.start)).strip():
+            return  # `(3 mm/s)^2`: the bracket says what is squared
+        value, power = fmt(num.value), self.src(e.right.span)
+        quantity = f"{value} {num.unit}"
+        per = num.unit.rsplit("/", 1)[1]
+        help = f"to raise `{quantity}` to that power write `({quantity})^{power}`"
+        if power.isdigit() and int(power) >= 2:
+            extra = f"1 {per}" if power == "2" else f"(1 {per})^{int(power) - 1}"
+            help = (f"mechc has no unit `{num.unit}^{power}`: for {value} {num.unit}^{power} "
+                    f"write `{quantity} / {extra}`; " + help)
+        raise self.fail("M0616", f"`{self.src(e.span)}` raises `{quantity}` to the power "
+                                 f"{power}", e.op_span, f"this `^` applies to `{quantity}`",
+                        help=help)
 
     def _compound_unit(self, num: ast.Number, den: ast.Name) -> None:
         """`20 deg / s` (spaces) or `60 rev/min` (no such unit): say how to write it."""

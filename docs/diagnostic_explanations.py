@@ -580,7 +580,14 @@ A measure needs a time derivative of the positions beyond the acceleration: `rat
 acceleration (`rate(B.ax)`), `rate` of `rate` of a velocity, or three `rate`s of a position.
 mechc computes the positions, velocities and accelerations of every point exactly, and a
 measure's derivatives from them with the chain rule, so a jerk is not available. Measure at
-most the second derivative of a position."""),
+most the second derivative of a position. Measures are evaluated to the second derivative of
+anything, so three `rate`s of the time (`rate(rate(rate(t)))`) are refused too."""),
+    "M0616": (None, """
+A number with a compound unit raised to a power without brackets: `5 mm/s^2`. A unit belongs
+to its number, and `^` applies to the quantity before it, so `5 mm/s^2` is `(5 mm/s)^2`, the
+square of a speed, never an acceleration; mechc has no unit `mm/s^2`. For an acceleration
+write `5 mm/s / 1 s` (`rad/s / 1 s` for an angular one); to raise the speed to a power, say so
+with brackets: `(5 mm/s)^2`."""),
     # ---- M07xx animation
     "M0670": (None, """
 Shown only by the language server (`mechc lsp`, docs/editors.md): compiling the file in the

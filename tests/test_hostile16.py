@@ -1,0 +1,88 @@
+"""Issue 16 as a hostile user meets it: measures, derivatives, `mechc plot` and `mechc animate
+--vectors` given odd input. Each test failed before the fix it comes with."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mechc.cli import main
+
+FOURBAR = """
+mechanism m {
+    ground O2 = (0, 0)
+    ground O4 = (60, 0)
+    joint  A  = (0, 20)
+    joint  B  = intersect(circle(A, 70), circle(O4, 50), left)
+    link crank   = [O2, A]
+    link coupler = [A, B]
+    link rocker  = [O4, B]
+    drive motor rotary at O2 from ground to A { speed 60 rpm }
+    simulate { duration 1 s  steps 8 }
+%s
+}
+"""
+
+
+def _write(tmp_path, measures: str):
+    path = tmp_path / "m.mech"
+    path.write_text(FOURBAR % measures, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("expr", ["rate(rate(rate(t)))", "rate(rate(rate(sin(t * 1 rad/s))))"])
+def test_a_third_rate_of_the_time_is_m0614(tmp_path, capsys, expr):
+    # the jets stop at the second derivative: this was an IndexError inside `mechc run`
+    path = _write(tmp_path, f"    measure m = {expr}")
+    out = tmp_path / "r.npz"
+    assert main(["run", str(path), "-o", str(out)]) != 0
+    err = capsys.readouterr().err
+    assert "error[M0614]" in err and "Traceback" not in err and "internal error" not in err
+    assert not out.exists()
+
+
+def test_a_third_rate_through_another_measure_is_m0614(tmp_path, capsys):
+    path = _write(tmp_path, "    measure a = rate(rate(t))\n    measure b = rate(a)")
+    assert main(["check", str(path)]) != 0
+    err = capsys.readouterr().err
+    assert "error[M0614]" in err and "`b`" in err
+
+
+def test_rates_of_the_time_up_to_the_second_are_exact(tmp_path):
+    import mechc
+
+    path = _write(tmp_path, "    measure one = rate(t)\n    measure zero = rate(rate(t))\n"
+                            "    measure c = rate(rate(rate(3 mm)))")
+    res = mechc.load(str(path)).simulate()
+    np.testing.assert_array_equal(res.measures["one"], 1.0)
+    np.testing.assert_array_equal(res.measures["zero"], 0.0)
+    np.testing.assert_array_equal(res.measures["c"], 0.0)
+
+
+@pytest.mark.parametrize("literal,power", [("5 mm/s^2", "2"), ("2 rad/s^3", "3"),
+                                           ("1 deg/s^0.5", "0.5")])
+def test_a_power_of_a_compound_unit_is_m0616(tmp_path, capsys, literal, power):
+    # `5 mm/s^2` was silently `(5 mm/s)^2`, a length²/time², never an acceleration
+    path = _write(tmp_path, f"    measure m = ({literal}) * 1")
+    assert main(["check", str(path)]) != 0
+    err = capsys.readouterr().err
+    assert "error[M0616]" in err and f"to the power {power}" in err and "help:" in err
+
+
+@pytest.mark.parametrize("text", ["(5 mm/s)^2", "5 mm/s / 1 s", "5 mm^2", "(2 rad/s) ^ 2"])
+def test_bracketed_or_simple_units_keep_working(tmp_path, capsys, text):
+    path = _write(tmp_path, f"    measure m = {text}")
+    assert main(["check", str(path)]) == 0, capsys.readouterr().err
+
+
+def test_the_acceleration_the_help_suggests_is_one(tmp_path):
+    import mechc
+
+    path = _write(tmp_path, "    measure m = B.a - 5 mm/s / 1 s")
+    res = mechc.load(str(path)).simulate(derivatives=True)
+    assert res.metadata["measure_units"]["m"] == "mm/s^2"
+    np.testing.assert_allclose(res.measures["m"] + 5, np.hypot(*np.moveaxis(
+        res.A[:, res.point_names.index("B")], -1, 0)))
+    assert math.isfinite(float(res.measures["m"][0]))
