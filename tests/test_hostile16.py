@@ -86,3 +86,46 @@ def test_the_acceleration_the_help_suggests_is_one(tmp_path):
     np.testing.assert_allclose(res.measures["m"] + 5, np.hypot(*np.moveaxis(
         res.A[:, res.point_names.index("B")], -1, 0)))
     assert math.isfinite(float(res.measures["m"][0]))
+
+
+# ---- mechc plot ------------------------------------------------------------------------------
+
+EXAMPLES = __import__("pathlib").Path(__file__).resolve().parent.parent / "examples"
+
+
+@pytest.mark.parametrize("command", [["plot", "--steps", "8"],
+                                     ["animate", "--frame", "t=0.25", "--steps", "8"]])
+def test_an_svg_is_the_same_bytes_every_time(tmp_path, command):
+    # matplotlib salts an SVG's ids at random once a process: two runs of one command differed
+    import subprocess
+    import sys
+
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"p{k}.svg"
+        subprocess.run([sys.executable, "-m", "mechc", command[0], str(EXAMPLES / "fourbar.mech"),
+                        *command[1:], "-o", str(out), "-q"], check=True, timeout=120)
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]
+    assert b"<dc:date>" not in outs[0]
+
+
+def test_plot_to_standard_output_is_a_usage_error(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["plot", str(EXAMPLES / "fourbar.mech"), "--steps", "8", "-o", "-"]) == 2
+    err = capsys.readouterr().err
+    assert "standard output" in err and "-.png" not in err
+    assert not list(tmp_path.iterdir())
+
+
+def test_plot_draws_a_repeated_name_once(tmp_path, capsys):
+    out = tmp_path / "p.png"
+    assert main(["plot", str(EXAMPLES / "fourbar.mech"), "--steps", "8", "--y", "mu, mu,A.x",
+                 "-o", str(out)]) == 0
+    assert ": mu, A.x against t" in capsys.readouterr().out
+    import mechc
+    from mechc.runtime.draw import plots
+
+    res = mechc.load(str(EXAMPLES / "fourbar.mech")).simulate(steps=8)
+    fig = plots.plot_figure(res, ["mu", "A.x"], "t")
+    assert sum(len(ax.get_lines()) for ax in fig.get_axes()) == 2

@@ -84,12 +84,17 @@ def run(args: argparse.Namespace) -> int:
     bad = output_name_usage(args.output)
     if bad is not None:
         return bad
+    if args.output == "-":  # `-.png` is no answer: a picture is not written to a terminal
+        return usage("a plot is a picture file, not standard output: name it, e.g. "
+                     "`-o plot.png` or `-o plot.svg`")
     if args.output is None and args.file == "-":
         return usage("reading standard input, -o is needed (.png or .svg) to name the picture")
     out = Path(args.output) if args.output is not None else Path(Path(args.file).stem + ".png")
     wanted = [w.strip() for w in args.y.split(",")] if args.y is not None else None
     if wanted is not None and not all(wanted):
         return usage("--y takes names separated by commas (`--y B.vx,mu`), with no empty one")
+    if wanted is not None:  # `--y mu,mu`: one curve (a second would hide the first)
+        wanted = list(dict.fromkeys(wanted))
     color = use_color(args.color, sys.stderr)
     got = run_setup(args, out)
     if isinstance(got, int):

@@ -36,7 +36,7 @@ from .text import draw_labels, draw_readout
 from .vectors import draw_vectors
 from .wheels import draw_belts, draw_wheels
 
-__all__ = ["Scene", "held"]
+__all__ = ["Scene", "held", "save_picture"]
 
 _HELD_SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None),
                                   getattr(signal, "SIGTERM", None)) if s is not None)
@@ -68,6 +68,17 @@ def held() -> Iterator[None]:
 
 
 _held_state = {"depth": 0}
+
+
+def save_picture(fig: Any, f: Any, fmt: str, **kw: Any) -> None:
+    """``fig.savefig`` to ``f`` as ``fmt`` (png, svg) with the same bytes for the same picture:
+    no date or matplotlib version in the file, and an SVG's ids (random by default) salted
+    with a constant. Signals are held while it writes (:func:`held`)."""
+    import matplotlib
+
+    metadata = {"Software": None} if fmt == "png" else {"Date": None, "Creator": None}
+    with held(), matplotlib.rc_context({"svg.hashsalt": "mechc"}):
+        fig.savefig(f, format=fmt, metadata=metadata, facecolor="white", **kw)
 
 
 def _deliver(signum: int, handler: Any) -> None:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..files import atomic_write
-from .figure import held
+from .figure import save_picture
 
 __all__ = ["PLOT_FORMATS", "Curve", "UnknownQuantity", "curve", "plot_figure", "write_plot"]
 
@@ -148,12 +148,9 @@ def write_plot(result: Any, path: str | Path, y: list[str], x: str = "t", *,
     if suffix not in PLOT_FORMATS:
         raise ValueError(f"`{path}`: a plot is written as .png or .svg")
     fig = plot_figure(result, y, x, drive_units=drive_units, size=size, dpi=dpi)
-    # (no date or version in the file: the same run writes the same bytes)
-    metadata = {"Software": None} if suffix == ".png" else {"Date": None}
 
-    def write(f) -> None:
-        with held():  # (an interrupt waits for matplotlib, then removes the temporary)
-            fig.savefig(f, format=suffix[1:], metadata=metadata, facecolor="white")
+    def write(f) -> None:  # (the same run writes the same bytes: no date, no random ids)
+        save_picture(fig, f, suffix[1:])
 
     atomic_write(path, write)
     return path

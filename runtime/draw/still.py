@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..files import atomic_write
-from .figure import Scene, held
+from .figure import Scene, save_picture
 from .scene import DEFAULT_DPI, DEFAULT_SIZE, ResultLike, sample_at
 
 __all__ = ["STILL_FORMATS", "plot", "write_still"]
@@ -37,9 +37,8 @@ def write_still(result: ResultLike, path: str | Path, t: float | None = None, *,
                   vectors=vectors, at=at, vector_values=vector_values, label_samples=[s])
     fig = scene.still(s)
 
-    def write(f) -> None:
-        with held():  # (an interrupt waits for matplotlib, then removes the temporary)
-            fig.savefig(f, format=suffix[1:], dpi=scene.dpi, facecolor="white")
+    def write(f) -> None:  # (signals held; the same still writes the same bytes)
+        save_picture(fig, f, suffix[1:], dpi=scene.dpi)
 
     atomic_write(path, write)
     return {"path": path, "sample": s, "time": float(scene.times[s]), "size": scene.size}
@@ -62,8 +61,7 @@ def plot(result: ResultLike, t: float | None = None, *, size: tuple[int, int] = 
         fmt = Path(path).suffix.lower()[1:]
 
         def write(f) -> None:
-            with held():
-                fig.savefig(f, format=fmt, dpi=scene.dpi, facecolor="white")
+            save_picture(fig, f, fmt, dpi=scene.dpi)
 
         atomic_write(path, write)
     fig.scene = scene
