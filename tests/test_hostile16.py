@@ -129,3 +129,29 @@ def test_plot_draws_a_repeated_name_once(tmp_path, capsys):
     res = mechc.load(str(EXAMPLES / "fourbar.mech")).simulate(steps=8)
     fig = plots.plot_figure(res, ["mu", "A.x"], "t")
     assert sum(len(ax.get_lines()) for ax in fig.get_axes()) == 2
+
+
+# ---- the language server in a measure -------------------------------------------------------
+
+def test_completion_in_a_measure_offers_rate_angle_and_a_points_attributes(tmp_path):
+    # `rate` and `angle` were missing from a measure's completions, and `B.` offered nothing
+    from lsp_client import Server, position
+
+    text = FOURBAR % "    measure mu = angle(coupler, rocker)\n    measure w = B."
+    path = tmp_path / "m.mech"
+    path.write_text(text, encoding="utf-8")
+    s = Server(tmp_path)
+    try:
+        uri = path.resolve().as_uri()
+        s.open(uri, text)
+        s.wait_for(uri)
+        line, col = position(text, "w = B.", 1, len("w = B."))
+        assert {i.label for i in s.completion(uri, line, col)} == {
+            "x", "y", "vx", "vy", "v", "ax", "ay", "a"}
+        line, col = position(text, "mu = ", 1, len("mu = "))
+        labels = {i.label for i in s.completion(uri, line, col)}
+        assert {"rate", "angle", "dist", "B"} <= labels
+        line, col = position(text, "= [O2, A]", 1, len("= [O2, "))
+        assert "rate" not in {i.label for i in s.completion(uri, line, col)}
+    finally:
+        s.stop()

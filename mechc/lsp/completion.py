@@ -162,8 +162,12 @@ def complete(ws: Workspace, key: str, offset: int) -> list[types.CompletionItem]
     mech_name = _block_mechanism(scan)
     decls = _mechanism_decls(fa, mech_name, text, scan)
     m = re.search(r"([A-Za-z_]\w*(?:\.[A-Za-z_]\w*)*)\.(\w*)$", before)
-    if m:  # `use.`: the part's names
-        return _members(fa, decls, m.group(1).split("."))
+    if m:  # `use.`: the part's names; in a measure, `B.`: the point's attributes
+        chain = m.group(1).split(".")
+        if _TOKEN.findall(before[scan.stmt:])[:1] == ["measure"] and _is_point(fa, decls, chain):
+            return [_item(a, types.CompletionItemKind.Property, what, "1")
+                    for a, what in _MEASURE_ATTRS]
+        return _members(fa, decls, chain)
     prefix = _word_before(before)
     stmt = before[scan.stmt:len(before) - len(prefix)]
     words = _TOKEN.findall(stmt)
@@ -196,6 +200,9 @@ def complete(ws: Workspace, key: str, offset: int) -> list[types.CompletionItem]
     open_list = scan.brackets and scan.brackets[-1][0] == "["
     points_only = first in ("link", "trace") and (open_list or first == "trace")
     items += _names(fa, decls, points_only)
+    if first == "measure":  # the functions only a measure has
+        items += [_item(f, types.CompletionItemKind.Function, sig, "6")
+                  for f, sig in (("rate", "rate(m)"), ("angle", "angle(L1, L2) or angle(A, B, C)"))]
     if any(w == "intersect" for w in words) and scan.brackets:
         items += [_item(k, types.CompletionItemKind.Keyword, "pick", "2")
                   for k in ("left", "right", "near")]
@@ -287,6 +294,25 @@ def _part_decls(fa: FileAnalysis | None, use: Any) -> dict[str, tuple[str, Any]]
             kind = st.kind if isinstance(st, ast.PointDecl) else type(st).__name__
             out.setdefault(st.name.name, (_KINDS.get(kind, kind), st))
     return out
+
+
+#: a point's attributes in a measure (compiler/measures.py's MEASURE_ATTRS)
+_MEASURE_ATTRS = (("x", "x coordinate"), ("y", "y coordinate"), ("vx", "velocity, x"),
+                  ("vy", "velocity, y"), ("v", "speed"), ("ax", "acceleration, x"),
+                  ("ay", "acceleration, y"), ("a", "acceleration's magnitude"))
+
+
+def _is_point(fa: FileAnalysis | None, decls: dict[str, tuple[str, Any]],
+              chain: list[str]) -> bool:
+    """Whether ``chain`` (`B`, `leg.B`) names a point: parts down to the last name."""
+    current = decls
+    for name in chain[:-1]:
+        entry = current.get(name)
+        if entry is None or entry[0] != "use":
+            return False
+        current = _part_decls(fa, entry[1])
+    entry = current.get(chain[-1])
+    return entry is not None and entry[0] in _POINTS
 
 
 def _members(fa: FileAnalysis | None, decls: dict[str, tuple[str, Any]],
