@@ -113,6 +113,12 @@ class MeasureEvaluator(Evaluator):
             if i is not None:
                 return self._coordinate(i, e.attr.name)
         if isinstance(e, ast.Attr) and e.attr.name not in MEASURE_ATTRS:
+            base = dotted_name(e.base)
+            d = self.b.scope.find(base) if base is not None else None
+            if d is not None and d.kind == "use":  # `leg.mu`, `leg.crank`: not a point's
+                raise self.fail("M0213", f"`{base}.{e.attr.name}` is not a value in a measure",
+                                e.span, f"`{e.attr.name}` of the part `{base}`",
+                                help=self._part_help(base))
             raise self.fail("M0213", f"unknown attribute `.{e.attr.name}`", e.attr.span,
                             "not an attribute of a point",
                             help="in a measure a point has `.x`, `.y`, `.vx`, `.vy`, `.v`, "
@@ -120,6 +126,13 @@ class MeasureEvaluator(Evaluator):
         if isinstance(e, ast.Call) and e.func.name in ("dist", "angle", "rate"):
             return self._measure_call(e)
         return super()._eval(e)
+
+    def _part_help(self, part: str) -> str:
+        points = [n for n in self.b.point_index if n.startswith(part + ".")][-2:]
+        example = (f"`{points[-1]}.vx` or `dist({points[0]}, {points[1]})`" if len(points) == 2
+                   else f"`{points[0]}.vx`" if points else f"`dist({part}.A, {part}.B)`")
+        return ("a part brings no measures and its links are not values: measure its points "
+                f"from here, e.g. {example}")
 
     def _point(self, e: ast.Expr, quiet: bool = False) -> int | None:
         """The index of the point ``e`` names (`B`, `leg.B`), or None (``quiet``: when it is

@@ -155,3 +155,37 @@ def test_completion_in_a_measure_offers_rate_angle_and_a_points_attributes(tmp_p
         assert "rate" not in {i.label for i in s.completion(uri, line, col)}
     finally:
         s.stop()
+
+
+PARTS = """
+mechanism dy {
+    joint A = (0, 20)
+    joint C = (60, 0)
+    joint B = intersect(circle(A, 70), circle(C, 50), left)
+    link coupler = [A, B]
+    link rocker = [C, B]
+    measure inner = dist(A, B)
+}
+mechanism top {
+    ground O2 = (0, 0)
+    ground O4 = (60, 0)
+    joint  A  = (0, 20)
+    link crank = [O2, A]
+    use d1 = dy(A = A, C = O4)
+    drive motor rotary at O2 from ground to A { speed 60 rpm }
+    measure w = d1.%s
+}
+"""
+
+
+@pytest.mark.parametrize("member", ["inner", "coupler"])
+def test_a_parts_measure_or_link_is_not_a_value_and_says_so(tmp_path, capsys, member):
+    # it was "unknown attribute `.inner`: not an attribute of a point", of a part
+    path = tmp_path / "p.mech"
+    path.write_text(PARTS % member, encoding="utf-8")
+    assert main(["check", str(path)]) != 0
+    err = capsys.readouterr().err
+    assert f"error[M0213]: `d1.{member}` is not a value in a measure" in err
+    assert "a part brings no measures" in err and "`d1.B.vx`" in err
+    path.write_text(PARTS % "B.vx", encoding="utf-8")  # what the help suggests compiles
+    assert main(["check", str(path)]) == 0
