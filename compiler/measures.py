@@ -115,7 +115,7 @@ class MeasureEvaluator(Evaluator):
         if isinstance(e, ast.Attr) and e.attr.name not in MEASURE_ATTRS:
             base = dotted_name(e.base)
             d = self.b.scope.find(base) if base is not None else None
-            if d is not None and d.kind == "use":  # `leg.mu`, `leg.crank`: not a point's
+            if base is not None and d is not None and d.kind == "use":  # `leg.mu`: no value
                 raise self.fail("M0213", f"`{base}.{e.attr.name}` is not a value in a measure",
                                 e.span, f"`{e.attr.name}` of the part `{base}`",
                                 help=self._part_help(base))
