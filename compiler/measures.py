@@ -113,6 +113,12 @@ class MeasureEvaluator(Evaluator):
             if i is not None:
                 return self._coordinate(i, e.attr.name)
         if isinstance(e, ast.Attr) and e.attr.name not in MEASURE_ATTRS:
+            base = dotted_name(e.base)
+            d = self.b.scope.find(base) if base is not None else None
+            if base is not None and d is not None and d.kind == "use":  # `leg.mu`: no value
+                raise self.fail("M0213", f"`{base}.{e.attr.name}` is not a value in a measure",
+                                e.span, f"`{e.attr.name}` of the part `{base}`",
+                                help=self._part_help(base))
             raise self.fail("M0213", f"unknown attribute `.{e.attr.name}`", e.attr.span,
                             "not an attribute of a point",
                             help="in a measure a point has `.x`, `.y`, `.vx`, `.vy`, `.v`, "
@@ -120,6 +126,13 @@ class MeasureEvaluator(Evaluator):
         if isinstance(e, ast.Call) and e.func.name in ("dist", "angle", "rate"):
             return self._measure_call(e)
         return super()._eval(e)
+
+    def _part_help(self, part: str) -> str:
+        points = [n for n in self.b.point_index if n.startswith(part + ".")][-2:]
+        example = (f"`{points[-1]}.vx` or `dist({points[0]}, {points[1]})`" if len(points) == 2
+                   else f"`{points[0]}.vx`" if points else f"`dist({part}.A, {part}.B)`")
+        return ("a part brings no measures and its links are not values: measure its points "
+                f"from here, e.g. {example}")
 
     def _point(self, e: ast.Expr, quiet: bool = False) -> int | None:
         """The index of the point ``e`` names (`B`, `leg.B`), or None (``quiet``: when it is
@@ -266,6 +279,7 @@ def resolve_measures(builder: ModelBuilder, stmts: list[ast.MeasureDecl]) -> lis
         return []
     out: list[MeasureDef] = []
     orders: dict[int, int] = {}
+    jets: dict[int, int] = {}  # the jet order each needs: `rate(rate(rate(t)))` is 3, not 0
     # a measure's order needs the orders of the measures it uses: settle them in rounds
     pending = list(decls)
     for _ in range(len(decls) + 1):
@@ -275,6 +289,7 @@ def resolve_measures(builder: ModelBuilder, stmts: list[ast.MeasureDecl]) -> lis
             if any(r not in orders for r in refs):
                 continue
             orders[ev.index[name]] = tree_order(tree, orders)
+            jets[ev.index[name]] = tree_order(tree, jets, every_leaf=True)
             pending.remove(name)
     failed = False
     for name, s in decls.items():
@@ -285,7 +300,7 @@ def resolve_measures(builder: ModelBuilder, stmts: list[ast.MeasureDecl]) -> lis
                                 help="split it into several measures that use each other")
             failed = True
             continue
-        if k > 2:
+        if k > 2 or jets[ev.index[name]] > 2:
             builder.diags.error("M0614", f"`{name}` needs a derivative beyond the acceleration",
                                 s.value.span, "a third time derivative",
                                 help="mechc computes positions, velocities and accelerations: "
