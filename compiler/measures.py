@@ -181,6 +181,12 @@ class MeasureEvaluator(Evaluator):
                                          ("sub", ("p", q, 1, 0), ("p", p, 1, 0))))
         if n == 3:
             a, j, c = (self._point_arg(x, "angle") for x in e.args)
+            if j in (a, c):  # a side of no length: the angle would be atan2(0, 0), 0 always
+                vertex = e.args[1]
+                raise self.fail("M0403", "`angle(A, B, C)` is the angle at B between B→A and "
+                                         "B→C: its three points must differ", vertex.span,
+                                "the same point as a side's other end",
+                                help="name three different points, the vertex in the middle")
             return Scalar(None, ANGLE, _angle_between((j, a), (j, c)))
         if n != 2:
             raise self._count(e, MEASURE_FUNCTIONS["angle"], "2 links or 3 points")

@@ -189,3 +189,12 @@ def test_a_parts_measure_or_link_is_not_a_value_and_says_so(tmp_path, capsys, me
     assert "a part brings no measures" in err and "`d1.B.vx`" in err
     path.write_text(PARTS % "B.vx", encoding="utf-8")  # what the help suggests compiles
     assert main(["check", str(path)]) == 0
+
+
+@pytest.mark.parametrize("expr", ["angle(A, A, B)", "angle(A, B, B)", "angle(A, A, A)"])
+def test_an_angle_with_a_side_of_no_length_is_m0403(tmp_path, capsys, expr):
+    # it was atan2(0, 0): 0 at every sample, without a word
+    path = _write(tmp_path, f"    measure m = {expr}")
+    assert main(["check", "--color", "never", str(path)]) != 0
+    err = capsys.readouterr().err
+    assert "error[M0403]" in err and "three points must differ" in err and "help:" in err
