@@ -193,23 +193,31 @@ def _write(path: Path, source: str) -> bool:
 def _load(name: str, km: KernelModule) -> Kernels:
     import numba  # noqa: F401 (imported here, and only here: the price of the backend)
 
+    mod, path = load_generated(name, km.source)
+    return Kernels(km, {s.name: getattr(mod, s.name) for s in km.segments}, path)
+
+
+def load_generated(name: str, source: str) -> tuple[types.ModuleType, Path | None]:
+    """Generated source run as the module ``name``, and its file: written into the cache
+    folder and imported from there (so numba caches what it compiles beside it), or, where
+    the folder cannot be written, executed in memory (file None, numba's cache off)."""
     path = cache_dir() / f"{name}.py"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # numba's cache warnings: a cache miss is not news
-        if _write(path, km.source):
+        if _write(path, source):
             try:
                 spec = importlib.util.spec_from_file_location(name, path)
                 assert spec is not None and spec.loader is not None
                 mod = importlib.util.module_from_spec(spec)
                 sys.modules[name] = mod
                 spec.loader.exec_module(mod)
-                return Kernels(km, {s.name: getattr(mod, s.name) for s in km.segments}, path)
+                return mod, path
             except OSError:
                 sys.modules.pop(name, None)
         mod = types.ModuleType(name)
         mod.__dict__["_MECHC_CACHE"] = False  # no file: numba cannot cache it
-        exec(compile(km.source, f"<{name}>", "exec"), mod.__dict__)  # our generated source
-        return Kernels(km, {s.name: getattr(mod, s.name) for s in km.segments}, None)
+        exec(compile(source, f"<{name}>", "exec"), mod.__dict__)  # our generated source
+        return mod, None
 
 
 def run_segment(k: Kernels, index: int, X: np.ndarray, C: np.ndarray, Phi: np.ndarray,

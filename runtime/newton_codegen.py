@@ -14,7 +14,7 @@ machine, and a new topology costs only its residual, a small function without lo
 The module is cached as ``runtime/compiled.py`` caches the closed-form kernels
 (:func:`kernel`): named by the SHA-256 of its source with numba's and mechc's versions and
 ``NEWTON_CODEGEN_VERSION``, created in the cache folder by a hard link from a complete
-temporary file (``compiled._write``), imported from there, with numba's cache (``cache=True``)
+temporary file (``compiled.load_generated``, as the closed-form kernels), imported from there, with numba's cache (``cache=True``)
 beside it, so a topology is compiled once per machine. The source holds row, point and
 constant indices only, never a dimension: every sketch of a topology shares one module.
 
@@ -28,12 +28,8 @@ numba is imported only by :func:`kernel` (through the generated module), never a
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import math
-import sys
 import threading
-import types
-import warnings
 from typing import Any
 
 #: a ``newton.Encoded`` (not imported: newton imports this module)
@@ -250,22 +246,7 @@ def kernel(enc: Encoded) -> tuple:
 
 
 def _load(name: str, source: str) -> tuple:
-    from .compiled import _write, cache_dir
+    from .compiled import load_generated
 
-    path = cache_dir() / f"{name}.py"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # numba's cache warnings: a cache miss is not news
-        if _write(path, source):
-            try:
-                spec = importlib.util.spec_from_file_location(name, path)
-                assert spec is not None and spec.loader is not None
-                mod = importlib.util.module_from_spec(spec)
-                sys.modules[name] = mod
-                spec.loader.exec_module(mod)
-                return mod.residual, mod.lu_n, mod.solve_n
-            except OSError:
-                sys.modules.pop(name, None)
-        mod = types.ModuleType(name)
-        mod.__dict__["_MECHC_CACHE"] = False  # no file: numba cannot cache it
-        exec(compile(source, f"<{name}>", "exec"), mod.__dict__)  # our generated source
-        return mod.residual, mod.lu_n, mod.solve_n
+    mod, _ = load_generated(name, source)
+    return mod.residual, mod.lu_n, mod.solve_n
