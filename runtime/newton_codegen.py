@@ -15,8 +15,9 @@ The module is cached as ``runtime/compiled.py`` caches the closed-form kernels
 (:func:`kernel`): named by the SHA-256 of its source with numba's and mechc's versions and
 ``NEWTON_CODEGEN_VERSION``, created in the cache folder by a hard link from a complete
 temporary file and imported from there (``compiled.load_generated``, as the closed-form
-kernels), with numba's cache (``cache=True``) beside it, so a topology is compiled once per machine. The source holds row, point and
-constant indices only, never a dimension: every sketch of a topology shares one module.
+kernels), with numba's cache (``cache=True``) beside it, so a topology is compiled once per
+machine. The source holds row, point and constant indices only, never a dimension: every
+sketch of a topology shares one module.
 
 A block of more than ``MAX_GENERATED_ROWS`` rows keeps the table-driven residual
 (``newton_kernel.table_residual``): the generated one grows with rows × unknowns (its Jacobian
