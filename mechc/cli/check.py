@@ -32,10 +32,7 @@ if TYPE_CHECKING:
     from ..compiler import Analysis, CompileResult
     from ..compiler.overrides import Setting
 
-__all__ = ["CHECK_RUN_LIMIT", "add_parser", "run"]
-
-#: `check` runs a mechanism's own schedule when it has at most this many samples.
-CHECK_RUN_LIMIT = 200_000
+__all__ = ["add_parser", "run"]
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -142,41 +139,16 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
     """Run each valid mechanism's own schedule (spec §5: check reports where it cannot be
     assembled, as run would); its diagnostics join the result's. Returns (file -> names of
     mechanisms that failed, file -> names of those whose schedule was not run)."""
-    from ..compiler.plan import compile_plan
-    from ..compiler.steps import PlanError
-    from ..errors import RunTooLarge, SimulationError
-    from ..simulate import simulate_model
+    from ..schedules import run_own_schedules
 
     failed: dict[str, set[str]] = {}
     skipped: dict[str, set[str]] = {}
     for fr in result.files:
-        for a in fr.analyses:
-            if not a.ok or a.is_part or a.mobility.block:  # (a block has no ground: M0309)
-                continue
-            if a.model.steps > CHECK_RUN_LIMIT:
-                skipped.setdefault(fr.path, set()).add(a.model.name)
-                continue
-            try:
-                plan = compile_plan(a.model)
-            except PlanError:
-                skipped.setdefault(fr.path, set()).add(a.model.name)
-                continue  # checks clean; `run` says what it cannot simulate yet
-            try:
-                # numpy, whatever MECHC_BACKEND says: `check` never imports numba (its
-                # runs are small; the compiled backend gives the same results)
-                res = simulate_model(a.model, plan, result, a.model.steps, a.model.duration,
-                                     backend="numpy", measures=False)
-            except RunTooLarge:  # not on this machine: `run` says why (M0610)
-                skipped.setdefault(fr.path, set()).add(a.model.name)
-                continue
-            except SimulationError as exc:
-                result.diagnostics.extend(exc.diagnostics)
-                failed.setdefault(fr.path, set()).add(a.model.name)
-                continue
-            result.diagnostics.extend(res.warnings)
-            from ..singular import singular_poses
-
-            result.diagnostics.extend(singular_poses(a.model, plan, res))
+        runs = run_own_schedules(result, fr)
+        if runs.failed:
+            failed[fr.path] = runs.failed
+        if runs.skipped:
+            skipped[fr.path] = runs.skipped
     return failed, skipped
 
 

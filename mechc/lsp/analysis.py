@@ -26,15 +26,13 @@ from ..compiler.imports import FileUnit
 from ..compiler.reading import source_from_bytes
 from ..compiler.resolve import Resolver
 from ..compiler.source import Span
+from ..schedules import run_own_schedules
 from .index import FileIndex, index_unit
 from .positions import Lines
 
-__all__ = ["CHECK_RUN_LIMIT", "FileAnalysis", "Workspace", "crash_diagnostic", "path_of_uri",
+__all__ = ["FileAnalysis", "Workspace", "crash_diagnostic", "path_of_uri",
            "uri_of_path"]
 
-#: a mechanism's own schedule is run (for M0601, M0602, M0605) up to this many samples, as in
-#: `mechc check`
-CHECK_RUN_LIMIT = 200_000
 #: what `mechc check` reads for more import roots (docs/language.md, "Imports")
 PATH_VARIABLE = "MECHC_PATH"
 
@@ -374,32 +372,8 @@ def crash_diagnostic(exc: BaseException) -> types.Diagnostic:
 
 
 def run_schedules(result: CompileResult, fr: FileResult) -> None:
-    """Run each valid mechanism's own schedule (specification §5), as `mechc check` does, and
-    add the run's diagnostics (M0601, M0602, M0605, M0603) to the result's."""
-    from ..compiler.plan import compile_plan
-    from ..compiler.steps import PlanError
-    from ..errors import RunTooLarge, SimulationError
-    from ..simulate import simulate_model
-
-    for a in fr.analyses:
-        if not a.ok or a.is_part or a.mobility.block or a.model.steps > CHECK_RUN_LIMIT:
-            continue
-        try:
-            plan = compile_plan(a.model)
-        except PlanError:
-            continue
-        try:
-            res = simulate_model(a.model, plan, result, a.model.steps, a.model.duration,
-                                 measures=False)
-        except RunTooLarge:
-            continue
-        except SimulationError as exc:
-            result.diagnostics.extend(exc.diagnostics)
-            continue
-        # (as `mechc check`: the run's warnings and the singular poses)
-        result.diagnostics.extend(res.warnings)
-        from ..singular import singular_poses
-
-        result.diagnostics.extend(singular_poses(a.model, plan, res))
+    """Run each valid mechanism's own schedule (specification §5) and add the runs'
+    diagnostics to the result's, exactly as `mechc check` does (``mechc/schedules.py``)."""
+    run_own_schedules(result, fr)
 
 
