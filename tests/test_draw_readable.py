@@ -491,3 +491,17 @@ def test_bad_drawing_options_are_usage_errors(args, message, tmp_path, monkeypat
 def test_no_file_is_a_usage_error(capsys):
     assert main(["animate", "--labels"]) == 2
     assert "FILE is required" in capsys.readouterr().err
+
+
+def test_on_a_tiny_canvas_names_give_way_rather_than_overlap():
+    """At 120 × 90 pixels the crowded pose has no room for every name: the later names are
+    left out where they would cover an earlier one, so the names drawn never overlap (before,
+    every name was drawn, on top of each other)."""
+    res = _crowded()
+    scene = anim.Scene(res, size=(120, 90), labels="all")
+    for s in range(3):
+        boxes = _text_boxes(scene, s)
+        assert 0 < len(boxes) < len(scene.label_names)
+        over = placement.boxes_overlap(boxes[:, None, :], boxes[None, :, :])
+        np.fill_diagonal(over, False)
+        assert not over.any()

@@ -4,7 +4,8 @@ This module owns the placement search of the labels (`place`): every label has a
 point, or the middle of its link) and a box of known size in pixels; a few candidate places
 around the anchor (`candidates`: above right first, as before, then right, above left, ...,
 then the same farther out; a link's label may also sit on its middle) are scored, label after
-label, by what the box would cover, and the best is kept: another label's box costs most, then a
+label, by what the box would cover, and the best is kept (a label that would cover an earlier
+one wherever it goes is left out at that sample): another label's box costs most, then a
 joint's circle, then each segment drawn (a link's bar or edge, a slot's channel), and a later
 candidate a little, so that a label keeps the first place that is free. It is vectorised over
 samples (every sample is placed on its own: a label moves only when it must) and works in
@@ -123,7 +124,9 @@ def place(anchors: np.ndarray, sizes: np.ndarray, gaps: np.ndarray, centred: np.
     how far a box keeps from its anchor; ``centred`` (L,) whether the anchor's own place is a
     candidate; the obstacles as in `box_hits_segments` and `box_hits_dots`. Labels are placed
     in order (an earlier one has the first choice); a label whose anchor is NaN at a sample
-    gets its first candidate there (it is not drawn)."""
+    gets its first candidate there (it is not drawn), and one with no candidate clear of the
+    earlier labels' boxes gets NaN there (it is left out: on a small canvas the later names
+    give way rather than cover the earlier ones)."""
     S, L = anchors.shape[:2]
     out = np.zeros((S, L, 2))
     for start in range(0, S, chunk):
@@ -162,8 +165,11 @@ def place(anchors: np.ndarray, sizes: np.ndarray, gaps: np.ndarray, centred: np.
                 best[rows[better]] = ring[pick[better]]
                 best_cost[rows[better]] = got[better]
                 rows = rows[best_cost[rows] >= SEGMENT_COST]  # (still covering something)
-            out[sl, k] = cand[best]
-            lo = anchors[sl, k] + cand[best]
+            # no place clear of the earlier names (a small canvas): left out at that sample,
+            # rather than drawn over another name, and no obstacle to the later ones
+            crowded = best_cost >= LABEL_COST
+            out[sl, k] = np.where(crowded[:, None], np.nan, cand[best])
+            lo = anchors[sl, k] + out[sl, k]
             chosen = np.concatenate([lo, lo + sizes[k]], axis=-1)
             placed = np.concatenate([placed, chosen[:, None, :]], axis=1)
     return out

@@ -27,7 +27,7 @@ __all__ = ["GlyphText", "draw_labels", "draw_readout"]
 def draw_labels(scene: Layout, ax: Axes, add: Add) -> list[Any]:
     """Each point's (or link's) name beside it, moving with it, where the layout placed its
     box (clear of the links, the joints and the other names); hidden where it did not
-    assemble."""
+    assemble, and where the layout found no place clear of the other names."""
     from matplotlib import patheffects as pe
 
     sc = scene.scale
@@ -46,7 +46,8 @@ def draw_labels(scene: Layout, ax: Axes, add: Add) -> list[Any]:
         off = scene.label_offsets(s)
         for k, ann in enumerate(anns):
             p = xy[k]
-            ok = bool(np.isfinite(p).all()) and bool(scene.valid[s])
+            ok = (bool(np.isfinite(p).all()) and bool(np.isfinite(off[k]).all())
+                  and bool(scene.valid[s]))
             ann.set_visible(ok)
             if ok:
                 ann.xy = (float(p[0]), float(p[1]))
