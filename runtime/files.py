@@ -191,12 +191,15 @@ def _open_temporary(path: Path, suffix: str, mode: int | None) -> tuple[int, Pat
             fd = os.open(tmp, _FLAGS, 0o666)
         except FileExistsError:
             continue
+        except BaseException:  # (an interrupt as the open returns: the file is ours)
+            _unlink_quietly(tmp)
+            raise
         if mode is not None:
             try:
                 os.fchmod(fd, mode)
             except BaseException:
                 os.close(fd)
-                tmp.unlink(missing_ok=True)
+                _unlink_quietly(tmp)
                 raise
         return fd, tmp
 
@@ -258,7 +261,11 @@ def atomic_write(path: str | Path, write: Callable[[BinaryIO], object],
             if sync:
                 os.fsync(f.fileno())
 
-    _commit(tmp, path, fill, sync)
+    try:  # (here, not in a helper: an interrupt is raised as the next Python function starts)
+        _commit(tmp, path, fill, sync)
+    except BaseException:  # one just after the temporary was made, before _commit's own
+        _unlink_quietly(tmp)
+        raise
 
 
 def atomic_path(path: str | Path, write: Callable[[str], object],
@@ -268,14 +275,18 @@ def atomic_path(path: str | Path, write: Callable[[str], object],
     then rename it into place. The temporary file exists, empty, when ``write`` is called."""
     path = Path(path)
     fd, tmp = _create_temporary(path, path.suffix, mode)
-    os.close(fd)
 
     def fill() -> None:
         write(str(tmp))
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
 
-    _commit(tmp, path, fill)
+    try:  # (as in atomic_write)
+        os.close(fd)
+        _commit(tmp, path, fill)
+    except BaseException:
+        _unlink_quietly(tmp)
+        raise
 
 
 def replace_contents(path: str | Path, data: bytes) -> None:

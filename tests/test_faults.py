@@ -277,6 +277,38 @@ def test_an_error_raised_while_an_interrupt_unwinds_is_the_interrupt(monkeypatch
     assert rc == 130 and err == "mechc: interrupted\n"
 
 
+def test_an_interrupt_while_the_options_are_built_is_one_line(monkeypatch, capsys):
+    """The first moments of a process on a loaded machine are the CLI's options being built:
+    an interrupt there was a traceback from inside argparse and exit -2 (seen under load)."""
+    import mechc.cli as cli
+
+    def build_parser():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "build_parser", build_parser)
+    rc, err = _run(capsys, ["check", str(FOURBAR)])
+    assert rc == 130 and err == "mechc: interrupted\n"
+
+
+@pytest.mark.parametrize("writer", ["atomic_write", "atomic_path"])
+def test_an_interrupt_just_after_the_temporary_is_made_leaves_nothing(writer, tmp_path,
+                                                                      monkeypatch):
+    """Python raises a pending KeyboardInterrupt as the next Python function starts: one that
+    came just after the temporary was created, as ``_commit`` started, left the `.part` file
+    behind (seen under load in the test below, a PNG interrupted at that moment)."""
+    def commit(*args, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(files, "_commit", commit)
+    out = tmp_path / "out.png"
+    with pytest.raises(KeyboardInterrupt):
+        if writer == "atomic_write":
+            files.atomic_write(out, lambda f: f.write(b"x"))
+        else:
+            files.atomic_path(out, lambda name: Path(name).write_bytes(b"x"))
+    assert list(tmp_path.iterdir()) == []
+
+
 def _wait_for(predicate, timeout: float = 20.0) -> bool:
     end = time.monotonic() + timeout
     while time.monotonic() < end:

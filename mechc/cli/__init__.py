@@ -106,15 +106,17 @@ def _stdout_failed(exc: OSError) -> bool:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help(sys.stderr)
-        return EXIT_USAGE
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _terminate)
     try:
+        # (inside the handlers: an interrupt while the commands' options are being built,
+        # the first moments of a process on a loaded machine, is the same one line)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help(sys.stderr)
+            return EXIT_USAGE
         with warnings.catch_warnings():
             if not os.environ.get("MECHC_BACKTRACE"):
                 # numpy's overflow and invalid-value warnings inside mechc (a NaN or inf that
