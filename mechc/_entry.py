@@ -75,7 +75,11 @@ def main() -> int:
         return 128 + signal.SIGTERM
     finally:
         signal.signal(signal.SIGTERM, previous)
-    code = cli_main()
+    try:
+        code = cli_main()
+    except KeyboardInterrupt:  # (one that came as cli_main started, before its own handler)
+        print("mechc: interrupted", file=sys.stderr)
+        code = 130
     if os.environ.get("MECHC_FULL_EXIT"):
         return code
     _leave(code)
