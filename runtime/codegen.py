@@ -39,13 +39,15 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ..compiler.steps import EqKind, Plan, Step, StepKind
 from .frames import HUGE, SCALE_DOWN, SCALE_UP, TINY, frame_lengths
 from .lawcode import law_code, law_constants, law_shape
 from .lawcode import mx as _mx
 
 __all__ = ["CODEGEN_VERSION", "KernelModule", "Segment", "default_known", "generate", "law_code",
-           "law_constants", "law_shape", "needs_angles", "segments"]
+           "law_constants", "law_shape", "needs_angles", "segments", "zero_turns"]
 
 #: bump when the generated code changes meaning (part of the cache key of every kernel)
 CODEGEN_VERSION = 3
@@ -88,8 +90,25 @@ class KernelModule:
 
 def needs_angles(plan: Plan) -> bool:
     """Whether the run keeps bodies' angles (TH): a plan with rolling steps or equations."""
-    return any(s.kind in (StepKind.ROLL, StepKind.EPICYCLIC)
+    return any(s.kind in (StepKind.ROLL, StepKind.EPICYCLIC, StepKind.CLUSTER,
+                          StepKind.CLUSTER_LINE)
                or any(e.kind is EqKind.ROLLING for e in s.equations) for s in plan.steps)
+
+
+def zero_turns(plan: Plan, C=None) -> frozenset[int]:
+    """The slots of the CLUSTER steps' turn coefficients that are 0 in every design of ``C``
+    (D, n_consts) (default: the plan's own constants): ``clusters._shape`` leaves them out of
+    a body's turn, and so does the kernel (it is part of the generated source)."""
+    table = np.asarray(plan.constants if C is None else C, dtype=float).reshape(
+        -1, len(plan.constants))
+    A = len(plan.laws)
+    out = set()
+    for st in plan.steps:
+        if st.kind in (StepKind.CLUSTER, StepKind.CLUSTER_LINE):
+            for a in st.consts[2 + A:2 + A + len(st.bodies) * A]:
+                if not np.any(table[:, a] != 0.0):
+                    out.add(a)
+    return frozenset(out)
 
 
 def segments(plan: Plan) -> list[tuple[int, int]]:
@@ -116,8 +135,10 @@ class _Ctx:
     """What an emitter writes with: per-design lines (constants, unwrap state), per-sample
     lines, and the locals of the points, drive values and angles the segment has."""
 
-    def __init__(self, plan: Plan, known: set[int], angles: bool, final: bool = False):
+    def __init__(self, plan: Plan, known: set[int], angles: bool, final: bool = False,
+                 zero: frozenset[int] = frozenset()):
         self.plan = plan
+        self.zero = zero  # the turn coefficients of CLUSTER steps that are 0 in every design
         self.final = final  # the plan's last steps: every point is stored at the sample's end
         self.trigs: list[int] = []  # the drives whose cos and sin a POLAR reads
         self.design: list[str] = []
@@ -429,11 +450,105 @@ def emit_epicyclic(ctx: _Ctx, step: Step) -> None:
     ctx.set_angle(planet, f"({m1} * {r2} * {th2} - {m2} * {r1} * {th1}) / {det}")
 
 
+def _cluster_frame(ctx: _Ctx, step: Step, head: int) -> tuple[list[str], dict, dict]:
+    """``clusters._shape`` transcribed: each body's turn from the root (a sum over the drives
+    whose coefficient is not zero in every design of the run: ``ctx.zero``; "0.0" for a body
+    with none) and each point's vector from O in the root's sketch orientation."""
+    O, entries, k0 = step.points[0], step.points[head:], step.consts
+    A = len(ctx.plan.laws)
+    turns: list[str] = []
+    for j in range(len(step.bodies)):
+        expr = ""
+        for k in range(A):
+            a = k0[2 + A + j * A + k]
+            if a not in ctx.zero:
+                expr = f"{expr or '0.0'} + {ctx.const(a)} * ({ctx.phi(k)} - {ctx.const(k0[2 + k])})"
+        turns.append(ctx.let(f"d{j}", expr) if expr else "")
+    cs: dict[int, tuple[str, str]] = {}
+    for j in sorted(set(entries[2::3])):
+        cs[j] = ((ctx.let(f"c{j}", f"math.cos({turns[j]})"),
+                  ctx.let(f"s{j}", f"math.sin({turns[j]})")) if turns[j] else ("1.0", "0.0"))
+    vx, vy = {O: "0.0"}, {O: "0.0"}
+    base = 2 + A + len(step.bodies) * A
+    for n in range(len(entries) // 3):
+        p, parent, j = entries[3 * n:3 * n + 3]
+        wx, wy = ctx.const(k0[base + 2 * n]), ctx.const(k0[base + 2 * n + 1])
+        c, s = cs[j]
+        vx[p] = ctx.let(f"vx{p}", f"{vx[parent]} + {c} * {wx} - {s} * {wy}")
+        vy[p] = ctx.let(f"vy{p}", f"{vy[parent]} + {s} * {wx} + {c} * {wy}")
+    return turns, vx, vy
+
+
+def _cluster_place(ctx: _Ctx, step: Step, head: int, turns: list[str], vx: dict, vy: dict,
+                   qx: str, qy: str) -> None:
+    """``clusters._turn_and_place``: the root's turn from Q, every point, the angle state."""
+    O, Q = step.points[0], step.points[head - 1]
+    ox, oy = ctx.point(O)
+    th = ctx.let("th", f"math.atan2({qy} - {oy}, {qx} - {ox}) - math.atan2({vy[Q]}, {vx[Q]})")
+    c, s = ctx.let("c", f"math.cos({th})"), ctx.let("s", f"math.sin({th})")
+    entries = step.points[head:]
+    for n in range(len(entries) // 3):
+        p = entries[3 * n]
+        if p == Q:
+            ctx.put(p, qx, qy)
+        else:
+            ctx.put(p, f"{ox} + {c} * {vx[p]} - {s} * {vy[p]}",
+                    f"{oy} + {s} * {vx[p]} + {c} * {vy[p]}")
+    if ctx.angles:
+        root = ctx.unwrapped(th, "0.0")
+        for j, b in enumerate(step.bodies):
+            ctx.set_angle(b, f"{root} + {turns[j] or '0.0'}")
+
+
+def emit_cluster(ctx: _Ctx, step: Step) -> None:
+    O, E, Q = step.points[:3]
+    turns, vx, vy = _cluster_frame(ctx, step, 3)
+    r2, br = ctx.const(step.consts[0]), ctx.const(step.consts[1])
+    (ox, oy), (ex, ey) = ctx.point(O), ctx.point(E)
+    dx = ctx.let("dx", f"{ex} - {ox}")
+    dy = ctx.let("dy", f"{ey} - {oy}")
+    inv = ctx.let("inv", f"1.0 / ({dx} * {dx} + {dy} * {dy})")
+    r1sq = ctx.let("r1sq", f"{vx[Q]} * {vx[Q]} + {vy[Q]} * {vy[Q]}")
+    k = ctx.let("k", f"0.5 * (1.0 + ({r1sq} - {r2} * {r2}) * {inv})")
+    h2 = ctx.let("h2", f"{r1sq} * {inv} - {k} * {k}")
+    ok = ctx.let("ok", f"{h2} >= -1e-10 * {_mx(f'({r1sq} * {inv})', '1.0')}")
+    hd = ctx.let("hd", f"{br} * math.sqrt({_mx(h2, '0.0')})")
+    qx = ctx.let("qx", f"{ox} + {k} * {dx} - {hd} * {dy}")
+    qy = ctx.let("qy", f"{oy} + {k} * {dy} + {hd} * {dx}")
+    _cluster_place(ctx, step, 3, turns, vx, vy, qx, qy)
+    ctx.fail(ok)
+
+
+def emit_cluster_line(ctx: _Ctx, step: Step) -> None:
+    O, P, R, Q = step.points[:4]
+    turns, vx, vy = _cluster_frame(ctx, step, 4)
+    off, br = ctx.const(step.consts[0]), ctx.const(step.consts[1])
+    (px, py), (rx, ry), (ox, oy) = ctx.point(P), ctx.point(R), ctx.point(O)
+    ux = ctx.let("ux", f"{rx} - {px}")
+    uy = ctx.let("uy", f"{ry} - {py}")
+    L = ctx.let("L", f"math.hypot({ux}, {uy})")  # (numpy's hypot: libm's, as numba's)
+    ex, ey = ctx.let("ex", f"{ux} / {L}"), ctx.let("ey", f"{uy} / {L}")
+    bx = ctx.let("bx", f"{px} - {off} * {ey}")
+    by = ctx.let("by", f"{py} + {off} * {ex}")
+    s = ctx.let("sp", f"({ox} - {bx}) * {ex} + ({oy} - {by}) * {ey}")
+    fx, fy = ctx.let("fx", f"{bx} + {s} * {ex}"), ctx.let("fy", f"{by} + {s} * {ey}")
+    gx, gy = ctx.let("gx", f"{ox} - {fx}"), ctx.let("gy", f"{oy} - {fy}")
+    dist2 = ctx.let("dist2", f"{gx} * {gx} + {gy} * {gy}")
+    r2 = ctx.let("r2", f"{vx[Q]} * {vx[Q]} + {vy[Q]} * {vy[Q]}")
+    h2 = ctx.let("h2", f"{r2} - {dist2}")
+    ok = ctx.let("ok", f"{h2} >= -1e-10 * {_mx(r2, dist2)}")
+    h = ctx.let("h", f"{br} * math.sqrt({_mx(h2, '0.0')})")
+    qx, qy = ctx.let("qx", f"{fx} + {h} * {ex}"), ctx.let("qy", f"{fy} + {h} * {ey}")
+    _cluster_place(ctx, step, 4, turns, vx, vy, qx, qy)
+    ctx.fail(ok)
+
+
 _EMITTERS: dict[StepKind, Callable[[_Ctx, Step], None]] = {
     StepKind.PLACE: emit_place, StepKind.POLAR: emit_polar, StepKind.SLIDE: emit_slide,
     StepKind.DYAD: emit_dyad, StepKind.CIRCLE_LINE: emit_circle_line,
     StepKind.SLOT_TURN: emit_slot_turn, StepKind.LINE_LINE: emit_line_line,
-    StepKind.ROLL: emit_roll, StepKind.EPICYCLIC: emit_epicyclic}
+    StepKind.ROLL: emit_roll, StepKind.EPICYCLIC: emit_epicyclic,
+    StepKind.CLUSTER: emit_cluster, StepKind.CLUSTER_LINE: emit_cluster_line}
 
 
 # ---- a whole module --------------------------------------------------------------------------
@@ -457,9 +572,9 @@ def _stores(ctx: _Ctx) -> list[str]:
 
 
 def _segment(plan: Plan, start: int, stop: int, name: str, known: set[int],
-             tables: list[str]) -> tuple[str, tuple[int, ...], int]:
+             tables: list[str], zero: frozenset[int]) -> tuple[str, tuple[int, ...], int]:
     final = stop == len(plan.steps)
-    ctx = _Ctx(plan, known, needs_angles(plan), final)
+    ctx = _Ctx(plan, known, needs_angles(plan), final, zero)
     for index in range(start, stop):
         ctx.index = index
         _EMITTERS[plan.steps[index].kind](ctx, plan.steps[index])
@@ -536,6 +651,8 @@ def default_known(plan: Plan) -> list[frozenset[int]]:
             state.add(st.bodies[0])
         elif st.kind is StepKind.ROLL:
             state.update(st.bodies[:2] if st.points[2] >= 0 else st.bodies[1:2])
+        elif st.kind in (StepKind.CLUSTER, StepKind.CLUSTER_LINE):
+            state.update(st.bodies)
         elif st.kind is StepKind.EPICYCLIC:
             b1, b2, carrier, planet = st.bodies
             state.update(b for b, p in ((b1, st.points[2]), (b2, st.points[4]),
@@ -543,17 +660,21 @@ def default_known(plan: Plan) -> list[frozenset[int]]:
     return out
 
 
-def generate(plan: Plan, known: Sequence[frozenset[int]] | None = None) -> KernelModule:
+def generate(plan: Plan, known: Sequence[frozenset[int]] | None = None,
+             zero: frozenset[int] | None = None) -> KernelModule:
     """The kernels of every closed-form segment of ``plan``; ``known[i]`` the bodies whose
     angle state is set when segment i starts (default: :func:`default_known`; the executor
-    passes what the numeric blocks before it left)."""
+    passes what the numeric blocks before it left); ``zero`` the CLUSTER turn coefficients
+    that are 0 in every design (default: :func:`zero_turns` of the plan's constants)."""
     runs = segments(plan)
     known = known if known is not None else default_known(plan)
+    zero = zero if zero is not None else zero_turns(plan)
     tables: list[str] = []
     funcs, segs = [], []
     for i, ((start, stop), k) in enumerate(zip(runs, known)):
         name = f"segment{i}"
-        text, failing, trigs = _segment(plan, start, stop, name, set(k) | {0}, tables)
+        text, failing, trigs = _segment(plan, start, stop, name, set(k) | {0}, tables,
+                                       zero)
         funcs.append(text)
         segs.append(Segment(start, stop, name, failing, trigs))
     head = ['"""mechc kernels (generated by runtime/codegen.py: do not edit)."""',

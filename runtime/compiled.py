@@ -43,6 +43,7 @@ from .codegen import (
     law_constants,
     law_shape,
     segments,
+    zero_turns,
 )
 
 __all__ = ["AUTO_COMPILE", "AUTO_DISK", "AUTO_MAX_STEPS", "AUTO_MEMORY", "BackendUnavailable",
@@ -113,15 +114,15 @@ _memo: dict[str, Kernels] = {}
 _lock = threading.Lock()
 
 
-_generated: dict[tuple[int, tuple | None], tuple[Plan, KernelModule, str]] = {}
+_generated: dict[tuple[int, tuple | None, frozenset | None], tuple[Plan, KernelModule, str]] = {}
 
 
-def _module(plan: Plan, known) -> tuple[KernelModule, str]:
+def _module(plan: Plan, known, zero=None) -> tuple[KernelModule, str]:
     """The plan's generated kernels and their module name (memoised per plan object)."""
-    key = (id(plan), tuple(known) if known is not None else None)
+    key = (id(plan), tuple(known) if known is not None else None, zero)
     got = _generated.get(key)
     if got is None or got[0] is not plan:
-        km = generate(plan, known)
+        km = generate(plan, known, zero)
         if len(_generated) > 256:
             _generated.clear()
         got = _generated[key] = (plan, km, _name(km.source))
@@ -147,11 +148,12 @@ def cached(plan: Plan, known=None) -> str:
     return "disk" if hit else "none"
 
 
-def kernels(plan: Plan, known=None) -> Kernels:
-    """The compiled kernels of ``plan`` (generated, then loaded from the cache or compiled)."""
+def kernels(plan: Plan, known=None, zero=None) -> Kernels:
+    """The compiled kernels of ``plan`` (generated, then loaded from the cache or compiled);
+    ``known`` and ``zero`` as :func:`codegen.generate` takes them."""
     if not available():
         raise BackendUnavailable(_MISSING)
-    km, name = _module(plan, known)
+    km, name = _module(plan, known, zero)
     with _lock:
         got = _memo.get(name)
         if got is None:
@@ -300,7 +302,7 @@ def run(plan: Plan, inputs: Inputs, k: int, X: np.ndarray, C: np.ndarray, Phi: n
     known = default_known(plan)
     if TH is not None and k:  # what the blocks before it left (TH finite somewhere)
         known[k] = frozenset(b for b in range(TH.shape[0]) if np.isfinite(TH[b]).any())
-    kern = kernels(plan, known)
+    kern = kernels(plan, known, zero_turns(plan, C))
     th = TH if TH is not None else np.empty((0, 0, 0))
     assert len(segments(plan)) == len(kern.module.segments)
     assert first == (kern.module.segments[k].start == 0)

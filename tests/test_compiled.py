@@ -185,6 +185,80 @@ def test_random_slider_cranks_against_the_closed_form(designs):
     assert np.abs(b.P[:, :, B, 1][ok] - off[:, None].repeat(40, 1)[ok]).max(initial=0) < 1e-9
 
 
+
+# ---- CLUSTER and CLUSTER_LINE: frames that turn as one (compiler/angle_clusters.py) ----------
+
+#: wheel_linkage_2 with its dimensions as params (the wheels' radii enter the turns' coefficients)
+WHEELS = (ROOT / "examples" / "wheel_linkage_2.mech").read_text().replace(
+    "mechanism wheel_linkage_2 {", "mechanism wheels {\n    param r1 = 20\n    param r2 = 10\n"
+    "    param r3 = 15\n    param pin = 10\n    param rl = 40\n    param rk = 35").replace(
+    "radius 20", "radius r1").replace("radius 10", "radius r2").replace(
+    "radius 15", "radius r3").replace("C2 = (30, 0)", "C2 = (r1 + r2, 0)").replace(
+    "polar(25, 60 deg)", "polar(r2 + r3, 60 deg)").replace("(0, 10)", "(0, pin)").replace(
+    "circle(P, 40), circle(O4, 35)", "circle(P, rl), circle(O4, rk)")
+#: the same with the rod's end on a ground slot instead of a rocker: a CLUSTER_LINE
+WHEELS_ON_SLOT = WHEELS.replace(
+    "joint  Q  = intersect(circle(P, rl), circle(O4, rk), left)",
+    "ground R2 = (80, 100)\n    joint  Q  = intersect(circle(P, rl), line(O4, R2), near (80, 40))"
+).replace("link rocker = [O4, Q]", "slot rail on ground from O4 to R2 carries Q")
+
+
+def assert_bits(a, b):
+    """Two RunOutputs are the same to the bit (NaN's included)."""
+    for x, y in ((a.P_raw, b.P_raw), (a.P, b.P), (a.TH, b.TH), (a.Phi, b.Phi)):
+        assert np.array_equal(np.ascontiguousarray(x).view(np.int64),
+                              np.ascontiguousarray(y).view(np.int64))
+    assert np.array_equal(a.valid, b.valid) and a.failures == b.failures
+
+
+@pytest.mark.parametrize("src", ["wheel_linkage_1", "wheel_linkage_2", WHEELS_ON_SLOT],
+                         ids=["wheel_linkage_1", "wheel_linkage_2", "on_slot"])
+def test_cluster_steps_are_compiled_to_the_bit(src):
+    """Every step of the cluster plans is in a kernel (none drops to numpy between them), and
+    the kernels give numpy's bits: at the sketch, started off it (a lead-in), raw or not."""
+    mech = mechc.load(ROOT / "examples" / f"{src}.mech") if src.startswith("wheel") \
+        else mechc.loads(src)
+    kinds = {s.kind.value for s in mech.plan.steps}
+    assert kinds & {"cluster", "cluster-line"}
+    assert codegen.segments(mech.plan) == [(0, len(mech.plan.steps))]
+    T_ = mech.model.duration
+    for t in (sample_times(150, T_), sample_times(90, T_) + 0.37 * T_):
+        for raw in (True, False):
+            assert_bits(run_plan(mech.plan, t, backend="numpy", raw=raw),
+                        run_plan(mech.plan, t, backend="compiled", raw=raw))
+
+
+_DIMS = st.tuples(st.floats(10, 30), st.floats(5, 15), st.floats(8, 20), st.floats(0, 15),
+                  st.floats(25, 55), st.floats(20, 50))
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.lists(_DIMS, min_size=1, max_size=5), st.booleans())
+def test_random_cluster_designs_as_numpy_and_the_reference(designs, on_slot):
+    """Random wheel-linkage designs (radii, pin, rod, rocker): the compiled batch gives the
+    numpy batch's bits, and design 0 follows the independent solver up to its first failure."""
+    src = WHEELS_ON_SLOT if on_slot else WHEELS
+    mech = mechc.loads(src)
+    cols = [np.array(v) for v in zip(*designs)]
+    params = dict(zip(("r1", "r2", "r3", "pin", "rl", "rk"), cols))
+    kw = {"steps": 24, "params": params, "allow_partial": True, "check_ranges": False}
+    a = mech.simulate(backend="numpy", **kw)
+    b = mech.simulate(backend="compiled", **kw)
+    assert np.array_equal(a.valid, b.valid)
+    assert np.array_equal(np.ascontiguousarray(a.P).view(np.int64),
+                          np.ascontiguousarray(b.P).view(np.int64))
+    one = src
+    for name, col in params.items():
+        one = one.replace(f"param {name} = ", f"param {name} = {float(col[0])!r} #", 1)
+    try:
+        ref = solve_reference(mechc.loads(one).model, b.Phi[0, 0])  # (row 0: the times)
+    except (ReferenceModelError, mechc.MechcError):
+        return  # (design 0 does not assemble as sketched: nothing to follow)
+    v = b.valid[0]
+    upto = int(np.argmin(v)) if not v.all() else v.size
+    both = v[:upto] & ref["valid"][:upto]
+    assert np.abs(ref["P"][:upto][both] - b.P[0, :upto][both]).max(initial=0.0) < 1e-7 * 100
+
 # ---- drive laws ------------------------------------------------------------------------------
 
 C = ("const",)
