@@ -17,7 +17,26 @@ from collections.abc import Callable, Iterator, Sequence
 
 from ..compiler.law import DriveLaw, law_children
 
-__all__ = ["law_code", "law_constants", "law_shape", "lit", "mn", "mx"]
+__all__ = ["SELECT", "law_code", "law_constants", "law_shape", "lit", "mn", "mx", "sel"]
+
+#: the source of ``sel(c, a, b)``, which every generated module defines: ``a if c else b`` as
+#: one LLVM ``select`` of two values computed anyway. A conditional expression is a branch in
+#: numba's IR (three blocks and a phi each), and a kernel with dozens of them spent a quarter
+#: of its compile in rebuilding SSA form and typing the blocks; LLVM made them selects again
+#: anyway, so the machine code is the same (docs/performance.md, "The compiled backend").
+SELECT = (
+    "from numba.core import types as _nbt\n"
+    "from numba.extending import intrinsic as _intrinsic\n\n\n"
+    "@_intrinsic\n"
+    "def sel(typingctx, c, a, b):\n"
+    "    t = typingctx.unify_types(a, b)\n"
+    "    if t is None or not isinstance(c, _nbt.Boolean):\n"
+    "        return None\n\n"
+    "    def codegen(context, builder, sig, args):\n"
+    "        x = context.cast(builder, args[1], a, t)\n"
+    "        y = context.cast(builder, args[2], b, t)\n"
+    "        return builder.select(args[0], x, y)\n"
+    "    return t(c, a, b), codegen\n")
 
 
 def _post_order(expr: tuple) -> Iterator[tuple[tuple, list[int]]]:
@@ -79,14 +98,19 @@ def lit(x: float) -> str:
     return "math.nan" if math.isnan(x) else ("math.inf" if x > 0 else "-math.inf")
 
 
+def sel(c: str, a: str, b: str) -> str:
+    """``a if c else b`` without a branch (``c`` a boolean; both computed): :data:`SELECT`."""
+    return f"sel({c}, {a}, {b})"
+
+
 def mx(a: str, b: str) -> str:
     """np.maximum of two scalars (a NaN operand is the result)."""
-    return f"({a} if ({a} >= {b} or {a} != {a}) else {b})"
+    return sel(f"({a} >= {b}) | ({a} != {a})", a, b)
 
 
 def mn(a: str, b: str) -> str:
     """np.minimum of two scalars."""
-    return f"({a} if ({a} <= {b} or {a} != {a}) else {b})"
+    return sel(f"({a} <= {b}) | ({a} != {a})", a, b)
 
 
 def law_code(laws: Sequence[DriveLaw], out: Sequence[str], time: str, const: Callable[[int], str],

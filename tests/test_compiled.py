@@ -288,7 +288,7 @@ def _law_function(laws):
     tables: list[str] = []
     out = [f"o{k}" for k in range(len(laws))]
     lines = codegen.law_code(laws, out, "t", lambda j: f"LC[{j}]", tables)
-    src = "\n".join(["import math", "import numpy as np", *tables,
+    src = "\n".join(["import math", "import numpy as np", codegen.SELECT, *tables,
                      "def f(times, LC, O):", "    for s in range(times.shape[0]):",
                      "        t = times[s]", *["        " + x for x in lines],
                      *[f"        O[{k}, s] = o{k}" for k in range(len(laws))]])
