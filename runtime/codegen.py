@@ -231,31 +231,23 @@ class _Ctx:
         """``raw`` unwrapped along the samples of this design as ``unwrap_angles`` does."""
         u = f"k{self.index}_{len(self.body)}u"
         self.design += [f"{u}p = 0.0", f"{u}c = 0.0", f"{u}h = 0.0", f"{u}st = False"]
+        # (without a branch, as the other steps: each `if` was blocks for numba to type; at
+        # s = 0 the carried value p is still 0.0 and the correction c is not touched)
         self.body += [
             f"{u}r = {raw}",
             f"{u}fin = math.isfinite({u}r)",
-            "if s == 0:",
-            f"    {u}f = {u}r if {u}fin else 0.0",
-            f"    {u}v = {u}f",
-            "else:",
-            f"    {u}f = {u}r if {u}fin else {u}p",
-            f"    {u}dd = {u}f - {u}p",
-            f"    {u}m = ({u}dd + PI) % TWO_PI + -PI",
-            f"    if {u}m == -PI and {u}dd > 0:",
-            f"        {u}m = PI",
-            f"    {u}k = {u}m - {u}dd",
-            f"    if abs({u}dd) < PI:",
-            f"        {u}k = 0.0",
-            f"    {u}c += {u}k",
-            f"    {u}v = {u}f + {u}c",
+            f"{u}f = {sel(f'{u}fin', f'{u}r', f'{u}p')}",
+            f"{u}dd = {u}f - {u}p",
+            f"{u}m = ({u}dd + PI) % TWO_PI + -PI",
+            f"{u}m = {sel(f'({u}m == -PI) & ({u}dd > 0)', 'PI', f'{u}m')}",
+            f"{u}k = {sel(f'(abs({u}dd) < PI) | (s == 0)', '0.0', f'{u}m - {u}dd')}",
+            f"{u}c = {u}c + {u}k",
+            f"{u}v = {sel('s == 0', f'{u}f', f'{u}f + {u}c')}",
             f"{u}p = {u}f",
-            f"if {u}fin:",
-            f"    if not {u}st:",
-            f"        {u}h = TWO_PI * np.rint(({u}v - {near}) / TWO_PI)",
-            f"        {u}st = True",
-            f"    {u}o = {u}v - {u}h",
-            "else:",
-            f"    {u}o = math.nan"]
+            f"{u}h = " + sel(f"{u}fin & (not {u}st)",
+                             f"TWO_PI * np.rint(({u}v - {near}) / TWO_PI)", f"{u}h"),
+            f"{u}st = {u}st | {u}fin",
+            f"{u}o = {sel(f'{u}fin', f'{u}v - {u}h', 'NAN')}"]
         return f"{u}o"
 
 

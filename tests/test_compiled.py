@@ -416,7 +416,8 @@ def _unwrap_function():
     ctx = codegen._Ctx(plan, {0}, True)
     out = ctx.unwrapped("A[d, s]", "NEAR[d]")
     body = ctx.body + [f"O[d, s] = {out}"]
-    src = "\n".join(["import math", "import numpy as np", f"PI = {math.pi!r}",
+    src = "\n".join(["import math", "import numpy as np", codegen.SELECT, "NAN = math.nan",
+                     f"PI = {math.pi!r}",
                      f"TWO_PI = {2 * math.pi!r}", "def f(A, NEAR, O):",
                      "    for d in range(A.shape[0]):",
                      *["        " + x for x in ctx.design if not x.startswith("c")],
