@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..compiler.law import DriveLaw
-from ..compiler.steps import Plan
+from ..compiler.steps import Plan, StepKind
 from .codegen import (
     CODEGEN_VERSION,
     KernelModule,
@@ -46,7 +46,8 @@ from .codegen import (
     zero_turns,
 )
 
-__all__ = ["AUTO_COMPILE", "AUTO_DISK", "AUTO_MAX_STEPS", "AUTO_MEMORY", "BackendUnavailable",
+__all__ = ["AUTO_COMPILE", "AUTO_DISK", "AUTO_MAX_STEPS", "AUTO_MEMORY", "AUTO_WARM",
+           "STEP_WEIGHT", "BackendUnavailable",
            "Inputs", "Kernels", "available", "cache_dir", "cached", "kernels", "pays", "run",
            "run_segment", "setup"]
 
@@ -56,13 +57,19 @@ class BackendUnavailable(RuntimeError):
 
 
 #: "auto" runs the compiled backend from this much work (designs × samples × closed-form
-#: steps) when the plan's kernels are loaded in this process, from AUTO_DISK when they are in
-#: the cache folder (then importing numba, starting it and loading them cost ~0.5-1 s), from
-#: AUTO_COMPILE when they must be compiled (~1-3 s more); never for a plan of more than
-#: AUTO_MAX_STEPS closed-form steps, whose one function LLVM would take long to compile.
-#: docs/performance.md ("The compiled backend") has the measurements behind them.
-AUTO_MEMORY, AUTO_DISK, AUTO_COMPILE = 2_000, 50_000_000, 200_000_000
+#: steps, a CLUSTER step counting as STEP_WEIGHT of them) when the plan's kernels are loaded in
+#: this process; from AUTO_WARM when they are in the cache folder and this process has loaded
+#: kernels before (numba imported and started: loading costs 15-30 ms), from AUTO_DISK when it
+#: has not (importing numba and starting it cost ~0.5-0.8 s more), from AUTO_COMPILE when they
+#: must be compiled (~1.5-2.5 s more); never for a plan of more than AUTO_MAX_STEPS closed-form
+#: steps, whose one function LLVM would take long to compile. The compiled kernels save some
+#: 9-30 ns per sample-step against numpy (200-300 for a CLUSTER step): docs/performance.md
+#: ("The compiled backend") has the measurements behind the break-evens.
+AUTO_MEMORY, AUTO_WARM, AUTO_DISK, AUTO_COMPILE = 2_000, 2_000_000, 40_000_000, 200_000_000
 AUTO_MAX_STEPS = 150
+#: what a step of these kinds weighs in the work (others 1): what numpy spends on it against
+#: a dyad's (its trig per sample, its frame's points)
+STEP_WEIGHT = {StepKind.CLUSTER: 10, StepKind.CLUSTER_LINE: 10}
 
 _MISSING = ("the compiled backend needs numba, which cannot be imported here: install it "
             "(pip install numba) or use the numpy backend")
@@ -254,11 +261,12 @@ def run_segment(k: Kernels, index: int, X: np.ndarray, C: np.ndarray, Phi: np.nd
 def pays(plan: Plan, D: int, S: int) -> bool:
     """Whether "auto" runs ``plan`` compiled: numba is there and the work saved pays for
     loading (or compiling) the kernels."""
-    steps = sum(b - a for a, b in segments(plan))
-    work = D * S * steps
-    if work < AUTO_MEMORY or steps > AUTO_MAX_STEPS or not available():
+    runs = [plan.steps[i].kind for a, b in segments(plan) for i in range(a, b)]
+    work = D * S * sum(STEP_WEIGHT.get(k, 1) for k in runs)
+    if work < AUTO_MEMORY or len(runs) > AUTO_MAX_STEPS or not available():
         return False
-    need = {"memory": AUTO_MEMORY, "disk": AUTO_DISK}.get(cached(plan), AUTO_COMPILE)
+    disk = AUTO_WARM if _memo else AUTO_DISK  # (numba started by the kernels loaded before)
+    need = {"memory": AUTO_MEMORY, "disk": disk}.get(cached(plan), AUTO_COMPILE)
     return work >= need
 
 

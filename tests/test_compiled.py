@@ -536,6 +536,30 @@ def test_auto_keeps_small_runs_on_numpy():
     assert compiled.pays(plan, 1, 360) is False
 
 
+def test_auto_break_evens(monkeypatch):
+    """"auto" compiles from the work that pays for where the kernels are: loaded, on disk in a
+    process that has loaded kernels before (numba started) or in a fresh one, or to compile;
+    a CLUSTER step weighs STEP_WEIGHT steps."""
+    fb = mechc.load(ROOT / "examples" / "fourbar.mech").plan  # 3 closed-form steps
+    where = {"now": "disk"}
+    monkeypatch.setattr(compiled, "cached", lambda plan, known=None: where["now"])
+    monkeypatch.setattr(compiled, "_memo", {})
+    assert compiled.AUTO_MEMORY < compiled.AUTO_WARM < compiled.AUTO_DISK < compiled.AUTO_COMPILE
+    warm, cold = compiled.AUTO_WARM // 3 + 1, compiled.AUTO_DISK // 3 + 1
+    assert not compiled.pays(fb, 1, warm) and compiled.pays(fb, 1, cold)
+    monkeypatch.setitem(compiled._memo, "another plan's kernels", None)
+    assert compiled.pays(fb, 1, warm) and not compiled.pays(fb, 1, warm - 2)
+    where["now"] = "none"
+    assert not compiled.pays(fb, 1, cold)
+    assert compiled.pays(fb, 10, compiled.AUTO_COMPILE // 30 + 1)
+    where["now"] = "memory"
+    assert compiled.pays(fb, 1, compiled.AUTO_MEMORY // 3 + 1)
+    wheels = mechc.load(ROOT / "examples" / "wheel_linkage_2.mech").plan  # one CLUSTER step
+    where["now"] = "disk"
+    n = compiled.AUTO_WARM // compiled.STEP_WEIGHT[wheels.steps[0].kind] + 1
+    assert compiled.pays(wheels, 1, n) and not compiled.pays(wheels, 1, n - 2)
+
+
 def _cli(args, code="", env=None):
     prog = ("import sys\n" + code + "\nfrom mechc.cli import main\nrc = main(sys.argv[1:])\n"
             "print('NUMBA' if sys.modules.get('numba') else 'NO-NUMBA', file=sys.stderr)\n"
