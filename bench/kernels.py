@@ -219,11 +219,11 @@ mech = mechc.load({path!r})
 plan = mech.plan
 t0 = time.perf_counter(); import numba; t1 = time.perf_counter()
 numba.njit("f8(f8)")(lambda x: x + 1.0)  # numba's own start (its CPU target), once a process
-t2 = time.perf_counter()
+t2 = time.perf_counter(); c2 = time.process_time()
 k = compiled.kernels(plan)
-t3 = time.perf_counter()
+t3 = time.perf_counter(); c3 = time.process_time()
 run_plan(plan, sample_times(36, 1.0), backend="compiled")
-print(json.dumps({{"numba": t1 - t0, "start": t2 - t1, "kernels": t3 - t2}}))
+print(json.dumps({{"numba": t1 - t0, "start": t2 - t1, "kernels": t3 - t2, "cpu": c3 - c2}}))
 """
 
 
@@ -241,7 +241,8 @@ def bench_compile(names) -> list[tuple]:
                 got.append(json.loads(out.strip().splitlines()[-1]))
         for label, g, target in (("first compile", got[0], "target ≤ 2 s"),
                                  ("cached load", got[1], "target ≤ 50 ms")):
-            rows.append((f"{name}: {label}", f"{g['kernels'] * 1000:.0f} ms", target,
+            rows.append((f"{name}: {label}", f"{g['kernels'] * 1000:.0f} ms "
+                         f"(CPU {g['cpu'] * 1000:.0f} ms)", target,
                          f"import numba {g['numba']:.2f} s, its start {g['start']:.2f} s"))
     return rows
 
@@ -260,7 +261,8 @@ def main(argv: list[str]) -> int:
     _table("random designs vs numpy broadcast", bench_designs(500 if quick else 10_000))
     _table("compile and cached load", bench_compile(
         ["fourbar"] if quick else ["fourbar", "jansen_leg", "planetary_train" if (
-            ROOT / "examples" / "planetary_train.mech").exists() else "slider_crank"]))
+            ROOT / "examples" / "planetary_train.mech").exists() else "slider_crank",
+            "wheel_linkage_2"]))
     return 0
 
 

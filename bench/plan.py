@@ -7,10 +7,11 @@
 Sections:
   chain   plan + run (360 samples) of a chain of 200 dyads against one of 2 000, runs paired
           (A, B, A, B, ...): the ratio should stay near 10 (linear; target <= 12)
-  wheels  examples/wheel_linkage_2.mech through plan + runtime against a numpy closed form of
-          the same system written here by hand (the gear ratios eliminated: theta_arm =
-          theta_w1 + swing, theta_w3 = theta_w1 - swing/3, the rod turning with w3 + twist, Q a
-          circle-circle from O1 and O4); target mechc >= 0.5x the numpy closed form
+  wheels  examples/wheel_linkage_2.mech through plan + runtime (the compiled backend, then the
+          numpy one) against a numpy closed form of the same system written here by hand (the
+          gear ratios eliminated: theta_arm = theta_w1 + swing, theta_w3 = theta_w1 - swing/3,
+          the rod turning with w3 + twist, Q a circle-circle from O1 and O4); target mechc >=
+          0.5x the numpy closed form; wall time, and CPU time (a loaded machine's figure)
 """
 
 from __future__ import annotations
@@ -33,11 +34,18 @@ def _time(fn) -> float:
     return time.perf_counter() - t0
 
 
-def _paired(a, b, pairs: int) -> tuple[float, float, float]:
-    """Median time of a, of b, and the median of the ratios b/a over runs paired a, b, a, b."""
+def _cpu(fn) -> float:
+    t0 = time.process_time()
+    fn()
+    return time.process_time() - t0
+
+
+def _paired(a, b, pairs: int, clock=_time) -> tuple[float, float, float]:
+    """Median time of a, of b, and the median of the ratios b/a over runs paired a, b, a, b
+    (``clock``: wall time, or ``_cpu`` on a loaded machine)."""
     ta, tb, ratios = [], [], []
     for _ in range(pairs):
-        x, y = _time(a), _time(b)
+        x, y = clock(a), clock(b)
         ta.append(x)
         tb.append(y)
         ratios.append(y / x)
@@ -126,18 +134,22 @@ def bench_wheels(quick: bool) -> list[tuple]:
     mech = mechc.load(ROOT / "examples" / "wheel_linkage_2.mech")
     plan = mech.plan
     rows = []
+    kinds = ", ".join(s.kind.value for s in plan.steps)
     for n in ((3_600,) if quick else (3_600, 36_000, 360_000)):
         t = sample_times(n, 2.0)
-        ours = run_plan(plan, t)
         ref = numpy_wheel_linkage_2(t)
-        assert ours.valid.all()
-        err = float(np.abs(ours.P[0] - ref).max())
-        assert err < 1e-9, err
-        a, b, r = _paired(lambda t=t: run_plan(plan, t), lambda t=t: numpy_wheel_linkage_2(t),
-                          5 if quick else 9)
-        kinds = ", ".join(s.kind.value for s in plan.steps)
-        rows.append((f"wheel_linkage_2, {n:,} samples ({kinds})", f"{n / a / 1e6:.2f} M/s",
-                     f"numpy {n / b / 1e6:.2f} M/s", f"{r:.2f}x numpy", f"max |Δ| {err:.1e}"))
+        for backend in ("compiled", "numpy"):
+            ours = run_plan(plan, t, backend=backend)  # (also compiles or loads the kernel)
+            assert ours.valid.all()
+            err = float(np.abs(ours.P[0] - ref).max())
+            assert err < 1e-9, err
+            a, b, r = _paired(lambda t=t, be=backend: run_plan(plan, t, backend=be),
+                              lambda t=t: numpy_wheel_linkage_2(t), 5 if quick else 9)
+            _, _, rc = _paired(lambda t=t, be=backend: run_plan(plan, t, backend=be),
+                               lambda t=t: numpy_wheel_linkage_2(t), 5 if quick else 9, _cpu)
+            rows.append((f"wheel_linkage_2, {n:,} samples ({kinds}; {backend})",
+                         f"{n / a / 1e6:.2f} M/s", f"numpy {n / b / 1e6:.2f} M/s",
+                         f"{r:.2f}x numpy (CPU time {rc:.2f}x)", f"max |Δ| {err:.1e}"))
     return rows
 
 

@@ -99,16 +99,15 @@ def zero_turns(plan: Plan, C=None) -> frozenset[int]:
     """The slots of the CLUSTER steps' turn coefficients that are 0 in every design of ``C``
     (D, n_consts) (default: the plan's own constants): ``clusters._shape`` leaves them out of
     a body's turn, and so does the kernel (it is part of the generated source)."""
+    A = len(plan.laws)
+    slots = sorted({a for st in plan.steps if st.kind in (StepKind.CLUSTER, StepKind.CLUSTER_LINE)
+                    for a in st.consts[2 + A:2 + A + len(st.bodies) * A]})
+    if not slots:
+        return frozenset()
     table = np.asarray(plan.constants if C is None else C, dtype=float).reshape(
         -1, len(plan.constants))
-    A = len(plan.laws)
-    out = set()
-    for st in plan.steps:
-        if st.kind in (StepKind.CLUSTER, StepKind.CLUSTER_LINE):
-            for a in st.consts[2 + A:2 + A + len(st.bodies) * A]:
-                if not np.any(table[:, a] != 0.0):
-                    out.add(a)
-    return frozenset(out)
+    nonzero = np.any(table[:, slots] != 0.0, axis=0)
+    return frozenset(a for a, nz in zip(slots, nonzero.tolist()) if not nz)
 
 
 def segments(plan: Plan) -> list[tuple[int, int]]:
