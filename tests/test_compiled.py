@@ -204,11 +204,18 @@ WHEELS_ON_SLOT = WHEELS.replace(
 
 
 def assert_bits(a, b):
-    """Two RunOutputs are the same to the bit (NaN's included)."""
+    """Two RunOutputs are the same to the bit, signed zeros included; NaN where the other is
+    NaN (a NaN's sign is libm's or numpy's own: cos(inf) is -NaN in one, +NaN in the other)."""
     for x, y in ((a.P_raw, b.P_raw), (a.P, b.P), (a.TH, b.TH), (a.Phi, b.Phi)):
-        assert np.array_equal(np.ascontiguousarray(x).view(np.int64),
-                              np.ascontiguousarray(y).view(np.int64))
+        _same_bits(x, y)
     assert np.array_equal(a.valid, b.valid) and a.failures == b.failures
+
+
+def _same_bits(x, y):
+    nan = np.isnan(x)
+    assert np.array_equal(nan, np.isnan(y))
+    assert np.array_equal(np.ascontiguousarray(x).view(np.int64)[~nan],
+                          np.ascontiguousarray(y).view(np.int64)[~nan])
 
 
 @pytest.mark.parametrize("src", ["wheel_linkage_1", "wheel_linkage_2", WHEELS_ON_SLOT],
@@ -228,6 +235,27 @@ def test_cluster_steps_are_compiled_to_the_bit(src):
                         run_plan(mech.plan, t, backend="compiled", raw=raw))
 
 
+def test_cluster_turns_left_out_as_numpy_leaves_them():
+    """A turn coefficient 0 in every design is left out of the kernel as clusters._shape
+    leaves it out (a NaN drive value times it would be NaN): the same bits with one made
+    nonzero in one design, one NaN, and drive values NaN, inf and beyond MAX_DRIVE_ANGLE."""
+    plan = mechc.load(ROOT / "examples" / "wheel_linkage_2.mech").plan
+    names = plan.const_names
+    zero = codegen.zero_turns(plan)
+    assert names.index("w1.turn.swing") in zero and names.index("rod.turn.twist") not in zero
+    C = np.asarray(plan.constants, float)[None].repeat(3, axis=0)
+    C[1, names.index("w1.turn.swing")] = 0.5
+    C[2, names.index("arm.turn.swing")] = np.nan
+    assert codegen.zero_turns(plan, C) == zero - {names.index("w1.turn.swing")}
+    t = sample_times(60, 2.0)
+    phi = np.stack([np.broadcast_to(np.asarray(evaluate_law(law.expr, t), float), t.shape)
+                    for law in plan.laws])[None].repeat(3, axis=0)
+    phi[:, 0, 10], phi[:, 1, 20], phi[:, 0, 30] = np.nan, np.inf, 1e12
+    for raw in (True, False):
+        assert_bits(run_plan(plan, t, C, phi=phi, backend="numpy", raw=raw),
+                    run_plan(plan, t, C, phi=phi, backend="compiled", raw=raw))
+
+
 _DIMS = st.tuples(st.floats(10, 30), st.floats(5, 15), st.floats(8, 20), st.floats(0, 15),
                   st.floats(25, 55), st.floats(20, 50))
 
@@ -245,8 +273,7 @@ def test_random_cluster_designs_as_numpy_and_the_reference(designs, on_slot):
     a = mech.simulate(backend="numpy", **kw)
     b = mech.simulate(backend="compiled", **kw)
     assert np.array_equal(a.valid, b.valid)
-    assert np.array_equal(np.ascontiguousarray(a.P).view(np.int64),
-                          np.ascontiguousarray(b.P).view(np.int64))
+    _same_bits(a.P, b.P)
     one = src
     for name, col in params.items():
         one = one.replace(f"param {name} = ", f"param {name} = {float(col[0])!r} #", 1)
