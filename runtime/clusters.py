@@ -15,7 +15,8 @@ and, when the plan keeps an angle state, each body's orientation θ + δ_j, θ u
 the samples. CLUSTER_LINE is the same with Q = circle(O, |v_Q|) ∩ the slot's line (points O,
 the line's two ends, Q; its first constants Q's offset from the line and the branch).
 ``cluster`` and ``cluster_line`` are that, with numpy over whole (D, S) arrays, written as
-plain arithmetic that a compiled kernel can copy line by line. They fail (their mask) where
+plain arithmetic that ``runtime/codegen.py``'s ``emit_cluster`` and ``emit_cluster_line`` copy
+operation for operation (the compiled kernels give the same bits). They fail (their mask) where
 the circle does not reach the other circle or the line, as DYAD and CIRCLE_LINE do.
 """
 

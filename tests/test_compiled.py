@@ -1,6 +1,7 @@
 """The compiled backend (runtime/codegen.py, runtime/compiled.py) against the numpy one and
 against independent solutions: every example, random four-bar and slider-crank designs
-(hypothesis) against their closed forms, the drive laws' ops against ``evaluate_law``, the
+(hypothesis) against their closed forms, the CLUSTER steps to the bit and random wheel
+linkages against the reference solver, the drive laws' ops against ``evaluate_law``, the
 unwrapping of angles against ``unwrap_angles``, the drive check, numeric blocks between
 kernels, the lead-in, the kernel cache (unwritable, concurrent, damaged) and the options."""
 
