@@ -39,16 +39,18 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ..compiler.steps import EqKind, Plan, Step, StepKind
 from .frames import HUGE, SCALE_DOWN, SCALE_UP, TINY, frame_lengths
-from .lawcode import law_code, law_constants, law_shape
+from .lawcode import SELECT, law_code, law_constants, law_shape, sel
 from .lawcode import mx as _mx
 
-__all__ = ["CODEGEN_VERSION", "KernelModule", "Segment", "default_known", "generate", "law_code",
-           "law_constants", "law_shape", "needs_angles", "segments"]
+__all__ = ["CODEGEN_VERSION", "SELECT", "KernelModule", "Segment", "default_known", "generate",
+           "law_code", "law_constants", "law_shape", "needs_angles", "segments", "zero_turns"]
 
 #: bump when the generated code changes meaning (part of the cache key of every kernel)
-CODEGEN_VERSION = 3
+CODEGEN_VERSION = 4
 
 #: kept equal to runtime/execute.py's MAX_DRIVE_ANGLE (tests/test_compiled.py checks it)
 MAX_DRIVE_ANGLE = 2.0 ** 32
@@ -88,8 +90,24 @@ class KernelModule:
 
 def needs_angles(plan: Plan) -> bool:
     """Whether the run keeps bodies' angles (TH): a plan with rolling steps or equations."""
-    return any(s.kind in (StepKind.ROLL, StepKind.EPICYCLIC)
+    return any(s.kind in (StepKind.ROLL, StepKind.EPICYCLIC, StepKind.CLUSTER,
+                          StepKind.CLUSTER_LINE)
                or any(e.kind is EqKind.ROLLING for e in s.equations) for s in plan.steps)
+
+
+def zero_turns(plan: Plan, C=None) -> frozenset[int]:
+    """The slots of the CLUSTER steps' turn coefficients that are 0 in every design of ``C``
+    (D, n_consts) (default: the plan's own constants): ``clusters._shape`` leaves them out of
+    a body's turn, and so does the kernel (it is part of the generated source)."""
+    A = len(plan.laws)
+    slots = sorted({a for st in plan.steps if st.kind in (StepKind.CLUSTER, StepKind.CLUSTER_LINE)
+                    for a in st.consts[2 + A:2 + A + len(st.bodies) * A]})
+    if not slots:
+        return frozenset()
+    table = np.asarray(plan.constants if C is None else C, dtype=float).reshape(
+        -1, len(plan.constants))
+    nonzero = np.any(table[:, slots] != 0.0, axis=0)
+    return frozenset(a for a, nz in zip(slots, nonzero.tolist()) if not nz)
 
 
 def segments(plan: Plan) -> list[tuple[int, int]]:
@@ -116,8 +134,10 @@ class _Ctx:
     """What an emitter writes with: per-design lines (constants, unwrap state), per-sample
     lines, and the locals of the points, drive values and angles the segment has."""
 
-    def __init__(self, plan: Plan, known: set[int], angles: bool, final: bool = False):
+    def __init__(self, plan: Plan, known: set[int], angles: bool, final: bool = False,
+                 zero: frozenset[int] = frozenset()):
         self.plan = plan
+        self.zero = zero  # the turn coefficients of CLUSTER steps that are 0 in every design
         self.final = final  # the plan's last steps: every point is stored at the sample's end
         self.trigs: list[int] = []  # the drives whose cos and sin a POLAR reads
         self.design: list[str] = []
@@ -190,8 +210,8 @@ class _Ctx:
         j = len(self.failing) + 1
         self.failing.append(self.index)
         self.design.append(f"fs{j} = S")
-        self.body += [f"at{j} = s if (v & (not {ok}) & (s >= skip)) else S",
-                      f"fs{j} = at{j} if at{j} < fs{j} else fs{j}", f"v = v & {ok}"]
+        self.body += [f"at{j} = {sel(f'v & (not {ok}) & (s >= skip)', 's', 'S')}",
+                      f"fs{j} = {sel(f'at{j} < fs{j}', f'at{j}', f'fs{j}')}", f"v = v & {ok}"]
 
     def angle(self, b: int) -> str:
         """Body b's angle state (NaN when nothing set it)."""
@@ -210,31 +230,23 @@ class _Ctx:
         """``raw`` unwrapped along the samples of this design as ``unwrap_angles`` does."""
         u = f"k{self.index}_{len(self.body)}u"
         self.design += [f"{u}p = 0.0", f"{u}c = 0.0", f"{u}h = 0.0", f"{u}st = False"]
+        # (without a branch, as the other steps: each `if` was blocks for numba to type; at
+        # s = 0 the carried value p is still 0.0 and the correction c is not touched)
         self.body += [
             f"{u}r = {raw}",
             f"{u}fin = math.isfinite({u}r)",
-            "if s == 0:",
-            f"    {u}f = {u}r if {u}fin else 0.0",
-            f"    {u}v = {u}f",
-            "else:",
-            f"    {u}f = {u}r if {u}fin else {u}p",
-            f"    {u}dd = {u}f - {u}p",
-            f"    {u}m = ({u}dd + PI) % TWO_PI + -PI",
-            f"    if {u}m == -PI and {u}dd > 0:",
-            f"        {u}m = PI",
-            f"    {u}k = {u}m - {u}dd",
-            f"    if abs({u}dd) < PI:",
-            f"        {u}k = 0.0",
-            f"    {u}c += {u}k",
-            f"    {u}v = {u}f + {u}c",
+            f"{u}f = {sel(f'{u}fin', f'{u}r', f'{u}p')}",
+            f"{u}dd = {u}f - {u}p",
+            f"{u}m = ({u}dd + PI) % TWO_PI + -PI",
+            f"{u}m = {sel(f'({u}m == -PI) & ({u}dd > 0)', 'PI', f'{u}m')}",
+            f"{u}k = {sel(f'(abs({u}dd) < PI) | (s == 0)', '0.0', f'{u}m - {u}dd')}",
+            f"{u}c = {u}c + {u}k",
+            f"{u}v = {sel('s == 0', f'{u}f', f'{u}f + {u}c')}",
             f"{u}p = {u}f",
-            f"if {u}fin:",
-            f"    if not {u}st:",
-            f"        {u}h = TWO_PI * np.rint(({u}v - {near}) / TWO_PI)",
-            f"        {u}st = True",
-            f"    {u}o = {u}v - {u}h",
-            "else:",
-            f"    {u}o = math.nan"]
+            f"{u}h = " + sel(f"{u}fin & (not {u}st)",
+                             f"TWO_PI * np.rint(({u}v - {near}) / TWO_PI)", f"{u}h"),
+            f"{u}st = {u}st | {u}fin",
+            f"{u}o = {sel(f'{u}fin', f'{u}v - {u}h', 'NAN')}"]
         return f"{u}o"
 
 
@@ -252,11 +264,11 @@ def _unit(ctx: _Ctx, p: int, q: int) -> tuple[str, str]:
         L = ctx.dlet("L", f"abs({ctx.const(how)})")
     else:
         L2 = let("L2", f"{dx} * {dx} + {dy} * {dy}")
-        sc = let("sc", f"{SCALE_DOWN!r} if {L2} >= {HUGE!r} else {SCALE_UP!r}")
+        sc = let("sc", sel(f"{L2} >= {HUGE!r}", repr(SCALE_DOWN), repr(SCALE_UP)))
         xs = let("xs", f"{dx} * {sc}")
         ys = let("ys", f"{dy} * {sc}")
         big = let("Lb", f"math.sqrt({xs} * {xs} + {ys} * {ys}) / {sc}")
-        L = let("L", f"math.sqrt({L2}) if (({L2} > {TINY!r}) & ({L2} < {HUGE!r})) else {big}")
+        L = let("L", sel(f"({L2} > {TINY!r}) & ({L2} < {HUGE!r})", f"math.sqrt({L2})", big))
     return let("ex", f"{dx} / {L}"), let("ey", f"{dy} / {L}")
 
 
@@ -319,7 +331,7 @@ def emit_dyad(ctx: _Ctx, step: Step) -> None:
     m = ctx.let("m", f"{r1sq} * {inv}")
     ok = f"{h2} >= -1e-10 * {_mx(m, '1.0')}"
     if step.drive >= 0:
-        ok = f"({ok}) and {r2} >= 0"
+        ok = f"({ok}) & ({r2} >= 0)"
     ok = ctx.let("ok", ok)
     hd = ctx.let("hd", f"math.sqrt({_mx(h2, '0.0')}) * {br}")
     ctx.put(x, f"{k} * {dx} + {ax} - {hd} * {dy}", f"{k} * {dy} + {ay} + {hd} * {dx}")
@@ -429,11 +441,105 @@ def emit_epicyclic(ctx: _Ctx, step: Step) -> None:
     ctx.set_angle(planet, f"({m1} * {r2} * {th2} - {m2} * {r1} * {th1}) / {det}")
 
 
+def _cluster_frame(ctx: _Ctx, step: Step, head: int) -> tuple[list[str], dict, dict]:
+    """``clusters._shape`` transcribed: each body's turn from the root (a sum over the drives
+    whose coefficient is not zero in every design of the run: ``ctx.zero``; "0.0" for a body
+    with none) and each point's vector from O in the root's sketch orientation."""
+    O, entries, k0 = step.points[0], step.points[head:], step.consts
+    A = len(ctx.plan.laws)
+    turns: list[str] = []
+    for j in range(len(step.bodies)):
+        expr = ""
+        for k in range(A):
+            a = k0[2 + A + j * A + k]
+            if a not in ctx.zero:
+                expr = f"{expr or '0.0'} + {ctx.const(a)} * ({ctx.phi(k)} - {ctx.const(k0[2 + k])})"
+        turns.append(ctx.let(f"d{j}", expr) if expr else "")
+    cs: dict[int, tuple[str, str]] = {}
+    for j in sorted(set(entries[2::3])):
+        cs[j] = ((ctx.let(f"c{j}", f"math.cos({turns[j]})"),
+                  ctx.let(f"s{j}", f"math.sin({turns[j]})")) if turns[j] else ("1.0", "0.0"))
+    vx, vy = {O: "0.0"}, {O: "0.0"}
+    base = 2 + A + len(step.bodies) * A
+    for n in range(len(entries) // 3):
+        p, parent, j = entries[3 * n:3 * n + 3]
+        wx, wy = ctx.const(k0[base + 2 * n]), ctx.const(k0[base + 2 * n + 1])
+        c, s = cs[j]
+        vx[p] = ctx.let(f"vx{p}", f"{vx[parent]} + {c} * {wx} - {s} * {wy}")
+        vy[p] = ctx.let(f"vy{p}", f"{vy[parent]} + {s} * {wx} + {c} * {wy}")
+    return turns, vx, vy
+
+
+def _cluster_place(ctx: _Ctx, step: Step, head: int, turns: list[str], vx: dict, vy: dict,
+                   qx: str, qy: str) -> None:
+    """``clusters._turn_and_place``: the root's turn from Q, every point, the angle state."""
+    O, Q = step.points[0], step.points[head - 1]
+    ox, oy = ctx.point(O)
+    th = ctx.let("th", f"math.atan2({qy} - {oy}, {qx} - {ox}) - math.atan2({vy[Q]}, {vx[Q]})")
+    c, s = ctx.let("c", f"math.cos({th})"), ctx.let("s", f"math.sin({th})")
+    entries = step.points[head:]
+    for n in range(len(entries) // 3):
+        p = entries[3 * n]
+        if p == Q:
+            ctx.put(p, qx, qy)
+        else:
+            ctx.put(p, f"{ox} + {c} * {vx[p]} - {s} * {vy[p]}",
+                    f"{oy} + {s} * {vx[p]} + {c} * {vy[p]}")
+    if ctx.angles:
+        root = ctx.unwrapped(th, "0.0")
+        for j, b in enumerate(step.bodies):
+            ctx.set_angle(b, f"{root} + {turns[j] or '0.0'}")
+
+
+def emit_cluster(ctx: _Ctx, step: Step) -> None:
+    O, E, Q = step.points[:3]
+    turns, vx, vy = _cluster_frame(ctx, step, 3)
+    r2, br = ctx.const(step.consts[0]), ctx.const(step.consts[1])
+    (ox, oy), (ex, ey) = ctx.point(O), ctx.point(E)
+    dx = ctx.let("dx", f"{ex} - {ox}")
+    dy = ctx.let("dy", f"{ey} - {oy}")
+    inv = ctx.let("inv", f"1.0 / ({dx} * {dx} + {dy} * {dy})")
+    r1sq = ctx.let("r1sq", f"{vx[Q]} * {vx[Q]} + {vy[Q]} * {vy[Q]}")
+    k = ctx.let("k", f"0.5 * (1.0 + ({r1sq} - {r2} * {r2}) * {inv})")
+    h2 = ctx.let("h2", f"{r1sq} * {inv} - {k} * {k}")
+    ok = ctx.let("ok", f"{h2} >= -1e-10 * {_mx(f'({r1sq} * {inv})', '1.0')}")
+    hd = ctx.let("hd", f"{br} * math.sqrt({_mx(h2, '0.0')})")
+    qx = ctx.let("qx", f"{ox} + {k} * {dx} - {hd} * {dy}")
+    qy = ctx.let("qy", f"{oy} + {k} * {dy} + {hd} * {dx}")
+    _cluster_place(ctx, step, 3, turns, vx, vy, qx, qy)
+    ctx.fail(ok)
+
+
+def emit_cluster_line(ctx: _Ctx, step: Step) -> None:
+    O, P, R, Q = step.points[:4]
+    turns, vx, vy = _cluster_frame(ctx, step, 4)
+    off, br = ctx.const(step.consts[0]), ctx.const(step.consts[1])
+    (px, py), (rx, ry), (ox, oy) = ctx.point(P), ctx.point(R), ctx.point(O)
+    ux = ctx.let("ux", f"{rx} - {px}")
+    uy = ctx.let("uy", f"{ry} - {py}")
+    L = ctx.let("L", f"math.hypot({ux}, {uy})")  # (numpy's hypot: libm's, as numba's)
+    ex, ey = ctx.let("ex", f"{ux} / {L}"), ctx.let("ey", f"{uy} / {L}")
+    bx = ctx.let("bx", f"{px} - {off} * {ey}")
+    by = ctx.let("by", f"{py} + {off} * {ex}")
+    s = ctx.let("sp", f"({ox} - {bx}) * {ex} + ({oy} - {by}) * {ey}")
+    fx, fy = ctx.let("fx", f"{bx} + {s} * {ex}"), ctx.let("fy", f"{by} + {s} * {ey}")
+    gx, gy = ctx.let("gx", f"{ox} - {fx}"), ctx.let("gy", f"{oy} - {fy}")
+    dist2 = ctx.let("dist2", f"{gx} * {gx} + {gy} * {gy}")
+    r2 = ctx.let("r2", f"{vx[Q]} * {vx[Q]} + {vy[Q]} * {vy[Q]}")
+    h2 = ctx.let("h2", f"{r2} - {dist2}")
+    ok = ctx.let("ok", f"{h2} >= -1e-10 * {_mx(r2, dist2)}")
+    h = ctx.let("h", f"{br} * math.sqrt({_mx(h2, '0.0')})")
+    qx, qy = ctx.let("qx", f"{fx} + {h} * {ex}"), ctx.let("qy", f"{fy} + {h} * {ey}")
+    _cluster_place(ctx, step, 4, turns, vx, vy, qx, qy)
+    ctx.fail(ok)
+
+
 _EMITTERS: dict[StepKind, Callable[[_Ctx, Step], None]] = {
     StepKind.PLACE: emit_place, StepKind.POLAR: emit_polar, StepKind.SLIDE: emit_slide,
     StepKind.DYAD: emit_dyad, StepKind.CIRCLE_LINE: emit_circle_line,
     StepKind.SLOT_TURN: emit_slot_turn, StepKind.LINE_LINE: emit_line_line,
-    StepKind.ROLL: emit_roll, StepKind.EPICYCLIC: emit_epicyclic}
+    StepKind.ROLL: emit_roll, StepKind.EPICYCLIC: emit_epicyclic,
+    StepKind.CLUSTER: emit_cluster, StepKind.CLUSTER_LINE: emit_cluster_line}
 
 
 # ---- a whole module --------------------------------------------------------------------------
@@ -451,15 +557,15 @@ def _stores(ctx: _Ctx) -> list[str]:
     lines = ["keep = v | raw", "fz = 0.0"]
     for i in range(ctx.plan.n_points):
         x, y = ctx.point(i)
-        lines += [f"fz = fz + {x} * 0.0 + {y} * 0.0", f"X[{i}, 0, d, s] = {x} if keep else NAN",
-                  f"X[{i}, 1, d, s] = {y} if keep else NAN"]
+        lines += [f"fz = fz + {x} * 0.0 + {y} * 0.0", f"X[{i}, 0, d, s] = {sel('keep', x, 'NAN')}",
+                  f"X[{i}, 1, d, s] = {sel('keep', y, 'NAN')}"]
     return lines + ["nf = nf | (v & (s >= skip) & (not (fz == 0.0)))"]
 
 
 def _segment(plan: Plan, start: int, stop: int, name: str, known: set[int],
-             tables: list[str]) -> tuple[str, tuple[int, ...], int]:
+             tables: list[str], zero: frozenset[int]) -> tuple[str, tuple[int, ...], int]:
     final = stop == len(plan.steps)
-    ctx = _Ctx(plan, known, needs_angles(plan), final)
+    ctx = _Ctx(plan, known, needs_angles(plan), final, zero)
     for index in range(start, stop):
         ctx.index = index
         _EMITTERS[plan.steps[index].kind](ctx, plan.steps[index])
@@ -481,8 +587,8 @@ def _segment(plan: Plan, start: int, stop: int, name: str, known: set[int],
             check += [f"v = v & math.isfinite(f{k})"]
             if law.quantity == "angle":
                 check += [f"v = v & (not (abs(f{k}) > {MAX_DRIVE_ANGLE!r}))"]
-        check += ["at0 = s if ((not v) & (s >= skip)) else S",
-                  "fs0 = at0 if at0 < fs0 else fs0"]
+        check += [f"at0 = {sel('(not v) & (s >= skip)', 's', 'S')}",
+                  f"fs0 = {sel('at0 < fs0', 'at0', 'fs0')}"]
         if not final:
             check += [f"X[{g}, {a}, d, s] = c{c}" for g, cx, cy in zip(
                 plan.ground_points, plan.ground_consts[::2], plan.ground_consts[1::2])
@@ -536,6 +642,8 @@ def default_known(plan: Plan) -> list[frozenset[int]]:
             state.add(st.bodies[0])
         elif st.kind is StepKind.ROLL:
             state.update(st.bodies[:2] if st.points[2] >= 0 else st.bodies[1:2])
+        elif st.kind in (StepKind.CLUSTER, StepKind.CLUSTER_LINE):
+            state.update(st.bodies)
         elif st.kind is StepKind.EPICYCLIC:
             b1, b2, carrier, planet = st.bodies
             state.update(b for b, p in ((b1, st.points[2]), (b2, st.points[4]),
@@ -543,23 +651,27 @@ def default_known(plan: Plan) -> list[frozenset[int]]:
     return out
 
 
-def generate(plan: Plan, known: Sequence[frozenset[int]] | None = None) -> KernelModule:
+def generate(plan: Plan, known: Sequence[frozenset[int]] | None = None,
+             zero: frozenset[int] | None = None) -> KernelModule:
     """The kernels of every closed-form segment of ``plan``; ``known[i]`` the bodies whose
     angle state is set when segment i starts (default: :func:`default_known`; the executor
-    passes what the numeric blocks before it left)."""
+    passes what the numeric blocks before it left); ``zero`` the CLUSTER turn coefficients
+    that are 0 in every design (default: :func:`zero_turns` of the plan's constants)."""
     runs = segments(plan)
     known = known if known is not None else default_known(plan)
+    zero = zero if zero is not None else zero_turns(plan)
     tables: list[str] = []
     funcs, segs = [], []
     for i, ((start, stop), k) in enumerate(zip(runs, known)):
         name = f"segment{i}"
-        text, failing, trigs = _segment(plan, start, stop, name, set(k) | {0}, tables)
+        text, failing, trigs = _segment(plan, start, stop, name, set(k) | {0}, tables,
+                                       zero)
         funcs.append(text)
         segs.append(Segment(start, stop, name, failing, trigs))
     head = ['"""mechc kernels (generated by runtime/codegen.py: do not edit)."""',
             "import math", "import numba", "import numpy as np", "NAN = math.nan",
             "_CACHE = globals().get('_MECHC_CACHE', True)",
-            f"PI = {math.pi!r}", f"TWO_PI = {2 * math.pi!r}"] + tables
+            f"PI = {math.pi!r}", f"TWO_PI = {2 * math.pi!r}", SELECT] + tables
     source = "\n".join(head) + "\n\n\n" + "\n\n".join(funcs)
     key = hashlib.sha256(source.encode()).hexdigest()
     return KernelModule(source, tuple(segs), len(law_constants(plan.laws)), key)

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..compiler.law import DriveLaw
-from ..compiler.steps import Plan
+from ..compiler.steps import Plan, StepKind
 from .codegen import (
     CODEGEN_VERSION,
     KernelModule,
@@ -43,9 +43,11 @@ from .codegen import (
     law_constants,
     law_shape,
     segments,
+    zero_turns,
 )
 
-__all__ = ["AUTO_COMPILE", "AUTO_DISK", "AUTO_MAX_STEPS", "AUTO_MEMORY", "BackendUnavailable",
+__all__ = ["AUTO_COMPILE", "AUTO_DISK", "AUTO_MAX_STEPS", "AUTO_MEMORY", "AUTO_WARM",
+           "STEP_WEIGHT", "BackendUnavailable",
            "Inputs", "Kernels", "available", "cache_dir", "cached", "kernels", "pays", "run",
            "run_segment", "setup"]
 
@@ -55,13 +57,19 @@ class BackendUnavailable(RuntimeError):
 
 
 #: "auto" runs the compiled backend from this much work (designs × samples × closed-form
-#: steps) when the plan's kernels are loaded in this process, from AUTO_DISK when they are in
-#: the cache folder (then importing numba, starting it and loading them cost ~0.5-1 s), from
-#: AUTO_COMPILE when they must be compiled (~1-3 s more); never for a plan of more than
-#: AUTO_MAX_STEPS closed-form steps, whose one function LLVM would take long to compile.
-#: docs/performance.md ("The compiled backend") has the measurements behind them.
-AUTO_MEMORY, AUTO_DISK, AUTO_COMPILE = 2_000, 50_000_000, 200_000_000
+#: steps, a CLUSTER step counting as STEP_WEIGHT of them) when the plan's kernels are loaded in
+#: this process; from AUTO_WARM when they are in the cache folder and this process has loaded
+#: kernels before (numba imported and started: loading costs 15-30 ms), from AUTO_DISK when it
+#: has not (importing numba and starting it cost ~0.5-0.8 s more), from AUTO_COMPILE when they
+#: must be compiled (~1.5-2.5 s more); never for a plan of more than AUTO_MAX_STEPS closed-form
+#: steps, whose one function LLVM would take long to compile. The compiled kernels save some
+#: 9-30 ns per sample-step against numpy (200-300 for a CLUSTER step): docs/performance.md
+#: ("The compiled backend") has the measurements behind the break-evens.
+AUTO_MEMORY, AUTO_WARM, AUTO_DISK, AUTO_COMPILE = 2_000, 2_000_000, 40_000_000, 200_000_000
 AUTO_MAX_STEPS = 150
+#: what a step of these kinds weighs in the work (others 1): what numpy spends on it against
+#: a dyad's (its trig per sample, its frame's points)
+STEP_WEIGHT = {StepKind.CLUSTER: 10, StepKind.CLUSTER_LINE: 10}
 
 _MISSING = ("the compiled backend needs numba, which cannot be imported here: install it "
             "(pip install numba) or use the numpy backend")
@@ -113,15 +121,15 @@ _memo: dict[str, Kernels] = {}
 _lock = threading.Lock()
 
 
-_generated: dict[tuple[int, tuple | None], tuple[Plan, KernelModule, str]] = {}
+_generated: dict[tuple[int, tuple | None, frozenset | None], tuple[Plan, KernelModule, str]] = {}
 
 
-def _module(plan: Plan, known) -> tuple[KernelModule, str]:
+def _module(plan: Plan, known, zero=None) -> tuple[KernelModule, str]:
     """The plan's generated kernels and their module name (memoised per plan object)."""
-    key = (id(plan), tuple(known) if known is not None else None)
+    key = (id(plan), tuple(known) if known is not None else None, zero)
     got = _generated.get(key)
     if got is None or got[0] is not plan:
-        km = generate(plan, known)
+        km = generate(plan, known, zero)
         if len(_generated) > 256:
             _generated.clear()
         got = _generated[key] = (plan, km, _name(km.source))
@@ -147,11 +155,12 @@ def cached(plan: Plan, known=None) -> str:
     return "disk" if hit else "none"
 
 
-def kernels(plan: Plan, known=None) -> Kernels:
-    """The compiled kernels of ``plan`` (generated, then loaded from the cache or compiled)."""
+def kernels(plan: Plan, known=None, zero=None) -> Kernels:
+    """The compiled kernels of ``plan`` (generated, then loaded from the cache or compiled);
+    ``known`` and ``zero`` as :func:`codegen.generate` takes them."""
     if not available():
         raise BackendUnavailable(_MISSING)
-    km, name = _module(plan, known)
+    km, name = _module(plan, known, zero)
     with _lock:
         got = _memo.get(name)
         if got is None:
@@ -252,11 +261,12 @@ def run_segment(k: Kernels, index: int, X: np.ndarray, C: np.ndarray, Phi: np.nd
 def pays(plan: Plan, D: int, S: int) -> bool:
     """Whether "auto" runs ``plan`` compiled: numba is there and the work saved pays for
     loading (or compiling) the kernels."""
-    steps = sum(b - a for a, b in segments(plan))
-    work = D * S * steps
-    if work < AUTO_MEMORY or steps > AUTO_MAX_STEPS or not available():
+    runs = [plan.steps[i].kind for a, b in segments(plan) for i in range(a, b)]
+    work = D * S * sum(STEP_WEIGHT.get(k, 1) for k in runs)
+    if work < AUTO_MEMORY or len(runs) > AUTO_MAX_STEPS or not available():
         return False
-    need = {"memory": AUTO_MEMORY, "disk": AUTO_DISK}.get(cached(plan), AUTO_COMPILE)
+    disk = AUTO_WARM if _memo else AUTO_DISK  # (numba started by the kernels loaded before)
+    need = {"memory": AUTO_MEMORY, "disk": disk}.get(cached(plan), AUTO_COMPILE)
     return work >= need
 
 
@@ -300,7 +310,7 @@ def run(plan: Plan, inputs: Inputs, k: int, X: np.ndarray, C: np.ndarray, Phi: n
     known = default_known(plan)
     if TH is not None and k:  # what the blocks before it left (TH finite somewhere)
         known[k] = frozenset(b for b in range(TH.shape[0]) if np.isfinite(TH[b]).any())
-    kern = kernels(plan, known)
+    kern = kernels(plan, known, zero_turns(plan, C))
     th = TH if TH is not None else np.empty((0, 0, 0))
     assert len(segments(plan)) == len(kern.module.segments)
     assert first == (kern.module.segments[k].start == 0)

@@ -1,6 +1,7 @@
 """The compiled backend (runtime/codegen.py, runtime/compiled.py) against the numpy one and
 against independent solutions: every example, random four-bar and slider-crank designs
-(hypothesis) against their closed forms, the drive laws' ops against ``evaluate_law``, the
+(hypothesis) against their closed forms, the CLUSTER steps to the bit and random wheel
+linkages against the reference solver, the drive laws' ops against ``evaluate_law``, the
 unwrapping of angles against ``unwrap_angles``, the drive check, numeric blocks between
 kernels, the lead-in, the kernel cache (unwritable, concurrent, damaged) and the options."""
 
@@ -185,6 +186,107 @@ def test_random_slider_cranks_against_the_closed_form(designs):
     assert np.abs(b.P[:, :, B, 1][ok] - off[:, None].repeat(40, 1)[ok]).max(initial=0) < 1e-9
 
 
+
+# ---- CLUSTER and CLUSTER_LINE: frames that turn as one (compiler/angle_clusters.py) ----------
+
+#: wheel_linkage_2 with its dimensions as params (the wheels' radii enter the turns' coefficients)
+WHEELS = (ROOT / "examples" / "wheel_linkage_2.mech").read_text().replace(
+    "mechanism wheel_linkage_2 {", "mechanism wheels {\n    param r1 = 20\n    param r2 = 10\n"
+    "    param r3 = 15\n    param pin = 10\n    param rl = 40\n    param rk = 35").replace(
+    "radius 20", "radius r1").replace("radius 10", "radius r2").replace(
+    "radius 15", "radius r3").replace("C2 = (30, 0)", "C2 = (r1 + r2, 0)").replace(
+    "polar(25, 60 deg)", "polar(r2 + r3, 60 deg)").replace("(0, 10)", "(0, pin)").replace(
+    "circle(P, 40), circle(O4, 35)", "circle(P, rl), circle(O4, rk)")
+#: the same with the rod's end on a ground slot instead of a rocker: a CLUSTER_LINE
+WHEELS_ON_SLOT = WHEELS.replace(
+    "joint  Q  = intersect(circle(P, rl), circle(O4, rk), left)",
+    "ground R2 = (80, 100)\n    joint  Q  = intersect(circle(P, rl), line(O4, R2), near (80, 40))"
+).replace("link rocker = [O4, Q]", "slot rail on ground from O4 to R2 carries Q")
+
+
+def assert_bits(a, b):
+    """Two RunOutputs are the same to the bit, signed zeros included; NaN where the other is
+    NaN (a NaN's sign is libm's or numpy's own: cos(inf) is -NaN in one, +NaN in the other)."""
+    for x, y in ((a.P_raw, b.P_raw), (a.P, b.P), (a.TH, b.TH), (a.Phi, b.Phi)):
+        _same_bits(x, y)
+    assert np.array_equal(a.valid, b.valid) and a.failures == b.failures
+
+
+def _same_bits(x, y):
+    nan = np.isnan(x)
+    assert np.array_equal(nan, np.isnan(y))
+    assert np.array_equal(np.ascontiguousarray(x).view(np.int64)[~nan],
+                          np.ascontiguousarray(y).view(np.int64)[~nan])
+
+
+@pytest.mark.parametrize("src", ["wheel_linkage_1", "wheel_linkage_2", WHEELS_ON_SLOT],
+                         ids=["wheel_linkage_1", "wheel_linkage_2", "on_slot"])
+def test_cluster_steps_are_compiled_to_the_bit(src):
+    """Every step of the cluster plans is in a kernel (none drops to numpy between them), and
+    the kernels give numpy's bits: at the sketch, started off it (a lead-in), raw or not."""
+    mech = mechc.load(ROOT / "examples" / f"{src}.mech") if src.startswith("wheel") \
+        else mechc.loads(src)
+    kinds = {s.kind.value for s in mech.plan.steps}
+    assert kinds & {"cluster", "cluster-line"}
+    assert codegen.segments(mech.plan) == [(0, len(mech.plan.steps))]
+    T_ = mech.model.duration
+    for t in (sample_times(150, T_), sample_times(90, T_) + 0.37 * T_):
+        for raw in (True, False):
+            assert_bits(run_plan(mech.plan, t, backend="numpy", raw=raw),
+                        run_plan(mech.plan, t, backend="compiled", raw=raw))
+
+
+def test_cluster_turns_left_out_as_numpy_leaves_them():
+    """A turn coefficient 0 in every design is left out of the kernel as clusters._shape
+    leaves it out (a NaN drive value times it would be NaN): the same bits with one made
+    nonzero in one design, one NaN, and drive values NaN, inf and beyond MAX_DRIVE_ANGLE."""
+    plan = mechc.load(ROOT / "examples" / "wheel_linkage_2.mech").plan
+    names = plan.const_names
+    zero = codegen.zero_turns(plan)
+    assert names.index("w1.turn.swing") in zero and names.index("rod.turn.twist") not in zero
+    C = np.asarray(plan.constants, float)[None].repeat(3, axis=0)
+    C[1, names.index("w1.turn.swing")] = 0.5
+    C[2, names.index("arm.turn.swing")] = np.nan
+    assert codegen.zero_turns(plan, C) == zero - {names.index("w1.turn.swing")}
+    t = sample_times(60, 2.0)
+    phi = np.stack([np.broadcast_to(np.asarray(evaluate_law(law.expr, t), float), t.shape)
+                    for law in plan.laws])[None].repeat(3, axis=0)
+    phi[:, 0, 10], phi[:, 1, 20], phi[:, 0, 30] = np.nan, np.inf, 1e12
+    for raw in (True, False):
+        assert_bits(run_plan(plan, t, C, phi=phi, backend="numpy", raw=raw),
+                    run_plan(plan, t, C, phi=phi, backend="compiled", raw=raw))
+
+
+_DIMS = st.tuples(st.floats(10, 30), st.floats(5, 15), st.floats(8, 20), st.floats(0, 15),
+                  st.floats(25, 55), st.floats(20, 50))
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.lists(_DIMS, min_size=1, max_size=5), st.booleans())
+def test_random_cluster_designs_as_numpy_and_the_reference(designs, on_slot):
+    """Random wheel-linkage designs (radii, pin, rod, rocker): the compiled batch gives the
+    numpy batch's bits, and design 0 follows the independent solver up to its first failure."""
+    src = WHEELS_ON_SLOT if on_slot else WHEELS
+    mech = mechc.loads(src)
+    cols = [np.array(v) for v in zip(*designs)]
+    params = dict(zip(("r1", "r2", "r3", "pin", "rl", "rk"), cols))
+    kw = {"steps": 24, "params": params, "allow_partial": True, "check_ranges": False}
+    a = mech.simulate(backend="numpy", **kw)
+    b = mech.simulate(backend="compiled", **kw)
+    assert np.array_equal(a.valid, b.valid)
+    _same_bits(a.P, b.P)
+    one = src
+    for name, col in params.items():
+        one = one.replace(f"param {name} = ", f"param {name} = {float(col[0])!r} #", 1)
+    try:
+        ref = solve_reference(mechc.loads(one).model, b.Phi[0, 0])  # (row 0: the times)
+    except (ReferenceModelError, mechc.MechcError):
+        return  # (design 0 does not assemble as sketched: nothing to follow)
+    v = b.valid[0]
+    upto = int(np.argmin(v)) if not v.all() else v.size
+    both = v[:upto] & ref["valid"][:upto]
+    assert np.abs(ref["P"][:upto][both] - b.P[0, :upto][both]).max(initial=0.0) < 1e-7 * 100
+
 # ---- drive laws ------------------------------------------------------------------------------
 
 C = ("const",)
@@ -214,7 +316,7 @@ def _law_function(laws):
     tables: list[str] = []
     out = [f"o{k}" for k in range(len(laws))]
     lines = codegen.law_code(laws, out, "t", lambda j: f"LC[{j}]", tables)
-    src = "\n".join(["import math", "import numpy as np", *tables,
+    src = "\n".join(["import math", "import numpy as np", codegen.SELECT, *tables,
                      "def f(times, LC, O):", "    for s in range(times.shape[0]):",
                      "        t = times[s]", *["        " + x for x in lines],
                      *[f"        O[{k}, s] = o{k}" for k in range(len(laws))]])
@@ -342,7 +444,8 @@ def _unwrap_function():
     ctx = codegen._Ctx(plan, {0}, True)
     out = ctx.unwrapped("A[d, s]", "NEAR[d]")
     body = ctx.body + [f"O[d, s] = {out}"]
-    src = "\n".join(["import math", "import numpy as np", f"PI = {math.pi!r}",
+    src = "\n".join(["import math", "import numpy as np", codegen.SELECT, "NAN = math.nan",
+                     f"PI = {math.pi!r}",
                      f"TWO_PI = {2 * math.pi!r}", "def f(A, NEAR, O):",
                      "    for d in range(A.shape[0]):",
                      *["        " + x for x in ctx.design if not x.startswith("c")],
@@ -459,6 +562,30 @@ def test_auto_keeps_small_runs_on_numpy():
     plan = mechc.load(ROOT / "examples" / "fourbar.mech").plan
     assert execute.choose_backend(plan, 1, 360) == "numpy"
     assert compiled.pays(plan, 1, 360) is False
+
+
+def test_auto_break_evens(monkeypatch):
+    """"auto" compiles from the work that pays for where the kernels are: loaded, on disk in a
+    process that has loaded kernels before (numba started) or in a fresh one, or to compile;
+    a CLUSTER step weighs STEP_WEIGHT steps."""
+    fb = mechc.load(ROOT / "examples" / "fourbar.mech").plan  # 3 closed-form steps
+    where = {"now": "disk"}
+    monkeypatch.setattr(compiled, "cached", lambda plan, known=None: where["now"])
+    monkeypatch.setattr(compiled, "_memo", {})
+    assert compiled.AUTO_MEMORY < compiled.AUTO_WARM < compiled.AUTO_DISK < compiled.AUTO_COMPILE
+    warm, cold = compiled.AUTO_WARM // 3 + 1, compiled.AUTO_DISK // 3 + 1
+    assert not compiled.pays(fb, 1, warm) and compiled.pays(fb, 1, cold)
+    monkeypatch.setitem(compiled._memo, "another plan's kernels", None)
+    assert compiled.pays(fb, 1, warm) and not compiled.pays(fb, 1, warm - 2)
+    where["now"] = "none"
+    assert not compiled.pays(fb, 1, cold)
+    assert compiled.pays(fb, 10, compiled.AUTO_COMPILE // 30 + 1)
+    where["now"] = "memory"
+    assert compiled.pays(fb, 1, compiled.AUTO_MEMORY // 3 + 1)
+    wheels = mechc.load(ROOT / "examples" / "wheel_linkage_2.mech").plan  # one CLUSTER step
+    where["now"] = "disk"
+    n = compiled.AUTO_WARM // compiled.STEP_WEIGHT[wheels.steps[0].kind] + 1
+    assert compiled.pays(wheels, 1, n) and not compiled.pays(wheels, 1, n - 2)
 
 
 def _cli(args, code="", env=None):
