@@ -180,6 +180,10 @@ def _run_schedules(result: CompileResult) -> tuple[dict[str, set[str]], dict[str
     return failed, skipped
 
 
+#: what a measure is computed from, by its order (the highest derivative it takes)
+_NEEDS = ("positions", "velocities", "accelerations")
+
+
 def _summary(path: str, a: Analysis, failed_run: bool = False,
              not_run: bool = False, settings: Sequence[Setting] = ()) -> dict[str, Any]:
     m, mob = a.model, a.mobility
@@ -204,6 +208,8 @@ def _summary(path: str, a: Analysis, failed_run: bool = False,
             "verdict": mob.verdict, "moving_bodies": m.moving_bodies,
             "joints": m.revolute_joints() + len(m.slots) + len(m.pairs),
             "part_used_by": [n for n, _ in a.used_by], "summary": text,
+            "measures": [{"name": x.name, "unit": x.unit, "needs": _NEEDS[x.order]}
+                         for x in m.measures],
             **({"params_set": _settings(a, settings)} if settings else {})}
 
 
