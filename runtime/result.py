@@ -171,7 +171,8 @@ class Result:
     def to_xarray(self):
         """The arrays as an ``xarray.Dataset``: ``P`` (time, point, xy), ``valid`` (time),
         ``Phi`` (drive, time: the drive values without the times row), ``wheel_angles``
-        (time, wheel), named coordinates, and units and the mechc version in ``attrs``."""
+        (time, wheel), the measures as ``M`` (measure, time; a ``measure_unit`` coordinate),
+        named coordinates, and units and the mechc version in ``attrs``."""
         return _dataset(self)
 
     def point(self, name: str) -> np.ndarray:
@@ -598,6 +599,15 @@ def _dataset(r):
             "A": (lead + ("time", "point", "xy"), r.A, {"units": f"{unit}/s^2"}),
             "Omega": (lead + ("time", "body"), r.Omega, {"units": "rad/s"}),
             "Alpha": (lead + ("time", "body"), r.Alpha, {"units": "rad/s^2"})})
+    if r.measures:  # (as the result file's `M`: a `measure` dimension, units beside it)
+        names = list(r.measures)
+        units = meta.get("measure_units", {})
+        coords["measure"] = np.array(names, dtype=str)
+        coords["measure_unit"] = ("measure", np.array([units.get(n, "") for n in names],
+                                                      dtype=str))
+        M = _measure_arrays(r.measures, r.P.shape[:-2])["M"]
+        data["M"] = (lead + ("measure", "time"), M,
+                     {"units": [units.get(n, "") for n in names]})
     attrs = {k: meta[k] for k in ("mechanism", "source", "length_unit", "steps")
              if isinstance(meta.get(k), (str, int, float))}
     attrs["mechc_version"] = str(meta.get("mechc_version", "unknown"))

@@ -253,7 +253,9 @@ def _build(args: argparse.Namespace, url: str, tops) -> int:
     steps = tops[0][3]
     points = max(len(m.model.points) for _, m, *_ in tops)
     drives = max(len(m.model.drives) for _, m, *_ in tops)
-    chunk = args.chunk or default_chunk(steps * (points * 16 + (drives + 1) * 8 + 1), n)
+    measures = len({x.name for _, m, *_ in tops for x in m.model.measures})
+    chunk = args.chunk or default_chunk(
+        steps * (points * 16 + (drives + 1) * 8 + measures * 8 + 1), n)
     filtered = args.keep != "all" or args.max_invalid_fraction is not None
     spec = SampleSpec(
         topologies=tuple(t for t, *_ in tops), n=n, method=args.method, seed=args.seed,

@@ -25,6 +25,7 @@ from .store import (
     create,
     differences,
     done_chunks,
+    missing_arrays,
     open_store,
     read_state,
     set_state,
@@ -70,9 +71,9 @@ def _names(items) -> list[str]:
     return [x.name for x in items]
 
 
-def describe(spec: SampleSpec) -> tuple[Layout, dict, dict[str, np.ndarray], tuple]:
-    """The layout, the root's metadata, the per-topology arrays and each topology's param
-    columns, from the compiled topologies."""
+def describe(spec: SampleSpec) -> tuple[Layout, dict, dict[str, np.ndarray], tuple, tuple]:
+    """The layout, the root's metadata, the per-topology arrays, each topology's param
+    columns and the rows of its measures in ``M``, from the compiled topologies."""
     from ..compiler.graph_export import EDGE_KINDS, VERTEX_KINDS, edge_lists, same_topology
     from ..compiler.structure import structure_matrices
 
@@ -81,6 +82,10 @@ def describe(spec: SampleSpec) -> tuple[Layout, dict, dict[str, np.ndarray], tup
     for r in spec.ranges:
         names.extend(n for n in r[0] if n not in names)
     columns = tuple(tuple(names.index(n) for n in r[0]) for r in spec.ranges)
+    measures: list[str] = []  # (every topology's measures, by name, in the files' order)
+    for m in mechs:
+        measures.extend(x.name for x in m.model.measures if x.name not in measures)
+    rows = tuple(tuple(measures.index(x.name) for x in m.model.measures) for m in mechs)
     analyses = [next(a for a in m.result.analyses if a.model is m.model) for m in mechs]
     graphs = [edge_lists(a.graph) for a in analyses]
     structures = [structure_matrices(m.model) for m in mechs]
@@ -96,7 +101,7 @@ def describe(spec: SampleSpec) -> tuple[Layout, dict, dict[str, np.ndarray], tup
         "edges": max(len(g["edges"]) for g in graphs),
     }
     layout = Layout(designs=spec.n * T, samples=spec.steps, params=len(names), topologies=T,
-                    chunk=spec.chunk, **dims)
+                    chunk=spec.chunk, measures=len(measures), **dims)
     arrays = {name: np.full(tuple(layout.size(d) for d in dd), fill, dtype=dt)
               for name, (dd, dt, fill) in layout.arrays("float64").items()
               if dd[0] == "topology"}
@@ -126,16 +131,28 @@ def describe(spec: SampleSpec) -> tuple[Layout, dict, dict[str, np.ndarray], tup
             "drives": _names(model.drives), "wheels": _names(model.wheels),
             "bodies": _names(model.bodies), "graph_vertices": g["vertex_names"],
             "params": list(sampled), "param_units": [m.params[n].unit for n in sampled],
+            "measures": [x.name for x in model.measures],
+            "measure_units": [x.unit for x in model.measures],
+            "measure_orders": [x.order for x in model.measures],
             "fixed": {n: p.value for n, p in m.params.items() if n not in sampled},
             "duration": spec.durations[t], "wl_hash": topology_hash(a.graph),
             "same_as": classes[t]})
     meta = {"format": FORMAT, "spec": spec.identity(), "command": spec.command,
             "mechc_version": __version__, "seed": spec.seed, "method": spec.method,
-            "param_names": names, "topologies": tops,
+            "param_names": names, "measure_names": measures,
+            "measure_units": [_unit(tops, x) for x in measures], "topologies": tops,
             "distinct_topologies": len(set(classes)),
             "codes": {"assembly": list(ASSEMBLY), "grashof": list(GRASHOF),
                       "vertex_kind": list(VERTEX_KINDS), "edge_kind": list(EDGE_KINDS)}}
-    return layout, meta, arrays, columns
+    return layout, meta, arrays, columns, rows
+
+
+def _unit(tops: list[dict], name: str) -> str:
+    """A measure's unit: that of every topology that has it ("" where they disagree: a
+    length in mm in one file, in cm in another; each topology's own are in its entry)."""
+    units = {t["measure_units"][t["measures"].index(name)] for t in tops
+             if name in t["measures"]}
+    return units.pop() if len(units) == 1 else ""
 
 
 def _upto(shape: tuple[int, ...]) -> tuple[slice, ...]:
@@ -146,12 +163,18 @@ def prepare(spec: SampleSpec, url: str, force: bool) -> tuple[Context, dict, boo
     """(the run's context, the metadata, whether the store is new). Raises StoreProblem for
     OUT that is not a dataset, or another run's without ``force``."""
     state = read_state(url)  # (StoreProblem for what is not a dataset, even with force)
-    layout, meta, arrays, columns = describe(spec)
-    ctx = Context(url, spec, layout, columns)
+    layout, meta, arrays, columns, rows = describe(spec)
+    ctx = Context(url, spec, layout, columns, rows)
     if state is not None:
         same = state["spec"] == meta["spec"]
         if same and state.get("state") in ("ready", "complete"):
-            return ctx, state, False
+            missing = missing_arrays(url, layout)
+            if not missing:
+                return ctx, state, False
+            if not force:  # (an older mechc's store of this run: it has no `M`, say)
+                raise StoreProblem("mismatch", f"`{url}` holds this run's dataset as an older "
+                                               "mechc wrote it", tuple(
+                    f"it has no `{name}` array" for name in missing))
         if not same and not force:
             raise StoreProblem("mismatch", f"`{url}` holds another run's dataset",
                                differences(state["spec"], meta["spec"]))

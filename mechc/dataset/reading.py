@@ -26,7 +26,8 @@ def open_dataset(path: str | os.PathLike, *, chunks: Any = "auto",
     """The dataset at ``path`` (a `.zarr` folder or a URL) as an ``xarray.Dataset``.
 
     Dimensions: ``design``, ``sample``, ``point``, ``xy``, ``phi`` (the times, then each
-    drive), ``param``, ``topology`` and those of the structure matrices and graphs
+    drive), ``param``, ``measure`` (``M``: design, measure, sample; a file with measures),
+    ``topology`` and those of the structure matrices and graphs
     (docs/datasets.md). ``chunks`` is passed to xarray (``None``: numpy arrays, read at once).
     A dataset whose run did not finish is refused unless ``incomplete=True`` (its missing
     chunks read as NaN, ``valid`` false and labels −1).
@@ -58,6 +59,7 @@ def open_dataset(path: str | os.PathLike, *, chunks: Any = "auto",
         if ds.sizes.get("drive"):
             coords["drive"] = t["drives"]
     coords["topology"] = [f"{t['file']}:{t['mechanism']}" for t in tops]
+    coords["measure"] = list(meta.get("measure_names", ()))
     ds = ds.assign_coords({k: v for k, v in coords.items() if k in ds.dims})
     ds.attrs.clear()  # (the store's raw `mechc` attribute: given below, key by key)
     attrs = {k: v for k, v in meta.items() if k not in ("spec",)}
@@ -65,7 +67,12 @@ def open_dataset(path: str | os.PathLike, *, chunks: Any = "auto",
     attrs["topologies"] = json.dumps(tops)
     attrs["codes"] = json.dumps(meta["codes"])
     attrs["param_names"] = list(meta["param_names"])
+    attrs["measure_names"] = list(meta.get("measure_names", ()))
+    attrs["measure_units"] = list(meta.get("measure_units", ()))
     ds.attrs.update(attrs)
+    if "M" in ds:  # (each measure's unit: an attribute, and a coordinate along `measure`)
+        ds["M"].attrs["units"] = list(meta["measure_units"])
+        ds = ds.assign_coords(measure_unit=("measure", list(meta["measure_units"])))
     for name, key in (("assembly", "assembly"), ("grashof", "grashof")):
         if name in ds:
             ds[name].attrs["codes"] = list(meta["codes"][key])

@@ -6,7 +6,8 @@ Layout (every array has ``dimension_names``, so xarray reads it as is; docs/data
 - per design, chunked along ``design`` (``spec.chunk`` designs a chunk): ``P`` (design,
   sample, point, xy), ``valid`` (design, sample), ``Phi`` (design, phi, sample; row 0 the
   times), ``wheel_angles`` (design, sample, wheel; when a topology has wheels), ``params``
-  (design, param), ``D`` (design, point, point_to), ``design_topology``, ``candidate`` and the
+  (design, param), ``D`` (design, point, point_to), ``M`` (design, measure, sample: the files'
+  measures, by name; when a topology has measures), ``design_topology``, ``candidate`` and the
   labels ``assembly``, ``lockup``, ``valid_runs``, ``branch_defect``, ``grashof``;
 - per topology: ``B``, ``S``, ``I``, ``W`` and the constraint graph (``graph_vertex_kind``,
   ``graph_vertex_point``, ``graph_edges``, ``graph_edge_kind``), ``topology_class``;
@@ -29,7 +30,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["CODECS", "FORMAT", "Layout", "StoreProblem", "codec", "create", "done_chunks",
-           "open_store",
+           "missing_arrays", "open_store",
            "read_state", "set_state"]
 
 #: the store's format version (the root's attrs["mechc"]["format"])
@@ -88,6 +89,8 @@ class Layout:
     params: int
     topologies: int
     chunk: int
+    #: the measures (``measure NAME = EXPR``) of all topologies, by name
+    measures: int = 0
 
     @property
     def chunks(self) -> int:
@@ -121,6 +124,8 @@ class Layout:
         }
         if self.wheels:
             out["wheel_angles"] = (("design", "sample", "wheel"), f, np.nan)
+        if self.measures:
+            out["M"] = (("design", "measure", "sample"), f, np.nan)
         return out
 
     def size(self, dim: str) -> int:
@@ -129,7 +134,8 @@ class Layout:
                 "param": self.params, "topology": self.topologies, "body": self.bodies,
                 "slot": self.slots, "slot_field": 4, "drive": self.drives, "drive_field": 4,
                 "pair": self.pairs, "pair_field": 8, "vertex": self.vertices,
-                "edge": self.edges, "uv": 2, "wheel": self.wheels}[dim]
+                "edge": self.edges, "uv": 2, "wheel": self.wheels,
+                "measure": self.measures}[dim]
 
 
 def _open(url: str, mode: str):
@@ -224,6 +230,12 @@ def set_state(url: str, state: str) -> None:
 def open_store(url: str, mode: str = "r+"):
     """The root group (opened anew: a store replaced with --force has other arrays)."""
     return _open(url, mode)
+
+
+def missing_arrays(url: str, layout: Layout) -> list[str]:
+    """The arrays of ``layout`` that the store at ``url`` lacks (an older mechc's store)."""
+    have = set(_open(url, "r").array_keys())
+    return [name for name in layout.arrays("float64") if name not in have]
 
 
 def done_chunks(url: str) -> np.ndarray:

@@ -35,17 +35,21 @@ class Context:
     layout: Layout
     #: per topology: the column of each of its sampled params in ``params``
     columns: tuple[tuple[int, ...], ...]
+    #: per topology: the row of each of its measures (in its own order) in ``M``
+    measure_rows: tuple[tuple[int, ...], ...] = ()
 
     def to_json(self) -> str:
         return json.dumps({"url": self.url, "spec": json.loads(self.spec.to_json()),
-                           "layout": self.layout.__dict__, "columns": self.columns})
+                           "layout": self.layout.__dict__, "columns": self.columns,
+                           "measure_rows": self.measure_rows})
 
 
 @lru_cache(maxsize=8)
 def _context(text: str) -> Context:
     d = json.loads(text)
     return Context(d["url"], SampleSpec.from_json(json.dumps(d["spec"])), Layout(**d["layout"]),
-                   tuple(tuple(c) for c in d["columns"]))
+                   tuple(tuple(c) for c in d["columns"]),
+                   tuple(tuple(r) for r in d.get("measure_rows", ())))
 
 
 def _ranges(spec: SampleSpec, t: int) -> Ranges:
@@ -77,7 +81,8 @@ def simulate_candidates(spec: SampleSpec, t: int, values: np.ndarray) -> dict[st
         warnings.simplefilter("ignore")  # (SlowBatchWarning: the chunk's summary says so)
         try:
             res = [_arrays(mech.simulate(steps, duration, allow_partial=True,
-                                         params={n: values[:, i] for i, n in enumerate(names)}))]
+                                         params={n: values[:, i] for i, n in enumerate(names)}),
+                           mech.model)]
         except SimulationError:  # (a failure that allow_partial does not cover: M0605 …)
             res = [_alone(mech, steps, duration, names, row) for row in values]
     out = res[0] if len(res) == 1 else _concat(res)
@@ -87,11 +92,15 @@ def simulate_candidates(spec: SampleSpec, t: int, values: np.ndarray) -> dict[st
     return out
 
 
-def _arrays(r) -> dict[str, np.ndarray]:
+def _arrays(r, model) -> dict[str, np.ndarray]:
     D = r.structure["D"]
-    return {"P": r.P, "valid": r.valid, "Phi": r.Phi, "wheel_angles": r.wheel_angles,
-            "D": np.broadcast_to(D, (len(r), *D.shape[-2:])),
-            "path": np.full(len(r), r.path == "one-by-one")}
+    out = {"P": r.P, "valid": r.valid, "Phi": r.Phi, "wheel_angles": r.wheel_angles,
+           "D": np.broadcast_to(D, (len(r), *D.shape[-2:])),
+           "path": np.full(len(r), r.path == "one-by-one")}
+    if model.measures:  # (designs, the model's measures in its order, samples)
+        out["M"] = np.stack([np.broadcast_to(np.asarray(r.measures[m.name], float),
+                                             r.valid.shape) for m in model.measures], axis=1)
+    return out
 
 
 def _alone(mech, steps, duration, names, row) -> dict[str, np.ndarray]:
@@ -102,15 +111,19 @@ def _alone(mech, steps, duration, names, row) -> dict[str, np.ndarray]:
 
     try:
         return _arrays(mech.simulate(steps, duration, allow_partial=True,
-                                     params={n: [row[i]] for i, n in enumerate(names)}))
+                                     params={n: [row[i]] for i, n in enumerate(names)}),
+                       mech.model)
     except SimulationError:
         m = mech.model
         n, a, w = len(m.points), len(m.drives), len(m.wheels)
         Phi = np.full((1, a + 1, steps), np.nan)
         Phi[0, 0] = sample_times(steps, duration)
-        return {"P": np.full((1, steps, n, 2), np.nan), "valid": np.zeros((1, steps), bool),
-                "Phi": Phi, "wheel_angles": np.full((1, steps, w), np.nan),
-                "D": np.full((1, n, n), np.nan), "path": np.zeros(1, bool)}
+        out = {"P": np.full((1, steps, n, 2), np.nan), "valid": np.zeros((1, steps), bool),
+               "Phi": Phi, "wheel_angles": np.full((1, steps, w), np.nan),
+               "D": np.full((1, n, n), np.nan), "path": np.zeros(1, bool)}
+        if m.measures:
+            out["M"] = np.full((1, len(m.measures), steps), np.nan)
+        return out
 
 
 def _fit(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
@@ -138,8 +151,21 @@ def _pad(ctx: Context, t: int, got: dict[str, np.ndarray]) -> dict[str, np.ndarr
            "design_topology": np.full(c, t, dtype=np.int16), "candidate": got["candidate"]}
     if L.wheels:
         out["wheel_angles"] = _fit(got["wheel_angles"], (c, L.samples, L.wheels))
+    if L.measures:
+        out["M"] = _rows(got.get("M"), list(ctx.measure_rows[t]), (c, L.measures, L.samples))
     for k in ("assembly", "lockup", "valid_runs", "branch_defect", "grashof"):
         out[k] = got[k]
+    return out
+
+
+def _rows(m: np.ndarray | None, rows: list[int], shape: tuple[int, ...]) -> np.ndarray:
+    """A topology's measures ``m`` (designs, its measures, samples) at their ``rows`` of the
+    dataset's ``M`` (NaN for the measures it does not have)."""
+    if m is not None and rows == list(range(shape[1])):
+        return m
+    out = np.full(shape, np.nan)
+    if m is not None and rows:
+        out[:, rows] = m
     return out
 
 
