@@ -361,7 +361,11 @@ def test_the_codec_changes_the_bytes_on_disk_not_the_arrays(family, tmp_path):
         sample(family, "-n", 12, "--codec", codec, "--workers", 1, "-o", out)
         runs[codec] = arrays(out)
         cfg = zarr.open_group(str(out), mode="r")["P"].metadata.to_dict()["codecs"]
-        assert (codec == "none") == (len(cfg) == 1), cfg
+        names = [c["name"] for c in cfg]
+        assert names[:2] == ["transpose", "bytes"], cfg  # (encoded in the runtime's order)
+        assert (codec == "none") == (len(cfg) == 2), cfg
+        if codec != "none":
+            assert cfg[2]["configuration"]["cname"] == codec, cfg
     same(runs["lz4"], runs["zstd"])
     same(runs["lz4"], runs["none"])
 

@@ -46,30 +46,47 @@ class StoreProblem(Exception):
         self.kind, self.reason, self.differences = kind, reason, differences
 
 
-#: --codec: Blosc lz4 (fast, the default), zstd level 1 (smaller), or none
+#: --codec: Blosc lz4 (fast, the default), Blosc zstd level 3 (smaller), or none
 CODECS = ("lz4", "zstd", "none")
 
-#: the arrays whose bytes Blosc's shuffle would scramble: positions, distances, angles. Their
-#: repeats are whole values (a ground point's xy at every sample, a symmetric D), which lz4
-#: finds as they are; shuffled into byte planes they compress 1.15× instead of 1.6×
-UNSHUFFLED = frozenset({"P", "D", "wheel_angles"})
+#: the arrays stored unshuffled: a symmetric D's repeats are whole values, which lz4 finds as
+#: they are (1.5×; byte-shuffled 1.2×); the measures (a slider-crank's travel and speed)
+#: hardly compress either way (1.05×), and lz4 goes through them at 720 MB/s unshuffled, 580
+#: shuffled. Positions are shuffled, in the runtime's order (``ENCODED_ORDER``)
+UNSHUFFLED = frozenset({"D", "wheel_angles", "M"})
+
+#: the order of the axes in which an array's chunks are encoded (zarr's ``transpose`` codec;
+#: a reader sees the array's own dims): positions as the runtime makes them, (point, xy,
+#: design, sample), so that a chunk is encoded from the runtime's memory with no reordering
+#: copy, and each point's coordinate is a smooth series over the samples, which byte
+#: shuffle and lz4 compress 2.3× (the dataset's own order, unshuffled: 1.6×) at 1 000 MB/s
+#: (480 MB/s). docs/datasets.md §5 has the table
+ENCODED_ORDER = {"P": (2, 3, 0, 1)}
 
 
 def codec(name: str = "lz4", array: str = "P"):
     """The compressor of ``array``, chosen by measurement (a four-bar's float64 chunk of
-    positions, docs/datasets.md §5): Blosc lz4 level 5, byte-shuffled except for
-    ``UNSHUFFLED``: positions 1.6× smaller at about 480 MB/s a core (the runtime makes them
-    at about 550 MB/s), the times in ``Phi`` 120×; ``zstd``: plain zstd level 1, positions
-    2.0× smaller at about 260 MB/s (Blosc's zstd: 1.7–2.0× at 120–170 MB/s, zstd level 3:
-    2.0× at 160 MB/s) — the choice for an archive."""
-    from zarr.codecs import BloscCodec, ZstdCodec
+    positions in their ``ENCODED_ORDER``, docs/datasets.md §5): Blosc lz4 level 5,
+    byte-shuffled except for ``UNSHUFFLED``: positions 2.3× smaller at about 1 000 MB/s a
+    core (the runtime makes them at about 550 MB/s), the times in ``Phi`` 120×; ``zstd``:
+    Blosc zstd level 3, positions 2.4× smaller at about 300 MB/s (plain zstd level 1: 2.0×
+    at 400 MB/s) — the choice for an archive, best with float32."""
+    from zarr.codecs import BloscCodec
 
     if name == "none":
         return None
+    shuffle = "noshuffle" if array in UNSHUFFLED else "shuffle"
     if name == "zstd":
-        return ZstdCodec(level=1)
-    return BloscCodec(cname="lz4", clevel=5,
-                      shuffle="noshuffle" if array in UNSHUFFLED else "shuffle")
+        return BloscCodec(cname="zstd", clevel=3, shuffle=shuffle)
+    return BloscCodec(cname="lz4", clevel=5, shuffle=shuffle)
+
+
+def filters(array: str) -> tuple:
+    """The array-to-array codecs of ``array``: the transpose to its ``ENCODED_ORDER``."""
+    from zarr.codecs import TransposeCodec
+
+    order = ENCODED_ORDER.get(array)
+    return (TransposeCodec(order=order),) if order else ()
 
 
 @dataclass(frozen=True)
@@ -212,7 +229,8 @@ def create(url: str, layout: Layout, meta: dict, per_topology: dict[str, np.ndar
         else:
             chunks = tuple(max(1, s) for s in shape)
         a = g.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=fill,
-                           compressors=codec(which, name), dimension_names=dims)
+                           filters=filters(name), compressors=codec(which, name),
+                           dimension_names=dims)
         if name in per_topology and a.size:
             a[...] = per_topology[name]
     g.create_array("_done", shape=(layout.chunks,), chunks=(1,), dtype="uint8", fill_value=0,
@@ -246,17 +264,52 @@ def done_chunks(url: str) -> np.ndarray:
 def write_chunk(url: str, j: int, start: int, arrays: dict[str, np.ndarray]) -> None:
     """Write the rows ``start`` … of each array (a whole chunk), then chunk ``j``'s marker.
 
-    zarr's ``write_empty_chunks`` is on for these writes: off (zarr's default), every chunk
-    is first compared with the fill value, a pass over it that cost 40 % of a chunk's write
-    (NaN fill: ``isnan`` of all of it); an all-NaN chunk stored is a few bytes after lz4."""
-    import zarr
+    The arrays are written together, in one call into zarr's event loop (``asyncio.gather``):
+    written one after another, each array cost a round trip through zarr's loop and thread
+    pool, about 2 ms of CPU for a chunk of a few bytes, a third of a chunk's write over the
+    dozen small per-design arrays. zarr's ``write_empty_chunks`` is on for these arrays: off
+    (zarr's default), every chunk is first compared with the fill value, a pass over it that
+    cost 40 % of a chunk's write (NaN fill: ``isnan`` of all of it); an all-NaN chunk stored
+    is a few bytes after lz4."""
+    from zarr.core.sync import sync
 
-    with zarr.config.set({"array.write_empty_chunks": True}):
+    target = _writable(url)
+    sync(_write_all(target, start, arrays))
+    target["_done"][j] = 1  # (last: the chunk's marker)
+
+
+async def _write_all(target: dict, start: int, arrays: dict[str, np.ndarray]) -> None:
+    import asyncio
+
+    await asyncio.gather(*(
+        target[name].async_array.setitem(slice(start, start + data.shape[0]),
+                                         data.astype(target[name].dtype, copy=False))
+        for name, data in arrays.items()))
+
+
+#: per process: (url, the root's zarr.json stamp) -> its arrays, opened for writing
+_OPENED: dict[tuple, dict] = {}
+
+
+def _writable(url: str) -> dict:
+    """The store's arrays, opened once per process and store (opening one reads its metadata:
+    about 1 ms, thirteen times a chunk). A store created anew (``create``, --force, another
+    process) has a new root ``zarr.json``: its stamp (mtime, size) keys the cache, so no array
+    of a replaced store is written through its predecessor's metadata. A remote store is
+    opened at every chunk."""
+    stamp: tuple = ()
+    if _is_local(url):
+        st = (Path(url) / "zarr.json").stat()
+        stamp = (st.st_mtime_ns, st.st_size, st.st_ino)
+    key = (url, stamp)
+    got = _OPENED.get(key) if stamp else None
+    if got is None:
         g = open_store(url)
-        for name, data in arrays.items():
-            a = g[name]
-            a[start:start + data.shape[0]] = data.astype(a.dtype, copy=False)
-        g["_done"][j] = 1
+        got = {name: a.with_config({"write_empty_chunks": True}) for name, a in g.arrays()}
+        if stamp:
+            _OPENED.clear()  # (one store at a time: a run writes one)
+            _OPENED[key] = got
+    return got
 
 
 def meta_json(meta: dict) -> str:
