@@ -25,7 +25,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -75,7 +75,7 @@ def codec(name: str = "lz4", array: str = "P"):
 
     if name == "none":
         return None
-    shuffle = "noshuffle" if array in UNSHUFFLED else "shuffle"
+    shuffle: Literal["noshuffle", "shuffle"] = "noshuffle" if array in UNSHUFFLED else "shuffle"
     if name == "zstd":
         return BloscCodec(cname="zstd", clevel=3, shuffle=shuffle)
     return BloscCodec(cname="lz4", clevel=5, shuffle=shuffle)
