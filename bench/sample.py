@@ -8,7 +8,9 @@ median of the ratios printed, since the machine may be shared:
 1c. the same from a cold start: a `mechc sample` process against a Python process that
    imports mechc, loads the file and simulates the designs (start-up is part of what a user
    waits for, and at small N all of it);
-2. two local workers against one: target ≥ 1.7×;
+2. two local workers against one, each run in a warm child process confined to as many
+   cores as workers (one worker overlaps its writes with its computing on a second thread,
+   which an unconfined run gives a second core): target ≥ 1.7×;
 3. memory of a long run (peak RSS of a child process), which is bounded by the chunk, not by
    N: target 10 M four-bar designs × 360 samples in under 2 GB (``--long 10000000``: it
    writes about 180 GB; check ``df -h`` first);
@@ -120,6 +122,39 @@ def _cold_api(n: int) -> Clock:
     return c
 
 
+_PINNED = """\
+import json, resource, shutil, sys, time
+from mechc.cli import main
+file, n, workers, out = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
+assert main(["sample", "-q", file, "-n", "200", "--workers", workers, "-o", out]) == 0  # warm
+shutil.rmtree(out)
+def cpu():
+    a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
+t, c = time.perf_counter(), cpu()
+assert main(["sample", "-q", file, "-n", n, "--workers", workers, "-o", out]) == 0
+print(json.dumps([time.perf_counter() - t, cpu() - c]))
+"""
+
+
+def _pinned(out: Path, n: int, workers: int) -> Clock:
+    """`mechc sample --workers W` in a warm child process confined to W cores
+    (``sched_setaffinity``): with ``--workers 1``, mechc compresses and writes chunk j on a
+    thread while chunk j + 1 is computed, which on an unconfined machine takes a second
+    core, so "one worker" would not be one core's throughput."""
+    import json
+
+    cores = sorted(os.sched_getaffinity(0))[:workers]
+    shutil.rmtree(out, ignore_errors=True)
+    r = subprocess.run([sys.executable, "-c", _PINNED, str(FILE), str(n), str(workers),
+                        str(out)], capture_output=True, text=True, check=True,
+                       preexec_fn=lambda: os.sched_setaffinity(0, cores))
+    wall, cpu = json.loads(r.stdout.splitlines()[-1])
+    c = Clock()
+    c.wall, c.cpu = wall, cpu
+    return c
+
+
 def _paired(a, b, repeat: int) -> tuple[float, float, float, float]:
     """(median of a's wall times, of b's, median of the ratios a/b of wall times, of CPU
     times)."""
@@ -156,7 +191,9 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    print(f"## mechc sample (examples/drag_link.mech x 360 samples, {cores} cores)\n")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"## mechc sample (examples/drag_link.mech x 360 samples, {cores} cores, load "
+          f"average {load:.1f} at the start)\n")
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
         for n in {args.designs, 10000}:
@@ -172,9 +209,11 @@ def main(argv: list[str]) -> int:
                              args.repeat)
         rows.append((f"1c. {n:,} designs, cold processes: sample vs API", s, a, 1 / r,
                      1 / c, "(≥ 0.8)"))
-        one, two, r, c = _paired(lambda: _sample(tmp / "1.zarr", n, 1),
-                                 lambda: _sample(tmp / "2.zarr", n, 2), args.repeat)
-        rows.append((f"2. {n:,} designs: 2 workers vs 1", two, one, r, c, "≥ 1.7"))
+        if cores >= 2 and hasattr(os, "sched_setaffinity"):
+            one, two, r, c = _paired(lambda: _pinned(tmp / "1.zarr", n, 1),
+                                     lambda: _pinned(tmp / "2.zarr", n, 2), args.repeat)
+            rows.append((f"2. {n:,} designs: 2 workers on 2 cores vs 1 on 1", two, one, r,
+                         c, "≥ 1.7"))
         s, a, r, c = _paired(lambda: _sample(tmp / "b.zarr", 10000, None),
                              lambda: _api(10000), args.repeat)
         rows.append(("4. 10,000 designs: stored (default engine) vs in memory", s, a, r, c,

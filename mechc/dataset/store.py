@@ -218,24 +218,42 @@ def differences(stored: dict, wanted: dict) -> tuple[str, ...]:
 
 def create(url: str, layout: Layout, meta: dict, per_topology: dict[str, np.ndarray]) -> None:
     """Create the store (replacing what is there: the caller has decided it may), its arrays
-    empty, the per-topology arrays written; the state becomes ``ready`` last."""
+    empty, the per-topology arrays written; the state becomes ``ready`` last. The arrays are
+    created together in one call into zarr's event loop (one after another, two dozen of them
+    took 0.1–0.15 s, a tenth of the 10 000-design example)."""
+    from zarr.core.sync import sync
+
     g = _open(url, "w")
     g.attrs["mechc"] = dict(meta, state="creating")
     which = meta["spec"].get("codec", "lz4")
+    specs: dict[str, dict[str, Any]] = {}
     for name, (dims, dtype, fill) in layout.arrays(meta["spec"]["dtype"]).items():
         shape = tuple(layout.size(d) for d in dims)
         if dims[0] == "design":
             chunks = (layout.chunk, *(max(1, s) for s in shape[1:]))
         else:
             chunks = tuple(max(1, s) for s in shape)
-        a = g.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=fill,
-                           filters=filters(name), compressors=codec(which, name),
-                           dimension_names=dims)
-        if name in per_topology and a.size:
-            a[...] = per_topology[name]
-    g.create_array("_done", shape=(layout.chunks,), chunks=(1,), dtype="uint8", fill_value=0,
-                   compressors=None, dimension_names=("chunk",))
+        specs[name] = {"shape": shape, "chunks": chunks, "dtype": dtype, "fill_value": fill,
+                       "filters": filters(name), "compressors": codec(which, name),
+                       "dimension_names": dims}
+    specs["_done"] = {"shape": (layout.chunks,), "chunks": (1,), "dtype": "uint8",
+                      "fill_value": 0, "compressors": None, "dimension_names": ("chunk",)}
+    data = {name: a for name, a in per_topology.items()
+            if name in specs and np.prod(specs[name]["shape"])}
+    sync(_create_all(url, specs, data))
     set_state(url, "ready")
+
+
+async def _create_all(url: str, specs: dict[str, dict[str, Any]],
+                      data: dict[str, np.ndarray]) -> None:
+    import asyncio
+
+    from zarr.api.asynchronous import open_group
+
+    group = await open_group(store=url, mode="r+", zarr_format=3)
+    made = await asyncio.gather(*(group.create_array(name, **kw) for name, kw in specs.items()))
+    arrays = dict(zip(specs, made))
+    await asyncio.gather(*(arrays[name].setitem(..., a) for name, a in data.items()))
 
 
 def set_state(url: str, state: str) -> None:
