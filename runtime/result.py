@@ -603,8 +603,9 @@ def _dataset(r):
         names = list(r.measures)
         units = meta.get("measure_units", {})
         coords["measure"] = np.array(names, dtype=str)
-        coords["measure_unit"] = ("measure", np.array([units.get(n, "") for n in names],
-                                                      dtype=str))
+        if "measure_unit" not in coords:  # (a batch's param of that name keeps it)
+            coords["measure_unit"] = ("measure", np.array([units.get(n, "") for n in names],
+                                                          dtype=str))
         M = _measure_arrays(r.measures, r.P.shape[:-2])["M"]
         data["M"] = (lead + ("measure", "time"), M,
                      {"units": [units.get(n, "") for n in names]})
