@@ -1,7 +1,7 @@
 """`mechc sample` in child processes: killed with SIGKILL at a random moment and run again,
-a dataset equals an uninterrupted run's byte for byte in its arrays (unfiltered, and filtered
-with its staging and compaction); and the memory a run takes is bounded by its chunk size,
-not by N (traced with tracemalloc in a child).
+a dataset equals an uninterrupted run's byte for byte in its arrays, its measures included
+(unfiltered, and filtered with its staging and compaction); and the memory a run takes is
+bounded by its chunk size, not by N (traced with tracemalloc in a child).
 """
 
 from __future__ import annotations
@@ -54,8 +54,10 @@ def _writing_time(p: subprocess.Popen, out: Path) -> float:
 
 @pytest.mark.parametrize("filtered", [False, True])
 def test_kill_9_then_the_same_command_equals_an_uninterrupted_run(tmp_path, filtered):
-    f = tmp_path / "family.mech"
-    f.write_text(FAMILY)
+    f = tmp_path / "family.mech"  # (with measures: `M`, and the velocities one needs)
+    f.write_text(FAMILY.replace("    simulate {", "    measure b_speed = B.vx\n"
+                                                 "    measure reach = dist(O2, P)\n"
+                                                 "    simulate {"))
     args = [str(f), "-n", "240", "--chunk", "8", "--method", "uniform", "--workers", "1",
             "--steps", "12"] + (["--keep", "valid"] if filtered else [])
     ref = tmp_path / "ref.zarr"
