@@ -22,7 +22,7 @@ import numpy as np
 from .labels import fourbar_joints, grashof, labels
 from .sampling import Ranges, draw
 from .spec import SampleSpec, load_topology
-from .store import Layout, open_store, write_chunk
+from .store import ENCODED_ORDER, Layout, open_store, write_chunk
 
 __all__ = ["Context", "compact_chunk", "compute_chunk", "run_chunk", "simulate_candidates",
            "stage_chunk", "write_rows"]
@@ -126,13 +126,24 @@ def _alone(mech, steps, duration, names, row) -> dict[str, np.ndarray]:
         return out
 
 
-def _fit(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    """``a`` padded with NaN to ``shape`` (``a`` itself when it has that shape)."""
+def _fit(a: np.ndarray, shape: tuple[int, ...], order: tuple[int, ...] | None = None
+         ) -> np.ndarray:
+    """``a`` padded with NaN to ``shape`` (``a`` itself when it has that shape); ``order``:
+    the new array is laid out in memory in that order of its axes (``ENCODED_ORDER``)."""
     if a.shape == shape:
         return a
-    out = np.full(shape, np.nan)
+    out = _empty(shape, order, np.nan)
     out[tuple(slice(0, s) for s in a.shape)] = a
     return out
+
+
+def _empty(shape: tuple[int, ...], order: tuple[int, ...] | None, fill) -> np.ndarray:
+    """An array of ``shape`` whose memory is in the axes' ``order`` (the store encodes it
+    from there with no copy), filled with ``fill``."""
+    if order is None:
+        return np.full(shape, fill)
+    inverse = tuple(int(i) for i in np.argsort(order))
+    return np.full(tuple(shape[i] for i in order), fill).transpose(inverse)
 
 
 def _pad(ctx: Context, t: int, got: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -145,7 +156,8 @@ def _pad(ctx: Context, t: int, got: dict[str, np.ndarray]) -> dict[str, np.ndarr
     else:
         params = np.full((c, L.params), np.nan)
         params[:, columns] = got["params"]
-    out = {"P": _fit(got["P"], (c, L.samples, L.points, 2)), "valid": got["valid"],
+    out = {"P": _fit(got["P"], (c, L.samples, L.points, 2), ENCODED_ORDER["P"]),
+           "valid": got["valid"],
            "Phi": _fit(got["Phi"], (c, L.drives + 1, L.samples)),
            "D": _fit(got["D"], (c, L.points, L.points)), "params": params,
            "design_topology": np.full(c, t, dtype=np.int16), "candidate": got["candidate"]}
@@ -172,7 +184,20 @@ def _rows(m: np.ndarray | None, rows: list[int], shape: tuple[int, ...]) -> np.n
 def _concat(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
     if len(parts) == 1:
         return parts[0]
-    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    out = {}
+    for k in parts[0]:
+        order = ENCODED_ORDER.get(k)
+        if order is None:
+            out[k] = np.concatenate([p[k] for p in parts])
+            continue
+        rows = sum(p[k].shape[0] for p in parts)
+        whole = _empty((rows, *parts[0][k].shape[1:]), order, 0.0)
+        at = 0
+        for p in parts:
+            whole[at:at + p[k].shape[0]] = p[k]
+            at += p[k].shape[0]
+        out[k] = whole
+    return out
 
 
 def _summary(j: int, rows: dict[str, np.ndarray], slow: bool) -> dict:
