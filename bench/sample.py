@@ -15,7 +15,8 @@ median of the ratios printed, since the machine may be shared:
    N: target 10 M four-bar designs × 360 samples in under 2 GB (``--long 10000000``: it
    writes about 180 GB; check ``df -h`` first);
 4. the 10 000-design example (four-bars × 360 samples) stored, against its in-memory time:
-   target ≤ 1.5× (warm, and cold as in 1c).
+   target ≤ 1.5× (warm, with the default engine and with ``--workers 1``, whose write
+   thread overlaps the next chunk's computing; and cold as in 1c).
 
     python3 bench/sample.py                    # small sizes (a few minutes)
     python3 bench/sample.py --designs 100000 --long 1000000 --repeat 5   # the targets
@@ -218,6 +219,9 @@ def main(argv: list[str]) -> int:
                              lambda: _api(10000), args.repeat)
         rows.append(("4. 10,000 designs: stored (default engine) vs in memory", s, a, r, c,
                      "≤ 1.5"))
+        s, a, r, c = _paired(lambda: _sample(tmp / "b1.zarr", 10000, 1),
+                             lambda: _api(10000), args.repeat)
+        rows.append(("4w. the same, --workers 1 (writes on a thread)", s, a, r, c, "≤ 1.5"))
         s, a, r, c = _paired(lambda: _cold_sample(tmp / "d.zarr", 10000),
                              lambda: _cold_api(10000), args.repeat)
         rows.append(("4c. 10,000 designs, cold processes: stored vs in memory", s, a, r, c,
