@@ -57,7 +57,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "sample", help="simulate many designs drawn from the params' ranges into a dataset",
         description="Sample N designs of a mechanism from its params' `in LO .. HI` ranges, "
                     "simulate each and store them as a Zarr dataset (P, valid, Phi, params, "
-                    "structure, labels, constraint graphs; see docs/datasets.md).",
+                    "measures M, structure, labels, constraint graphs; see docs/datasets.md).",
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("files", nargs="+", metavar="FILE",
                    help="a `.mech` file, or several, or folders (every `.mech` file below): "
