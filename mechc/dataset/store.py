@@ -6,7 +6,8 @@ Layout (every array has ``dimension_names``, so xarray reads it as is; docs/data
 - per design, chunked along ``design`` (``spec.chunk`` designs a chunk): ``P`` (design,
   sample, point, xy), ``valid`` (design, sample), ``Phi`` (design, phi, sample; row 0 the
   times), ``wheel_angles`` (design, sample, wheel; when a topology has wheels), ``params``
-  (design, param), ``D`` (design, point, point_to), ``design_topology``, ``candidate`` and the
+  (design, param), ``D`` (design, point, point_to), ``M`` (design, measure, sample: the files'
+  measures, by name; when a topology has measures), ``design_topology``, ``candidate`` and the
   labels ``assembly``, ``lockup``, ``valid_runs``, ``branch_defect``, ``grashof``;
 - per topology: ``B``, ``S``, ``I``, ``W`` and the constraint graph (``graph_vertex_kind``,
   ``graph_vertex_point``, ``graph_edges``, ``graph_edge_kind``), ``topology_class``;
@@ -24,12 +25,12 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 __all__ = ["CODECS", "FORMAT", "Layout", "StoreProblem", "codec", "create", "done_chunks",
-           "open_store",
+           "missing_arrays", "open_store",
            "read_state", "set_state"]
 
 #: the store's format version (the root's attrs["mechc"]["format"])
@@ -45,30 +46,47 @@ class StoreProblem(Exception):
         self.kind, self.reason, self.differences = kind, reason, differences
 
 
-#: --codec: Blosc lz4 (fast, the default), zstd level 1 (smaller), or none
+#: --codec: Blosc lz4 (fast, the default), Blosc zstd level 3 (smaller), or none
 CODECS = ("lz4", "zstd", "none")
 
-#: the arrays whose bytes Blosc's shuffle would scramble: positions, distances, angles. Their
-#: repeats are whole values (a ground point's xy at every sample, a symmetric D), which lz4
-#: finds as they are; shuffled into byte planes they compress 1.15× instead of 1.6×
-UNSHUFFLED = frozenset({"P", "D", "wheel_angles"})
+#: the arrays stored unshuffled: a symmetric D's repeats are whole values, which lz4 finds as
+#: they are (1.5×; byte-shuffled 1.2×); the measures (a slider-crank's travel and speed)
+#: hardly compress either way (1.05×), and lz4 goes through them at 720 MB/s unshuffled, 580
+#: shuffled. Positions are shuffled, in the runtime's order (``ENCODED_ORDER``)
+UNSHUFFLED = frozenset({"D", "wheel_angles", "M"})
+
+#: the order of the axes in which an array's chunks are encoded (zarr's ``transpose`` codec;
+#: a reader sees the array's own dims): positions as the runtime makes them, (point, xy,
+#: design, sample), so that a chunk is encoded from the runtime's memory with no reordering
+#: copy, and each point's coordinate is a smooth series over the samples, which byte
+#: shuffle and lz4 compress 2.3× (the dataset's own order, unshuffled: 1.6×) at 1 000 MB/s
+#: (480 MB/s). docs/datasets.md §5 has the table
+ENCODED_ORDER = {"P": (2, 3, 0, 1)}
 
 
 def codec(name: str = "lz4", array: str = "P"):
     """The compressor of ``array``, chosen by measurement (a four-bar's float64 chunk of
-    positions, docs/datasets.md §5): Blosc lz4 level 5, byte-shuffled except for
-    ``UNSHUFFLED``: positions 1.6× smaller at about 480 MB/s a core (the runtime makes them
-    at about 550 MB/s), the times in ``Phi`` 120×; ``zstd``: plain zstd level 1, positions
-    2.0× smaller at about 260 MB/s (Blosc's zstd: 1.7–2.0× at 120–170 MB/s, zstd level 3:
-    2.0× at 160 MB/s) — the choice for an archive."""
-    from zarr.codecs import BloscCodec, ZstdCodec
+    positions in their ``ENCODED_ORDER``, docs/datasets.md §5): Blosc lz4 level 5,
+    byte-shuffled except for ``UNSHUFFLED``: positions 2.3× smaller at about 1 000 MB/s a
+    core (the runtime makes them at about 550 MB/s), the times in ``Phi`` 120×; ``zstd``:
+    Blosc zstd level 3, positions 2.4× smaller at about 300 MB/s (plain zstd level 1: 2.0×
+    at 400 MB/s) — the choice for an archive, best with float32."""
+    from zarr.codecs import BloscCodec
 
     if name == "none":
         return None
+    shuffle: Literal["noshuffle", "shuffle"] = "noshuffle" if array in UNSHUFFLED else "shuffle"
     if name == "zstd":
-        return ZstdCodec(level=1)
-    return BloscCodec(cname="lz4", clevel=5,
-                      shuffle="noshuffle" if array in UNSHUFFLED else "shuffle")
+        return BloscCodec(cname="zstd", clevel=3, shuffle=shuffle)
+    return BloscCodec(cname="lz4", clevel=5, shuffle=shuffle)
+
+
+def filters(array: str) -> tuple:
+    """The array-to-array codecs of ``array``: the transpose to its ``ENCODED_ORDER``."""
+    from zarr.codecs import TransposeCodec
+
+    order = ENCODED_ORDER.get(array)
+    return (TransposeCodec(order=order),) if order else ()
 
 
 @dataclass(frozen=True)
@@ -88,6 +106,8 @@ class Layout:
     params: int
     topologies: int
     chunk: int
+    #: the measures (``measure NAME = EXPR``) of all topologies, by name
+    measures: int = 0
 
     @property
     def chunks(self) -> int:
@@ -121,6 +141,8 @@ class Layout:
         }
         if self.wheels:
             out["wheel_angles"] = (("design", "sample", "wheel"), f, np.nan)
+        if self.measures:
+            out["M"] = (("design", "measure", "sample"), f, np.nan)
         return out
 
     def size(self, dim: str) -> int:
@@ -129,7 +151,8 @@ class Layout:
                 "param": self.params, "topology": self.topologies, "body": self.bodies,
                 "slot": self.slots, "slot_field": 4, "drive": self.drives, "drive_field": 4,
                 "pair": self.pairs, "pair_field": 8, "vertex": self.vertices,
-                "edge": self.edges, "uv": 2, "wheel": self.wheels}[dim]
+                "edge": self.edges, "uv": 2, "wheel": self.wheels,
+                "measure": self.measures}[dim]
 
 
 def _open(url: str, mode: str):
@@ -195,23 +218,42 @@ def differences(stored: dict, wanted: dict) -> tuple[str, ...]:
 
 def create(url: str, layout: Layout, meta: dict, per_topology: dict[str, np.ndarray]) -> None:
     """Create the store (replacing what is there: the caller has decided it may), its arrays
-    empty, the per-topology arrays written; the state becomes ``ready`` last."""
+    empty, the per-topology arrays written; the state becomes ``ready`` last. The arrays are
+    created together in one call into zarr's event loop (one after another, two dozen of them
+    took 0.1–0.15 s, a tenth of the 10 000-design example)."""
+    from zarr.core.sync import sync
+
     g = _open(url, "w")
     g.attrs["mechc"] = dict(meta, state="creating")
     which = meta["spec"].get("codec", "lz4")
+    specs: dict[str, dict[str, Any]] = {}
     for name, (dims, dtype, fill) in layout.arrays(meta["spec"]["dtype"]).items():
         shape = tuple(layout.size(d) for d in dims)
         if dims[0] == "design":
             chunks = (layout.chunk, *(max(1, s) for s in shape[1:]))
         else:
             chunks = tuple(max(1, s) for s in shape)
-        a = g.create_array(name, shape=shape, chunks=chunks, dtype=dtype, fill_value=fill,
-                           compressors=codec(which, name), dimension_names=dims)
-        if name in per_topology and a.size:
-            a[...] = per_topology[name]
-    g.create_array("_done", shape=(layout.chunks,), chunks=(1,), dtype="uint8", fill_value=0,
-                   compressors=None, dimension_names=("chunk",))
+        specs[name] = {"shape": shape, "chunks": chunks, "dtype": dtype, "fill_value": fill,
+                       "filters": filters(name), "compressors": codec(which, name),
+                       "dimension_names": dims}
+    specs["_done"] = {"shape": (layout.chunks,), "chunks": (1,), "dtype": "uint8",
+                      "fill_value": 0, "compressors": None, "dimension_names": ("chunk",)}
+    data = {name: a for name, a in per_topology.items()
+            if name in specs and np.prod(specs[name]["shape"])}
+    sync(_create_all(url, specs, data))
     set_state(url, "ready")
+
+
+async def _create_all(url: str, specs: dict[str, dict[str, Any]],
+                      data: dict[str, np.ndarray]) -> None:
+    import asyncio
+
+    from zarr.api.asynchronous import open_group
+
+    group = await open_group(store=url, mode="r+", zarr_format=3)
+    made = await asyncio.gather(*(group.create_array(name, **kw) for name, kw in specs.items()))
+    arrays = dict(zip(specs, made))
+    await asyncio.gather(*(arrays[name].setitem(..., a) for name, a in data.items()))
 
 
 def set_state(url: str, state: str) -> None:
@@ -226,6 +268,12 @@ def open_store(url: str, mode: str = "r+"):
     return _open(url, mode)
 
 
+def missing_arrays(url: str, layout: Layout) -> list[str]:
+    """The arrays of ``layout`` that the store at ``url`` lacks (an older mechc's store)."""
+    have = set(_open(url, "r").array_keys())
+    return [name for name in layout.arrays("float64") if name not in have]
+
+
 def done_chunks(url: str) -> np.ndarray:
     """The markers (chunk,), 1 where the chunk is written whole."""
     return np.asarray(_open(url, "r")["_done"][...])
@@ -234,17 +282,52 @@ def done_chunks(url: str) -> np.ndarray:
 def write_chunk(url: str, j: int, start: int, arrays: dict[str, np.ndarray]) -> None:
     """Write the rows ``start`` … of each array (a whole chunk), then chunk ``j``'s marker.
 
-    zarr's ``write_empty_chunks`` is on for these writes: off (zarr's default), every chunk
-    is first compared with the fill value, a pass over it that cost 40 % of a chunk's write
-    (NaN fill: ``isnan`` of all of it); an all-NaN chunk stored is a few bytes after lz4."""
-    import zarr
+    The arrays are written together, in one call into zarr's event loop (``asyncio.gather``):
+    written one after another, each array cost a round trip through zarr's loop and thread
+    pool, about 2 ms of CPU for a chunk of a few bytes, a third of a chunk's write over the
+    dozen small per-design arrays. zarr's ``write_empty_chunks`` is on for these arrays: off
+    (zarr's default), every chunk is first compared with the fill value, a pass over it that
+    cost 40 % of a chunk's write (NaN fill: ``isnan`` of all of it); an all-NaN chunk stored
+    is a few bytes after lz4."""
+    from zarr.core.sync import sync
 
-    with zarr.config.set({"array.write_empty_chunks": True}):
+    target = _writable(url)
+    sync(_write_all(target, start, arrays))
+    target["_done"][j] = 1  # (last: the chunk's marker)
+
+
+async def _write_all(target: dict, start: int, arrays: dict[str, np.ndarray]) -> None:
+    import asyncio
+
+    await asyncio.gather(*(
+        target[name].async_array.setitem(slice(start, start + data.shape[0]),
+                                         data.astype(target[name].dtype, copy=False))
+        for name, data in arrays.items()))
+
+
+#: per process: (url, the root's zarr.json stamp) -> its arrays, opened for writing
+_OPENED: dict[tuple, dict] = {}
+
+
+def _writable(url: str) -> dict:
+    """The store's arrays, opened once per process and store (opening one reads its metadata:
+    about 1 ms, thirteen times a chunk). A store created anew (``create``, --force, another
+    process) has a new root ``zarr.json``: its stamp (mtime, size) keys the cache, so no array
+    of a replaced store is written through its predecessor's metadata. A remote store is
+    opened at every chunk."""
+    stamp: tuple = ()
+    if _is_local(url):
+        st = (Path(url) / "zarr.json").stat()
+        stamp = (st.st_mtime_ns, st.st_size, st.st_ino)
+    key = (url, stamp)
+    got = _OPENED.get(key) if stamp else None
+    if got is None:
         g = open_store(url)
-        for name, data in arrays.items():
-            a = g[name]
-            a[start:start + data.shape[0]] = data.astype(a.dtype, copy=False)
-        g["_done"][j] = 1
+        got = {name: a.with_config({"write_empty_chunks": True}) for name, a in g.arrays()}
+        if stamp:
+            _OPENED.clear()  # (one store at a time: a run writes one)
+            _OPENED[key] = got
+    return got
 
 
 def meta_json(meta: dict) -> str:
