@@ -1,7 +1,8 @@
 """Benchmarks of the compiled numeric block solver (runtime/newton.py), as paired ratios.
 
     python3 bench/newton.py            # all sections
-    python3 bench/newton.py triad      # one section; `--samples N` to change the size
+    python3 bench/newton.py triad      # one section; `--samples N` to change the size,
+                                       # `--compiled-only`: not the numpy solver's row
 
 Sections:
   triad   the class-III triad (examples/class3_triad.mech) at 36 000 samples through mechc's
@@ -41,19 +42,29 @@ PAIRS = 7
 
 
 def paired(a, b, pairs: int = PAIRS) -> tuple[float, float, float]:
-    """(median of time(a) / time(b), median time a, median time b), a and b alternated."""
+    """(median of time(a) / time(b), median time a, median time b), a and b alternated, wall
+    time; the same ratio in CPU time (``time.process_time``: what another process's load does
+    not steal) is kept in ``CPU_RATIO[0]``."""
     a(), b()  # warm up
-    ratios, ta, tb = [], [], []
+    ratios, ta, tb, cpu = [], [], [], []
     for _ in range(pairs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         a()
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         b()
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         ta.append(t1 - t0)
         tb.append(t2 - t1)
         ratios.append((t1 - t0) / (t2 - t1))
+        cpu.append((c1 - c0) / max(c2 - c1, 1e-9))
+    CPU_RATIO[0] = float(np.median(cpu))
     return float(np.median(ratios)), float(np.median(ta)), float(np.median(tb))
+
+
+#: the triad's section also times the numpy solver (off with ``--compiled-only``)
+NUMPY_TOO = [True]
+#: the last ``paired`` call's median ratio in CPU time
+CPU_RATIO = [math.nan]
 
 
 def _triad_reference():
@@ -174,7 +185,10 @@ def bench_triad(samples: int) -> None:
     r, tm, tr = paired(lambda: _run(plan, T, newton.solve_block_compiled), lambda: ref(T))
     print(f"triad {samples} samples: mechc (compiled blocks) {samples / tm / 1e3:8.1f} k/s, "
           f"hand-written numba Newton {samples / tr / 1e3:8.1f} k/s: "
-          f"ratio {1 / r:.2f}x (target >= 0.5x); max difference {err:.1e} of the size")
+          f"ratio {1 / r:.2f}x (target >= 0.5x; CPU time {1 / CPU_RATIO[0]:.2f}x); max "
+          f"difference {err:.1e} of the size")
+    if NUMPY_TOO[0] is False:
+        return
     small = T[: max(1, samples // 10)]
     r2, tm2, _ = paired(lambda: _run(plan, small, blocks.solve_block), lambda: ref(small),
                           pairs=3)
@@ -272,6 +286,9 @@ def main(argv: list[str]) -> int:
         i = argv.index("--samples")
         samples = int(argv[i + 1])
         del argv[i:i + 2]
+    if "--compiled-only" in argv:
+        argv.remove("--compiled-only")
+        NUMPY_TOO[0] = False
     which = argv or ["triad", "blocks", "compile"]
     for name in which:
         if name == "triad":

@@ -14,7 +14,7 @@
   is one unknown); slot lines, prismatic angles, rotary and linear drives and lengths are rows
   over the points, a body's angle the direction of its anchors. Points not needed as unknowns
   are placed afterwards from their body's anchors, as PLACE does. Every residual and the
-  Jacobian are analytic (``newton_kernel.residual``).
+  Jacobian are analytic (``newton_table.residual``).
 * :func:`solve_block_compiled`: the same arguments, return value, in-place writes, progress
   calls, ``stop_on_failure`` and lead-in semantics as ``blocks.solve_block``, and the same branch
   guarantees (det-sign check, log-det change, agreement with the tangent prediction, sub-steps
@@ -271,11 +271,18 @@ def _functions(enc: Encoded):
     """What ``newton_kernel.run_block`` calls for ``enc``'s block, (residual, LU, solve): the
     ones generated for its table, unless generating is off or the block is too large for it
     (newton_codegen.MAX_GENERATED_ROWS); else the table-driven ones."""
-    from . import newton_codegen, newton_kernel
+    from . import newton_codegen, newton_table
 
-    if GENERATE and enc.nrows <= newton_codegen.MAX_GENERATED_ROWS:
-        return newton_codegen.kernel(enc)
-    return newton_kernel.table_functions()
+    if not (GENERATE and enc.nrows <= newton_codegen.MAX_GENERATED_ROWS):
+        return newton_table.table_functions()
+    got = _generated.get(id(enc))  # (the source written and hashed once per Encoded)
+    if got is None or got[0] is not enc:
+        got = _generated[id(enc)] = (enc, newton_codegen.kernel(enc))
+    return got[1]
+
+
+#: id(Encoded) -> (the Encoded, its generated functions)
+_generated: dict[int, tuple] = {}
 
 
 def solve_block_compiled(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarray,
@@ -336,19 +343,23 @@ def solve_block_compiled(step: Step, P: np.ndarray, C: np.ndarray, Phi: np.ndarr
     th = TH if TH is not None else np.empty((0, D, S))
     dims = np.array([n, 2 * ni, nd, enc.eq.shape[0], enc.asrc.shape[0], K.shape[1]],
                     dtype=np.int64)
+    # one kernel call for all the samples unless progress is reported (every
+    # PROGRESS_SAMPLES): each call costs numba's typing of its arguments, ~1 ms
+    chunk = S if progress is None else PROGRESS_SAMPLES
     s0 = 0
-    while s0 < S:
-        s1 = min(S, s0 + PROGRESS_SAMPLES)
-        with warnings.catch_warnings():  # numba's note that first-class functions are new
-            warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
-            nk.run_block(R, dims, P, Phi, th, TH is not None, enc.eq, enc.asrc, K, enc.inputs,
-                         enc.drives, enc.is_angle, sku, skphi, one.has_sketch, cx, cy, size,
-                         tol, enc.place, enc.th_out, enc.isth, X1, X0, hasx0, sign1, ld1, had,
-                         lost, thu, ok_all, cause_s, cause_k, s0, s1, stop_on_failure, lead_in,
-                         enc.nrows, s0 == 0 and one.has_sketch)
-        s0 = s1
-        if progress is not None:
-            progress(s0 / S)
+    with warnings.catch_warnings():  # numba's note that first-class functions are new
+        warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+        while s0 < S:
+            s1 = min(S, s0 + chunk)
+            nk.run_block(R[0], R[1], R[2], R[3], dims, P, Phi, th, TH is not None, enc.eq,
+                         enc.asrc, K, enc.inputs, enc.drives, enc.is_angle, sku, skphi,
+                         one.has_sketch, cx, cy, size, tol, enc.place, enc.th_out, enc.isth,
+                         X1, X0, hasx0, sign1, ld1, had, lost, thu, ok_all, cause_s, cause_k,
+                         s0, s1, stop_on_failure, lead_in, enc.nrows,
+                         s0 == 0 and one.has_sketch)
+            s0 = s1
+            if progress is not None:
+                progress(s0 / S)
     causes = {int(d): (int(cause_s[d]), blocks.BRANCH if cause_k[d] == 1 else blocks.PRECISION)
               for d in np.flatnonzero(cause_k)}
     return ok_all, causes

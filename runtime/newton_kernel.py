@@ -3,32 +3,15 @@
 Imported only by ``newton.solve_block_compiled``, never at the import of anything the compiler
 or the CLI loads (numba costs ~0.2 s to import). The solver (``run_block``: the sample loop,
 Newton, the branch check, the sub-steps, the writes) is generic over the block's equation
-table (encoded once per step by ``newton.encode``), so numba compiles it once per machine
-(``cache=True``), not once per topology. It calls the block's residual, LU and solve through
-C function pointers (``R``, a tuple of first-class functions of RESIDUAL_SIG, LU_SIG and
-SOLVE_SIG): the table-driven ones here (``table_functions``) or the straight-line ones
-``newton_codegen`` generates per topology. No fastmath: the results must agree with the numpy
+table (encoded once per step by ``newton.encode``; its rows and unknowns are described in
+``newton_table``'s docstring), so numba compiles it once per machine (``cache=True``), not
+once per topology. It calls the block's residual, LU, solve and sample step through C
+function pointers (first-class functions of RESIDUAL_SIG, LU_SIG, SOLVE_SIG and
+``newton_sample.SAMPLE_SIG``): the table-driven ones (``newton_table.table_functions``) or
+the straight-line ones ``newton_codegen`` generates per topology. A sample's Newton and branch
+check are one call of the block's ``sample`` (``newton_sample``); ``newton`` and ``check``
+here serve the sub-steps and the sketch. No fastmath: the results must agree with the numpy
 reference (``blocks.py``) to rounding.
-
-Unknowns are point coordinates (``x[2r], x[2r+1]`` for variable point r) and, for a body of one
-point whose orientation enters, its angle; inputs are the block's known points (``u``, relative
-to the block's sketched center) and its drives' values (``phi``). A point reference r is a
-variable point when r ≥ 0 and the input point −r−1 otherwise. Equation rows (``eq``):
-
-====== ======================================= ==========================================
-kind   operands                                residual
-====== ======================================= ==========================================
-0 DIST a, b, K[k0]                             |b − a| − d
-1 FRAME a, b, p, K[k0] = λ, K[k1] = μ (2 rows) a + λ(b − a) + μ·perp(b − a) − p
-2 LINE c, s, e                                 (c − s) × (e − s) / |e − s|
-3 ANGLE angle sources i, j                     size · 2 sin(wrap(θi − θj) / 2)
-4 ROT  i, j, drive, K[k0] = initial            size · 2 sin(wrap(θi − θj − φ + initial) / 2)
-5 ALONG s, c, e, drive                         (c − s)·(e − s) / |e − s| − φ
-6 LEN  p, q, drive                             |q − p| − φ
-====== ======================================= ==========================================
-
-An angle source (``asrc``) is 0: ground (0), 1: the direction from point r1 to r2 less K[k]
-(a body's sketched direction), 2: the unknown x[r1].
 """
 
 from __future__ import annotations
@@ -36,7 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import carray, cfunc, njit, types
+from numba import njit, types
 from numba.core.extending import intrinsic
 
 #: IEEE division everywhere (no Python ZeroDivisionError checks). One entry point,
@@ -59,7 +42,7 @@ _ir = njit(error_model="numpy", no_cpython_wrapper=True,  # type: ignore[call-ov
 #: dims = (unknowns, 2 × input points, drives, eq rows, angle sources, constants). The
 #: solver (``run_block``) takes it as an argument, a first-class function of this one type:
 #: numba compiles the solver once per machine whichever residual it calls, the table-driven
-#: one (``table_residual``) or one generated for a topology (``newton_codegen``).
+#: one (``newton_table.residual``) or one generated for a topology (``newton_codegen``).
 _F8P, _I8P = types.CPointer(types.float64), types.CPointer(types.int64)
 RESIDUAL_SIG = types.void(_F8P, _F8P, _F8P, _I8P, _I8P, _F8P, _I8P, types.float64, _F8P, _F8P,
                           types.boolean)
@@ -87,13 +70,6 @@ def _pt(r, x, u):
 
 
 @_inline
-def _add(J, row, r, gx, gy):
-    if r >= 0:
-        J[row, 2 * r] += gx
-        J[row, 2 * r + 1] += gy
-
-
-@_inline
 def _theta(i, asrc, K, x, u):
     t = asrc[i, 0]
     if t == 0:
@@ -105,105 +81,6 @@ def _theta(i, asrc, K, x, u):
     return math.atan2(by - ay, bx - ax) - K[asrc[i, 3]]
 
 
-@_inline
-def _dtheta(J, row, g, i, asrc, x, u):
-    t = asrc[i, 0]
-    if t == 0:
-        return
-    if t == 2:
-        J[row, asrc[i, 1]] += g
-        return
-    ax, ay = _pt(asrc[i, 1], x, u)
-    bx, by = _pt(asrc[i, 2], x, u)
-    vx, vy = bx - ax, by - ay
-    q = vx * vx + vy * vy
-    _add(J, row, asrc[i, 2], -g * vy / q, g * vx / q)
-    _add(J, row, asrc[i, 1], g * vy / q, -g * vx / q)
-
-
-@_inline
-def _wrap(a):
-    return a - TWO_PI * np.rint(a / TWO_PI)
-
-
-@_inline
-def residual(x, u, phi, eq, asrc, K, size, F, J):
-    """The residual F at x, and its Jacobian J unless J has no rows (``W[6]``: a flag argument
-    would be typed as a literal, and numba would compile the function once per value)."""
-    want_j = J.shape[0] > 0
-    if want_j:
-        J[:, :] = 0.0
-    for n in range(eq.shape[0]):
-        kind, r0, r1, r2, k0, k1, drv, row = (eq[n, 0], eq[n, 1], eq[n, 2], eq[n, 3],
-                                              eq[n, 4], eq[n, 5], eq[n, 6], eq[n, 7])
-        if kind == 0 or kind == 6:
-            ax, ay = _pt(r0, x, u)
-            bx, by = _pt(r1, x, u)
-            vx, vy = bx - ax, by - ay
-            L = math.sqrt(vx * vx + vy * vy)
-            F[row] = L - (K[k0] if kind == 0 else phi[drv])
-            if want_j:
-                _add(J, row, r1, vx / L, vy / L)
-                _add(J, row, r0, -vx / L, -vy / L)
-        elif kind == 1:
-            ax, ay = _pt(r0, x, u)
-            bx, by = _pt(r1, x, u)
-            px, py = _pt(r2, x, u)
-            lam, mu = K[k0], K[k1]
-            vx, vy = bx - ax, by - ay
-            F[row] = ax + lam * vx - mu * vy - px
-            F[row + 1] = ay + lam * vy + mu * vx - py
-            if want_j:
-                _add(J, row, r0, 1.0 - lam, mu)
-                _add(J, row + 1, r0, -mu, 1.0 - lam)
-                _add(J, row, r1, lam, -mu)
-                _add(J, row + 1, r1, mu, lam)
-                _add(J, row, r2, -1.0, 0.0)
-                _add(J, row + 1, r2, 0.0, -1.0)
-        elif kind == 2 or kind == 5:
-            if kind == 2:
-                cx, cy = _pt(r0, x, u)
-                sx, sy = _pt(r1, x, u)
-            else:
-                sx, sy = _pt(r0, x, u)
-                cx, cy = _pt(r1, x, u)
-            ex, ey = _pt(r2, x, u)
-            wx, wy = ex - sx, ey - sy
-            dx, dy = cx - sx, cy - sy
-            L = math.sqrt(wx * wx + wy * wy)
-            if kind == 2:
-                c = dx * wy - dy * wx
-                F[row] = c / L
-                if want_j:  # d/dc, d/de, d/ds of (d × w)/|w|
-                    rc = r0
-                    gcx, gcy = wy / L, -wx / L
-                    gex = -dy / L - c * wx / L ** 3
-                    gey = dx / L - c * wy / L ** 3
-            else:
-                c = dx * wx + dy * wy
-                F[row] = c / L - phi[drv]
-                if want_j:
-                    rc = r1
-                    gcx, gcy = wx / L, wy / L
-                    gex = dx / L - c * wx / L ** 3
-                    gey = dy / L - c * wy / L ** 3
-            if want_j:
-                _add(J, row, rc, gcx, gcy)
-                _add(J, row, r2, gex, gey)
-                rs = r1 if kind == 2 else r0
-                _add(J, row, rs, -gcx - gex, -gcy - gey)
-        elif kind == 3 or kind == 4:
-            d = _theta(r0, asrc, K, x, u) - _theta(r1, asrc, K, x, u)
-            if kind == 4:
-                d -= phi[drv] - K[k0]
-            d = _wrap(d)
-            F[row] = size * 2.0 * math.sin(d / 2.0)
-            if want_j:
-                g = size * math.cos(d / 2.0)
-                _dtheta(J, row, g, r0, asrc, x, u)
-                _dtheta(J, row, -g, r1, asrc, x, u)
-
-
 @intrinsic
 def _ptr(typingctx, arr):
     """The data pointer of a contiguous array. The array must stay alive (be used as an array
@@ -212,37 +89,6 @@ def _ptr(typingctx, arr):
         return context.make_array(signature.args[0])(context, builder, args[0]).data
 
     return types.CPointer(arr.dtype)(arr), codegen
-
-
-def _table_residual(xp, up, phip, eqp, asrcp, Kp, dims, size, Fp, Jp, want_j):
-    n, ni, nd, neq, nsrc, nk = dims[0], dims[1], dims[2], dims[3], dims[4], dims[5]
-    residual(carray(xp, (n,)), carray(up, (ni,)), carray(phip, (nd,)),
-             carray(eqp, (neq, 8)), carray(asrcp, (nsrc, 4)), carray(Kp, (nk,)), size,
-             carray(Fp, (n,)), carray(Jp, (n if want_j else 0, n)))
-
-
-def _table_lu(J, piv, out, n):
-    out[0], out[1] = lu(J, piv, n)
-
-
-def _table_solve(LU, piv, b, out, n):
-    lu_solve(LU, piv, b, out, n)
-
-
-_table: list = []
-
-
-def table_functions():
-    """(residual over the equation table, LU, solve for any n), C functions of RESIDUAL_SIG,
-    LU_SIG and SOLVE_SIG (compiled on the first call, cached on disk): ``run_block``'s ``R``
-    for a block without a generated module."""
-    if not _table:
-        def c(sig, fn):
-            return cfunc(sig, cache=True, error_model="numpy")(fn)
-
-        _table.append((c(RESIDUAL_SIG, _table_residual), c(LU_SIG, _table_lu),
-                       c(SOLVE_SIG, _table_solve)))
-    return _table[0]
 
 
 @_inline
@@ -402,6 +248,12 @@ def check(R, dims, prev, xs, u, phi, eq, asrc, K, size, isth, sign, ld, sign_pre
     F, J, piv, e, dev = W[1], W[2], W[3], W[4], W[5]
     R[0](prev, u, phi, eq, asrc, K, dims, size, F, J, False)
     R[2](J, piv, F, e, n)
+    return verdict(prev, xs, e, dev, isth, size, sign, ld, sign_prev, ld_prev, n)
+
+
+@_inline
+def verdict(prev, xs, e, dev, isth, size, sign, ld, sign_prev, ld_prev, n):
+    """``check``'s decision, e the tangent step from prev (−J⁻¹ F(prev))."""
     for i in range(n):
         dev[i] = xs[i] - prev[i] - e[i]
     smooth = _measure(dev, isth, size, n) <= PREDICT_RATIO * _measure(e, isth, size, n) + 1e-9
@@ -582,18 +434,21 @@ def _nodes(P, Phi, inp, drv, d, s, cx, cy, UQ, PQ):
 
 
 @_jit
-def run_block(R, dims, P, Phi, TH, has_th, eq, asrc, Kall, inp, drv, isang, sku, skphi,
-              has_sketch, cxs, cys, sizes, tols, place, thb, isth, X1, X0, hasx0, sign1, ld1,
-              had, lost, thu, ok_all, cause_s, cause_k, s0, s1, stop, lead_in, nrows, signs):
+def run_block(res, lu_c, solve_c, sample_c, dims, P, Phi, TH, has_th, eq, asrc, Kall, inp, drv,
+              isang, sku, skphi, has_sketch, cxs, cys, sizes, tols, place, thb, isth, X1, X0,
+              hasx0, sign1, ld1, had, lost, thu, ok_all, cause_s, cause_k, s0, s1, stop,
+              lead_in, nrows, signs):
     """Follow every design over the samples [s0, s1); the state (X1, X0, …) carries over
     between calls. cause_k: 1 branch, 2 precision. With ``signs`` (the first call, when the
     block has a sketch), first det J's sign and log|det| at the sketch into sign1, ld1: one
     entry point, so numba compiles and loads one function. Returns nothing of use."""
+    R = (res, lu_c, solve_c)  # (separate arguments: numba types a tuple of them slowly)
     D = P.shape[2]
     n = X1.shape[1]
     F, Ft, J = np.empty(nrows), np.empty(nrows), np.empty((nrows, n))
     piv, dx, trial = np.empty(n, dtype=np.int64), np.empty(n), np.empty(n)
     det = np.empty(2)  # the LU's (sign, log|det|)
+    Fp, ev = np.empty(nrows), np.empty(n)  # the check's residual and tangent step
     W = (_ptr(F), _ptr(Ft), _ptr(J), _ptr(piv), _ptr(dx), _ptr(trial), _ptr(det))
     flags = np.empty(isth.shape[0] + isang.shape[0], dtype=np.int64)  # no bool pointers
     flags[:isth.shape[0]] = isth
@@ -611,30 +466,24 @@ def run_block(R, dims, P, Phi, TH, has_th, eq, asrc, Kall, inp, drv, isang, sku,
     xs, guess, xr, xt = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     up, phip, uap, pap = _ptr(u), _ptr(phi), _ptr(ua), _ptr(pa)
     xsp, guessp, xrp, xtp = _ptr(xs), _ptr(guess), _ptr(xr), _ptr(xt)
+    Fpp, evp = _ptr(Fp), _ptr(ev)
     for d in range(D):
         size, tol, cx, cy = sizes[d], tols[d], cxs[d], cys[d]
         x1, x0 = X1[d], X0[d]
-        K, x1p = _ptr(Kall[d]), _ptr(x1)
+        K, x1p, x0p = _ptr(Kall[d]), _ptr(x1), _ptr(x0)
         for s in range(s0, s1):
             if lost[d]:
                 no = not lost[d]  # False, not a literal (which would compile _write twice)
                 _write(P, TH, has_th, place, thb, asrc, K, x1p, up, d, s, cx, cy, thu, no, no)
                 continue
             _inputs(P, Phi, inp, drv, d, s, cx, cy, u, phi)
-            for i in range(n):
-                guess[i] = 2.0 * x1[i] - x0[i] if hasx0[d] else x1[i]
-                xs[i] = guess[i]
-            ok, sign, ld = newton(R, dimsp, xsp, up, phip, eqp, asrcp, K, size, tol, W, n)
-            unwrap_angles(xsp, guessp, isthp, n)
-            if not ok and hasx0[d]:  # the extrapolation may overshoot near a turning point
-                for i in range(n):
-                    xs[i] = x1[i]
-                ok, sign, ld = newton(R, dimsp, xsp, up, phip, eqp, asrcp, K, size, tol, W, n)
-                unwrap_angles(xsp, x1p, isthp, n)
+            code = sample_c(x1p, x0p, hasx0[d], xsp, guessp, up, phip, eqp, asrcp, K, dimsp, size,
+                            tol, isthp, W[0], W[1], W[2], W[3], W[4], W[5], W[6], Fpp, evp,
+                            sign1[d], ld1[d], n)
+            ok, sign, ld = (code & 1) != 0, det[0], det[1]
             singular = False
             if s > 0 or has_sketch:
-                passed, same, _ = check(R, dimsp, x1p, xsp, up, phip, eqp, asrcp, K, size, isthp,
-                                        sign, ld, sign1[d], ld1[d], W, n)
+                passed, same = (code & 2) != 0, (code & 4) != 0
                 if not had[d]:
                     passed = same
                 passed = passed and ok
@@ -691,4 +540,4 @@ def run_block(R, dims, P, Phi, TH, has_th, eq, asrc, Kall, inp, drv, isang, sku,
     # the work arrays used only through their pointers: alive to here (numba frees an array
     # after its last use as an array)
     return (F.size + Ft.size + J.size + piv.size + dx.size + trial.size + det.size
-            + flags.size + xt.size)
+            + flags.size + xt.size + Fp.size + ev.size)

@@ -269,7 +269,7 @@ def test_the_generated_residual_is_the_table_driven_one(name):
     """newton_codegen's straight-line residual gives the table-driven residual's F and J
     (the same operations in the same order: to the last bit), and J is F's derivative
     (central differences, an independent computation)."""
-    from mechc.runtime import newton_codegen, newton_kernel
+    from mechc.runtime import newton_codegen, newton_table
 
     plan = compile_plan(mechc.load(EXAMPLES / name).model)
     step = next(s for s in plan.steps if s.kind is StepKind.NUMERIC)
@@ -279,7 +279,7 @@ def test_the_generated_residual_is_the_table_driven_one(name):
     one = blocks.Block(step, plan.body_points, np.array([plan.constants]), np.ones(1))
     K = newton._constants(enc, one, 1)[0]
     rng = np.random.default_rng(7)
-    gen, table = newton_codegen.kernel(enc)[0], newton_kernel.table_functions()[0]
+    gen, table = newton_codegen.kernel(enc)[0], newton_table.table_functions()[0]
     for _ in range(5):
         x = rng.uniform(-50, 50, enc.isth.size)
         u = rng.uniform(-50, 50, 2 * enc.inputs.size)
