@@ -222,12 +222,12 @@ from mechc.runtime import execute, newton
 plan = compile_plan(mechc.load('examples/' + sys.argv[1]).model)
 T = np.linspace(0, 1, 10)
 execute.solve_block = newton.solve_block_compiled
-t2 = time.perf_counter()
+t2, c2 = time.perf_counter(), time.process_time()
 execute.run_plan(plan, T)
-t3 = time.perf_counter()
+t3, c3 = time.perf_counter(), time.process_time()
 execute.run_plan(plan, T)
 t4 = time.perf_counter()
-print(t1 - t0, t3 - t2, t4 - t3)
+print(t1 - t0, t3 - t2, t4 - t3, c3 - c2)
 """
 
 #: numba's own floor: the first call of a trivial cached function (numba starts its compiler
@@ -260,14 +260,15 @@ def bench_compile(repeats: int = 3) -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         env = {"NUMBA_CACHE_DIR": tmp, "MECHC_CACHE_DIR": tmp}
-        imp, first, again = _fresh(_FIRST_RUN, env, ROOT, "class3_triad.mech")
+        imp, first, again, cpu = _fresh(_FIRST_RUN, env, ROOT, "class3_triad.mech")
         print(f"compile: import numba {imp:.2f} s, first run with an empty cache {first:.2f} s "
-              f"(numba compiling the solver and the triad's residual), then "
+              f"({cpu:.2f} s CPU; numba compiling the solver and the triad's module), then "
               f"{1e3 * again:.1f} ms")
-        new = _fresh(_FIRST_RUN, env, ROOT, "hydraulic_boom.mech")[1]
-        warm = _fresh(_FIRST_RUN, env, ROOT, "hydraulic_boom.mech")[1]
-        print(f"compile: a new topology (hydraulic_boom, the solver cached) {new:.2f} s; the "
-              f"same cached {warm:.2f} s: {new - warm:.2f} s compiling its residual")
+        _, new, _, ncpu = _fresh(_FIRST_RUN, env, ROOT, "hydraulic_boom.mech")
+        _, warm, _, wcpu = _fresh(_FIRST_RUN, env, ROOT, "hydraulic_boom.mech")
+        print(f"compile: a new topology (hydraulic_boom, the solver cached) {new:.2f} s "
+              f"({ncpu:.2f} s CPU); the same cached {warm:.2f} s ({wcpu:.2f} s CPU): "
+              f"{new - warm:.2f} s ({ncpu - wcpu:.2f} s CPU) compiling its module")
         loads = [_fresh(_FIRST_RUN, env, ROOT, "class3_triad.mech")[1] for _ in range(repeats)]
         Path(tmp, "floor_kernel.py").write_text(
             "import numba\n\n\n@numba.njit(cache=True)\ndef f(x, y):\n    s = 0.0\n"
