@@ -214,7 +214,7 @@ def generate(enc: Encoded) -> str:
             f"from {pkg}.newton_kernel import LU_SIG, RESIDUAL_SIG, SOLVE_SIG",
             f"from {pkg}.newton_sample import lu_f, lu_solve2_f, lu_solve_f",
             "_CACHE = globals().get('_MECHC_CACHE', True)",
-            "_INLINE = njit(error_model='numpy', no_cpython_wrapper=True, forceinline=True)",
+            "_INLINE = njit(error_model='numpy', no_cpython_wrapper=True)",
             f"TWO_PI = {2 * math.pi!r}"]
     c = "cfunc({}, cache=_CACHE, error_model='numpy')({})"
     tail = [f"residual = {c.format('RESIDUAL_SIG', 'residual_py')}",

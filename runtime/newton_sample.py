@@ -220,7 +220,8 @@ def sample_module(n: str) -> str:
     jit = "njit(error_model='numpy', no_cpython_wrapper=True{})"
     return "\n".join([
         "from numba import cfunc, njit", f"from {pkg}.newton_sample import SAMPLE_SIG",
-        f"_JIT = {jit.format(', forceinline=True')}", f"_JITR = {jit.format('')}", "", "",
+        f"_JIT = {jit.format(', inline=' + repr('always'))}", f"_JITR = {jit.format('')}",
+        "", "",
         specialised_source(), "",
         "@cfunc(SAMPLE_SIG, cache=_CACHE, error_model='numpy')",
         "def sample_n(x1, x0, hasx0, xs, guess, u, phi, eq, asrc, K, dims, size, tol, isth, F,",
