@@ -191,14 +191,24 @@ def specialised_source() -> str:
     """:func:`sample`, :func:`newton_x`, ``newton_kernel.newton`` and ``check`` as source that
     calls ``residual_j``, ``lu_j``, ``solve_j`` and ``solve2_j`` by name (the module that
     includes it defines them, and ``_JIT``: forced inline; ``_JITR``: not, the rare paths)."""
-    import inspect
-    import textwrap
+    if _SOURCE:
+        return _SOURCE[0]
+    import linecache
 
     out = ["from mechc.runtime.newton_kernel import MAXIT, _maxabs, unwrap_angles, verdict"
            .replace("mechc.runtime", __package__ or "mechc.runtime")]
     for fn, _name, deco in _PARTS:
-        src = textwrap.dedent(inspect.getsource(getattr(fn, "py_func", fn)))
-        lines = src.split("\n")
+        # the function's lines: from its first (decorator) line to the next top-level line
+        # (inspect.getsource tokenizes: tens of ms, in every process that loads a block)
+        code = getattr(fn, "py_func", fn).__code__
+        text = linecache.getlines(code.co_filename)
+        end = code.co_firstlineno - 1
+        while text[end].startswith("@"):  # decorators: their lines, then the def's
+            end += 1
+        end += 1
+        while end < len(text) and (text[end].startswith(" ") or not text[end].strip()):
+            end += 1
+        lines = "".join(text[code.co_firstlineno - 1:end]).rstrip().split("\n")
         while lines[0].startswith("@"):  # the decorator (one line, or continued)
             lines.pop(0)
             while not lines[0].startswith(("def ", "@")):
@@ -209,7 +219,11 @@ def specialised_source() -> str:
         if any(c in src for c in ("R[", "(Rj", "Rj,", "S2(", "R, ")):  # pragma: no cover
             raise AssertionError(f"{_name}: a call through R left in the specialised source")
         out.append(f"@{deco}\n{src.rstrip()}")
-    return "\n\n\n".join(out) + "\n"
+    _SOURCE.append("\n\n\n".join(out) + "\n")
+    return _SOURCE[0]
+
+
+_SOURCE: list[str] = []  # specialised_source's, once per process
 
 
 def sample_module(n: str) -> str:
