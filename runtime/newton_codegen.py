@@ -6,10 +6,12 @@ writes the same residual and its analytic Jacobian as **straight-line source** f
 (:func:`residual_source`: every row's arithmetic in the order ``newton_table.residual`` does
 it, so the two agree to the last bit; the values only the Jacobian needs computed only when it
 is asked for; its entries written out as sums of their terms, the structural zeros as zeros),
-as a numba ``cfunc`` of ``newton_kernel.RESIDUAL_SIG``. The solver, ``newton_kernel.run_block``
-(the Newton loop, the branch check, the sub-steps, the writes), takes that C function as its
-first argument, a first-class function of one type: numba compiles the solver once per
-machine, and a new topology costs only its residual, a small function without loops.
+as a numba ``cfunc`` of ``newton_kernel.RESIDUAL_SIG``, beside its LU and solve (n a literal)
+and its sample step (``newton_sample.sample_module``: one sample's Newton and branch check,
+calling them by name). The solver, ``newton_kernel.run_block`` (the sample loop, the
+sub-steps, the writes), takes those C functions as arguments, first-class functions of fixed
+types: numba compiles the solver once per machine, and a new topology costs only its
+module.
 
 The module is cached as ``runtime/compiled.py`` caches the closed-form kernels
 (:func:`kernel`): named by the SHA-256 of its source with numba's and mechc's versions and
