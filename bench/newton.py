@@ -1,7 +1,8 @@
 """Benchmarks of the compiled numeric block solver (runtime/newton.py), as paired ratios.
 
     python3 bench/newton.py            # all sections
-    python3 bench/newton.py triad      # one section; `--samples N` to change the size
+    python3 bench/newton.py triad      # one section; `--samples N` to change the size,
+                                       # `--compiled-only`: not the numpy solver's row
 
 Sections:
   triad   the class-III triad (examples/class3_triad.mech) at 36 000 samples through mechc's
@@ -41,19 +42,29 @@ PAIRS = 7
 
 
 def paired(a, b, pairs: int = PAIRS) -> tuple[float, float, float]:
-    """(median of time(a) / time(b), median time a, median time b), a and b alternated."""
+    """(median of time(a) / time(b), median time a, median time b), a and b alternated, wall
+    time; the same ratio in CPU time (``time.process_time``: what another process's load does
+    not steal) is kept in ``CPU_RATIO[0]``."""
     a(), b()  # warm up
-    ratios, ta, tb = [], [], []
+    ratios, ta, tb, cpu = [], [], [], []
     for _ in range(pairs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         a()
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         b()
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         ta.append(t1 - t0)
         tb.append(t2 - t1)
         ratios.append((t1 - t0) / (t2 - t1))
+        cpu.append((c1 - c0) / max(c2 - c1, 1e-9))
+    CPU_RATIO[0] = float(np.median(cpu))
     return float(np.median(ratios)), float(np.median(ta)), float(np.median(tb))
+
+
+#: the triad's section also times the numpy solver (off with ``--compiled-only``)
+NUMPY_TOO = [True]
+#: the last ``paired`` call's median ratio in CPU time
+CPU_RATIO = [math.nan]
 
 
 def _triad_reference():
@@ -174,7 +185,10 @@ def bench_triad(samples: int) -> None:
     r, tm, tr = paired(lambda: _run(plan, T, newton.solve_block_compiled), lambda: ref(T))
     print(f"triad {samples} samples: mechc (compiled blocks) {samples / tm / 1e3:8.1f} k/s, "
           f"hand-written numba Newton {samples / tr / 1e3:8.1f} k/s: "
-          f"ratio {1 / r:.2f}x (target >= 0.5x); max difference {err:.1e} of the size")
+          f"ratio {1 / r:.2f}x (target >= 0.5x; CPU time {1 / CPU_RATIO[0]:.2f}x); max "
+          f"difference {err:.1e} of the size")
+    if NUMPY_TOO[0] is False:
+        return
     small = T[: max(1, samples // 10)]
     r2, tm2, _ = paired(lambda: _run(plan, small, blocks.solve_block), lambda: ref(small),
                           pairs=3)
@@ -208,12 +222,12 @@ from mechc.runtime import execute, newton
 plan = compile_plan(mechc.load('examples/' + sys.argv[1]).model)
 T = np.linspace(0, 1, 10)
 execute.solve_block = newton.solve_block_compiled
-t2 = time.perf_counter()
+t2, c2 = time.perf_counter(), time.process_time()
 execute.run_plan(plan, T)
-t3 = time.perf_counter()
+t3, c3 = time.perf_counter(), time.process_time()
 execute.run_plan(plan, T)
 t4 = time.perf_counter()
-print(t1 - t0, t3 - t2, t4 - t3)
+print(t1 - t0, t3 - t2, t4 - t3, c3 - c2)
 """
 
 #: numba's own floor: the first call of a trivial cached function (numba starts its compiler
@@ -246,14 +260,15 @@ def bench_compile(repeats: int = 3) -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         env = {"NUMBA_CACHE_DIR": tmp, "MECHC_CACHE_DIR": tmp}
-        imp, first, again = _fresh(_FIRST_RUN, env, ROOT, "class3_triad.mech")
+        imp, first, again, cpu = _fresh(_FIRST_RUN, env, ROOT, "class3_triad.mech")
         print(f"compile: import numba {imp:.2f} s, first run with an empty cache {first:.2f} s "
-              f"(numba compiling the solver and the triad's residual), then "
+              f"({cpu:.2f} s CPU; numba compiling the solver and the triad's module), then "
               f"{1e3 * again:.1f} ms")
-        new = _fresh(_FIRST_RUN, env, ROOT, "hydraulic_boom.mech")[1]
-        warm = _fresh(_FIRST_RUN, env, ROOT, "hydraulic_boom.mech")[1]
-        print(f"compile: a new topology (hydraulic_boom, the solver cached) {new:.2f} s; the "
-              f"same cached {warm:.2f} s: {new - warm:.2f} s compiling its residual")
+        _, new, _, ncpu = _fresh(_FIRST_RUN, env, ROOT, "hydraulic_boom.mech")
+        _, warm, _, wcpu = _fresh(_FIRST_RUN, env, ROOT, "hydraulic_boom.mech")
+        print(f"compile: a new topology (hydraulic_boom, the solver cached) {new:.2f} s "
+              f"({ncpu:.2f} s CPU); the same cached {warm:.2f} s ({wcpu:.2f} s CPU): "
+              f"{new - warm:.2f} s ({ncpu - wcpu:.2f} s CPU) compiling its module")
         loads = [_fresh(_FIRST_RUN, env, ROOT, "class3_triad.mech")[1] for _ in range(repeats)]
         Path(tmp, "floor_kernel.py").write_text(
             "import numba\n\n\n@numba.njit(cache=True)\ndef f(x, y):\n    s = 0.0\n"
@@ -272,6 +287,9 @@ def main(argv: list[str]) -> int:
         i = argv.index("--samples")
         samples = int(argv[i + 1])
         del argv[i:i + 2]
+    if "--compiled-only" in argv:
+        argv.remove("--compiled-only")
+        NUMPY_TOO[0] = False
     which = argv or ["triad", "blocks", "compile"]
     for name in which:
         if name == "triad":

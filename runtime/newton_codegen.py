@@ -1,15 +1,17 @@
 """Per-topology numeric block residuals: straight-line source, compiled to a C function.
 
 ``newton.encode`` turns a numeric block into a table of equation rows over point unknowns;
-``newton_kernel.residual`` reads that table row by row, generic over every block. This module
+``newton_table.residual`` reads that table row by row, generic over every block. This module
 writes the same residual and its analytic Jacobian as **straight-line source** for one table
-(:func:`residual_source`: every row's arithmetic in the order ``newton_kernel.residual`` does
+(:func:`residual_source`: every row's arithmetic in the order ``newton_table.residual`` does
 it, so the two agree to the last bit; the values only the Jacobian needs computed only when it
 is asked for; its entries written out as sums of their terms, the structural zeros as zeros),
-as a numba ``cfunc`` of ``newton_kernel.RESIDUAL_SIG``. The solver, ``newton_kernel.run_block``
-(the Newton loop, the branch check, the sub-steps, the writes), takes that C function as its
-first argument, a first-class function of one type: numba compiles the solver once per
-machine, and a new topology costs only its residual, a small function without loops.
+as a numba ``cfunc`` of ``newton_kernel.RESIDUAL_SIG``, beside its LU and solve (n a literal)
+and its sample step (``newton_sample.sample_module``: one sample's Newton and branch check,
+calling them by name). The solver, ``newton_kernel.run_block`` (the sample loop, the
+sub-steps, the writes), takes those C functions as arguments, first-class functions of fixed
+types: numba compiles the solver once per machine, and a new topology costs only its
+module.
 
 The module is cached as ``runtime/compiled.py`` caches the closed-form kernels
 (:func:`kernel`): named by the SHA-256 of its source with numba's and mechc's versions and
@@ -20,7 +22,7 @@ machine. The source holds row, point and constant indices only, never a dimensio
 sketch of a topology shares one module.
 
 A block of more than ``MAX_GENERATED_ROWS`` rows keeps the table-driven residual
-(``newton_kernel.table_residual``): the generated one grows with rows × unknowns (its Jacobian
+(``newton_table.residual``): the generated one grows with rows × unknowns (its Jacobian
 is written out entry by entry), and so does numba's time to compile it.
 
 numba is imported only by :func:`kernel` (through the generated module), never at import.
@@ -40,7 +42,7 @@ __all__ = ["MAX_GENERATED_ROWS", "NEWTON_CODEGEN_VERSION", "generate", "kernel",
            "residual_source"]
 
 #: bump when the generated residual changes meaning (part of every module's cache key)
-NEWTON_CODEGEN_VERSION = 1
+NEWTON_CODEGEN_VERSION = 3
 #: the largest block (rows = unknowns) whose residual is generated; larger ones run the
 #: table-driven kernel (docs/performance.md, "Numeric blocks (compiled)")
 MAX_GENERATED_ROWS = 48
@@ -88,7 +90,7 @@ class _Writer:
         return self.load(f"u{2 * k}", "u", 2 * k), self.load(f"u{2 * k + 1}", "u", 2 * k + 1)
 
     def add(self, row: int, r: int, gx: str, gy: str) -> None:
-        """``newton_kernel._add``: the derivative of row by point r (nothing for an input)."""
+        """``newton_table._add``: the derivative of row by point r (nothing for an input)."""
         if r >= 0:
             for col, g in ((2 * r, gx), (2 * r + 1, gy)):
                 if g != "0.0":
@@ -108,7 +110,7 @@ class _Writer:
         return th, ("p", int(asrc[i, 1]), int(asrc[i, 2]), vx, vy)
 
     def dtheta(self, row: int, g: str, how: tuple | None) -> None:
-        """``newton_kernel._dtheta``."""
+        """``newton_table._dtheta``."""
         if how is None:
             return
         if how[0] == "x":
@@ -121,7 +123,7 @@ class _Writer:
 
 
 def residual_source(enc: Encoded) -> str:
-    """``newton_kernel.residual`` for the table of ``enc``, as straight-line source with the
+    """``newton_table.residual`` for the table of ``enc``, as straight-line source with the
     same signature (the table arguments ``eq`` and ``asrc`` are not read)."""
     n, nrows = int(enc.isth.size), int(enc.nrows)
     w = _Writer(n, nrows)
@@ -195,31 +197,40 @@ def residual_source(enc: Encoded) -> str:
         for col in range(n):
             terms = w.jac.get((row, col))
             jac.append(f"        J[{row * n + col}] = " + (" + ".join(terms) if terms else "0.0"))
-    head = ["@cfunc(RESIDUAL_SIG, cache=_CACHE, error_model='numpy')",
-            "def residual(x, u, phi, eq, asrc, K, dims, size, F, J, want_j):",
+    head = ["def residual_py(x, u, phi, eq, asrc, K, dims, size, F, J, want_j):",
             f'    """The residual F at x and, with want_j, its Jacobian J ({nrows} × {n}, '
-            'row-major), of one block\'s table (newton_kernel.residual written out)."""']
+            'row-major), of one block\'s table (newton_table.residual written out)."""']
     return "\n".join([*head, *w.head, *w.body, *jac]) + "\n"
 
 
 def generate(enc: Encoded) -> str:
-    """The module of ``enc``'s block: its residual as a C function of
-    ``newton_kernel.RESIDUAL_SIG``."""
+    """The module of ``enc``'s block: its residual, LU, solve (``newton_kernel``'s
+    RESIDUAL_SIG, LU_SIG, SOLVE_SIG) and sample step (``newton_sample``'s SAMPLE_SIG) as C
+    functions; the sample step calls the first three, and a two-sided solve, by name."""
+    from .newton_sample import sample_module
+
     n = int(enc.isth.size)
+    pkg = __package__
     head = ['"""mechc numeric block residual (generated by runtime/newton_codegen.py: do not '
-            'edit)."""', "import math", "import numpy as np", "from numba import cfunc",
-            f"from {__package__}.newton_kernel import LU_SIG, RESIDUAL_SIG, SOLVE_SIG, lu, "
-            "lu_solve", "_CACHE = globals().get('_MECHC_CACHE', True)",
+            'edit)."""', "import math", "import numpy as np", "from numba import cfunc, njit",
+            f"from {pkg}.newton_kernel import LU_SIG, RESIDUAL_SIG, SOLVE_SIG",
+            f"from {pkg}.newton_sample import lu_f, lu_solve2_f, lu_solve_f",
+            "_CACHE = globals().get('_MECHC_CACHE', True)",
+            "_INLINE = njit(error_model='numpy', no_cpython_wrapper=True)",
             f"TWO_PI = {2 * math.pi!r}"]
-    tail = ["@cfunc(LU_SIG, cache=_CACHE, error_model='numpy')",
-            "def lu_n(J, piv, out, n):",
-            f"    out[0], out[1] = lu(J, piv, {n})  # this block's n: LLVM unrolls the loops",
+    c = "cfunc({}, cache=_CACHE, error_model='numpy')({})"
+    tail = [f"residual = {c.format('RESIDUAL_SIG', 'residual_py')}",
+            "residual_j = _INLINE(residual_py)", "", "",
+            "def lu_py(J, piv, out, n):",
+            f"    out[0], out[1] = lu_f(J, piv, {n})  # this block's n: LLVM unrolls the loops",
             "", "",
-            "@cfunc(SOLVE_SIG, cache=_CACHE, error_model='numpy')",
-            "def solve_n(LU, piv, b, out, n):",
-            f"    lu_solve(LU, piv, b, out, {n})"]
+            f"lu_n = {c.format('LU_SIG', 'lu_py')}", "lu_j = _INLINE(lu_py)", "", "",
+            "def solve_py(LU, piv, b, out, n):", f"    lu_solve_f(LU, piv, b, out, {n})", "", "",
+            f"solve_n = {c.format('SOLVE_SIG', 'solve_py')}", "solve_j = _INLINE(solve_py)",
+            "", "", "@_INLINE", "def solve2_j(LU, piv, b, c, out, oc, n):",
+            f"    lu_solve2_f(LU, piv, b, c, out, oc, {n})", "", ""]
     return ("\n".join(head) + "\n\n\n" + residual_source(enc) + "\n\n"
-            + "\n".join(tail) + "\n")
+            + "\n".join(tail) + "\n" + sample_module(str(n)))
 
 
 _memo: dict[str, tuple] = {}
@@ -250,4 +261,4 @@ def _load(name: str, source: str) -> tuple:
     from .compiled import load_generated
 
     mod, _ = load_generated(name, source)
-    return mod.residual, mod.lu_n, mod.solve_n
+    return mod.residual, mod.lu_n, mod.solve_n, mod.sample_n
