@@ -310,16 +310,26 @@ def _node(kids):
         st.builds(lambda a: ("div", a, ("add", c(3.0), ("fn", "sin", a))), kids),
         st.builds(lambda a: ("fn", "sqrt", ("add", c(2.0), ("fn", "cos", a))), kids),
         st.builds(lambda a: ("pow", ("add", c(2.5), ("fn", "sin", a)), c(1.5)), kids),
-        st.builds(lambda a, b: ("smoothstep", c(-5.0), c(5.0), ("add", a, b)), kids, kids))
+        # (its argument kept inside the interval: smoothstep is only C¹ at its ends, where
+        # 5-point differences of the second derivative straddle the kink; the ends have a
+        # test of their own)
+        st.builds(lambda a, b: ("smoothstep", c(-5.0), c(5.0),
+                                ("add", ("fn", "sin", a), ("fn", "sin", b))), kids, kids))
 
 
 @settings(max_examples=60, deadline=None)
 @given(st.recursive(_LEAF, _node, max_leaves=8))
 def test_random_smooth_laws_against_finite_differences(expr):
-    """Random law trees of smooth operations: the exact rates against 5-point differences."""
+    """Random law trees of smooth operations: the exact rates against 5-point differences.
+    A random tree can be steep (exp of a power, inside a sine: its fifth derivative ~10¹³),
+    where differences at h = 10⁻³ have not converged: each sample's difference error is
+    bounded by how much the differences at h and h/2 disagree, and the exact rate must lie
+    within that of the finer one (a wrong rate rule is off by far more, at every sample)."""
     t = np.linspace(0.05, 0.95, 7)
     e1, e2 = _check_rates(expr, t, h=1e-3)
-    assert e1.max(initial=0.0) < 1e-6 and e2.max(initial=0.0) < 1e-4
+    f1, f2 = _check_rates(expr, t, h=5e-4)
+    # (the errors are scaled alike: e - f bounds the differences' own disagreement)
+    assert (f1 <= 1e-6 + 2 * np.abs(e1 - f1)).all() and (f2 <= 1e-4 + 2 * np.abs(e2 - f2)).all()
 
 
 # ---- every kind of step, the singular pose ---------------------------------------------------
