@@ -439,9 +439,24 @@ def example_folder(tmp_path_factory):
     return where
 
 
+def _redirected(words: list[str]) -> tuple[list[str], str | None, str | None]:
+    """The arguments of a shell line without its ``< IN`` and ``> OUT``, and IN and OUT."""
+    argv, files = [], {"<": None, ">": None}
+    it = iter(words)
+    for w in it:
+        if w in files:
+            files[w] = next(it)
+        else:
+            argv.append(w)
+    return argv, files["<"], files[">"]
+
+
 @pytest.mark.parametrize("command, line", EXAMPLES_IN_HELP,
                          ids=[f"{c}: {e}" for c, e in EXAMPLES_IN_HELP])
-def test_each_help_example_runs(command, line, example_folder, tmp_path):
+def test_each_help_example_runs(command, line, example_folder, tmp_path, monkeypatch):
+    """Each example as written, in-process (what it runs is mechc's `main`, with the shell's
+    `<` and `>` done here): a process per example cost a cold start each, a third of this file's
+    time. The installed command and `python -m mechc` are run as processes in test_cli.py."""
     words = shlex.split(line)
     named = [w for before, w in itertools.pairwise(words)
              if re.search(r"\.mech$|/$", w) and before not in (">", "-o", "--output")]
@@ -451,16 +466,19 @@ def test_each_help_example_runs(command, line, example_folder, tmp_path):
     if words[1] == "fmt" and not {"--check", "--diff"} & set(words):  # it rewrites files
         run = tmp_path / "run"
         shutil.copytree(example_folder, run)
-    script = f"{shlex.quote(sys.executable)} -m mechc {line.split(' ', 1)[1]}"
-    env = {**os.environ, "NO_COLOR": "1"}
-    r = subprocess.run(script, shell=True, cwd=run, capture_output=True, text=True,
-                       timeout=600, env=env)
+    assert words[0] == "mechc" and "|" not in words and "&&" not in words, line
+    argv, source, target = _redirected(words[1:])
+    monkeypatch.chdir(run)
+    monkeypatch.setenv("NO_COLOR", "1")
+    code, out, err = invoke(argv, (run / source).read_bytes() if source else None)
+    if target:
+        (run / target).write_text(out, encoding="utf-8")
     expected = 0
     if ".mp4" in line and shutil.which("ffmpeg") is None:
         expected = 1  # documented: an MP4 needs ffmpeg (M0701)
-        assert "M0701" in r.stderr
-    assert r.returncode == expected, f"`{line}`: exit {r.returncode}\n{r.stderr}"
-    assert "Traceback" not in r.stderr
+        assert "M0701" in err
+    assert code == expected, f"`{line}`: exit {code}\n{err}"
+    assert "Traceback" not in err and "internal error" not in err, err
 
 
 PART_LAST = """\
