@@ -417,9 +417,17 @@ def test_one_session_gives_the_same_sketch_as_separate_files():
     from mechc.compiler import Session
 
     session = Session()
-    for path in EXAMPLES:
-        session.add_file(path)
-        gc.collect()  # frees the last mechanism's scopes, as a long session eventually does
+    # Each collection frees the last mechanism's scopes, as a long session eventually does.
+    # What the suite made before this test is frozen out of them (gc.freeze): a collection
+    # then walks only what the session made (0.1 s, not 1 s+ through the whole suite's heap
+    # each), and still frees all of that, so freed objects' ids are reused as before.
+    gc.freeze()
+    try:
+        for path in EXAMPLES:
+            session.add_file(path)
+            gc.collect()
+    finally:
+        gc.unfreeze()
     together = {m.name: m for m in session.result().models}
     for path in EXAMPLES:
         for alone in compiled(path.stem).models:
