@@ -22,10 +22,24 @@ def laman_independent(n: int, edges: list[tuple[int, int]]) -> bool:
     return True
 
 
+def laman_independent_with(n: int, kept: list[tuple[int, int]], e: tuple[int, int]) -> bool:
+    """``laman_independent(n, kept + [e])`` for an independent ``kept``: a subset that spans
+    too many edges must hold both ends of ``e`` (without ``e`` it would already be one of
+    ``kept``'s), so only those subsets are counted (a quarter of them, the same verdict)."""
+    a, b = e
+    others = [v for v in range(n) if v not in (a, b)]
+    for k in range(2, n + 1):
+        for rest in itertools.combinations(others, k - 2):
+            s = {a, b, *rest}
+            if 1 + sum(1 for x, y in kept if x in s and y in s) > 2 * k - 3:
+                return False
+    return True
+
+
 def greedy(n: int, edges):
     kept, verdicts = [], []
     for e in edges:
-        ok = e[0] != e[1] and laman_independent(n, kept + [e])
+        ok = e[0] != e[1] and laman_independent_with(n, kept, e)
         verdicts.append(ok)
         if ok:
             kept.append(e)
@@ -36,9 +50,10 @@ def greedy(n: int, edges):
 def graphs(draw):
     n = draw(st.integers(2, 7))
     m = draw(st.integers(0, 16))
-    edges = draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)),
-                          min_size=m, max_size=m))
-    return n, edges
+    # (one integer per edge, not a tuple of two: the same pairs, uniformly, for half the
+    # drawing, which is most of these tests' time)
+    codes = draw(st.lists(st.integers(0, n * n - 1), min_size=m, max_size=m))
+    return n, [divmod(c, n) for c in codes]
 
 
 @settings(max_examples=1500, deadline=None)
@@ -58,6 +73,19 @@ def test_pebble_game_agrees_with_laman_counting(graph):
         s = set(r.rigid_set)
         assert {a, b} <= s
         assert sum(1 for x, y in before if x in s and y in s) == 2 * len(s) - 3
+
+
+@settings(max_examples=100, deadline=None)
+@given(graphs())
+def test_the_shortcut_of_the_counting_is_the_counting(graph):
+    """The greedy's shortcut (only subsets holding the new edge) against the full count."""
+    n, edges = graph
+    kept = []
+    for e in edges:
+        ok = e[0] != e[1] and laman_independent(n, kept + [e])
+        assert laman_independent_with(n, kept, e) == ok or e[0] == e[1]
+        if ok:
+            kept.append(e)
 
 
 def test_triangle_is_rigid_and_a_fourth_bar_is_redundant():
