@@ -422,13 +422,27 @@ def _needs_space(a, b) -> bool:
     return bool(_SOLID.search(a.text[-1]) and _SOLID.search(b.text[0]))
 
 
+@functools.cache
+def _seed_items(text: str) -> tuple:
+    """The formatter's items of a seed's text, made once per seed (only read here)."""
+    from mechc.compiler.fmt import _items
+
+    return tuple(_items(text))
+
+
+@functools.cache
+def _compiled_seed(text: str, name: str):
+    """``compiled`` of a seed's own text, made once per seed, not once per example."""
+    return compiled(text, name)
+
+
 def relayout(text: str, data, *, structure: bool, crlf: bool = False) -> tuple[str, list[str]]:
     """``text`` with random spaces, tabs and indentation; with ``structure`` also random blank
     lines, comments, `;` between statements and line breaks inside brackets. Returns the new
     text and the comments it holds, in order."""
-    from mechc.compiler.fmt import _NL, _SEMI, _items, _Tok
+    from mechc.compiler.fmt import _NL, _SEMI, _Tok
 
-    items = _items(text)
+    items = _seed_items(text)
     nl = "\r\n" if crlf else "\n"
     ws = lambda: data.draw(st.sampled_from([" ", "  ", "\t", " \t "]))  # noqa: E731
     indent = lambda: data.draw(st.sampled_from(["", " ", "    ", "\t", "      "]))  # noqa: E731
@@ -502,7 +516,7 @@ def test_fmt_of_a_random_relayout_is_stable_keeps_the_model_and_the_comments(see
     out = format_source(messy, str(seed))
     assert format_source(out, str(seed)) == out
     assert comments(out) == expected_comments
-    assert compiled(out, str(seed)) == compiled(text, str(seed))
+    assert compiled(out, str(seed)) == _compiled_seed(text, str(seed))
 
 
 # ---- the command -------------------------------------------------------------------------------
