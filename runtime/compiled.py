@@ -70,6 +70,11 @@ AUTO_MAX_STEPS = 150
 #: what a step of these kinds weighs in the work (others 1): what numpy spends on it against
 #: a dyad's (its trig per sample, its frame's points)
 STEP_WEIGHT = {StepKind.CLUSTER: 10, StepKind.CLUSTER_LINE: 10}
+#: what a numeric block weighs in the same work: numpy's Newton (blocks.py) spends 0.1-0.5 ms a
+#: sample on a triad, the compiled one ~1 µs, so a block saves thousands of times a dyad's
+#: 15 ns; counted low (its module and, once per machine, the solver take longer to compile
+#: than closed forms: performance.md, "Numeric blocks (compiled)")
+NUMERIC_WEIGHT = 5_000
 
 _MISSING = ("the compiled backend needs numba, which cannot be imported here: install it "
             "(pip install numba) or use the numpy backend")
@@ -260,9 +265,13 @@ def run_segment(k: Kernels, index: int, X: np.ndarray, C: np.ndarray, Phi: np.nd
 
 def pays(plan: Plan, D: int, S: int) -> bool:
     """Whether "auto" runs ``plan`` compiled: numba is there and the work saved pays for
-    loading (or compiling) the kernels."""
+    loading (or compiling) the kernels. A numeric block counts as NUMERIC_WEIGHT steps (before,
+    not at all: a batch of 10 000 triads ran numpy's Newton, some 40× slower); its own modules'
+    state in the cache is taken to be its closed-form kernels' (the compiled backend compiles
+    both in the same run)."""
     runs = [plan.steps[i].kind for a, b in segments(plan) for i in range(a, b)]
-    work = D * S * sum(STEP_WEIGHT.get(k, 1) for k in runs)
+    blocks = sum(st.kind is StepKind.NUMERIC for st in plan.steps)
+    work = D * S * (sum(STEP_WEIGHT.get(k, 1) for k in runs) + NUMERIC_WEIGHT * blocks)
     if work < AUTO_MEMORY or len(runs) > AUTO_MAX_STEPS or not available():
         return False
     disk = AUTO_WARM if _memo else AUTO_DISK  # (numba started by the kernels loaded before)

@@ -588,6 +588,19 @@ def test_auto_break_evens(monkeypatch):
     assert compiled.pays(wheels, 1, n) and not compiled.pays(wheels, 1, n - 2)
 
 
+def test_auto_counts_numeric_blocks(monkeypatch):
+    """A numeric block weighs NUMERIC_WEIGHT steps: a batch of 10 000 triads × 360 samples runs
+    compiled even when its modules must be compiled (it counted nothing before, so "auto" ran
+    numpy's Newton, some 40× slower, on 3.6 M samples), one run of 360 samples does not."""
+    triad = mechc.load(ROOT / "examples" / "class3_triad.mech").plan
+    assert any(st.kind.name == "NUMERIC" for st in triad.steps)
+    monkeypatch.setattr(compiled, "_memo", {})
+    monkeypatch.setattr(compiled, "cached", lambda plan, known=None: "none")
+    assert compiled.pays(triad, 10_000, 360) and not compiled.pays(triad, 1, 360)
+    monkeypatch.setattr(compiled, "cached", lambda plan, known=None: "disk")
+    assert compiled.pays(triad, 1, 36_000) and not compiled.pays(triad, 1, 360)
+
+
 def _cli(args, code="", env=None):
     prog = ("import sys\n" + code + "\nfrom mechc.cli import main\nrc = main(sys.argv[1:])\n"
             "print('NUMBA' if sys.modules.get('numba') else 'NO-NUMBA', file=sys.stderr)\n"
