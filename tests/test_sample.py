@@ -431,3 +431,28 @@ def test_a_larger_candidate_limit_goes_on_from_the_candidates_tried(tmp_path, ca
     sample(*args, "--max-candidates", 4000, "-o", fresh)
     same(arrays(out), arrays(fresh))
     assert bool(mechc.open_dataset(out).valid.all())
+
+
+def test_the_backend_is_chosen_once_for_the_whole_run(family, tmp_path, monkeypatch):
+    """A run whose whole work pays for the compiled kernels runs every chunk compiled (each
+    chunk alone is too small: its own "auto" ran numpy), records it, and gives the numpy
+    run's bytes (closed forms: the same bits on both backends); $MECHC_BACKEND is obeyed."""
+    import zarr
+
+    from mechc.runtime import compiled
+
+    if not compiled.available():
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(compiled, "AUTO_COMPILE", 1)  # (this small run "pays" for them)
+    monkeypatch.setattr(compiled, "AUTO_DISK", 1)
+    runs = []
+    setup = compiled.setup
+    monkeypatch.setattr(compiled, "setup", lambda *a, **k: runs.append(a[2]) or setup(*a, **k))
+    a, b = tmp_path / "a.zarr", tmp_path / "b.zarr"
+    sample(family, "-n", 40, "--chunk", 16, "--workers", 1, "-o", a)
+    assert zarr.open_group(str(a), mode="r").attrs["mechc"]["backends"] == ["compiled"]
+    assert runs == [1, 16, 16, 8]  # (the kernels loaded once, then each chunk compiled)
+    monkeypatch.setenv("MECHC_BACKEND", "numpy")
+    sample(family, "-n", 40, "--chunk", 16, "--workers", 1, "-o", b)
+    assert zarr.open_group(str(b), mode="r").attrs["mechc"]["backends"] == ["numpy"]
+    same(arrays(a), arrays(b))

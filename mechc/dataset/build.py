@@ -8,6 +8,7 @@ compacted). Progress is reported through a callback; nothing here prints.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -28,12 +29,15 @@ from .store import (
     missing_arrays,
     open_store,
     read_state,
+    set_meta,
     set_state,
 )
 from .work import (
     Context,
+    choose_backends,
     compact_chunk,
     compute_chunk,
+    load_kernels,
     run_chunk,
     stage_chunk,
     staged_counts,
@@ -198,6 +202,7 @@ def build(spec: SampleSpec, url: str, *, workers: int | None = 1, scheduler: str
     cluster at ``scheduler``."""
     t0 = time.perf_counter()
     ctx, meta, _new = prepare(spec, url, force)
+    ctx = _with_backends(ctx, meta, url)
     report = progress or (lambda event: None)
     done = done_chunks(url)
     out = Outcome(ctx.layout.designs, ctx.layout.chunks, 0, int(done.sum()), 0.0,
@@ -232,6 +237,28 @@ def build(spec: SampleSpec, url: str, *, workers: int | None = 1, scheduler: str
     out.assembly = {name: int((a == k).sum()) for k, name in enumerate(ASSEMBLY)}
     out.seconds = time.perf_counter() - t0
     return out
+
+
+def _with_backends(ctx: Context, meta: dict, url: str) -> Context:
+    """The context with each topology's backend for the whole run: the one the store records
+    (a resumed run computes what is missing as the first run computed the rest), else chosen
+    now for the run's designs (``work.choose_backends``) and recorded. The compiled kernels
+    are loaded in this process before any worker is forked."""
+    from ..runtime import compiled
+
+    spec = ctx.spec
+    got = meta.get("backends")
+    if isinstance(got, list) and len(got) == len(spec.topologies):
+        # (numba gone since: numpy, the same bits for closed forms, rounding for blocks)
+        backends = tuple("numpy" if b == "compiled" and not compiled.available() else str(b)
+                         for b in got)
+        for t, b in enumerate(backends):
+            if b == "compiled":
+                load_kernels(spec, t)
+    else:
+        backends = choose_backends(spec, ctx.layout.designs)
+        set_meta(url, "backends", list(backends))
+    return dataclasses.replace(ctx, backends=backends)
 
 
 def _window(engine: Engine) -> int:

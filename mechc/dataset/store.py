@@ -257,9 +257,14 @@ async def _create_all(url: str, specs: dict[str, dict[str, Any]],
 
 
 def set_state(url: str, state: str) -> None:
+    set_meta(url, "state", state)
+
+
+def set_meta(url: str, key: str, value: Any) -> None:
+    """One entry of the store's ``mechc`` metadata set (the others kept)."""
     g = _open(url, "r+")
     meta = dict(g.attrs["mechc"])
-    meta["state"] = state
+    meta[key] = value
     g.attrs["mechc"] = meta
 
 

@@ -11,6 +11,7 @@ a plain call with small arguments on any dask worker.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import warnings
@@ -24,7 +25,8 @@ from .sampling import Ranges, draw
 from .spec import SampleSpec, load_topology
 from .store import ENCODED_ORDER, Layout, open_store, write_chunk
 
-__all__ = ["Context", "compact_chunk", "compute_chunk", "run_chunk", "simulate_candidates",
+__all__ = ["Context", "choose_backends", "compact_chunk", "compute_chunk", "load_kernels",
+           "run_chunk", "simulate_candidates",
            "stage_chunk", "write_rows"]
 
 
@@ -37,11 +39,17 @@ class Context:
     columns: tuple[tuple[int, ...], ...]
     #: per topology: the row of each of its measures (in its own order) in ``M``
     measure_rows: tuple[tuple[int, ...], ...] = ()
+    #: per topology: the backend every chunk runs on, chosen once for the run
+    #: (:func:`choose_backends`; empty: each chunk's own "auto")
+    backends: tuple[str, ...] = ()
 
     def to_json(self) -> str:
         return json.dumps({"url": self.url, "spec": json.loads(self.spec.to_json()),
                            "layout": self.layout.__dict__, "columns": self.columns,
-                           "measure_rows": self.measure_rows})
+                           "measure_rows": self.measure_rows, "backends": self.backends})
+
+    def backend(self, t: int) -> str:
+        return self.backends[t] if self.backends else "auto"
 
 
 @lru_cache(maxsize=8)
@@ -49,7 +57,8 @@ def _context(text: str) -> Context:
     d = json.loads(text)
     return Context(d["url"], SampleSpec.from_json(json.dumps(d["spec"])), Layout(**d["layout"]),
                    tuple(tuple(c) for c in d["columns"]),
-                   tuple(tuple(r) for r in d.get("measure_rows", ())))
+                   tuple(tuple(r) for r in d.get("measure_rows", ())),
+                   tuple(d.get("backends", ())))
 
 
 def _ranges(spec: SampleSpec, t: int) -> Ranges:
@@ -69,9 +78,42 @@ def candidates(spec: SampleSpec, t: int, start: int, stop: int) -> np.ndarray:
     return np.concatenate(parts) if parts else np.zeros((0, k))
 
 
-def simulate_candidates(spec: SampleSpec, t: int, values: np.ndarray) -> dict[str, np.ndarray]:
-    """Simulate the designs ``values`` (designs, k) of topology t: their arrays in the
-    topology's own shapes, with their labels."""
+def choose_backends(spec: SampleSpec, designs: int) -> tuple[str, ...]:
+    """The backend of each topology for the whole run: ``$MECHC_BACKEND`` if set, else
+    "compiled" where the run's work (``designs`` × samples) pays for loading or compiling its
+    kernels (``compiled.pays``, as "auto" judges one batch), else "numpy". Chosen once, not
+    per chunk: a chunk is too small to pay for them alone, so each chunk's own "auto" ran
+    numpy even where the whole run pays many times over; and every chunk on the same
+    backend keeps the run's bytes the same whatever the workers. The kernels chosen are
+    loaded here (compiled if need be), so the workers forked from this process start with
+    them."""
+    from ..runtime.backends import backend_name, choose_backend
+
+    asked = backend_name(None)  # ($MECHC_BACKEND, else "auto")
+    out = []
+    for top in spec.topologies:
+        mech = load_topology(top)
+        out.append(choose_backend(mech.plan, designs, spec.steps, asked))
+        if out[-1] == "compiled":
+            load_kernels(spec, len(out) - 1)
+    return tuple(out)
+
+
+def load_kernels(spec: SampleSpec, t: int) -> None:
+    """Topology t's compiled kernels (closed forms and numeric blocks) loaded in this process:
+    one tiny compiled run of its sketch (a sketch that does not run is left to the chunks)."""
+    from ..errors import MechcError
+
+    mech = load_topology(spec.topologies[t])
+    with warnings.catch_warnings(), contextlib.suppress(MechcError):
+        warnings.simplefilter("ignore")
+        mech.simulate(2, spec.durations[t], allow_partial=True, backend="compiled")
+
+
+def simulate_candidates(spec: SampleSpec, t: int, values: np.ndarray,
+                        backend: str = "auto") -> dict[str, np.ndarray]:
+    """Simulate the designs ``values`` (designs, k) of topology t on ``backend``: their arrays
+    in the topology's own shapes, with their labels."""
     from ..errors import SimulationError
 
     mech = load_topology(spec.topologies[t])
@@ -81,10 +123,11 @@ def simulate_candidates(spec: SampleSpec, t: int, values: np.ndarray) -> dict[st
         warnings.simplefilter("ignore")  # (SlowBatchWarning: the chunk's summary says so)
         try:
             res = [_arrays(mech.simulate(steps, duration, allow_partial=True,
-                                         params={n: values[:, i] for i, n in enumerate(names)}),
+                                         params={n: values[:, i] for i, n in enumerate(names)},
+                                         backend=backend),
                            mech.model)]
         except SimulationError:  # (a failure that allow_partial does not cover: M0605 …)
-            res = [_alone(mech, steps, duration, names, row) for row in values]
+            res = [_alone(mech, steps, duration, names, row, backend) for row in values]
     out = res[0] if len(res) == 1 else _concat(res)
     out["params"] = np.asarray(values, dtype=float).reshape(len(values), len(names))
     out.update(labels(out["valid"]))
@@ -103,7 +146,7 @@ def _arrays(r, model) -> dict[str, np.ndarray]:
     return out
 
 
-def _alone(mech, steps, duration, names, row) -> dict[str, np.ndarray]:
+def _alone(mech, steps, duration, names, row, backend: str = "auto") -> dict[str, np.ndarray]:
     """One design on its own; one that cannot be run at all is kept as never assembled, its
     arrays NaN (the times kept)."""
     from ..errors import SimulationError
@@ -111,7 +154,8 @@ def _alone(mech, steps, duration, names, row) -> dict[str, np.ndarray]:
 
     try:
         return _arrays(mech.simulate(steps, duration, allow_partial=True,
-                                     params={n: [row[i]] for i, n in enumerate(names)}),
+                                     params={n: [row[i]] for i, n in enumerate(names)},
+                                     backend=backend),
                        mech.model)
     except SimulationError:
         m = mech.model
@@ -215,7 +259,7 @@ def compute_chunk(ctx_json: str, j: int) -> tuple[int, dict[str, np.ndarray], bo
     parts, slow = [], False
     for t in range(start // spec.n, (stop - 1) // spec.n + 1):
         la, lb = max(start - t * spec.n, 0), min(stop - t * spec.n, spec.n)
-        got = simulate_candidates(spec, t, candidates(spec, t, la, lb))
+        got = simulate_candidates(spec, t, candidates(spec, t, la, lb), ctx.backend(t))
         slow |= bool(got.pop("path").any())
         got["candidate"] = np.arange(la, lb, dtype=np.int64)
         parts.append(_pad(ctx, t, got))
@@ -258,7 +302,7 @@ def stage_chunk(ctx_json: str, t: int, c: int) -> dict:
     keeps, write those designs under ``_staging/`` (the blob's ``kept`` attribute last)."""
     ctx = _context(ctx_json)
     spec, C = ctx.spec, ctx.spec.chunk
-    got = simulate_candidates(spec, t, candidates(spec, t, c * C, (c + 1) * C))
+    got = simulate_candidates(spec, t, candidates(spec, t, c * C, (c + 1) * C), ctx.backend(t))
     slow = bool(got.pop("path").any())
     keep = keep_mask(spec, got["valid"])
     got["candidate"] = np.arange(c * C, (c + 1) * C, dtype=np.int64)
