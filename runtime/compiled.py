@@ -75,6 +75,10 @@ STEP_WEIGHT = {StepKind.CLUSTER: 10, StepKind.CLUSTER_LINE: 10}
 #: 15 ns; counted low (its module and, once per machine, the solver take longer to compile
 #: than closed forms: performance.md, "Numeric blocks (compiled)")
 NUMERIC_WEIGHT = 5_000
+#: a plan with numeric blocks runs compiled from this much work, whatever the cache holds: the
+#: two backends' blocks agree to rounding, not to the bit (closed forms do), so a choice that
+#: followed the cache would give one command different bytes on a warm and a cold machine
+AUTO_BLOCKS = 100_000_000
 
 _MISSING = ("the compiled backend needs numba, which cannot be imported here: install it "
             "(pip install numba) or use the numpy backend")
@@ -266,12 +270,14 @@ def run_segment(k: Kernels, index: int, X: np.ndarray, C: np.ndarray, Phi: np.nd
 def pays(plan: Plan, D: int, S: int) -> bool:
     """Whether "auto" runs ``plan`` compiled: numba is there and the work saved pays for
     loading (or compiling) the kernels. A numeric block counts as NUMERIC_WEIGHT steps (before,
-    not at all: a batch of 10 000 triads ran numpy's Newton, some 40× slower); its own modules'
-    state in the cache is taken to be its closed-form kernels' (the compiled backend compiles
-    both in the same run)."""
+    not at all: a batch of 10 000 triads ran numpy's Newton, some 40× slower), and a plan with
+    blocks is judged by AUTO_BLOCKS alone, whatever the cache holds (the same command, the
+    same bytes)."""
     runs = [plan.steps[i].kind for a, b in segments(plan) for i in range(a, b)]
     blocks = sum(st.kind is StepKind.NUMERIC for st in plan.steps)
     work = D * S * (sum(STEP_WEIGHT.get(k, 1) for k in runs) + NUMERIC_WEIGHT * blocks)
+    if blocks:
+        return work >= AUTO_BLOCKS and len(runs) <= AUTO_MAX_STEPS and available()
     if work < AUTO_MEMORY or len(runs) > AUTO_MAX_STEPS or not available():
         return False
     disk = AUTO_WARM if _memo else AUTO_DISK  # (numba started by the kernels loaded before)

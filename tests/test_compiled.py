@@ -595,10 +595,13 @@ def test_auto_counts_numeric_blocks(monkeypatch):
     triad = mechc.load(ROOT / "examples" / "class3_triad.mech").plan
     assert any(st.kind.name == "NUMERIC" for st in triad.steps)
     monkeypatch.setattr(compiled, "_memo", {})
-    monkeypatch.setattr(compiled, "cached", lambda plan, known=None: "none")
-    assert compiled.pays(triad, 10_000, 360) and not compiled.pays(triad, 1, 360)
-    monkeypatch.setattr(compiled, "cached", lambda plan, known=None: "disk")
-    assert compiled.pays(triad, 1, 36_000) and not compiled.pays(triad, 1, 360)
+    # whatever the cache holds, the same answer (the blocks of the two backends agree to
+    # rounding, not to the bit: the same command must give the same bytes warm or cold)
+    for state in ("none", "disk", "memory"):
+        monkeypatch.setattr(compiled, "cached", lambda plan, known=None, s=state: s)
+        monkeypatch.setitem(compiled._memo, "another plan's kernels", None)
+        assert compiled.pays(triad, 10_000, 360) and compiled.pays(triad, 1, 36_000)
+        assert not compiled.pays(triad, 1, 360) and not compiled.pays(triad, 1, 3_600)
 
 
 def _cli(args, code="", env=None):
