@@ -70,10 +70,18 @@ _cache: dict[tuple, Encoded | None] = {}
 
 
 def available() -> bool:
-    """numba can be imported."""
+    """numba can be imported, and the sample step's source can be made: it is written from the
+    solver functions' own lines (``newton_sample.specialised_source``), which an install
+    without its ``.py`` files does not have; then the blocks run on numpy (blocks.py), the
+    same results to rounding, rather than failing."""
     try:
         from . import newton_kernel  # noqa: F401  (the import is the test)
+        from .newton_sample import specialised_source
     except ImportError:  # pragma: no cover - numba is installed wherever the suite runs
+        return False
+    try:
+        specialised_source()
+    except (IndexError, OSError, AssertionError):
         return False
     return True
 

@@ -72,6 +72,24 @@ def test_both_solvers_agree_on_every_example_with_a_block(name, monkeypatch):
     assert np.abs(ref["P"] - b.P).max() < 1e-9 * size
 
 
+def test_without_the_solver_sources_the_blocks_run_on_numpy(monkeypatch):
+    """The compiled sample step is written from the solver functions' own source lines: an
+    install without its .py files has none, and the block is then left to blocks.py (the
+    same results) rather than failing inside the code generator."""
+    import linecache
+
+    from mechc.runtime import newton_sample
+
+    mech = mechc.loads(TRIAD)
+    expected = both(mech, monkeypatch, steps=60)[0]
+    monkeypatch.setattr(newton_sample, "_SOURCE", [])
+    monkeypatch.setattr(linecache, "getlines", lambda *a, **k: [])
+    assert not newton.available()
+    monkeypatch.setattr(execute, "solve_block", newton.solve_block_compiled)
+    got = mech.simulate(steps=60)
+    assert np.array_equal(got.P, expected.P, equal_nan=True)
+
+
 def test_a_rolling_block_is_left_to_the_reference(monkeypatch):
     """Rolling pairs keep body angles as unknowns: such a block goes to blocks.solve_block.
     (wheel_linkage_2 is a closed-form CLUSTER now: its block is made again by turning the
