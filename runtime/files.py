@@ -220,17 +220,15 @@ def _sync_folder(folder: Path) -> None:
 
 def _commit(tmp: Path, path: Path, fill: Callable[[], object], sync: bool = True) -> None:
     """Run ``fill`` (which writes ``tmp``, and fsyncs it when ``sync``), rename ``tmp`` over
-    ``path`` and (``sync``) make the rename durable; on any failure, or an interruption, remove
-    ``tmp`` and re-raise (an ``OSError`` as :class:`OutputError`)."""
+    ``path`` and (``sync``) make the rename durable; on an ``OSError`` remove ``tmp`` and raise
+    :class:`OutputError` (an interruption or any other exception: the callers, whose handler
+    also covers the moment before this function starts, remove ``tmp``)."""
     try:
         fill()
         os.replace(tmp, path)
     except OSError as exc:
         _unlink_quietly(tmp)
         raise _as_output_error(exc, path) from None
-    except BaseException:
-        _unlink_quietly(tmp)
-        raise
     if sync:
         _sync_folder(path.parent)
 

@@ -218,6 +218,9 @@ def build(spec: SampleSpec, url: str, *, workers: int | None = 1, scheduler: str
     if scheduler is None and not spec.filtered:  # (no processes to start for one chunk)
         workers = max(1, min(workers, len(todo)))
     if todo or spec.filtered:
+        for t, backend in enumerate(ctx.backends):  # (before the workers fork: they inherit
+            if backend == "compiled":                # the kernels; a finished run loads none)
+                load_kernels(spec, t)
         with Engine(workers, scheduler) as engine:
             # (reported once the pool's workers are forked: the progress bar's thread, which
             # writes to the terminal, starts after them)
@@ -242,8 +245,7 @@ def build(spec: SampleSpec, url: str, *, workers: int | None = 1, scheduler: str
 def _with_backends(ctx: Context, meta: dict, url: str) -> Context:
     """The context with each topology's backend for the whole run: the one the store records
     (a resumed run computes what is missing as the first run computed the rest), else chosen
-    now for the run's designs (``work.choose_backends``) and recorded. The compiled kernels
-    are loaded in this process before any worker is forked."""
+    now for the run's designs (``work.choose_backends``) and recorded."""
     from ..runtime import compiled
 
     spec = ctx.spec
@@ -252,9 +254,6 @@ def _with_backends(ctx: Context, meta: dict, url: str) -> Context:
         # (numba gone since: numpy, the same bits for closed forms, rounding for blocks)
         backends = tuple("numpy" if b == "compiled" and not compiled.available() else str(b)
                          for b in got)
-        for t, b in enumerate(backends):
-            if b == "compiled":
-                load_kernels(spec, t)
     else:
         backends = choose_backends(spec, ctx.layout.designs)
         set_meta(url, "backends", list(backends))

@@ -84,19 +84,12 @@ def choose_backends(spec: SampleSpec, designs: int) -> tuple[str, ...]:
     kernels (``compiled.pays``, as "auto" judges one batch), else "numpy". Chosen once, not
     per chunk: a chunk is too small to pay for them alone, so each chunk's own "auto" ran
     numpy even where the whole run pays many times over; and every chunk on the same
-    backend keeps the run's bytes the same whatever the workers. The kernels chosen are
-    loaded here (compiled if need be), so the workers forked from this process start with
-    them."""
+    backend keeps the run's bytes the same whatever the workers."""
     from ..runtime.backends import backend_name, choose_backend
 
     asked = backend_name(None)  # ($MECHC_BACKEND, else "auto")
-    out = []
-    for top in spec.topologies:
-        mech = load_topology(top)
-        out.append(choose_backend(mech.plan, designs, spec.steps, asked))
-        if out[-1] == "compiled":
-            load_kernels(spec, len(out) - 1)
-    return tuple(out)
+    return tuple(choose_backend(load_topology(top).plan, designs, spec.steps, asked)
+                 for top in spec.topologies)
 
 
 def load_kernels(spec: SampleSpec, t: int) -> None:
